@@ -1,0 +1,141 @@
+"""Section II.A: the error dynamics (Eq. 9-13) derived from the kinematics, and the re-mapping (Eq. 26-30)."""
+
+import sympy as sp
+
+from toolkit.proof import Proof
+from toolkit.symbolic.error_dynamics import POSE_SYMBOLS, derive_error_dynamics, in_paper_variables
+from toolkit.symbolic.formation import Convention
+from toolkit.symbolic.kinematics import kinematics_substitution, point_velocity
+from toolkit.symbolic.variables import t
+
+proof = pf = Proof("Error dynamics of the time-varying formation", "Paper, Section II.A, Eq. (9)-(13), (26)-(30)")
+dyn = derive_error_dynamics(Convention.LEADER_AXLE_CENTRE)
+v = dyn.variables
+thf = POSE_SYMBOLS[2]
+thl = v.lam + thf  # theta_l = lambda + theta_f
+pf.states(*v.errors)
+pf.inputs(v.lam, v.gam, v.v_l, v.omega_l, v.l, v.ldot, v.alphadot, v.v_f, v.omega_f, v.omega_d, thf)
+pf.parameters(v.c)
+
+pf.text("""
+The toolkit differentiates the body-frame errors of Eq. (7) along the kinematics Eq. (1) of both robots and
+rewrites the result in the paper's variables (`toolkit.symbolic.error_dynamics.derive_error_dynamics`); nothing
+below is taken from the printed Eq. (12)-(13). With $l$ measured from the leader's axle centre (convention
+$s=-1$) the derivation gives:
+""")
+pf.equation(sp.Symbol(r"\dot{\hat e}"), dyn.rates, tag="13, derived")
+pf.text("""
+The recovered text of the paper lost the dots over some symbols. Where a term must be a rate for the equation to be
+dimensionally consistent (e.g. $l^d\\cos\\gamma$ inside a velocity), it is transcribed as $\\dot l^d$; these are
+not counted as errata.
+""")
+
+# ---------------------------------------------------------------- Eq. (9): only the follower's kinematics used
+xl_dot, yl_dot = sp.symbols("xdot_l ydot_l", real=True)
+pf.inputs(xl_dot, yl_dot)
+follower_kin = kinematics_substitution(dyn.follower, v.c)
+partial = dyn.errors_world[:2, 0].diff(t).subs(follower_kin).subs(
+    {dyn.leader.x.diff(t): xl_dot, dyn.leader.y.diff(t): yl_dot, dyn.leader.theta.diff(t): v.omega_l})
+derived_9 = sp.Matrix([in_paper_variables(dyn, r, keep_heading=True) for r in partial])
+xF, yF, _ = point_velocity(thf, v.v_f, v.omega_f, v.c)  # what x_fi-dot means: the follower's own velocity
+C, S = sp.cos(thf), sp.sin(thf)
+Cl, Sl = sp.cos(thl), sp.sin(thl)
+l, ld, ad, c, wl, wf, ex, ey = v.l, v.ldot, v.alphadot, v.c, v.omega_l, v.omega_f, v.e_x, v.e_y
+g = v.gam
+
+
+def eq9(xa, ya, sign_alpha_row2):
+    return sp.Matrix([
+        wf * ey - l * wl * sp.sin(g) + C * xa + c * wl * C * Sl + S * ya - c * wl * S * Cl - v.v_f
+        + ld * sp.cos(g) - (0 if xa == xF else l * ad * sp.sin(g)),
+        -wf * ex + l * wl * sp.cos(g) - S * xa - c * wl * S * Sl + C * ya + S * xF - c * wl * C * Cl - C * yF
+        + ld * sp.sin(g) + sign_alpha_row2 * l * ad * sp.cos(g),
+    ])
+
+
+pf.printed("(9)", eq9(xF, yF, -1), derived_9, correction=eq9(xl_dot, yl_dot, +1),
+           note="the leader's velocities are printed with the follower's subscript (xdot_fi, ydot_fi -> xdot_l, "
+                "ydot_l where they multiply cos/sin theta_fi first); row 1 lacks -l alphadot sin(gamma) (its third "
+                "line is printed twice, transcribed once); row 2 has -l alphadot cos(gamma) for +")
+
+# ---------------------------------------------------------------- Eq. (11): Eq. (1) substituted
+def eq11(vv, ww, tt, s_row1, sign_alpha_row2):
+    ca, sa = sp.cos(tt), sp.sin(tt)
+    return sp.Matrix([
+        wf * ey - l * wl * s_row1 + C * (vv * ca - c * ww * sa) + c * wl * C * Sl - c * wl * S * Cl
+        + S * (vv * sa + c * ww * ca) - v.v_f + ld * sp.cos(g) - l * ad * sp.sin(g),
+        -wf * ex + l * wl * sp.cos(g) - S * (vv * ca - c * ww * sa) - c * wl * S * Sl + C * (vv * sa + c * ww * ca)
+        - c * wl * C * Cl + S * (v.v_f * C - c * wf * S) - C * (v.v_f * S + c * wf * C) + ld * sp.sin(g)
+        + sign_alpha_row2 * l * ad * sp.cos(g),
+    ])
+
+
+pf.printed("(11)", eq11(v.v_f, wf, thf, S, -1), dyn.rates[:2, 0], correction=eq11(v.v_l, wl, thl, sp.sin(g), +1),
+           note="the leader's velocity is substituted with the follower's (v_fi, omega_fi, theta_fi -> v_l, omega_l, "
+                "theta_l in the terms that came from xdot_l, ydot_l); l omega_l sin(theta_fi) -> sin(gamma); "
+                "sign of l alphadot cos(gamma)")
+
+# ---------------------------------------------------------------- Eq. (12)-(13)
+lam = v.lam
+row1 = wf * ey + v.v_l * sp.cos(lam) + ld * sp.cos(g) - v.v_f - l * wl * sp.sin(g) - l * ad * sp.sin(g)
+row2 = v.v_l * sp.sin(lam) + l * wl * sp.cos(g) + ld * sp.sin(g) + l * ad * sp.cos(g) - wf * ex
+
+
+def eq13(last):
+    return sp.Matrix([row1, row2 - c * last, v.omega_d - wf])
+
+
+pf.printed("(12)", eq13(wl)[:2, 0], dyn.rates[:2, 0], correction=eq13(wf)[:2, 0],
+           note="subscript: -c omega_l must be -c omega_f (the follower's own rotation moves its point)")
+pf.printed("(13)", eq13(wl), dyn.rates, correction=eq13(wf),
+           note="as Eq. (12): -c omega_l -> -c omega_f; the third row (omega^d - omega_f) verifies")
+pf.identity("Derived error dynamics equal Eq. (13) with the subscript corrected", dyn.rates, eq13(wf))
+
+pf.text("""
+**Which point is $l$ measured from?** Deriving under the other two conventions gives the same dynamics plus
+$(1+s)\\,c\\,\\omega_l(-\\sin\\lambda,\\ \\cos\\lambda)$: only $s=-1$, the leader's axle centre, is free of these terms,
+as the paper's Eq. (12) is. The toolkit's default convention is therefore `Convention.LEADER_AXLE_CENTRE`.
+""")
+for conv in (Convention.LEADER_POINT, Convention.AHEAD_OF_LEADER_POINT):
+    other = derive_error_dynamics(conv)
+    s = conv.offset
+    pf.identity(f"Convention s = {s:+d} adds (1+s) c omega_l (-sin lambda, cos lambda)",
+                other.rates - dyn.rates,
+                sp.Matrix([-(1 + s) * c * wl * sp.sin(lam), (1 + s) * c * wl * sp.cos(lam), 0]))
+
+two = derive_error_dynamics(Convention.LEADER_AXLE_CENTRE, index=2)
+v2 = two.variables
+rename = {getattr(v, f): getattr(v2, f) for f in ("e_x", "e_y", "e_theta", "lam", "gam", "l", "ldot", "alphadot",
+                                                   "v_f", "omega_f", "omega_d")}
+pf.states(*v2.errors)
+pf.inputs(v2.lam, v2.gam, v2.l, v2.ldot, v2.alphadot, v2.v_f, v2.omega_f, v2.omega_d)
+pf.identity("Any follower: follower 2's derived dynamics are follower 1's with its own symbols",
+            two.rates, dyn.rates.xreplace(rename))
+
+# ---------------------------------------------------------------- Eq. (26)-(30): re-mapping to the world frame
+pf.text("""
+**Re-mapping (Eq. 26-30).** Here $e_x = x^d - x_f$ and $e_y = y^d - y_f$ are the world-frame errors and $\\dot{\\hat
+e}$ the rates of the body-frame errors, for any desired trajectory $(x^d(t), y^d(t))$.
+""")
+xd, yd, xf, yf, th = (sp.Function(n, real=True)(t) for n in ("x^d", "y^d", "x_f", "y_f", "theta_f"))
+pf.inputs(xd, yd, xf, yf, th)
+Ct, St = sp.cos(th), sp.sin(th)
+EX, EY = xd - xf, yd - yf
+body = sp.Matrix([Ct * EX + St * EY, -St * EX + Ct * EY])
+rates = body.diff(t).subs(th.diff(t), wf)
+dxd, dyd, dxf, dyf = xd.diff(t), yd.diff(t), xf.diff(t), yf.diff(t)
+
+
+def eq26(sign):
+    return sp.Matrix([wf * (-St * EX + Ct * EY) + Ct * (dxd - dxf) + St * (dyd - dyf),
+                      wf * (-Ct * EX + sign * St * EY) - St * (dxd - dxf) + Ct * (dyd - dyf)])
+
+
+pf.printed("(26)", eq26(+1), rates, correction=eq26(-1),
+           note="sign: row 2 is omega_f(-cos(theta) e_x - sin(theta) e_y), as in Eq. (8)")
+vartheta = -rates[0] - wf * St * EX + wf * Ct * EY + Ct * dxd + St * dyd  # Eq. (28)
+sigma = rates[1] + wf * Ct * EX + wf * St * EY + St * dxd - Ct * dyd  # Eq. (29)
+pf.printed("(27)", sp.Matrix([Ct * dxf + St * dyf, St * dxf - Ct * dyf]), sp.Matrix([vartheta, sigma]),
+           label="Eq. (27) with vartheta, sigma of Eq. (28)-(29)")
+pf.printed("(30)", sp.Matrix([Ct * vartheta + St * sigma, St * vartheta - Ct * sigma]), sp.Matrix([dxf, dyf]),
+           label="Eq. (30) inverts Eq. (27)")
