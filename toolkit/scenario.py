@@ -1,0 +1,577 @@
+"""Scenario files: TOML, validated, turned into frozen specs.
+
+A scenario fixes everything one simulation of the leader-follower formation needs: the robots, the
+leader's speeds, each follower's desired distance ``l(t)`` and bearing ``alpha(t)``, the controller
+(``bc`` or ``fabc``) with its gains, the simulation settings and optional realism effects.
+
+Schema (``[table]`` and ``key``; "expr" is a number or an expression string in ``t``, parsed by
+:mod:`toolkit.expressions`; "const" is a number or a constant expression such as ``"pi/2"``)::
+
+    name = "..."            description = "..." (optional)      units = "m" | "mm"
+    [robot]       c > 0, wheel_radius > 0, half_axle > 0, wheel_speed_limit_rad_s > 0 (optional)
+    [leader]      x0, y0, theta0 (const), v, omega (expr)
+    [[followers]] x0, y0, theta0 (const), l, alpha (expr), theta_d0 (const, optional: = theta0)
+    [controller]  kind = "bc" | "fabc", k1, k2, k3 > 0, sample_time > 0 (<= simulation.duration)
+    [controller.fuzzy]  e_x_max, e_theta_dot_max, e_tilde_max, e_tilde_dot_max,
+                  k1_min < k1_max, k23_min < k23_max (all > 0; required when kind = "fabc")
+    [simulation]  duration > 0, rtol in (0, 1) (default 1e-9), atol > 0 (default 1e-12)
+    [realism]     (optional, all off by default) motor_loop (bool), motor_time_constant > 0
+                  (required when motor_loop = true), pose_noise_std >= 0, heading_noise_std >= 0,
+                  seed >= 0 (int, default 0)
+
+``units`` documents the length unit used throughout the file (positions, ``c``, wheel sizes, ``l``,
+speeds, noise); angles are in radians and time in seconds.
+
+Unknown keys are errors (misspellings are caught).  Every problem raises :class:`ScenarioError` with one
+message naming the file, the key path (``controller.k1``), the value and what is allowed; several
+problems are listed one per line.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import hashlib
+import json
+import math
+import os
+import tomllib
+import types
+import typing
+from collections.abc import Mapping
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Any, Final, Literal
+
+import sympy as sp
+from pydantic import BaseModel, ConfigDict, Field, PlainValidator, ValidationError, model_validator
+from pydantic_core import ErrorDetails, PydanticCustomError
+
+from toolkit.expressions import ExpressionError, parse_constant, parse_number_or_expression, time_function
+
+__all__ = [
+    "BUILTIN_SCENARIOS",
+    "ControllerKind",
+    "ControllerSpec",
+    "FollowerSpec",
+    "FuzzyRangesSpec",
+    "LeaderSpec",
+    "RealismSpec",
+    "RobotParams",
+    "Scenario",
+    "ScenarioError",
+    "SimulationSpec",
+    "Units",
+    "builtin_scenario",
+    "load_scenario",
+    "parse_scenario",
+]
+
+ControllerKind = Literal["bc", "fabc"]
+Units = Literal["m", "mm"]
+BUILTIN_SCENARIOS: Final[tuple[str, ...]] = ("case_a", "case_b")
+_CONTROLLER_KINDS: Final[tuple[str, ...]] = typing.get_args(ControllerKind)
+
+
+class ScenarioError(ValueError):
+    """A scenario file could not be read or is invalid; the message says where and why."""
+
+
+# --------------------------------------------------------------------------------------------------
+# Result objects
+# --------------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RobotParams:
+    """Unicycle geometry shared by all robots (lengths in the scenario's unit)."""
+
+    c: float
+    """Distance of the controlled point ahead of the axle centre (> 0)."""
+    wheel_radius: float
+    half_axle: float
+    """Half the distance between the wheels."""
+    wheel_speed_limit_rad_s: float | None = None
+    """Wheel angular speed limit in rad/s; ``None`` means no saturation."""
+
+
+@dataclass(frozen=True)
+class LeaderSpec:
+    """Leader initial pose and its linear and angular speed as expressions in ``t``."""
+
+    x0: float
+    y0: float
+    theta0: float
+    v: sp.Expr
+    omega: sp.Expr
+
+
+@dataclass(frozen=True)
+class FollowerSpec:
+    """A follower's initial pose and its desired distance ``l(t)`` and bearing ``alpha(t)``."""
+
+    x0: float
+    y0: float
+    theta0: float
+    l: sp.Expr
+    alpha: sp.Expr
+    theta_d0: float
+    """Initial desired heading (the file's ``theta_d0``, or ``theta0`` when absent)."""
+
+
+@dataclass(frozen=True)
+class FuzzyRangesSpec:
+    """Ranges of the FABC fuzzy membership functions (inputs' maxima and the gains' output ranges)."""
+
+    e_x_max: float
+    e_theta_dot_max: float
+    e_tilde_max: float
+    e_tilde_dot_max: float
+    k1_min: float
+    k1_max: float
+    k23_min: float
+    k23_max: float
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """Controller choice, backstepping gains and sample time; ``fuzzy`` is required for ``fabc``."""
+
+    kind: ControllerKind
+    k1: float
+    k2: float
+    k3: float
+    sample_time: float
+    fuzzy: FuzzyRangesSpec | None = None
+
+
+@dataclass(frozen=True)
+class SimulationSpec:
+    """Simulation length and integrator tolerances."""
+
+    duration: float
+    rtol: float = 1e-9
+    atol: float = 1e-12
+
+
+@dataclass(frozen=True)
+class RealismSpec:
+    """Optional non-ideal effects; the defaults switch everything off."""
+
+    motor_loop: bool = False
+    """Model each wheel as a first-order motor under a PID velocity loop."""
+    motor_time_constant: float | None = None
+    pose_noise_std: float = 0.0
+    """Standard deviation of position measurement noise (length unit)."""
+    heading_noise_std: float = 0.0
+    """Standard deviation of heading measurement noise (rad)."""
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario.  Use :func:`dataclasses.replace` or :meth:`with_controller` to vary it."""
+
+    name: str
+    description: str
+    units: Units
+    robot: RobotParams
+    leader: LeaderSpec
+    followers: tuple[FollowerSpec, ...]
+    controller: ControllerSpec
+    simulation: SimulationSpec
+    realism: RealismSpec = dataclasses.field(default_factory=RealismSpec)
+    source_path: Path | None = None
+    """The file the scenario was loaded from (absolute), ``None`` when built from a dict."""
+    source_sha256: str | None = None
+    """SHA-256 (hex) of the file's bytes, for provenance; ``None`` when built from a dict."""
+
+    def with_controller(self, kind: ControllerKind) -> Scenario:
+        """The same scenario with ``controller.kind`` set to ``kind`` (``"bc"`` or ``"fabc"``)."""
+        where = str(self.source_path) if self.source_path is not None else self.name
+        if kind not in _CONTROLLER_KINDS:
+            raise ScenarioError(f'{where}: controller.kind = {_show(kind)}: must be "bc" or "fabc"')
+        if kind == "fabc" and self.controller.fuzzy is None:
+            raise ScenarioError(
+                f'{where}: controller.fuzzy: the [controller.fuzzy] table is required for kind = "fabc"'
+            )
+        return dataclasses.replace(self, controller=dataclasses.replace(self.controller, kind=kind))
+
+
+# --------------------------------------------------------------------------------------------------
+# Validation models (pydantic); they are converted to the dataclasses above.
+# --------------------------------------------------------------------------------------------------
+
+
+class _KeyedError(ValueError):
+    """Raised in a model validator to blame a key below the model (``subpath``) with ``value``."""
+
+    def __init__(self, subpath: tuple[str, ...], message: str, value: object = None) -> None:
+        super().__init__(message)
+        self.subpath = subpath
+        self.message = message
+        self.value = value
+
+
+def _to_expression(value: object) -> sp.Expr:
+    try:
+        expr = parse_number_or_expression(value, key="")
+        time_function(expr, key="")
+    except ExpressionError as exc:
+        raise PydanticCustomError("expression", "{detail}", {"detail": exc.detail}) from None
+    return expr
+
+
+def _to_constant(value: object) -> float:
+    try:
+        return parse_constant(value, key="")
+    except ExpressionError as exc:
+        raise PydanticCustomError("expression", "{detail}", {"detail": exc.detail}) from None
+
+
+_Expression = Annotated[sp.Expr, PlainValidator(_to_expression)]
+_Constant = Annotated[float, PlainValidator(_to_constant)]
+_Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+_NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True, arbitrary_types_allowed=True)
+
+
+class _RobotModel(_Model):
+    c: _Positive
+    wheel_radius: _Positive
+    half_axle: _Positive
+    wheel_speed_limit_rad_s: _Positive | None = None
+
+
+class _LeaderModel(_Model):
+    x0: _Constant
+    y0: _Constant
+    theta0: _Constant
+    v: _Expression
+    omega: _Expression
+
+
+class _FollowerModel(_Model):
+    x0: _Constant
+    y0: _Constant
+    theta0: _Constant
+    l: _Expression
+    alpha: _Expression
+    theta_d0: _Constant | None = None
+
+
+class _FuzzyModel(_Model):
+    e_x_max: _Positive
+    e_theta_dot_max: _Positive
+    e_tilde_max: _Positive
+    e_tilde_dot_max: _Positive
+    k1_min: _Positive
+    k1_max: _Positive
+    k23_min: _Positive
+    k23_max: _Positive
+
+    @model_validator(mode="after")
+    def _ranges_ordered(self) -> _FuzzyModel:
+        for low, high in (("k1_min", "k1_max"), ("k23_min", "k23_max")):
+            low_value, high_value = getattr(self, low), getattr(self, high)
+            if low_value >= high_value:
+                raise _KeyedError((low,), f"must be < {high} = {_show(high_value)}", low_value)
+        return self
+
+
+class _ControllerModel(_Model):
+    kind: ControllerKind
+    k1: _Positive
+    k2: _Positive
+    k3: _Positive
+    sample_time: _Positive
+    fuzzy: _FuzzyModel | None = None
+
+    @model_validator(mode="after")
+    def _fuzzy_for_fabc(self) -> _ControllerModel:
+        if self.kind == "fabc" and self.fuzzy is None:
+            names = ", ".join(_FuzzyModel.model_fields)
+            raise _KeyedError(
+                ("fuzzy",), f'the [controller.fuzzy] table is required for kind = "fabc" (keys: {names})'
+            )
+        return self
+
+
+class _SimulationModel(_Model):
+    duration: _Positive
+    rtol: Annotated[float, Field(gt=0, lt=1, allow_inf_nan=False)] = 1e-9
+    atol: _Positive = 1e-12
+
+
+class _RealismModel(_Model):
+    motor_loop: bool = False
+    motor_time_constant: _Positive | None = None
+    pose_noise_std: _NonNegative = 0.0
+    heading_noise_std: _NonNegative = 0.0
+    seed: Annotated[int, Field(ge=0)] = 0
+
+    @model_validator(mode="after")
+    def _time_constant_for_motor(self) -> _RealismModel:
+        if self.motor_loop and self.motor_time_constant is None:
+            raise _KeyedError(("motor_time_constant",), "required (> 0, seconds) when motor_loop = true")
+        return self
+
+
+class _ScenarioModel(_Model):
+    name: Annotated[str, Field(min_length=1)]
+    description: str = ""
+    units: Units
+    robot: _RobotModel
+    leader: _LeaderModel
+    followers: Annotated[list[_FollowerModel], Field(min_length=1)]
+    controller: _ControllerModel
+    simulation: _SimulationModel
+    realism: _RealismModel = Field(default_factory=_RealismModel)
+
+    @model_validator(mode="after")
+    def _sample_time_within_duration(self) -> _ScenarioModel:
+        if self.controller.sample_time > self.simulation.duration:
+            raise _KeyedError(
+                ("controller", "sample_time"),
+                f"must not exceed simulation.duration = {_show(self.simulation.duration)}",
+                self.controller.sample_time,
+            )
+        return self
+
+
+# --------------------------------------------------------------------------------------------------
+# Error messages
+# --------------------------------------------------------------------------------------------------
+
+
+def _show(value: object, limit: int = 60) -> str:
+    """A value as it would be written in TOML, shortened."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        text = repr(value) if math.isfinite(value) else str(value)
+    elif isinstance(value, str):
+        text = json.dumps(value)
+    elif isinstance(value, Mapping):
+        return "a table"
+    elif isinstance(value, list | tuple):
+        return "an array"
+    else:
+        text = str(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _bound(value: object) -> str:
+    """A numeric bound from a pydantic error context, written short (``0`` rather than ``0.0``)."""
+    return f"{value:g}" if isinstance(value, int | float) else str(value)
+
+
+def _key_path(loc: tuple[int | str, ...]) -> str:
+    path = ""
+    for part in loc:
+        if isinstance(part, int):
+            path += f"[{part}]"
+        else:
+            path += f".{part}" if path else part
+    return path
+
+
+def _model_in(annotation: Any) -> type[BaseModel] | None:
+    """The pydantic model inside an annotation such as ``list[_FollowerModel]`` or ``X | None``."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    origin = typing.get_origin(annotation)
+    if origin is not None or isinstance(annotation, types.UnionType):
+        for arg in typing.get_args(annotation):
+            found = _model_in(arg)
+            if found is not None:
+                return found
+    return None
+
+
+def _model_at(loc: tuple[int | str, ...]) -> type[BaseModel] | None:
+    """The model class that validates the table at ``loc``."""
+    model: type[BaseModel] | None = _ScenarioModel
+    for part in loc:
+        if isinstance(part, int):
+            continue
+        if model is None or part not in model.model_fields:
+            return None
+        model = _model_in(model.model_fields[part].annotation)
+    return model
+
+
+_UNQUOTE: Final = " (write it without quotes)"
+
+
+def _is_quoted_number(value: object) -> bool:
+    if not isinstance(value, str):
+        return False
+    try:
+        float(value)
+    except ValueError:
+        return False
+    return True
+
+
+def _describe(error: ErrorDetails) -> str:
+    """One line for one pydantic error: key path, value and what is allowed."""
+    loc = tuple(error["loc"])
+    kind = error["type"]
+    ctx = error.get("ctx") or {}
+    value = error.get("input")
+    if kind == "value_error" and isinstance(ctx.get("error"), _KeyedError):
+        keyed: _KeyedError = ctx["error"]
+        path = _key_path(loc + keyed.subpath)
+        shown = f" = {_show(keyed.value)}" if keyed.value is not None else ""
+        return f"{path}{shown}: {keyed.message}"
+    path = _key_path(loc) or "the top level"
+    if kind == "expression":
+        return f"{path}: {ctx['detail']}"
+    if kind == "missing":
+        field_model = _model_at(loc)
+        if loc == ("followers",):
+            return "followers: at least one [[followers]] table is required"
+        if field_model is not None:
+            return f"[{path}]: required table is missing"
+        return f"{path}: required key is missing"
+    if kind == "extra_forbidden":
+        parent = _model_at(loc[:-1])
+        allowed = list(parent.model_fields) if parent is not None else []
+        close = difflib.get_close_matches(str(loc[-1]), allowed, n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        where = f"in [{_key_path(loc[:-1])}]" if loc[:-1] else "at the top level"
+        return f"{path}: unknown key{hint}; allowed keys {where}: {', '.join(allowed)}"
+    if kind == "too_short" and loc == ("followers",):
+        return "followers: at least one [[followers]] table is required, got none"
+    requirement = {
+        "greater_than": lambda: f"must be > {_bound(ctx.get('gt'))}",
+        "greater_than_equal": lambda: f"must be >= {_bound(ctx.get('ge'))}",
+        "less_than": lambda: f"must be < {_bound(ctx.get('lt'))}",
+        "less_than_equal": lambda: f"must be <= {_bound(ctx.get('le'))}",
+        "finite_number": lambda: "must be a finite number",
+        "float_type": lambda: "must be a number" + (_UNQUOTE if _is_quoted_number(value) else ""),
+        "int_type": lambda: "must be an integer",
+        "bool_type": lambda: "must be true or false",
+        "string_type": lambda: "must be a string",
+        "string_too_short": lambda: "must not be empty",
+        "literal_error": lambda: f"must be {ctx.get('expected')}",
+        "model_type": lambda: "must be a table",
+        "dict_type": lambda: "must be a table",
+        "model_attributes_type": lambda: "must be a table",
+        "list_type": lambda: f"must be an array of tables ([[{path}]])",
+    }.get(kind)
+    text = requirement() if requirement is not None else error["msg"].replace("Input should be", "must be")
+    return f"{path} = {_show(value)}: {text}"
+
+
+def _merge_misspellings(errors: list[ErrorDetails]) -> list[ErrorDetails]:
+    """Drop "required key is missing" when the same table has an unknown key that looks like it.
+
+    A misspelled required key would otherwise be reported twice (missing, and unknown).
+    """
+    missing = {tuple(e["loc"]) for e in errors if e["type"] == "missing"}
+    covered: set[tuple[int | str, ...]] = set()
+    for error in errors:
+        loc = tuple(error["loc"])
+        if error["type"] != "extra_forbidden" or not loc:
+            continue
+        siblings = [str(m[-1]) for m in missing if m[:-1] == loc[:-1]]
+        for close in difflib.get_close_matches(str(loc[-1]), siblings, n=1):
+            covered.add((*loc[:-1], close))
+    return [e for e in errors if not (e["type"] == "missing" and tuple(e["loc"]) in covered)]
+
+
+def _raise_for(source: str, problems: list[str]) -> typing.NoReturn:
+    if len(problems) == 1:
+        raise ScenarioError(f"{source}: {problems[0]}")
+    lines = "\n".join(f"  - {problem}" for problem in problems)
+    raise ScenarioError(f"{source}: {len(problems)} problems in the scenario:\n{lines}")
+
+
+# --------------------------------------------------------------------------------------------------
+# Public entry points
+# --------------------------------------------------------------------------------------------------
+
+
+def _to_scenario(model: _ScenarioModel, source_path: Path | None, source_sha256: str | None) -> Scenario:
+    fuzzy = model.controller.fuzzy
+    return Scenario(
+        name=model.name,
+        description=model.description,
+        units=model.units,
+        robot=RobotParams(**model.robot.model_dump()),
+        leader=LeaderSpec(**dict(model.leader)),
+        followers=tuple(
+            FollowerSpec(
+                x0=f.x0,
+                y0=f.y0,
+                theta0=f.theta0,
+                l=f.l,
+                alpha=f.alpha,
+                theta_d0=f.theta0 if f.theta_d0 is None else f.theta_d0,
+            )
+            for f in model.followers
+        ),
+        controller=ControllerSpec(
+            kind=model.controller.kind,
+            k1=model.controller.k1,
+            k2=model.controller.k2,
+            k3=model.controller.k3,
+            sample_time=model.controller.sample_time,
+            fuzzy=FuzzyRangesSpec(**fuzzy.model_dump()) if fuzzy is not None else None,
+        ),
+        simulation=SimulationSpec(**model.simulation.model_dump()),
+        realism=RealismSpec(**model.realism.model_dump()),
+        source_path=source_path,
+        source_sha256=source_sha256,
+    )
+
+
+def parse_scenario(
+    data: Mapping[str, Any],
+    source: str = "<scenario>",
+    *,
+    source_path: Path | None = None,
+    source_sha256: str | None = None,
+) -> Scenario:
+    """Validate an already-decoded scenario table (as :func:`tomllib.load` returns it).
+
+    ``source`` names the origin in error messages.  Raises :class:`ScenarioError`.
+    """
+    if not isinstance(data, Mapping):
+        raise ScenarioError(f"{source}: a scenario must be a table, got {type(data).__name__}")
+    try:
+        model = _ScenarioModel.model_validate(dict(data))
+    except ValidationError as exc:
+        _raise_for(source, [_describe(error) for error in _merge_misspellings(exc.errors())])
+    return _to_scenario(model, source_path, source_sha256)
+
+
+def load_scenario(path: str | os.PathLike[str]) -> Scenario:
+    """Read and validate a scenario TOML file.  Raises :class:`ScenarioError`."""
+    file = Path(path)
+    try:
+        raw = file.read_bytes()
+    except OSError as exc:
+        raise ScenarioError(f"{file}: cannot read the scenario file: {exc.strerror or exc}") from None
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{file}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{file}: not valid TOML: {exc}") from None
+    return parse_scenario(
+        data, str(file), source_path=file.resolve(), source_sha256=hashlib.sha256(raw).hexdigest()
+    )
+
+
+def builtin_scenario(name: str) -> Path:
+    """Path of a scenario shipped with the toolkit: ``"case_a"`` or ``"case_b"`` (paper, Eqs. 32-35)."""
+    if name not in BUILTIN_SCENARIOS:
+        raise ScenarioError(f"unknown built-in scenario {name!r}; available: {', '.join(BUILTIN_SCENARIOS)}")
+    return Path(str(resources.files("toolkit.scenarios").joinpath(f"{name}.toml")))
