@@ -1,0 +1,45 @@
+"""Mamdani fuzzy inference: definitions, a backend-generic engine (NumPy / CasADi) and the FABC systems.
+
+Definitions (:mod:`~toolkit.fuzzy.membership`, :mod:`~toolkit.fuzzy.system`) are frozen dataclasses;
+evaluation (:mod:`~toolkit.fuzzy.inference`) is written once over a small ops object, so the same code
+gives a vectorised NumPy evaluation (:func:`evaluate`) and a CasADi function (:func:`casadi_function`).
+Results equal scikit-fuzzy's ``ControlSystemSimulation.compute()`` under the conditions documented in
+:func:`infer`; scikit-fuzzy is used only as a test oracle and is not imported here.
+"""
+
+from toolkit.fuzzy.inference import (
+    CASADI_OPS,
+    NUMPY_OPS,
+    CasadiOps,
+    NumpyOps,
+    Ops,
+    casadi_function,
+    evaluate,
+    infer,
+    output_grid,
+)
+from toolkit.fuzzy.membership import MembershipFunction, Trap, Tri
+from toolkit.fuzzy.paper import FabcFuzzyRanges, kappa1_system, kappa23_system
+from toolkit.fuzzy.system import MamdaniSystem, Rule, Term, Variable
+
+__all__ = [
+    "CASADI_OPS",
+    "NUMPY_OPS",
+    "CasadiOps",
+    "FabcFuzzyRanges",
+    "MamdaniSystem",
+    "MembershipFunction",
+    "NumpyOps",
+    "Ops",
+    "Rule",
+    "Term",
+    "Trap",
+    "Tri",
+    "Variable",
+    "casadi_function",
+    "evaluate",
+    "infer",
+    "kappa1_system",
+    "kappa23_system",
+    "output_grid",
+]

@@ -1,0 +1,485 @@
+"""Mamdani inference written once, evaluated on NumPy arrays or on CasADi symbols.
+
+Semantics (identical to scikit-fuzzy's ``ControlSystemSimulation.compute()`` under the conditions listed in
+:func:`infer`):
+
+1. each crisp input is clipped to its variable's universe;
+2. fuzzification: exact triangular/trapezoidal memberships;
+3. rule firing strength = min over the antecedent memberships (AND);
+4. implication = min (each output term is cut at its level), aggregation = max over rules and terms; the
+   cut level of an output term is the max of the firing strengths of the rules that conclude it;
+5. centroid defuzzification of the aggregated membership, piecewise-linearly interpolated between the
+   output grid points and the cut-crossing points (closed form, no sampling loop);
+6. where the aggregated membership is identically zero (no rule fires), the system's ``fallback``.
+
+The code is generic over an *ops* object (:class:`NumpyOps` or :class:`CasadiOps`).  It uses only
+arithmetic operators, comparisons and the ops methods, and has no data-dependent Python branching, so the
+same function builds a vectorised NumPy evaluation and a CasADi expression graph (for C code generation).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import casadi as ca
+import numpy as np
+
+from toolkit.fuzzy.membership import MembershipFunction, trapezoid_params
+from toolkit.fuzzy.system import MamdaniSystem
+
+__all__ = [
+    "CASADI_OPS",
+    "NUMPY_OPS",
+    "CasadiOps",
+    "NumpyOps",
+    "Ops",
+    "casadi_function",
+    "evaluate",
+    "infer",
+    "output_grid",
+]
+
+
+class Ops(Protocol):
+    """Backend operations used by :func:`infer` besides ``+ - * /`` and comparisons.
+
+    "Interval vectors" are values with one entry per interval of the output grid (last NumPy axis, or a
+    CasADi column).
+    """
+
+    def minimum(self, a: Any, b: Any) -> Any:
+        """Elementwise minimum."""
+
+    def maximum(self, a: Any, b: Any) -> Any:
+        """Elementwise maximum."""
+
+    def where(self, cond: Any, a: Any, b: Any) -> Any:
+        """Elementwise ``a if cond else b`` (both branches are evaluated)."""
+
+    def clip(self, x: Any, lo: Any, hi: Any) -> Any:
+        """Elementwise ``min(max(x, lo), hi)``."""
+
+    def const(self, values: np.ndarray) -> Any:
+        """A constant interval vector."""
+
+    def stack(self, values: Sequence[Any]) -> Any:
+        """Stack per-term values so that :meth:`take` can gather from them."""
+
+    def take(self, stacked: Any, index: np.ndarray) -> Any:
+        """Interval vector whose entry ``j`` is ``values[index[j]]`` of :meth:`stack`."""
+
+    def total(self, v: Any) -> Any:
+        """Sum of an interval vector."""
+
+
+class NumpyOps:
+    """NumPy backend: arrays of any broadcastable shape; the interval axis is appended last.
+
+    NaN inputs propagate to a NaN output (``np.minimum``/``np.maximum`` propagate NaN).
+    """
+
+    minimum = staticmethod(np.minimum)
+    maximum = staticmethod(np.maximum)
+    where = staticmethod(np.where)
+
+    @staticmethod
+    def clip(x: Any, lo: Any, hi: Any) -> Any:
+        return np.minimum(np.maximum(x, lo), hi)
+
+    @staticmethod
+    def const(values: np.ndarray) -> np.ndarray:
+        return values
+
+    @staticmethod
+    def stack(values: Sequence[Any]) -> np.ndarray:
+        return np.stack(np.broadcast_arrays(*values), axis=-1)
+
+    @staticmethod
+    def take(stacked: np.ndarray, index: np.ndarray) -> np.ndarray:
+        return stacked[..., index]
+
+    @staticmethod
+    def total(v: np.ndarray) -> np.ndarray:
+        return v.sum(axis=-1)
+
+
+class CasadiOps:
+    """CasADi backend (SX or MX scalars in, scalar expression out); interval vectors are columns.
+
+    ``ca.fmin``/``ca.fmax`` ignore NaN, so unlike :class:`NumpyOps` a NaN input does not propagate.
+    """
+
+    minimum = staticmethod(ca.fmin)
+    maximum = staticmethod(ca.fmax)
+    where = staticmethod(ca.if_else)
+
+    @staticmethod
+    def clip(x: Any, lo: Any, hi: Any) -> Any:
+        return ca.fmin(ca.fmax(x, lo), hi)
+
+    @staticmethod
+    def const(values: np.ndarray) -> ca.DM:
+        return ca.DM(values)
+
+    @staticmethod
+    def stack(values: Sequence[Any]) -> Any:
+        return ca.vertcat(*values)
+
+    @staticmethod
+    def take(stacked: Any, index: np.ndarray) -> Any:
+        return stacked[[int(i) for i in index]]
+
+    @staticmethod
+    def total(v: Any) -> Any:
+        return ca.sum1(v)
+
+
+NUMPY_OPS = NumpyOps()
+"""Shared :class:`NumpyOps` instance."""
+CASADI_OPS = CasadiOps()
+"""Shared :class:`CasadiOps` instance."""
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Compiled plan (static structure derived once per system)
+
+
+@dataclass(frozen=True)
+class _MembershipPlan:
+    """Closed form of one membership function restricted to a universe ``[lo, hi]``.
+
+    ``mu(x) = max(0, min(1, (x - a) * rise, (d - x) * fall))`` where the rising part is omitted if
+    ``rise is None`` (vertical edge at or left of ``lo``), the falling part if ``fall is None``, the
+    ``min(1, .)`` / ``max(0, .)`` when they cannot bind inside the universe; ``zero`` marks a term without
+    support in the universe.
+    """
+
+    a: float
+    d: float
+    rise: float | None
+    fall: float | None
+    cap: bool
+    floor: bool
+    zero: bool
+
+
+def _membership_plan(mf: MembershipFunction, lo: float, hi: float) -> _MembershipPlan:
+    a, b, c, d = trapezoid_params(mf)
+    if d <= lo or a >= hi:
+        return _MembershipPlan(a, d, None, None, False, False, True)
+    # Vertical edges inside the universe are rejected by check_shape, so a vertical rising edge lies at or
+    # left of lo (membership 1 from the left on) and a vertical falling edge at or right of hi.
+    rise = None if a == b else 1.0 / (b - a)
+    fall = None if c == d else 1.0 / (d - c)
+    if rise is not None and fall is not None:
+        cap = b < c and b < hi and c > lo  # min((x-a)*rise, (d-x)*fall) > 1 only on the open plateau (b, c)
+    elif rise is not None:
+        cap = b < hi
+    elif fall is not None:
+        cap = c > lo
+    else:
+        cap = False
+    floor = (rise is not None and a > lo) or (fall is not None and d < hi)
+    return _MembershipPlan(a, d, rise, fall, cap, floor, False)
+
+
+def _membership(p: _MembershipPlan, x: Any, ops: Ops) -> Any:
+    """Evaluate a planned membership function at (already clipped) ``x``."""
+    if p.zero:
+        return 0.0 * x
+    parts = []
+    if p.rise is not None:
+        parts.append((x - p.a) * p.rise)
+    if p.fall is not None:
+        parts.append((p.d - x) * p.fall)
+    if not parts:
+        return 0.0 * x + 1.0
+    mu = parts[0]
+    for q in parts[1:]:
+        mu = ops.minimum(mu, q)
+    if p.cap:
+        mu = ops.minimum(mu, 1.0)
+    if p.floor:
+        mu = ops.maximum(mu, 0.0)
+    return mu
+
+
+@dataclass(frozen=True)
+class _Slot:
+    """Per-interval data of the ``r``-th output term with nonzero membership on the interval.
+
+    On interval ``j`` the term ``term[j]`` is linear: ``m0[j]`` at ``g0[j]``, ``m1[j]`` at ``g1[j]``, slope
+    ``slope[j]``.  ``inv_slope`` is ``1/slope`` (0 where the slope is 0; such a slot then contributes the
+    dummy crossing ``g0``).  Padding slots have ``m0 = m1 = slope = 0``.
+    """
+
+    term: np.ndarray
+    m0: np.ndarray
+    m1: np.ndarray
+    slope: np.ndarray
+    inv_slope: np.ndarray
+
+
+@dataclass(frozen=True)
+class _Plan:
+    inputs: tuple[tuple[str, float, float], ...]  # (name, lo, hi)
+    memberships: dict[tuple[int, int], _MembershipPlan]  # (input index, term index) -> plan
+    rules: tuple[tuple[tuple[tuple[int, int], ...], int], ...]  # (antecedent keys, output term index)
+    n_out_terms: int
+    g0: np.ndarray
+    g1: np.ndarray
+    slots: tuple[_Slot, ...]
+    fallback: float
+
+
+def output_grid(system: MamdaniSystem) -> np.ndarray:
+    """The sorted grid on which the output membership is interpolated (before adding cut crossings).
+
+    It is the union of the output universe ends, every output-term vertex strictly inside the universe, and
+    ``np.linspace(universe_min, universe_max, samples)`` if the output variable has ``samples``.
+
+    Parameters
+    ----------
+    system : MamdaniSystem
+        The system.
+
+    Returns
+    -------
+    numpy.ndarray
+        Strictly increasing 1-D array.
+    """
+    out = system.output
+    lo, hi = out.universe_min, out.universe_max
+    pts = [lo, hi]
+    for term in out.terms:
+        pts.extend(v for v in term.mf.vertices if lo < v < hi)
+    if out.samples is not None:
+        pts.extend(np.linspace(lo, hi, out.samples).tolist())
+    return np.unique(np.asarray(pts, dtype=float))
+
+
+def _build_plan(system: MamdaniSystem) -> _Plan:
+    inputs = tuple((v.name, v.universe_min, v.universe_max) for v in system.inputs)
+    var_index = {v.name: i for i, v in enumerate(system.inputs)}
+    memberships: dict[tuple[int, int], _MembershipPlan] = {}
+    rules = []
+    out_terms = system.output.term_names
+    for rule in system.rules:
+        keys = []
+        for var_name, term_name in rule.antecedent:
+            i = var_index[var_name]
+            var = system.inputs[i]
+            k = var.term_names.index(term_name)
+            if (i, k) not in memberships:
+                memberships[(i, k)] = _membership_plan(var.terms[k].mf, var.universe_min, var.universe_max)
+            keys.append((i, k))
+        rules.append((tuple(keys), out_terms.index(rule.consequent)))
+
+    out = system.output
+    grid = output_grid(system)
+    values = np.stack(
+        [
+            np.asarray(_membership(_membership_plan(t.mf, out.universe_min, out.universe_max), grid, NUMPY_OPS))
+            * np.ones_like(grid)
+            for t in out.terms
+        ]
+    )  # (terms, grid points), exact pointwise memberships
+    g0, g1 = grid[:-1], grid[1:]
+    m0, m1 = values[:, :-1], values[:, 1:]
+    active = (m0 > 0) | (m1 > 0)  # linear on each interval, so zero at both ends means zero throughout
+    n_slots = max(1, int(active.sum(axis=0).max()))
+    n_int = g0.size
+    term = np.zeros((n_slots, n_int), dtype=int)
+    s_m0 = np.zeros((n_slots, n_int))
+    s_m1 = np.zeros((n_slots, n_int))
+    for j in range(n_int):
+        for r, k in enumerate(np.flatnonzero(active[:, j])):
+            term[r, j], s_m0[r, j], s_m1[r, j] = k, m0[k, j], m1[k, j]
+    dm = s_m1 - s_m0
+    slope = dm / (g1 - g0)
+    with np.errstate(divide="ignore"):
+        inv_slope = np.where(dm != 0, (g1 - g0) / np.where(dm != 0, dm, 1.0), 0.0)
+    slots = tuple(_Slot(term[r], s_m0[r], s_m1[r], slope[r], inv_slope[r]) for r in range(n_slots))
+    return _Plan(inputs, memberships, tuple(rules), len(out_terms), g0, g1, slots, system.fallback)
+
+
+def _plan(system: MamdaniSystem) -> _Plan:
+    """Compiled plan of ``system``, cached on the (immutable) instance."""
+    plan = system.__dict__.get("_fuzzy_plan")
+    if plan is None:
+        plan = _build_plan(system)
+        object.__setattr__(system, "_fuzzy_plan", plan)
+    return plan
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Generic inference
+
+
+def infer(system: MamdaniSystem, inputs: Mapping[str, Any], ops: Ops) -> Any:
+    """Mamdani inference of ``system`` on backend values (generic over NumPy and CasADi).
+
+    Computes ``y = centroid_x A(x)`` of the aggregated output membership
+    ``A(x) = max_k min(cut_k, mu_k(x))`` over the output universe, where ``cut_k`` is the max over the rules
+    concluding output term ``k`` of ``min`` over the rule's antecedent memberships of the clipped inputs.
+    The centroid is taken of the piecewise-linear interpolant of ``A`` through the output grid points
+    (:func:`output_grid`) and every cut-crossing point ``mu_k(x) = cut_k``, integrated exactly
+    (trapezoids and their first moments).  Where the interpolant has zero area the result is
+    ``system.fallback``.
+
+    This is exactly scikit-fuzzy's centroid: ``CrispValueCalculator.find_memberships`` evaluates ``A`` on
+    the union of the consequent's universe array and the cut crossings, and ``defuzz.centroid`` integrates
+    the linear interpolant of those samples.  Note that this is *not* the exact centroid of ``A``: where two
+    clipped terms intersect (e.g. a falling edge meets another term's cut level) ``A`` has a kink that is
+    not a grid or crossing point, and the interpolant cuts the corner; the result therefore depends on the
+    grid.  It converges to the exact centroid as ``samples`` grows.
+
+    Agreement with ``skfuzzy.control.ControlSystemSimulation.compute()`` (to rounding, ~1e-14) holds when
+    the scikit-fuzzy Antecedent/Consequent universe arrays contain every membership-function vertex lying
+    inside the universe (then its sampled memberships are exactly ours), the Consequent universe array
+    equals :func:`output_grid` (e.g. ``np.linspace(lo, hi, samples)`` when that already contains all
+    vertices), OR rules are split into AND rules, and the aggregated area is not below
+    ``np.finfo(float).eps`` (scikit-fuzzy divides by ``max(area, eps)``; where it is 0, scikit-fuzzy raises
+    or leaves the output unset and we return ``fallback``).  Input clipping matches
+    ``clip_to_bounds=True``.
+
+    Parameters
+    ----------
+    system : MamdaniSystem
+        The system.
+    inputs : Mapping[str, Any]
+        Backend value per input-variable name (NumPy arrays broadcastable to a common shape, or CasADi
+        scalars).
+    ops : Ops
+        Backend, e.g. :data:`NUMPY_OPS` or :data:`CASADI_OPS`.
+
+    Returns
+    -------
+    Any
+        The crisp output (NumPy array of the broadcast shape of the inputs used by the rules, or a CasADi
+        scalar expression).
+    """
+    plan = _plan(system)
+    clipped = [ops.clip(inputs[name], lo, hi) for name, lo, hi in plan.inputs]
+
+    # Fuzzification of the terms used by some rule.
+    mu = {key: _membership(p, clipped[key[0]], ops) for key, p in plan.memberships.items()}
+
+    # Rule firing (AND = min) and accumulation of the cut level per output term (max).
+    cuts: list[Any] = [None] * plan.n_out_terms
+    for keys, k in plan.rules:
+        w = mu[keys[0]]
+        for key in keys[1:]:
+            w = ops.minimum(w, mu[key])
+        cuts[k] = w if cuts[k] is None else ops.maximum(cuts[k], w)
+    cuts = [0.0 if c is None else c for c in cuts]
+
+    # Defuzzification, one grid interval per entry of the interval vectors.
+    stacked = ops.stack(cuts)
+    g0, g1 = ops.const(plan.g0), ops.const(plan.g1)
+    slot_cut, slot_m0, slot_slope = [], [], []
+    crossings = []
+    y_lo, y_hi = None, None
+    for s in plan.slots:
+        c = ops.take(stacked, s.term)
+        m0 = ops.const(s.m0)
+        slot_cut.append(c)
+        slot_m0.append(m0)
+        slot_slope.append(ops.const(s.slope))
+        # Where this term's linear piece crosses its cut level (a dummy g0 if the piece is flat).
+        crossings.append(ops.clip(g0 + (c - m0) * ops.const(s.inv_slope), g0, g1))
+        lo_val = ops.minimum(c, m0)
+        hi_val = ops.minimum(c, ops.const(s.m1))
+        y_lo = lo_val if y_lo is None else ops.maximum(y_lo, lo_val)
+        y_hi = hi_val if y_hi is None else ops.maximum(y_hi, hi_val)
+
+    # Fixed sorting network (bubble sort) on the crossing points of each interval.
+    n = len(crossings)
+    for i in range(n - 1):
+        for j in range(n - 1 - i):
+            a, b = crossings[j], crossings[j + 1]
+            crossings[j], crossings[j + 1] = ops.minimum(a, b), ops.maximum(a, b)
+
+    def aggregated(x: Any) -> Any:
+        val = None
+        for c, m0, slope in zip(slot_cut, slot_m0, slot_slope, strict=True):
+            v = ops.minimum(c, m0 + slope * (x - g0))
+            val = v if val is None else ops.maximum(val, v)
+        return val
+
+    xs = [g0, *crossings, g1]
+    ys = [y_lo, *(aggregated(x) for x in crossings), y_hi]
+    area = 0.0
+    moment = 0.0
+    for i in range(len(xs) - 1):
+        x1, x2, y1, y2 = xs[i], xs[i + 1], ys[i], ys[i + 1]
+        dx = x2 - x1
+        area = area + dx * (y1 + y2)
+        moment = moment + dx * (x1 * (2.0 * y1 + y2) + x2 * (y1 + 2.0 * y2))
+    area = ops.total(area) / 2.0
+    moment = ops.total(moment) / 6.0
+    empty = area <= 0.0
+    return ops.where(empty, plan.fallback, moment / ops.where(empty, 1.0, area))
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Public front ends
+
+
+def evaluate(system: MamdaniSystem, inputs: Mapping[str, Any]) -> np.ndarray:
+    """Evaluate ``system`` on NumPy inputs (vectorised).
+
+    Parameters
+    ----------
+    system : MamdaniSystem
+        The system.
+    inputs : Mapping[str, array_like]
+        One entry per input variable (no more, no fewer); values are broadcast against each other.
+
+    Returns
+    -------
+    numpy.ndarray
+        Crisp outputs, ``float64``, of the broadcast shape of the inputs (0-d for scalar inputs).  See
+        :func:`infer` for what is computed.
+
+    Raises
+    ------
+    ValueError
+        If an input is missing or an unknown name is given.
+    """
+    names = system.input_names
+    if set(inputs) != set(names):
+        missing = [n for n in names if n not in inputs]
+        unknown = [n for n in inputs if n not in names]
+        raise ValueError(
+            f"MamdaniSystem '{system.name}' expects inputs {list(names)}; missing {missing}, unknown {unknown}"
+        )
+    arrays = {n: np.asarray(inputs[n], dtype=float) for n in names}
+    shape = np.broadcast_shapes(*(a.shape for a in arrays.values()))
+    out = np.asarray(infer(system, arrays, NUMPY_OPS), dtype=float)
+    if out.shape != shape:
+        out = np.broadcast_to(out, shape).copy()
+    return out
+
+
+def casadi_function(system: MamdaniSystem, name: str | None = None) -> ca.Function:
+    """Build a CasADi ``Function`` (SX graph) computing :func:`infer` for scalar inputs.
+
+    Parameters
+    ----------
+    system : MamdaniSystem
+        The system.
+    name : str, optional
+        Function name; defaults to ``system.name``.
+
+    Returns
+    -------
+    casadi.Function
+        Inputs: one scalar per input variable, named after the variables, in ``system.inputs`` order.
+        Output: one scalar named after the output variable.  Suitable for ``.map`` and code generation.
+    """
+    syms = [ca.SX.sym(v.name) for v in system.inputs]
+    out = infer(system, {v.name: s for v, s in zip(system.inputs, syms, strict=True)}, CASADI_OPS)
+    return ca.Function(name or system.name, syms, [out], list(system.input_names), [system.output.name])

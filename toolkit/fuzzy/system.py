@@ -1,0 +1,253 @@
+"""Definitions of a Mamdani fuzzy system: terms, variables, rules and the system itself.
+
+All classes are frozen dataclasses validated in ``__post_init__``; they hold no evaluation state (compare
+scikit-fuzzy's split between ``ControlSystem`` and ``ControlSystemSimulation``).  Evaluation is in
+:mod:`toolkit.fuzzy.inference`.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from toolkit.fuzzy.membership import MembershipFunction, Trap, Tri, _fmt, check_shape
+
+__all__ = ["MamdaniSystem", "Rule", "Term", "Variable"]
+
+_NAME_RE = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
+
+
+def _check_identifier(value: object, what: str) -> None:
+    """Names of systems and variables become CasADi (and later C) identifiers."""
+    if not isinstance(value, str) or not _NAME_RE.match(value):
+        raise ValueError(
+            f"{what} must be an identifier (a letter followed by letters, digits or '_'; it becomes a "
+            f"CasADi/C name), got {value!r}"
+        )
+
+
+def _finite_real(value: object, what: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(float(value)):
+        raise ValueError(f"{what} must be a finite real number, got {value!r}")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class Term:
+    """A linguistic term: a name and its membership function.
+
+    Parameters
+    ----------
+    name : str
+        Non-empty label, unique within its variable (e.g. ``"ps"``).
+    mf : Tri or Trap
+        Membership function.
+    """
+
+    name: str
+    mf: MembershipFunction
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ValueError(f"Term name must be a non-empty string, got {self.name!r}")
+        if not isinstance(self.mf, Tri | Trap):
+            raise ValueError(f"Term '{self.name}': mf must be Tri or Trap, got {type(self.mf).__name__}")
+
+
+@dataclass(frozen=True)
+class Variable:
+    """A fuzzy variable: a closed universe ``[universe_min, universe_max]`` and its terms.
+
+    Parameters
+    ----------
+    name : str
+        Identifier (letters, digits, ``_``; starts with a letter), unique within a system.  It is the
+        input/output name of :func:`~toolkit.fuzzy.inference.casadi_function`.
+    universe_min, universe_max : float
+        Finite bounds, ``universe_min < universe_max``.  Crisp inputs are clipped to this interval; the
+        output is defuzzified over it.
+    terms : tuple of Term
+        At least one term; names unique.  Each membership function must satisfy its ordering and may have
+        a vertical edge only at or beyond the universe boundary (see
+        :func:`~toolkit.fuzzy.membership.check_shape`).  Vertices outside the universe are allowed.
+    samples : int or None, optional
+        Only used when the variable is a system's *output*.  The defuzzifier integrates the aggregated
+        membership linearly interpolated between the points of a grid, plus each output term's cut-crossing
+        points, exactly as scikit-fuzzy does on its universe array.  The grid always holds the universe ends
+        and every term vertex inside the universe; ``samples=n`` adds ``np.linspace(universe_min,
+        universe_max, n)`` (scikit-fuzzy's ``Consequent(np.linspace(lo, hi, n))``).  ``None`` (default)
+        means vertices and ends only.  See :func:`~toolkit.fuzzy.inference.infer` for why the grid matters.
+        For an input variable it has no effect (memberships of inputs are evaluated exactly).
+    """
+
+    name: str
+    universe_min: float
+    universe_max: float
+    terms: tuple[Term, ...]
+    samples: int | None = None
+
+    def __post_init__(self) -> None:
+        _check_identifier(self.name, "Variable name")
+        lo = _finite_real(self.universe_min, f"Variable '{self.name}': universe_min")
+        hi = _finite_real(self.universe_max, f"Variable '{self.name}': universe_max")
+        if not lo < hi:
+            raise ValueError(
+                f"Variable '{self.name}': empty universe, need universe_min < universe_max, "
+                f"got ({_fmt(lo)}, {_fmt(hi)})"
+            )
+        object.__setattr__(self, "universe_min", lo)
+        object.__setattr__(self, "universe_max", hi)
+        if not isinstance(self.terms, Sequence) or isinstance(self.terms, str):
+            raise ValueError(f"Variable '{self.name}': terms must be a sequence of Term")
+        terms = tuple(self.terms)
+        object.__setattr__(self, "terms", terms)
+        if not terms:
+            raise ValueError(f"Variable '{self.name}': terms must contain at least one Term")
+        seen: set[str] = set()
+        for term in terms:
+            if not isinstance(term, Term):
+                raise ValueError(f"Variable '{self.name}': terms must be Term objects, got {term!r}")
+            if term.name in seen:
+                raise ValueError(f"Variable '{self.name}': duplicate term name '{term.name}'")
+            seen.add(term.name)
+            where = f"{type(term.mf).__name__} '{term.name}' of variable '{self.name}'"
+            check_shape(term.mf, where, lo, hi)
+        if self.samples is not None and (
+            isinstance(self.samples, bool) or not isinstance(self.samples, numbers.Integral) or self.samples < 2
+        ):
+            raise ValueError(f"Variable '{self.name}': samples must be None or an integer >= 2, got {self.samples!r}")
+        if self.samples is not None:
+            object.__setattr__(self, "samples", int(self.samples))
+
+    @property
+    def term_names(self) -> tuple[str, ...]:
+        """Names of the terms, in definition order."""
+        return tuple(t.name for t in self.terms)
+
+    def term(self, name: str) -> Term:
+        """Return the term called ``name`` (``KeyError`` if absent)."""
+        for t in self.terms:
+            if t.name == name:
+                return t
+        raise KeyError(name)
+
+
+@dataclass(frozen=True)
+class Rule:
+    """``IF v1 is t1 AND v2 is t2 ... THEN output is consequent``.
+
+    Parameters
+    ----------
+    antecedent : tuple of (variable name, term name)
+        Non-empty; AND (minimum) of the listed memberships.  An OR rule ``A or B -> C`` is written as the
+        two rules ``A -> C`` and ``B -> C`` (identical under max aggregation).
+    consequent : str
+        Name of a term of the system's output variable.
+    """
+
+    antecedent: tuple[tuple[str, str], ...]
+    consequent: str
+
+    def __post_init__(self) -> None:
+        try:
+            antecedent = tuple((v, t) for v, t in self.antecedent)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"Rule antecedent must be a sequence of (variable name, term name) pairs, got {self.antecedent!r}"
+            ) from None
+        if not antecedent:
+            raise ValueError("Rule antecedent must contain at least one (variable name, term name) pair")
+        for v, t in antecedent:
+            if not (isinstance(v, str) and v and isinstance(t, str) and t):
+                raise ValueError(f"Rule antecedent entries must be pairs of non-empty strings, got {(v, t)!r}")
+        if not isinstance(self.consequent, str) or not self.consequent:
+            raise ValueError(f"Rule consequent must be a non-empty term name, got {self.consequent!r}")
+        object.__setattr__(self, "antecedent", antecedent)
+
+
+@dataclass(frozen=True)
+class MamdaniSystem:
+    """A multi-input single-output Mamdani system (min AND, min implication, max aggregation, centroid).
+
+    Parameters
+    ----------
+    name : str
+        Identifier; default name of the generated CasADi function.
+    inputs : tuple of Variable
+        At least one; names unique and different from the output's.
+    output : Variable
+        The output variable; its ``samples`` sets the defuzzification grid.
+    rules : tuple of Rule
+        At least one.  Every antecedent must name an input variable and one of its terms; every consequent
+        a term of ``output``.
+    fallback : float
+        Value returned where no rule fires (aggregated output membership identically zero).  Must lie in
+        ``[output.universe_min, output.universe_max]``.
+    """
+
+    name: str
+    inputs: tuple[Variable, ...]
+    output: Variable
+    rules: tuple[Rule, ...]
+    fallback: float
+
+    def __post_init__(self) -> None:
+        _check_identifier(self.name, "MamdaniSystem name")
+        sys_ = f"MamdaniSystem '{self.name}'"
+        if not isinstance(self.inputs, Sequence) or isinstance(self.inputs, str):
+            raise ValueError(f"{sys_}: inputs must be a sequence of Variable")
+        inputs = tuple(self.inputs)
+        object.__setattr__(self, "inputs", inputs)
+        if not inputs:
+            raise ValueError(f"{sys_}: inputs must contain at least one Variable")
+        if not all(isinstance(v, Variable) for v in inputs):
+            raise ValueError(f"{sys_}: inputs must be Variable objects")
+        if not isinstance(self.output, Variable):
+            raise ValueError(f"{sys_}: output must be a Variable, got {type(self.output).__name__}")
+        names = [v.name for v in inputs]
+        if len(set(names)) != len(names):
+            raise ValueError(f"{sys_}: duplicate input variable names in {names}")
+        if self.output.name in names:
+            raise ValueError(f"{sys_}: output name '{self.output.name}' is also an input name")
+        if not isinstance(self.rules, Sequence) or isinstance(self.rules, str):
+            raise ValueError(f"{sys_}: rules must be a sequence of Rule")
+        rules = tuple(self.rules)
+        object.__setattr__(self, "rules", rules)
+        if not rules:
+            raise ValueError(f"{sys_}: rules must contain at least one Rule")
+        by_name = {v.name: v for v in inputs}
+        for i, rule in enumerate(rules):
+            if not isinstance(rule, Rule):
+                raise ValueError(f"{sys_}: rule {i} must be a Rule, got {type(rule).__name__}")
+            for var_name, term_name in rule.antecedent:
+                if var_name not in by_name:
+                    raise ValueError(
+                        f"{sys_}: rule {i}: unknown input variable '{var_name}' (inputs: {', '.join(names)})"
+                    )
+                var = by_name[var_name]
+                if term_name not in var.term_names:
+                    raise ValueError(
+                        f"{sys_}: rule {i}: unknown term '{term_name}' of input '{var_name}' "
+                        f"(terms: {', '.join(var.term_names)})"
+                    )
+            if rule.consequent not in self.output.term_names:
+                raise ValueError(
+                    f"{sys_}: rule {i}: unknown term '{rule.consequent}' of output '{self.output.name}' "
+                    f"(terms: {', '.join(self.output.term_names)})"
+                )
+        fallback = _finite_real(self.fallback, f"{sys_}: fallback")
+        lo, hi = self.output.universe_min, self.output.universe_max
+        if not lo <= fallback <= hi:
+            raise ValueError(
+                f"{sys_}: fallback {_fmt(fallback)} outside the output universe [{_fmt(lo)}, {_fmt(hi)}] "
+                f"of '{self.output.name}'"
+            )
+        object.__setattr__(self, "fallback", fallback)
+
+    @property
+    def input_names(self) -> tuple[str, ...]:
+        """Names of the input variables, in definition order."""
+        return tuple(v.name for v in self.inputs)
