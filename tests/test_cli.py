@@ -57,3 +57,51 @@ def test_erratum_alone_is_not_a_failure(tmp_path, capsys):
 def test_missing_path_is_a_clear_error(tmp_path, capsys):
     assert main(["check", str(tmp_path / "nope.py")]) == 2
     assert "no such proof file or folder" in capsys.readouterr().out
+
+
+def test_simulate_writes_timeseries_and_metrics(tmp_path, capsys):
+    import csv
+    import json as js
+
+    out = tmp_path / "run"
+    assert main(["simulate", "case_a", "--controller", "bc", "--out", str(out)]) == 0
+    with open(out / "timeseries.csv") as fh:
+        header = next(csv.reader(fh))
+    assert header[0] == "t"
+    for col in ("x_leader", "theta_leader", "x_1", "v_1", "omega_1", "wheel_left_1", "wheel_right_1", "e_x_1",
+                "e_y_1", "e_theta_1", "k1_1", "k2_1", "k3_1", "l_1", "alpha_1"):
+        assert col in header
+    metrics = js.loads((out / "metrics.json").read_text())
+    m = metrics["followers"]["follower_1"]
+    assert round(m["peak_wheel_left_rad_s"], 1) == -14.4 and round(m["peak_wheel_right_rad_s"]) == 28
+    assert metrics["info"]["controller"] == "bc" and metrics["info"]["scenario_sha256"]
+
+
+def test_simulate_bad_scenario_is_one_clear_error_and_writes_nothing(tmp_path, capsys):
+    from toolkit.scenario import builtin_scenario
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text(builtin_scenario("case_a").read_text().replace("k2 = 3.0", "k2 = -3.0"))
+    out = tmp_path / "run"
+    assert main(["simulate", str(bad), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "controller.k2 = -3.0: must be > 0" in err and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_simulate_diverging_run_writes_nothing(tmp_path, capsys):
+    from toolkit.scenario import builtin_scenario
+
+    src = builtin_scenario("case_a").read_text().replace('l = "80*sin(0.2*t) + 300"', 'l = "exp(t)"')
+    bad = tmp_path / "runaway.toml"
+    bad.write_text(src)
+    out = tmp_path / "run"
+    assert main(["simulate", str(bad), "--controller", "bc", "--out", str(out)]) == 2
+    assert "diverged" in capsys.readouterr().err
+    assert not (out / "timeseries.csv").exists() and not (out / "metrics.json").exists()
+
+
+def test_compare_prints_table3_with_the_paper(capsys):
+    assert main(["compare", "case_a"]) == 0
+    text = capsys.readouterr().out
+    assert "-14.41" in text and "28.01" in text and "paper BC" in text and "-8.0" in text

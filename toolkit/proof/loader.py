@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import os
 import runpy
-import tempfile
 import time
 import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from toolkit.atomic import write_atomic
 from toolkit.proof.claims import ClaimResult, Erratum, Status
 from toolkit.proof.document import Proof, ProofError
 from toolkit.proof.markdown import render
@@ -65,18 +64,6 @@ def _where(exc: BaseException, path: Path) -> str:
     if line is None:
         return f"{path}"
     return f"{path}:{line.lineno}: `{(line.line or '').strip()}`"
-
-
-def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` whole or not at all."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def run_file(path: Path, write: bool = True) -> FileReport:

@@ -1,0 +1,296 @@
+"""Closed-loop simulation of the formation: a sampled-data loop (the paper's experiment) and a continuous mode.
+
+Sampled-data: at each sample :math:`t_k = kT` the controller measures the poses (optionally with seeded noise),
+computes the commands, which a zero-order hold keeps over :math:`[t_k, t_{k+1})`.  With the commands constant, a
+follower's axle centre moves on an exact circular arc, so the robots are integrated *exactly* between samples; the
+leader's commands are functions of time and it is integrated with scipy's DOP853 at the scenario's tolerances.
+Optional realism: wheel-speed saturation (both wheels scaled by the same factor, which keeps the turning radius),
+the motors' velocity loop (:mod:`toolkit.motor`, stepped at substeps of the sample), pose noise.
+
+Continuous (BC only): the commands are the law evaluated at every instant and the whole loop, with
+:math:`\\theta^d` as a state, is integrated with DOP853.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from toolkit.controllers import (
+    BacksteppingController,
+    FuzzyAdaptiveController,
+    Gains,
+    Measurement,
+    numeric_law,
+    numeric_wheel_speeds,
+)
+from toolkit.expressions import time_function
+from toolkit.fuzzy import FabcFuzzyRanges
+from toolkit.results import FOLLOWER_COLUMNS, LEADER_COLUMNS, SimulationResult, Trace
+from toolkit.scenario import Scenario
+
+#: Errors beyond this multiple of the initial error scale mean the loop has diverged.
+DIVERGENCE_FACTOR = 1e6
+#: Motor-loop substeps per controller sample.
+MOTOR_SUBSTEPS = 10
+
+
+class SimulationDivergedError(RuntimeError):
+    """The closed loop left any sensible range; the message names the time, the follower and the quantity."""
+
+
+ProgressCallback = Callable[[int, int], None]
+
+
+def make_controller(scenario: Scenario, kind: str | None = None) -> BacksteppingController:
+    """The controller a scenario describes (``kind`` overrides ``controller.kind``)."""
+    spec = scenario.controller
+    kind = kind or spec.kind
+    gains = Gains(spec.k1, spec.k2, spec.k3)
+    if kind == "bc":
+        return BacksteppingController(gains, scenario.robot.c, spec.sample_time)
+    if kind == "fabc":
+        if spec.fuzzy is None:
+            raise ValueError(f"{scenario.name}: controller.fuzzy is required for kind 'fabc'")
+        f = spec.fuzzy
+        ranges = FabcFuzzyRanges(f.e_x_max, f.e_theta_dot_max, f.e_tilde_max, f.e_tilde_dot_max,
+                                 f.k1_min, f.k1_max, f.k23_min, f.k23_max)
+        return FuzzyAdaptiveController(gains, scenario.robot.c, spec.sample_time, ranges=ranges)
+    raise ValueError(f"controller kind must be 'bc' or 'fabc', got {kind!r}")
+
+
+@dataclass(frozen=True)
+class _Signals:
+    v: Callable
+    omega: Callable
+    l: tuple[Callable, ...]
+    ldot: tuple[Callable, ...]
+    alpha: tuple[Callable, ...]
+    alphadot: tuple[Callable, ...]
+
+
+def _signals(scenario: Scenario) -> _Signals:
+    v, _ = time_function(scenario.leader.v, key="leader.v")
+    w, _ = time_function(scenario.leader.omega, key="leader.omega")
+    ls, lds, als, ads = [], [], [], []
+    for i, f in enumerate(scenario.followers):
+        l, ld = time_function(f.l, key=f"followers[{i}].l")
+        a, ad = time_function(f.alpha, key=f"followers[{i}].alpha")
+        ls.append(l), lds.append(ld), als.append(a), ads.append(ad)
+    return _Signals(v, w, tuple(ls), tuple(lds), tuple(als), tuple(ads))
+
+
+def _point_rates(pose, v, w, c):
+    """Eq. (1) for numpy arrays (the leader's open-loop integration and the continuous mode)."""
+    th = pose[2]
+    return np.array([v * np.cos(th) - c * w * np.sin(th), v * np.sin(th) + c * w * np.cos(th), w])
+
+
+def advance_point(pose: np.ndarray, v: float, w: float, c: float, dt: float) -> np.ndarray:
+    """Exact motion of the controlled point over ``dt`` with constant ``(v, w)`` (Eq. 1 integrated).
+
+    The axle centre :math:`p - c(\\cos\\theta, \\sin\\theta)` moves :math:`v\\,dt\\,\\mathrm{sinc}(w\\,dt/2)` along
+    the mean heading :math:`\\theta + w\\,dt/2`; the point is then re-attached at the new heading.
+    """
+    x, y, th = pose
+    ax, ay = x - c * math.cos(th), y - c * math.sin(th)
+    half = 0.5 * w * dt
+    chord = v * dt * (math.sin(half) / half if abs(half) > 1e-12 else 1.0 - half * half / 6.0)
+    mid = th + half
+    ax, ay = ax + chord * math.cos(mid), ay + chord * math.sin(mid)
+    th2 = th + w * dt
+    return np.array([ax + c * math.cos(th2), ay + c * math.sin(th2), th2])
+
+
+def _leader_trajectory(scenario: Scenario, sig: _Signals, t_samples: np.ndarray) -> np.ndarray:
+    L = scenario.leader
+    c = scenario.robot.c
+    sol = solve_ivp(lambda t, s: _point_rates(s, sig.v(t), sig.omega(t), c), (0.0, float(t_samples[-1])),
+                    [L.x0, L.y0, L.theta0], method="DOP853", t_eval=t_samples,
+                    rtol=scenario.simulation.rtol, atol=scenario.simulation.atol)
+    if not sol.success:
+        raise SimulationDivergedError(f"{scenario.name}: the leader's trajectory could not be integrated: "
+                                      f"{sol.message}")
+    return sol.y.T
+
+
+def _saturate(left: float, right: float, limit: float | None) -> tuple[float, float]:
+    if limit is None:
+        return left, right
+    peak = max(abs(left), abs(right))
+    if peak <= limit:
+        return left, right
+    return left * limit / peak, right * limit / peak
+
+
+def _check(scenario: Scenario, t: float, i: int, values: dict[str, float], scale: float) -> None:
+    for name, val in values.items():
+        if not math.isfinite(val) or abs(val) > DIVERGENCE_FACTOR * scale:
+            raise SimulationDivergedError(
+                f"{scenario.name}: follower {i + 1} diverged at t = {t:.6g} s: {name} = {val:.6g} "
+                f"(beyond {DIVERGENCE_FACTOR:g} x the scenario's scale {scale:.3g}); no output was written")
+
+
+def _scale(scenario: Scenario) -> float:
+    L = scenario.leader
+    dist = [math.hypot(f.x0 - L.x0, f.y0 - L.y0) for f in scenario.followers]
+    return max([scenario.robot.c, scenario.robot.wheel_radius, *dist, 1.0 if scenario.units == "m" else 1e3])
+
+
+def simulate(scenario: Scenario, kind: str | None = None, *, mode: str = "sampled",
+             progress: ProgressCallback | None = None) -> SimulationResult:
+    """Run ``scenario`` in closed loop with its controller (or ``kind``), ``mode`` 'sampled' or 'continuous'."""
+    controller = make_controller(scenario, kind)
+    if mode == "continuous":
+        if controller.kind != "bc":
+            raise ValueError("the continuous mode is for BC only: FABC's derivative inputs need a sample time")
+        return _simulate_continuous(scenario, controller)
+    if mode != "sampled":
+        raise ValueError(f"mode must be 'sampled' or 'continuous', got {mode!r}")
+    return _simulate_sampled(scenario, controller, progress)
+
+
+def _samples(scenario: Scenario) -> np.ndarray:
+    T = scenario.controller.sample_time
+    n = round(scenario.simulation.duration / T)
+    return np.arange(n + 1) * T
+
+
+def _info(scenario: Scenario, controller: BacksteppingController, mode: str) -> dict[str, object]:
+    return {
+        "scenario": scenario.name, "controller": controller.kind, "mode": mode, "units": scenario.units,
+        "sample_time": scenario.controller.sample_time, "duration": scenario.simulation.duration,
+        "c": scenario.robot.c, "wheel_radius": scenario.robot.wheel_radius, "half_axle": scenario.robot.half_axle,
+        "gains": [scenario.controller.k1, scenario.controller.k2, scenario.controller.k3],
+        "convention": controller.convention.name,
+        "scenario_file": None if scenario.source_path is None else str(scenario.source_path),
+        "scenario_sha256": scenario.source_sha256,
+    }
+
+
+def _simulate_sampled(scenario: Scenario, controller: BacksteppingController,
+                      progress: ProgressCallback | None) -> SimulationResult:
+    sig = _signals(scenario)
+    t = _samples(scenario)
+    T = scenario.controller.sample_time
+    robot = scenario.robot
+    c, r, b = robot.c, robot.wheel_radius, robot.half_axle
+    wheels = numeric_wheel_speeds()
+    law = numeric_law(controller.convention)
+    leader = _leader_trajectory(scenario, sig, t)
+    nf = len(scenario.followers)
+    real = scenario.realism
+    rng = np.random.default_rng(real.seed)
+    motor = None
+    if real.motor_loop:
+        from toolkit.motor import DiscreteMotorLoop, MotorLoopParams  # only when asked for
+
+        motor = DiscreteMotorLoop(MotorLoopParams(time_constant_s=real.motor_time_constant), T / MOTOR_SUBSTEPS)
+        motor_state = motor.initial_state(2 * nf, speed=0.0)
+    scale = _scale(scenario)
+
+    n = len(t)
+    out = [{c_: np.empty(n) for c_ in FOLLOWER_COLUMNS} for _ in range(nf)]
+    poses = [np.array([f.x0, f.y0, f.theta0], dtype=float) for f in scenario.followers]
+    states = [controller.initial_state(f.theta_d0) for f in scenario.followers]
+    for k, tk in enumerate(t):
+        lp = leader[k]
+        if real.pose_noise_std or real.heading_noise_std:
+            lp = lp + rng.normal(0.0, [real.pose_noise_std, real.pose_noise_std, real.heading_noise_std])
+        commands = []
+        for i in range(nf):
+            fp = poses[i]
+            meas_fp = fp
+            if real.pose_noise_std or real.heading_noise_std:
+                meas_fp = fp + rng.normal(0.0, [real.pose_noise_std, real.pose_noise_std, real.heading_noise_std])
+            m = Measurement(tuple(lp), tuple(meas_fp), sig.v(tk), sig.omega(tk), sig.l[i](tk), sig.ldot[i](tk),
+                            sig.alpha[i](tk), sig.alphadot[i](tk))
+            cmd, nxt = controller.step(m, states[i])
+            left, right = _saturate(*wheels(cmd.v, cmd.omega, r, b), robot.wheel_speed_limit_rad_s)
+            _check(scenario, tk, i, {"v": cmd.v, "omega": cmd.omega, "e_x": cmd.e_x, "e_y": cmd.e_y}, scale)
+            row = out[i]
+            for name, val in (("x", fp[0]), ("y", fp[1]), ("theta", fp[2]), ("v", cmd.v), ("omega", cmd.omega),
+                              ("wheel_left", left), ("wheel_right", right), ("e_x", cmd.e_x), ("e_y", cmd.e_y),
+                              ("e_theta", cmd.e_theta), ("k1", cmd.k1), ("k2", cmd.k2), ("k3", cmd.k3),
+                              ("l", m.l), ("alpha", m.alpha),
+                              ("l_actual", law.distance(*leader[k][:3], fp[0], fp[1], m.alpha, c)),
+                              ("omega_d", cmd.omega_d), ("theta_d", states[i].theta_d),
+                              ("V2", law.lyapunov(cmd.e_x, cmd.e_y, cmd.e_theta, c, cmd.k2, cmd.k3))):
+                row[name][k] = val
+            states[i] = nxt
+            commands.append((left, right))
+        if k == n - 1:
+            break
+        if motor is None:
+            for i, (left, right) in enumerate(commands):
+                poses[i] = advance_point(poses[i], r * (left + right) / 2, r * (right - left) / (2 * b), c, T)
+        else:
+            u = np.array([w for pair in commands for w in pair])
+            for _ in range(MOTOR_SUBSTEPS):
+                motor_state, actual = motor.step(motor_state, u)
+                for i in range(nf):
+                    left, right = actual[2 * i], actual[2 * i + 1]
+                    poses[i] = advance_point(poses[i], r * (left + right) / 2, r * (right - left) / (2 * b), c,
+                                             T / MOTOR_SUBSTEPS)
+        if progress is not None:
+            progress(k + 1, n)
+    lead = Trace({"x": leader[:, 0], "y": leader[:, 1], "theta": leader[:, 2], "v": sig.v(t), "omega": sig.omega(t)})
+    return SimulationResult(t, lead, tuple(Trace(o) for o in out), _info(scenario, controller, "sampled"))
+
+
+def _simulate_continuous(scenario: Scenario, controller: BacksteppingController) -> SimulationResult:
+    sig = _signals(scenario)
+    t = _samples(scenario)
+    robot = scenario.robot
+    c = robot.c
+    law = numeric_law(controller.convention)
+    k = controller.gains
+    nf = len(scenario.followers)
+
+    def commands(tt, y):
+        lp = y[:3]
+        res = []
+        for i in range(nf):
+            fp, th_d = y[3 + 4 * i: 6 + 4 * i], y[6 + 4 * i]
+            ex, ey, eth, lam, gam = law.errors(*lp, *fp, sig.l[i](tt), sig.alpha[i](tt), th_d, c)
+            v, w, wd = law.law(ex, ey, eth, lam, gam, sig.v(tt), sig.omega(tt), sig.l[i](tt), sig.ldot[i](tt),
+                               sig.alphadot[i](tt), c, k.k1, k.k2, k.k3)
+            res.append((v, w, wd, ex, ey, eth))
+        return res
+
+    def rhs(tt, y):
+        dy = np.empty_like(y)
+        dy[:3] = _point_rates(y[:3], sig.v(tt), sig.omega(tt), c)
+        for i, (v, w, wd, *_rest) in enumerate(commands(tt, y)):
+            dy[3 + 4 * i: 6 + 4 * i] = _point_rates(y[3 + 4 * i: 6 + 4 * i], v, w, c)
+            dy[6 + 4 * i] = wd
+        return dy
+
+    y0 = [scenario.leader.x0, scenario.leader.y0, scenario.leader.theta0]
+    for f in scenario.followers:
+        y0 += [f.x0, f.y0, f.theta0, f.theta_d0]
+    sol = solve_ivp(rhs, (0.0, float(t[-1])), y0, method="DOP853", t_eval=t, rtol=scenario.simulation.rtol,
+                    atol=scenario.simulation.atol)
+    if not sol.success or not np.all(np.isfinite(sol.y)):
+        raise SimulationDivergedError(f"{scenario.name}: the continuous closed loop failed: {sol.message}")
+    wheels = numeric_wheel_speeds()
+    out = [{c_: np.empty(len(t)) for c_ in FOLLOWER_COLUMNS} for _ in range(nf)]
+    for j, tt in enumerate(t):
+        y = sol.y[:, j]
+        for i, (v, w, wd, ex, ey, eth) in enumerate(commands(tt, y)):
+            left, right = wheels(v, w, robot.wheel_radius, robot.half_axle)
+            fp = y[3 + 4 * i: 6 + 4 * i]
+            vals = {"x": fp[0], "y": fp[1], "theta": fp[2], "v": v, "omega": w, "wheel_left": left,
+                    "wheel_right": right, "e_x": ex, "e_y": ey, "e_theta": eth, "k1": k.k1, "k2": k.k2,
+                    "k3": k.k3, "l": sig.l[i](tt), "alpha": sig.alpha[i](tt),
+                    "l_actual": law.distance(*y[:3], fp[0], fp[1], sig.alpha[i](tt), c), "omega_d": wd,
+                    "theta_d": y[6 + 4 * i], "V2": law.lyapunov(ex, ey, eth, c, k.k2, k.k3)}
+            for name, val in vals.items():
+                out[i][name][j] = val
+    lead = Trace({"x": sol.y[0], "y": sol.y[1], "theta": sol.y[2], "v": sig.v(t), "omega": sig.omega(t)})
+    assert set(LEADER_COLUMNS) == set(lead.columns)
+    return SimulationResult(t, lead, tuple(Trace(o) for o in out), _info(scenario, controller, "continuous"))
