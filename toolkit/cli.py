@@ -159,15 +159,19 @@ def _run_compare(args: argparse.Namespace) -> int:
                 write_run(Path(args.out) / k, res, metrics_document(res))
     except (ScenarioError, SimulationDivergedError, ValueError, OSError) as exc:
         return _fail(console, exc)
-    paper = {row["wheel"]: row for row in PAPER_TABLE3}
+    # Table 3 is printed for case A only; other scenarios are compared without the paper's columns.
+    paper = {row["wheel"]: row for row in PAPER_TABLE3} if scenario.name == "case_a" else None
     for i, rows in enumerate(comparison(runs["bc"], runs["fabc"])):
-        table = Table(title=f"{scenario.name}, follower {i + 1}: peak wheel speeds (rad/s), Table 3")
-        for col in ("wheel", "BC", "FABC", "decrease %", "paper BC", "paper FABC", "paper decrease %"):
+        table = Table(title=f"{scenario.name}, follower {i + 1}: peak wheel speeds (rad/s), as in Table 3")
+        cols = ["wheel", "BC", "FABC", "decrease %"] + (["paper BC", "paper FABC", "paper decrease %"] if paper else [])
+        for col in cols:
             table.add_column(col, justify="right")
         for row in rows:
-            p = paper[row["wheel"]]
-            table.add_row(row["wheel"], f"{row['bc']:.2f}", f"{row['fabc']:.2f}", f"{row['decrease_pct']:.0f}",
-                          f"{p['bc']}", f"{p['fabc']}", f"{p['decrease_pct']:.0f}")
+            cells = [row["wheel"], f"{row['bc']:.2f}", f"{row['fabc']:.2f}", f"{row['decrease_pct']:.0f}"]
+            if paper:
+                p = paper[row["wheel"]]
+                cells += [f"{p['bc']}", f"{p['fabc']}", f"{p['decrease_pct']:.0f}"]
+            table.add_row(*cells)
         console.print(table)
     per = {k: [m.to_json() for m in run_metrics(res)] for k, res in runs.items()}
     for i in range(len(per["bc"])):
