@@ -177,3 +177,14 @@ def test_fabc_has_no_continuous_mode():
                                 "k1_min": 0.1, "k1_max": 1, "k23_min": 0.1, "k23_max": 1}
     with pytest.raises(ValueError, match="continuous mode is for BC only"):
         simulate(parse_scenario(d), mode="continuous")
+
+
+def test_two_followers_each_track_their_own_formation():
+    d = scenario_dict(simulation={"duration": 8.0})
+    d["followers"].append({"x0": 0.6, "y0": -0.9, "theta0": -0.2, "l": "1.2", "alpha": "pi/2 + 0.1*t"})
+    res = simulate(parse_scenario(d))
+    assert len(res.followers) == 2
+    assert {"e_x_1", "e_x_2", "wheel_left_2", "l_2"} <= set(res.header())
+    for f in res.followers:
+        assert np.hypot(f["e_x"][-1], f["e_y"][-1]) < 1e-2 * np.hypot(f["e_x"][0], f["e_y"][0])
+    np.testing.assert_allclose(res.followers[1]["l"], 1.2)
