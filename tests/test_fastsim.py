@@ -1,0 +1,72 @@
+"""The compiled path (one CasADi closed-loop step, mapaccum, generated C) against the numpy path."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from toolkit.fastsim import CompiledPathUnavailableError, batch_rollout, simulate_compiled
+from toolkit.scenario import builtin_scenario, load_scenario, parse_scenario
+from toolkit.simulation import simulate
+
+#: The compiled path performs the numpy path's operations in the same order in C; what differs is rounding in
+#: libm and the order of floating-point sums: agreement to 1e-9 relative to each column's scale.
+RTOL = 1e-9
+COLUMNS = ("x", "y", "theta", "v", "omega", "wheel_left", "wheel_right", "e_x", "e_y", "e_theta", "k1", "k2", "k3",
+           "theta_d", "V2", "l_actual")
+
+
+@pytest.fixture(autouse=True)
+def _cache(tmp_path_factory, monkeypatch):
+    monkeypatch.setenv("FABC_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "fabc-cache"))
+
+
+def _short(name, duration):
+    sc = load_scenario(builtin_scenario(name))
+    return dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, duration=duration))
+
+
+@pytest.mark.parametrize(("name", "kind", "duration"), [("case_a", "bc", 20.0), ("case_a", "fabc", 20.0),
+                                                        ("case_b", "fabc", 4.0)])
+def test_compiled_equals_numpy(name, kind, duration):
+    sc = _short(name, duration)
+    fast, ref = simulate_compiled(sc, kind), simulate(sc, kind)
+    np.testing.assert_array_equal(fast.t, ref.t)
+    for col in COLUMNS:
+        a, b = fast.followers[0][col], ref.followers[0][col]
+        scale = max(1.0, float(np.max(np.abs(b))))
+        np.testing.assert_allclose(a, b, rtol=0, atol=RTOL * scale, err_msg=col)
+    assert fast.info["engine"] == "compiled"
+
+
+def test_saturation_on_the_compiled_path():
+    sc = _short("case_a", 5.0)
+    sc = dataclasses.replace(sc, robot=dataclasses.replace(sc.robot, wheel_speed_limit_rad_s=10.0))
+    fast, ref = simulate_compiled(sc, "bc").followers[0], simulate(sc, "bc").followers[0]
+    assert np.max(np.abs(ref["wheel_right"])) == pytest.approx(10.0)
+    np.testing.assert_allclose(fast["wheel_right"], ref["wheel_right"], atol=1e-9 * 10)
+
+
+def test_batch_rollout_equals_single_runs():
+    sc = _short("case_a", 3.0)
+    f = sc.followers[0]
+    offsets = ((0, 0), (30, -20), (-50, 10))
+    starts = [np.array([f.x0 + dx, f.y0 + dy, f.theta0, f.theta0, 0, 0, 0]) for dx, dy in offsets]
+    states, outs = batch_rollout(sc, "fabc", starts, None, batch=2)
+    assert states.shape[0] == 3 and outs.shape[0] == 3
+    for k, s0 in enumerate(starts):
+        one = dataclasses.replace(sc, followers=(dataclasses.replace(f, x0=float(s0[0]), y0=float(s0[1])),))
+        ref = simulate(one, "fabc").followers[0]
+        np.testing.assert_allclose(outs[k][0], ref["wheel_left"], atol=1e-9 * 30)
+
+
+def test_numpy_only_features_are_refused_clearly():
+    d = {"name": "n", "units": "m", "robot": {"c": 0.1, "wheel_radius": 0.03, "half_axle": 0.08},
+         "leader": {"x0": 0, "y0": 0, "theta0": 0, "v": 0.5, "omega": 0},
+         "followers": [{"x0": -0.5, "y0": -0.5, "theta0": 0, "l": 0.5, "alpha": "pi"}],
+         "controller": {"kind": "bc", "k1": 1, "k2": 1, "k3": 1, "sample_time": 0.01},
+         "simulation": {"duration": 1.0}, "realism": {"pose_noise_std": 0.01}}
+    with pytest.raises(CompiledPathUnavailableError, match="numpy path only"):
+        simulate_compiled(parse_scenario(d))
