@@ -105,3 +105,38 @@ def test_compare_prints_table3_with_the_paper(capsys):
     assert main(["compare", "case_a"]) == 0
     text = capsys.readouterr().out
     assert "-14.41" in text and "28.01" in text and "paper BC" in text and "-8.0" in text
+
+
+def test_codegen_writes_compiles_and_loads(tmp_path, capsys):
+    out = tmp_path / "c"
+    assert main(["codegen", "--controller", "bc", "--out", str(out)]) == 0
+    for name in ("fabc_bc.c", "fabc_bc.h", "fabc_bc_main.c", "libfabc_bc.so", "firmware/follower.c",
+                 "firmware/follower_demo"):
+        assert (out / name).exists(), name
+    assert "loaded bc_controller_step back" in capsys.readouterr().err.replace("\n", " ")
+    mtime = (out / "libfabc_bc.so").stat().st_mtime_ns
+    assert main(["codegen", "--controller", "bc", "--out", str(out)]) == 0
+    assert (out / "libfabc_bc.so").stat().st_mtime_ns == mtime  # unchanged inputs: no rebuild
+
+
+def test_codegen_without_a_compiler_keeps_the_sources(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-compiler"))
+    out = tmp_path / "c"
+    assert main(["codegen", "--controller", "fabc", "--out", str(out)]) == 3
+    assert "not compiled" in capsys.readouterr().err
+    assert (out / "fabc_fabc.c").exists() and not (out / "libfabc_fabc.so").exists()
+
+
+def test_sweep_writes_runs_and_summary(tmp_path, capsys, monkeypatch):
+    import csv
+    import json as js
+
+    monkeypatch.setenv("FABC_CACHE_DIR", str(tmp_path / "cache"))
+    out = tmp_path / "sweep"
+    assert main(["sweep", "case_a", "--runs", "6", "--seed", "1", "--controller", "bc", "--workers", "1",
+                 "--out", str(out)]) == 0
+    with open(out / "runs.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    summary = js.loads((out / "summary.json").read_text())
+    assert len(rows) == 6 and summary["runs"] == 6 and summary["success_rate"] == 1.0
+    assert {"x0", "y0", "theta0", "k1", "success", "peak_wheel_left_rad_s"} <= set(rows[0])

@@ -253,8 +253,9 @@ def test_initial_state_is_an_equilibrium_for_its_speed(p, dt, s):
     for _ in range(500):
         x, y = loop.step(x, np.full(3, s))
         np.testing.assert_allclose(y, gain * s, rtol=0, atol=tol)
-    # an absolute floor: hypothesis finds subnormal speeds, where a relative tolerance means nothing
-    np.testing.assert_allclose(x, x0, rtol=1e-9, atol=max(1e-13 * np.max(np.abs(x0)), 1e-300))
+    # Relative to the largest state entry (entries near zero carry its rounding), with an absolute floor for the
+    # subnormal speeds hypothesis finds, where a relative tolerance means nothing.
+    np.testing.assert_allclose(x, x0, rtol=1e-9, atol=max(1e-11 * np.max(np.abs(x0)), 1e-300))
 
 
 @pytest.mark.parametrize("dt", [1e-4, 1e-3, 1e-2, 0.1])

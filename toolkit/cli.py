@@ -95,10 +95,25 @@ def _scenario(arg: str):
     return load_scenario(path)
 
 
-def _simulate_with_progress(scenario, kind: str, mode: str, console: Console):
+def _simulate_with_progress(scenario, kind: str, mode: str, console: Console, engine: str = "numpy"):
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
     from toolkit.simulation import simulate
+
+    if engine != "numpy":
+        from toolkit.codegen.c_code import CompilerNotFoundError
+        from toolkit.fastsim import CompiledPathUnavailableError, simulate_compiled
+
+        if mode != "sampled":
+            if engine == "compiled":
+                raise ValueError("--engine compiled runs the sampled-data loop only; use --engine numpy")
+        else:
+            try:
+                return simulate_compiled(scenario, kind)
+            except (CompilerNotFoundError, CompiledPathUnavailableError) as exc:
+                if engine == "compiled":
+                    raise
+                console.print(f"[yellow]note:[/yellow] numpy engine used: {escape(str(exc))}")
 
     with Progress(TextColumn(f"{scenario.name} {kind}"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"),
                   TimeRemainingColumn(), console=console, transient=True, disable=not console.is_terminal) as bar:
@@ -127,11 +142,117 @@ def _run_simulate(args: argparse.Namespace) -> int:
         scenario = _scenario(args.scenario)
         kind = args.controller or scenario.controller.kind
         scenario = scenario.with_controller(kind)
-        result = _simulate_with_progress(scenario, kind, args.mode, console)
+        result = _simulate_with_progress(scenario, kind, args.mode, console, args.engine)
         ts, mj = write_run(Path(args.out), result, metrics_document(result))
-    except (ScenarioError, SimulationDivergedError, ValueError, OSError) as exc:
+    except (ScenarioError, SimulationDivergedError, ValueError, OSError, RuntimeError) as exc:
         return _fail(console, exc)
-    console.print(f"wrote {ts} and {mj}")
+    console.print(f"wrote {ts} and {mj} ({result.info.get('engine', 'numpy')} engine)")
+    return 0
+
+
+def _run_codegen(args: argparse.Namespace) -> int:
+    from toolkit.codegen.c_code import BuildError, CompilerNotFoundError, build_example, build_shared, generate_c, load
+    from toolkit.codegen.closed_loop import controller_step_function
+    from toolkit.codegen.firmware import FirmwareParams, build_firmware_demo, write_firmware
+    from toolkit.codegen.functions import bc_law_function, fabc_law_function, lyapunov_function, wheels_function
+    from toolkit.fastsim import _ranges
+    from toolkit.scenario import ScenarioError
+
+    console = Console(stderr=True)
+    out = Path(args.out)
+    try:
+        scenario = _scenario(args.scenario or "case_a")
+        ranges = _ranges(scenario)
+        if args.controller == "fabc" and ranges is None:
+            raise ValueError(f"{args.scenario}: controller.fuzzy is needed to generate FABC")
+        name = f"fabc_{args.controller}"
+        law = bc_law_function() if args.controller == "bc" else fabc_law_function(ranges)
+        funcs = [controller_step_function(args.controller, ranges), law, lyapunov_function(), wheels_function()]
+        paths = generate_c(funcs, out, name)
+        console.print(f"wrote {paths.source}, {paths.header}, {paths.main}")
+        try:
+            lib = build_shared(out, name)
+            exe = build_example(out, name)
+        except CompilerNotFoundError as exc:
+            console.print(f"[yellow]not compiled:[/yellow] {escape(str(exc))}; the C sources are in {out}")
+            return 3
+        step = load(lib, funcs[0].name())
+        console.print(f"compiled {lib} and {exe}; loaded {step.name()} back "
+                      f"({step.n_in()} inputs, {step.n_out()} outputs)")
+        fw_dir = out / "firmware"
+        write_firmware(args.controller, ranges, FirmwareParams.from_scenario(scenario), fw_dir)
+        console.print(f"firmware example (follower.c, follower_demo.c): {fw_dir}; demo {build_firmware_demo(fw_dir)}")
+    except (ScenarioError, ValueError, OSError, BuildError) as exc:
+        return _fail(console, exc)
+    return 0
+
+
+def _run_sweep(args: argparse.Namespace) -> int:
+    import csv
+    import io
+    import json
+
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    from toolkit.atomic import write_atomic
+    from toolkit.codegen.c_code import CompilerNotFoundError
+    from toolkit.fastsim import CompiledPathUnavailableError
+    from toolkit.scenario import ScenarioError
+    from toolkit.sweep import sweep
+
+    console = Console(stderr=True)
+    try:
+        scenario = _scenario(args.scenario)
+        kind = args.controller or scenario.controller.kind
+        scenario = scenario.with_controller(kind)
+        with Progress(TextColumn(f"sweep {scenario.name} {kind}"), BarColumn(), MofNCompleteColumn(),
+                      TimeRemainingColumn(), console=console, disable=not console.is_terminal) as bar:
+            task = bar.add_task("runs", total=args.runs)
+            res = sweep(scenario, kind, args.runs, args.seed, workers=args.workers, dask_address=args.dask,
+                        progress=lambda done, total: bar.update(task, completed=done))
+        buf = io.StringIO()
+        writer = csv.DictWriter(buf, fieldnames=list(res.rows[0]), lineterminator="\n")
+        writer.writeheader()
+        writer.writerows(res.rows)
+        out = Path(args.out)
+        write_atomic(out / "runs.csv", buf.getvalue())
+        write_atomic(out / "summary.json", json.dumps(res.summary, indent=2, allow_nan=False, default=list))
+    except (ScenarioError, ValueError, OSError, CompilerNotFoundError, CompiledPathUnavailableError) as exc:
+        return _fail(console, exc)
+    s = res.summary
+    console.print(f"{s['runs']} runs, success rate {100 * s['success_rate']:.1f} %, {s['seconds']:.1f} s "
+                  f"({s['runs_per_second']:.0f} runs/s); wrote {out / 'runs.csv'} and {out / 'summary.json'}")
+    return 0
+
+
+def _run_bench(args: argparse.Namespace) -> int:
+    import json
+
+    from toolkit.bench import run
+
+    figures = run(mc_runs=args.runs, workers=args.workers)
+    if args.json:
+        print(json.dumps(figures, indent=2))
+        return 0
+    console = Console()
+    table = Table(title="fabc bench: control step, ns per call (ratio against the numpy reference)")
+    for col in ("step", "generated C (C loop)", "law only, C", "CasADi buffer", "numpy reference",
+                "scikit-fuzzy x2"):
+        table.add_column(col, justify="right")
+    for kind, r in figures["steps"].items():
+        sk = r.get("skfuzzy_two_computes_ns")
+        table.add_row(kind.upper(), f"{r['c_loop_ns']:.0f} ({r['speedup_c_vs_numpy']:.0f}x)",
+                      f"{r['c_loop_law_only_ns']:.0f}",
+                      f"{r['casadi_buffer_ns']:.0f} ({r['speedup_casadi_vs_numpy']:.0f}x)",
+                      f"{r['numpy_reference_ns']:.0f} (1x)",
+                      "" if sk is None else f"{sk:.0f} (C is {r['speedup_c_vs_skfuzzy']:.0f}x faster)")
+    console.print(table)
+    b = figures["case_b_fabc"]
+    console.print(f"case B, FABC, {b['samples']} samples: compiled {b['compiled_s']:.3f} s, numpy {b['numpy_s']:.2f} s "
+                  f"({b['speedup']:.0f}x)")
+    mc = figures["monte_carlo_case_a_fabc"]
+    console.print(f"Monte-Carlo, case A, FABC: {mc['runs']} runs on {mc['workers']} workers in {mc['seconds']:.1f} s "
+                  f"= {mc['runs_per_second']:.0f} runs/s (10 000 runs: {mc['extrapolated_10000_runs_s']:.0f} s)")
     return 0
 
 
@@ -209,7 +330,31 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--mode", choices=("sampled", "continuous"), default="sampled",
                      help="sampled-data loop (default) or continuous time (BC only)")
     sim.add_argument("--out", required=True, help="output folder")
+    sim.add_argument("--engine", choices=("auto", "numpy", "compiled"), default="auto",
+                     help="compiled C closed loop (auto: when a C compiler is there and the scenario allows it)")
     sim.set_defaults(func=_run_simulate)
+
+    cg = sub.add_parser("codegen", help="generate C for a controller, compile it, load it back")
+    cg.add_argument("--controller", choices=("bc", "fabc"), required=True)
+    cg.add_argument("--scenario", help="scenario whose fuzzy ranges and robot parameters to use (default case_a)")
+    cg.add_argument("--out", required=True, help="output folder")
+    cg.set_defaults(func=_run_codegen)
+
+    sw = sub.add_parser("sweep", help="Monte-Carlo runs on the compiled path; per-run metrics and a summary")
+    sw.add_argument("scenario", help="a scenario TOML file (with a [sweep] table), or case_a / case_b")
+    sw.add_argument("--runs", type=int, required=True)
+    sw.add_argument("--seed", type=int, default=0)
+    sw.add_argument("--controller", choices=("bc", "fabc"))
+    sw.add_argument("--workers", type=int, default=2, help="local worker processes (default 2)")
+    sw.add_argument("--dask", metavar="ADDRESS", help="send the chunks to a Dask scheduler instead")
+    sw.add_argument("--out", required=True, help="output folder (runs.csv, summary.json)")
+    sw.set_defaults(func=_run_sweep)
+
+    be = sub.add_parser("bench", help="measure the speed figures (C, CasADi, numpy, scikit-fuzzy; case B; sweeps)")
+    be.add_argument("--json", action="store_true")
+    be.add_argument("--runs", type=int, default=2000, help="Monte-Carlo runs to time (default 2000)")
+    be.add_argument("--workers", type=int, default=2)
+    be.set_defaults(func=_run_bench)
 
     cmp_ = sub.add_parser("compare", help="run BC and FABC on a scenario; print Table 3 and the other metrics")
     cmp_.add_argument("scenario", help="a scenario TOML file, or case_a / case_b")

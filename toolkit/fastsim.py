@@ -30,6 +30,7 @@ from toolkit.simulation import (
     _leader_trajectory,
     _samples,
     _signals,
+    check_divergence,
     make_controller,
 )
 
@@ -56,10 +57,11 @@ def compiled_rollout(kind: str, n_steps: int, ranges: FabcFuzzyRanges | None, ba
     """The rollout of ``n_steps`` samples, mapped over ``batch`` runs, compiled to C (or CasADi's VM if not)."""
     f = rollout_function(kind, n_steps, ranges if kind == "fabc" else None)
     if batch > 1:
-        f = f.map(batch)
+        f = f.map(f"{f.name()}_x{batch}", "serial", batch, [1], [])  # the signals (input 1) are shared by all runs
     if not compile_c:
         return f
-    key = hashlib.sha256(f"{kind}|{n_steps}|{ranges}|{batch}|{ca.__version__}".encode()).hexdigest()[:16]
+    # Keyed by what the function computes (its serialized graph), so any change of the step means a new build.
+    key = hashlib.sha256(f.serialize().encode() + ca.__version__.encode()).hexdigest()[:16]
     name = f"rollout_{kind}_{key}"
     out = cache_dir() / name
     args = f.mx_in()
@@ -110,7 +112,12 @@ def _check_supported(scenario: Scenario) -> None:
                                            "path only (use --engine numpy)")
 
 
+@functools.lru_cache(maxsize=8)
 def _problem(scenario: Scenario, kind: str) -> _Problem:
+    """The exogenous signals of every sample (the leader integrated once), the parameters and initial states.
+
+    Cached: a sweep's chunks in one worker share the leader's trajectory.
+    """
     sig = _signals(scenario)
     t = _samples(scenario)
     leader = _leader_trajectory(scenario, sig, t)
@@ -150,12 +157,7 @@ def simulate_compiled(scenario: Scenario, kind: str | None = None, *, compile_c:
             "l_actual": law.distance(sig[0], sig[1], sig[2], x, y, sig[7], scenario.robot.c),
             "V2": law.lyapunov(cols["e_x"], cols["e_y"], cols["e_theta"], scenario.robot.c, cols["k2"], cols["k3"]),
         })
-        if not np.all(np.isfinite(outs)):
-            from toolkit.simulation import SimulationDivergedError
-
-            k = int(np.argmax(~np.all(np.isfinite(outs), axis=0)))
-            raise SimulationDivergedError(f"{scenario.name}: follower {i + 1} diverged at t = {prob.t[k]:.6g} s "
-                                          "(non-finite values); no output was written")
+        check_divergence(scenario, prob.t, i, cols)
         followers.append(Trace({c: np.asarray(cols[c], float) for c in FOLLOWER_COLUMNS}))
     lead = Trace({"x": prob.leader[:, 0], "y": prob.leader[:, 1], "theta": prob.leader[:, 2],
                   "v": prob.signals[0][3], "omega": prob.signals[0][4]})
@@ -182,8 +184,7 @@ def batch_rollout(scenario: Scenario, kind: str, state0s: Sequence[np.ndarray], 
         pad = idx + [idx[-1]] * (batch - len(idx))  # the mapped function has a fixed width
         s0 = np.column_stack([state0s[j] for j in pad])
         par = np.column_stack([params[j] for j in pad])
-        sig = np.tile(prob.signals[0], (1, batch))
-        states, outs = call_buffered(f, [s0, sig, par])
+        states, outs = call_buffered(f, [s0, prob.signals[0], par])
         states = states.reshape(len(STATE), batch, n).transpose(1, 0, 2)  # columns: run-major, then time
         outs = outs.reshape(len(OUTPUTS), batch, n).transpose(1, 0, 2)
         all_states.append(states[: len(idx)])

@@ -62,6 +62,7 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "SimulationSpec",
+    "SweepSpec",
     "Units",
     "builtin_scenario",
     "load_scenario",
@@ -170,6 +171,22 @@ class RealismSpec:
 
 
 @dataclass(frozen=True)
+class SweepSpec:
+    """Monte-Carlo ranges for ``fabc sweep``: uniform offsets added to each follower's initial pose, and
+    optional absolute ranges of BC's gains (``None``: the controller's own gains)."""
+
+    x0: tuple[float, float] = (0.0, 0.0)
+    y0: tuple[float, float] = (0.0, 0.0)
+    theta0: tuple[float, float] = (0.0, 0.0)
+    k1: tuple[float, float] | None = None
+    k2: tuple[float, float] | None = None
+    k3: tuple[float, float] | None = None
+    success_band: float | None = None
+    """A run succeeds if its final position error norm is within this band (length unit); default: 1 % of the
+    initial position error norm of the run."""
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A validated scenario.  Use :func:`dataclasses.replace` or :meth:`with_controller` to vary it."""
 
@@ -182,6 +199,7 @@ class Scenario:
     controller: ControllerSpec
     simulation: SimulationSpec
     realism: RealismSpec = dataclasses.field(default_factory=RealismSpec)
+    sweep: SweepSpec = dataclasses.field(default_factory=SweepSpec)
     source_path: Path | None = None
     """The file the scenario was loaded from (absolute), ``None`` when built from a dict."""
     source_sha256: str | None = None
@@ -233,6 +251,28 @@ def _to_constant(value: object) -> float:
 _Expression = Annotated[sp.Expr, PlainValidator(_to_expression)]
 _Constant = Annotated[float, PlainValidator(_to_constant)]
 _Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+
+
+def _to_range(value: object) -> tuple[float, float]:
+    ok = isinstance(value, list | tuple) and len(value) == 2 and all(
+        isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in value)
+    if not ok:
+        raise ValueError("must be [low, high]: two finite numbers")
+    low, high = float(value[0]), float(value[1])
+    if low > high:
+        raise ValueError("must be [low, high] with low <= high")
+    return (low, high)
+
+
+def _to_positive_range(value: object) -> tuple[float, float]:
+    low, high = _to_range(value)
+    if low <= 0:
+        raise ValueError("must be [low, high] with 0 < low <= high")
+    return (low, high)
+
+
+_Range = Annotated[tuple[float, float], PlainValidator(_to_range)]
+_PositiveRange = Annotated[tuple[float, float], PlainValidator(_to_positive_range)]
 _NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
 
 
@@ -321,6 +361,16 @@ class _RealismModel(_Model):
         return self
 
 
+class _SweepModel(_Model):
+    x0: _Range = (0.0, 0.0)
+    y0: _Range = (0.0, 0.0)
+    theta0: _Range = (0.0, 0.0)
+    k1: _PositiveRange | None = None
+    k2: _PositiveRange | None = None
+    k3: _PositiveRange | None = None
+    success_band: _Positive | None = None
+
+
 class _ScenarioModel(_Model):
     name: Annotated[str, Field(min_length=1)]
     description: str = ""
@@ -331,6 +381,7 @@ class _ScenarioModel(_Model):
     controller: _ControllerModel
     simulation: _SimulationModel
     realism: _RealismModel = Field(default_factory=_RealismModel)
+    sweep: _SweepModel = Field(default_factory=_SweepModel)
 
     @model_validator(mode="after")
     def _sample_time_within_duration(self) -> _ScenarioModel:
@@ -466,7 +517,8 @@ def _describe(error: ErrorDetails) -> str:
         "list_type": lambda: f"must be an array of tables ([[{path}]])",
     }.get(kind)
     text = requirement() if requirement is not None else error["msg"].replace("Input should be", "must be")
-    return f"{path} = {_show(value)}: {text}"
+    shown = f"[{', '.join(_show(v) for v in value)}]" if isinstance(value, list) and len(value) <= 4 else _show(value)
+    return f"{path} = {shown}: {text.removeprefix('Value error, ')}"
 
 
 def _merge_misspellings(errors: list[ErrorDetails]) -> list[ErrorDetails]:
@@ -527,6 +579,7 @@ def _to_scenario(model: _ScenarioModel, source_path: Path | None, source_sha256:
         ),
         simulation=SimulationSpec(**model.simulation.model_dump()),
         realism=RealismSpec(**model.realism.model_dump()),
+        sweep=SweepSpec(**model.sweep.model_dump()),
         source_path=source_path,
         source_sha256=source_sha256,
     )

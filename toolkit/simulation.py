@@ -127,12 +127,34 @@ def _saturate(left: float, right: float, limit: float | None) -> tuple[float, fl
     return left * limit / peak, right * limit / peak
 
 
+def _diverged(scenario: Scenario, t: float, i: int, name: str, val: float, scale: float) -> SimulationDivergedError:
+    return SimulationDivergedError(
+        f"{scenario.name}: follower {i + 1} diverged at t = {t:.6g} s: {name} = {val:.6g} "
+        f"(beyond {DIVERGENCE_FACTOR:g} x the scenario's scale {scale:.3g}); no output was written")
+
+
+#: The quantities watched for divergence.
+WATCHED = ("v", "omega", "e_x", "e_y")
+
+
 def _check(scenario: Scenario, t: float, i: int, values: dict[str, float], scale: float) -> None:
     for name, val in values.items():
         if not math.isfinite(val) or abs(val) > DIVERGENCE_FACTOR * scale:
-            raise SimulationDivergedError(
-                f"{scenario.name}: follower {i + 1} diverged at t = {t:.6g} s: {name} = {val:.6g} "
-                f"(beyond {DIVERGENCE_FACTOR:g} x the scenario's scale {scale:.3g}); no output was written")
+            raise _diverged(scenario, t, i, name, val, scale)
+
+
+def check_divergence(scenario: Scenario, t: np.ndarray, i: int, columns: dict[str, np.ndarray]) -> None:
+    """The sampled loop's divergence test applied to a whole run at once (the compiled path)."""
+    scale = _scale(scenario)
+    bad = np.zeros(len(t), dtype=bool)
+    for name in WATCHED:
+        col = columns[name]
+        bad |= ~np.isfinite(col) | (np.abs(col) > DIVERGENCE_FACTOR * scale)
+    if bad.any():
+        k = int(np.argmax(bad))
+        name = next(n for n in WATCHED if not (np.isfinite(columns[n][k])
+                                               and abs(columns[n][k]) <= DIVERGENCE_FACTOR * scale))
+        raise _diverged(scenario, float(t[k]), i, name, float(columns[name][k]), scale)
 
 
 def _scale(scenario: Scenario) -> float:
@@ -211,7 +233,7 @@ def _simulate_sampled(scenario: Scenario, controller: BacksteppingController,
                             sig.alpha[i](tk), sig.alphadot[i](tk))
             cmd, nxt = controller.step(m, states[i])
             left, right = _saturate(*wheels(cmd.v, cmd.omega, r, b), robot.wheel_speed_limit_rad_s)
-            _check(scenario, tk, i, {"v": cmd.v, "omega": cmd.omega, "e_x": cmd.e_x, "e_y": cmd.e_y}, scale)
+            _check(scenario, tk, i, {n: getattr(cmd, n) for n in WATCHED}, scale)
             row = out[i]
             for name, val in (("x", fp[0]), ("y", fp[1]), ("theta", fp[2]), ("v", cmd.v), ("omega", cmd.omega),
                               ("wheel_left", left), ("wheel_right", right), ("e_x", cmd.e_x), ("e_y", cmd.e_y),

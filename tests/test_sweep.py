@@ -1,0 +1,70 @@
+"""Monte-Carlo sweeps: seeded draws, per-run metrics against single simulations, local workers and Dask."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from toolkit.evaluation import run_metrics
+from toolkit.scenario import builtin_scenario, load_scenario
+from toolkit.simulation import simulate
+from toolkit.sweep import draw, sweep
+
+
+@pytest.fixture(autouse=True)
+def _cache(tmp_path_factory, monkeypatch):
+    monkeypatch.setenv("FABC_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "fabc-cache"))
+
+
+@pytest.fixture(scope="module")
+def short_a():
+    sc = load_scenario(builtin_scenario("case_a"))
+    return dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, duration=8.0))
+
+
+def test_draws_are_seeded_and_within_the_ranges(short_a):
+    a = draw(short_a, "fabc", 50, seed=3)[2]
+    b = draw(short_a, "fabc", 50, seed=3)[2]
+    c = draw(short_a, "fabc", 50, seed=4)[2]
+    assert a == b and a != c
+    f, sw = short_a.followers[0], short_a.sweep
+    xs = np.array([r["x0"] for r in a]) - f.x0
+    assert xs.min() >= sw.x0[0] and xs.max() <= sw.x0[1] and np.ptp(xs) > 0
+
+
+def test_per_run_metrics_equal_single_simulations(short_a):
+    res = sweep(short_a, "fabc", 5, seed=1, workers=1, chunk=5, batch=3)
+    for row in res.rows[:3]:
+        f = short_a.followers[0]
+        one = dataclasses.replace(short_a, followers=(dataclasses.replace(
+            f, x0=row["x0"], y0=row["y0"], theta0=row["theta0"], theta_d0=row["theta0"]),))
+        ref = run_metrics(simulate(one, "fabc"))[0]
+        assert row["peak_wheel_left_rad_s"] == pytest.approx(ref.peak_wheel_left_rad_s, rel=1e-9)
+        assert row["peak_wheel_right_rad_s"] == pytest.approx(ref.peak_wheel_right_rad_s, rel=1e-9)
+        assert row["control_effort"] == pytest.approx(ref.control_effort, rel=1e-9)
+    assert res.summary["runs"] == 5 and 0 <= res.summary["success_rate"] <= 1
+
+
+def test_bc_gains_are_drawn_when_ranges_are_given(short_a):
+    sc = dataclasses.replace(short_a, sweep=dataclasses.replace(short_a.sweep, k1=(1.0, 2.0)))
+    rows = draw(sc, "bc", 20, seed=0)[2]
+    k1 = np.array([r["k1"] for r in rows])
+    assert k1.min() >= 1.0 and k1.max() <= 2.0 and np.ptp(k1) > 0
+    assert all(r["k2"] == sc.controller.k2 for r in rows)
+
+
+def test_local_workers_and_dask_give_the_same_rows(short_a):
+    distributed = pytest.importorskip("distributed")
+    serial = sweep(short_a, "bc", 12, seed=2, workers=1, chunk=4, batch=4)
+    local = sweep(short_a, "bc", 12, seed=2, workers=2, chunk=4, batch=4)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cl:
+        remote = sweep(short_a, "bc", 12, seed=2, chunk=4, batch=4, dask_address=cl.scheduler_address)
+    assert serial.rows == local.rows == remote.rows
+
+
+def test_bad_run_count():
+    sc = load_scenario(builtin_scenario("case_a"))
+    with pytest.raises(ValueError, match="runs must be >= 1"):
+        draw(sc, "bc", 0, seed=0)

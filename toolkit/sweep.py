@@ -1,0 +1,152 @@
+"""Monte-Carlo sweeps on the compiled path: many initial conditions (and BC gains) drawn from ``[sweep]``.
+
+Runs go in chunks to local worker processes (default) or to a Dask cluster (``dask_address``; the optional
+``dask`` extra), so a sweep that outgrows one machine needs no new code.  Each chunk is one call of the compiled
+rollout mapped over the chunk (:func:`toolkit.fastsim.batch_rollout`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from toolkit.codegen.closed_loop import OUTPUTS
+from toolkit.fastsim import _problem, _ranges, batch_rollout, compiled_rollout
+from toolkit.metrics import signed_peak
+from toolkit.scenario import Scenario
+
+#: Columns of ``runs.csv`` besides the drawn values.
+METRICS = ("success", "final_error", "peak_wheel_left_rad_s", "peak_wheel_right_rad_s", "peak_abs_v",
+           "peak_abs_omega", "iae_position", "control_effort")
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """Per-run rows (drawn values and metrics) and the summary (success rate, percentiles, timing)."""
+
+    rows: list[dict[str, float]]
+    summary: dict[str, object]
+
+
+def draw(scenario: Scenario, kind: str, runs: int, seed: int) -> tuple[list[np.ndarray], list[np.ndarray],
+                                                                       list[dict[str, float]]]:
+    """Initial states, parameter vectors and the drawn values of ``runs`` runs (follower 1), seeded."""
+    if runs < 1:
+        raise ValueError(f"runs must be >= 1, got {runs}")
+    rng = np.random.default_rng(seed)
+    sw, f, ctl = scenario.sweep, scenario.followers[0], scenario.controller
+    base = _problem_params(scenario, kind)
+    states, params, drawn = [], [], []
+    for _ in range(runs):
+        x0 = f.x0 + rng.uniform(*sw.x0)
+        y0 = f.y0 + rng.uniform(*sw.y0)
+        th0 = f.theta0 + rng.uniform(*sw.theta0)
+        row = {"x0": x0, "y0": y0, "theta0": th0}
+        p = base.copy()
+        if kind == "bc":
+            for j, (name, rng_k, own) in enumerate((("k1", sw.k1, ctl.k1), ("k2", sw.k2, ctl.k2),
+                                                    ("k3", sw.k3, ctl.k3))):
+                row[name] = own if rng_k is None else rng.uniform(*rng_k)
+                p[5 + j] = row[name]
+        states.append(np.array([x0, y0, th0, th0 + (f.theta_d0 - f.theta0), 0.0, 0.0, 0.0]))
+        params.append(p)
+        drawn.append(row)
+    return states, params, drawn
+
+
+def _problem_params(scenario: Scenario, kind: str) -> np.ndarray:
+    rob, ctl = scenario.robot, scenario.controller
+    p = [rob.c, rob.wheel_radius, rob.half_axle, ctl.sample_time, rob.wheel_speed_limit_rad_s or 0.0]
+    if kind == "bc":
+        p += [ctl.k1, ctl.k2, ctl.k3]
+    return np.array(p, dtype=float)
+
+
+def run_metrics(t: np.ndarray, outs: np.ndarray, band: float | None) -> dict[str, float]:
+    """Metrics of one rolled-out run from its output rows (:data:`toolkit.codegen.closed_loop.OUTPUTS`)."""
+    o = dict(zip(OUTPUTS, outs, strict=True))
+    pos = np.hypot(o["e_x"], o["e_y"])
+    final = float(pos[-1])
+    tol = 0.01 * float(pos[0]) if band is None else band
+    finite = bool(np.all(np.isfinite(outs)))
+    return {
+        "success": float(finite and final <= tol),
+        "final_error": final if finite else math.inf,
+        "peak_wheel_left_rad_s": signed_peak(o["wheel_left"]) if finite else math.nan,
+        "peak_wheel_right_rad_s": signed_peak(o["wheel_right"]) if finite else math.nan,
+        "peak_abs_v": float(np.max(np.abs(o["v"]))),
+        "peak_abs_omega": float(np.max(np.abs(o["omega"]))),
+        "iae_position": float(np.trapezoid(pos, t)),
+        "control_effort": float(np.trapezoid(o["wheel_left"] ** 2 + o["wheel_right"] ** 2, t)),
+    }
+
+
+def run_chunk(scenario: Scenario, kind: str, states: list[np.ndarray], params: list[np.ndarray],
+              batch: int) -> list[dict[str, float]]:
+    """Roll out one chunk on the compiled path and return its metrics rows (runs in a worker)."""
+    _, outs = batch_rollout(scenario, kind, states, params, batch=batch)
+    t = _problem(scenario, kind).t
+    return [run_metrics(t, o, scenario.sweep.success_band) for o in outs]
+
+
+def sweep(scenario: Scenario, kind: str, runs: int, seed: int, *, workers: int = 2, chunk: int = 250,
+          batch: int = 50, dask_address: str | None = None,
+          progress: Callable[[int, int], None] | None = None) -> SweepResult:
+    """Run ``runs`` Monte-Carlo runs of follower 1 and summarise them."""
+    start = time.perf_counter()
+    compiled_rollout(kind, len(_problem(scenario, kind).t), _ranges(scenario), batch)  # compile once, here
+    states, params, drawn = draw(scenario, kind, runs, seed)
+    pieces = [(states[i:i + chunk], params[i:i + chunk]) for i in range(0, runs, chunk)]
+    results: list[list[dict[str, float]]] = []
+    done = 0
+    if dask_address:
+        from distributed import Client, as_completed  # the optional 'dask' extra
+
+        with Client(dask_address) as client:
+            futures = [client.submit(run_chunk, scenario, kind, s, p, batch, pure=False) for s, p in pieces]
+            index = {f.key: k for k, f in enumerate(futures)}
+            ordered: dict[int, list[dict[str, float]]] = {}
+            for fut in as_completed(futures):
+                ordered[index[fut.key]] = fut.result()
+                done += len(ordered[index[fut.key]])
+                if progress:
+                    progress(done, runs)
+            results = [ordered[k] for k in range(len(pieces))]
+    elif workers > 1 and len(pieces) > 1:
+        with ProcessPoolExecutor(workers) as pool:
+            futures = [pool.submit(run_chunk, scenario, kind, s, p, batch) for s, p in pieces]
+            for fut in futures:
+                results.append(fut.result())
+                done += len(results[-1])
+                if progress:
+                    progress(done, runs)
+    else:
+        for s, p in pieces:
+            results.append(run_chunk(scenario, kind, s, p, batch))
+            done += len(results[-1])
+            if progress:
+                progress(done, runs)
+    rows = [{"run": float(i), **d, **m} for i, (d, m) in enumerate(zip(drawn, [r for c in results for r in c],
+                                                                        strict=True))]
+    seconds = time.perf_counter() - start
+    return SweepResult(rows, summarise(rows, scenario, kind, seed, seconds))
+
+
+def summarise(rows: list[dict[str, float]], scenario: Scenario, kind: str, seed: int,
+              seconds: float) -> dict[str, object]:
+    """Success rate and the 5th/50th/95th percentiles of each metric over the successful runs."""
+    ok = [r for r in rows if r["success"] == 1.0]
+    pct = {}
+    for name in METRICS[1:]:
+        vals = np.array([r[name] for r in ok], dtype=float)
+        pct[name] = (None if len(vals) == 0 else
+                     {q: float(np.percentile(vals, p)) for q, p in (("p5", 5), ("p50", 50), ("p95", 95))})
+    return {"scenario": scenario.name, "controller": kind, "runs": len(rows), "seed": seed,
+            "success_rate": len(ok) / len(rows), "percentiles_of_successful_runs": pct,
+            "seconds": seconds, "runs_per_second": len(rows) / seconds if seconds > 0 else None,
+            "ranges": {k: v for k, v in vars(scenario.sweep).items()}}
