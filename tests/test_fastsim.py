@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from toolkit.fastsim import CompiledPathUnavailableError, batch_rollout, simulate_compiled
+from toolkit.fastsim import CompiledPathUnavailableError, batch_outputs, simulate_compiled
 from toolkit.scenario import builtin_scenario, load_scenario, parse_scenario
 from toolkit.simulation import simulate
 
@@ -49,13 +49,13 @@ def test_saturation_on_the_compiled_path():
     np.testing.assert_allclose(fast["wheel_right"], ref["wheel_right"], atol=1e-9 * 10)
 
 
-def test_batch_rollout_equals_single_runs():
+def test_batch_outputs_equal_single_runs():
     sc = _short("case_a", 3.0)
     f = sc.followers[0]
     offsets = ((0, 0), (30, -20), (-50, 10))
     starts = [np.array([f.x0 + dx, f.y0 + dy, f.theta0, f.theta0, 0, 0, 0]) for dx, dy in offsets]
-    states, outs = batch_rollout(sc, "fabc", starts, None, batch=2)
-    assert states.shape[0] == 3 and outs.shape[0] == 3
+    outs = list(batch_outputs(sc, "fabc", starts, None, batch=2))
+    assert len(outs) == 3 and outs[0].shape == (11, len(simulate(sc, "fabc").t))
     for k, s0 in enumerate(starts):
         one = dataclasses.replace(sc, followers=(dataclasses.replace(f, x0=float(s0[0]), y0=float(s0[1])),))
         ref = simulate(one, "fabc").followers[0]

@@ -68,7 +68,7 @@ def _skfuzzy_pair(ranges):
         ants = []
         for var in system.inputs:
             pts = sorted({var.universe_min, var.universe_max, *(p for t in var.terms for p in t.mf.vertices)})
-            grid = np.union1d(np.linspace(var.universe_min, var.universe_max, 201),
+            grid = np.union1d(np.linspace(var.universe_min, var.universe_max, 51),
                               [p for p in pts if var.universe_min <= p <= var.universe_max])
             a = ctrl.Antecedent(grid, var.name)
             for term in var.terms:

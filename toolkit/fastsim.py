@@ -12,7 +12,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import os
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,7 +20,7 @@ import casadi as ca
 import numpy as np
 
 from toolkit.codegen.c_code import build_shared, generate_c, load
-from toolkit.codegen.closed_loop import OUTPUTS, PARAMETERS, SIGNALS_IN, STATE, rollout_function
+from toolkit.codegen.closed_loop import OUTPUTS, PARAMETERS, SIGNALS_IN, rollout_function
 from toolkit.controllers import numeric_law
 from toolkit.fuzzy import FabcFuzzyRanges
 from toolkit.results import FOLLOWER_COLUMNS, SimulationResult, Trace
@@ -53,9 +53,9 @@ def _ranges(scenario: Scenario) -> FabcFuzzyRanges | None:
 
 @functools.lru_cache(maxsize=16)
 def compiled_rollout(kind: str, n_steps: int, ranges: FabcFuzzyRanges | None, batch: int = 1,
-                     compile_c: bool = True) -> ca.Function:
+                     compile_c: bool = True, with_states: bool = True) -> ca.Function:
     """The rollout of ``n_steps`` samples, mapped over ``batch`` runs, compiled to C (or CasADi's VM if not)."""
-    f = rollout_function(kind, n_steps, ranges if kind == "fabc" else None)
+    f = rollout_function(kind, n_steps, ranges if kind == "fabc" else None, with_states=with_states)
     if batch > 1:
         f = f.map(f"{f.name()}_x{batch}", "serial", batch, [1], [])  # the signals (input 1) are shared by all runs
     if not compile_c:
@@ -166,30 +166,28 @@ def simulate_compiled(scenario: Scenario, kind: str | None = None, *, compile_c:
     return SimulationResult(prob.t, lead, tuple(followers), info)
 
 
-def batch_rollout(scenario: Scenario, kind: str, state0s: Sequence[np.ndarray], params: Sequence[np.ndarray] | None,
-                  batch: int = 64, compile_c: bool = True) -> tuple[np.ndarray, np.ndarray]:
+def batch_outputs(scenario: Scenario, kind: str, state0s: Sequence[np.ndarray],
+                  params: Sequence[np.ndarray] | None, batch: int = 64,
+                  compile_c: bool = True) -> Iterator[np.ndarray]:
     """Roll out follower 1 of ``scenario`` from many initial states (and parameter vectors), ``batch`` at a time.
 
-    Returns ``(states, outs)`` stacked as arrays of shape ``(runs, 7, n)`` and ``(runs, 11, n)``.
+    Yields the controller outputs of each run, an array ``(11, n)`` (:data:`~toolkit.codegen.closed_loop.OUTPUTS`
+    over the samples), in the order of ``state0s``; one mapped call of the compiled rollout per batch.
     """
     _check_supported(scenario)
     prob = _problem(scenario, kind)
     n = len(prob.t)
-    f = compiled_rollout(kind, n, _ranges(scenario), batch, compile_c)
+    f = compiled_rollout(kind, n, _ranges(scenario), batch, compile_c, with_states=False)
     runs = len(state0s)
     params = [prob.params] * runs if params is None else list(params)
-    all_states, all_outs = [], []
     for start in range(0, runs, batch):
         idx = list(range(start, min(start + batch, runs)))
         pad = idx + [idx[-1]] * (batch - len(idx))  # the mapped function has a fixed width
         s0 = np.column_stack([state0s[j] for j in pad])
         par = np.column_stack([params[j] for j in pad])
-        states, outs = call_buffered(f, [s0, prob.signals[0], par])
-        states = states.reshape(len(STATE), batch, n).transpose(1, 0, 2)  # columns: run-major, then time
-        outs = outs.reshape(len(OUTPUTS), batch, n).transpose(1, 0, 2)
-        all_states.append(states[: len(idx)])
-        all_outs.append(outs[: len(idx)])
-    return np.concatenate(all_states), np.concatenate(all_outs)
-
+        (outs,) = call_buffered(f, [s0, prob.signals[0], par])
+        outs = outs.reshape(len(OUTPUTS), batch, n)  # columns: run-major, then time
+        for k in range(len(idx)):
+            yield outs[:, k, :]
 
 assert len(SIGNALS_IN) == 9

@@ -155,15 +155,19 @@ def closed_loop_step_function(kind: str, ranges: FabcFuzzyRanges | None = None,
 
 
 def rollout_function(kind: str, n_steps: int, ranges: FabcFuzzyRanges | None = None,
-                     convention: Convention = DEFAULT_CONVENTION) -> ca.Function:
+                     convention: Convention = DEFAULT_CONVENTION, with_states: bool = True) -> ca.Function:
     """``(state0[7], signals[9 x n], params) -> (states[7 x n], outs[11 x n])`` by ``mapaccum``.
 
     Column ``k`` of ``states`` is the state *after* sample ``k``; ``outs[:, k]`` what the controller did at it.
+    ``with_states=False`` drops ``states`` (sweeps need only the outputs: half the memory traffic).
     """
     step = closed_loop_step_function(kind, ranges, convention)
     acc = step.mapaccum("rollout", n_steps, [0], [0])  # accumulate the state; signals per column; params shared
     s0, sig, par = ca.MX.sym("state0", len(STATE)), ca.MX.sym("signals", len(SIGNALS_IN), n_steps), \
         ca.MX.sym("params", step.size1_in(2))
     states, outs = acc(s0, sig, ca.repmat(par, 1, n_steps))
+    if not with_states:
+        return ca.Function(f"{kind}_rollout_outs_{n_steps}", [s0, sig, par], [outs],
+                           ["state0", "signals", "params"], ["outs"])
     return ca.Function(f"{kind}_rollout_{n_steps}", [s0, sig, par], [states, outs],
                        ["state0", "signals", "params"], ["states", "outs"])
