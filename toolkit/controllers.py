@@ -24,7 +24,7 @@ from dataclasses import dataclass, replace
 import sympy as sp
 
 from toolkit.fuzzy import FabcFuzzyRanges, casadi_function, kappa1_system, kappa23_system
-from toolkit.symbolic.error_dynamics import derive_error_dynamics
+from toolkit.symbolic.error_dynamics import derive_error_dynamics, pose_form
 from toolkit.symbolic.formation import DEFAULT_CONVENTION, Convention, reference_point
 from toolkit.symbolic.kinematics import wheel_speeds
 from toolkit.symbolic.laws import backstepping_law, lyapunov_v2
@@ -110,14 +110,9 @@ def numeric_law(convention: Convention = DEFAULT_CONVENTION, modules: str = "mat
     dyn = derive_error_dynamics(convention)
     v = dyn.variables
     law = backstepping_law(dyn)
-    pose = sp.symbols("x_l y_l theta_l x_f y_f theta_f", real=True)
-    th_d = sp.Symbol("theta_d", real=True)
-    world = {dyn.leader.x: pose[0], dyn.leader.y: pose[1], dyn.leader.theta: pose[2],
-             dyn.follower.x: pose[3], dyn.follower.y: pose[4], dyn.follower.theta: pose[5],
-             dyn.l_of_t: v.l, dyn.alpha_of_t: v.alpha, dyn.theta_d_of_t: th_d}
-    vals = dyn.world_values()
-    err_exprs = [vals[s].xreplace(world) for s in (v.e_x, v.e_y, v.e_theta, v.lam, v.gam)]
-    errors = sp.lambdify([*pose, v.l, v.alpha, th_d, v.c], err_exprs, modules=modules, cse=True)
+    form = pose_form(dyn)
+    pose, world = form.pose, form.substitution
+    errors = sp.lambdify([*pose, v.l, v.alpha, form.theta_d, v.c], list(form.errors), modules=modules, cse=True)
     law_fn = sp.lambdify(list(law.inputs()), [law.v_f, law.omega_f, law.omega_d], modules=modules, cse=True)
     lyap = sp.lambdify([v.e_x, v.e_y, v.e_theta, v.c, v.k2, v.k3], lyapunov_v2(v), modules=modules)
     ref = [q.xreplace(world) for q in reference_point(dyn.leader, v.c, convention)]

@@ -44,11 +44,7 @@ def cache_dir() -> Path:
 
 
 def _ranges(scenario: Scenario) -> FabcFuzzyRanges | None:
-    f = scenario.controller.fuzzy
-    if f is None:
-        return None
-    return FabcFuzzyRanges(f.e_x_max, f.e_theta_dot_max, f.e_tilde_max, f.e_tilde_dot_max, f.k1_min, f.k1_max,
-                           f.k23_min, f.k23_max)
+    return scenario.controller.fuzzy
 
 
 @functools.lru_cache(maxsize=16)

@@ -49,6 +49,7 @@ from pydantic import BaseModel, ConfigDict, Field, PlainValidator, ValidationErr
 from pydantic_core import ErrorDetails, PydanticCustomError
 
 from toolkit.expressions import ExpressionError, parse_constant, parse_number_or_expression, time_function
+from toolkit.fuzzy.paper import FabcFuzzyRanges
 
 __all__ = [
     "BUILTIN_SCENARIOS",
@@ -121,18 +122,8 @@ class FollowerSpec:
     """Initial desired heading (the file's ``theta_d0``, or ``theta0`` when absent)."""
 
 
-@dataclass(frozen=True)
-class FuzzyRangesSpec:
-    """Ranges of the FABC fuzzy membership functions (inputs' maxima and the gains' output ranges)."""
-
-    e_x_max: float
-    e_theta_dot_max: float
-    e_tilde_max: float
-    e_tilde_dot_max: float
-    k1_min: float
-    k1_max: float
-    k23_min: float
-    k23_max: float
+#: The fuzzy membership ranges of ``[controller.fuzzy]`` are the fuzzy engine's own definition.
+FuzzyRangesSpec = FabcFuzzyRanges
 
 
 @dataclass(frozen=True)

@@ -29,7 +29,6 @@ from toolkit.controllers import (
     numeric_wheel_speeds,
 )
 from toolkit.expressions import time_function
-from toolkit.fuzzy import FabcFuzzyRanges
 from toolkit.results import FOLLOWER_COLUMNS, LEADER_COLUMNS, SimulationResult, Trace
 from toolkit.scenario import Scenario
 
@@ -56,10 +55,7 @@ def make_controller(scenario: Scenario, kind: str | None = None) -> Backstepping
     if kind == "fabc":
         if spec.fuzzy is None:
             raise ValueError(f"{scenario.name}: controller.fuzzy is required for kind 'fabc'")
-        f = spec.fuzzy
-        ranges = FabcFuzzyRanges(f.e_x_max, f.e_theta_dot_max, f.e_tilde_max, f.e_tilde_dot_max,
-                                 f.k1_min, f.k1_max, f.k23_min, f.k23_max)
-        return FuzzyAdaptiveController(gains, scenario.robot.c, spec.sample_time, ranges=ranges)
+        return FuzzyAdaptiveController(gains, scenario.robot.c, spec.sample_time, ranges=spec.fuzzy)
     raise ValueError(f"controller kind must be 'bc' or 'fabc', got {kind!r}")
 
 

@@ -35,6 +35,7 @@ from pathlib import Path
 
 import casadi as ca
 
+from toolkit.atomic import write_atomic
 from toolkit.codegen.functions import FUNCTION_DOCS, signal_doc
 
 __all__ = [
@@ -96,23 +97,8 @@ class GeneratedC:
 
 
 def _write_atomic(path: Path, data: bytes, mode: int = 0o644) -> None:
-    """Write ``data`` to ``path`` via a temporary file in the same directory and ``os.replace``.
-
-    An existing file with identical content is left untouched (its mtime too).
-    """
-    if path.is_file() and path.read_bytes() == data:
-        return
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, mode)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    """:func:`toolkit.atomic.write_atomic`, leaving files with identical content untouched (their mtime too)."""
+    write_atomic(path, data, keep_unchanged=True, mode=mode)
 
 
 # ----------------------------------------------------------------------------------------------------------

@@ -22,7 +22,7 @@ import sympy as sp
 
 from toolkit.codegen.sympy_to_casadi import to_casadi
 from toolkit.fuzzy import FabcFuzzyRanges, casadi_function, kappa1_system, kappa23_system
-from toolkit.symbolic.error_dynamics import derive_error_dynamics
+from toolkit.symbolic.error_dynamics import derive_error_dynamics, pose_form
 from toolkit.symbolic.formation import DEFAULT_CONVENTION, Convention
 from toolkit.symbolic.kinematics import wheel_speeds
 from toolkit.symbolic.laws import backstepping_law
@@ -46,16 +46,8 @@ def _wrap(a):
 @functools.lru_cache(maxsize=4)
 def _symbolic(convention: Convention):
     dyn = derive_error_dynamics(convention)
-    v = dyn.variables
-    law = backstepping_law(dyn)
-    pose = sp.symbols("x_l y_l theta_l x_f y_f theta_f", real=True)
-    th_d = sp.Symbol("theta_d", real=True)
-    world = {dyn.leader.x: pose[0], dyn.leader.y: pose[1], dyn.leader.theta: pose[2],
-             dyn.follower.x: pose[3], dyn.follower.y: pose[4], dyn.follower.theta: pose[5],
-             dyn.l_of_t: v.l, dyn.alpha_of_t: v.alpha, dyn.theta_d_of_t: th_d}
-    vals = dyn.world_values()
-    errors = [vals[s].xreplace(world) for s in (v.e_x, v.e_y, v.e_theta, v.lam, v.gam)]
-    return v, law, pose, th_d, errors
+    form = pose_form(dyn)
+    return dyn.variables, backstepping_law(dyn), form.pose, form.theta_d, form.errors
 
 
 def _step_graph(kind: str, ranges: FabcFuzzyRanges | None, convention: Convention):

@@ -144,3 +144,31 @@ def derive_error_dynamics(convention: Convention = DEFAULT_CONVENTION, index: in
     rates = sp.Matrix([in_paper_variables(dyn, r) for r in rates_world])
     return ErrorDynamics(v, convention, leader, follower, l_t, alpha_t, theta_d, desired, errors, rates_world,
                          rates)
+
+
+@dataclass(frozen=True)
+class PoseForm:
+    """The errors as functions of plain pose symbols: what a controller computes from measured poses.
+
+    ``errors`` are :math:`(\\hat e_x, \\hat e_y, \\hat e_\\theta, \\lambda, \\gamma)` (Eq. 7, 10) in terms of
+    ``pose`` = ``(x_l, y_l, theta_l, x_f, y_f, theta_f)``, ``theta_d`` and the follower's ``l``, ``alpha``, ``c``
+    symbols of :attr:`ErrorDynamics.variables`.
+    """
+
+    pose: tuple[sp.Symbol, ...]
+    theta_d: sp.Symbol
+    errors: tuple[sp.Expr, ...]
+    substitution: dict[sp.Expr, sp.Expr]
+
+
+def pose_form(dyn: ErrorDynamics) -> PoseForm:
+    """:class:`PoseForm` of ``dyn``: the poses' functions of time replaced by symbols."""
+    v = dyn.variables
+    pose = sp.symbols("x_l y_l theta_l x_f y_f theta_f", real=True)
+    th_d = sp.Symbol("theta_d", real=True)
+    world = {dyn.leader.x: pose[0], dyn.leader.y: pose[1], dyn.leader.theta: pose[2],
+             dyn.follower.x: pose[3], dyn.follower.y: pose[4], dyn.follower.theta: pose[5],
+             dyn.l_of_t: v.l, dyn.alpha_of_t: v.alpha, dyn.theta_d_of_t: th_d}
+    vals = dyn.world_values()
+    errors = tuple(vals[s].xreplace(world) for s in (v.e_x, v.e_y, v.e_theta, v.lam, v.gam))
+    return PoseForm(pose, th_d, errors, world)
