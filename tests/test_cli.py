@@ -140,3 +140,32 @@ def test_sweep_writes_runs_and_summary(tmp_path, capsys, monkeypatch):
     summary = js.loads((out / "summary.json").read_text())
     assert len(rows) == 6 and summary["runs"] == 6 and summary["success_rate"] == 1.0
     assert {"x0", "y0", "theta0", "k1", "success", "peak_wheel_left_rad_s"} <= set(rows[0])
+
+
+def test_reproduce_writes_html_and_pdf_with_table3(tmp_path, monkeypatch):
+    """The README's main job, end to end (about 45 s)."""
+    import shutil
+    import subprocess
+
+    monkeypatch.setenv("FABC_CACHE_DIR", str(tmp_path / "cache"))
+    out = tmp_path / "reports"
+    assert main(["reproduce", "--out-dir", str(out)]) == 0
+    html, pdf = out / "paper-reproduction.html", out / "paper-reproduction.pdf"
+    assert html.stat().st_size > 100_000 and pdf.read_bytes().startswith(b"%PDF")
+    metrics = json.loads((out / "runs" / "case_a" / "bc" / "metrics.json").read_text())
+    peak = metrics["followers"]["follower_1"]["peak_wheel_left_rad_s"]
+    assert f"{peak:.2f}" in html.read_text()
+    if shutil.which("pdftotext"):
+        text = subprocess.run(["pdftotext", str(pdf), "-"], capture_output=True, text=True, check=True).stdout
+        assert f"{peak:.2f}" in text and "-14.4" in text and "13.8" in text
+
+
+def test_report_from_runs(tmp_path, capsys):
+    for kind in ("bc", "fabc"):
+        assert main(["simulate", "case_a", "--controller", kind, "--engine", "numpy", "--out",
+                     str(tmp_path / kind)]) == 0
+    out = tmp_path / "cmp.html"
+    assert main(["report", str(tmp_path / "bc"), str(tmp_path / "fabc"), "--out", str(out)]) == 0
+    assert "FABC" in out.read_text() and "data:image/svg+xml;base64" in out.read_text()
+    assert main(["report", str(tmp_path / "bc"), "--out", str(tmp_path / "cmp.docx")]) == 2
+    assert not (tmp_path / "cmp.docx").exists()

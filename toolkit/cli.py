@@ -6,7 +6,6 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from rich.console import Console
@@ -25,7 +24,7 @@ def default_derivations() -> Path:
 
 
 def _run_check(args: argparse.Namespace) -> int:
-    from toolkit.proof.loader import discover, failure, run_file
+    from toolkit.proof.loader import discover, failure, payload, run_files
 
     console = Console(stderr=args.json, width=max(120, Console().width))
     try:
@@ -36,24 +35,12 @@ def _run_check(args: argparse.Namespace) -> int:
     if not files:
         console.print("[red]error:[/red] no proof files found")
         return 2
-    jobs = max(1, min(args.jobs, len(files)))
-    if jobs > 1:
-        with ProcessPoolExecutor(jobs) as pool:
-            reports = list(pool.map(run_file, files, [not args.no_write] * len(files)))
-    else:
-        reports = [run_file(f, write=not args.no_write) for f in files]
-
+    reports = run_files(files, write=not args.no_write, jobs=args.jobs)
     claims = [r for rep in reports for r in rep.results]
     errata = [e for rep in reports for e in rep.errata]
     failed = any(rep.failed for rep in reports)
     if args.json:
-        payload = {
-            "ok": not failed,
-            "files": [{"path": rep.path, "error": rep.error, "seconds": round(rep.seconds, 3)} for rep in reports],
-            "claims": [c.to_json() for c in claims],
-            "errata": [e.to_json() for e in errata],
-        }
-        print(json.dumps(payload, indent=2))
+        print(json.dumps(payload(reports), indent=2))
         return 1 if failed else 0
 
     table = Table(title="fabc check: claims", show_lines=False)
@@ -312,6 +299,124 @@ def _run_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _codegen_section(runs_fast, runs_numpy):
+    """The report's code-generation section: the compiled path against the numpy path, and the C step's speed."""
+    import tempfile
+
+    import numpy as np
+
+    from toolkit.codegen.bench import measure_ns_per_call
+    from toolkit.codegen.closed_loop import controller_step_function
+    from toolkit.report import ExtraSection, ReportTable
+
+    rows = []
+    for (label, fast), numpy_run in zip(runs_fast.items(), runs_numpy.values(), strict=True):
+        diffs = {c: float(np.max(np.abs(fast.followers[0][c] - numpy_run.followers[0][c])))
+                 for c in ("x", "y", "e_x", "e_y", "e_theta", "wheel_left", "wheel_right", "k1")}
+        rows.append([label, *(f"{d:.2e}" for d in diffs.values())])
+    point = {"x_l": 0.0, "y_l": 0.0, "theta_l": 1.57, "v_l": 20.0, "omega_l": 0.0, "l": 300.0, "ldot": 16.0,
+             "alpha": 4.71, "alphadot": 0.0, "x_f": 400.0, "y_f": -180.0, "theta_f": 1.6, "theta_d": 1.57,
+             "prev_e_theta": 0.0, "prev_e_tilde": -150.0, "has_prev": 1.0, "c": 30.0, "wheel_radius": 69.1,
+             "half_axle": 101.3, "sample_time": 0.01, "wheel_speed_limit": 0.0, "kappa_1": 3.0, "kappa_2": 3.0,
+             "kappa_3": 4.0}
+    speed = []
+    from toolkit.scenario import builtin_scenario, load_scenario
+
+    ranges = load_scenario(builtin_scenario("case_a")).controller.fuzzy
+    with tempfile.TemporaryDirectory() as tmp:
+        for kind in ("bc", "fabc"):
+            f = controller_step_function(kind, ranges if kind == "fabc" else None)
+            ns = measure_ns_per_call(f, [point[f.name_in(i)] for i in range(f.n_in())], Path(tmp),
+                                     iterations=200_000)
+            speed.append([kind.upper(), f"{ns:.0f}"])
+    return ExtraSection(
+        "Code generation",
+        paragraphs=("The runs above are computed on the compiled path: the closed-loop step translated from the "
+                    "proven SymPy expressions to CasADi, rolled over the horizon with mapaccum and generated as C. "
+                    "The table gives its largest difference from the numpy reference path over case A.",
+                    "Time per control step of the generated C (errors from the poses, gains, Eq. 17 and 22, wheel "
+                    "speeds), measured in a C loop on this machine; `fabc bench` gives the full set of figures."),
+        tables=(ReportTable("Compiled path against numpy path, case A: max |difference|",
+                            ["controller", "x", "y", "e_x", "e_y", "e_theta", "wheel_left", "wheel_right", "k1"],
+                            rows),
+                ReportTable("Generated C, ns per control step", ["controller", "ns"], speed)),
+    )
+
+
+def _run_reproduce(args: argparse.Namespace) -> int:
+    from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+    from toolkit.evaluation import metrics_document
+    from toolkit.proof.loader import discover, payload, run_files
+    from toolkit.report import load_inputs, write_reports
+    from toolkit.results import write_run
+    from toolkit.scenario import builtin_scenario, load_scenario
+    from toolkit.simulation import simulate
+
+    console = Console(stderr=True)
+    out = Path(args.out_dir)
+    steps = ["proof check", "simulate case A and B", "numpy reference (case A)", "code generation figures",
+             "write HTML and PDF"]
+    with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=console) as bar:
+        tasks = [bar.add_task(s, total=1, start=False) for s in steps]
+
+        def begin(k):
+            bar.start_task(tasks[k])
+
+        def end(k):
+            bar.update(tasks[k], completed=1)
+
+        begin(0)
+        reports = run_files(discover([default_derivations()]), write=True, jobs=2)
+        check = payload(reports)
+        end(0)
+        begin(1)
+        run_dirs, fast = [], {}
+        for name in ("case_a", "case_b"):
+            scenario = load_scenario(builtin_scenario(name))
+            for kind in ("bc", "fabc"):
+                res = _simulate_with_progress(scenario.with_controller(kind), kind, "sampled", console, args.engine)
+                d = out / "runs" / name / kind
+                write_run(d, res, metrics_document(res))
+                run_dirs.append(d)
+                if name == "case_a":
+                    fast[kind.upper()] = res
+        end(1)
+        begin(2)
+        sc_a = load_scenario(builtin_scenario("case_a"))
+        numpy_runs = {k.upper(): simulate(sc_a, k) for k in ("bc", "fabc")}
+        end(2)
+        begin(3)
+        extra = [_codegen_section(fast, numpy_runs)] if fast and "engine" in next(iter(fast.values())).info else []
+        end(3)
+        begin(4)
+        inputs = load_inputs(run_dirs, check, "Reproduction of Nourizadeh, Yousefi-Koma and Ayati: BC and FABC "
+                             "for time-varying leader-follower formations", extra_sections=extra)
+        html, pdf = write_reports(inputs, [out / "paper-reproduction.html", out / "paper-reproduction.pdf"])
+        end(4)
+    n_ok = sum(c["status"] == "verified" for c in check["claims"])
+    console.print(f"proof check: {len(check['claims'])} claims, {n_ok} verified, {len(check['errata'])} errata of "
+                  f"the paper{'' if check['ok'] else ', SOME CLAIMS FAILED'}")
+    console.print(f"wrote {html} and {pdf}")
+    return 0 if check["ok"] else 1
+
+
+def _run_report(args: argparse.Namespace) -> int:
+    import json
+
+    from toolkit.report import load_inputs, write_report
+
+    console = Console(stderr=True)
+    try:
+        check = json.loads(Path(args.check).read_text()) if args.check else None
+        inputs = load_inputs([Path(d) for d in args.runs], check, args.title)
+        path = write_report(inputs, Path(args.out))
+    except (ValueError, OSError) as exc:
+        return _fail(console, exc)
+    console.print(f"wrote {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="fabc", description=__doc__)
     parser.add_argument("--version", action="version", version=f"fabc {__version__}")
@@ -349,6 +454,19 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--dask", metavar="ADDRESS", help="send the chunks to a Dask scheduler instead")
     sw.add_argument("--out", required=True, help="output folder (runs.csv, summary.json)")
     sw.set_defaults(func=_run_sweep)
+
+    rep = sub.add_parser("reproduce", help="reproduce the paper: check the proof, simulate case A and B with BC and "
+                                           "FABC, write reports/paper-reproduction.html and .pdf")
+    rep.add_argument("--out-dir", default="reports", help="where to write the runs and reports (default reports/)")
+    rep.add_argument("--engine", choices=("auto", "numpy", "compiled"), default="auto")
+    rep.set_defaults(func=_run_reproduce)
+
+    rp = sub.add_parser("report", help="an HTML or PDF report from runs of fabc simulate")
+    rp.add_argument("runs", nargs="+", help="run folders written by fabc simulate")
+    rp.add_argument("--out", required=True, help="FILE.html or FILE.pdf")
+    rp.add_argument("--check", help="a fabc check --json output to include")
+    rp.add_argument("--title", default="Controller comparison")
+    rp.set_defaults(func=_run_report)
 
     be = sub.add_parser("bench", help="measure the speed figures (C, CasADi, numpy, scikit-fuzzy; case B; sweeps)")
     be.add_argument("--json", action="store_true")

@@ -98,3 +98,24 @@ def run_file(path: Path, write: bool = True) -> FileReport:
         written = (str(out),)
     return FileReport(str(path), tuple(results), tuple(errata), None, markdown, time.perf_counter() - start,
                       written)
+
+
+def run_files(files: list[Path], *, write: bool = True, jobs: int = 2) -> list[FileReport]:
+    """:func:`run_file` on each file, in up to ``jobs`` worker processes; reports in the files' order."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    jobs = max(1, min(jobs, len(files)))
+    if jobs == 1:
+        return [run_file(f, write) for f in files]
+    with ProcessPoolExecutor(jobs) as pool:
+        return list(pool.map(run_file, files, [write] * len(files)))
+
+
+def payload(reports: list[FileReport]) -> dict[str, object]:
+    """The ``fabc check --json`` document: files, claims and errata."""
+    return {
+        "ok": not any(rep.failed for rep in reports),
+        "files": [{"path": rep.path, "error": rep.error, "seconds": round(rep.seconds, 3)} for rep in reports],
+        "claims": [c.to_json() for rep in reports for c in rep.results],
+        "errata": [e.to_json() for rep in reports for e in rep.errata],
+    }

@@ -1,0 +1,688 @@
+"""The report (toolkit.report): inputs, the self-contained HTML in a real headless Chromium, the PDF, atomicity.
+
+Chromium is driven over the DevTools protocol on a pipe (``--remote-debugging-pipe``: JSON messages separated by NUL
+bytes on file descriptors 3 and 4), so no port is opened and no websocket library is needed.  The page's console
+messages, uncaught exceptions, browser log entries and network requests are collected while it loads; a page that
+logs an error on purpose checks that the collection works.  Without Chromium (or poppler-utils / WeasyPrint for the
+PDF) these tests are skipped, unless the environment variable CI is set: there they fail.
+"""
+
+from __future__ import annotations
+
+import base64
+import contextlib
+import dataclasses
+import datetime as dt
+import io
+import json
+import logging
+import os
+import re
+import select
+import shutil
+import signal
+import subprocess
+import tempfile
+import time
+import warnings
+import xml.etree.ElementTree as ET
+from html.parser import HTMLParser
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from toolkit.evaluation import metrics_document
+from toolkit.proof.claims import ClaimResult, Erratum, Status
+from toolkit.report import ExtraSection, ReportFigure, ReportTable, load_inputs, provenance, render_html, write_report
+from toolkit.report.mathsvg import render_latex
+from toolkit.results import write_run
+from toolkit.scenario import builtin_scenario, load_scenario
+from toolkit.simulation import simulate
+
+IN_CI = bool(os.environ.get("CI"))
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+POPPLER = shutil.which("pdftoppm") and shutil.which("pdftotext") and shutil.which("pdfinfo")
+
+
+def _weasyprint_available() -> bool:
+    try:
+        import weasyprint  # noqa: F401
+    except (ImportError, OSError):
+        return False
+    return True
+
+
+def _require(available: object, what: str) -> None:
+    """Skip without ``what`` outside CI; fail in CI, where it must be installed."""
+    if available:
+        return
+    if IN_CI:
+        pytest.fail(f"{what} is required in CI but is not installed")
+    pytest.skip(f"{what} is not installed (and CI is not set)")
+
+
+# Paper values of Table 3 (Nourizadeh et al., case A), as printed.
+PAPER = {"left": ("-14.4", "-8.0", "44"), "right": ("28.0", "13.8", "51")}
+
+
+# --------------------------------------------------------------------------------------------------
+# Inputs made here: short runs of both paper scenarios, and a check payload of real claim objects
+# --------------------------------------------------------------------------------------------------
+
+
+def _short(name: str, duration: float):
+    sc = load_scenario(builtin_scenario(name))
+    return dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, duration=duration))
+
+
+@pytest.fixture(scope="session")
+def run_dirs(tmp_path_factory) -> list[Path]:
+    root = tmp_path_factory.mktemp("runs")
+    dirs = []
+    for name, duration in (("case_a", 5.0), ("case_b", 2.0)):
+        sc = _short(name, duration)
+        for kind in ("bc", "fabc"):
+            result = simulate(sc.with_controller(kind), kind)
+            write_run(root / name / kind, result, metrics_document(result))
+            dirs.append(root / name / kind)
+    return dirs
+
+
+BROKEN_LATEX = r"\frac{x_{f}}{"
+
+
+@pytest.fixture(scope="session")
+def check() -> dict:
+    t, gamma, c = sp.symbols("t gamma c")
+    l_, theta = sp.Function("l")(t), sp.Function("theta_f")(t)
+    printed = sp.Matrix([l_ * sp.sin(gamma) + sp.Derivative(theta, t), sp.Rational(1, 2) - c])
+    derived = sp.Matrix([-l_ * sp.sin(gamma) + sp.Derivative(theta, t) / c, sp.Rational(1, 2)])
+    claims = [
+        ClaimResult("kinematics", "Kinematics of the point ahead of the axle", "printed", Status.VERIFIED,
+                    "expansion", "/x/derivations/01_kinematics.py", 27, own=False),
+        ClaimResult("v2-negative", "dV2/dt <= 0 along the closed loop", "sign", Status.VERIFIED, "SOS",
+                    "/x/derivations/03_backstepping.py", 88),
+        ClaimResult("eq-12", "Eq. (12) <as printed>", "printed", Status.ERRATUM, "substitution",
+                    "/x/derivations/02_error_dynamics.py", 40, counterexample={"c": 0.5, "gamma": 1.25},
+                    value_at_counterexample=-0.75, own=False),
+    ]
+    errata = [
+        Erratum("(12)", "printed", "derived", sp.latex(printed), sp.latex(derived),
+                "subscript: -c omega_l must be -c omega_f", "/x/derivations/02_error_dynamics.py",
+                {"c": 0.5, "gamma": 1.25}),
+        Erratum("(99)", "broken", "broken", BROKEN_LATEX, sp.latex(sp.Symbol("e_x") ** 2),
+                "an erratum whose printed LaTeX cannot be parsed", "/x/derivations/09.py"),
+    ]
+    return {"ok": True, "files": [{"path": "/x/derivations/01_kinematics.py", "error": None, "seconds": 0.25}],
+            "claims": [c.to_json() for c in claims], "errata": [e.to_json() for e in errata]}
+
+
+@pytest.fixture(scope="session")
+def extra() -> ExtraSection:
+    return ExtraSection("Code generation <benchmark>", ("Generated C runs in <1 us & compiles.",),
+                        (ReportTable("Timings", ("target", "ns per call"), (("C", 55.0), ("CasADi", 45000.0))),),
+                        (ReportFigure("A blank figure", base64.b64encode(
+                            b'<svg xmlns="http://www.w3.org/2000/svg" width="10" height="10"/>').decode()),))
+
+
+@pytest.fixture(scope="session")
+def inputs(run_dirs, check, extra):
+    return load_inputs(run_dirs, check, "Test report", extra_sections=[extra])
+
+
+@pytest.fixture(scope="session")
+def html(inputs) -> str:
+    return render_html(inputs)
+
+
+class _Page(HTMLParser):
+    """The parts of a report page the tests look at: per ``<section id>`` its text and its ``<img>``s."""
+
+    def __init__(self) -> None:
+        super().__init__(convert_charrefs=True)
+        self.section = "top"
+        self.text: dict[str, list[str]] = {"top": []}
+        self.imgs: dict[str, list[dict[str, str | None]]] = {"top": []}
+        self.tags: list[tuple[str, dict[str, str | None]]] = []
+        self.style = ""
+        self._in_style = False
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        self.tags.append((tag, a))
+        if tag == "section":
+            self.section = a.get("id") or "?"
+            self.text.setdefault(self.section, [])
+            self.imgs.setdefault(self.section, [])
+        elif tag == "img":
+            self.imgs[self.section].append(a)
+        self._in_style = tag == "style"
+
+    def handle_endtag(self, tag):
+        self._in_style = False
+
+    def handle_data(self, data):
+        if self._in_style:
+            self.style += data
+        else:
+            self.text[self.section].append(data)
+
+    def section_text(self, section: str) -> str:
+        return " ".join(" ".join(self.text[section]).split())
+
+
+@pytest.fixture(scope="session")
+def page(html) -> _Page:
+    parsed = _Page()
+    parsed.feed(html)
+    return parsed
+
+
+def _metrics(run_dir: Path) -> dict:
+    return json.loads((run_dir / "metrics.json").read_text(encoding="utf-8"))["followers"]["follower_1"]
+
+
+def _table3_expected(run_dirs: list[Path], scenario: str) -> dict[str, tuple[str, str, str]]:
+    """Table 3 cells of a scenario from its metrics.json files: peaks with 2 decimals, decrease with 1."""
+    bc = _metrics(next(d for d in run_dirs if d.parent.name == scenario and d.name == "bc"))
+    fabc = _metrics(next(d for d in run_dirs if d.parent.name == scenario and d.name == "fabc"))
+    out = {}
+    for wheel in ("left", "right"):
+        b, f = bc[f"peak_wheel_{wheel}_rad_s"], fabc[f"peak_wheel_{wheel}_rad_s"]
+        out[wheel] = (f"{b:.2f}", f"{f:.2f}", f"{100 * (1 - abs(f) / abs(b)):.1f}")
+    return out
+
+
+# --------------------------------------------------------------------------------------------------
+# Inputs and provenance
+# --------------------------------------------------------------------------------------------------
+
+
+def test_runs_are_grouped_by_scenario_and_labelled_by_controller(inputs, run_dirs):
+    assert set(inputs.runs) == {"case_a", "case_b"}
+    for scenario, runs in inputs.runs.items():
+        assert set(runs) == {"BC", "FABC"}
+        for label, (result, doc) in runs.items():
+            assert result.info["scenario"] == scenario
+            assert result.info["controller"] == label.lower()
+            assert doc["followers"]["follower_1"] == _metrics(run_dirs[0].parent.parent / scenario / label.lower())
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        inputs.title = "changed"  # type: ignore[misc]
+
+
+def test_runs_of_the_same_scenario_and_controller_get_distinct_labels(run_dirs, tmp_path):
+    fabc = next(d for d in run_dirs if d.parent.name == "case_a" and d.name == "fabc")
+    for folder in ("fast", "slow", "a/fabc", "b/fabc"):
+        shutil.copytree(fabc, tmp_path / folder)
+    by_name = load_inputs([tmp_path / "fast", tmp_path / "slow"], None, "t")
+    assert set(by_name.runs["case_a"]) == {"FABC (fast)", "FABC (slow)"}
+    by_parent = load_inputs([tmp_path / "a" / "fabc", tmp_path / "b" / "fabc", tmp_path / "fast"], None, "t")
+    assert set(by_parent.runs["case_a"]) == {"FABC (a/fabc)", "FABC (b/fabc)", "FABC (fast)"}
+
+
+def test_load_inputs_refuses_nothing_and_missing_folders(tmp_path):
+    with pytest.raises(ValueError, match="at least one"):
+        load_inputs([], None, "t")
+    with pytest.raises(FileNotFoundError):
+        load_inputs([tmp_path / "nowhere"], None, "t")
+
+
+def test_provenance_records_versions_commit_date_and_scenario_hashes(inputs, run_dirs):
+    prov = inputs.provenance
+    assert prov["toolkit_version"] == metadata.version("fabc-toolkit")
+    for name in ("sympy", "numpy", "scipy", "casadi", "control", "scikit-fuzzy", "matplotlib", "jinja2"):
+        assert prov["packages"][name] == metadata.version(name)
+    assert prov["git_commit"] is None or re.fullmatch(r"[0-9a-f]{40}", prov["git_commit"])
+    date = dt.datetime.fromisoformat(prov["date_utc"])
+    assert date.utcoffset() == dt.timedelta(0)
+    assert abs((dt.datetime.now(dt.UTC) - date).total_seconds()) < 3600
+    hashes = {f["scenario"]: f["sha256"] for f in prov["scenario_files"]}
+    for d in run_dirs:
+        info = json.loads((d / "metrics.json").read_text(encoding="utf-8"))["info"]
+        assert hashes[info["scenario"]] == info["scenario_sha256"]
+    assert {r["folder"] for r in prov["runs"]} == {str(d.resolve()) for d in run_dirs}
+    json.dumps(prov, allow_nan=False)
+
+
+def test_provenance_without_git(monkeypatch):
+    monkeypatch.setenv("PATH", "")
+    prov = provenance()
+    assert prov["git_commit"] is None and prov["git_dirty"] is None
+    assert prov["scenario_files"] == []
+
+
+# --------------------------------------------------------------------------------------------------
+# Mathematics
+# --------------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("latex", [
+    r"\left[\begin{matrix}- c \cos{\left(\theta_{f}{\left(t \right)} \right)}\\\frac{1}{2} - c\end{matrix}\right]",
+    r"\frac{\dot{\alpha} l \cos{\left(\gamma \right)} + e_{\theta} \kappa_{3}}{c}",
+    r"\dot{x}_{f} + \sin{\left(\gamma \right)}",
+    r"\frac{d}{d t} \kappa_{3}{\left(t \right)}",
+])
+def test_sympy_latex_renders_to_svg_the_size_ziamath_gives_it(latex):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)  # ziamath's use of importlib.resources.path
+        import ziamath
+
+    r = render_latex(latex)
+    assert r.ok and r.error is None
+    root = ET.fromstring(base64.b64decode(r.svg_base64))
+    assert root.tag.endswith("svg") and len(list(root.iter("{http://www.w3.org/2000/svg}path"))) > 0
+    # the rows spliced for speed lay out as ziamath lays out the unchanged LaTeX
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)  # ziamath's use of importlib.resources.path
+        width, height = ziamath.Latex(latex, size=15).getsize()
+    assert r.width_px == pytest.approx(width, rel=0.05) and r.height_px == pytest.approx(height, rel=0.05)
+
+
+@pytest.mark.parametrize("latex", [BROKEN_LATEX, r"\nosuchmacro{x}", "", r"\begin{matrix}1"])
+def test_latex_that_cannot_be_rendered_gives_a_reason_not_an_exception(latex):
+    r = render_latex(latex)
+    assert not r.ok and r.svg_base64 is None and r.error
+
+
+# --------------------------------------------------------------------------------------------------
+# HTML
+# --------------------------------------------------------------------------------------------------
+
+
+def test_html_has_no_external_resource_and_no_script(page, html):
+    assert not [t for t, _ in page.tags if t in ("script", "link", "iframe", "object", "embed", "base")]
+    for tag, attrs in page.tags:
+        for name in ("src", "href", "srcset", "poster", "data", "action"):
+            value = attrs.get(name)
+            if value is None:
+                continue
+            if name == "href":
+                assert value.startswith("#"), f"<{tag} href={value[:60]!r}>"
+            else:
+                assert value.startswith("data:image/svg+xml;base64,"), f"<{tag} {name}={value[:60]!r}>"
+    assert "url(" not in page.style and "@import" not in page.style
+    assert not re.search(r"""(?:src|href)\s*=\s*["']?\s*(?:https?:)?//""", html, re.IGNORECASE)
+
+
+def test_every_embedded_image_is_an_svg_document(page):
+    imgs = [a for section in page.imgs.values() for a in section]
+    assert imgs
+    for a in imgs:
+        root = ET.fromstring(base64.b64decode(a["src"].split(",", 1)[1]))
+        assert root.tag == "{http://www.w3.org/2000/svg}svg"
+
+
+def test_each_scenario_has_the_papers_figures(page):
+    a, b = page.section_text("scenario-case_a"), page.section_text("scenario-case_b")
+    for fig in ("Fig. 6", "Fig. 7", "Fig. 8", "Fig. 9"):
+        assert f"Paper {fig}." in a
+    for fig in ("Fig. 10", "Fig. 11 (left)", "Fig. 11 (right)", "Fig. 12 (left)", "Fig. 12 (right)", "Fig. 13",
+                "Fig. 14"):
+        assert f"Paper {fig}." in b
+    for section in ("scenario-case_a", "scenario-case_b"):
+        plots_ = [i for i in page.imgs[section] if i.get("class") == "plot"]
+        assert len(plots_) >= 7
+
+
+def test_table3_beside_the_paper_for_case_a_only(page, run_dirs):
+    a, b = page.section_text("scenario-case_a"), page.section_text("scenario-case_b")
+    for scenario, text in (("case_a", a), ("case_b", b)):
+        for wheel, (bc, fabc, dec) in _table3_expected(run_dirs, scenario).items():
+            assert re.search(rf"{wheel} wheel {re.escape(bc)} {re.escape(fabc)} {re.escape(dec)}\b", text), wheel
+    for wheel, (bc, fabc, pct) in PAPER.items():
+        assert re.search(rf"{wheel} wheel \S+ \S+ \S+ {re.escape(bc)} {re.escape(fabc)} {pct}\b", a)
+    assert "paper BC" in a and "paper BC" not in b
+
+
+def test_full_metrics_table_per_follower_and_controller(page, run_dirs):
+    text = page.section_text("scenario-case_a")
+    bc = _metrics(next(d for d in run_dirs if d.parent.name == "case_a" and d.name == "bc"))
+    fabc = _metrics(next(d for d in run_dirs if d.parent.name == "case_a" and d.name == "fabc"))
+    for name in ("peak_abs_v", "control_effort", "total_variation_omega"):
+        assert f"{name} " in text
+        assert re.search(rf"{name} \S+ {re.escape(f'{bc[name]:.4g}')} {re.escape(f'{fabc[name]:.4g}')}", text)
+    iae = f"iae (e_x) mm·s {bc['iae']['e_x']:.4g} {fabc['iae']['e_x']:.4g}"
+    assert iae in text
+
+
+def test_proof_section_lists_every_claim_with_its_verdict(page, check):
+    text = page.section_text("proof")
+    assert "passed" in text
+    for c in check["claims"]:
+        assert re.search(re.escape(c["label"]) + r".*?" + c["status"], text)
+    assert "counterexample: c = 0.5, gamma = 1.25" in text
+
+
+def test_errata_show_printed_and_derived_as_mathematics_with_a_fallback(page, check, html):
+    text = page.section_text("errata")
+    math = [i for i in page.imgs["errata"] if i.get("class") == "math"]
+    # (12) printed and derived, and (99)'s derived: three formulas; (99)'s printed falls back to its source
+    assert len(math) == 3
+    assert {i["alt"] for i in math} == {check["errata"][0]["printed_latex"], check["errata"][0]["derived_latex"],
+                                        check["errata"][1]["derived_latex"]}
+    assert "could not be rendered" in text and BROKEN_LATEX in text
+    for e in check["errata"]:
+        assert f"Eq. {e['equation']}" in text and e["note"] in text
+
+
+def test_assumptions_come_from_the_runs_and_the_scenario_file(page):
+    text = page.section_text("assumptions")
+    case_a = load_scenario(builtin_scenario("case_a"))
+    fuzzy = case_a.controller.fuzzy
+    assert f"e_tilde_dot_max {fuzzy.e_tilde_dot_max:.4g}" in text
+    assert f"k1 range [{fuzzy.k1_min:g}, {fuzzy.k1_max:g}]" in text
+    assert f"half axle {case_a.robot.half_axle:g} mm" in text
+    assert "LEADER_AXLE_CENTRE" in text or "convention" in text
+    assert "matches the runs" in text
+
+
+def test_extra_sections_are_escaped_and_shown(page, html):
+    (section,) = [k for k in page.text if k.startswith("extra-")]
+    text = page.section_text(section)
+    assert "Code generation <benchmark>" in text and "runs in <1 us & compiles" in text
+    assert "<benchmark>" not in html and "&lt;benchmark&gt;" in html
+    assert "C 55" in text and "CasADi 4.5e+04" in text
+    assert len(page.imgs[section]) == 1
+
+
+def test_a_scenario_of_the_users_with_two_followers(tmp_path):
+    import tomllib
+
+    from toolkit.scenario import parse_scenario
+
+    data = tomllib.loads(builtin_scenario("case_a").read_text(encoding="utf-8"))
+    data["name"] = "two_followers"
+    data["followers"].append({"x0": -500.0, "y0": -150.0, "theta0": "pi/2", "l": "250", "alpha": "pi/2"})
+    data["simulation"]["duration"] = 2.0
+    sc = parse_scenario(data, "two followers")
+    dirs = []
+    for kind in ("bc", "fabc"):
+        result = simulate(sc.with_controller(kind), kind)
+        write_run(tmp_path / kind, result, metrics_document(result))
+        dirs.append(tmp_path / kind)
+    parsed = _Page()
+    parsed.feed(render_html(load_inputs(dirs, None, "two followers")))
+    text = parsed.section_text("scenario-two_followers")
+    assert "Paper Fig." not in text and "paper BC" not in text
+    assert "prints Table 3 for case A only" in text
+    for follower in (1, 2):
+        assert f"two_followers, follower {follower}: BC against FABC" in text
+        m_bc = json.loads((tmp_path / "bc" / "metrics.json").read_text())["followers"][f"follower_{follower}"]
+        assert f"{m_bc['peak_wheel_right_rad_s']:.2f}" in text
+    assert len([i for i in parsed.imgs["scenario-two_followers"] if i.get("class") == "plot"]) >= 7
+    assert "proof" not in parsed.text  # no check payload: no proof section
+    assert "the runs name no scenario file" in parsed.section_text("assumptions")
+
+
+def test_write_report_html_is_the_rendered_page(inputs, html, tmp_path):
+    path = write_report(inputs, tmp_path / "sub" / "report.html")
+    assert path.read_text(encoding="utf-8") == html
+    assert sorted(p.name for p in path.parent.iterdir()) == ["report.html"]
+    with pytest.raises(ValueError, match=r"\.html or \.pdf"):
+        write_report(inputs, tmp_path / "report.txt")
+    assert not (tmp_path / "report.txt").exists()
+
+
+# --------------------------------------------------------------------------------------------------
+# Atomicity
+# --------------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("suffix", [".html", ".pdf"])
+def test_a_failing_figure_leaves_no_report_and_no_temporary_file(inputs, tmp_path, monkeypatch, suffix):
+    from toolkit import plots
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("figure failed")
+
+    monkeypatch.setattr(plots, "plot_relative_distance", broken)
+    target = tmp_path / "out" / f"report{suffix}"
+    with pytest.raises(RuntimeError, match="figure failed"):
+        write_report(inputs, target)
+    assert not target.parent.exists() or list(target.parent.iterdir()) == []
+    # an earlier report at the same path is kept as it was
+    target.parent.mkdir(exist_ok=True)
+    target.write_bytes(b"earlier report")
+    with pytest.raises(RuntimeError, match="figure failed"):
+        write_report(inputs, target)
+    assert target.read_bytes() == b"earlier report"
+    assert [p.name for p in target.parent.iterdir()] == [target.name]
+
+
+def test_a_failing_write_leaves_no_temporary_file(inputs, tmp_path, monkeypatch):
+    def no_rename(src, dst):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(os, "replace", no_rename)
+    with pytest.raises(OSError, match="disk full"):
+        write_report(inputs, tmp_path / "report.html")
+    assert list(tmp_path.iterdir()) == []
+
+
+# --------------------------------------------------------------------------------------------------
+# Chromium over the DevTools protocol (pipe)
+# --------------------------------------------------------------------------------------------------
+
+CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--no-first-run", "--disable-background-networking",
+                  "--disable-component-update", "--disable-sync")
+
+
+class Chromium:
+    """Headless Chromium with a fresh profile, driven over ``--remote-debugging-pipe`` (fds 3 and 4)."""
+
+    def __init__(self, executable: str, timeout: float = 60.0) -> None:
+        self.timeout = timeout
+        self.profile = tempfile.TemporaryDirectory(prefix="chromium-profile-")
+        child_in, self._out = os.pipe()
+        self._in, child_out = os.pipe()
+        self.log_path = Path(self.profile.name) / "chromium.log"
+        log = os.open(self.log_path, os.O_WRONLY | os.O_CREAT, 0o600)
+        null = os.open(os.devnull, os.O_RDONLY)
+        argv = [executable, *CHROMIUM_FLAGS, f"--user-data-dir={self.profile.name}", "--remote-debugging-pipe",
+                "about:blank"]
+        actions = [(os.POSIX_SPAWN_DUP2, null, 0), (os.POSIX_SPAWN_DUP2, log, 1), (os.POSIX_SPAWN_DUP2, log, 2),
+                   (os.POSIX_SPAWN_DUP2, child_in, 3), (os.POSIX_SPAWN_DUP2, child_out, 4)]
+        try:
+            # setsid: Chromium and its helper processes form one process group, ended together by close()
+            self.pid = os.posix_spawn(executable, argv, dict(os.environ), file_actions=actions, setsid=True)
+        finally:
+            for fd in (child_in, child_out, log, null):
+                os.close(fd)
+        self._buffer = b""
+        self._next_id = 0
+        self.events: list[dict] = []
+
+    def _receive(self) -> dict:
+        deadline = time.monotonic() + self.timeout
+        while b"\0" not in self._buffer:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise TimeoutError(f"Chromium did not answer within {self.timeout} s; log: {self.log()[-2000:]}")
+            ready, _, _ = select.select([self._in], [], [], left)
+            if ready:
+                chunk = os.read(self._in, 1 << 20)
+                if not chunk:
+                    raise RuntimeError(f"Chromium closed the pipe; log: {self.log()[-2000:]}")
+                self._buffer += chunk
+        message, self._buffer = self._buffer.split(b"\0", 1)
+        return json.loads(message)
+
+    def call(self, method: str, params: dict | None = None, session: str | None = None) -> dict:
+        self._next_id += 1
+        message: dict = {"id": self._next_id, "method": method, "params": params or {}}
+        if session:
+            message["sessionId"] = session
+        os.write(self._out, json.dumps(message).encode() + b"\0")
+        while True:
+            reply = self._receive()
+            if reply.get("id") == self._next_id:
+                if "error" in reply:
+                    raise RuntimeError(f"{method}: {reply['error']}")
+                return reply.get("result", {})
+            self.events.append(reply)
+
+    def wait_for(self, method: str, session: str) -> dict:
+        for k, event in enumerate(self.events):
+            if event.get("method") == method and event.get("sessionId") == session:
+                return self.events.pop(k)
+        while True:
+            event = self._receive()
+            if event.get("method") == method and event.get("sessionId") == session:
+                return event
+            self.events.append(event)
+
+    def open(self, url: str, width: int = 1200, height: int = 3000) -> str:
+        """Load ``url`` in a new tab with console, log and network reporting on; returns the session id."""
+        target = self.call("Target.createTarget", {"url": "about:blank"})["targetId"]
+        session = self.call("Target.attachToTarget", {"targetId": target, "flatten": True})["sessionId"]
+        for domain in ("Runtime", "Log", "Page", "Network"):
+            self.call(f"{domain}.enable", session=session)
+        self.call("Emulation.setDeviceMetricsOverride",
+                  {"width": width, "height": height, "deviceScaleFactor": 1, "mobile": False}, session=session)
+        self.call("Page.navigate", {"url": url}, session=session)
+        self.wait_for("Page.loadEventFired", session)
+        self.call("Runtime.evaluate", {"expression": "1"}, session=session)  # flush pending events
+        return session
+
+    def evaluate(self, expression: str, session: str):
+        result = self.call("Runtime.evaluate", {"expression": expression, "returnByValue": True}, session=session)
+        return result["result"].get("value")
+
+    def problems(self, session: str) -> list[str]:
+        """Console errors and warnings, uncaught exceptions and error / warning log entries of a tab."""
+        found = []
+        for e in self.events:
+            if e.get("sessionId") != session:
+                continue
+            method, p = e.get("method"), e.get("params", {})
+            if method == "Runtime.consoleAPICalled" and p.get("type") in ("error", "assert", "warning"):
+                found.append(f"console.{p['type']}: " + " ".join(str(a.get("value")) for a in p.get("args", [])))
+            elif method == "Runtime.exceptionThrown":
+                details = p.get("exceptionDetails", {})
+                text = details.get("exception", {}).get("description") or details.get("text")
+                found.append(f"exception: {text}")
+            elif method == "Log.entryAdded" and p.get("entry", {}).get("level") in ("error", "warning"):
+                found.append(f"log {p['entry']['level']}: {p['entry'].get('text')} {p['entry'].get('url', '')}")
+            elif method == "Network.loadingFailed":
+                found.append(f"network: {p.get('errorText')}")
+        return found
+
+    def requests(self, session: str) -> list[str]:
+        return [e["params"]["request"]["url"] for e in self.events
+                if e.get("sessionId") == session and e.get("method") == "Network.requestWillBeSent"]
+
+    def log(self) -> str:
+        return self.log_path.read_text(errors="replace") if self.log_path.exists() else ""
+
+    def close(self) -> None:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(self.pid, signal.SIGTERM)
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline:
+            if os.waitpid(self.pid, os.WNOHANG)[0]:
+                break
+            time.sleep(0.05)
+        else:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(self.pid, signal.SIGKILL)
+            os.waitpid(self.pid, 0)
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(self.pid, signal.SIGKILL)  # helpers that outlived the browser
+        for fd in (self._in, self._out):
+            os.close(fd)
+        self.profile.cleanup()
+
+
+@pytest.fixture(scope="session")
+def chromium():
+    _require(CHROMIUM, "chromium (apt-get install chromium)")
+    browser = Chromium(str(CHROMIUM))
+    try:
+        yield browser
+    finally:
+        browser.close()
+
+
+def test_the_console_check_catches_errors(chromium, tmp_path):
+    bad = tmp_path / "bad.html"
+    bad.write_text("<!DOCTYPE html><title>bad</title><script>console.error('deliberate')</script>"
+                   f"<img src='{(tmp_path / 'missing.png').as_uri()}'><script>notDefined()</script>")
+    session = chromium.open(bad.as_uri())
+    found = chromium.problems(session)
+    assert any("deliberate" in p for p in found)
+    assert any(p.startswith("exception") and "notDefined" in p for p in found)
+    assert any("missing.png" in p or "ERR_FILE_NOT_FOUND" in p for p in found)
+
+
+def test_report_loads_in_chromium_without_errors_and_shows_its_figures(chromium, html, page, tmp_path):
+    from PIL import Image
+
+    path = tmp_path / "report.html"
+    path.write_text(html, encoding="utf-8")
+    session = chromium.open(path.as_uri())
+    assert chromium.problems(session) == []
+    assert all(url.startswith(("file:", "data:")) for url in chromium.requests(session))
+
+    images = chromium.evaluate(
+        "Array.from(document.images).map(i => ({src: i.src.slice(0, 40), ok: i.complete && i.naturalWidth > 0}))",
+        session)
+    n_html = sum(len(v) for v in page.imgs.values())
+    assert len(images) == n_html
+    assert all(i["ok"] for i in images), [i for i in images if not i["ok"]]
+    figures = chromium.evaluate(
+        "Array.from(document.querySelectorAll('section.scenario img.plot')).map(i => ({"
+        " x: i.getBoundingClientRect().left + window.scrollX, y: i.getBoundingClientRect().top + window.scrollY,"
+        " w: i.getBoundingClientRect().width, h: i.getBoundingClientRect().height}))", session)
+    in_html = [i for k, v in page.imgs.items() if k.startswith("scenario-") for i in v if i.get("class") == "plot"]
+    assert len(figures) == len(in_html) >= 14
+
+    shot = chromium.call("Page.captureScreenshot", {"format": "png", "captureBeyondViewport": True},
+                         session=session)
+    png = Image.open(io.BytesIO(base64.b64decode(shot["data"]))).convert("L")
+    pixels = np.asarray(png, dtype=float)
+    assert pixels.std() > 10  # not a blank page
+    for fig in figures:
+        box = pixels[int(fig["y"]) + 2:int(fig["y"] + fig["h"]) - 2, int(fig["x"]) + 2:int(fig["x"] + fig["w"]) - 2]
+        assert box.size > 0
+        ink = (box < 200).mean()
+        assert 0.005 < ink < 0.6, f"figure at y={fig['y']:.0f}: {ink:.4f} of its pixels are dark"
+
+
+# --------------------------------------------------------------------------------------------------
+# PDF
+# --------------------------------------------------------------------------------------------------
+
+
+def test_pdf_renders_and_holds_the_table3_numbers(inputs, run_dirs, tmp_path, caplog):
+    from PIL import Image
+
+    _require(_weasyprint_available(), "weasyprint (pip)")
+    _require(POPPLER, "poppler-utils (apt-get install poppler-utils)")
+    caplog.set_level(logging.WARNING, logger="weasyprint")
+    path = write_report(inputs, tmp_path / "report.pdf")
+    assert path.read_bytes().startswith(b"%PDF-")
+    assert [r.getMessage() for r in caplog.records if r.name.startswith("weasyprint")] == []
+
+    info = subprocess.run(["pdfinfo", str(path)], capture_output=True, text=True, check=True, timeout=60).stdout
+    pages = int(re.search(r"^Pages:\s+(\d+)", info, re.MULTILINE).group(1))
+    assert pages >= 5
+    subprocess.run(["pdftoppm", "-png", "-r", "30", str(path), str(tmp_path / "page")], check=True, timeout=120)
+    pngs = sorted(tmp_path.glob("page-*.png"))
+    assert len(pngs) == pages
+    ink = [(np.asarray(Image.open(p).convert("L")) < 200).mean() for p in pngs]
+    assert all(x > 0 for x in ink)  # every page shows something
+    assert sum(x > 0.02 for x in ink) >= 4  # pages of figures and tables
+
+    text = subprocess.run(["pdftotext", "-layout", str(path), "-"], capture_output=True, text=True, check=True,
+                          timeout=60).stdout
+    rows = [" ".join(line.split()) for line in text.splitlines() if "wheel" in line]
+    for wheel, (bc, fabc, dec) in _table3_expected(run_dirs, "case_a").items():
+        paper_bc, paper_fabc, paper_pct = PAPER[wheel]
+        assert f"{wheel} wheel {bc} {fabc} {dec} {paper_bc} {paper_fabc} {paper_pct}" in " | ".join(rows)
+    for wheel, (bc, fabc, dec) in _table3_expected(run_dirs, "case_b").items():
+        assert f"{wheel} wheel {bc} {fabc} {dec}" in " | ".join(rows)
+    for printed in ("-14.4", "28.0", "-8.0", "13.8"):
+        assert printed in text

@@ -1,0 +1,204 @@
+"""What a report is made of: runs grouped by scenario, the proof check, extra sections, provenance."""
+
+from __future__ import annotations
+
+import datetime as _dt
+import platform
+import subprocess
+import sys
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+from toolkit import __version__
+from toolkit.results import SimulationResult, read_run
+
+__all__ = [
+    "PROVENANCE_PACKAGES",
+    "ExtraSection",
+    "ReportFigure",
+    "ReportInputs",
+    "ReportTable",
+    "RunEntry",
+    "load_inputs",
+    "provenance",
+]
+
+PROVENANCE_PACKAGES: tuple[str, ...] = (
+    "sympy", "numpy", "scipy", "casadi", "control", "scikit-fuzzy", "matplotlib", "jinja2", "weasyprint",
+    "ziamath", "latex2mathml",
+)
+"""Distributions whose installed versions :func:`provenance` records (``None`` when not installed)."""
+
+RunEntry = tuple[SimulationResult, Mapping[str, Any]]
+"""One run: its result and its ``metrics.json`` document (``{"info": ..., "followers": {...}}``)."""
+
+
+@dataclass(frozen=True)
+class ReportTable:
+    """A plain table for an extra section: ``columns`` names and ``rows`` of cells (shown with ``str``)."""
+
+    caption: str
+    columns: tuple[str, ...]
+    rows: tuple[tuple[object, ...], ...]
+
+    def __post_init__(self) -> None:
+        for k, row in enumerate(self.rows):
+            if len(row) != len(self.columns):
+                raise ValueError(f"{self.caption!r}: row {k} has {len(row)} cells, the table {len(self.columns)} "
+                                 "columns")
+
+
+@dataclass(frozen=True)
+class ReportFigure:
+    """A figure for an extra section: an SVG document, base64 (e.g. :func:`toolkit.plots.figure_to_svg_base64`)."""
+
+    caption: str
+    svg_base64: str
+
+
+@dataclass(frozen=True)
+class ExtraSection:
+    """A section appended to the report (the hook for code-generation and benchmark results).
+
+    ``paragraphs`` are plain text (escaped, one ``<p>`` each), then ``tables``, then ``figures``.
+    """
+
+    title: str
+    paragraphs: tuple[str, ...] = ()
+    tables: tuple[ReportTable, ...] = ()
+    figures: tuple[ReportFigure, ...] = ()
+
+
+@dataclass(frozen=True)
+class ReportInputs:
+    """Everything one report shows.
+
+    ``runs`` is ``{scenario_name: {controller_label: (SimulationResult, metrics_document)}}`` (see
+    :func:`load_inputs`); ``check`` is the JSON payload of ``fabc check --json`` (``{"ok", "files", "claims",
+    "errata"}``) or ``None`` to leave the proof section out; ``extra_sections`` are appended in order;
+    ``provenance`` is shown at the end (see :func:`provenance`).  Frozen; treat the mappings as read-only.
+    """
+
+    title: str
+    runs: Mapping[str, Mapping[str, RunEntry]]
+    check: Mapping[str, Any] | None = None
+    extra_sections: tuple[ExtraSection, ...] = ()
+    provenance: Mapping[str, Any] = field(default_factory=dict)
+
+
+# --------------------------------------------------------------------------------------------------
+# Provenance
+# --------------------------------------------------------------------------------------------------
+
+
+def _git(*args: str) -> str | None:
+    """Output of ``git args`` in the toolkit's source folder, or ``None`` (no git, not a checkout, timeout)."""
+    here = Path(__file__).resolve().parent
+    try:
+        out = subprocess.run(["git", *args], cwd=here, capture_output=True, text=True, timeout=10, check=False)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip() if out.returncode == 0 else None
+
+
+def _version(distribution: str) -> str | None:
+    try:
+        return metadata.version(distribution)
+    except metadata.PackageNotFoundError:
+        return None
+
+
+def provenance(results: Iterable[SimulationResult] = ()) -> dict[str, Any]:
+    """Where a report comes from: JSON-serialisable.
+
+    Keys: ``toolkit_version``; ``git_commit`` (``git rev-parse HEAD`` of the checkout the toolkit runs from, ``None``
+    outside one or without git) and ``git_dirty`` (tracked files modified, ``None`` likewise); ``date_utc`` (ISO 8601,
+    seconds); ``python`` and ``python_implementation``; ``platform``; ``packages`` (:data:`PROVENANCE_PACKAGES` to
+    version or ``None``); ``scenario_files``: one entry ``{"scenario", "file", "sha256"}`` per distinct scenario file
+    named in the ``results``' info.
+    """
+    commit = _git("rev-parse", "HEAD")
+    status = _git("status", "--porcelain", "--untracked-files=no") if commit else None
+    files: list[dict[str, Any]] = []
+    seen: set[tuple[object, object, object]] = set()
+    for result in results:
+        key = (result.info.get("scenario"), result.info.get("scenario_file"), result.info.get("scenario_sha256"))
+        if key not in seen:
+            seen.add(key)
+            files.append({"scenario": key[0], "file": key[1], "sha256": key[2]})
+    return {
+        "toolkit_version": __version__,
+        "git_commit": commit,
+        "git_dirty": None if status is None else bool(status),
+        "date_utc": _dt.datetime.now(_dt.UTC).replace(microsecond=0).isoformat(),
+        "python": platform.python_version(),
+        "python_implementation": platform.python_implementation(),
+        "executable": sys.executable,
+        "platform": platform.platform(),
+        "packages": {name: _version(name) for name in PROVENANCE_PACKAGES},
+        "scenario_files": files,
+    }
+
+
+# --------------------------------------------------------------------------------------------------
+# Loading runs
+# --------------------------------------------------------------------------------------------------
+
+
+def _labels(dirs: Sequence[Path], base: Sequence[str]) -> list[str]:
+    """``base`` labels made distinct: duplicates get ``" (folder)"``, with more of the path until unique."""
+    labels = list(base)
+    for name in set(base):
+        where = [k for k, b in enumerate(base) if b == name]
+        if len(where) < 2:
+            continue
+        resolved = [dirs[k].resolve().parts for k in where]
+        for j, (k, parts) in enumerate(zip(where, resolved, strict=True)):
+            others = [p for i, p in enumerate(resolved) if i != j]
+            # the shortest tail of this folder's path that no other duplicate's path ends with
+            n = next((n for n in range(1, len(parts) + 1) if all(o[-n:] != parts[-n:] for o in others)), None)
+            tail = "/".join(parts[-n:]) if n is not None else f"{'/'.join(parts)} #{j + 1}"  # same folder twice
+            labels[k] = f"{name} ({tail})"
+    return labels
+
+
+def load_inputs(run_dirs: Sequence[Path], check: Mapping[str, Any] | None = None, title: str = "FABC report", *,
+                extra_sections: Sequence[ExtraSection] = ()) -> ReportInputs:
+    """Read run folders (each with ``timeseries.csv`` and ``metrics.json``, as ``fabc simulate`` writes them).
+
+    Runs are grouped by ``info["scenario"]`` (scenarios sorted by name) and labelled by ``info["controller"]``
+    upper-cased (``"BC"``, ``"FABC"``; labels sorted); two runs of the same scenario and controller are labelled by
+    their folder as well (``"FABC (fast)"``, ``"FABC (slow)"``, with as many parent folders as it takes to tell
+    them apart).  ``check`` is the ``fabc check --json`` payload or ``None``.  The provenance is
+    :func:`provenance` of the runs, plus the folders read.
+
+    Raises ValueError for an empty ``run_dirs`` or a run without ``info["scenario"]`` / ``info["controller"]``, and
+    the errors of :func:`toolkit.results.read_run` (e.g. FileNotFoundError) for an unreadable folder.
+    """
+    dirs = [Path(d) for d in run_dirs]
+    if not dirs:
+        raise ValueError("load_inputs needs at least one run folder")
+    loaded: list[tuple[Path, SimulationResult, dict[str, Any]]] = []
+    for d in dirs:
+        result, doc = read_run(d)
+        for key in ("scenario", "controller"):
+            if not result.info.get(key):
+                raise ValueError(f"{d / 'metrics.json'}: info has no {key!r}")
+        loaded.append((d, result, doc))
+    scenarios = sorted({str(r.info["scenario"]) for _, r, _ in loaded})
+    grouped: dict[str, dict[str, RunEntry]] = {}
+    runs_read: list[dict[str, str]] = []
+    for scenario in scenarios:
+        members = [(d, r, doc) for d, r, doc in loaded if r.info["scenario"] == scenario]
+        labels = _labels([d for d, _, _ in members], [str(r.info["controller"]).upper() for _, r, _ in members])
+        order = sorted(range(len(members)), key=lambda k: labels[k])
+        grouped[scenario] = {labels[k]: (members[k][1], members[k][2]) for k in order}
+        runs_read += [{"scenario": scenario, "label": labels[k], "folder": str(members[k][0].resolve())}
+                      for k in order]
+    prov = provenance(r for _, r, _ in loaded)
+    prov["runs"] = runs_read
+    return ReportInputs(title=title, runs=grouped, check=check, extra_sections=tuple(extra_sections),
+                        provenance=prov)
