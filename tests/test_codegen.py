@@ -21,11 +21,11 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 import pytest
-import skfuzzy as fuzz
 import sympy as sp
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from skfuzzy import control as ctrl
+from skfuzzy_oracle import paper_params, sk_paper_system
 
 from toolkit.codegen import (
     BuildError,
@@ -346,70 +346,17 @@ def test_lyapunov_monitor_in_c(built: dict, point: tuple[float, ...]) -> None:
 # --- fuzzy gains: C against scikit-fuzzy
 
 
-def _grid(lo: float, hi: float, n: int | None, vertices: list[float]) -> np.ndarray:
-    """A scikit-fuzzy universe array holding ``np.linspace(lo, hi, n)`` (or just the ends) and all vertices."""
-    base = [lo, hi] if n is None else np.linspace(lo, hi, n).tolist()
-    return np.union1d(base, [v for v in vertices if lo <= v <= hi])
-
-
-TABLE1_TEXT = """
-          e:  nb   ns   z    ps   pb
-edot nb:      z    z    ps   ps   pm
-edot ns:      z    ps   ps   pm   pm
-edot z :      z    ps   pm   pb   pb
-edot ps:      z    pm   pb   pb   pvb
-edot pb:      pm   pb   pb   pvb  pvb
-"""
-
-
-def _table() -> dict[tuple[str, str], str]:
-    lines = TABLE1_TEXT.strip().splitlines()
-    columns = lines[0].split(":")[1].split()
-    table = {}
-    for line in lines[1:]:
-        head, entries = line.split(":")
-        for col, entry in zip(columns, entries.split(), strict=True):
-            table[(col, head.split()[1])] = entry
-    return table
-
-
-def _fuzzy_params(which: str, r: FabcFuzzyRanges) -> tuple[str, str, str, float, float, float, float]:
-    if which == "kappa1":
-        return ("e_x", "e_theta_dot", "kappa1", r.e_x_max, r.e_theta_dot_max, r.k1_min, r.k1_max)
-    return ("e_tilde", "e_tilde_dot", "kappa23", r.e_tilde_max, r.e_tilde_dot_max, r.k23_min, r.k23_max)
-
-
 @functools.cache
 def sk_fuzzy(which: str, b: bool) -> ctrl.ControlSystemSimulation:
     """scikit-fuzzy version of a FABC system from the problem statement's formulas and Table 1 as text."""
     r, samples = (RANGES_B, SAMPLES_B) if b else (RANGES, None)
-    e_name, edot_name, out_name, e_max, edot_max, k_min, k_max = _fuzzy_params(which, r)
-
-    def antecedent(name: str, big: float) -> ctrl.Antecedent:
-        c = [-big, -big / 2, 0.0, big / 2, big]
-        var = ctrl.Antecedent(_grid(-big, big, 21, c), name)
-        for term, abc in zip(
-            ("nb", "ns", "z", "ps", "pb"), ([0, 0, 1], [0, 1, 2], [1, 2, 3], [2, 3, 4], [3, 4, 4]), strict=True
-        ):
-            var[term] = fuzz.trimf(var.universe, [c[k] for k in abc])
-        return var
-
-    e, edot = antecedent(e_name, e_max), antecedent(edot_name, edot_max)
     system = (kappa1_system if which == "kappa1" else kappa23_system)(r, output_samples=samples)
-    out = ctrl.Consequent(output_grid(system), out_name)
-    h = (k_max - k_min) / 4
-    c = [k_min, k_min + h, k_min + 2 * h, k_max - h, k_max]
-    for term, abc in zip(
-        ("z", "ps", "pm", "pb", "pvb"), ([0, 0, 1], [0, 1, 2], [1, 2, 3], [2, 3, 4], [3, 4, 4]), strict=True
-    ):
-        out[term] = fuzz.trimf(out.universe, [c[k] for k in abc])
-    rules = [ctrl.Rule(e[col] & edot[row], out[term]) for (col, row), term in _table().items()]
-    return ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules))
+    return sk_paper_system(which, r, output_grid(system))
 
 
 def sk_value(which: str, b: bool, e: float, edot: float) -> float:
     sim = sk_fuzzy(which, b)
-    e_name, edot_name, out_name, *_ = _fuzzy_params(which, RANGES_B if b else RANGES)
+    e_name, edot_name, out_name, *_ = paper_params(which, RANGES_B if b else RANGES)
     sim.input[e_name] = e
     sim.input[edot_name] = edot
     sim.compute()
@@ -427,7 +374,7 @@ unit = _real(-1.5, 1.5)  # in units of the universe half-width: a third of the r
 @example(u=1.0, v=-1.0)
 @example(u=-1.4, v=1.3)
 def test_fuzzy_gains_in_c_match_skfuzzy(built: dict, which: str, b: bool, u: float, v: float) -> None:
-    _, _, _, e_max, edot_max, _, _ = _fuzzy_params(which, RANGES_B if b else RANGES)
+    _, _, _, e_max, edot_max, _, _ = paper_params(which, RANGES_B if b else RANGES)
     e, edot = u * e_max, v * edot_max
     got = float(built["c_b" if b else "c"][which](e, edot))
     assert abs(got - sk_value(which, b, e, edot)) <= FUZZY_TOL

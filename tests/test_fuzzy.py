@@ -22,6 +22,7 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from skfuzzy import control as ctrl
 from skfuzzy.control.exceptions import EmptyMembershipError
+from skfuzzy_oracle import TABLE1, grid, paper_params, sk_paper_system
 
 from toolkit.fuzzy import (
     CASADI_OPS,
@@ -49,12 +50,6 @@ def _sk_output(sim: ctrl.ControlSystemSimulation, label: str, inputs: dict[str, 
         sim.input[name] = value
     sim.compute()
     return float(sim.output[label])
-
-
-def _grid(lo: float, hi: float, n: int | None, vertices: list[float]) -> np.ndarray:
-    """A scikit-fuzzy universe array holding ``np.linspace(lo, hi, n)`` (or just the ends) and all vertices."""
-    base = [lo, hi] if n is None else np.linspace(lo, hi, n).tolist()
-    return np.union1d(base, [v for v in vertices if lo <= v <= hi])
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -168,30 +163,7 @@ def test_clipping_of_out_of_universe_inputs() -> None:
 # ----------------------------------------------------------------------------------------------------------
 # The paper's FABC systems (Table 1 parsed from the problem statement's text)
 
-TABLE_TEXT = """
-          e:  nb   ns   z    ps   pb
-edot nb:      z    z    ps   ps   pm
-edot ns:      z    ps   ps   pm   pm
-edot z :      z    ps   pm   pb   pb
-edot ps:      z    pm   pb   pb   pvb
-edot pb:      pm   pb   pb   pvb  pvb
-"""
-
-
-def _parse_table() -> dict[tuple[str, str], str]:
-    """``{(e term, edot term): output term}`` from :data:`TABLE_TEXT`."""
-    lines = [ln for ln in TABLE_TEXT.strip().splitlines()]
-    columns = lines[0].split(":")[1].split()
-    table = {}
-    for line in lines[1:]:
-        head, entries = line.split(":")
-        row = head.split()[1]
-        for col, entry in zip(columns, entries.split(), strict=True):
-            table[(col, row)] = entry
-    return table
-
-
-TABLE = _parse_table()
+TABLE = TABLE1
 
 RANGES = (
     FabcFuzzyRanges(1.0, 2.0, 0.5, 3.0, 0.5, 4.0, 1.0, 2.0),
@@ -210,38 +182,12 @@ PAPER_CASES = [
 ]
 
 
-def _paper_params(which: str, r: FabcFuzzyRanges) -> tuple[str, str, str, float, float, float, float]:
-    if which == "kappa1":
-        return ("e_x", "e_theta_dot", "kappa1", r.e_x_max, r.e_theta_dot_max, r.k1_min, r.k1_max)
-    return ("e_tilde", "e_tilde_dot", "kappa23", r.e_tilde_max, r.e_tilde_dot_max, r.k23_min, r.k23_max)
-
-
 @functools.cache
 def sk_paper(which: str, ri: int, samples: int | None) -> ctrl.ControlSystemSimulation:
     """skfuzzy version of a paper system, from the problem statement's formulas and Table 1 text."""
-    e_name, edot_name, out_name, e_max, edot_max, k_min, k_max = _paper_params(which, RANGES[ri])
-
-    def antecedent(name: str, big: float) -> ctrl.Antecedent:
-        c = [-big, -big / 2, 0.0, big / 2, big]
-        var = ctrl.Antecedent(_grid(-big, big, 21, c), name)
-        var["nb"] = fuzz.trimf(var.universe, [c[0], c[0], c[1]])
-        var["ns"] = fuzz.trimf(var.universe, [c[0], c[1], c[2]])
-        var["z"] = fuzz.trimf(var.universe, [c[1], c[2], c[3]])
-        var["ps"] = fuzz.trimf(var.universe, [c[2], c[3], c[4]])
-        var["pb"] = fuzz.trimf(var.universe, [c[3], c[4], c[4]])
-        return var
-
-    e, edot = antecedent(e_name, e_max), antecedent(edot_name, edot_max)
+    *_, k_min, k_max = paper_params(which, RANGES[ri])
     h = (k_max - k_min) / 4
-    c = [k_min, k_min + h, k_min + 2 * h, k_max - h, k_max]
-    out = ctrl.Consequent(_grid(k_min, k_max, samples, c), out_name)
-    out["z"] = fuzz.trimf(out.universe, [c[0], c[0], c[1]])
-    out["ps"] = fuzz.trimf(out.universe, [c[0], c[1], c[2]])
-    out["pm"] = fuzz.trimf(out.universe, [c[1], c[2], c[3]])
-    out["pb"] = fuzz.trimf(out.universe, [c[2], c[3], c[4]])
-    out["pvb"] = fuzz.trimf(out.universe, [c[3], c[4], c[4]])
-    rules = [ctrl.Rule(e[col] & edot[row], out[term]) for (col, row), term in TABLE.items()]
-    return ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules))
+    return sk_paper_system(which, RANGES[ri], grid(k_min, k_max, samples, [k_min + j * h for j in range(5)]))
 
 
 @functools.cache
@@ -261,7 +207,7 @@ unit = st.floats(-1.5, 1.5, allow_nan=False)  # in units of the universe half-wi
 @example(u=0.5, v=0.25)
 @example(u=-1.4, v=1.3)
 def test_paper_systems_match_skfuzzy(which: str, ri: int, samples: int | None, u: float, v: float) -> None:
-    e_name, edot_name, out_name, e_max, edot_max, _, _ = _paper_params(which, RANGES[ri])
+    e_name, edot_name, out_name, e_max, edot_max, _, _ = paper_params(which, RANGES[ri])
     inputs = {e_name: u * e_max, edot_name: v * edot_max}
     ref = _sk_output(sk_paper(which, ri, samples), out_name, inputs)
     ours = float(evaluate(paper(which, ri, samples), inputs))
@@ -271,7 +217,7 @@ def test_paper_systems_match_skfuzzy(which: str, ri: int, samples: int | None, u
 @pytest.mark.parametrize("which", ["kappa1", "kappa23"])
 def test_paper_rules_are_table1(which: str) -> None:
     system = paper(which, 0, None)
-    e_name, edot_name, out_name, *_ = _paper_params(which, RANGES[0])
+    e_name, edot_name, out_name, *_ = paper_params(which, RANGES[0])
     assert system.input_names == (e_name, edot_name)
     assert system.output.name == out_name
     got = {}
@@ -293,7 +239,7 @@ def test_paper_fallback_is_never_reached(which: str, ri: int) -> None:
     lo = system.output.universe_min
     probe = dataclasses.replace(system, fallback=lo)
     assert system.fallback == pytest.approx(0.5 * (lo + system.output.universe_max))
-    e_name, edot_name, _, e_max, edot_max, _, _ = _paper_params(which, RANGES[ri])
+    e_name, edot_name, _, e_max, edot_max, _, _ = paper_params(which, RANGES[ri])
     rng = np.random.default_rng(ri)
     u, v = rng.uniform(-2.0, 2.0, size=(2, 20000))
     # also the exact vertices of the input partitions (where single memberships are 0 or 1)
@@ -393,7 +339,7 @@ CASADI_CASES = [
     *[
         (f"{w}-{ri}-{s}", paper(w, ri, s), (-1.5 * eb, 1.5 * eb), (-1.5 * db, 1.5 * db))
         for w, ri, s in PAPER_CASES
-        for (_, _, _, eb, db, _, _) in [_paper_params(w, RANGES[ri])]
+        for (_, _, _, eb, db, _, _) in [paper_params(w, RANGES[ri])]
     ],
 ]
 
