@@ -67,7 +67,7 @@ def _problem_params(scenario: Scenario, kind: str) -> np.ndarray:
     return np.array(p, dtype=float)
 
 
-def run_metrics(t: np.ndarray, outs: np.ndarray, band: float | None) -> dict[str, float]:
+def rollout_metrics(t: np.ndarray, outs: np.ndarray, band: float | None) -> dict[str, float]:
     """Metrics of one rolled-out run from its output rows (:data:`toolkit.codegen.closed_loop.OUTPUTS`)."""
     o = dict(zip(OUTPUTS, outs, strict=True))
     pos = np.hypot(o["e_x"], o["e_y"])
@@ -90,7 +90,7 @@ def run_chunk(scenario: Scenario, kind: str, states: list[np.ndarray], params: l
               batch: int) -> list[dict[str, float]]:
     """Roll out one chunk on the compiled path and return its metrics rows (runs in a worker)."""
     t = _problem(scenario, kind).t
-    return [run_metrics(t, o, scenario.sweep.success_band)
+    return [rollout_metrics(t, o, scenario.sweep.success_band)
             for o in batch_outputs(scenario, kind, states, params, batch=batch)]
 
 
