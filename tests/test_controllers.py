@@ -23,7 +23,7 @@ from toolkit.controllers import (
 )
 from toolkit.fuzzy import FabcFuzzyRanges, evaluate
 from toolkit.scenario import builtin_scenario, load_scenario
-from toolkit.simulation import _signals, make_controller
+from toolkit.simulation import make_controller, time_signals
 from toolkit.symbolic import derive_error_dynamics
 from toolkit.symbolic.laws import backstepping_law
 
@@ -91,7 +91,7 @@ def test_fabc_first_sample_has_zero_derivative_inputs():
 def test_shipped_fuzzy_ranges_follow_the_documented_rule(name):
     sc = load_scenario(builtin_scenario(name))
     bc = make_controller(sc, "bc")
-    s, lead, f = _signals(sc), sc.leader, sc.followers[0]
+    s, lead, f = time_signals(sc), sc.leader, sc.followers[0]
     m = Measurement((lead.x0, lead.y0, lead.theta0), (f.x0, f.y0, f.theta0), s.v(0.0), s.omega(0.0), s.l[0](0.0),
                     s.ldot[0](0.0), s.alpha[0](0.0), s.alphadot[0](0.0))
     rule = suggest_fuzzy_ranges(bc, m, f.theta_d0)

@@ -28,9 +28,8 @@ from toolkit.codegen.firmware import (
     demo_path,
     write_firmware,
 )
-from toolkit.fastsim import _ranges
 from toolkit.scenario import builtin_scenario, load_scenario
-from toolkit.simulation import _signals, simulate
+from toolkit.simulation import simulate, time_signals
 
 RTOL = 1e-9
 KINDS = ("bc", "fabc")
@@ -47,7 +46,7 @@ def _run(kind: str):
     sc = _case_a()
     res = simulate(sc, kind)
     t = res.t
-    sig = _signals(sc)
+    sig = time_signals(sc)
     lead, fol = res.leader, res.followers[0]
     cols = {"t": t, "x_l": lead["x"], "y_l": lead["y"], "theta_l": lead["theta"], "v_l": sig.v(t),
             "omega_l": sig.omega(t), "l": sig.l[0](t), "ldot": sig.ldot[0](t), "alpha": sig.alpha[0](t),
@@ -59,7 +58,7 @@ def _run(kind: str):
 
 def _firmware(kind: str, out: Path, params: FirmwareParams | None = None) -> Path:
     sc = _case_a()
-    write_firmware(kind, _ranges(sc), params or FirmwareParams.from_scenario(sc), out)
+    write_firmware(kind, sc.controller.fuzzy, params or FirmwareParams.from_scenario(sc), out)
     return build_firmware_demo(out)
 
 
@@ -120,7 +119,7 @@ def test_demo_defaults_come_from_write_firmware_and_arguments_override_them(tmp_
 @pytest.mark.parametrize("kind", KINDS)
 def test_generated_and_template_c_compile_silently_with_strict_flags(kind, tmp_path):
     sc = _case_a()
-    paths = write_firmware(kind, _ranges(sc), FirmwareParams.from_scenario(sc), tmp_path)
+    paths = write_firmware(kind, sc.controller.fuzzy, FirmwareParams.from_scenario(sc), tmp_path)
     assert {p.name for p in paths.paths} >= {*TEMPLATES, CONFIG_HEADER, "follower_step.c", "follower_step.h"}
     assert all(p.is_file() for p in paths.paths)
     assert "-std=c99" in CFLAGS and "-pedantic" in CFLAGS and "-Wextra" in CFLAGS
@@ -157,7 +156,7 @@ def test_build_is_cached(tmp_path):
 
 def test_missing_compiler_raises_and_leaves_the_sources(tmp_path, monkeypatch):
     sc = _case_a()
-    paths = write_firmware("fabc", _ranges(sc), FirmwareParams.from_scenario(sc), tmp_path)
+    paths = write_firmware("fabc", sc.controller.fuzzy, FirmwareParams.from_scenario(sc), tmp_path)
     monkeypatch.setenv("CC", str(tmp_path / "no-such-compiler"))
     with pytest.raises(CompilerNotFoundError, match="left in place"):
         build_firmware_demo(tmp_path)

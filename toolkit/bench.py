@@ -25,10 +25,12 @@ from toolkit.codegen.bench import measure_ns_per_call
 from toolkit.codegen.closed_loop import controller_step_function
 from toolkit.codegen.functions import bc_law_function, fabc_law_function
 from toolkit.controllers import Measurement, numeric_law
-from toolkit.fastsim import _ranges, simulate_compiled
+from toolkit.fastsim import simulate_compiled
 from toolkit.fuzzy import evaluate
+from toolkit.report import ExtraSection, ReportTable
+from toolkit.results import SimulationResult
 from toolkit.scenario import Scenario, builtin_scenario, load_scenario
-from toolkit.simulation import _signals, make_controller, simulate
+from toolkit.simulation import make_controller, simulate, time_signals
 from toolkit.sweep import sweep
 
 
@@ -42,8 +44,8 @@ def _per_call_ns(fn: Callable[[], object], n: int, repeats: int = 5) -> float:
     return statistics.median(times)
 
 
-def _operating_point(sc: Scenario) -> tuple[Measurement, dict[str, float]]:
-    s, lead, f = _signals(sc), sc.leader, sc.followers[0]
+def operating_point(sc: Scenario) -> tuple[Measurement, dict[str, float]]:
+    s, lead, f = time_signals(sc), sc.leader, sc.followers[0]
     m = Measurement((lead.x0, lead.y0, lead.theta0), (f.x0 + 5.0, f.y0 - 3.0, f.theta0 + 0.1), s.v(0.0),
                     s.omega(0.0), s.l[0](0.0), s.ldot[0](0.0), s.alpha[0](0.0), s.alphadot[0](0.0))
     rob, ctl = sc.robot, sc.controller
@@ -90,8 +92,8 @@ def _skfuzzy_pair(ranges):
 def run(mc_runs: int = 2000, workers: int = 2) -> dict[str, object]:
     """Measure every figure; return them (with ratios) as a JSON-serialisable dict."""
     sc_a = load_scenario(builtin_scenario("case_a"))
-    m, values = _operating_point(sc_a)
-    ranges = _ranges(sc_a)
+    m, values = operating_point(sc_a)
+    ranges = sc_a.controller.fuzzy
     out: dict[str, object] = {"steps": {}}
     with tempfile.TemporaryDirectory() as tmp:
         for kind in ("bc", "fabc"):
@@ -166,3 +168,32 @@ def run(mc_runs: int = 2000, workers: int = 2) -> dict[str, object]:
     out["targets"] = {"bc_step_c_ns": 100, "fabc_step_c_ns": 10_000, "fabc_c_vs_skfuzzy": 1000,
                       "case_b_compiled_s": 0.5, "case_b_speedup": 50, "monte_carlo_10000_s": 60}
     return out
+
+
+def codegen_section(compiled: dict[str, SimulationResult], numpy_runs: dict[str, SimulationResult]) -> ExtraSection:
+    """The report's code-generation section: the compiled path against the numpy path over the same runs, and the
+    generated C control step's time per call (a short C loop; ``fabc bench`` gives the full figures)."""
+    rows = []
+    columns = ("x", "y", "e_x", "e_y", "e_theta", "wheel_left", "wheel_right", "k1")
+    for label, fast in compiled.items():
+        ref = numpy_runs[label]
+        rows.append([label, *(f"{np.max(np.abs(fast.followers[0][c] - ref.followers[0][c])):.2e}" for c in columns)])
+    sc_a = load_scenario(builtin_scenario("case_a"))
+    _, values = operating_point(sc_a)
+    speed = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for kind in ("bc", "fabc"):
+            f = controller_step_function(kind, sc_a.controller.fuzzy if kind == "fabc" else None)
+            ns = measure_ns_per_call(f, [values[f.name_in(i)] for i in range(f.n_in())], Path(tmp),
+                                     iterations=200_000)
+            speed.append([kind.upper(), f"{ns:.0f}"])
+    return ExtraSection(
+        "Code generation",
+        paragraphs=("The runs above are computed on the compiled path: the closed-loop step translated from the "
+                    "proven SymPy expressions to CasADi, rolled over the horizon with mapaccum and generated as C. "
+                    "The first table gives its largest difference from the numpy reference path.",
+                    "Time per control step of the generated C (errors from the poses, gains, Eq. 17 and 22, wheel "
+                    "speeds), measured in a C loop on this machine; `fabc bench` gives the full set of figures."),
+        tables=(ReportTable("Compiled path against numpy path: max |difference|", ["controller", *columns], rows),
+                ReportTable("Generated C, ns per control step", ["controller", "ns"], speed)),
+    )

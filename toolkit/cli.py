@@ -142,14 +142,13 @@ def _run_codegen(args: argparse.Namespace) -> int:
     from toolkit.codegen.closed_loop import controller_step_function
     from toolkit.codegen.firmware import FirmwareParams, build_firmware_demo, write_firmware
     from toolkit.codegen.functions import bc_law_function, fabc_law_function, lyapunov_function, wheels_function
-    from toolkit.fastsim import _ranges
     from toolkit.scenario import ScenarioError
 
     console = Console(stderr=True)
     out = Path(args.out)
     try:
         scenario = _scenario(args.scenario or "case_a")
-        ranges = _ranges(scenario)
+        ranges = scenario.controller.fuzzy
         if args.controller == "fabc" and ranges is None:
             raise ValueError(f"{args.scenario}: controller.fuzzy is needed to generate FABC")
         name = f"fabc_{args.controller}"
@@ -299,53 +298,10 @@ def _run_compare(args: argparse.Namespace) -> int:
     return 0
 
 
-def _codegen_section(runs_fast, runs_numpy):
-    """The report's code-generation section: the compiled path against the numpy path, and the C step's speed."""
-    import tempfile
-
-    import numpy as np
-
-    from toolkit.codegen.bench import measure_ns_per_call
-    from toolkit.codegen.closed_loop import controller_step_function
-    from toolkit.report import ExtraSection, ReportTable
-
-    rows = []
-    for (label, fast), numpy_run in zip(runs_fast.items(), runs_numpy.values(), strict=True):
-        diffs = {c: float(np.max(np.abs(fast.followers[0][c] - numpy_run.followers[0][c])))
-                 for c in ("x", "y", "e_x", "e_y", "e_theta", "wheel_left", "wheel_right", "k1")}
-        rows.append([label, *(f"{d:.2e}" for d in diffs.values())])
-    point = {"x_l": 0.0, "y_l": 0.0, "theta_l": 1.57, "v_l": 20.0, "omega_l": 0.0, "l": 300.0, "ldot": 16.0,
-             "alpha": 4.71, "alphadot": 0.0, "x_f": 400.0, "y_f": -180.0, "theta_f": 1.6, "theta_d": 1.57,
-             "prev_e_theta": 0.0, "prev_e_tilde": -150.0, "has_prev": 1.0, "c": 30.0, "wheel_radius": 69.1,
-             "half_axle": 101.3, "sample_time": 0.01, "wheel_speed_limit": 0.0, "kappa_1": 3.0, "kappa_2": 3.0,
-             "kappa_3": 4.0}
-    speed = []
-    from toolkit.scenario import builtin_scenario, load_scenario
-
-    ranges = load_scenario(builtin_scenario("case_a")).controller.fuzzy
-    with tempfile.TemporaryDirectory() as tmp:
-        for kind in ("bc", "fabc"):
-            f = controller_step_function(kind, ranges if kind == "fabc" else None)
-            ns = measure_ns_per_call(f, [point[f.name_in(i)] for i in range(f.n_in())], Path(tmp),
-                                     iterations=200_000)
-            speed.append([kind.upper(), f"{ns:.0f}"])
-    return ExtraSection(
-        "Code generation",
-        paragraphs=("The runs above are computed on the compiled path: the closed-loop step translated from the "
-                    "proven SymPy expressions to CasADi, rolled over the horizon with mapaccum and generated as C. "
-                    "The table gives its largest difference from the numpy reference path over case A.",
-                    "Time per control step of the generated C (errors from the poses, gains, Eq. 17 and 22, wheel "
-                    "speeds), measured in a C loop on this machine; `fabc bench` gives the full set of figures."),
-        tables=(ReportTable("Compiled path against numpy path, case A: max |difference|",
-                            ["controller", "x", "y", "e_x", "e_y", "e_theta", "wheel_left", "wheel_right", "k1"],
-                            rows),
-                ReportTable("Generated C, ns per control step", ["controller", "ns"], speed)),
-    )
-
-
 def _run_reproduce(args: argparse.Namespace) -> int:
     from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
+    from toolkit.bench import codegen_section
     from toolkit.evaluation import metrics_document
     from toolkit.proof.loader import discover, payload, run_files
     from toolkit.report import load_inputs, write_reports
@@ -387,7 +343,8 @@ def _run_reproduce(args: argparse.Namespace) -> int:
         numpy_runs = {k.upper(): simulate(sc_a, k) for k in ("bc", "fabc")}
         end(2)
         begin(3)
-        extra = [_codegen_section(fast, numpy_runs)] if fast and "engine" in next(iter(fast.values())).info else []
+        compiled = fast and next(iter(fast.values())).info.get("engine") == "compiled"
+        extra = [codegen_section(fast, numpy_runs)] if compiled else []
         end(3)
         begin(4)
         inputs = load_inputs(run_dirs, check, "Reproduction of Nourizadeh, Yousefi-Koma and Ayati: BC and FABC "

@@ -26,12 +26,12 @@ from toolkit.fuzzy import FabcFuzzyRanges
 from toolkit.results import FOLLOWER_COLUMNS, SimulationResult, Trace
 from toolkit.scenario import Scenario
 from toolkit.simulation import (
-    _info,
-    _leader_trajectory,
-    _samples,
-    _signals,
     check_divergence,
+    leader_trajectory,
     make_controller,
+    run_info,
+    sample_times,
+    time_signals,
 )
 
 
@@ -41,10 +41,6 @@ class CompiledPathUnavailableError(ValueError):
 
 def cache_dir() -> Path:
     return Path(os.environ.get("FABC_CACHE_DIR", Path.home() / ".cache" / "fabc-toolkit"))
-
-
-def _ranges(scenario: Scenario) -> FabcFuzzyRanges | None:
-    return scenario.controller.fuzzy
 
 
 @functools.lru_cache(maxsize=16)
@@ -90,7 +86,7 @@ def call_buffered(f: ca.Function, args: Sequence[np.ndarray]) -> list[np.ndarray
 
 
 @dataclass(frozen=True)
-class _Problem:
+class ExogenousProblem:
     t: np.ndarray
     leader: np.ndarray
     signals: list[np.ndarray]  # per follower, 9 x n
@@ -109,14 +105,14 @@ def _check_supported(scenario: Scenario) -> None:
 
 
 @functools.lru_cache(maxsize=8)
-def _problem(scenario: Scenario, kind: str) -> _Problem:
+def exogenous_problem(scenario: Scenario, kind: str) -> ExogenousProblem:
     """The exogenous signals of every sample (the leader integrated once), the parameters and initial states.
 
     Cached: a sweep's chunks in one worker share the leader's trajectory.
     """
-    sig = _signals(scenario)
-    t = _samples(scenario)
-    leader = _leader_trajectory(scenario, sig, t)
+    sig = time_signals(scenario)
+    t = sample_times(scenario)
+    leader = leader_trajectory(scenario, sig, t)
     signals = []
     for i in range(len(scenario.followers)):
         cols = [leader[:, 0], leader[:, 1], leader[:, 2], sig.v(t), sig.omega(t), sig.l[i](t), sig.ldot[i](t),
@@ -129,7 +125,7 @@ def _problem(scenario: Scenario, kind: str) -> _Problem:
         params += [ctl.k1, ctl.k2, ctl.k3]
     assert len(PARAMETERS) == 5
     state0 = [np.array([f.x0, f.y0, f.theta0, f.theta_d0, 0.0, 0.0, 0.0]) for f in scenario.followers]
-    return _Problem(t, leader, signals, np.array(params), state0)
+    return ExogenousProblem(t, leader, signals, np.array(params), state0)
 
 
 def simulate_compiled(scenario: Scenario, kind: str | None = None, *, compile_c: bool = True) -> SimulationResult:
@@ -137,9 +133,9 @@ def simulate_compiled(scenario: Scenario, kind: str | None = None, *, compile_c:
     _check_supported(scenario)
     controller = make_controller(scenario, kind)
     kind = controller.kind
-    prob = _problem(scenario, kind)
+    prob = exogenous_problem(scenario, kind)
     n = len(prob.t)
-    roll = compiled_rollout(kind, n, _ranges(scenario), 1, compile_c)
+    roll = compiled_rollout(kind, n, scenario.controller.fuzzy, 1, compile_c)
     law = numeric_law(controller.convention, "numpy")
     followers = []
     for i in range(len(scenario.followers)):
@@ -157,7 +153,7 @@ def simulate_compiled(scenario: Scenario, kind: str | None = None, *, compile_c:
         followers.append(Trace({c: np.asarray(cols[c], float) for c in FOLLOWER_COLUMNS}))
     lead = Trace({"x": prob.leader[:, 0], "y": prob.leader[:, 1], "theta": prob.leader[:, 2],
                   "v": prob.signals[0][3], "omega": prob.signals[0][4]})
-    info = _info(scenario, controller, "sampled")
+    info = run_info(scenario, controller, "sampled")
     info["engine"] = "compiled" if compile_c else "casadi"
     return SimulationResult(prob.t, lead, tuple(followers), info)
 
@@ -171,9 +167,9 @@ def batch_outputs(scenario: Scenario, kind: str, state0s: Sequence[np.ndarray],
     over the samples), in the order of ``state0s``; one mapped call of the compiled rollout per batch.
     """
     _check_supported(scenario)
-    prob = _problem(scenario, kind)
+    prob = exogenous_problem(scenario, kind)
     n = len(prob.t)
-    f = compiled_rollout(kind, n, _ranges(scenario), batch, compile_c, with_states=False)
+    f = compiled_rollout(kind, n, scenario.controller.fuzzy, batch, compile_c, with_states=False)
     runs = len(state0s)
     params = [prob.params] * runs if params is None else list(params)
     for start in range(0, runs, batch):

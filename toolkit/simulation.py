@@ -60,7 +60,9 @@ def make_controller(scenario: Scenario, kind: str | None = None) -> Backstepping
 
 
 @dataclass(frozen=True)
-class _Signals:
+class TimeSignals:
+    """The scenario's time functions: the leader's v(t), omega(t) and each follower's l, ldot, alpha, alphadot."""
+
     v: Callable
     omega: Callable
     l: tuple[Callable, ...]
@@ -69,7 +71,8 @@ class _Signals:
     alphadot: tuple[Callable, ...]
 
 
-def _signals(scenario: Scenario) -> _Signals:
+def time_signals(scenario: Scenario) -> TimeSignals:
+    """numpy callables of t for the scenario's expressions and their symbolic derivatives."""
     v, _ = time_function(scenario.leader.v, key="leader.v")
     w, _ = time_function(scenario.leader.omega, key="leader.omega")
     ls, lds, als, ads = [], [], [], []
@@ -77,7 +80,7 @@ def _signals(scenario: Scenario) -> _Signals:
         l, ld = time_function(f.l, key=f"followers[{i}].l")
         a, ad = time_function(f.alpha, key=f"followers[{i}].alpha")
         ls.append(l), lds.append(ld), als.append(a), ads.append(ad)
-    return _Signals(v, w, tuple(ls), tuple(lds), tuple(als), tuple(ads))
+    return TimeSignals(v, w, tuple(ls), tuple(lds), tuple(als), tuple(ads))
 
 
 def _point_rates(pose, v, w, c):
@@ -102,7 +105,8 @@ def advance_point(pose: np.ndarray, v: float, w: float, c: float, dt: float) -> 
     return np.array([ax + c * math.cos(th2), ay + c * math.sin(th2), th2])
 
 
-def _leader_trajectory(scenario: Scenario, sig: _Signals, t_samples: np.ndarray) -> np.ndarray:
+def leader_trajectory(scenario: Scenario, sig: TimeSignals, t_samples: np.ndarray) -> np.ndarray:
+    """The leader's pose at ``t_samples`` (rows), Eq. (1) integrated open loop by DOP853."""
     L = scenario.leader
     c = scenario.robot.c
     sol = solve_ivp(lambda t, s: _point_rates(s, sig.v(t), sig.omega(t), c), (0.0, float(t_samples[-1])),
@@ -172,13 +176,15 @@ def simulate(scenario: Scenario, kind: str | None = None, *, mode: str = "sample
     return _simulate_sampled(scenario, controller, progress)
 
 
-def _samples(scenario: Scenario) -> np.ndarray:
+def sample_times(scenario: Scenario) -> np.ndarray:
+    """The controller's sample instants 0, T, ..., duration (s)."""
     T = scenario.controller.sample_time
     n = round(scenario.simulation.duration / T)
     return np.arange(n + 1) * T
 
 
-def _info(scenario: Scenario, controller: BacksteppingController, mode: str) -> dict[str, object]:
+def run_info(scenario: Scenario, controller: BacksteppingController, mode: str) -> dict[str, object]:
+    """What produced a run, for ``metrics.json`` and the reports (JSON-serialisable)."""
     return {
         "scenario": scenario.name, "controller": controller.kind, "mode": mode, "units": scenario.units,
         "sample_time": scenario.controller.sample_time, "duration": scenario.simulation.duration,
@@ -192,14 +198,14 @@ def _info(scenario: Scenario, controller: BacksteppingController, mode: str) -> 
 
 def _simulate_sampled(scenario: Scenario, controller: BacksteppingController,
                       progress: ProgressCallback | None) -> SimulationResult:
-    sig = _signals(scenario)
-    t = _samples(scenario)
+    sig = time_signals(scenario)
+    t = sample_times(scenario)
     T = scenario.controller.sample_time
     robot = scenario.robot
     c, r, b = robot.c, robot.wheel_radius, robot.half_axle
     wheels = numeric_wheel_speeds()
     law = numeric_law(controller.convention)
-    leader = _leader_trajectory(scenario, sig, t)
+    leader = leader_trajectory(scenario, sig, t)
     nf = len(scenario.followers)
     real = scenario.realism
     rng = np.random.default_rng(real.seed)
@@ -257,12 +263,12 @@ def _simulate_sampled(scenario: Scenario, controller: BacksteppingController,
         if progress is not None:
             progress(k + 1, n)
     lead = Trace({"x": leader[:, 0], "y": leader[:, 1], "theta": leader[:, 2], "v": sig.v(t), "omega": sig.omega(t)})
-    return SimulationResult(t, lead, tuple(Trace(o) for o in out), _info(scenario, controller, "sampled"))
+    return SimulationResult(t, lead, tuple(Trace(o) for o in out), run_info(scenario, controller, "sampled"))
 
 
 def _simulate_continuous(scenario: Scenario, controller: BacksteppingController) -> SimulationResult:
-    sig = _signals(scenario)
-    t = _samples(scenario)
+    sig = time_signals(scenario)
+    t = sample_times(scenario)
     robot = scenario.robot
     c = robot.c
     law = numeric_law(controller.convention)
@@ -311,4 +317,4 @@ def _simulate_continuous(scenario: Scenario, controller: BacksteppingController)
                 out[i][name][j] = val
     lead = Trace({"x": sol.y[0], "y": sol.y[1], "theta": sol.y[2], "v": sig.v(t), "omega": sig.omega(t)})
     assert set(LEADER_COLUMNS) == set(lead.columns)
-    return SimulationResult(t, lead, tuple(Trace(o) for o in out), _info(scenario, controller, "continuous"))
+    return SimulationResult(t, lead, tuple(Trace(o) for o in out), run_info(scenario, controller, "continuous"))

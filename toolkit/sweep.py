@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from toolkit.codegen.closed_loop import OUTPUTS
-from toolkit.fastsim import _problem, _ranges, batch_outputs, compiled_rollout
+from toolkit.fastsim import batch_outputs, compiled_rollout, exogenous_problem
 from toolkit.metrics import signed_peak
 from toolkit.scenario import Scenario
 
@@ -89,7 +89,7 @@ def rollout_metrics(t: np.ndarray, outs: np.ndarray, band: float | None) -> dict
 def run_chunk(scenario: Scenario, kind: str, states: list[np.ndarray], params: list[np.ndarray],
               batch: int) -> list[dict[str, float]]:
     """Roll out one chunk on the compiled path and return its metrics rows (runs in a worker)."""
-    t = _problem(scenario, kind).t
+    t = exogenous_problem(scenario, kind).t
     return [rollout_metrics(t, o, scenario.sweep.success_band)
             for o in batch_outputs(scenario, kind, states, params, batch=batch)]
 
@@ -99,8 +99,8 @@ def sweep(scenario: Scenario, kind: str, runs: int, seed: int, *, workers: int =
           progress: Callable[[int, int], None] | None = None) -> SweepResult:
     """Run ``runs`` Monte-Carlo runs of follower 1 and summarise them."""
     start = time.perf_counter()
-    compiled_rollout(kind, len(_problem(scenario, kind).t), _ranges(scenario), batch,  # compile once, here
-                     with_states=False)
+    n = len(exogenous_problem(scenario, kind).t)
+    compiled_rollout(kind, n, scenario.controller.fuzzy, batch, with_states=False)  # compile once, here
     states, params, drawn = draw(scenario, kind, runs, seed)
     pieces = [(states[i:i + chunk], params[i:i + chunk]) for i in range(0, runs, chunk)]
     results: list[list[dict[str, float]]] = []
