@@ -375,7 +375,9 @@ def _run_report(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="fabc", description=__doc__)
+    parser = argparse.ArgumentParser(
+        prog="fabc", description="Check a formation controller's Lyapunov proof symbolically, simulate and compare "
+        "controllers, generate C; 'fabc reproduce' reproduces the paper of Nourizadeh et al.")
     parser.add_argument("--version", action="version", version=f"fabc {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
