@@ -188,3 +188,17 @@ def test_two_followers_each_track_their_own_formation():
     for f in res.followers:
         assert np.hypot(f["e_x"][-1], f["e_y"][-1]) < 1e-2 * np.hypot(f["e_x"][0], f["e_y"][0])
     np.testing.assert_allclose(res.followers[1]["l"], 1.2)
+
+
+def test_fitted_ranges_reproduce_table3_fabc():
+    """The ranges of case_a_table3_fit.toml (fitted by scripts/fit_table3.py) against the paper's printed FABC peaks
+    and decreases (Table 3: -8.0, 13.8 rad/s; 44 %, 51 %)."""
+    from toolkit.metrics import percentage_decrease
+
+    sc = load_scenario(builtin_scenario("case_a_table3_fit"))
+    bc, fabc = (simulate(sc, k).followers[0] for k in ("bc", "fabc"))
+    left, right = _peak(fabc["wheel_left"]), _peak(fabc["wheel_right"])
+    assert round(left, 1) == -8.0 and round(right, 1) == 13.8
+    assert round(percentage_decrease(_peak(bc["wheel_left"]), left)) == 44
+    assert round(percentage_decrease(_peak(bc["wheel_right"]), right)) == 51
+    assert np.hypot(fabc["e_x"][-1], fabc["e_y"][-1]) < 0.05  # mm, after 60 s

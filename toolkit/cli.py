@@ -252,7 +252,7 @@ def _fmt(x: object) -> str:
 
 def _run_compare(args: argparse.Namespace) -> int:
     from toolkit.evaluation import comparison, metrics_document, run_metrics
-    from toolkit.metrics import PAPER_TABLE3
+    from toolkit.metrics import PAPER_TABLE3, TABLE3_SCENARIOS
     from toolkit.results import write_run
     from toolkit.scenario import ScenarioError
     from toolkit.simulation import SimulationDivergedError
@@ -267,7 +267,7 @@ def _run_compare(args: argparse.Namespace) -> int:
     except (ScenarioError, SimulationDivergedError, ValueError, OSError) as exc:
         return _fail(console, exc)
     # Table 3 is printed for case A only; other scenarios are compared without the paper's columns.
-    paper = {row["wheel"]: row for row in PAPER_TABLE3} if scenario.name == "case_a" else None
+    paper = {row["wheel"]: row for row in PAPER_TABLE3} if scenario.name in TABLE3_SCENARIOS else None
     for i, rows in enumerate(comparison(runs["bc"], runs["fabc"])):
         table = Table(title=f"{scenario.name}, follower {i + 1}: peak wheel speeds (rad/s), as in Table 3")
         cols = ["wheel", "BC", "FABC", "decrease %"] + (["paper BC", "paper FABC", "paper decrease %"] if paper else [])
@@ -311,7 +311,8 @@ def _run_reproduce(args: argparse.Namespace) -> int:
 
     console = Console(stderr=True)
     out = Path(args.out_dir)
-    steps = ["proof check", "simulate case A and B", "numpy reference (case A)", "code generation figures",
+    steps = ["proof check", "simulate case A, case B, case A with ranges fitted to Table 3",
+             "numpy reference (case A)", "code generation figures",
              "write HTML and PDF"]
     with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=console) as bar:
         tasks = [bar.add_task(s, total=1, start=False) for s in steps]
@@ -328,7 +329,7 @@ def _run_reproduce(args: argparse.Namespace) -> int:
         end(0)
         begin(1)
         run_dirs, fast = [], {}
-        for name in ("case_a", "case_b"):
+        for name in ("case_a", "case_b", "case_a_table3_fit"):
             scenario = load_scenario(builtin_scenario(name))
             for kind in ("bc", "fabc"):
                 res = _simulate_with_progress(scenario.with_controller(kind), kind, "sampled", console, args.engine)

@@ -34,6 +34,7 @@ __all__ = [
     "MIN_BAND_FRACTION",
     "PAPER_TABLE3",
     "POSITION_BAND_FRACTION",
+    "TABLE3_SCENARIOS",
     "THETA_BAND_RAD",
     "FollowerMetrics",
     "default_bands",
@@ -55,6 +56,9 @@ MIN_BAND_FRACTION = 1e-6
 
 THETA_BAND_RAD = 0.02
 """Settling band of ``e_theta`` in rad (see :func:`default_bands`)."""
+
+#: The scenarios whose runs the paper's Table 3 reports: case A (and case A with ranges fitted to Table 3).
+TABLE3_SCENARIOS: tuple[str, ...] = ("case_a", "case_a_table3_fit")
 
 PAPER_TABLE3: tuple[Mapping[str, Any], ...] = (
     MappingProxyType({"wheel": "left", "bc": -14.4, "fabc": -8.0, "decrease_pct": 44.0}),

@@ -72,7 +72,7 @@ __all__ = [
 
 ControllerKind = Literal["bc", "fabc"]
 Units = Literal["m", "mm"]
-BUILTIN_SCENARIOS: Final[tuple[str, ...]] = ("case_a", "case_b")
+BUILTIN_SCENARIOS: Final[tuple[str, ...]] = ("case_a", "case_b", "case_a_table3_fit")
 _CONTROLLER_KINDS: Final[tuple[str, ...]] = typing.get_args(ControllerKind)
 
 
@@ -615,7 +615,8 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
 
 
 def builtin_scenario(name: str) -> Path:
-    """Path of a scenario shipped with the toolkit: ``"case_a"`` or ``"case_b"`` (paper, Eqs. 32-35)."""
+    """Path of a scenario shipped with the toolkit: ``"case_a"``, ``"case_b"`` (paper, Eqs. 32-35), or
+    ``"case_a_table3_fit"`` (case A with membership ranges fitted to Table 3's FABC peaks)."""
     if name not in BUILTIN_SCENARIOS:
         raise ScenarioError(f"unknown built-in scenario {name!r}; available: {', '.join(BUILTIN_SCENARIOS)}")
     return Path(str(resources.files("toolkit.scenarios").joinpath(f"{name}.toml")))

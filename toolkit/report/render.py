@@ -18,15 +18,13 @@ from typing import Any
 import jinja2
 from markupsafe import Markup
 
-from toolkit.metrics import PAPER_TABLE3, percentage_decrease
+from toolkit.metrics import PAPER_TABLE3, TABLE3_SCENARIOS, percentage_decrease
 from toolkit.report.inputs import ReportInputs, RunEntry
 from toolkit.report.mathsvg import RenderedMath, render_latex
 from toolkit.results import SimulationResult
 
 __all__ = ["PAPER_FIGURES", "FigureSpec", "figure_specs", "html_to_pdf", "render_html", "write_report"]
 
-#: Scenario whose runs the paper's Table 3 reports (its printed columns are shown for this scenario only).
-TABLE3_SCENARIO = "case_a"
 
 
 @dataclass(frozen=True)
@@ -186,7 +184,7 @@ def _table3(scenario: str, runs: Mapping[str, RunEntry]) -> list[dict[str, Any]]
         kind = str(res.info.get("controller", "")).lower()
         if kind in by_kind:
             by_kind[kind].append(label)
-    paper = {row["wheel"]: row for row in PAPER_TABLE3} if scenario == TABLE3_SCENARIO else None
+    paper = {row["wheel"]: row for row in PAPER_TABLE3} if scenario in TABLE3_SCENARIOS else None
     tables = []
     for bc in by_kind["bc"]:
         for fabc in by_kind["fabc"]:
@@ -341,7 +339,7 @@ def _scenario_context(name: str, runs: Mapping[str, RunEntry]) -> dict[str, Any]
                   "followers": len(res.followers)} for label, res in results.items()],
         "figures": _figures(name, runs),
         "table3": _table3(name, runs),
-        "table3_paper": name == TABLE3_SCENARIO,
+        "table3_paper": name in TABLE3_SCENARIOS,
         "metrics": _metrics_tables(runs, length),
         "assumptions": _assumptions(runs),
     }
