@@ -8,7 +8,7 @@ path (:func:`toolkit.fuzzy.inference.casadi_function`).  Inputs and outputs are 
 the generated C is the symbolic core's, not a retyped copy.
 
 All functions are scalar-in, scalar-out SX functions (suitable for ``.map`` and code generation).  Units follow
-the paper: lengths in metres, angles in radians, time in seconds (:data:`SIGNALS`).
+the scenario: lengths in its unit ``L`` (m or mm), angles in radians, time in seconds (:data:`SIGNALS`).
 """
 
 from __future__ import annotations
@@ -40,35 +40,57 @@ __all__ = [
 #: suffix ``_1``, ``_2``, ... is stripped before the look-up, see :func:`signal_doc`).  Used for the comment
 #: block of the generated C header.
 SIGNALS: dict[str, tuple[str, str]] = {
-    "e_x": ("m", "body-frame tracking error along the follower's heading (Eq. 6)"),
-    "e_y": ("m", "body-frame tracking error across the follower's heading (Eq. 6)"),
+    "e_x": ("L", "body-frame tracking error along the follower's heading (Eq. 6)"),
+    "e_y": ("L", "body-frame tracking error across the follower's heading (Eq. 6)"),
     "e_theta": ("rad", "heading error theta^d - theta_f (Eq. 6)"),
     "lambda": ("rad", "theta_l - theta_f (below Eq. 12)"),
     "gamma": ("rad", "alpha^d + theta_l - theta_f (Eq. 10)"),
-    "v_l": ("m/s", "leader's linear velocity"),
+    "v_l": ("L/s", "leader's linear velocity"),
     "omega_l": ("rad/s", "leader's angular velocity"),
-    "l": ("m", "desired distance l^d"),
-    "ldot": ("m/s", "rate of the desired distance"),
+    "l": ("L", "desired distance l^d"),
+    "ldot": ("L/s", "rate of the desired distance"),
     "alphadot": ("rad/s", "rate of the desired bearing alpha^d"),
-    "c": ("m", "distance of the controlled point ahead of the axle centre (Eq. 1), > 0"),
+    "c": ("L", "distance of the controlled point ahead of the axle centre (Eq. 1), > 0"),
     "kappa_1": ("1/s", "gain kappa_1 (Eq. 17), > 0"),
     "kappa_2": ("1/s", "gain kappa_2 (Eq. 17), > 0"),
-    "kappa_3": ("m/(s rad)", "gain kappa_3 (Eq. 17), > 0"),
-    "v_f": ("m/s", "follower's commanded linear velocity (Eq. 17)"),
+    "kappa_3": ("L/(s rad)", "gain kappa_3 (Eq. 17), > 0"),
+    "v_f": ("L/s", "follower's commanded linear velocity (Eq. 17)"),
     "omega_f": ("rad/s", "follower's commanded angular velocity (Eq. 17)"),
     "omega_d": ("rad/s", "desired angular velocity (Eq. 22), integrated by the caller into theta^d"),
-    "V2": ("m^2", "Lyapunov function V2 = (e_x^2 + e_y^2)/2 + kappa_4 e_theta^2 (Eq. 19, 24)"),
-    "V2_dot": ("m^2/s", "dV2/dt along the closed loop with constant gains (Eq. 25); <= 0"),
+    "V2": ("L^2", "Lyapunov function V2 = (e_x^2 + e_y^2)/2 + kappa_4 e_theta^2 (Eq. 19, 24)"),
+    "V2_dot": ("L^2/s", "dV2/dt along the closed loop with constant gains (Eq. 25); <= 0"),
     "e_theta_dot": ("rad/s", "rate of e_theta (backward difference computed by the caller)"),
-    "e_tilde": ("rad, m (mixed, as in the paper)", "e_theta - e_y"),
-    "e_tilde_dot": ("rad/s, m/s (mixed)", "rate of e_theta - e_y (backward difference computed by the caller)"),
+    "e_tilde": ("rad, L (mixed, as in the paper)", "e_theta - e_y"),
+    "e_tilde_dot": ("rad/s, L/s (mixed)", "rate of e_theta - e_y (backward difference computed by the caller)"),
     "kappa1": ("1/s", "fuzzy gain kappa_1 (kappa1 system, Table 1)"),
-    "kappa23": ("1/s (used as m/(s rad) for kappa_3)", "fuzzy gain kappa_2 = kappa_3 (kappa23 system, Table 1)"),
-    "v": ("m/s", "body linear velocity"),
+    "kappa23": ("1/s (used as L/(s rad) for kappa_3)", "fuzzy gain kappa_2 = kappa_3 (kappa23 system, Table 1)"),
+    "v": ("L/s", "body linear velocity"),
     "omega": ("rad/s", "body angular velocity"),
-    "wheel_radius": ("m", "wheel radius r, > 0"),
-    "half_axle": ("m", "half the distance between the wheels b"),
+    "wheel_radius": ("L", "wheel radius r, > 0"),
+    "half_axle": ("L", "half the distance between the wheels b"),
     "omega_wheel_left": ("rad/s", "left wheel angular speed (v - b omega)/r"),
+    "x_l": ("L", "leader's controlled point, x (Eq. 1)"),
+    "y_l": ("L", "leader's controlled point, y (Eq. 1)"),
+    "theta_l": ("rad", "leader's heading"),
+    "x_f": ("L", "follower's measured controlled point, x"),
+    "y_f": ("L", "follower's measured controlled point, y"),
+    "theta_f": ("rad", "follower's measured heading"),
+    "alpha": ("rad", "desired bearing alpha^d (Eq. 2)"),
+    "theta_d": ("rad", "desired heading theta^d, the controller's state"),
+    "prev_e_theta": ("rad", "e_theta at the previous sample (FABC's backward difference)"),
+    "prev_e_tilde": ("rad, L (mixed)", "e_theta - e_y at the previous sample"),
+    "has_prev": ("0/1", "whether the previous sample's errors exist (0 at the first sample)"),
+    "sample_time": ("s", "controller sample time T, > 0"),
+    "wheel_speed_limit": ("rad/s", "wheel speed limit; <= 0: no saturation (both wheels scaled alike)"),
+    "wheel_left": ("rad/s", "left wheel angular speed command"),
+    "wheel_right": ("rad/s", "right wheel angular speed command"),
+    "k1": ("1/s", "gain kappa_1 used at this sample"),
+    "k2": ("1/s", "gain kappa_2 used at this sample"),
+    "k3": ("L/(s rad)", "gain kappa_3 used at this sample"),
+    "theta_d_next": ("rad", "theta_d + T omega_d, the next sample's desired heading"),
+    "prev_e_theta_next": ("rad", "this sample's e_theta, for the next backward difference"),
+    "prev_e_tilde_next": ("rad, L (mixed)", "this sample's e_theta - e_y"),
+    "has_prev_next": ("0/1", "1: the next sample has a previous one"),
     "omega_wheel_right": ("rad/s", "right wheel angular speed (v + b omega)/r"),
 }
 
@@ -83,6 +105,11 @@ FUNCTION_DOCS: dict[str, str] = {
     "fabc_law": "Fuzzy adaptive backstepping controller FABC: the BC law (Eq. 17, 22) with kappa_1 = F1(e_x, "
     "e_theta_dot) and kappa_2 = kappa_3 = F2(e_theta - e_y, e_tilde_dot); the gains are also returned.",
     "wheels": "Differential-drive wheel speeds (v -/+ b omega)/r (not in the paper).",
+    "bc_controller_step": "One sample of a follower's BC controller: body-frame errors from the measured poses "
+    "(Eq. 7, 10), e_theta wrapped to (-pi, pi], the law (Eq. 17, 22), wheel speeds (optionally saturated) and the "
+    "next controller memory (theta_d + T omega_d).",
+    "fabc_controller_step": "One sample of a follower's FABC controller: as bc_controller_step, with kappa_1 and "
+    "kappa_2 = kappa_3 from the fuzzy systems on backward-difference derivative inputs (0 at the first sample).",
 }
 
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
