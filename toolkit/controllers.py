@@ -25,7 +25,7 @@ import sympy as sp
 
 from toolkit.fuzzy import FabcFuzzyRanges, casadi_function, kappa1_system, kappa23_system
 from toolkit.symbolic.error_dynamics import derive_error_dynamics, pose_form
-from toolkit.symbolic.formation import DEFAULT_CONVENTION, Convention, reference_point
+from toolkit.symbolic.formation import DEFAULT_CONVENTION, Convention, reference_point, wrap_angle
 from toolkit.symbolic.kinematics import wheel_speeds
 from toolkit.symbolic.laws import backstepping_law, lyapunov_v2
 
@@ -129,9 +129,9 @@ def numeric_wheel_speeds(modules: str = "math") -> Callable[..., tuple[float, fl
     return sp.lambdify(args, list(wheel_speeds(*args)), modules=modules)
 
 
-def _wrap(angle: float) -> float:
-    """Angle in (-pi, pi]: heading errors are compared modulo a full turn."""
-    return math.atan2(math.sin(angle), math.cos(angle))
+_ANGLE = sp.Symbol("a", real=True)
+#: :func:`toolkit.symbolic.formation.wrap_angle` as a float function (the compiled path translates the same form).
+_wrap: Callable[[float], float] = sp.lambdify([_ANGLE], wrap_angle(_ANGLE), modules="math")
 
 
 @dataclass(frozen=True)

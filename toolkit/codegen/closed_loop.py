@@ -23,7 +23,7 @@ import sympy as sp
 from toolkit.codegen.sympy_to_casadi import to_casadi
 from toolkit.fuzzy import FabcFuzzyRanges, casadi_function, kappa1_system, kappa23_system
 from toolkit.symbolic.error_dynamics import derive_error_dynamics, pose_form
-from toolkit.symbolic.formation import DEFAULT_CONVENTION, Convention
+from toolkit.symbolic.formation import DEFAULT_CONVENTION, Convention, wrap_angle
 from toolkit.symbolic.kinematics import wheel_speeds
 from toolkit.symbolic.laws import backstepping_law
 
@@ -39,8 +39,13 @@ GAINS = ("kappa_1", "kappa_2", "kappa_3")
 OUTPUTS = ("wheel_left", "wheel_right", "v", "omega", "omega_d", "e_x", "e_y", "e_theta", "k1", "k2", "k3")
 
 
+_ANGLE = sp.Symbol("a", real=True)
+_WRAPPED = wrap_angle(_ANGLE)
+
+
 def _wrap(a):
-    return ca.atan2(ca.sin(a), ca.cos(a))
+    """:func:`toolkit.symbolic.formation.wrap_angle`, translated (the numpy path lambdifies the same form)."""
+    return to_casadi(_WRAPPED, {_ANGLE: a})
 
 
 @functools.lru_cache(maxsize=4)

@@ -73,3 +73,12 @@ def body_frame_errors(
         -sp.sin(th) * dx + sp.cos(th) * dy,  # Eq. (7), second row
         theta_d - th,  # Eq. (7), third row
     )
+
+
+def wrap_angle(a: sp.Expr) -> sp.Expr:
+    """An angle brought into :math:`[-\\pi, \\pi)`: :math:`a - 2\\pi\\lfloor (a + \\pi)/(2\\pi) \\rfloor`.
+
+    Heading errors are compared modulo a full turn.  One floor instead of ``atan2(sin a, cos a)``: the same angle
+    (but at :math:`a = \\pi`, which maps to :math:`-\\pi`), at a fraction of the cost in generated C.
+    """
+    return a - 2 * sp.pi * sp.floor((a + sp.pi) / (2 * sp.pi))
