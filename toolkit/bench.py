@@ -99,12 +99,13 @@ def run(mc_runs: int = 2000, workers: int = 2) -> dict[str, object]:
         for kind in ("bc", "fabc"):
             f = controller_step_function(kind, ranges if kind == "fabc" else None)
             args = [values[f.name_in(i)] for i in range(f.n_in())]
-            c_ns = measure_ns_per_call(f, args, Path(tmp), iterations=2_000_000)
+            c_ns = statistics.median(measure_ns_per_call(f, args, Path(tmp), iterations=2_000_000) for _ in range(3))
             law_f = bc_law_function() if kind == "bc" else fabc_law_function(ranges)
             law_values = {**values, "e_x": 30.0, "e_y": 150.0, "e_theta": 0.05, "lambda": 0.0, "gamma": 4.7,
                           "e_theta_dot": 0.1, "e_tilde_dot": 1.0}
-            law_ns = measure_ns_per_call(law_f, [law_values[law_f.name_in(i)] for i in range(law_f.n_in())],
-                                         Path(tmp), iterations=2_000_000)
+            law_args = [law_values[law_f.name_in(i)] for i in range(law_f.n_in())]
+            law_ns = statistics.median(measure_ns_per_call(law_f, law_args, Path(tmp), iterations=2_000_000)
+                                       for _ in range(3))
             buf, trigger = f.buffer()
             ins = [np.array([a], dtype=float) for a in args]
             outs = [np.empty(1) for _ in range(f.n_out())]
