@@ -19,7 +19,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import sympy as sp
 
@@ -209,11 +209,6 @@ class FuzzyAdaptiveController(BacksteppingController):
         k1 = float(f1(ex, eth_dot))  # inputs (e_x, e_theta_dot)
         k23 = float(f2(e_tilde, e_tilde_dot))  # inputs (e_tilde, e_tilde_dot)
         return k1, k23, k23
-
-
-def with_gains(controller: BacksteppingController, gains: Gains) -> BacksteppingController:
-    """A copy of ``controller`` with other constant gains."""
-    return replace(controller, gains=gains)
 
 
 def suggest_fuzzy_ranges(bc: BacksteppingController, m: Measurement, theta_d0: float) -> FabcFuzzyRanges:

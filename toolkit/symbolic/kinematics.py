@@ -55,13 +55,6 @@ def kinematics_substitution(robot: RobotTrajectory, c: sp.Expr) -> dict[sp.Expr,
     return {q.diff(t): r for q, r in zip(robot.pose, rates, strict=True)}
 
 
-def body_velocity_from_point(theta: sp.Expr, xdot: sp.Expr, ydot: sp.Expr, c: sp.Expr) -> tuple[sp.Expr, sp.Expr]:
-    """Invert Eq. (1): the :math:`(v, \\omega)` that move the point with velocity :math:`(\\dot x, \\dot y)`."""
-    v = sp.cos(theta) * xdot + sp.sin(theta) * ydot
-    omega = (-sp.sin(theta) * xdot + sp.cos(theta) * ydot) / c
-    return v, omega
-
-
 def wheel_speeds(v: sp.Expr, omega: sp.Expr, wheel_radius: sp.Expr, half_axle: sp.Expr) -> tuple[sp.Expr, sp.Expr]:
     """Left and right wheel angular speeds (rad/s) of a differential drive: :math:`(v \\mp b\\omega)/r`.
 
