@@ -20,7 +20,7 @@ import casadi as ca
 import numpy as np
 
 from toolkit.codegen.c_code import build_shared, generate_c, load
-from toolkit.codegen.closed_loop import OUTPUTS, PARAMETERS, SIGNALS_IN, rollout_function
+from toolkit.codegen.closed_loop import OUTPUTS, rollout_function
 from toolkit.controllers import numeric_law
 from toolkit.fuzzy import FabcFuzzyRanges
 from toolkit.results import FOLLOWER_COLUMNS, SimulationResult, Trace
@@ -123,7 +123,6 @@ def exogenous_problem(scenario: Scenario, kind: str) -> ExogenousProblem:
     params = [rob.c, rob.wheel_radius, rob.half_axle, ctl.sample_time, limit]
     if kind == "bc":
         params += [ctl.k1, ctl.k2, ctl.k3]
-    assert len(PARAMETERS) == 5
     state0 = [np.array([f.x0, f.y0, f.theta0, f.theta_d0, 0.0, 0.0, 0.0]) for f in scenario.followers]
     return ExogenousProblem(t, leader, signals, np.array(params), state0)
 
@@ -181,5 +180,3 @@ def batch_outputs(scenario: Scenario, kind: str, state0s: Sequence[np.ndarray],
         outs = outs.reshape(len(OUTPUTS), batch, n)  # columns: run-major, then time
         for k in range(len(idx)):
             yield outs[:, k, :]
-
-assert len(SIGNALS_IN) == 9

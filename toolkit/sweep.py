@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from toolkit.codegen.closed_loop import OUTPUTS
+from toolkit.codegen.closed_loop import OUTPUTS, PARAMETERS
 from toolkit.fastsim import batch_outputs, compiled_rollout, exogenous_problem
 from toolkit.metrics import signed_peak
 from toolkit.scenario import Scenario
@@ -40,7 +40,7 @@ def draw(scenario: Scenario, kind: str, runs: int, seed: int) -> tuple[list[np.n
         raise ValueError(f"runs must be >= 1, got {runs}")
     rng = np.random.default_rng(seed)
     sw, f, ctl = scenario.sweep, scenario.followers[0], scenario.controller
-    base = _problem_params(scenario, kind)
+    base = exogenous_problem(scenario, kind).params
     states, params, drawn = [], [], []
     for _ in range(runs):
         x0 = f.x0 + rng.uniform(*sw.x0)
@@ -52,19 +52,11 @@ def draw(scenario: Scenario, kind: str, runs: int, seed: int) -> tuple[list[np.n
             for j, (name, rng_k, own) in enumerate((("k1", sw.k1, ctl.k1), ("k2", sw.k2, ctl.k2),
                                                     ("k3", sw.k3, ctl.k3))):
                 row[name] = own if rng_k is None else rng.uniform(*rng_k)
-                p[5 + j] = row[name]
+                p[len(PARAMETERS) + j] = row[name]  # the gains follow the robot parameters
         states.append(np.array([x0, y0, th0, th0 + (f.theta_d0 - f.theta0), 0.0, 0.0, 0.0]))
         params.append(p)
         drawn.append(row)
     return states, params, drawn
-
-
-def _problem_params(scenario: Scenario, kind: str) -> np.ndarray:
-    rob, ctl = scenario.robot, scenario.controller
-    p = [rob.c, rob.wheel_radius, rob.half_axle, ctl.sample_time, rob.wheel_speed_limit_rad_s or 0.0]
-    if kind == "bc":
-        p += [ctl.k1, ctl.k2, ctl.k3]
-    return np.array(p, dtype=float)
 
 
 def rollout_metrics(t: np.ndarray, outs: np.ndarray, band: float | None) -> dict[str, float]:
