@@ -113,6 +113,9 @@ pf.identity("Any follower: follower 2's derived dynamics are follower 1's with i
             two.rates, dyn.rates.xreplace(rename))
 
 # ---------------------------------------------------------------- Eq. (26)-(30): re-mapping to the world frame
+# A second Proof: here the follower's pose is a function of time, theta_f(t), not the symbol theta_f used above.
+remap = pf = Proof("Re-mapping the velocity commands to the world frame", "Paper, Section II.B, Eq. (26)-(30)")
+pf.inputs(wf)
 pf.text("""
 **Re-mapping (Eq. 26-30).** Here $e_x = x^d - x_f$ and $e_y = y^d - y_f$ are the world-frame errors and $\\dot{\\hat
 e}$ the rates of the body-frame errors, for any desired trajectory $(x^d(t), y^d(t))$.

@@ -92,12 +92,18 @@ $V_2$ is positive definite and radially unbounded and $\\dot V_2$ negative defin
 exogenous signals $(\\lambda, \\gamma, v_l, \\omega_l, l, \\dot l, \\dot\\alpha)$: the origin of the error system is
 globally uniformly asymptotically (indeed exponentially, $\\dot V_2 \\le -\\min(\\kappa_1, \\kappa_2, \\kappa_5)
 \\lVert \\hat e\\rVert^2$) stable, as Theorem 1 states. The proof needs the law as derived: with Eq. (17) as
-printed, a time-varying bearing spoils it:
+printed, a time-varying bearing spoils it. The claim below is Theorem 1's own claim, $\\dot V_2 \\le 0$, under the
+printed law; it is stated with `expect="refuted"`, so the check passes only if the kernel confirms a counterexample
+(a state and signals with $\\dot\\alpha \\ne 0$ where $\\dot V_2 > 0$). For $\\dot\\alpha = 0$ the printed law
+and the derived one coincide, so the expression is not *indefinite* for every signal value: the refutation, not an
+indefiniteness claim, is the honest form of this finding.
 """)
 printed_law = {v.v_f: printed_v, v.omega_f: printed_w, v.omega_d: law.omega_d}
 printed_closed = rates.subs(printed_law)
 dV2_printed = pf.derivative("dV2/dt under Eq. (17) as printed", V2,
                             {ex: printed_closed[0], ey: printed_closed[1], eth: printed_closed[2]},
                             equals=dV2.value - 2 * l * ad * sp.sin(g) * ex)
-pf.sign("...which is indefinite: Eq. (17) as printed does not prove Theorem 1 when alphadot != 0",
-        dV2_printed.value, "indefinite")
+pf.sign("Theorem 1's dV2/dt <= 0 fails under Eq. (17) as printed when alphadot != 0", dV2_printed.value,
+        "negative semidefinite", expect="refuted", id="theorem-1-printed-law")
+pf.identity("...and holds again when alphadot = 0 (the printed and derived laws then coincide)",
+            dV2_printed.value.subs(ad, 0), dV2.value.subs(ad, 0))

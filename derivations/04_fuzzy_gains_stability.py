@@ -40,7 +40,8 @@ pf.printed("(25), FABC", -K1 * ex**2 - K2 * ey**2 - (K3**2 / K2) * eth**2, dV2.v
            correction=-K1 * ex**2 - K2 * ey**2 - (K3**2 / K2) * eth**2
            + c * (sp.diff(K3, t) * K2 - K3 * sp.diff(K2, t)) / (2 * K2**2) * eth**2,
            note="with time-varying gains dV2/dt has the extra term (c/2) d/dt(kappa_3/kappa_2) e_theta^2")
-pf.sign("for arbitrary positive gains kappa_2(t) != kappa_3(t), dV2/dt is indefinite", dV2.value, "indefinite")
+pf.sign("Eq. (25)'s dV2/dt <= 0 fails for arbitrary positive time-varying gains kappa_2(t), kappa_3(t)", dV2.value,
+        "negative semidefinite", expect="refuted", id="fabc-eq25-arbitrary-gains")
 
 pf.text("""
 **The condition.** The extra term vanishes exactly when $\\kappa_3/\\kappa_2$ is constant; the paper's design choice

@@ -35,7 +35,7 @@ def _run_check(args: argparse.Namespace) -> int:
     if not files:
         console.print("[red]error:[/red] no proof files found")
         return 2
-    reports = run_files(files, write=not args.no_write, jobs=args.jobs)
+    reports = run_files(files, write=not args.no_write, jobs=args.jobs, timeout=args.timeout)
     claims = [r for rep in reports for r in rep.results]
     errata = [e for rep in reports for e in rep.errata]
     failed = any(rep.failed for rep in reports)
@@ -48,7 +48,8 @@ def _run_check(args: argparse.Namespace) -> int:
         table.add_column(col, overflow="fold")
     colour = {"verified": "green", "refuted": "red", "inconclusive": "yellow", "erratum": "cyan", "error": "red"}
     for c in claims:
-        st = c.status.value + ("" if c.own else " (paper)")
+        st = c.status.value + ("" if c.own else " (paper)") + (" (expected)" if c.expected == "refuted"
+                                                               and c.as_expected else "")
         table.add_row(Path(c.file).name, escape(c.id), escape(c.label), f"[{colour[c.status.value]}]{st}[/]",
                       escape(c.method))
     console.print(table)
@@ -66,11 +67,15 @@ def _run_check(args: argparse.Namespace) -> int:
             if failure(c):
                 console.print(f"[red]{c.status.value}:[/red] " + escape(
                     f"{c.file}:{c.line}: {c.label}: {c.method}"
-                    + (f"; counterexample {c.counterexample}" if c.counterexample else "")
+                    + (f"; expected {c.expected}" if c.own else "")
+                    + (f"; counterexample {c.counterexample_exact}" if c.counterexample_exact else "")
                     + (f"; residual {c.residual}" if c.residual else "")))
     n_ok = sum(c.status.value == "verified" for c in claims)
-    console.print(f"{len(files)} files, {len(claims)} claims: {n_ok} verified, {len(errata)} errata of the paper, "
-                  f"{sum(failure(c) for c in claims)} failed; {sum(r.seconds for r in reports):.1f} s of checking")
+    n_ref = sum(c.own and c.expected == "refuted" and c.as_expected for c in claims)
+    console.print(f"{len(files)} files, {len(claims)} claims: {n_ok} verified, {n_ref} refuted as expected, "
+                  f"{len(errata)} errata of the paper, {sum(failure(c) for c in claims)} failed, "
+                  f"{sum(rep.error is not None for rep in reports)} file errors; "
+                  f"{sum(r.seconds for r in reports):.1f} s of checking")
     return 1 if failed else 0
 
 
@@ -386,7 +391,9 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument("paths", nargs="*", help="proof files or folders (default: derivations/)")
     check.add_argument("--json", action="store_true", help="print claims and errata as JSON")
     check.add_argument("--no-write", action="store_true", help="do not write the Markdown documents")
-    check.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    check.add_argument("--jobs", type=_positive_int("--jobs"), default=2, help="worker processes (default 2)")
+    check.add_argument("--timeout", type=_positive_float("--timeout"), default=120.0,
+                       help="seconds one proof file may take before it is stopped (default 120)")
     check.set_defaults(func=_run_check)
 
     sim = sub.add_parser("simulate", help="simulate a scenario in closed loop; write timeseries.csv, metrics.json")
@@ -441,9 +448,51 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _positive_int(option: str):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{option} must be a whole number >= 1, not {text!r}") from None
+        if value < 1:
+            raise argparse.ArgumentTypeError(f"{option} must be >= 1, not {value}")
+        return value
+    return parse
+
+
+def _positive_float(option: str):
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{option} must be a number of seconds > 0, not {text!r}") from None
+        if not (value > 0 and value < float("inf")):
+            raise argparse.ArgumentTypeError(f"{option} must be a finite number of seconds > 0, not {text}")
+        return value
+    return parse
+
+
+class _Terminated(BaseException):
+    """SIGTERM, turned into an exception so that cleanup (killing workers, removing temporaries) runs."""
+
+
+def _on_sigterm(signum, frame):  # pragma: no cover - exercised through subprocess tests
+    raise _Terminated
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    import signal
+
     args = build_parser().parse_args(argv)
-    return int(args.func(args))
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        return int(args.func(args))
+    except (KeyboardInterrupt, _Terminated) as exc:
+        what = "terminated" if isinstance(exc, _Terminated) else "interrupted"
+        print(f"{what}; stopped before completion", file=sys.stderr)
+        return 130 if isinstance(exc, KeyboardInterrupt) else 143
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -5,8 +5,6 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass, field
 
-import sympy as sp
-
 
 class Status(enum.StrEnum):
     """The verdict of one claim."""
@@ -40,25 +38,15 @@ class SignKind(enum.StrEnum):
 
 
 @dataclass(frozen=True)
-class Decision:
-    """What a decision procedure concluded.
-
-    ``counterexample`` maps symbol names to the point (confirmed with 50-digit arithmetic) where the claim fails;
-    ``witnesses`` holds the points that verify an existential claim (indefiniteness); ``residual`` is the
-    expression the procedure could not decide.
-    """
-
-    status: Status
-    method: str
-    counterexample: dict[str, float] | None = None
-    value_at_counterexample: float | None = None
-    residual: sp.Expr | None = None
-    witnesses: tuple[dict[str, float], ...] = ()
-
-
-@dataclass(frozen=True)
 class ClaimResult:
-    """A checked claim, as reported by ``fabc check`` (and its ``--json``)."""
+    """A checked claim, as reported by ``fabc check`` (and its ``--json``).
+
+    ``status`` comes from the kernel (verified, refuted, erratum) or says why there is no kernel verdict
+    (inconclusive, error).  ``certificate`` names the certificate kind the kernel accepted; ``statement`` is the
+    exact quantified statement (:mod:`toolkit.proof.semantics`); ``expected`` is the outcome the proof file
+    asserts (``"refuted"`` for a claim shown to fail).  ``counterexample`` holds floats for convenience,
+    ``counterexample_exact`` the rational point the kernel checked, and ``enclosure`` the arb ball of the value.
+    """
 
     id: str
     label: str
@@ -72,15 +60,31 @@ class ClaimResult:
     residual: str | None = None
     #: Whether the claim is the toolkit's own (its failure fails the check) or a check of a printed equation.
     own: bool = True
+    statement: str = ""
+    certificate: str | None = None
+    expected: str = "verified"
+    seconds: float = 0.0
+    proof: str = ""
+    counterexample_exact: dict[str, str] | None = None
+    enclosure: str | None = None
+
+    @property
+    def as_expected(self) -> bool:
+        """An own claim ended as the proof file expects (verified, or refuted when ``expect="refuted"``)."""
+        return self.status.value == self.expected
 
     def to_json(self) -> dict[str, object]:
         out: dict[str, object] = {
             "id": self.id, "label": self.label, "kind": self.kind, "status": self.status.value,
-            "method": self.method, "file": self.file, "line": self.line, "own": self.own,
+            "method": self.method, "file": self.file, "line": self.line, "own": self.own, "proof": self.proof,
+            "statement": self.statement, "certificate": self.certificate, "expected": self.expected,
+            "seconds": round(self.seconds, 4),
         }
         if self.counterexample is not None:
             out["counterexample"] = self.counterexample
+            out["counterexample_exact"] = self.counterexample_exact
             out["value_at_counterexample"] = self.value_at_counterexample
+            out["enclosure"] = self.enclosure
         if self.residual is not None:
             out["residual"] = self.residual
         return out

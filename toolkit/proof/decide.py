@@ -1,272 +1,522 @@
-"""Decision procedures: identities, definiteness, counterexample search.
+"""Decision procedures: they *propose* certificates and counterexamples; the kernel decides.
 
-Every refutation carries a counterexample found numerically and confirmed in 50-digit arithmetic; every
-verification names the exact method (expansion, simplification, Sylvester's criterion, sign of terms under the
-declared assumptions).  What neither proves nor refutes ends ``inconclusive`` with the residual expression.
+Nothing here returns a verdict.  :func:`candidates` yields certificates for a goal, cheapest first; the caller
+(:meth:`toolkit.proof.Proof.check`) hands each to :func:`toolkit.proof.kernel.check` and reports the first one the
+kernel accepts.  The procedures may use heuristics, SymPy's simplifier, floating point and seeded random search,
+because a wrong proposal is rejected by the kernel and at worst leaves the claim ``inconclusive``.
 """
 
 from __future__ import annotations
 
 import itertools
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 import sympy as sp
 
-from toolkit.proof.claims import Decision, SignKind, Status
-from toolkit.proof.domain import Declared, exact_value, sample
+from toolkit.proof import certificates as cert
+from toolkit.proof import kernel
+from toolkit.proof.domain import rationals, sample
 
-_SAMPLES = 400
-_SEED = 20261214
-
-
-def _rounded(point: dict[sp.Symbol, float]) -> dict[sp.Symbol, float]:
-    return {s: float(f"{v:.4g}") for s, v in point.items()}
+SAMPLES = 400
+SEED = 20261214
 
 
-def _names(point: dict[sp.Symbol, float]) -> dict[str, float]:
-    return {str(s): float(v) for s, v in sorted(point.items(), key=lambda kv: str(kv[0]))}
+# ------------------------------------------------------------------------------------------------ numeric search
 
 
-def _evaluate(expr: sp.Expr, symbols: Sequence[sp.Symbol], columns: dict[sp.Symbol, np.ndarray]) -> np.ndarray:
-    f = sp.lambdify(list(symbols), expr, modules="numpy")
-    with np.errstate(all="ignore"), warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        out = f(*(columns[s] for s in symbols))
+def _evaluate(expr: sp.Expr, symbols: Sequence[sp.Symbol], columns: dict) -> np.ndarray:
     n = len(next(iter(columns.values()))) if columns else 1
-    return np.broadcast_to(np.asarray(out, dtype=float), (n,))
+    try:
+        f = sp.lambdify(list(symbols), expr, modules="numpy")
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            out = f(*(columns[s] for s in symbols))
+        return np.broadcast_to(np.asarray(out, dtype=float), (n,))
+    except (TypeError, ValueError, ZeroDivisionError, NameError, AttributeError, OverflowError):
+        return np.full(n, np.nan)
 
 
-def _points(info: dict[sp.Symbol, Declared], n: int, seed: int) -> dict[sp.Symbol, np.ndarray]:
+def points(env: dict[sp.Symbol, kernel.Variable], symbols: Sequence[sp.Symbol], n: int = SAMPLES,
+           seed: int = SEED, fixed: dict | None = None) -> dict[sp.Symbol, np.ndarray]:
+    """Seeded random floats for ``symbols`` within their declared domains (``fixed`` ones held)."""
     rng = np.random.default_rng(seed)
-    return {s: sample(info[s], rng, n) for s in sorted(info, key=str)}
+    cols = {}
+    for s in sorted(symbols, key=str):
+        if fixed and s in fixed:
+            cols[s] = np.full(n, float(fixed[s]))
+        else:
+            cols[s] = sample(env[s], rng, n)
+    return cols
 
 
-def _confirm(expr: sp.Expr, point: dict[sp.Symbol, float], violates) -> tuple[dict[sp.Symbol, float], float] | None:
-    """Return the (rounded if possible) point and the 50-digit value if ``violates(value)`` holds there."""
-    for p in (_rounded(point), point):
-        value = exact_value(expr, p)
-        if value.is_real and violates(float(value), value):
-            return p, float(value)
-    return None
+def _rational_points(cols: dict, i: int, fixed: dict | None = None) -> Iterator[dict[sp.Symbol, sp.Rational]]:
+    """The sampled point ``i`` as rationals: short decimals first, then the floats' exact values."""
+    options = {s: ([fixed[s]] if fixed and s in fixed else rationals(float(v[i]))) for s, v in cols.items()}
+    for level in range(4):
+        yield {s: opts[min(level, len(opts) - 1)] for s, opts in options.items()}
 
 
-def search(expr: sp.Expr, info: dict[sp.Symbol, Declared], violates_numeric, violates_exact,
-           n: int = _SAMPLES, seed: int = _SEED, fixed: dict[sp.Symbol, float] | None = None):
-    """Random search for a point where ``expr`` violates a claim; confirmed exactly before it is returned."""
-    fixed = fixed or {}
-    syms = sorted(expr.free_symbols, key=str)
-    free = {s: info[s] for s in syms if s not in fixed}
-    cols = _points(free, n, seed)
-    for s, v in fixed.items():
-        cols[s] = np.full(n, v)
+def violations(expr: sp.Expr, env: dict, violates, *, n: int = SAMPLES, seed: int = SEED, fixed=None,
+               tries: int = 4, symbols: Sequence[sp.Symbol] | None = None) -> Iterator[cert.Counterexample]:
+    """Counterexample candidates: sampled points where ``violates(value)`` holds numerically, worst first
+    (``symbols``: every symbol the point must give, default those of ``expr``)."""
+    syms = sorted(symbols if symbols is not None else expr.free_symbols, key=str)
     if not syms:
-        vals = np.array([float(expr)])
-        cols = {}
-    else:
-        vals = _evaluate(expr, syms, cols)
-    order = np.argsort(-np.abs(np.nan_to_num(vals, nan=0.0)))
-    tried = 0
-    for i in order:
-        if not np.isfinite(vals[i]) or not violates_numeric(vals[i]):
+        yield cert.Counterexample(())
+        return
+    cols = points(env, syms, n, seed, fixed)
+    vals = _evaluate(expr, syms, cols)
+    finite = np.isfinite(vals)
+    bad = np.flatnonzero(finite & violates(np.where(finite, vals, 0.0)))
+    order = bad[np.argsort(-np.abs(vals[bad]))]
+    for i in order[:tries]:
+        seen = set()
+        for p in _rational_points(cols, int(i), fixed):
+            key = tuple(sorted((str(k), v) for k, v in p.items()))
+            if key not in seen:
+                seen.add(key)
+                yield cert.Counterexample(tuple(sorted(p.items(), key=lambda kv: str(kv[0]))))
+
+
+# ------------------------------------------------------------------------------------------------ sign proposals
+
+
+def _signs(env) -> kernel.Signs:
+    return kernel.Signs(env)
+
+
+def term_forms(e: sp.Expr, env, strict: bool) -> Iterator[cert.Terms]:
+    """:class:`Terms` certificates that ``e >= 0`` (``> 0``) from rewrites whose signs the kernel's rules see: the
+    expanded terms, the terms with cosines completed to ``c (1 - cos x)``, and ``e`` itself, factored or cancelled,
+    as one term."""
+    rules = _signs(env)
+
+    def ok(terms) -> bool:
+        signs = [rules.sign(t) for t in terms]
+        return all(s <= kernel.NONNEG for s in signs) and (not strict or any(s == kernel.POS for s in signs))
+
+    expanded = sp.expand(e)
+    terms = sp.Add.make_args(expanded)
+    if ok(terms):
+        yield cert.Terms(tuple(terms), strict)
+    completed = _complete_cosines(expanded, rules)
+    if completed is not None and ok(completed):
+        yield cert.Terms(tuple(completed), strict)
+    forms = [e]
+    for rewrite in (sp.factor, sp.cancel, lambda x: sp.factor(sp.cancel(x))):
+        try:
+            forms.append(rewrite(e))
+        except (sp.PolynomialError, NotImplementedError, TypeError):  # pragma: no cover - SymPy refusals
             continue
-        point = {s: float(cols[s][i]) for s in syms}
-        found = _confirm(expr, point, violates_exact)
-        if found:
-            return found
-        tried += 1
-        if tried >= 5:
-            break
-    return None
+    for form in forms:
+        if ok([form]):
+            yield cert.Terms((form,), strict)
+            return
 
 
-def _is_zero(expr: sp.Expr) -> bool:
-    return expr == 0 or expr.is_zero is True
+def signed_form(e: sp.Expr, env, strict: bool) -> cert.Terms | None:
+    """The first of :func:`term_forms`, or None."""
+    return next(term_forms(e, env, strict), None)
 
 
-def decide_identity(diff: sp.Expr, info: dict[sp.Symbol, Declared]) -> Decision:
-    """Decide ``diff == 0`` for every value of its symbols."""
-    d = sp.expand(diff)
-    if _is_zero(d):
-        return Decision(Status.VERIFIED, "expansion")
-    if not d.free_symbols:  # a non-zero constant: every point is a counterexample
-        value = sp.N(d, 50)
-        if value != 0:
-            return Decision(Status.REFUTED, "the difference is a non-zero constant", {}, float(value))
-    scale_terms = d.args if isinstance(d, sp.Add) else (d,)
-    # A relative threshold: terms of the difference evaluated at the same point set the scale of round-off.
-    syms = sorted(d.free_symbols, key=str)
-    cols = _points({s: info[s] for s in syms}, _SAMPLES, _SEED)
-    scale = np.zeros(_SAMPLES)
-    for term in scale_terms:
-        scale = np.maximum(scale, np.abs(_evaluate(term, syms, cols)))
-    vals = _evaluate(d, syms, cols)
-    bad = np.flatnonzero(np.isfinite(vals) & (np.abs(vals) > 1e-9 * np.maximum(scale, 1e-300)))
-    for i in bad[np.argsort(-np.abs(vals[bad]))][:5]:
-        point = {s: float(cols[s][i]) for s in syms}
-        found = _confirm(d, point, lambda v, exact: abs(exact) > sp.Float(10) ** -30)
-        if found:
-            p, value = found
-            return Decision(Status.REFUTED, "counterexample (50-digit arithmetic)", _names(p), value)
-    for method, attempt in (
-        ("simplification", lambda e: sp.simplify(e)),
-        ("trigonometric expansion", lambda e: sp.expand(sp.expand_trig(e))),
-        ("trigonometric simplification", lambda e: sp.trigsimp(sp.simplify(sp.expand_trig(e)))),
-    ):
-        r = attempt(d)
-        if _is_zero(r):
-            return Decision(Status.VERIFIED, method)
-    return Decision(Status.INCONCLUSIVE, f"zero at {_SAMPLES} random points but not proven symbolically",
-                    residual=sp.simplify(d))
+def _complete_cosines(e: sp.Expr, rules: kernel.Signs) -> list[sp.Expr] | None:
+    """Rewrite ``sum q_i cos(a_i) + rest`` as ``sum (-q_i)(1 - cos a_i) + (rest + sum q_i)``: the form in which
+    ``c (1 - cos x)`` terms show their sign."""
+    cos_terms, rest = [], []
+    for term in sp.Add.make_args(e):
+        cs = [f for f in sp.Mul.make_args(term) if f.func is sp.cos]
+        if len(cs) == 1:
+            q = term / cs[0]
+            if not q.has(sp.cos) and not q.has(sp.sin):
+                cos_terms.append((q, cs[0]))
+                continue
+        rest.append(term)
+    if not cos_terms:
+        return None
+    out = [-q * (1 - c) for q, c in cos_terms]
+    remainder = sp.expand(sp.Add(*rest) + sp.Add(*(q for q, _ in cos_terms)))
+    if remainder != 0:
+        out.extend(sp.Add.make_args(remainder))
+    return out
 
 
-def _quadratic_matrix(expr: sp.Expr, states: Sequence[sp.Symbol]) -> sp.Matrix | None:
-    """The symmetric :math:`Q` with ``expr == x^T Q x``, or None if ``expr`` is not a quadratic form in ``states``."""
+def quadratic_matrix(expr: sp.Expr, states: Sequence[sp.Symbol]) -> sp.ImmutableMatrix | None:
+    """The symmetric Q with ``expr == x^T Q x``, or None if ``expr`` is not a quadratic form in ``states``."""
+    expr = sp.expand(expr)
     try:
         poly = sp.Poly(expr, *states)
     except sp.PolynomialError:
         return None
-    if any(sum(m) != 2 for m in poly.monoms()):
+    if poly.is_zero or any(sum(m) != 2 for m in poly.monoms()):
         return None
-    if any(c.free_symbols & set(states) for c in poly.coeffs()):  # pragma: no cover - Poly keeps states as gens
+    return sp.ImmutableMatrix(sp.hessian(expr, states) / 2)
+
+
+def _sylvester(g: sp.Expr, states, env, definite: bool) -> cert.Sylvester | None:
+    Q = quadratic_matrix(g, states)
+    if Q is None:
         return None
-    return sp.hessian(expr, states) / 2
+    n = len(states)
+    sets = [tuple(range(k)) for k in range(1, n + 1)] if definite else \
+        [idx for k in range(1, n + 1) for idx in itertools.combinations(range(n), k)]
+    minors = []
+    for idx in sets:
+        m = sp.Matrix(Q).extract(list(idx), list(idx)).det(method="berkowitz")
+        mc = signed_form(m, env, strict=definite)
+        if mc is None:
+            return None
+        minors.append(mc)
+    return cert.Sylvester(Q, tuple(minors))
 
 
-def _sign_of(expr: sp.Expr, strict: bool) -> bool | None:
-    e = sp.factor(sp.simplify(expr))
-    return e.is_positive if strict else e.is_nonnegative
+def _separator(index: int, term: sp.Expr, rules: kernel.Signs) -> list[tuple[cert.Separator, sp.Expr]]:
+    """Ways to read ``term`` as coefficient * g**(2k) with coefficient > 0 (and the rewritten term); a factor
+    ``1 - cos(a)`` is read as ``2 sin(a/2)**2``."""
+    out = []
+    for form in (term, sp.factor(term)):
+        factors = sp.Mul.make_args(form)
+        coeff = sp.Mul(*(f for f in factors if rules.sign(f) == kernel.POS and not (f.is_Pow and f.exp.is_even)))
+        rest = sp.cancel(form / coeff)
+        if rest.is_Pow and rest.exp.is_Integer and rest.exp.is_even and rest.exp > 0:
+            out.append((cert.Separator(index, coeff, rest.base, int(rest.exp)), term))
+            break
+        squares = sp.Mul.make_args(rest)
+        if len(squares) > 1 and all(f.is_Pow and f.exp == 2 for f in squares):
+            out.append((cert.Separator(index, coeff, sp.Mul(*(f.base for f in squares)), 2), term))
+            break
+        half = sp.expand(rest)
+        cosines = [a for a in half.atoms(sp.cos)]
+        if len(cosines) == 1 and sp.expand(half - (1 - cosines[0])) == 0:
+            g = sp.sin(cosines[0].args[0] / 2)
+            out.append((cert.Separator(index, 2 * coeff, g, 2), 2 * coeff * g**2))
+            break
+    return out
 
 
-def _nonnegative_by_terms(expr: sp.Expr) -> bool:
-    """Every term of ``expr`` is non-negative under the symbols' assumptions (after a half-angle rewrite)."""
-    half_angle = {c: 1 - 2 * sp.sin(c.args[0] / 2) ** 2 for c in expr.atoms(sp.cos)}
-    for candidate in (expr, sp.factor(expr), sp.expand(expr.xreplace(half_angle))):
-        terms = candidate.args if isinstance(candidate, sp.Add) else (candidate,)
-        if all(sp.factor(term).is_nonnegative for term in terms):
-            return True
-    return False
-
-
-def _zero_only_at_origin(expr: sp.Expr, states: Sequence[sp.Symbol], info: dict[sp.Symbol, Declared]) -> bool:
-    """A non-negative sum whose terms split into groups of disjoint states, each vanishing only at its origin."""
-    terms = sp.expand(expr).args if isinstance(sp.expand(expr), sp.Add) else (sp.expand(expr),)
-    groups: dict[frozenset, sp.Expr] = {}
-    constant = sp.Integer(0)
-    for term in terms:
-        key = frozenset(term.free_symbols & set(states))
-        if key:
-            groups[key] = groups.get(key, 0) + term
-        else:
-            constant += term
-    # Shift each group to vanish at its origin; the shifts must absorb the state-free terms (f(0) = 0).
-    origin = {x: 0 for x in states}
-    shifts = {k: g.xreplace(origin) for k, g in groups.items()}
-    if sp.simplify(constant + sum(shifts.values())) != 0:
-        return False
-    groups = {k: g - shifts[k] for k, g in groups.items()}
-    keys = list(groups)
-    if any(a & b for a, b in itertools.combinations(keys, 2)) or set().union(*keys) != set(states):
-        return False
-    for key, g in groups.items():
-        sts = sorted(key, key=str)
-        q = _quadratic_matrix(g, sts)
-        if q is not None:
-            if not all(_sign_of(q[:k, :k].det(), strict=True) for k in range(1, len(sts) + 1)):
-                return False
+def _boxes(g: sp.Expr, x: sp.Symbol, lo: sp.Expr, hi: sp.Expr, depth: int = 14):
+    """Rational boxes covering [lo, hi] on which g excludes 0, or holds 0 with g' excluding 0; None if bisection
+    to ``depth`` does not get there."""
+    dg = sp.diff(g, x)
+    a0 = sp.Rational(sp.floor(sp.N(lo, 30) * 1024), 1024)
+    b0 = sp.Rational(sp.ceiling(sp.N(hi, 30) * 1024), 1024)
+    done, todo = [], [(a0, b0, 0)]
+    while todo:
+        a, b, d = todo.pop()
+        ball = kernel._enclose_box(g, x, a, b)
+        if ball is not None and not ball.contains(0):
+            done.append((a, b))
             continue
-        if len(sts) != 1 or not _nonnegative_by_terms(g):
-            return False
-        x = sts[0]
-        lo, hi = info[x].lower, info[x].upper
-        dom = sp.Interval.open(-sp.oo if lo is None else sp.nsimplify(lo, [sp.pi]),
-                               sp.oo if hi is None else sp.nsimplify(hi, [sp.pi]))
-        zeros = sp.solveset(sp.factor(g), x, dom)
-        if zeros != sp.FiniteSet(0):
-            return False
-    return True
+        if a <= 0 <= b:
+            slope = kernel._enclose_box(dg, x, a, b)
+            if slope is not None and not slope.contains(0):
+                done.append((a, b))
+                continue
+        if d >= depth:
+            return None
+        mid = (a + b) / 2
+        if a < 0 < b and mid != 0:
+            mid = sp.Integer(0) if d == 0 else mid
+        todo.extend([(a, mid, d + 1), (mid, b, d + 1)])
+    return tuple(sorted(done))
 
 
-def decide_sign(expr: sp.Expr, kind: SignKind, states: Sequence[sp.Symbol], info: dict[sp.Symbol, Declared]
-                ) -> Decision:
-    """Decide a definiteness claim of ``expr`` in ``states``, for all values of the other symbols."""
-    if kind is SignKind.INDEFINITE:
-        return _decide_indefinite(expr, info)
-    f = sp.expand(-expr if kind.negated else expr)
-    sign = -1.0 if kind.negated else 1.0
-    strict = kind.definite
-
-    def report(found, method):
-        p, value = found
-        return Decision(Status.REFUTED, method, _names(p), sign * value)
-
-    # A definite form must involve every state: if one is absent, the unit vector along it is a zero.
-    missing = [s for s in states if s not in f.free_symbols]
-    if strict and missing and sp.expand(f.xreplace({x: 0 for x in states})) == 0:
-        others = sorted(f.free_symbols - set(states), key=str)
-        first = _points({s: info[s] for s in others}, 1, _SEED)
-        point = {**{x: (1.0 if x == missing[0] else 0.0) for x in states},
-                 **_rounded({s: float(first[s][0]) for s in others})}
-        return report((point, float(exact_value(f, point))), f"zero at a non-zero state: {missing[0]} is absent")
-    violates = (lambda v: v < -1e-12, lambda v, e: e < 0)
-    found = search(f, info, *violates)
-    if found:
-        return report(found, "counterexample (50-digit arithmetic)")
-
-    q = _quadratic_matrix(f, states)
-    if q is not None:
-        n = len(states)
-        if strict:
-            minors = [q[:k, :k].det() for k in range(1, n + 1)]
-            signs = [_sign_of(m, strict=True) for m in minors]
-            method = "Sylvester's criterion (leading principal minors > 0)"
-        else:
-            minors = [q.extract(list(idx), list(idx)).det()
-                      for k in range(1, n + 1) for idx in itertools.combinations(range(n), k)]
-            signs = [_sign_of(m, strict=False) for m in minors]
-            method = "all principal minors >= 0"
-        if all(s is True for s in signs):
-            return Decision(Status.VERIFIED, method)
-        undecided = [m for m, s in zip(minors, signs, strict=True) if s is not True]
-        if strict and any(s is False for s in signs):
-            # A singular or indefinite Q at some admissible parameters: its eigenvector is a counterexample.
-            found = _eigen_counterexample(f, q, states, info)
-            if found:
-                return report(found, "eigenvector of Q with eigenvalue <= 0")
-        return Decision(Status.INCONCLUSIVE, f"{method}: undecided minors", residual=sp.Matrix(undecided))
-
-    if _nonnegative_by_terms(f):
-        if not strict:
-            return Decision(Status.VERIFIED, "every term has a definite sign under the assumptions")
-        if _zero_only_at_origin(f, states, info):
-            return Decision(Status.VERIFIED, "sum of non-negative terms in disjoint states, each zero only at 0")
-    return Decision(Status.INCONCLUSIVE, f"no counterexample at {_SAMPLES} random points; not proven", residual=f)
+def _definite(g: sp.Expr, states, env) -> Iterator[cert.Definite]:
+    rules = _signs(env)
+    for terms in term_forms(g, env, strict=False):
+        found = _zero_set(terms, states, env, rules)
+        if found is not None:
+            yield found
+            return
 
 
-def _eigen_counterexample(f: sp.Expr, q: sp.Matrix, states: Sequence[sp.Symbol], info: dict[sp.Symbol, Declared]):
-    params = sorted(q.free_symbols, key=str)
-    cols = _points({s: info[s] for s in params}, 50, _SEED)
-    qf = sp.lambdify(params, q, modules="numpy")
-    for i in range(50):
-        p = {s: float(cols[s][i]) for s in params}
-        mat = np.array(qf(*p.values()), dtype=float) if params else np.array(q, dtype=float)
-        w, vecs = np.linalg.eigh(mat)
-        if w[0] <= 1e-12 * max(1.0, abs(w[-1])):
-            vec = vecs[:, 0] / np.max(np.abs(vecs[:, 0]))
-            point = {**p, **{s: float(v) for s, v in zip(states, vec, strict=True)}}
-            value = exact_value(f, point)
-            if value <= sp.Float(10) ** -20 * max(1.0, abs(w[-1])):
-                return point, float(value)
+def _zero_set(terms: cert.Terms, states, env, rules) -> cert.Definite | None:
+    """Separators among the terms and a partition of the states into linear or interval blocks, or None."""
+    seps: list[cert.Separator] = []
+    new_terms = list(terms.terms)
+    for i, term in enumerate(terms.terms):
+        options = _separator(i, term, rules)
+        if options:
+            sep, rewritten = options[-1]
+            seps.append(sep)
+            new_terms[i] = rewritten
+    terms = cert.Terms(tuple(new_terms))
+    groups: list[tuple[set, list[cert.Separator]]] = []  # separators sharing states belong together
+    for sep in seps:
+        sts = {s for s in sep.g.free_symbols if s in states}
+        if not sts:
+            continue
+        merged = [grp for grp in groups if grp[0] & sts]
+        new = (set(sts), [sep])
+        for grp in merged:
+            new[0].update(grp[0])
+            new[1].extend(grp[1])
+            groups.remove(grp)
+        groups.append(new)
+    blocks = []
+    covered: set = set()
+    for sts, group in groups:
+        block_states = tuple(sorted(sts, key=str))
+        block = _linear_block(block_states, group, env) or _interval_block(block_states, group, env)
+        if block is None:
+            return None
+        blocks.append(block)
+        covered |= sts
+    if covered != set(states):
+        return None
+    return cert.Definite(terms, tuple(seps), tuple(blocks))
+
+
+def _linear_block(states, group, env) -> cert.LinearBlock | None:
+    rows = []
+    for sep in group:
+        g = sp.expand(sep.g)
+        try:
+            poly = sp.Poly(g, *states)
+        except sp.PolynomialError:
+            return None
+        if poly.total_degree() > 1:
+            return None
+        rows.append([poly.coeff_monomial(s) for s in states])
+    n = len(states)
+    for chosen in itertools.combinations(range(len(rows)), n):
+        M = sp.Matrix([rows[r] for r in chosen])
+        det = M.det(method="berkowitz")
+        for sign in (1, -1):
+            det_terms = signed_form(sign * det, env, strict=True)
+            if det_terms is not None:
+                return cert.LinearBlock(states, tuple(s.index for s in group), chosen, sign, det_terms)
     return None
 
 
-def _decide_indefinite(expr: sp.Expr, info: dict[sp.Symbol, Declared]) -> Decision:
-    f = sp.expand(expr)
-    pos = search(f, info, lambda v: v > 1e-12, lambda v, e: e > 0)
-    neg = search(f, info, lambda v: v < -1e-12, lambda v, e: e < 0, seed=_SEED + 1)
-    if pos and neg:
-        return Decision(Status.VERIFIED, "points of both signs (50-digit arithmetic)",
-                        witnesses=(_names(pos[0]), _names(neg[0])))
-    missing = "positive" if not pos else "negative"
-    return Decision(Status.INCONCLUSIVE, f"no {missing} value found at {_SAMPLES} random points", residual=f)
+def _interval_block(states, group, env) -> cert.IntervalBlock | None:
+    if len(states) != 1:
+        return None
+    (x,) = states
+    v = env[x]
+    if v.lower is None or v.upper is None:
+        return None
+    for sep in group:
+        if sep.g.free_symbols == {x}:
+            boxes = _boxes(sep.g, x, v.lower, v.upper)
+            if boxes is not None:
+                return cert.IntervalBlock(x, sep.index, boxes)
+    return None
+
+
+def _nullspace_counterexamples(g, states, env, definite: bool) -> Iterator[cert.Counterexample]:
+    """For a quadratic form: exact rational vectors with x^T Q x < 0 (or = 0, for a definite claim) at sampled
+    rational parameter values, from exact LDL^T pivots (a float eigenvector would only come close)."""
+    Q = quadratic_matrix(g, states)
+    if Q is None:
+        return
+    params = sorted(Q.free_symbols, key=str)
+    cols = points(env, params, 20, SEED + 7)
+    for i in range(20 if params else 1):
+        p = next(_rational_points(cols, i)) if params else {}
+        Qp = sp.Matrix(Q).xreplace(p)
+        if any(not e.is_Rational for e in Qp):
+            continue
+        x = nonpositive_direction(Qp, allow_zero=definite)
+        if x is not None:
+            point = {**p, **dict(zip(states, x, strict=True))}
+            yield cert.Counterexample(tuple(sorted(point.items(), key=lambda kv: str(kv[0]))))
+            return
+
+
+def nonpositive_direction(Q: sp.Matrix, allow_zero: bool) -> list[sp.Rational] | None:
+    """An exact rational x != 0 with x^T Q x < 0 (<= 0 if ``allow_zero``) for a rational symmetric Q, or None.
+
+    Symmetric elimination Q = L D L^T: with y = L^T x, x^T Q x = y^T (D_<k (+) S_k) y, so a pivot p <= 0 of the
+    Schur complement S_k at y = e_k, or a zero pivot with an off-diagonal entry b (y = e_k - sign(b) t e_j), gives
+    the value directly.
+    """
+    n = Q.shape[0]
+    S, L = sp.Matrix(Q), sp.eye(n)
+    for k in range(n):
+        p = S[k, k]
+        y = sp.zeros(n, 1)
+        if p < 0 or (p == 0 and allow_zero):
+            y[k] = 1
+        elif p == 0:
+            j = next((j for j in range(k + 1, n) if S[k, j] != 0), None)
+            if j is None:
+                continue
+            b, d = S[k, j], S[j, j]
+            y[k], y[j] = 1, -sp.sign(b) * abs(b) / (abs(d) + 1)
+        else:
+            for i in range(k + 1, n):
+                f = S[i, k] / p
+                L[i, k] = f
+                S[i, :] = S[i, :] - f * S[k, :]
+                S[:, i] = S[:, i] - f * S[:, k]
+            continue
+        return list(L.T.solve(y))
+    return None
+
+
+def sign_candidates(goal: kernel.Goal, budget_check=lambda: None) -> Iterator[cert.Certificate]:
+    """Certificates for a sign goal, then counterexamples (each checked by the kernel by the caller)."""
+    env = goal.env()
+    f = goal.expr
+    states = tuple(goal.states)
+    if goal.sign == "indefinite":
+        yield from _indefinite(f, states, env)
+        return
+    sign = -1 if goal.sign.startswith("negative") else 1
+    definite = goal.sign.endswith(" definite")
+    g = sp.expand(sign * f)
+    every = set(f.free_symbols) | set(states)
+    # cheap refutations first: a missing state, a sampled point, an exact null direction
+    if definite:
+        yield from _unit_counterexamples(g, states, env)
+    yield from violations(g, env, (lambda v: v <= 0) if definite else (lambda v: v < 0), symbols=every)
+    budget_check()
+    syl = _sylvester(g, states, env, definite)
+    if syl is not None:
+        yield syl
+    yield from _nullspace_counterexamples(g, states, env, definite)
+    budget_check()
+    if definite:
+        yield from _definite(g, states, env)
+    else:
+        t = signed_form(g, env, strict=False)
+        if t is not None:
+            yield t
+
+
+def _unit_counterexamples(g, states, env) -> Iterator[cert.Counterexample]:
+    """A definite form must involve every state: the unit vector along a missing one is a zero."""
+    others = sorted(g.free_symbols - set(states), key=str)
+    cols = points(env, others, 1, SEED)
+    base = next(_rational_points(cols, 0)) if others else {}
+    for x in states:
+        if x not in g.free_symbols:
+            point = {**base, **{s: sp.Integer(1 if s == x else 0) for s in states}}
+            yield cert.Counterexample(tuple(sorted(point.items(), key=lambda kv: str(kv[0]))))
+
+
+def _indefinite(f, states, env) -> Iterator[cert.Certificate]:
+    Q = quadratic_matrix(f, states)
+    if Q is not None:
+        n = len(states)
+        for i, j in itertools.combinations(range(n), 2):
+            minor = signed_form(-(Q[i, i] * Q[j, j] - Q[i, j] ** 2), env, strict=True)
+            if minor is not None:
+                yield cert.QuadraticIndefinite(Q, i, j, minor)
+                break
+    others = sorted(f.free_symbols - set(states), key=str)
+    pos, neg = _witness(f, states, env, others, 1), _witness(f, states, env, others, -1)
+    if pos is not None and neg is not None:
+        yield cert.Witnesses(pos[0], neg[0], pos[1], neg[1])
+    yield from _semidefinite_instances(f, states, env, others)
+
+
+def _witness(f, states, env, others, sign):
+    """A point of the given sign: unit and diagonal directions (symbolic values certified for every parameter), or
+    sampled rational points when there are no other symbols."""
+    directions = []
+    for k in range(1, min(len(states), 2) + 1):
+        for idx in itertools.combinations(range(len(states)), k):
+            for signs in itertools.product((1, -1), repeat=k):
+                for scale in (1, sp.Rational(1, 2), 2):
+                    w = [sp.Integer(0)] * len(states)
+                    for i, s in zip(idx, signs, strict=True):
+                        w[i] = s * scale
+                    directions.append(w)
+    for w in directions:
+        point = dict(zip(states, w, strict=True))
+        if not _inside(point, env):
+            continue
+        value = sp.expand(sign * f.xreplace(point))
+        value_terms = signed_form(value, env, strict=True)
+        if value_terms is not None:
+            return tuple(point.items()), value_terms
+    if not others:
+        cols = points(env, list(states), SAMPLES, SEED + (1 if sign > 0 else 2))
+        vals = _evaluate(f, list(states), cols) if states else np.array([])
+        for i in np.flatnonzero(np.isfinite(vals) & (sign * vals > 0))[:3]:
+            for p in _rational_points(cols, int(i)):
+                value = sign * f.xreplace(p)
+                return tuple(p.items()), cert.Terms((value,), True)
+    return None
+
+
+def _inside(point, env) -> bool:
+    try:
+        kernel._in_domain(point, env)
+    except kernel.Rejected:
+        return False
+    return True
+
+
+def _semidefinite_instances(f, states, env, others) -> Iterator[cert.SemidefiniteAt]:
+    """Assignments of the non-state symbols (zeros of the real ones first) at which f is semidefinite."""
+    if not others:
+        return
+    simple = {}
+    for s in others:
+        v = env[s]
+        if v.lower is not None or v.upper is not None or v.sign != "real":
+            simple = None
+            break
+        simple[s] = sp.Integer(0)
+    candidates = []
+    base = {s: (sp.Integer(0) if env[s].sign == "real" and env[s].lower is None and env[s].upper is None
+                else None) for s in others}
+    cols = points(env, others, 8, SEED + 3)
+    for i in range(8):
+        p = next(_rational_points(cols, i))
+        candidates.append({s: (base[s] if base[s] is not None else p[s]) for s in others})
+        candidates.append(p)
+    if simple:
+        candidates.insert(0, simple)
+    tried = set()
+    for p in candidates:
+        key = tuple(sorted((str(k), v) for k, v in p.items()))
+        if key in tried:
+            continue
+        tried.add(key)
+        fp = sp.expand(f.xreplace(p))
+        state_env = {s: env[s] for s in states}
+        for kind in ("positive semidefinite", "negative semidefinite"):
+            inner = kernel.Goal("sign", tuple(state_env.values()), fp, kind, tuple(states))
+            for c in sign_candidates(inner):
+                if isinstance(c, (cert.Terms, cert.Sylvester)):
+                    yield cert.SemidefiniteAt(tuple(sorted(p.items(), key=lambda kv: str(kv[0]))), kind, c)
+                    break
+
+
+def identity_candidates(goal: kernel.Goal) -> Iterator[cert.Certificate]:
+    """The normal-form certificate, then counterexamples of each differing entry."""
+    yield cert.ChainRule() if goal.kind == "derivative" else cert.NormalForm()
+    try:
+        diff = kernel._identity_difference(goal)
+    except kernel.Rejected:
+        return
+    env = goal.env()
+    entries = list(diff) if isinstance(diff, sp.MatrixBase) else [diff]
+    for k, raw in enumerate(entries):
+        entry = sp.expand(raw)
+        if entry == 0:
+            continue
+        for c in violations(entry, env, lambda v: np.abs(v) > 0, tries=3, symbols=raw.free_symbols):
+            yield cert.Counterexample(c.point, k)
+
+
+def candidates(goal: kernel.Goal, budget_check=lambda: None) -> Iterator[cert.Certificate]:
+    """Everything worth handing to the kernel for ``goal``, cheapest first."""
+    if goal.kind in ("identity", "derivative"):
+        yield from identity_candidates(goal)
+    else:
+        yield from sign_candidates(goal, budget_check)
+
+
+def residual(goal: kernel.Goal) -> str:
+    """What was left undecided, for the report: the difference (identities) or the expression (sign claims)."""
+    try:
+        e = kernel._identity_difference(goal) if goal.kind != "sign" else goal.expr
+    except kernel.Rejected as exc:
+        return str(exc)
+    return str(e if isinstance(e, sp.MatrixBase) else sp.expand(e))

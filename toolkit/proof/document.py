@@ -1,7 +1,7 @@
 """A proof (or derivation) as a document: declarations, prose, displayed equations and labelled claims.
 
-A proof file builds one :class:`Proof`; the checker (``fabc check``) evaluates its claims and writes the document as
-Markdown beside the file.  Example (the shape of ``derivations/kanayama_1990.py``)::
+A proof file builds one or more :class:`Proof` objects; the checker (``fabc check``) evaluates their claims and
+writes the document as Markdown beside the file.  Example (the shape of ``derivations/kanayama_1990.py``)::
 
     pf = Proof("Kanayama tracking controller")
     ex, ey, eth = pf.states("e_x e_y e_theta", bounds={"e_theta": (-pi, pi)})
@@ -11,22 +11,36 @@ Markdown beside the file.  Example (the shape of ``derivations/kanayama_1990.py`
     pf.sign("V is positive definite", V, "positive definite")
     dV = pf.derivative("dV/dt along the closed loop", V, {ex: ..., ey: ..., eth: ...}, equals=...)
     pf.sign("dV/dt <= 0", dV.value, "negative semidefinite")
+
+What each claim means is :mod:`toolkit.proof.semantics`; what may be reported as verified is decided by
+:mod:`toolkit.proof.kernel` alone.  This module builds the kernel's goals from the declarations and rejects
+malformed claims with a message naming the symbol and the claim; such a claim ends as an ``error`` while the
+file's other claims are still checked.
 """
 
 from __future__ import annotations
 
+import contextvars
 import re
 import sys
+import time
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import sympy as sp
 
-from toolkit.proof.claims import ClaimResult, Decision, Erratum, SignKind, Status
-from toolkit.proof.decide import decide_identity, decide_sign
-from toolkit.proof.domain import Declared, Role, atomize
+from toolkit.proof import decide, kernel
+from toolkit.proof.claims import ClaimResult, Erratum, SignKind, Status
+from toolkit.proof.domain import Declared, Role, exact, exact_bound
+from toolkit.proof.semantics import statement
 from toolkit.symbolic.variables import t
+
+#: Every Proof made while a proof file runs is registered here (set by the loader), whatever name it is bound to.
+_COLLECTOR: contextvars.ContextVar[list | None] = contextvars.ContextVar("proof_collector", default=None)
+
+#: Seconds a decision procedure may spend on one claim before it is left inconclusive.
+CLAIM_BUDGET_S = 30.0
 
 
 class ProofError(ValueError):
@@ -37,6 +51,10 @@ class ProofError(ValueError):
         what = f" (claim '{claim}')" if claim else ""
         super().__init__(f"{where}{what}: {message}")
         self.file, self.line, self.claim, self.reason = file, line, claim, message
+
+
+class _Malformed(Exception):
+    """A claim that cannot be stated (raised while building it; recorded as the claim's error)."""
 
 
 def _caller() -> tuple[str, int]:
@@ -59,17 +77,25 @@ class Claim:
     kind: str
     file: str
     line: int
-    lhs: sp.Expr | sp.Matrix
+    lhs: sp.Expr | sp.Matrix | None
     rhs: sp.Expr | sp.Matrix | None = None
     sign: SignKind | None = None
     states: tuple[sp.Symbol, ...] = ()
-    #: For a derivative claim: the computed derivative (also available to later claims as ``.value``).
+    #: For a derivative claim: the derivative by the chain rule (also available to later claims as ``.value``).
     value: sp.Expr | None = None
+    V: sp.Expr | None = None
+    dynamics: tuple[tuple[sp.Expr, sp.Expr], ...] = ()
     #: For a printed-equation check: the paper's equation number, its proposed correction and a note.
     equation: str | None = None
     correction: sp.Expr | sp.Matrix | None = None
     note: str = ""
     own: bool = True
+    expect: str = "verified"
+    #: Why the claim could not be stated (undeclared symbol, matrix for a scalar, ...): it ends as an error.
+    error: str | None = None
+
+
+_KINDS = ("verified", "refuted")
 
 
 @dataclass
@@ -91,30 +117,74 @@ class Proof:
     claims: list[Claim] = field(default_factory=list)
     results: dict[str, ClaimResult] = field(default_factory=dict)
     errata: list[Erratum] = field(default_factory=list)
+    #: Claim ids already used in this file (shared by every Proof of one file, so ids are unique across them).
+    used_ids: set[str] = field(default_factory=set)
+
+    def __post_init__(self) -> None:
+        collector = _COLLECTOR.get()
+        if collector is not None:
+            if collector:
+                self.used_ids = collector[0].used_ids
+            collector.append(self)
 
     # ------------------------------------------------------------------ declarations
-    def _declare(self, items, role: Role, bounds: Mapping[str, tuple[float, float]] | None,
-                 assumptions: dict[str, bool], time_varying: bool = False) -> tuple:
+    def _declare(self, items, role: Role, bounds: Mapping[str, tuple] | None, sign: str,
+                 time_varying: bool = False) -> tuple:
         file, line = _caller()
         bounds = dict(bounds or {})
         out = []
         for item in self._items(items):
-            if isinstance(item, str):
-                if not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", item):
-                    raise ProofError(f"'{item}' is not a valid symbol name", file, line)
-                sym = sp.Function(item, **assumptions)(t) if time_varying else sp.Symbol(item, **assumptions)
-            elif isinstance(item, sp.Symbol | sp.core.function.AppliedUndef):
-                sym = item
-            else:
-                raise ProofError(f"cannot declare {item!r}: give a name or a SymPy symbol", file, line)
-            name = str(sym.func) if time_varying or isinstance(sym, sp.core.function.AppliedUndef) else str(sym)
+            sym = self._symbol(item, role, sign, time_varying, file, line)
+            name = str(sym.func) if isinstance(sym, sp.core.function.AppliedUndef) else str(sym)
+            for other in self.declared.values():
+                if other.name == name and other.symbol != sym:
+                    raise ProofError(f"'{name}' is declared twice with different assumptions", file, line)
             lo, hi = bounds.pop(name, (None, None))
-            self.declared[sym] = Declared(sym, role, None if lo is None else float(lo),
-                                          None if hi is None else float(hi))
+            try:
+                lo, hi = exact_bound(lo, name) if lo is not None else None, \
+                    exact_bound(hi, name) if hi is not None else None
+            except ValueError as exc:
+                raise ProofError(str(exc), file, line) from None
+            if lo is not None and hi is not None and not (hi - lo).is_positive:
+                raise ProofError(f"bounds of '{name}' are empty: ({lo}, {hi})", file, line)
+            if sign == "positive" and hi is not None and not hi.is_positive:
+                raise ProofError(f"'{name}' is positive but its upper bound is {hi}", file, line)
+            self.declared[sym] = Declared(sym, role, sign, lo, hi)
             out.append(sym)
         if bounds:
-            raise ProofError(f"bounds given for undeclared names {sorted(bounds)}", file, line)
+            raise ProofError(f"bounds given for names not declared here: {sorted(bounds)}", file, line)
         return tuple(out)
+
+    @staticmethod
+    def _symbol(item, role: Role, sign: str, time_varying: bool, file: str, line: int) -> sp.Expr:
+        if isinstance(item, str):
+            if not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", item):
+                raise ProofError(f"'{item}' is not a valid symbol name", file, line)
+            kw = {"positive": True} if sign == "positive" else {"real": True}
+            return sp.Function(item, **kw)(t) if time_varying else sp.Symbol(item, **kw)
+        if isinstance(item, sp.Symbol):
+            want_positive = sign == "positive"
+            if role is Role.STATE and (item.is_positive or item.is_negative or item.is_nonnegative
+                                       or item.is_nonpositive or item.is_integer):
+                raise ProofError(f"state '{item}' carries a sign or integer assumption; states are real: "
+                                 "restrict them with bounds instead", file, line)
+            if item.is_real is not True:
+                raise ProofError(f"symbol '{item}' is not declared real (make it with real=True or give its name "
+                                 "as a string)", file, line)
+            if bool(item.is_positive) != want_positive:
+                need = "positive" if want_positive else "real without a sign"
+                raise ProofError(f"symbol '{item}' has assumptions {item.assumptions0} but is declared {need}",
+                                 file, line)
+            return item
+        if isinstance(item, sp.core.function.AppliedUndef):
+            if item.args != (t,):
+                raise ProofError(f"'{item}' must be a function of t alone", file, line)
+            if item.is_real is not True:
+                raise ProofError(f"function '{item}' is not declared real", file, line)
+            if role is Role.STATE:
+                raise ProofError(f"state '{item}' must be a symbol, not a function of time", file, line)
+            return item
+        raise ProofError(f"cannot declare {item!r}: give a name or a SymPy symbol", file, line)
 
     @staticmethod
     def _items(items) -> list:
@@ -128,30 +198,37 @@ class Proof:
                 flat.append(item)
         return flat
 
-    def states(self, *items, bounds: Mapping[str, tuple[float, float]] | None = None) -> tuple:
-        """Declare the states (real); ``bounds`` restricts some to an open interval, e.g. ``(-pi, pi)``."""
-        return self._declare(items, Role.STATE, bounds, {"real": True})
+    def states(self, *items, bounds: Mapping[str, tuple] | None = None) -> tuple:
+        """Declare the states (real); ``bounds`` restricts some to an open interval, e.g. ``(-pi, pi)``
+        (exact numbers; floats are taken at their exact binary value; ``sympy.oo`` for none)."""
+        return self._declare(items, Role.STATE, bounds, "real")
 
-    def inputs(self, *items, positive: Sequence[str] = (), bounds=None) -> tuple:
-        """Declare exogenous inputs (real; those named in ``positive`` are > 0)."""
+    def inputs(self, *items, positive: Sequence[str] = (), bounds: Mapping[str, tuple] | None = None) -> tuple:
+        """Declare exogenous inputs, functions of time: real, or > 0 for those named in ``positive``.
+
+        In a derivative claim an input that V depends on needs its rate in ``dynamics``.
+        """
         out = []
+        bounds = dict(bounds or {})
         for item in self._items(items):
-            pos = isinstance(item, str) and item in positive
-            out.extend(self._declare([item], Role.INPUT, None, {"positive": True} if pos else {"real": True}))
+            name = item if isinstance(item, str) else str(getattr(item, "func", item))
+            pos = name in positive or (isinstance(item, sp.Basic) and bool(item.is_positive))
+            b = {name: bounds.pop(name)} if name in bounds else None
+            out.extend(self._declare([item], Role.INPUT, b, "positive" if pos else "real"))
         if bounds:
-            for s in out:
-                if str(s) in bounds:
-                    lo, hi = bounds[str(s)]
-                    self.declared[s] = Declared(s, Role.INPUT, float(lo), float(hi))
+            file, line = _caller()
+            raise ProofError(f"bounds given for names not declared here: {sorted(bounds)}", file, line)
         return tuple(out)
 
-    def parameters(self, *items, positive: bool = True) -> tuple:
-        """Declare constant parameters (positive unless ``positive=False``)."""
-        return self._declare(items, Role.PARAMETER, None, {"positive": True} if positive else {"real": True})
+    def parameters(self, *items, positive: bool = True, bounds: Mapping[str, tuple] | None = None) -> tuple:
+        """Declare constant parameters: positive unless ``positive=False`` (then real), optionally bounded."""
+        return self._declare(items, Role.PARAMETER, bounds, "positive" if positive else "real")
 
-    def time_varying(self, *items, positive: bool = True) -> tuple:
-        """Declare time-varying parameters ``k(t)`` (e.g. fuzzy-tuned gains): derivatives see ``dk/dt``."""
-        return self._declare(items, Role.PARAMETER, None, {"positive": True} if positive else {"real": True},
+    def time_varying(self, *items, positive: bool = True, bounds: Mapping[str, tuple] | None = None) -> tuple:
+        """Declare time-varying parameters ``k(t)`` (e.g. fuzzy-tuned gains): positive unless ``positive=False``
+        (then real).  In a derivative claim their rates ``dk/dt`` are arbitrary reals unless ``dynamics`` gives
+        them."""
+        return self._declare(items, Role.TIME_VARYING, bounds, "positive" if positive else "real",
                              time_varying=True)
 
     # ------------------------------------------------------------------ prose
@@ -164,76 +241,176 @@ class Proof:
         self.blocks.append(("equation", (lhs, rhs, tag)))
 
     # ------------------------------------------------------------------ claims
-    def _claim(self, **kw) -> Claim:
-        file, line = _caller()
+    def _new_id(self, label: str, given: str | None) -> str:
+        cid = given or re.sub(r"[^a-z0-9]+", "-", label.lower()).strip("-")[:60] or "claim"
+        base, k = cid, 2
+        while cid in self.used_ids:
+            cid, k = f"{base}-{k}", k + 1
+        self.used_ids.add(cid)
+        return cid
+
+    def _claim(self, file: str, line: int, **kw) -> Claim:
         label = kw["label"]
-        cid = kw.pop("id", None) or re.sub(r"[^a-z0-9]+", "-", label.lower()).strip("-")[:60]
-        if any(c.id == cid for c in self.claims):
-            cid = f"{cid}-{len(self.claims) + 1}"
-        claim = Claim(id=cid, file=file, line=line, **kw)
-        self._check_symbols(claim)
+        expect = kw.pop("expect", "verified")
+        cid = self._new_id(label, kw.pop("id", None))
+        build = kw.pop("build", None)
+        error = None
+        if expect not in _KINDS:
+            error = f"expect must be one of {list(_KINDS)}, not {expect!r}"
+        else:
+            try:
+                if build is not None:
+                    kw.update(build())
+                self._hygiene(kw)
+            except _Malformed as exc:
+                error = str(exc)
+        claim = Claim(id=cid, file=file, line=line, expect=expect, error=error, **kw)
         self.claims.append(claim)
         self.blocks.append(("claim", claim))
         return claim
 
-    def _check_symbols(self, claim: Claim) -> None:
-        parts = [claim.lhs, claim.rhs, claim.correction]
-        known = set(self.declared) | {t}
-        for part in parts:
-            if part is None:
-                continue
-            expr = sp.sympify(part)
-            free = set(expr.free_symbols) - known
-            funcs = {f for f in expr.atoms(sp.core.function.AppliedUndef) if f not in known}
-            undeclared = sorted(map(str, free | funcs))
-            # Symbols that only appear inside a declared function's arguments (t) are fine.
-            undeclared = [u for u in undeclared if u != "t"]
-            if undeclared and claim.own:
-                raise ProofError(f"undeclared symbol(s) {', '.join(undeclared)}: declare them with "
-                                 "states(), inputs(), parameters() or time_varying()", claim.file, claim.line,
-                                 claim.label)
-        for s in claim.states:
-            d = self.declared.get(s)
-            if d is None or d.role is not Role.STATE:
-                raise ProofError(f"'{s}' is not a declared state", claim.file, claim.line, claim.label)
+    # -- hygiene: every symbol declared, with the declared assumptions; no zoo/nan; scalars where scalars belong
+    def _known(self) -> dict[str, Declared]:
+        return {d.name: d for d in self.declared.values()}
 
-    def identity(self, label: str, lhs: sp.Basic, rhs: sp.Basic, *, id: str | None = None) -> Claim:
-        """Claim ``lhs == rhs`` identically (scalars or matrices)."""
-        return self._claim(label=label, kind="identity", lhs=sp.sympify(lhs), rhs=sp.sympify(rhs), id=id)
+    def _check_expr(self, e, what: str, *, allow_t: bool = False) -> None:
+        if e is None:
+            return
+        for a in sp.preorder_traversal(e):
+            if a in (sp.zoo, sp.nan, sp.oo, -sp.oo) or a is sp.I:
+                raise _Malformed(f"{what} contains {a}")
+        known = self._known()
+        for f in sorted(e.atoms(sp.core.function.AppliedUndef), key=str):
+            if f in self.declared:
+                continue
+            d = known.get(str(f.func))
+            if d is not None:
+                raise _Malformed(f"'{f}' in {what} has assumptions {f.func.__dict__.get('_kwargs', {})} or "
+                                 f"arguments different from the declared {d.role.value} {d.symbol}")
+            raise _Malformed(f"undeclared function of time '{f}' in {what}: declare it with inputs() or "
+                             "time_varying()")
+        atoms = {kernel.atom_symbol(f) for f in self.declared if isinstance(f, sp.core.function.AppliedUndef)}
+        for s in sorted(kernel.atomize(e).free_symbols, key=str):
+            if s in self.declared or s in atoms or str(s).startswith(("d/dt ", "d^")):
+                continue
+            if s == t and allow_t:
+                continue
+            d = known.get(str(s))
+            if d is not None:
+                raise _Malformed(f"symbol '{s}' in {what} has assumptions {s.assumptions0}, but '{s}' is declared "
+                                 f"as a {d.role.value} ({d.sign}); use the declared symbol")
+            hint = " (time: declare it with inputs(t) to quantify over it)" if s == t else ""
+            raise _Malformed(f"undeclared symbol '{s}' in {what}{hint}: declare it with states(), inputs(), "
+                             "parameters() or time_varying()")
+
+    def _hygiene(self, kw: dict) -> None:
+        kind = kw["kind"]
+        for part in ("lhs", "rhs", "correction", "V"):
+            if kw.get(part) is not None:
+                kw[part] = exact(kw[part])
+        if kind in ("sign", "derivative"):
+            for part in ("lhs", "V", "rhs"):
+                if isinstance(kw.get(part), sp.MatrixBase):
+                    raise _Malformed(f"a matrix was given where a scalar expression is expected ({part})")
+        if kind in ("identity", "printed") and kw["rhs"] is not None:
+            lm, rm = isinstance(kw["lhs"], sp.MatrixBase), isinstance(kw["rhs"], sp.MatrixBase)
+            if lm != rm:
+                raise _Malformed("one side is a matrix and the other a scalar")
+        for part in ("lhs", "rhs", "correction"):
+            if kind != "derivative" or part != "lhs":
+                self._check_expr(kw.get(part), {"lhs": "the claim", "rhs": "the right-hand side",
+                                                "correction": "the correction"}[part])
+
+    def identity(self, label: str, lhs: sp.Basic, rhs: sp.Basic, *, id: str | None = None,
+                 expect: str = "verified") -> Claim:
+        """Claim ``lhs == rhs`` identically (scalars or matrices), wherever both sides are defined."""
+        file, line = _caller()
+        return self._claim(file, line, label=label, kind="identity", lhs=_sym(lhs), rhs=_sym(rhs), id=id,
+                           expect=expect)
 
     def sign(self, label: str, expr: sp.Basic, kind: str | SignKind, *, states: Sequence[sp.Symbol] | None = None,
-             id: str | None = None) -> Claim:
+             id: str | None = None, expect: str = "verified") -> Claim:
         """Claim that ``expr`` is positive/negative (semi)definite (or indefinite) in ``states``.
 
-        ``states`` defaults to every declared state; all other symbols range over their declared domains.
+        ``states`` defaults to every declared state; all other symbols range over their declared domains (see
+        :mod:`toolkit.proof.semantics` for the exact statement).
         """
         file, line = _caller()
-        try:
-            sk = SignKind(kind)
-        except ValueError:
-            raise ProofError(f"unknown sign kind '{kind}'; allowed: {[k.value for k in SignKind]}", file, line,
-                             label) from None
-        sts = tuple(states) if states is not None else tuple(
-            s for s, d in self.declared.items() if d.role is Role.STATE)
-        return self._claim(label=label, kind="sign", lhs=sp.sympify(expr), sign=sk, states=sts, id=id)
 
-    def derivative(self, label: str, V: sp.Basic, dynamics: Mapping[sp.Symbol, sp.Basic], equals: sp.Basic, *,
-                   id: str | None = None) -> Claim:
-        """Claim :math:`\\dot V = \\sum_i \\partial V/\\partial x_i\\, f_i + \\partial V/\\partial t` equals ``equals``.
+        def build():
+            try:
+                sk = SignKind(kind)
+            except ValueError:
+                raise _Malformed(f"unknown sign kind '{kind}'; allowed: {[k.value for k in SignKind]}") from None
+            sts = tuple(states) if states is not None else tuple(
+                s for s, d in self.declared.items() if d.role is Role.STATE)
+            for s in sts:
+                d = self.declared.get(s)
+                if d is None or d.role is not Role.STATE:
+                    raise _Malformed(f"'{s}' is not a declared state")
+            if not sts:
+                raise _Malformed("a sign claim needs at least one state (declare them with states())")
+            if sk.definite:
+                for s in sts:
+                    d = self.declared[s]
+                    if (d.lower is not None and not d.lower.is_negative) or (
+                            d.upper is not None and not d.upper.is_positive):
+                        raise _Malformed(f"a definite claim needs the origin inside the bounds of '{s}'")
+            return {"sign": sk, "states": sts}
 
-        ``dynamics`` maps each declared state to its rate.  The explicit time derivative covers time-varying
-        parameters inside ``V`` (declared with :meth:`time_varying`).  The computed derivative is the claim's
-        ``.value``.
+        return self._claim(file, line, label=label, kind="sign", lhs=_sym(expr), id=id, expect=expect, build=build)
+
+    def derivative(self, label: str, V: sp.Basic, dynamics: Mapping[sp.Expr, sp.Basic], equals: sp.Basic, *,
+                   id: str | None = None, expect: str = "verified") -> Claim:
+        """Claim :math:`\\dot V` equals ``equals`` along ``dynamics``, by the chain rule.
+
+        ``dynamics`` maps each state that V depends on to its rate, and may give the rates of inputs (required for
+        every input V depends on) and of time-varying parameters (otherwise arbitrary).  The computed derivative is
+        the claim's ``.value``.
         """
         file, line = _caller()
-        for s in dynamics:
-            d = self.declared.get(s)
-            if d is None or d.role is not Role.STATE:
-                raise ProofError(f"dynamics given for '{s}', which is not a declared state", file, line, label)
-        V = sp.sympify(V)
-        value = sum((sp.diff(V, s) * sp.sympify(f) for s, f in dynamics.items()), sp.Integer(0)) + sp.diff(V, t)
-        return self._claim(label=label, kind="derivative", lhs=value, rhs=sp.sympify(equals),
-                           value=sp.expand(value), states=tuple(dynamics), id=id)
+        V = _sym(V)
+
+        def build():
+            if isinstance(V, sp.MatrixBase):
+                raise _Malformed("V must be a scalar expression, not a matrix")
+            Vx = exact(V)
+            self._check_expr(Vx, "V", allow_t=True)
+            rates = []
+            for a, r in dynamics.items():
+                d = self.declared.get(a)
+                if d is None or d.role not in (Role.STATE, Role.INPUT, Role.TIME_VARYING):
+                    what = "undeclared" if d is None else f"a {d.role.value} (constant)"
+                    raise _Malformed(f"dynamics given for '{a}', which is {what}: give rates of states, inputs "
+                                     "and time-varying parameters")
+                r = exact(_sym(r))
+                if isinstance(r, sp.MatrixBase):
+                    raise _Malformed(f"the rate of '{a}' is a matrix")
+                self._check_expr(r, f"the rate of '{a}'", allow_t=True)
+                rates.append((a, r))
+            given = {a for a, _ in rates}
+            for s in sorted(Vx.free_symbols, key=str):
+                d = self.declared.get(s)
+                if d is not None and d.role is Role.STATE and s not in given:
+                    raise _Malformed(f"V depends on the state '{s}', but the dynamics give no rate for it")
+                if d is not None and d.role is Role.INPUT and s not in given:
+                    raise _Malformed(f"V depends on the input '{s}' (a function of time), but its rate is not "
+                                     "given: add it to dynamics, or declare it with parameters() if it is constant")
+            eq = exact(_sym(equals))
+            if isinstance(eq, sp.MatrixBase):
+                raise _Malformed("equals must be a scalar expression")
+            self._check_expr(eq, "equals", allow_t=True)
+            goal = kernel.Goal("derivative", self._variables(), V=Vx, rates=tuple(rates), equals=eq, time=t)
+            try:
+                value = sp.expand(kernel.time_derivative(goal))
+            except kernel.Rejected as exc:
+                raise _Malformed(str(exc)) from None
+            return {"lhs": value, "rhs": eq, "value": value, "V": Vx, "dynamics": tuple(rates),
+                    "states": tuple(a for a, _ in rates if a in self.declared
+                                    and self.declared[a].role is Role.STATE)}
+
+        return self._claim(file, line, label=label, kind="derivative", lhs=None, id=id, expect=expect,
+                           build=build)
 
     def printed(self, equation: str, printed: sp.Basic, derived: sp.Basic, *, label: str | None = None,
                 correction: sp.Basic | None = None, note: str = "", id: str | None = None) -> Claim:
@@ -243,48 +420,124 @@ class Proof:
         printed form that ``note`` describes; it must equal the derivation, and if it does not, that is a
         failure of ours.
         """
-        return self._claim(label=label or f"Eq. {equation} as printed", kind="printed", lhs=sp.sympify(printed),
-                           rhs=sp.sympify(derived), equation=equation,
-                           correction=None if correction is None else sp.sympify(correction), note=note,
-                           own=False, id=id)
+        file, line = _caller()
+        return self._claim(file, line, label=label or f"Eq. {equation} as printed", kind="printed",
+                           lhs=_sym(printed), rhs=_sym(derived), equation=equation,
+                           correction=None if correction is None else _sym(correction), note=note, own=False,
+                           id=id)
+
+    # ------------------------------------------------------------------ goals
+    def _variables(self, extra: Iterable[sp.Symbol] = ()) -> tuple[kernel.Variable, ...]:
+        """The kernel's variables: every declaration, plus the rates of functions of time (any real) and time."""
+        out = [d.variable() for d in self.declared.values()]
+        known = {v.symbol for v in out}
+        for s in extra:
+            if s in known:
+                continue
+            if s == t:
+                out.append(kernel.Variable(s, "time", "real"))
+            elif str(s).startswith(("d/dt ", "d^")):
+                out.append(kernel.Variable(s, "rate", "real"))
+            known.add(s)
+        return tuple(out)
+
+    def _relevant(self, *exprs) -> tuple[kernel.Variable, ...]:
+        free: set = set()
+        for e in exprs:
+            if e is not None:
+                free |= e.free_symbols
+        return tuple(v for v in self._variables(free) if v.symbol in free)
+
+    def goal(self, claim: Claim, lhs=None, rhs=None) -> kernel.Goal:
+        """The kernel's goal for ``claim`` (for printed claims, ``lhs``/``rhs`` select the sides compared)."""
+        if claim.kind == "sign":
+            f = kernel.atomize(claim.lhs)
+            return kernel.Goal("sign", self._relevant(f, *claim.states), f, claim.sign.value, tuple(claim.states))
+        if claim.kind == "derivative":
+            rates = claim.dynamics
+            variables = self._relevant(kernel.atomize(claim.value), kernel.atomize(claim.rhs), kernel.atomize(claim.V),
+                                       *(kernel.atomize(r) for _, r in rates))
+            return kernel.Goal("derivative", variables, V=claim.V, rates=rates, equals=claim.rhs, time=t)
+        lhs = claim.lhs if lhs is None else lhs
+        rhs = claim.rhs if rhs is None else rhs
+        diff = (sp.ImmutableMatrix(lhs) - sp.ImmutableMatrix(rhs)) if isinstance(lhs, sp.MatrixBase) else lhs - rhs
+        if isinstance(lhs, sp.MatrixBase) and lhs.shape != rhs.shape:
+            raise kernel.Rejected(f"shapes differ: {lhs.shape} vs {rhs.shape}")
+        diff = kernel.atomize(diff)
+        return kernel.Goal("identity", self._relevant(diff), diff)
 
     # ------------------------------------------------------------------ checking
-    def _decide_identity(self, lhs, rhs) -> Decision:
-        lhs, rhs = sp.sympify(lhs), sp.sympify(rhs)
-        if isinstance(lhs, sp.MatrixBase) or isinstance(rhs, sp.MatrixBase):
-            lhs, rhs = sp.Matrix(lhs), sp.Matrix(rhs)
-            if lhs.shape != rhs.shape:
-                return Decision(Status.REFUTED, f"shapes differ: {lhs.shape} vs {rhs.shape}")
-            decisions = []
-            for k, (a, b) in enumerate(zip(lhs, rhs, strict=True)):
-                d = self._decide_identity(a, b)
-                if d.status is not Status.VERIFIED:
-                    return Decision(d.status, f"row {k + 1}: {d.method}", d.counterexample,
-                                    d.value_at_counterexample, d.residual)
-                decisions.append(d.method)
-            return Decision(Status.VERIFIED, ", ".join(sorted(set(decisions))))
-        diff, info = atomize(lhs - rhs, self.declared)
-        return decide_identity(diff, info)
+    def _run_kernel(self, goal: kernel.Goal) -> tuple[kernel.Outcome | None, list[str]]:
+        deadline = time.monotonic() + CLAIM_BUDGET_S
+        rejected: list[str] = []
 
-    def _decide(self, claim: Claim) -> Decision:
-        if claim.kind == "sign":
-            expr, info = atomize(claim.lhs, self.declared)
-            states = [atomize(s, self.declared)[0] for s in claim.states]
-            for s in states:
-                info.setdefault(s, self.declared.get(s) or Declared(s, Role.STATE))
-            return decide_sign(expr, claim.sign, states, info)
-        if claim.kind == "printed":
-            d = self._decide_identity(claim.lhs, claim.rhs)
-            if d.status is Status.REFUTED:
-                if claim.correction is not None:
-                    fix = self._decide_identity(claim.correction, claim.rhs)
-                    if fix.status is not Status.VERIFIED:
-                        return Decision(Status.ERROR, f"the stated correction does not match the derivation "
-                                        f"({fix.method})", fix.counterexample, fix.value_at_counterexample,
-                                        fix.residual)
-                return Decision(Status.ERRATUM, d.method, d.counterexample, d.value_at_counterexample)
-            return d
-        return self._decide_identity(claim.lhs, claim.rhs)
+        def budget_check():
+            if time.monotonic() > deadline:
+                raise TimeoutError
+
+        try:
+            for candidate in decide.candidates(goal, budget_check):
+                try:
+                    return kernel.check(goal, candidate), rejected
+                except kernel.Rejected as exc:
+                    rejected.append(f"{candidate.kind}: {exc}")
+                if time.monotonic() > deadline:
+                    rejected.append(f"time budget of {CLAIM_BUDGET_S:g} s spent")
+                    break
+        except TimeoutError:
+            rejected.append(f"time budget of {CLAIM_BUDGET_S:g} s spent")
+        return None, rejected
+
+    def _result(self, claim: Claim, status: Status, method: str, goal: kernel.Goal | None,
+                outcome: kernel.Outcome | None, started: float, residual: str | None = None) -> ClaimResult:
+        detail = outcome.detail if outcome is not None else {}
+        exact_point = detail.get("point")
+        floats = None
+        if exact_point:
+            floats = {k: float(sp.Rational(v)) for k, v in exact_point.items()}
+        value = detail.get("value", detail.get("difference"))
+        value_f = None
+        if value is not None:
+            try:
+                value_f = float(sp.sympify(str(value).strip("-()[] ").split("+/-")[0]))
+                value_f = -value_f if str(value).startswith("-") else value_f
+            except (sp.SympifyError, TypeError, ValueError):
+                value_f = None
+        own = claim.own or status is Status.ERROR
+        return ClaimResult(
+            claim.id, claim.label, claim.kind, status, method, claim.file, claim.line, floats, value_f, residual,
+            own, statement(goal) if goal is not None else "", outcome.certificate if outcome else None,
+            claim.expect, time.perf_counter() - started, self.title, exact_point,
+            None if value is None else str(value))
+
+    def _check_one(self, claim: Claim) -> ClaimResult:
+        started = time.perf_counter()
+        if claim.error is not None:
+            return self._result(claim, Status.ERROR, claim.error, None, None, started)
+        try:
+            goal = self.goal(claim)
+        except kernel.Rejected as exc:
+            return self._result(claim, Status.ERROR, str(exc), None, None, started)
+        outcome, rejected = self._run_kernel(goal)
+        why = "; ".join(rejected[-3:]) if rejected else "no certificate or counterexample found"
+        if claim.kind != "printed":
+            if outcome is None:
+                return self._result(claim, Status.INCONCLUSIVE, f"not decided ({why})", goal, None, started,
+                                    decide.residual(goal))
+            status = Status.VERIFIED if outcome.status == "verified" else Status.REFUTED
+            return self._result(claim, status, outcome.certificate, goal, outcome, started)
+        if outcome is None:
+            return self._result(claim, Status.INCONCLUSIVE, f"not decided ({why})", goal, None, started,
+                                decide.residual(goal))
+        if outcome.status == "verified":
+            return self._result(claim, Status.VERIFIED, outcome.certificate, goal, outcome, started)
+        if claim.correction is not None:
+            fix_goal = self.goal(claim, claim.correction, claim.rhs)
+            fix, fix_rejected = self._run_kernel(fix_goal)
+            if fix is None or fix.status != "verified":
+                what = "is refuted" if fix is not None else f"is not shown ({'; '.join(fix_rejected[-2:])})"
+                return self._result(claim, Status.ERROR, f"the stated correction {what}", fix_goal, fix, started)
+        return self._result(claim, Status.ERRATUM, outcome.certificate, goal, outcome, started)
 
     def check(self) -> list[ClaimResult]:
         """Decide every claim, in order; fills :attr:`results` and :attr:`errata`."""
@@ -292,17 +545,33 @@ class Proof:
         self.errata.clear()
         for claim in self.claims:
             try:
-                d = self._decide(claim)
-            except Exception as exc:  # a bug or malformed claim is reported on the claim, not as a traceback
-                d = Decision(Status.ERROR, f"checker failed: {type(exc).__name__}: {exc}")
-            own = claim.own or d.status is Status.ERROR
-            res = ClaimResult(claim.id, claim.label, claim.kind, d.status, d.method, claim.file, claim.line,
-                              d.counterexample, d.value_at_counterexample,
-                              None if d.residual is None else str(d.residual), own)
+                res = self._check_one(claim)
+            except Exception as exc:  # a bug of ours on one claim is that claim's error, not a traceback
+                res = ClaimResult(claim.id, claim.label, claim.kind, Status.ERROR,
+                                  f"checker failed: {type(exc).__name__}: {exc}", claim.file, claim.line,
+                                  expected=claim.expect, proof=self.title)
             self.results[claim.id] = res
-            if d.status is Status.ERRATUM:
+            if res.status is Status.ERRATUM:
                 derived = claim.correction if claim.correction is not None else claim.rhs
                 self.errata.append(Erratum(claim.equation or "", str(claim.lhs), str(derived),
                                            sp.latex(claim.lhs), sp.latex(derived), claim.note,
-                                           claim.file, d.counterexample))
+                                           claim.file, res.counterexample))
         return list(self.results.values())
+
+
+def _sym(x):
+    if isinstance(x, sp.MatrixBase):
+        return sp.ImmutableMatrix(x)
+    if isinstance(x, (list, tuple)):
+        return sp.ImmutableMatrix(x)
+    return sp.sympify(x)
+
+
+def collect() -> tuple[contextvars.Token, list]:
+    """Start collecting every :class:`Proof` created from now on (used by the loader while a file runs)."""
+    proofs: list = []
+    return _COLLECTOR.set(proofs), proofs
+
+
+def stop_collecting(token: contextvars.Token) -> None:
+    _COLLECTOR.reset(token)

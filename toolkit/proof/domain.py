@@ -1,4 +1,9 @@
-"""Where claims range: the declared symbols, their assumptions and bounds, and random points in that set."""
+"""Where claims range: declared symbols with their roles, signs and exact bounds; exact conversion of user numbers;
+random sample points for the (untrusted) search procedures.
+
+Owns the translation from what a proof file declares to the kernel's :class:`~toolkit.proof.kernel.Variable`.
+Must not decide anything: sampling here only proposes points, which the kernel confirms.
+"""
 
 from __future__ import annotations
 
@@ -8,84 +13,101 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
-from toolkit.symbolic.variables import t
+from toolkit.proof.kernel import Variable, atom_symbol
 
 
 class Role(enum.StrEnum):
     STATE = "state"
     INPUT = "input"
     PARAMETER = "parameter"
+    TIME_VARYING = "time-varying parameter"
 
 
 @dataclass(frozen=True)
 class Declared:
-    """One declared symbol (or function of time): its role and, for the numerical search, where it ranges."""
+    """One declared symbol (or function of time): its role, sign ("real", "positive") and open bounds, exact."""
 
     symbol: sp.Expr
     role: Role
-    lower: float | None = None
-    upper: float | None = None
+    sign: str = "real"
+    lower: sp.Expr | None = None
+    upper: sp.Expr | None = None
 
     @property
     def name(self) -> str:
-        return str(self.symbol)
+        return str(self.symbol.func) if isinstance(self.symbol, sp.core.function.AppliedUndef) else str(self.symbol)
+
+    def variable(self) -> Variable:
+        """The kernel's variable for this declaration (a function of time becomes its plain atom)."""
+        plain = atom_symbol(self.symbol) if isinstance(self.symbol, sp.core.function.AppliedUndef) else self.symbol
+        role = {Role.STATE: "state", Role.INPUT: "input", Role.PARAMETER: "parameter",
+                Role.TIME_VARYING: "parameter"}[self.role]
+        return Variable(plain, role, self.sign, self.lower, self.upper, origin=self.symbol)
 
 
-def atomize(expr: sp.Expr | sp.Matrix, declared: dict[sp.Expr, Declared]) -> tuple[sp.Expr, dict[sp.Symbol, Declared]]:
-    """Replace each function of time ``k(t)`` and each derivative ``dk/dt`` by a plain symbol.
+def exact(expr):
+    """``expr`` with every float replaced by the exact rational value of its binary representation (never a
+    nearby simple number or a multiple of pi): a claim is decided about the number that was written."""
+    if isinstance(expr, float):
+        return sp.Rational(expr)
+    if isinstance(expr, int):
+        return sp.Integer(expr)
+    expr = sp.ImmutableMatrix(expr) if isinstance(expr, sp.MatrixBase) else sp.sympify(expr)
+    floats = expr.atoms(sp.Float)
+    return expr.xreplace({f: sp.Rational(f) for f in floats}) if floats else expr
 
-    A time-varying gain and its rate are independent values at any one instant, which is what a pointwise claim
-    quantifies over; ``k(t)`` keeps the assumptions it was declared with, ``dk/dt`` is any real number.
-    Returns the rewritten expression and the declarations of the symbols it contains.
+
+def exact_bound(value, name: str) -> sp.Expr | None:
+    """A bound as an exact real number (None for an infinite one); raises ValueError naming ``name``."""
+    try:
+        b = exact(value)
+    except (sp.SympifyError, TypeError) as exc:
+        raise ValueError(f"bound {value!r} of '{name}' is not a number") from exc
+    if b in (sp.oo, -sp.oo):
+        return None
+    if not (b.is_number and b.is_real and b.is_finite):
+        raise ValueError(f"bound {value!r} of '{name}' is not a finite real number (or +-oo)")
+    return b
+
+
+# --------------------------------------------------------------------------------------------- sampling (untrusted)
+
+
+def _float(x: sp.Expr | None) -> float | None:
+    return None if x is None else float(sp.N(x, 30))
+
+
+def sample(v: Variable, rng: np.random.Generator, n: int) -> np.ndarray:
+    """``n`` random floats for one variable within its sign and bounds (strictly inside open bounds).
+
+    Positive symbols are drawn log-uniformly over four decades so that ratios of gains vary widely; free reals mix
+    unit-scale and larger magnitudes, where counterexamples of polynomial claims tend to live, and include 0, which
+    is where many parametric claims fail (a bearing rate of zero, say).
     """
-    expr = sp.sympify(expr)
-    replace: dict[sp.Expr, sp.Symbol] = {}
-    info: dict[sp.Symbol, Declared] = {}
-    derivs = sorted(expr.atoms(sp.Derivative), key=lambda d: -sp.count_ops(d))
-    for d in derivs:
-        base = d.expr
-        sym = sp.Symbol(f"d/dt {base}" if d.derivative_count == 1 else str(d), real=True)
-        replace[d] = sym
-        role = declared[base].role if base in declared else Role.INPUT
-        info[sym] = Declared(sym, role)
-    expr = expr.xreplace(replace)
-    for f in expr.atoms(sp.core.function.AppliedUndef):
-        d = declared.get(f)
-        sym = sp.Symbol(str(f), positive=bool(f.is_positive), real=True)
-        replace[f] = sym
-        info[sym] = Declared(sym, d.role if d else Role.INPUT, d.lower if d else None, d.upper if d else None)
-    expr = expr.xreplace({k: v for k, v in replace.items() if isinstance(k, sp.core.function.AppliedUndef)})
-    for s in expr.free_symbols:
-        if s in info or s == t:
-            continue
-        d = declared.get(s)
-        info[s] = d if d is not None else Declared(s, Role.INPUT)
-    return expr, info
-
-
-def sample(info: Declared, rng: np.random.Generator, n: int) -> np.ndarray:
-    """``n`` random values of one symbol within its bounds and assumptions.
-
-    Positive symbols are drawn log-uniformly over four decades so that ratios of gains vary widely; free reals
-    mix unit-scale and larger magnitudes, where counterexamples of polynomial claims tend to live.
-    """
-    s = info.symbol
-    lo, hi = info.lower, info.upper
-    if lo is not None or hi is not None:
-        lo = -10.0 if lo is None else lo
-        hi = 10.0 if hi is None else hi
-        return rng.uniform(lo, hi, n)
-    if s.is_positive:
-        return np.exp(rng.uniform(np.log(1e-2), np.log(1e2), n))
-    if s.is_nonnegative:
-        return np.exp(rng.uniform(np.log(1e-2), np.log(1e2), n)) * (rng.random(n) > 0.1)
-    if s.is_negative:
-        return -np.exp(rng.uniform(np.log(1e-2), np.log(1e2), n))
+    lo, hi = _float(v.lower), _float(v.upper)
+    if v.sign in ("positive", "nonnegative"):
+        lo = 0.0 if lo is None else max(lo, 0.0)
+    if lo is not None and hi is not None:
+        width = hi - lo
+        return lo + width * (0.001 + 0.998 * rng.random(n))
+    if lo is not None:
+        return lo + np.exp(rng.uniform(np.log(1e-2), np.log(1e2), n))
+    if hi is not None:
+        return hi - np.exp(rng.uniform(np.log(1e-2), np.log(1e2), n))
     scale = np.where(rng.random(n) < 0.7, 2.0, 20.0)
-    return rng.uniform(-1.0, 1.0, n) * scale
+    out = rng.uniform(-1.0, 1.0, n) * scale
+    out[rng.random(n) < 0.1] = 0.0
+    return out
 
 
-def exact_value(expr: sp.Expr, point: dict[sp.Symbol, float], digits: int = 50) -> sp.Float:
-    """``expr`` at ``point`` in ``digits``-digit arithmetic (the point's floats taken as exact rationals)."""
-    subs = {s: sp.Rational(v) for s, v in point.items()}
-    return sp.N(expr.xreplace(subs), digits)
+def rationals(value: float) -> list[sp.Rational]:
+    """Short decimal rationals near ``value`` first (readable counterexamples), then its exact binary value."""
+    out: list[sp.Rational] = []
+    for digits in (2, 4, 8):
+        r = sp.Rational(f"{value:.{digits}g}")
+        if r not in out:
+            out.append(r)
+    exact_value = sp.Rational(value)
+    if exact_value not in out:
+        out.append(exact_value)
+    return out

@@ -1,17 +1,33 @@
-"""Run proof files: execute each, check its claims, write its Markdown, and report errors readably."""
+"""Run proof files: execute each in its own worker process with a time limit, check every :class:`Proof` it makes,
+and write its Markdown beside it (whole or not at all, by this process, never by a worker).
+
+A proof file is ordinary Python.  Whatever it does (raise, ``sys.exit``, ``os._exit``, loop forever, crash with a
+signal), that is the file's error: the other files are still checked and ``fabc check`` exits non-zero.  Workers
+are forked per file (nothing leaks between files), die with their parent (``PR_SET_PDEATHSIG``), and are killed
+when the parent is interrupted, so no orphan keeps running.
+"""
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import multiprocessing as mp
+import os
 import runpy
+import signal
 import time
 import traceback
 from dataclasses import dataclass, field
+from multiprocessing.connection import wait
 from pathlib import Path
 
 from toolkit.atomic import write_atomic
 from toolkit.proof.claims import ClaimResult, Erratum, Status
-from toolkit.proof.document import Proof, ProofError
+from toolkit.proof.document import Proof, ProofError, collect, stop_collecting
 from toolkit.proof.markdown import render
+
+#: Seconds one proof file may take (``fabc check --timeout``).
+DEFAULT_TIMEOUT_S = 120.0
 
 
 @dataclass(frozen=True)
@@ -25,19 +41,20 @@ class FileReport:
     markdown: str | None = None
     seconds: float = 0.0
     written: tuple[str, ...] = field(default=())
+    proofs: tuple[str, ...] = ()
 
     @property
     def failed(self) -> bool:
-        """A file error, a checker error, or one of our own claims that did not verify."""
+        """A file error, a checker error, or one of our own claims that did not end as expected."""
         return self.error is not None or any(failure(r) for r in self.results)
 
 
 def failure(res: ClaimResult) -> bool:
-    """Our own claim not verified, a printed-equation check left undecided, or a checker error."""
+    """Our own claim not ending as the file expects, a printed-equation check left undecided, or an error."""
     if res.status is Status.ERROR:
         return True
     if res.own:
-        return res.status is not Status.VERIFIED
+        return not res.as_expected
     return res.status is Status.INCONCLUSIVE
 
 
@@ -66,23 +83,32 @@ def _where(exc: BaseException, path: Path) -> str:
     return f"{path}:{line.lineno}: `{(line.line or '').strip()}`"
 
 
-def run_file(path: Path, write: bool = True) -> FileReport:
-    """Execute the proof file ``path``, check every :class:`Proof` it defines, write ``path.md`` beside it."""
-    start = time.perf_counter()
+def _execute(path: Path) -> tuple[list[Proof], str | None]:
+    """Run the file, collecting every Proof it creates; the error (if any) as a readable line."""
+    token, proofs = collect()
+    error = None
     try:
-        namespace = runpy.run_path(str(path), run_name="__proof__")
+        runpy.run_path(str(path), run_name="__proof__")
     except ProofError as exc:
-        return FileReport(str(path), error=str(exc), seconds=time.perf_counter() - start)
+        error = str(exc)
     except SyntaxError as exc:
-        return FileReport(str(path), error=f"{path}:{exc.lineno}: syntax error: {exc.msg}",
-                          seconds=time.perf_counter() - start)
+        error = f"{path}:{exc.lineno}: syntax error: {exc.msg}"
+    except SystemExit as exc:
+        error = f"{_where(exc, path)}: the proof file called sys.exit({exc.code!r})"
     except Exception as exc:
-        return FileReport(str(path), error=f"{_where(exc, path)}: {type(exc).__name__}: {exc}",
-                          seconds=time.perf_counter() - start)
-    proofs = list({id(v): v for v in namespace.values() if isinstance(v, Proof)}.values())
-    if not proofs:
-        return FileReport(str(path), error=f"{path}: defines no Proof (create one with toolkit.proof.Proof)",
-                          seconds=time.perf_counter() - start)
+        error = f"{_where(exc, path)}: {type(exc).__name__}: {exc}"
+    finally:
+        stop_collecting(token)
+    return proofs, error
+
+
+def run_file(path: Path, write: bool = True) -> FileReport:
+    """Execute the proof file ``path`` in this process, check every :class:`Proof` it made (also those made before
+    an error), and write ``path.md`` beside it when ``write``."""
+    start = time.perf_counter()
+    proofs, error = _execute(path)
+    if not proofs and error is None:
+        error = f"{path}: defines no Proof (create one with toolkit.proof.Proof)"
     results: list[ClaimResult] = []
     errata: list[Erratum] = []
     docs = []
@@ -90,32 +116,114 @@ def run_file(path: Path, write: bool = True) -> FileReport:
         results.extend(proof.check())
         errata.extend(proof.errata)
         docs.append(render(proof, path.name))
-    markdown = "\n\n---\n\n".join(docs)
+    markdown = "\n\n---\n\n".join(docs) if docs and error is None else None
     written: tuple[str, ...] = ()
-    if write:
+    if write and markdown is not None:
         out = path.with_suffix(".md")
         write_atomic(out, markdown)
         written = (str(out),)
-    return FileReport(str(path), tuple(results), tuple(errata), None, markdown, time.perf_counter() - start,
-                      written)
+    return FileReport(str(path), tuple(results), tuple(errata), error, markdown, time.perf_counter() - start,
+                      written, tuple(p.title for p in proofs))
 
 
-def run_files(files: list[Path], *, write: bool = True, jobs: int = 2) -> list[FileReport]:
-    """:func:`run_file` on each file, in up to ``jobs`` worker processes; reports in the files' order."""
-    from concurrent.futures import ProcessPoolExecutor
+# ----------------------------------------------------------------------------------------------- isolated workers
 
-    jobs = max(1, min(jobs, len(files)))
-    if jobs == 1:
-        return [run_file(f, write) for f in files]
-    with ProcessPoolExecutor(jobs) as pool:
-        return list(pool.map(run_file, files, [write] * len(files)))
+
+def _die_with_parent() -> None:
+    """Ask Linux to SIGKILL this process when its parent dies (no effect elsewhere)."""
+    with contextlib.suppress(OSError, AttributeError):
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+
+
+def _worker(path: str, conn) -> None:
+    _die_with_parent()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides what an interrupt means
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    try:
+        report = run_file(Path(path), write=False)
+    except BaseException as exc:
+        report = FileReport(path, error=f"{path}: {type(exc).__name__}: {exc}")
+    try:
+        conn.send(report)
+    finally:
+        conn.close()
+        os._exit(0)  # skip atexit handlers a proof file may have registered
+
+
+def _died(path: str, proc, seconds: float) -> FileReport:
+    code = proc.exitcode
+    if code is not None and code < 0:
+        try:
+            name = signal.Signals(-code).name
+        except ValueError:
+            name = f"signal {-code}"
+        why = f"the proof file's process was killed by {name}"
+    else:
+        why = f"the proof file's process exited with code {code} before reporting (os._exit?)"
+    return FileReport(path, error=f"{path}: {why}", seconds=seconds)
+
+
+def run_files(files: list[Path], *, write: bool = True, jobs: int = 2,
+              timeout: float = DEFAULT_TIMEOUT_S) -> list[FileReport]:
+    """Check each file in its own worker process (up to ``jobs`` at once, each limited to ``timeout`` seconds);
+    reports in the files' order.  Markdown is written here, atomically, from the workers' reports."""
+    ctx = mp.get_context("fork")
+    pending = list(enumerate(files))
+    running: dict = {}
+    reports: dict[int, FileReport] = {}
+    jobs = max(1, jobs)
+    try:
+        while pending or running:
+            while pending and len(running) < jobs:
+                i, path = pending.pop(0)
+                recv, send = ctx.Pipe(duplex=False)
+                proc = ctx.Process(target=_worker, args=(str(path), send), daemon=True)
+                proc.start()
+                send.close()
+                running[recv] = (i, path, proc, time.monotonic())
+            ready = wait(list(running), timeout=0.2)
+            for conn in ready:
+                i, path, proc, started = running.pop(conn)
+                try:
+                    reports[i] = conn.recv()
+                except (EOFError, OSError):
+                    proc.join(5)
+                    reports[i] = _died(str(path), proc, time.monotonic() - started)
+                conn.close()
+                proc.join(5)
+            now = time.monotonic()
+            for conn, (i, path, proc, started) in list(running.items()):
+                if now - started > timeout:
+                    proc.kill()
+                    proc.join(5)
+                    conn.close()
+                    running.pop(conn)
+                    reports[i] = FileReport(str(path), error=f"{path}: timed out after {timeout:g} s "
+                                            "(fabc check --timeout SECONDS)", seconds=now - started)
+    finally:
+        for _conn, (_i, _path, proc, _s) in running.items():
+            proc.kill()
+        for _conn, (_i, _path, proc, _s) in running.items():
+            proc.join(5)
+    out = []
+    for i, path in enumerate(files):
+        rep = reports[i]
+        if write and rep.markdown is not None:
+            target = Path(path).with_suffix(".md")
+            write_atomic(target, rep.markdown)
+            rep = FileReport(rep.path, rep.results, rep.errata, rep.error, rep.markdown, rep.seconds,
+                             (str(target),), rep.proofs)
+        out.append(rep)
+    return out
 
 
 def payload(reports: list[FileReport]) -> dict[str, object]:
     """The ``fabc check --json`` document: files, claims and errata."""
     return {
         "ok": not any(rep.failed for rep in reports),
-        "files": [{"path": rep.path, "error": rep.error, "seconds": round(rep.seconds, 3)} for rep in reports],
+        "files": [{"path": rep.path, "error": rep.error, "seconds": round(rep.seconds, 3),
+                   "proofs": list(rep.proofs)} for rep in reports],
         "claims": [c.to_json() for rep in reports for c in rep.results],
         "errata": [e.to_json() for rep in reports for e in rep.errata],
     }

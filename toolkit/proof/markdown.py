@@ -25,29 +25,58 @@ def _display(body: str, tag: str | None = None) -> str:
     return f"$$\n{body}{tag_tex}\n$$"
 
 
-def _point(p: dict[str, float]) -> str:
-    return ", ".join(f"{k} = {v:.6g}" for k, v in p.items())
+def _point(p: dict[str, object]) -> str:
+    return ", ".join(f"{k} = {v}" for k, v in p.items())
 
 
 def verdict_line(res: ClaimResult) -> str:
-    """One line: the verdict, the method, and the counterexample or residual."""
+    """One line: the verdict, the kernel's certificate (or why there is none), and the counterexample."""
     line = f"{_MARK[res.status]} — {res.method}"
-    if res.counterexample is not None:
-        line += f"; counterexample: {_point(res.counterexample)}"
-        if res.value_at_counterexample is not None:
-            line += f" (value there: {res.value_at_counterexample:.6g})"
+    if res.expected == "refuted":
+        line += " (expected: refuted)"
+    if res.counterexample_exact:
+        line += f"; counterexample: {_point(res.counterexample_exact)}"
+        if res.enclosure is not None:
+            line += f" (value there: {res.enclosure})"
     return line
 
 
-def _claim_block(claim: Claim, res: ClaimResult | None) -> str:
+def _domain(proof: Proof, claim: Claim) -> str:
+    """The declared ranges of the claim's symbols, one line."""
+    parts = []
+    names = set()
+    for e in (claim.lhs, claim.rhs, claim.V, claim.correction):
+        if e is not None:
+            names |= {str(s) for s in sp.sympify(e).free_symbols}
+            names |= {str(f.func) for f in sp.sympify(e).atoms(sp.core.function.AppliedUndef)}
+    for d in proof.declared.values():
+        if d.name not in names:
+            continue
+        rng = "> 0" if d.sign == "positive" else "real"
+        if d.lower is not None or d.upper is not None:
+            rng += f" in ({'-oo' if d.lower is None else sp.latex(d.lower)}, "
+            rng += f"{'oo' if d.upper is None else sp.latex(d.upper)})"
+        parts.append(f"${sp.latex(d.symbol)}$ {d.role.value} {rng}")
+    return "Domain: " + "; ".join(parts) if parts else ""
+
+
+def _claim_block(proof: Proof, claim: Claim, res: ClaimResult | None) -> str:
     eq = f" (Eq. {claim.equation})" if claim.equation and claim.equation not in claim.label else ""
     out = [f"**{claim.label}**{eq}"]
+    if claim.error is not None:
+        out.append(f"> 💥 **malformed claim**: {claim.error}")
+        return "\n\n".join(out)
     if claim.kind == "identity":
         out.append(_display(f"{_tex(claim.lhs)} = {_tex(claim.rhs)}"))
     elif claim.kind == "sign":
         states = ", ".join(map(sp.latex, claim.states))
         out.append(_display(rf"{_tex(claim.lhs)} \quad\text{{is {claim.sign.value} in }} ({states})"))
     elif claim.kind == "derivative":
+        out.append(_display(rf"V = {_tex(claim.V)}"))
+        rates = r",\quad ".join(rf"\dot{{{sp.latex(a)}}} = {_tex(r)}" for a, r in claim.dynamics)
+        if rates:
+            out.append("along")
+            out.append(_display(rates))
         out.append(_display(rf"\dot V = {_tex(claim.value)} = {_tex(claim.rhs)}"))
     elif claim.kind == "printed":
         out.append("As printed:")
@@ -57,7 +86,12 @@ def _claim_block(claim: Claim, res: ClaimResult | None) -> str:
             out.append(_display(_tex(claim.correction if claim.correction is not None else claim.rhs)))
         if claim.note:
             out.append(f"*{claim.note}*")
+    domain = _domain(proof, claim)
+    if domain:
+        out.append(domain)
     if res is not None:
+        if res.statement:
+            out.append(f"Statement: {res.statement}.")
         out.append("> " + verdict_line(res))
         if res.residual:
             out.append(f"> residual: `{res.residual}`")
@@ -88,7 +122,7 @@ def render(proof: Proof, source_name: str) -> str:
             body = _tex(lhs) if rhs is None else f"{_tex(lhs)} = {_tex(rhs)}"
             parts.append(_display(body, tag))
         else:
-            parts.append(_claim_block(block, proof.results.get(block.id)))
+            parts.append(_claim_block(proof, block, proof.results.get(block.id)))
     counts: dict[str, int] = {}
     for res in proof.results.values():
         counts[res.status.value] = counts.get(res.status.value, 0) + 1

@@ -1,0 +1,159 @@
+"""Certificates: the evidence a decision procedure hands to the kernel, as plain frozen data.
+
+A certificate says *why* a claim holds (or fails); :mod:`toolkit.proof.kernel` re-checks it in exact arithmetic and
+is the only code that turns one into a verdict.  Nothing here computes anything.  Every expression inside a
+certificate is over the goal's plain symbols (functions of time already replaced, see ``kernel.atomize``).
+
+Verification certificates
+    :class:`NormalForm`          identity: the difference reduces to 0 in the kernel's canonical form
+    :class:`ChainRule`           derivative: the kernel's own chain rule, then :class:`NormalForm`
+    :class:`Terms`               f >= 0 (> 0): f is identically a sum of terms whose signs follow from the
+                                 declared assumptions by the kernel's sign rules
+    :class:`Sylvester`           a quadratic form x^T Q x and its principal minors, each with a :class:`Terms`
+    :class:`Definite`            :class:`Terms` plus a proof that the terms vanish together only at the origin
+    :class:`QuadraticIndefinite` a quadratic form with a negative 2x2 principal minor
+    :class:`Witnesses`           one point of each sign, given as expressions in the non-state symbols
+
+Refutation certificates
+    :class:`Counterexample`      a rational point of the domain where the claim fails (value enclosed by arb)
+    :class:`SemidefiniteAt`      indefinite refuted: at a rational assignment of the non-state symbols the
+                                 expression is semidefinite in the states, with its own certificate
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+
+@dataclass(frozen=True)
+class NormalForm:
+    """Identity: ``lhs - rhs`` has the zero normal form (sin/cos/exp expanded over base angles, s^2 + c^2 = 1)."""
+
+    kind = "normal form"
+
+
+@dataclass(frozen=True)
+class ChainRule:
+    """Derivative claim: dV/dt by the chain rule over the declared rates equals the claimed value (normal form)."""
+
+    kind = "chain rule + normal form"
+
+
+@dataclass(frozen=True)
+class Terms:
+    """``f`` is identically ``sum(terms)`` and every term is >= 0 by the kernel's sign rules.
+
+    ``strict``: at least one term is > 0 everywhere, so ``f > 0`` everywhere.
+    """
+
+    terms: tuple[sp.Expr, ...]
+    strict: bool = False
+    kind = "sum of terms of known sign"
+
+
+@dataclass(frozen=True)
+class Sylvester:
+    """``f == x^T Q x`` with ``Q`` free of the states; ``minors`` certify Q's principal minors.
+
+    For a definite claim the minors are the leading ones, each > 0 (Sylvester's criterion); for a semidefinite claim
+    they are all principal minors in the order of ``itertools.combinations`` by size, each >= 0.
+    """
+
+    matrix: sp.ImmutableMatrix
+    minors: tuple[Terms, ...]
+    kind = "Sylvester's criterion"
+
+
+@dataclass(frozen=True)
+class Separator:
+    """Term ``index`` of a :class:`Terms` is ``coefficient * g**power`` with coefficient > 0 and an even power,
+    so the term vanishes exactly where ``g`` does."""
+
+    index: int
+    coefficient: sp.Expr
+    g: sp.Expr
+    power: int
+
+
+@dataclass(frozen=True)
+class LinearBlock:
+    """The separators ``separators`` are linear forms in ``states`` (coefficients free of the states); the square
+    submatrix of their coefficient rows ``rows`` has a determinant of constant sign ``det_sign``, certified by
+    ``det``; so they vanish together only at ``states = 0``."""
+
+    states: tuple[sp.Symbol, ...]
+    separators: tuple[int, ...]
+    rows: tuple[int, ...]
+    det_sign: int
+    det: Terms
+
+
+@dataclass(frozen=True)
+class IntervalBlock:
+    """Separator ``separator``'s ``g`` depends on the one bounded state ``state`` only; the rational ``boxes`` cover
+    its interval, and on each box either g's arb enclosure excludes 0, or the box holds 0 and g' excludes 0
+    (g strictly monotone there), so g's only zero is 0."""
+
+    state: sp.Symbol
+    separator: int
+    boxes: tuple[tuple[sp.Rational, sp.Rational], ...]
+
+
+@dataclass(frozen=True)
+class Definite:
+    """``f >= 0`` by ``terms``, ``f(0) = 0``, and the ``separators`` vanish together only at the origin by
+    ``blocks`` (a partition of the states)."""
+
+    terms: Terms
+    separators: tuple[Separator, ...]
+    blocks: tuple[LinearBlock | IntervalBlock, ...]
+    kind = "sum of terms of known sign, zero only at the origin"
+
+
+@dataclass(frozen=True)
+class QuadraticIndefinite:
+    """``f == x^T Q x`` and the principal minor on states ``i, j`` is < 0 (``minor`` certifies its negation > 0)."""
+
+    matrix: sp.ImmutableMatrix
+    i: int
+    j: int
+    minor: Terms
+    kind = "quadratic form with a negative 2x2 principal minor"
+
+
+@dataclass(frozen=True)
+class Witnesses:
+    """A point of each sign, each coordinate an expression in the non-state symbols, with certificates that
+    ``f(positive) > 0`` and ``-f(negative) > 0``."""
+
+    positive: tuple[tuple[sp.Symbol, sp.Expr], ...]
+    negative: tuple[tuple[sp.Symbol, sp.Expr], ...]
+    positive_value: Terms
+    negative_value: Terms
+    kind = "a witness point of each sign"
+
+
+@dataclass(frozen=True)
+class Counterexample:
+    """A rational point of the domain where the claim fails; for a matrix identity, ``entry`` is the entry."""
+
+    point: tuple[tuple[sp.Symbol, sp.Rational], ...]
+    entry: int = 0
+    kind = "counterexample (arb enclosure)"
+
+
+@dataclass(frozen=True)
+class SemidefiniteAt:
+    """At the rational assignment ``point`` of every non-state symbol, ``f`` is ``sign`` in the states (by
+    ``certificate``), so it does not take both signs there."""
+
+    point: tuple[tuple[sp.Symbol, sp.Rational], ...]
+    sign: str
+    certificate: Terms | Sylvester
+    kind = "semidefinite at one assignment of the non-state symbols"
+
+
+Certificate = (NormalForm | ChainRule | Terms | Sylvester | Definite | QuadraticIndefinite | Witnesses
+               | Counterexample | SemidefiniteAt)

@@ -1,0 +1,1036 @@
+"""The proof kernel: the only code that returns ``verified`` or confirms a counterexample.
+
+What it owns, and what it must not do
+-------------------------------------
+The kernel receives a :class:`Goal` (a claim reduced to plain real symbols over a declared domain) and a
+certificate (:mod:`toolkit.proof.certificates`) and re-checks the certificate exactly.  It has no heuristics, no
+random search, no floating point and no caching: every test is exact rational/polynomial algebra, SymPy's exact
+differentiation and determinants, or a rigorous ball enclosure (arb, python-flint).  If a certificate does not
+check, the kernel raises :class:`Rejected` and the claim stays undecided; decision procedures may be as clever as
+they like because only this module decides what is reported.
+
+Trusted base: this file; SymPy's exact arithmetic on expressions and ``Poly`` over QQ (expansion, ``together``,
+``diff``, ``det``, automatic evaluation of sin/cos at rational multiples of pi); arb's ball arithmetic.
+
+The rules
+---------
+Normal form (identities)
+    sin, cos and exp are rewritten over *base angles*: every argument is split into rational multiples of
+    monomials, each monomial's multiples share the base (monomial x gcd of its coefficients), and multiple- and
+    sum-angle formulas expand sin/cos (exp: products of powers).  tan, cot, sec, csc, sinh, cosh, tanh are first
+    rewritten through sin, cos, exp.  The result is a rational function of atoms; its numerator, as a polynomial
+    over QQ, is reduced by cos(B)^2 -> 1 - sin(B)^2 and by r^(1/q) powers of rational radicals.  Every rewrite is
+    an identity of real analysis, so a zero numerator proves the identity wherever both sides are defined.
+Sign rules (:func:`sign_of`)
+    Signs are sets of {-1, 0, +1}.  Leaves: rationals exactly, closed numbers (pi, sqrt 2, exp 1, ...) by an arb
+    enclosure, symbols by their declared sign and open bounds.  Add/Mul/Pow combine signs; an even power of a real
+    expression is >= 0; exp and cosh of a real are > 0, Abs >= 0; sin, cos, tanh lie in [-1, 1] and an affine
+    function of a bounded symbol in its image of the bounds, so ``1 - cos(x)`` or ``x - lo`` get signs from ranges.
+    A denominator must have a strict sign, a radicand or logarithm argument a known one: expressions that may be
+    undefined somewhere in the domain get no sign.
+Quadratic forms
+    Sylvester's criterion (leading minors > 0 => definite; all principal minors >= 0 => semidefinite); a negative
+    2x2 principal minor => indefinite (Cauchy interlacing), on any domain with the origin inside.
+Zero sets
+    Linear separators with a square coefficient submatrix of nonzero determinant vanish only at 0; a separator in
+    one bounded state vanishes only at 0 when rational boxes covering its interval each exclude 0 by enclosure or
+    hold 0 with a derivative that excludes 0 (strict monotonicity) and g(0) = 0.
+Counterexamples
+    A rational point inside the domain (declared signs and open bounds checked exactly or by enclosure) where the
+    claim's expression is enclosed strictly on the forbidden side, or evaluates exactly to a forbidden rational.
+Chain rule
+    dV/dt = sum over the given rates of dV/da * rate(a), computed by SymPy's differentiation with every atom that has
+    a rate lifted to a function of t; a state or input of V without a rate is rejected (never held constant).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from fractions import Fraction
+
+import flint
+import sympy as sp
+
+from toolkit.proof import certificates as cert
+
+# ----------------------------------------------------------------------------------------------------------- goals
+
+
+@dataclass(frozen=True)
+class Variable:
+    """A quantified real variable: ``role`` (state, input, parameter, rate, time), ``sign`` ("real",
+    "positive", "nonnegative") and open ``lower``/``upper`` bounds (exact SymPy numbers or None)."""
+
+    symbol: sp.Symbol
+    role: str
+    sign: str = "real"
+    lower: sp.Expr | None = None
+    upper: sp.Expr | None = None
+    #: What the user wrote: the symbol itself, a function of time k(t), or a derivative dk/dt.
+    origin: sp.Expr | None = None
+
+    @property
+    def is_state(self) -> bool:
+        return self.role == "state"
+
+
+@dataclass(frozen=True)
+class Goal:
+    """A claim in the kernel's terms.
+
+    ``kind``: ``"identity"`` (``expr`` is lhs - rhs, a scalar or an ImmutableMatrix), ``"sign"`` (``expr`` is f,
+    ``sign`` a sign-kind name, ``states`` the symbols it is claimed in), or ``"derivative"`` (``V``, ``rates``,
+    ``equals``; the kernel computes dV/dt itself).  ``variables`` declares every symbol that may occur.
+    """
+
+    kind: str
+    variables: tuple[Variable, ...]
+    expr: sp.Expr | sp.ImmutableMatrix | None = None
+    sign: str | None = None
+    states: tuple[sp.Symbol, ...] = ()
+    V: sp.Expr | None = None
+    rates: tuple[tuple[sp.Expr, sp.Expr], ...] = ()
+    equals: sp.Expr | None = None
+    time: sp.Symbol | None = None
+
+    def env(self) -> dict[sp.Symbol, Variable]:
+        return {v.symbol: v for v in self.variables}
+
+
+class Rejected(Exception):
+    """The certificate does not prove the goal; the message says which check failed."""
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What the kernel established: ``verified`` or ``refuted``, by which certificate, with details for the
+    report (the enclosure of a counterexample's value)."""
+
+    status: str
+    certificate: str
+    detail: dict[str, object] = field(default_factory=dict)
+
+
+# --------------------------------------------------------------------------------------------------- atomization
+
+
+def atomize(expr: sp.Expr | sp.MatrixBase) -> sp.Expr | sp.ImmutableMatrix:
+    """Replace each derivative ``d^n k/dt^n`` and each function of time ``k(t)`` by a plain real symbol.
+
+    At one instant these are independent real numbers, which is what a pointwise claim quantifies over.  The symbol
+    for ``k(t)`` keeps the function's sign assumption; a derivative is any real.  Names (``k(t)``, ``d/dt k(t)``)
+    cannot collide with declared names, which are identifiers.
+    """
+    expr = sp.ImmutableMatrix(expr) if isinstance(expr, sp.MatrixBase) else sp.sympify(expr)
+    replace: dict[sp.Expr, sp.Symbol] = {}
+    for d in sorted(expr.atoms(sp.Derivative), key=lambda d: -sp.count_ops(d)):
+        order = d.derivative_count
+        name = f"d/dt {d.expr}" if order == 1 else f"d^{order}/dt^{order} {d.expr}"
+        replace[d] = sp.Symbol(name, real=True)
+    expr = expr.xreplace(replace)
+    funcs = {f: atom_symbol(f) for f in expr.atoms(sp.core.function.AppliedUndef)}
+    return expr.xreplace(funcs)
+
+
+def atom_symbol(f: sp.Expr) -> sp.Symbol:
+    """The plain symbol standing for a function of time ``f`` (same name, same sign assumption)."""
+    if f.is_positive:
+        return sp.Symbol(str(f), positive=True)
+    if f.is_nonnegative:
+        return sp.Symbol(str(f), nonnegative=True)
+    return sp.Symbol(str(f), real=True)
+
+
+# ------------------------------------------------------------------------------------------------ ball arithmetic
+
+_PRECISIONS = (128, 512, 2048)
+
+
+class _Unsupported(Exception):
+    pass
+
+
+def _arb_number(x: sp.Rational) -> flint.arb:
+    return flint.arb(flint.fmpq(int(x.p), int(x.q)))
+
+
+def _enclose(e: sp.Expr, point: Mapping[sp.Symbol, flint.arb]) -> flint.arb:
+    """A ball containing the value of ``e`` with the symbols set to the balls of ``point`` (arb, rigorous)."""
+    if e.is_Rational:
+        return _arb_number(e)
+    if e is sp.pi:
+        return flint.arb.pi()
+    if e is sp.E:
+        return flint.arb(1).exp()
+    if e.is_Symbol:
+        if e not in point:
+            raise _Unsupported(f"no value for {e}")
+        return point[e]
+    args = [_enclose(a, point) for a in e.args] if not e.is_Pow else None
+    if e.is_Add:
+        out = args[0]
+        for a in args[1:]:
+            out = out + a
+        return out
+    if e.is_Mul:
+        out = args[0]
+        for a in args[1:]:
+            out = out * a
+        return out
+    if e.is_Pow:
+        base, ex = e.args
+        b = _enclose(base, point)
+        if ex.is_Integer:
+            n = int(ex)
+            if n < 0:
+                if b.contains(0):
+                    raise _Unsupported("division by a ball holding 0")
+                return 1 / (b ** (-n))
+            return b**n
+        if ex.is_Rational:
+            if not b >= 0:
+                raise _Unsupported("root of a ball that may be negative")
+            if ex == sp.Rational(1, 2):
+                return b.sqrt()
+            return b ** _arb_number(ex)
+        return (b.log() * _enclose(ex, point)).exp()
+    table = {sp.sin: "sin", sp.cos: "cos", sp.tan: "tan", sp.exp: "exp", sp.log: "log", sp.atan: "atan",
+             sp.asin: "asin", sp.acos: "acos", sp.sinh: "sinh", sp.cosh: "cosh", sp.tanh: "tanh"}
+    if e.func in table and len(args) == 1:
+        if e.func is sp.log and not args[0] > 0:
+            raise _Unsupported("log of a ball that may be <= 0")
+        return getattr(args[0], table[e.func])()
+    if e.func is sp.Abs:
+        return abs(args[0])
+    raise _Unsupported(f"no enclosure for {e.func}")
+
+
+def enclosure(e: sp.Expr, point: Mapping[sp.Symbol, sp.Rational] | None = None,
+              accept=lambda ball: True) -> flint.arb | None:
+    """The arb ball of ``e`` at the rational ``point``, at increasing precision until ``accept(ball)``; None if
+    ``e`` has no enclosure there (undefined, unsupported function)."""
+    old = flint.ctx.prec
+    try:
+        ball = None
+        for prec in _PRECISIONS:
+            flint.ctx.prec = prec
+            try:
+                ball = _enclose(e, {s: _arb_number(v) for s, v in (point or {}).items()})
+            except (_Unsupported, ZeroDivisionError, ValueError):
+                return None
+            if not ball.is_finite() or ball.is_nan():
+                return None
+            if accept(ball):
+                return ball
+        return ball
+    finally:
+        flint.ctx.prec = old
+
+
+def _interval(a: sp.Rational, b: sp.Rational) -> flint.arb:
+    return _arb_number(a).union(_arb_number(b))
+
+
+def _enclose_box(e: sp.Expr, x: sp.Symbol, a: sp.Rational, b: sp.Rational) -> flint.arb | None:
+    old = flint.ctx.prec
+    try:
+        flint.ctx.prec = 128
+        try:
+            ball = _enclose(e, {x: _interval(a, b)})
+        except (_Unsupported, ZeroDivisionError, ValueError):
+            return None
+        return ball if ball.is_finite() and not ball.is_nan() else None
+    finally:
+        flint.ctx.prec = old
+
+
+# ----------------------------------------------------------------------------------------------------- normal form
+
+
+def _check_exact(e: sp.Basic) -> None:
+    for a in sp.preorder_traversal(e):
+        if isinstance(a, sp.Float):
+            raise Rejected(f"inexact number {a}: convert floats to rationals first")
+        if a in (sp.zoo, sp.nan, sp.oo, -sp.oo) or a is sp.I:
+            raise Rejected(f"{a} in the expression")
+
+
+def _rewrite(e: sp.Expr) -> sp.Expr:
+    """tan, cot, sec, csc through sin/cos; sinh, cosh, tanh through exp; bottom-up."""
+    if e.is_Atom:
+        return e
+    args = [_rewrite(a) for a in e.args]
+    f = e.func
+    if f in (sp.tan, sp.cot, sp.sec, sp.csc):
+        s, c = sp.sin(args[0]), sp.cos(args[0])
+        return {sp.tan: s / c, sp.cot: c / s, sp.sec: 1 / c, sp.csc: 1 / s}[f]
+    if f in (sp.sinh, sp.cosh, sp.tanh):
+        p, m = sp.exp(args[0]), sp.exp(-args[0])
+        return {sp.sinh: (p - m) / 2, sp.cosh: (p + m) / 2, sp.tanh: (p - m) / (p + m)}[f]
+    return f(*args)
+
+
+def _leaves(e: sp.Expr, out: set) -> None:
+    """The atoms of ``e`` seen as a rational function: everything below Add, Mul and integer powers."""
+    if e.is_Add or e.is_Mul:
+        for a in e.args:
+            _leaves(a, out)
+    elif e.is_Pow and e.exp.is_Integer:
+        _leaves(e.base, out)
+    elif not e.is_Rational:
+        out.add(e)
+
+
+def _linear_parts(arg: sp.Expr) -> dict[sp.Expr, sp.Rational]:
+    """``arg`` as {monomial: rational coefficient}; the rational constant is the monomial 1."""
+    parts: dict[sp.Expr, sp.Rational] = {}
+    for term in sp.Add.make_args(sp.expand(arg)):
+        q, m = term.as_coeff_Mul()
+        if not q.is_Rational:  # pragma: no cover - as_coeff_Mul returns a Number; exactness was checked
+            raise Rejected(f"coefficient {q} is not rational")
+        parts[m] = parts.get(m, sp.Integer(0)) + q
+    return {m: q for m, q in parts.items() if q != 0}
+
+
+def _rational_gcd(values: Iterable[sp.Rational]) -> sp.Rational:
+    fr = [Fraction(int(v.p), int(v.q)) for v in values]
+    den = math.lcm(*(f.denominator for f in fr))
+    num = math.gcd(*(int(f * den) for f in fr))
+    return sp.Rational(num, den)
+
+
+_MAX_MULTIPLE = 64
+
+
+def _unit(qs: list[sp.Rational]) -> sp.Rational:
+    """The base multiple for one monomial: 1/lcm(denominators), so that forms agree across expressions
+    (sin(2a) is expanded over a alone), unless that needs multiples above the cap; then the gcd of the
+    coefficients."""
+    unit = sp.Rational(1, math.lcm(*(int(q.q) for q in qs)))
+    if max(abs(q / unit) for q in qs) <= _MAX_MULTIPLE:
+        return unit
+    return _rational_gcd(qs)
+
+
+@dataclass
+class _Bases:
+    """Placeholders for sin(B), cos(B), exp(B) of each base angle B (SymPy would merge exp(B)**2 into exp(2B))."""
+
+    sin: dict = field(default_factory=dict)
+    cos: dict = field(default_factory=dict)
+    exp: dict = field(default_factory=dict)
+    value: dict = field(default_factory=dict)
+
+    def trig(self, base: sp.Expr) -> tuple[sp.Expr, sp.Expr]:
+        if base not in self.sin:
+            s, c = sp.sin(base), sp.cos(base)
+            if not (s.is_number and c.is_number):  # special angles stay exact numbers
+                ds, dc = sp.Dummy("s"), sp.Dummy("c")
+                self.value[ds], self.value[dc] = s, c
+                s, c = ds, dc
+            self.sin[base], self.cos[base] = s, c
+        return self.sin[base], self.cos[base]
+
+    def exponential(self, base: sp.Expr) -> sp.Expr:
+        if base not in self.exp:
+            e = sp.exp(base)
+            if not e.is_number:
+                d = sp.Dummy("e")
+                self.value[d] = e
+                e = d
+            self.exp[base] = e
+        return self.exp[base]
+
+    def pairs(self) -> list[tuple[sp.Dummy, sp.Dummy]]:
+        return [(self.cos[b], self.sin[b]) for b in self.sin if isinstance(self.sin[b], sp.Dummy)]
+
+
+def _multiple(s: sp.Expr, c: sp.Expr, n: int) -> tuple[sp.Expr, sp.Expr]:
+    """(sin(n B), cos(n B)) as polynomials in s = sin B, c = cos B (repeated angle addition)."""
+    sn, cn = sp.Integer(0), sp.Integer(1)
+    for _ in range(abs(n)):
+        sn, cn = sp.expand(sn * c + cn * s), sp.expand(cn * c - sn * s)
+    return (sn, cn) if n >= 0 else (-sn, cn)
+
+
+def _expand_transcendental(e: sp.Expr, bases: _Bases) -> sp.Expr:
+    """Rewrite the sin, cos and exp leaves of ``e`` over base angles (see the module docstring)."""
+    leaves: set = set()
+    _leaves(e, leaves)
+    replace: dict[sp.Expr, sp.Expr] = {}
+    for funcs in ((sp.sin, sp.cos), (sp.exp,)):
+        group = [a for a in leaves if a.func in funcs]
+        parts = {a: _linear_parts(a.args[0]) for a in group}
+        coeffs: dict[sp.Expr, list] = {}
+        for p in parts.values():
+            for m, q in p.items():
+                coeffs.setdefault(m, []).append(q)
+        unit = {m: _unit(qs) for m, qs in coeffs.items()}
+        for a, p in parts.items():
+            multiples = []
+            for m, q in p.items():
+                n = q / unit[m]
+                if not n.is_Integer or abs(int(n)) > _MAX_MULTIPLE:
+                    raise Rejected(f"multiple angle {n} of {m * unit[m]} too large to expand")
+                multiples.append((m * unit[m], int(n)))
+            if a.func is sp.exp:
+                replace[a] = sp.Mul(*(bases.exponential(b) ** n for b, n in multiples))
+                continue
+            s, c = sp.Integer(0), sp.Integer(1)
+            for b, n in multiples:
+                sn, cn = _multiple(*bases.trig(b), n)
+                s, c = sp.expand(s * cn + c * sn), sp.expand(c * cn - s * sn)
+            replace[a] = s if a.func is sp.sin else c
+    return e.xreplace(replace)
+
+
+def _reduce(poly: sp.Poly, bases: _Bases) -> dict[tuple[int, ...], sp.Rational]:
+    """The polynomial's terms reduced by cos(B)^2 -> 1 - sin(B)^2 and r^(1/q) to the q-th power -> r."""
+    index = {g: i for i, g in enumerate(poly.gens)}
+    pairs = [(index[c], index[s]) for c, s in bases.pairs() if c in index and s in index]
+    radicals = [(index[g], int(g.exp.q), g.base) for g in poly.gens
+                if g.is_Pow and g.base.is_Rational and g.base > 0 and g.exp.is_Rational and g.exp.p == 1]
+    terms: dict[tuple[int, ...], sp.Rational] = {}
+    for mon, coeff in poly.terms():
+        work = {tuple(mon): sp.Rational(coeff)}
+        for ic, i_s in pairs:
+            nxt: dict[tuple[int, ...], sp.Rational] = {}
+            for m, co in work.items():
+                k, r = divmod(m[ic], 2)
+                for j in range(k + 1):  # cos^(2k+r) = cos^r (1 - sin^2)^k
+                    mm = list(m)
+                    mm[ic] = r
+                    mm[i_s] += 2 * j
+                    key = tuple(mm)
+                    nxt[key] = nxt.get(key, 0) + co * math.comb(k, j) * (-1) ** j
+            work = nxt
+        for ir, q, base in radicals:
+            nxt = {}
+            for m, co in work.items():
+                k, r = divmod(m[ir], q)
+                mm = list(m)
+                mm[ir] = r
+                key = tuple(mm)
+                nxt[key] = nxt.get(key, 0) + co * base**k
+            work = nxt
+        for m, co in work.items():
+            terms[m] = terms.get(m, 0) + co
+    return {m: c for m, c in terms.items() if c != 0}
+
+
+def _reduced(num: sp.Expr, bases: _Bases) -> tuple[tuple, dict]:
+    """``num`` (a polynomial in leaves and placeholders) as reduced {monomial: coefficient} over its generators."""
+    num = sp.expand(num)
+    leaves: set = set()
+    _leaves(num, leaves)
+    extra = [d for pair in bases.pairs() for d in pair if d not in leaves]
+    gens = tuple(sorted(leaves, key=sp.default_sort_key)) + tuple(extra)
+    if not gens:
+        value = sp.Rational(num)
+        return (), ({(): value} if value != 0 else {})
+    return gens, _reduce(sp.Poly(num, *gens, domain=sp.QQ), bases)
+
+
+def _canon_leaves(e: sp.Expr) -> sp.Expr:
+    """Canonical forms inside the arguments of function leaves; Add, Mul and integer powers are kept."""
+    if e.is_Atom:
+        return e
+    if e.is_Add or e.is_Mul or (e.is_Pow and e.exp.is_Integer):
+        return e.func(*(_canon_leaves(a) for a in e.args))
+    return e.func(*(canonical(a) for a in e.args))
+
+
+def _numerator_terms(e: sp.Expr) -> tuple[tuple, dict, tuple, dict, _Bases]:
+    bases = _Bases()
+    e = _expand_transcendental(_canon_leaves(e), bases)
+    num, den = sp.fraction(sp.together(e))
+    return (*_reduced(num, bases), *_reduced(den, bases), bases)
+
+
+def canonical(e: sp.Expr) -> sp.Expr:
+    """An exact canonical form of ``e`` (equal forms mean equal values wherever ``e`` is defined): function
+    arguments canonical, sin/cos/exp over base angles, numerator and denominator reduced."""
+    if e.is_Atom:
+        return e
+    gn, n, gd, d, bases = _numerator_terms(e)
+
+    def rebuild(gens, terms):
+        out = sp.Add(*(c * sp.Mul(*(g**k for g, k in zip(gens, m, strict=True))) for m, c in terms.items()))
+        return out.xreplace(bases.value)
+
+    if not d:  # pragma: no cover - a zero denominator was rejected as zoo before
+        raise Rejected("zero denominator")
+    return rebuild(gn, n) / rebuild(gd, d)
+
+
+def is_zero(e: sp.Expr) -> bool:
+    """Whether ``e`` is identically 0 wherever it is defined, by the normal form (True is a proof, False is
+    only 'not shown')."""
+    e = sp.sympify(e)
+    _check_exact(e)
+    e = _rewrite(e)
+    if e.is_Atom:
+        return e == 0
+    _gn, n, _gd, _d, _bases = _numerator_terms(e)
+    return not n
+
+
+# ------------------------------------------------------------------------------------------------------ sign rules
+
+POS, NEG, ZERO = frozenset({1}), frozenset({-1}), frozenset({0})
+NONNEG, NONPOS, ANY = frozenset({0, 1}), frozenset({-1, 0}), frozenset({-1, 0, 1})
+
+
+def _add_signs(a: frozenset, b: frozenset) -> frozenset:
+    for lo, strict in ((NONNEG, POS), (NONPOS, NEG)):
+        if a <= lo and b <= lo:
+            if a == strict or b == strict:
+                return strict
+            return ZERO if a == b == ZERO else lo
+    return ANY
+
+
+def _mul_signs(a: frozenset, b: frozenset) -> frozenset:
+    return frozenset(x * y for x in a for y in b)
+
+
+def _sign_of_ball(ball: flint.arb | None, exact_zero: bool) -> frozenset:
+    if exact_zero:
+        return ZERO
+    if ball is None:
+        return ANY
+    if ball > 0:
+        return POS
+    if ball < 0:
+        return NEG
+    if ball >= 0:
+        return NONNEG
+    if ball <= 0:
+        return NONPOS
+    return ANY
+
+
+@dataclass(frozen=True)
+class _Range:
+    """A closed-or-open interval enclosing a term's values: ends are arb balls (None: unbounded); ``strict_lo``
+    says the lower end is never attained (it came from an open bound)."""
+
+    lo: flint.arb | None
+    hi: flint.arb | None
+    strict_lo: bool = False
+    strict_hi: bool = False
+
+    def scaled(self, q: sp.Rational) -> _Range:
+        k = _arb_number(q)
+        lo = None if self.lo is None else k * self.lo
+        hi = None if self.hi is None else k * self.hi
+        return _Range(lo, hi, self.strict_lo, self.strict_hi) if q > 0 else \
+            _Range(hi, lo, self.strict_hi, self.strict_lo)
+
+    def __add__(self, o: _Range) -> _Range:
+        return _Range(None if self.lo is None or o.lo is None else self.lo + o.lo,
+                      None if self.hi is None or o.hi is None else self.hi + o.hi,
+                      self.strict_lo or o.strict_lo, self.strict_hi or o.strict_hi)
+
+
+class Signs:
+    """The kernel's sign rules over a domain: :meth:`sign` (a set of possible signs, ``ANY`` when unknown) and
+    :meth:`real` (the expression is a well-defined real number at every point of the domain)."""
+
+    def __init__(self, env: Mapping[sp.Symbol, Variable]):
+        self.env = env
+
+    def _range(self, e: sp.Expr) -> _Range | None:
+        """An interval holding every value of ``e`` (numbers, bounded or signed symbols, sin/cos/tanh, and
+        rational multiples of these), or None."""
+        if e.is_number:
+            ball = enclosure(e) if self.real(e) else None
+            return None if ball is None else _Range(ball, ball)
+        if e.is_Symbol:
+            v = self.env.get(e)
+            if v is None:
+                return None
+            lo = hi = None
+            if v.sign in ("positive", "nonnegative"):
+                lo = flint.arb(0)
+            strict_lo = v.sign == "positive"
+            if v.lower is not None:
+                b = enclosure(v.lower)
+                if b is not None and (lo is None or b >= lo):
+                    lo, strict_lo = b, True
+            if v.upper is not None:
+                hi = enclosure(v.upper)
+            return _Range(lo, hi, strict_lo, v.upper is not None)
+        if e.func in (sp.sin, sp.cos, sp.tanh) and self.real(e.args[0]):
+            return _Range(flint.arb(-1), flint.arb(1))
+        if e.is_Mul:
+            q, rest = e.as_coeff_Mul()
+            if q.is_Rational and q != 1:
+                r = self._range(rest)
+                return None if r is None else r.scaled(q)
+        return None
+
+    def sign(self, e: sp.Expr) -> frozenset:
+        """The possible signs of ``e`` over the domain (a subset of {-1, 0, 1}; ``ANY`` when nothing is known)."""
+        e = sp.sympify(e)
+        if e.is_Rational:
+            return ZERO if e == 0 else (POS if e > 0 else NEG)
+        if e.is_number:
+            return _sign_of_ball(enclosure(e, accept=lambda b: not b.contains(0)), False) if self.real(e) else ANY
+        if e.is_Symbol:
+            return self._sign_sum([e]) if e in self.env else ANY
+        if e.is_Add:
+            return self._sign_sum(e.args)
+        if e.is_Mul:
+            out = POS
+            for a in e.args:
+                out = _mul_signs(out, self.sign(a))
+            return out
+        if e.is_Pow:
+            return self._sign_pow(e)
+        if e.func in (sp.exp, sp.cosh) and self.real(e.args[0]):
+            return POS
+        if e.func is sp.Abs and self.real(e.args[0]):
+            inner = self.sign(e.args[0])
+            return POS if 0 not in inner else NONNEG
+        return ANY
+
+    def _sign_sum(self, terms: Iterable[sp.Expr]) -> frozenset:
+        """Terms with a known range are summed as intervals; the others by their signs."""
+        total = _Range(flint.arb(0), flint.arb(0))
+        rest = ZERO
+        for term in terms:
+            r = self._range(term)
+            if r is not None:
+                total = total + r
+            else:
+                rest = _add_signs(rest, self.sign(term))
+        if total.lo is not None and total.lo >= 0 and rest <= NONNEG:
+            if total.lo > 0 or total.strict_lo or rest == POS:
+                return POS
+            return ZERO if (total.hi is not None and total.hi <= 0 and rest == ZERO) else NONNEG
+        if total.hi is not None and total.hi <= 0 and rest <= NONPOS:
+            if total.hi < 0 or total.strict_hi or rest == NEG:
+                return NEG
+            return NONPOS
+        return ANY
+
+    def _sign_pow(self, e: sp.Expr) -> frozenset:
+        base, ex = e.args
+        b = self.sign(base)
+        if ex.is_Integer:
+            n = int(ex)
+            if n < 0 and 0 in b:
+                return ANY  # may divide by zero
+            if n % 2 == 0:
+                if not self.real(base):
+                    return ANY
+                return POS if 0 not in b else NONNEG
+            return b if n > 0 else frozenset(b)
+        if ex.is_Rational:
+            if b <= NONNEG and not (ex < 0 and 0 in b):
+                return POS if b == POS else NONNEG
+            return ANY
+        if b == POS and self.real(ex):
+            return POS
+        return ANY
+
+    def real(self, e: sp.Expr) -> bool:
+        """``e`` is a well-defined real number at every point of the domain."""
+        e = sp.sympify(e)
+        if e.is_Rational or e in (sp.pi, sp.E):
+            return True
+        if e.is_Symbol:
+            return e in self.env
+        if e.is_Add or e.is_Mul:
+            return all(self.real(a) for a in e.args)
+        if e.is_Pow:
+            base, ex = e.args
+            if not self.real(base):
+                return False
+            if ex.is_Integer:
+                return int(ex) >= 0 or 0 not in self.sign(base)
+            if ex.is_Rational:
+                s = self.sign(base)
+                return s <= NONNEG and not (ex < 0 and 0 in s)
+            return self.sign(base) == POS and self.real(ex)
+        if e.func in (sp.sin, sp.cos, sp.exp, sp.atan, sp.tanh, sp.sinh, sp.cosh, sp.Abs):
+            return self.real(e.args[0])
+        if e.func is sp.log:
+            return self.real(e.args[0]) and self.sign(e.args[0]) == POS
+        return False
+
+
+# ----------------------------------------------------------------------------------------------- domain membership
+
+
+def _in_domain(point: Mapping[sp.Symbol, sp.Rational], env: Mapping[sp.Symbol, Variable]) -> None:
+    for s, value in point.items():
+        if not (isinstance(value, sp.Rational)):
+            raise Rejected(f"{s} = {value} is not a rational number")
+        v = env.get(s)
+        if v is None:
+            raise Rejected(f"{s} is not a declared symbol")
+        if v.sign == "positive" and not value > 0:
+            raise Rejected(f"{s} = {value} is not positive")
+        if v.sign == "nonnegative" and not value >= 0:
+            raise Rejected(f"{s} = {value} is negative")
+        for bound, side in ((v.lower, 1), (v.upper, -1)):
+            if bound is None:
+                continue
+            gap = side * (value - bound)
+            ball = enclosure(gap, accept=lambda b: not b.contains(0))
+            if not (gap.is_Rational and gap > 0) and not (ball is not None and ball > 0):
+                raise Rejected(f"{s} = {value} is not strictly inside its bound {bound}")
+
+
+def _value_sign(e: sp.Expr, point: Mapping[sp.Symbol, sp.Rational]) -> tuple[frozenset, str]:
+    """The sign of ``e`` at a rational point: exact when it evaluates to a rational, else by enclosure."""
+    exact = e.xreplace(dict(point))
+    if exact.is_Rational:
+        return (ZERO if exact == 0 else POS if exact > 0 else NEG), str(exact)
+    ball = enclosure(e, point, accept=lambda b: not b.contains(0))
+    if ball is None:
+        raise Rejected("the expression has no enclosure at the point (undefined there?)")
+    return _sign_of_ball(ball, False), ball.str(10)
+
+
+# ------------------------------------------------------------------------------------------------------- checking
+
+
+def _scalar(e) -> sp.Expr:
+    if isinstance(e, sp.MatrixBase):
+        raise Rejected("a matrix where a scalar is expected")
+    return e
+
+
+def _check_terms(f: sp.Expr, c: cert.Terms, rules: Signs) -> None:
+    if not rules.real(f):
+        raise Rejected("the expression is not shown to be a defined real number on the whole domain")
+    strict = False
+    for term in c.terms:
+        s = rules.sign(term)
+        if not (s <= NONNEG) or not rules.real(term):
+            raise Rejected(f"term {term} has no known sign >= 0")
+        strict = strict or s == POS
+    if c.strict and not strict:
+        raise Rejected("no term is known to be > 0")
+    if not is_zero(f - sp.Add(*c.terms)):
+        raise Rejected("the terms do not add up to the expression")
+
+
+def _quadratic(f: sp.Expr, Q: sp.ImmutableMatrix, states: tuple, rules: Signs) -> None:
+    n = len(states)
+    if Q.shape != (n, n) or Q != Q.T:
+        raise Rejected("Q is not a symmetric matrix of the states' size")
+    if any(entry.free_symbols & set(states) or not rules.real(entry) for entry in Q):
+        raise Rejected("Q's entries must be defined reals free of the states")
+    x = sp.Matrix(states)
+    if not is_zero(f - (x.T * Q * x)[0, 0]):
+        raise Rejected("f is not x^T Q x")
+
+
+def _origin_inside(states: tuple, env: Mapping[sp.Symbol, Variable]) -> None:
+    for s in states:
+        v = env[s]
+        if v.sign != "real":
+            raise Rejected(f"state {s} has a sign assumption")
+        for bound, want in ((v.lower, NEG), (v.upper, POS)):
+            if bound is not None and Signs({}).sign(bound) != want:
+                raise Rejected(f"the origin is not inside the bounds of {s}")
+
+
+def _check_sylvester(f: sp.Expr, c: cert.Sylvester, states: tuple, rules: Signs, definite: bool) -> None:
+    _quadratic(f, c.matrix, states, rules)
+    n = len(states)
+    if definite:
+        index_sets = [tuple(range(k)) for k in range(1, n + 1)]
+    else:
+        index_sets = [idx for k in range(1, n + 1) for idx in itertools.combinations(range(n), k)]
+    if len(c.minors) != len(index_sets):
+        raise Rejected("wrong number of minors")
+    for idx, mc in zip(index_sets, c.minors, strict=True):
+        if definite and not mc.strict:
+            raise Rejected("a leading minor is certified only >= 0")
+        minor = sp.Matrix(c.matrix).extract(list(idx), list(idx)).det(method="berkowitz")
+        _check_terms(minor, mc, rules)
+
+
+def _check_definite(f: sp.Expr, c: cert.Definite, states: tuple, rules: Signs) -> None:
+    _check_terms(f, c.terms, rules)
+    if not is_zero(f.xreplace(dict.fromkeys(states, 0))):
+        raise Rejected("f(0) is not 0")
+    seps = {}
+    for sep in c.separators:
+        if not (0 <= sep.index < len(c.terms.terms)) or sep.power < 2 or sep.power % 2:
+            raise Rejected("bad separator")
+        if rules.sign(sep.coefficient) != POS or not rules.real(sep.g):
+            raise Rejected(f"separator coefficient {sep.coefficient} is not known to be > 0")
+        if not is_zero(c.terms.terms[sep.index] - sep.coefficient * sep.g**sep.power):
+            raise Rejected("a separator does not match its term")
+        seps[sep.index] = sep
+    covered: list = []
+    for block in c.blocks:
+        if isinstance(block, cert.LinearBlock):
+            _check_linear_block(block, seps, rules)
+            covered.extend(block.states)
+        elif isinstance(block, cert.IntervalBlock):
+            _check_interval_block(block, seps, rules)
+            covered.append(block.state)
+        else:
+            raise Rejected("unknown zero-set block")
+    if sorted(covered, key=str) != sorted(states, key=str):
+        raise Rejected("the blocks do not partition the states")
+
+
+def _separator_states(sep: cert.Separator, rules: Signs) -> set:
+    return {s for s in sep.g.free_symbols if rules.env[s].is_state}
+
+
+def _check_linear_block(block: cert.LinearBlock, seps: dict, rules: Signs) -> None:
+    rows = []
+    for i in block.separators:
+        sep = seps.get(i)
+        if sep is None or not _separator_states(sep, rules) <= set(block.states):
+            raise Rejected("a linear separator involves states outside its block")
+        g = sp.expand(sep.g)
+        poly = sp.Poly(g, *block.states)
+        if poly.total_degree() > 1 or not is_zero(g.xreplace(dict.fromkeys(block.states, 0))):
+            raise Rejected("a separator is not a linear form in its block")
+        rows.append([poly.coeff_monomial(s) for s in block.states])
+    if len(block.rows) != len(block.states) or len(set(block.rows)) != len(block.rows):
+        raise Rejected("the chosen rows are not a square submatrix")
+    M = sp.Matrix([rows[r] for r in block.rows])
+    if block.det_sign not in (1, -1) or not block.det.strict:
+        raise Rejected("the determinant needs a strict sign")
+    _check_terms(block.det_sign * M.det(method="berkowitz"), block.det, rules)
+
+
+def _check_interval_block(block: cert.IntervalBlock, seps: dict, rules: Signs) -> None:
+    sep = seps.get(block.separator)
+    x = block.state
+    if sep is None or sep.g.free_symbols != {x}:
+        raise Rejected("an interval separator must depend on its one state only")
+    v = rules.env[x]
+    if v.lower is None or v.upper is None:
+        raise Rejected("an interval block needs a bounded state")
+    if not is_zero(sep.g.xreplace({x: 0})):
+        raise Rejected("g(0) is not 0")
+    boxes = sorted(block.boxes)
+    if not boxes or any(not (a.is_Rational and b.is_Rational and a < b) for a, b in boxes):
+        raise Rejected("boxes must be rational intervals")
+    if Signs({}).sign(v.lower - boxes[0][0]) not in (POS, ZERO, NONNEG) or \
+            Signs({}).sign(boxes[-1][1] - v.upper) not in (POS, ZERO, NONNEG):
+        raise Rejected("the boxes do not cover the state's interval")
+    if any(b1 < a2 for (_a1, b1), (a2, _b2) in itertools.pairwise(boxes)):
+        raise Rejected("the boxes leave a gap")
+    dg = sp.diff(sep.g, x)
+    for a, b in boxes:
+        ball = _enclose_box(sep.g, x, a, b)
+        if ball is not None and not ball.contains(0):
+            continue
+        slope = _enclose_box(dg, x, a, b)
+        if a <= 0 <= b and slope is not None and not slope.contains(0):
+            continue
+        raise Rejected(f"on [{a}, {b}] neither g nor g' excludes 0")
+
+
+def _check_quadratic_indefinite(f: sp.Expr, c: cert.QuadraticIndefinite, states: tuple, rules: Signs) -> None:
+    _quadratic(f, c.matrix, states, rules)
+    _origin_inside(states, rules.env)
+    Q = c.matrix
+    if c.i == c.j or not (0 <= c.i < len(states) and 0 <= c.j < len(states)) or not c.minor.strict:
+        raise Rejected("bad minor")
+    _check_terms(-(Q[c.i, c.i] * Q[c.j, c.j] - Q[c.i, c.j] ** 2), c.minor, rules)
+
+
+def _check_witnesses(f: sp.Expr, c: cert.Witnesses, states: tuple, rules: Signs) -> None:
+    for point, value_cert, sign in ((c.positive, c.positive_value, 1), (c.negative, c.negative_value, -1)):
+        point = dict(point)
+        if set(point) != set(states) or not value_cert.strict:
+            raise Rejected("a witness must give every state, with a strict value certificate")
+        for s, w in point.items():
+            if w.free_symbols & set(states) or not rules.real(w):
+                raise Rejected("a witness coordinate must be a defined real free of the states")
+            v = rules.env[s]
+            if v.lower is not None and rules.sign(w - v.lower) != POS:
+                raise Rejected(f"witness {s} = {w} is not shown above its lower bound")
+            if v.upper is not None and rules.sign(v.upper - w) != POS:
+                raise Rejected(f"witness {s} = {w} is not shown below its upper bound")
+        _check_terms(sign * f.xreplace(point), value_cert, rules)
+
+
+def _semidefinite_sign(kind: str) -> tuple[int, bool] | None:
+    return {"positive definite": (1, True), "positive semidefinite": (1, False),
+            "negative definite": (-1, True), "negative semidefinite": (-1, False)}.get(kind)
+
+
+def _check_sign_goal(goal: Goal, c: cert.Certificate, rules: Signs) -> Outcome:
+    f = _scalar(goal.expr)
+    states = goal.states
+    if not states:
+        raise Rejected("a sign claim needs at least one state")
+    if goal.sign == "indefinite":
+        if isinstance(c, cert.QuadraticIndefinite):
+            _check_quadratic_indefinite(f, c, states, rules)
+        elif isinstance(c, cert.Witnesses):
+            _check_witnesses(f, c, states, rules)
+        else:
+            raise Rejected(f"{type(c).__name__} does not prove indefiniteness")
+        return Outcome("verified", c.kind)
+    sign, definite = _semidefinite_sign(goal.sign) or (None, None)
+    if sign is None:
+        raise Rejected(f"unknown sign kind {goal.sign}")
+    g = sign * f
+    if definite:
+        _origin_inside(states, rules.env)
+    if isinstance(c, cert.Terms) and not definite:
+        _check_terms(g, c, rules)
+    elif isinstance(c, cert.Sylvester):
+        _check_sylvester(g, c, states, rules, definite)
+    elif isinstance(c, cert.Definite) and definite:
+        _check_definite(g, c, states, rules)
+    else:
+        raise Rejected(f"{type(c).__name__} does not prove a {goal.sign} claim")
+    return Outcome("verified", c.kind)
+
+
+def _refute_sign_goal(goal: Goal, c: cert.Certificate, env: Mapping[sp.Symbol, Variable]) -> Outcome:
+    f = _scalar(goal.expr)
+    states = set(goal.states)
+    if goal.sign == "indefinite":
+        if not isinstance(c, cert.SemidefiniteAt):
+            raise Rejected("indefiniteness is refuted only by a semidefinite instance")
+        point = dict(c.point)
+        if set(point) != f.free_symbols - states:
+            raise Rejected("the instance must fix every non-state symbol of the expression")
+        _in_domain(point, env)
+        if _semidefinite_sign(c.sign) is None or _semidefinite_sign(c.sign)[1]:
+            raise Rejected("the instance must be claimed semidefinite")
+        inner = Goal("sign", tuple(v for v in goal.variables if v.is_state), f.xreplace(point), c.sign,
+                     goal.states)
+        _check_sign_goal(inner, c.certificate, Signs(inner.env()))
+        return Outcome("refuted", c.kind, {"point": _names(point)})
+    if not isinstance(c, cert.Counterexample):
+        raise Rejected(f"{type(c).__name__} does not refute a sign claim")
+    point = dict(c.point)
+    if not f.free_symbols <= set(point):
+        raise Rejected("the counterexample does not give every symbol")
+    _in_domain(point, env)
+    sign, definite = _semidefinite_sign(goal.sign)
+    s, shown = _value_sign(sign * f, point)
+    at_origin = all(point.get(x, 0) == 0 for x in states)
+    if definite and at_origin:
+        ok = 0 not in s
+        why = "f(0) != 0"
+    elif definite:
+        ok = s <= NONPOS
+        why = "not > 0 away from the origin"
+    else:
+        ok = s == NEG
+        why = "the value has the forbidden sign"
+    if not ok:
+        raise Rejected("the value at the point is not certainly on the forbidden side")
+    return Outcome("refuted", c.kind, {"point": _names(point), "value": f"{'-' if sign < 0 else ''}({shown})",
+                                       "reason": why})
+
+
+def _names(point: Mapping[sp.Symbol, sp.Rational]) -> dict[str, str]:
+    return {str(s): str(v) for s, v in sorted(point.items(), key=lambda kv: str(kv[0]))}
+
+
+def time_derivative(goal: Goal) -> sp.Expr:
+    """dV/dt for a derivative goal, by the chain rule over ``goal.rates`` (atoms lifted to functions of t).
+
+    Raises :class:`Rejected` when V depends on a state or an input that has no rate: it is never held constant.
+    """
+    t = goal.time
+    V = _scalar(goal.V)
+    rates = dict(goal.rates)
+    by_origin = {(v.origin if v.origin is not None else v.symbol): v for v in goal.variables}
+    for s in V.free_symbols - {t}:
+        v = by_origin.get(s)
+        if v is None:
+            raise Rejected(f"{s} in V is not declared")
+        if v.role in ("state", "input") and s not in rates:
+            raise Rejected(f"V depends on the {v.role} {s}, whose rate is not given")
+    lift = {a: sp.Function(f"__lift_{i}", real=True)(t) for i, a in enumerate(rates) if isinstance(a, sp.Symbol)}
+    Vt = V.xreplace(lift)
+    dV = sp.diff(Vt, t)
+    rate_of = {sp.Derivative(lift.get(a, a), t): r.xreplace(lift) for a, r in rates.items()}
+    dV = dV.xreplace(rate_of)
+    dV = dV.xreplace({v: k for k, v in lift.items()})
+    if any(str(f.func).startswith("__lift_") for f in dV.atoms(sp.core.function.AppliedUndef)):
+        raise Rejected("a lifted state survived the chain rule")  # pragma: no cover
+    return dV
+
+
+def _identity_difference(goal: Goal) -> sp.Expr | sp.ImmutableMatrix:
+    if goal.kind == "derivative":
+        return atomize(time_derivative(goal) - _scalar(goal.equals))
+    return goal.expr
+
+
+def _free_ok(e: sp.Basic, env: Mapping[sp.Symbol, Variable]) -> None:
+    extra = e.free_symbols - set(env)
+    if extra:
+        raise Rejected(f"undeclared symbols {sorted(map(str, extra))}")
+
+
+def _nonempty(env: Mapping[sp.Symbol, Variable]) -> None:
+    """Each variable's set (sign and open bounds) is a nonempty interval: a claim over an empty domain would be
+    vacuously true, and the kernel does not report vacuous verdicts."""
+    for v in env.values():
+        lo = v.lower
+        if v.sign in ("positive", "nonnegative") and (lo is None or Signs({}).sign(lo) <= NONPOS):
+            lo = sp.Integer(0)
+        if v.upper is not None and lo is not None and Signs({}).sign(v.upper - lo) != POS:
+            raise Rejected(f"the domain of {v.symbol} is empty")
+
+
+def check(goal: Goal, certificate: cert.Certificate) -> Outcome:
+    """Re-check ``certificate`` against ``goal``; return the established :class:`Outcome` or raise
+    :class:`Rejected`.  This is the only function whose result may be reported as verified or refuted."""
+    env = goal.env()
+    _nonempty(env)
+    rules = Signs(env)
+    if goal.kind in ("identity", "derivative"):
+        diff = _identity_difference(goal)
+        _check_exact(diff)
+        _free_ok(diff, env)
+        entries = list(diff) if isinstance(diff, sp.MatrixBase) else [diff]
+        if isinstance(certificate, (cert.NormalForm, cert.ChainRule)):
+            if isinstance(certificate, cert.ChainRule) != (goal.kind == "derivative"):
+                raise Rejected("certificate kind does not match the goal")
+            for k, entry in enumerate(entries):
+                if not is_zero(entry):
+                    raise Rejected(f"entry {k + 1}: the difference does not reduce to 0")
+            return Outcome("verified", certificate.kind)
+        if isinstance(certificate, cert.Counterexample):
+            point = dict(certificate.point)
+            if not 0 <= certificate.entry < len(entries):
+                raise Rejected("no such entry")
+            entry = entries[certificate.entry]
+            if not entry.free_symbols <= set(point):
+                raise Rejected("the counterexample does not give every symbol")
+            _in_domain(point, env)
+            s, shown = _value_sign(entry, point)
+            if 0 in s:
+                raise Rejected("the difference is not certainly nonzero at the point")
+            return Outcome("refuted", certificate.kind, {"point": _names(point), "difference": shown,
+                                                         "entry": certificate.entry + 1})
+        raise Rejected(f"{type(certificate).__name__} does not decide an identity")
+    if goal.kind == "sign":
+        f = _scalar(goal.expr)
+        _check_exact(f)
+        _free_ok(f, env)
+        for s in goal.states:
+            if s not in env or not env[s].is_state:
+                raise Rejected(f"{s} is not a declared state")
+        if isinstance(certificate, (cert.Counterexample, cert.SemidefiniteAt)):
+            return _refute_sign_goal(goal, certificate, env)
+        return _check_sign_goal(goal, certificate, rules)
+    raise Rejected(f"unknown goal kind {goal.kind}")

@@ -1,0 +1,77 @@
+"""What each claim kind means, exactly: the quantified statement that ``verified`` certifies.
+
+This is the one place where the semantics are written down; :func:`statement` renders it for one goal (the
+``statement`` field of ``fabc check --json`` and the line under each claim in the Markdown).
+
+Symbols and their ranges
+    * **States** are real, optionally restricted to an open interval ``(lo, hi)`` by ``bounds``.
+    * **Parameters** are constants: positive by default, real with ``positive=False``, optionally bounded.
+    * **Inputs** are functions of time (references, exogenous signals). In a pointwise claim (identity, sign) they
+      are quantified over their instantaneous values (real, or positive, and bounded if declared).  In a derivative
+      claim an input that V depends on needs its rate in ``dynamics``; it is never silently held constant.
+    * **Time-varying parameters** ``k(t)`` (``time_varying``) are functions of time with the declared sign; their
+      rates ``dk/dt`` are arbitrary reals unless ``dynamics`` gives them.
+    * Every non-state symbol is **universally** quantified in every claim kind: a claim about a system with gains
+      holds for every admissible gain.
+
+Claim kinds (for all values of the non-state symbols in their ranges)
+    identity          lhs = rhs at every point where both sides are defined.
+    positive definite f(0) = 0, and f(x) > 0 for every state vector x != 0 in the state box.
+    positive semidefinite   f(x) >= 0 for every x in the state box.  (Negative kinds: the same for -f.)
+    indefinite        for every assignment of the non-state symbols there are states in the box with f > 0 and
+                      states with f < 0.
+    derivative        along every solution of x' = dynamics (and the declared rates), dV/dt = equals, where dV/dt
+                      is the chain rule over every state, input and time-varying symbol V depends on.
+    printed           a published equation: verified when it equals the derivation identically, an erratum (a
+                      finding, not a failure) when a counterexample shows it differs; a stated correction must
+                      verify.
+
+Showing that a claim *fails*: state the claim as it is asserted (for example the paper's "dV/dt <= 0") with
+``expect="refuted"``.  It is reported ``refuted`` with its counterexample, and the check passes because that was
+the expected outcome; if it verifies or stays undecided, the check fails.
+"""
+
+from __future__ import annotations
+
+from toolkit.proof.kernel import Goal, Variable
+
+
+def _range(v: Variable) -> str:
+    parts = []
+    if v.sign == "positive":
+        parts.append("> 0")
+    elif v.sign == "nonnegative":
+        parts.append(">= 0")
+    if v.lower is not None or v.upper is not None:
+        lo = "-oo" if v.lower is None else str(v.lower)
+        hi = "oo" if v.upper is None else str(v.upper)
+        parts.append(f"in ({lo}, {hi})")
+    return f"{v.symbol} " + (", ".join(parts) if parts else "real")
+
+
+def quantifier(variables: list[Variable]) -> str:
+    """``for all a > 0, b real`` (empty when there is nothing to quantify)."""
+    return "for all " + ", ".join(_range(v) for v in variables) if variables else ""
+
+
+def statement(goal: Goal) -> str:
+    """The exact quantified statement of ``goal`` in words (its ``variables`` are the symbols that occur)."""
+    others = [v for v in goal.variables if not v.is_state]
+    states = [v for v in goal.variables if v.is_state]
+    outer = quantifier(others)
+    outer = f"{outer}: " if outer else ""
+    if goal.kind == "identity":
+        every = quantifier(states)
+        return f"{outer}{every + ': ' if every else ''}lhs = rhs wherever both sides are defined"
+    if goal.kind == "derivative":
+        rates = ", ".join(f"d{a}/dt = given" for a, _ in goal.rates)
+        return (f"{outer}along every solution with {rates or 'no rates'} (the rates of other functions of time "
+                f"arbitrary), dV/dt equals the claimed expression")
+    box = ", ".join(_range(v) for v in states if v.symbol in goal.states)
+    if goal.sign == "indefinite":
+        return f"{outer}there are states ({box}) with f > 0 and states with f < 0"
+    neg = goal.sign.startswith("negative")
+    strict, weak = ("<", "<=") if neg else (">", ">=")
+    if goal.sign.endswith(" definite"):
+        return f"{outer}f(0) = 0 and f {strict} 0 at every state vector != 0 with {box}"
+    return f"{outer}f {weak} 0 at every state vector with {box}"
