@@ -40,6 +40,12 @@ pf.printed("(25), FABC", -K1 * ex**2 - K2 * ey**2 - (K3**2 / K2) * eth**2, dV2.v
            correction=-K1 * ex**2 - K2 * ey**2 - (K3**2 / K2) * eth**2
            + c * (sp.diff(K3, t) * K2 - K3 * sp.diff(K2, t)) / (2 * K2**2) * eth**2,
            note="with time-varying gains dV2/dt has the extra term (c/2) d/dt(kappa_3/kappa_2) e_theta^2")
+pf.text("""
+The paper's claim, $\\dot V_2 \\le 0$ by Eq. (25), is stated next as it is asserted, for arbitrary positive gains
+$\\kappa_2(t), \\kappa_3(t)$ (their rates are then arbitrary reals). It is expected to be *refuted*: the kernel must
+confirm a point where $\\dot V_2 > 0$ (a fast-growing ratio $\\kappa_3/\\kappa_2$). It is not *indefinite* for every
+value of the signals: with constant gains the extra term vanishes, which is why the finding is stated this way.
+""")
 pf.sign("Eq. (25)'s dV2/dt <= 0 fails for arbitrary positive time-varying gains kappa_2(t), kappa_3(t)", dV2.value,
         "negative semidefinite", expect="refuted", id="fabc-eq25-arbitrary-gains")
 

@@ -23,6 +23,14 @@ def test_check_all_derivations_json(capsys):
     # Equations that are right as printed must not be reported.
     assert not found & {"(1)", "(7)", "(8)", "(18)", "(20)", "(21)", "(22)", "(23)", "(25)", "(32)", "(34)"}
     assert all(e["counterexample"] is not None for e in out["errata"])
+    # every verdict names the kernel's certificate and the exact quantified statement
+    for c in out["claims"]:
+        assert c["statement"] and (c["certificate"] or c["status"] not in ("verified", "refuted", "erratum"))
+    # the paper's Theorem 1 under the printed law, and Eq. (25) for arbitrary fuzzy gains: stated as asserted,
+    # refuted as expected (a counterexample the kernel confirmed)
+    for cid in ("theorem-1-printed-law", "fabc-eq25-arbitrary-gains"):
+        assert claims[cid]["status"] == "refuted" and claims[cid]["expected"] == "refuted"
+        assert claims[cid]["counterexample_exact"] and claims[cid]["enclosure"]
 
 
 def test_refuted_claim_fails_the_check(tmp_path, capsys):

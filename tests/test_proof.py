@@ -1,5 +1,6 @@
-"""The proof checker: true claims verify, false ones are refuted with counterexamples that really violate them
-(checked here with plain floating point, independently of the checker), malformed proofs give clear errors."""
+"""The proof checker as a user meets it: true claims verify, false ones are refuted with counterexamples that really
+violate them (re-checked here in plain floats or exact rationals, independently of the checker), and each way the
+old checker could be talked into a false "verified" now fails to verify."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from toolkit.proof import Proof, ProofError, Status
-from toolkit.proof.loader import run_file
+from toolkit.proof.loader import run_file, run_files
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -24,6 +25,10 @@ def _only(pf: Proof):
     return res
 
 
+def _exact_point(res) -> dict[str, sp.Rational]:
+    return {k: sp.Rational(v) for k, v in res.counterexample_exact.items()}
+
+
 def test_false_quadratic_claim_is_refuted_with_a_real_counterexample():
     pf = Proof("t")
     x, y = pf.states("x y")
@@ -31,9 +36,9 @@ def test_false_quadratic_claim_is_refuted_with_a_real_counterexample():
     pf.sign("not definite", k * x**2 - 3 * x * y + y**2, "positive definite")
     res = _only(pf)
     assert res.status is Status.REFUTED
-    p = res.counterexample
-    assert p["k"] > 0
-    assert p["k"] * p["x"] ** 2 - 3 * p["x"] * p["y"] + p["y"] ** 2 <= 0
+    p = _exact_point(res)
+    # the rational point the kernel checked: k > 0 and the form is <= 0 there, exactly
+    assert p["k"] > 0 and p["k"] * p["x"] ** 2 - 3 * p["x"] * p["y"] + p["y"] ** 2 <= 0
 
 
 def test_false_trig_identity_is_refuted():
@@ -50,8 +55,21 @@ def test_true_trig_claims_verify():
     a, b = pf.states("a b")
     pf.identity("cos addition", sp.cos(a + b), sp.cos(a) * sp.cos(b) - sp.sin(a) * sp.sin(b))
     pf.identity("Pythagoras", sp.sin(a) ** 2 + sp.cos(a) ** 2, 1)
+    pf.identity("half angle", sp.sin(a / 2) ** 2, (1 - sp.cos(a)) / 2)
+    pf.identity("tan and sec", sp.tan(a) ** 2 + 1, sp.sec(a) ** 2)
     pf.sign("1 - cos a >= 0", 1 - sp.cos(a), "positive semidefinite", states=[a])
-    assert [r.status for r in pf.check()] == [Status.VERIFIED] * 3
+    assert [r.status for r in pf.check()] == [Status.VERIFIED] * 5
+
+
+def test_an_identity_of_logarithms_is_never_refuted_by_rounding_noise():
+    # old bug: a 50-digit evaluation of an exact zero (0.e-113) counted as a sign
+    pf = Proof("t")
+    a, b = pf.parameters("a b")
+    pf.identity("log of a product", sp.log(a * b) - sp.log(a), sp.log(b))
+    pf.identity("exp of a sum", sp.exp(a + 2 * b), sp.exp(a) * sp.exp(b) ** 2)
+    statuses = [r.status for r in pf.check()]
+    assert Status.REFUTED not in statuses
+    assert statuses[1] is Status.VERIFIED
 
 
 def test_missing_state_refutes_definiteness():
@@ -63,27 +81,113 @@ def test_missing_state_refutes_definiteness():
     assert res.counterexample["y"] != 0 and res.counterexample["x"] == 0
 
 
-def test_indefinite_needs_both_signs():
+def test_singular_form_counterexample_is_an_exact_zero_not_4e_minus_32():
     pf = Proof("t")
     x, y = pf.states("x y")
+    pf.sign("singular, not definite", (x - 3 * y) ** 2, "positive definite")
+    res = _only(pf)
+    assert res.status is Status.REFUTED
+    p = _exact_point(res)
+    # x != 0 or y != 0 and the value is exactly zero (<= 0), computed here in rationals
+    assert (p["x"], p["y"]) != (0, 0) and (p["x"] - 3 * p["y"]) ** 2 == 0
+
+
+def test_indefinite_means_both_signs_for_every_parameter_value():
+    pf = Proof("t")
+    x, y = pf.states("x y")
+    (a,) = pf.parameters("a", positive=False)
     pf.sign("xy takes both signs", x * y, "indefinite")
     pf.sign("x^2 + y^2 does not", x**2 + y**2, "indefinite")
-    a, b = pf.check()
-    assert a.status is Status.VERIFIED
-    assert b.status is Status.INCONCLUSIVE
+    # old bug: verified from two witnesses at different a; for a = 0 the form is x^2 >= 0, never negative
+    pf.sign("x^2 + a y^2 is not indefinite for every a", x**2 + a * y**2, "indefinite")
+    r1, r2, r3 = pf.check()
+    assert r1.status is Status.VERIFIED
+    assert r2.status is not Status.VERIFIED
+    assert r3.status is Status.REFUTED
 
 
 def test_time_varying_parameter_enters_the_derivative():
     pf = Proof("t")
     (x,) = pf.states("x")
     (k,) = pf.time_varying("k")
-    dV = pf.derivative("dV/dt", k * x**2, {x: -x}, equals=sp.diff(k, sp.Symbol("t", real=True)) * x**2 - 2 * k * x**2)
+    t = sp.Symbol("t", real=True)
+    dV = pf.derivative("dV/dt", k * x**2, {x: -x}, equals=sp.diff(k, t) * x**2 - 2 * k * x**2)
     pf.sign("not <= 0 when k grows", dV.value, "negative semidefinite")
     a, b = pf.check()
     assert a.status is Status.VERIFIED
     assert b.status is Status.REFUTED
     rate = next(v for name, v in b.counterexample.items() if name.startswith("d/dt"))
     assert rate > 0
+
+
+def test_time_varying_real_is_real_not_nonpositive():
+    # old bug: positive=False was read as "nonpositive"; k(t) real makes k x^2 indefinite in sign
+    pf = Proof("t")
+    (x,) = pf.states("x")
+    (k,) = pf.time_varying("k", positive=False)
+    pf.sign("k x^2 <= 0 (false: k may be positive)", k * x**2, "negative semidefinite")
+    res = _only(pf)
+    assert res.status is Status.REFUTED
+    assert res.counterexample["k(t)"] > 0
+
+
+def test_an_input_in_V_needs_its_rate():
+    # old bug: a reference r(t) in V was held constant, refuting the true tracking claim and verifying a false one
+    pf = Proof("t")
+    (x,) = pf.states("x")
+    r, rdot = pf.inputs("r rdot")
+    (k,) = pf.parameters("k")
+    V = (x - r) ** 2 / 2
+    bad = pf.derivative("r held constant", V, {x: -k * (x - r) + rdot}, equals=-k * (x - r) ** 2)
+    good = pf.derivative("tracking", V, {x: -k * (x - r) + rdot, r: rdot}, equals=-k * (x - r) ** 2)
+    res_bad, res_good = pf.check()
+    assert bad.value is None and res_bad.status is Status.ERROR and "input 'r'" in res_bad.method
+    assert good.value is not None and res_good.status is Status.VERIFIED
+
+
+def test_dynamics_must_cover_every_state_of_V():
+    pf = Proof("t")
+    x, y = pf.states("x y")
+    pf.derivative("y's rate missing", x**2 + y**2, {x: -x}, equals=-2 * x**2)
+    res = _only(pf)
+    assert res.status is Status.ERROR and "state 'y'" in res.method
+
+
+def test_floats_are_exact_not_snapped():
+    # old bug: factor() rounded 1 - 1e-14 to 1 and declared the form a perfect square
+    pf = Proof("t")
+    x, y = pf.states("x y")
+    pf.sign("not a square", x**2 - 2 * x * y + (1 - 1e-14) * y**2, "positive semidefinite")
+    pf.sign("a square plus a little", x**2 - 2 * x * y + (1 + 1e-14) * y**2, "positive semidefinite")
+    low, high = pf.check()
+    assert low.status is Status.REFUTED
+    p = _exact_point(low)
+    c = sp.Rational(1 - 1e-14)  # the float's exact value, as the claim was decided
+    assert p["x"] ** 2 - 2 * p["x"] * p["y"] + c * p["y"] ** 2 < 0
+    assert high.status is Status.VERIFIED
+
+
+def test_float_bound_near_two_pi_is_not_taken_as_two_pi():
+    # old bug: a bound of 6.2831854 became 2*pi, hiding the zero of 1 - cos x at 2*pi inside the interval
+    pf = Proof("t")
+    (x,) = pf.states("x", bounds={"x": (-6.2831854, 6.2831854)})
+    pf.sign("1 - cos x > 0 away from 0 (false: 2 pi is inside)", 1 - sp.cos(x), "positive definite")
+    pf2 = Proof("t2")
+    (y,) = pf2.states("y", bounds={"y": (-6, 6)})
+    pf2.sign("1 - cos y > 0 away from 0 on (-6, 6)", 1 - sp.cos(y), "positive definite")
+    assert _only(pf).status is not Status.VERIFIED
+    assert _only(pf2).status is Status.VERIFIED
+
+
+def test_a_vanishing_factor_is_not_lost():
+    # old bug: solveset divided out (b - 1)^2 and (1 - cos y), missing their zeros
+    pf = Proof("t")
+    x, y = pf.states("x y")
+    (b,) = pf.parameters("b", positive=False)
+    pf.sign("(b - 1)^2 x^2 + y^2 is not definite for every b", (b - 1) ** 2 * x**2 + y**2, "positive definite")
+    pf.sign("x^2 + (1 - cos y) is not definite on the whole line", x**2 + 1 - sp.cos(y), "positive definite")
+    statuses = [r.status for r in pf.check()]
+    assert Status.VERIFIED not in statuses
 
 
 symmetric = st.lists(st.integers(-5, 5), min_size=6, max_size=6)
@@ -95,13 +199,15 @@ def test_definiteness_agrees_with_eigenvalues(entries):
     a, b, c, d, e, f = entries
     Q = np.array([[a, b, c], [b, d, e], [c, e, f]], dtype=float)
     lo = np.linalg.eigvalsh(Q)[0]
-    if abs(lo) < 1e-9:
-        return  # singular: not definite, covered by test_missing_state_refutes_definiteness
     pf = Proof("t")
     xs = sp.Matrix(pf.states("x y z"))
     pf.sign("Q", sp.expand((xs.T * sp.Matrix(Q.astype(int)) * xs)[0]), "positive definite")
     res = _only(pf)
-    assert res.status is (Status.VERIFIED if lo > 0 else Status.REFUTED)
+    # for every integer Q: verified exactly when numpy's smallest eigenvalue is clearly positive, refuted otherwise
+    if abs(lo) < 1e-9:
+        assert res.status is Status.REFUTED  # singular: an exact null vector
+    else:
+        assert res.status is (Status.VERIFIED if lo > 0 else Status.REFUTED)
 
 
 def test_kanayama_example_verifies():
@@ -110,21 +216,94 @@ def test_kanayama_example_verifies():
     assert rep.results and all(r.status is Status.VERIFIED for r in rep.results)
 
 
-def _write(tmp_path: Path, body: str) -> Path:
-    p = tmp_path / "my_proof.py"
+def test_every_verdict_carries_a_statement_and_a_certificate():
+    pf = Proof("t")
+    x, y = pf.states("x y")
+    (k,) = pf.parameters("k")
+    pf.sign("k x^2 + y^2 > 0", k * x**2 + y**2, "positive definite")
+    res = _only(pf)
+    assert res.status is Status.VERIFIED and res.certificate == "Sylvester's criterion"
+    assert res.statement == "for all k > 0: f(0) = 0 and f > 0 at every state vector != 0 with x real, y real"
+
+
+# ------------------------------------------------------------------------------------------------ declarations
+
+
+def test_declaration_hygiene():
+    pf = Proof("t")
+    with pytest.raises(ProofError, match="state 'x' carries a sign"):
+        pf.states(sp.Symbol("x", positive=True))
+    with pytest.raises(ProofError, match="bounds of 'y' are empty"):
+        pf.states("y", bounds={"y": (1, -1)})
+    with pytest.raises(ProofError, match="declared twice"):
+        pf.states("z")
+        pf.parameters("z")
+
+
+def test_claim_hygiene_errors_name_the_symbol_and_keep_the_other_claims():
+    pf = Proof("t")
+    (x,) = pf.states("x")
+    (k,) = pf.parameters("k")
+    t = sp.Symbol("t", real=True)
+    pf.sign("wrong x", sp.Symbol("x", positive=True) ** 2, "positive definite")
+    pf.sign("undeclared t", x**2 * t, "positive semidefinite")
+    pf.sign("a matrix", sp.Matrix([x, x]), "positive definite")
+    pf.identity("zoo", x / sp.Integer(0), 1)
+    pf.sign("no states", k, "positive semidefinite", states=[])
+    pf.sign("not a state", x**2, "positive definite", states=[k])
+    pf.sign("bad kind", x**2, "positive")
+    pf.sign("fine", x**2, "positive definite")
+    results = pf.check()
+    assert [r.status for r in results] == [Status.ERROR] * 7 + [Status.VERIFIED]
+    messages = [r.method for r in results]
+    assert "symbol 'x'" in messages[0] and "declared as a state" in messages[0]
+    assert "undeclared symbol 't'" in messages[1]
+    assert "matrix" in messages[2]
+    assert "zoo" in messages[3]
+    assert "at least one state" in messages[4]
+    assert "'k' is not a declared state" in messages[5]
+    assert "unknown sign kind 'positive'" in messages[6]
+
+
+def test_definite_claim_needs_the_origin_inside_the_bounds():
+    pf = Proof("t")
+    (x,) = pf.states("x", bounds={"x": (1, 2)})
+    pf.sign("origin outside", x**2, "positive definite")
+    res = _only(pf)
+    assert res.status is Status.ERROR and "origin" in res.method
+
+
+def test_expected_refutation():
+    pf = Proof("t")
+    x, y = pf.states("x y")
+    pf.sign("the paper's claim, which fails", x**2 - y**2, "positive semidefinite", expect="refuted")
+    pf.sign("a true claim expected to fail", x**2 + y**2, "positive semidefinite", expect="refuted")
+    fails, holds = pf.check()
+    assert fails.status is Status.REFUTED and fails.as_expected
+    assert holds.status is Status.VERIFIED and not holds.as_expected
+
+
+# ----------------------------------------------------------------------------------------------------- files
+
+
+def _write(tmp_path: Path, body: str, name: str = "my_proof.py") -> Path:
+    p = tmp_path / name
     p.write_text(textwrap.dedent(body))
     return p
 
 
-def test_file_that_raises_names_file_and_line(tmp_path):
+def test_file_that_raises_names_file_and_line_and_keeps_earlier_claims(tmp_path):
     p = _write(tmp_path, """\
         from toolkit.proof import Proof
         pf = Proof("x")
+        (x,) = pf.states("x")
+        pf.sign("x^2 >= 0", x**2, "positive semidefinite")
         1 / 0
         """)
     rep = run_file(p, write=False)
     assert rep.failed
-    assert f"{p}:3" in rep.error and "ZeroDivisionError" in rep.error
+    assert f"{p}:5" in rep.error and "ZeroDivisionError" in rep.error
+    assert [r.status for r in rep.results] == [Status.VERIFIED]
 
 
 def test_undeclared_symbol_names_file_line_and_claim(tmp_path):
@@ -137,10 +316,12 @@ def test_undeclared_symbol_names_file_line_and_claim(tmp_path):
         pf.identity("uses q", x + q, q + x)
         """)
     rep = run_file(p, write=False)
-    assert f"{p}:6" in rep.error and "claim 'uses q'" in rep.error and "undeclared symbol(s) q" in rep.error
+    (res,) = rep.results
+    assert rep.failed and res.status is Status.ERROR
+    assert (res.file, res.line, res.label) == (str(p), 6, "uses q") and "undeclared symbol 'q'" in res.method
 
 
-def test_claim_about_undeclared_state(tmp_path):
+def test_claim_about_a_parameter_rate(tmp_path):
     p = _write(tmp_path, """\
         from toolkit.proof import Proof
         pf = Proof("x")
@@ -148,23 +329,56 @@ def test_claim_about_undeclared_state(tmp_path):
         (k,) = pf.parameters("k")
         pf.derivative("V along k", x**2, {k: -k}, equals=0)
         """)
-    rep = run_file(p, write=False)
-    assert f"{p}:5" in rep.error and "'k', which is not a declared state" in rep.error
-
-
-def test_sign_claim_with_non_state_and_unknown_kind():
-    pf = Proof("x")
-    (x,) = pf.states("x")
-    (k,) = pf.parameters("k")
-    with pytest.raises(ProofError, match="'k' is not a declared state"):
-        pf.sign("bad", x**2, "positive definite", states=[k])
-    with pytest.raises(ProofError, match="unknown sign kind 'positive'"):
-        pf.sign("bad", x**2, "positive")
+    (res,) = run_file(p, write=False).results
+    assert res.line == 5 and res.status is Status.ERROR and "'k', which is a parameter (constant)" in res.method
 
 
 def test_file_without_a_proof(tmp_path):
     rep = run_file(_write(tmp_path, "x = 1\n"), write=False)
     assert "defines no Proof" in rep.error
+
+
+def test_every_proof_is_checked_wherever_it_was_made(tmp_path):
+    # old bug: only Proofs bound to module-level names were checked
+    p = _write(tmp_path, """\
+        from toolkit.proof import Proof
+
+        def helper():
+            pf = Proof("made in a function")
+            (x,) = pf.states("x")
+            pf.sign("false", -x**2, "positive definite")
+
+        helper()
+        for k in range(2):
+            pf = Proof(f"made in a loop {k}")
+            (y,) = pf.states("y")
+            pf.sign("same label", y**2, "positive definite")
+        """)
+    rep = run_file(p, write=False)
+    assert rep.proofs == ("made in a function", "made in a loop 0", "made in a loop 1")
+    assert [r.status for r in rep.results] == [Status.REFUTED, Status.VERIFIED, Status.VERIFIED]
+    assert len({r.id for r in rep.results}) == 3 and rep.failed
+
+
+@pytest.mark.parametrize(("body", "message"), [
+    ("import sys\nsys.exit(0)\n", "called sys.exit(0)"),
+    ("import os\nos._exit(0)\n", "exited with code 0 before reporting"),
+    ("import os, signal\nos.kill(os.getpid(), signal.SIGSEGV)\n", "killed by SIGSEGV"),
+    ("while True:\n    pass\n", "timed out after 2 s"),
+])
+def test_a_file_that_exits_crashes_or_hangs_is_that_files_error(tmp_path, body, message):
+    bad = _write(tmp_path, "from toolkit.proof import Proof\npf = Proof('x')\n" + body, "bad.py")
+    good = _write(tmp_path, """\
+        from toolkit.proof import Proof
+        pf = Proof("good")
+        (x,) = pf.states("x")
+        pf.sign("x^2 >= 0", x**2, "positive semidefinite")
+        """, "good.py")
+    bad_rep, good_rep = run_files([bad, good], write=True, jobs=2, timeout=2)
+    assert bad_rep.failed and message in bad_rep.error
+    assert not good_rep.failed and [r.status for r in good_rep.results] == [Status.VERIFIED]
+    assert (tmp_path / "good.md").is_file() and not (tmp_path / "bad.md").exists()
+    assert not list(tmp_path.glob(".*.tmp"))
 
 
 def test_markdown_written_whole_beside_the_file(tmp_path):
@@ -173,9 +387,12 @@ def test_markdown_written_whole_beside_the_file(tmp_path):
         pf = Proof("Tiny")
         (x,) = pf.states("x")
         pf.sign("x^2 >= 0", x**2, "positive semidefinite")
+        pf.derivative("dV/dt", x**2, {x: -x}, equals=-2 * x**2)
         """)
     rep = run_file(p)
     md = (tmp_path / "my_proof.md").read_text()
     assert rep.written == (str(tmp_path / "my_proof.md"),)
     assert md.startswith("# Tiny") and "verified" in md and "x^{2}" in md
+    assert "Statement: f >= 0 at every state vector with x real." in md
+    assert "V = x^{2}" in md and r"\dot{x} = - x" in md
     assert not list(tmp_path.glob(".*.tmp"))

@@ -15,7 +15,7 @@ Verification certificates
     :class:`Witnesses`           one point of each sign, given as expressions in the non-state symbols
 
 Refutation certificates
-    :class:`Counterexample`      a rational point of the domain where the claim fails (value enclosed by arb)
+    :class:`Counterexample`      an exact point of the domain where the claim fails (value exact or enclosed)
     :class:`SemidefiniteAt`      indefinite refuted: at a rational assignment of the non-state symbols the
                                  expression is semidefinite in the states, with its own certificate
 """
@@ -92,13 +92,14 @@ class LinearBlock:
 
 @dataclass(frozen=True)
 class IntervalBlock:
-    """Separator ``separator``'s ``g`` depends on the one bounded state ``state`` only; the rational ``boxes`` cover
-    its interval, and on each box either g's arb enclosure excludes 0, or the box holds 0 and g' excludes 0
-    (g strictly monotone there), so g's only zero is 0."""
+    """Separator ``separator``'s ``g`` depends on the one bounded state ``state`` only; the ``boxes`` (exact real
+    ends) cover its interval, and on each box g's arb enclosure excludes 0, or the box holds 0 and g' excludes 0
+    (g strictly monotone there), or the box ends at the domain's open bound where g is exactly 0 and g' excludes 0;
+    so g's only zero in the domain is 0."""
 
     state: sp.Symbol
     separator: int
-    boxes: tuple[tuple[sp.Rational, sp.Rational], ...]
+    boxes: tuple[tuple[sp.Expr, sp.Expr], ...]
 
 
 @dataclass(frozen=True)
@@ -137,11 +138,12 @@ class Witnesses:
 
 @dataclass(frozen=True)
 class Counterexample:
-    """A rational point of the domain where the claim fails; for a matrix identity, ``entry`` is the entry."""
+    """An exact point of the domain (rationals, or closed numbers such as 2*pi) where the claim fails; for a matrix
+    identity, ``entry`` is the entry."""
 
-    point: tuple[tuple[sp.Symbol, sp.Rational], ...]
+    point: tuple[tuple[sp.Symbol, sp.Expr], ...]
     entry: int = 0
-    kind = "counterexample (arb enclosure)"
+    kind = "counterexample (exact point, value exact or enclosed by arb)"
 
 
 @dataclass(frozen=True)

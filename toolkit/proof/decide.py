@@ -196,30 +196,27 @@ def _separator(index: int, term: sp.Expr, rules: kernel.Signs) -> list[tuple[cer
 
 
 def _boxes(g: sp.Expr, x: sp.Symbol, lo: sp.Expr, hi: sp.Expr, depth: int = 14):
-    """Rational boxes covering [lo, hi] on which g excludes 0, or holds 0 with g' excluding 0; None if bisection
-    to ``depth`` does not get there."""
+    """Boxes covering [lo, hi] (exact ends) that the kernel's interval block accepts, by bisection; None if
+    ``depth`` bisections do not get there."""
     dg = sp.diff(g, x)
-    a0 = sp.Rational(sp.floor(sp.N(lo, 30) * 1024), 1024)
-    b0 = sp.Rational(sp.ceiling(sp.N(hi, 30) * 1024), 1024)
-    done, todo = [], [(a0, b0, 0)]
+    done, todo = [], [(lo, hi, 0)]
     while todo:
         a, b, d = todo.pop()
         ball = kernel._enclose_box(g, x, a, b)
         if ball is not None and not ball.contains(0):
             done.append((a, b))
             continue
-        if a <= 0 <= b:
-            slope = kernel._enclose_box(dg, x, a, b)
-            if slope is not None and not slope.contains(0):
-                done.append((a, b))
-                continue
+        slope = kernel._enclose_box(dg, x, a, b)
+        monotone = slope is not None and not slope.contains(0)
+        if monotone and (bool(a <= 0 <= b) or (a == lo and g.xreplace({x: a}) == 0)
+                         or (b == hi and g.xreplace({x: b}) == 0)):
+            done.append((a, b))
+            continue
         if d >= depth:
             return None
-        mid = (a + b) / 2
-        if a < 0 < b and mid != 0:
-            mid = sp.Integer(0) if d == 0 else mid
+        mid = sp.Integer(0) if bool(a < 0 < b) and d == 0 else (a + b) / 2
         todo.extend([(a, mid, d + 1), (mid, b, d + 1)])
-    return tuple(sorted(done))
+    return tuple(sorted(done, key=lambda box: float(sp.N(box[0], 30))))
 
 
 def _definite(g: sp.Expr, states, env) -> Iterator[cert.Definite]:
@@ -371,6 +368,7 @@ def sign_candidates(goal: kernel.Goal, budget_check=lambda: None) -> Iterator[ce
     # cheap refutations first: a missing state, a sampled point, an exact null direction
     if definite:
         yield from _unit_counterexamples(g, states, env)
+        yield from _angle_counterexamples(g, states, env)
     yield from violations(g, env, (lambda v: v <= 0) if definite else (lambda v: v < 0), symbols=every)
     budget_check()
     syl = _sylvester(g, states, env, definite)
@@ -395,6 +393,25 @@ def _unit_counterexamples(g, states, env) -> Iterator[cert.Counterexample]:
         if x not in g.free_symbols:
             point = {**base, **{s: sp.Integer(1 if s == x else 0) for s in states}}
             yield cert.Counterexample(tuple(sorted(point.items(), key=lambda kv: str(kv[0]))))
+
+
+def _angle_counterexamples(g, states, env) -> Iterator[cert.Counterexample]:
+    """Zeros that no rational point reaches: states inside trigonometric arguments set to multiples of pi (within
+    their bounds), the other states to 0, so that e.g. 1 - cos(q) vanishes exactly at q = 2 pi."""
+    trig_states = [x for x in states if any(x in a.free_symbols for f in g.atoms(sp.sin, sp.cos, sp.tan)
+                                            for a in f.args)]
+    others = sorted(g.free_symbols - set(states), key=str)
+    cols = points(env, others, 1, SEED)
+    base = next(_rational_points(cols, 0)) if others else {}
+    for x in trig_states:
+        for value in (2 * sp.pi, -2 * sp.pi, sp.pi, -sp.pi, 4 * sp.pi):
+            point = {**base, **dict.fromkeys(states, sp.Integer(0)), x: value}
+            if not _inside(point, env):
+                continue
+            exact_value = g.xreplace(point)
+            if exact_value.is_Rational and exact_value <= 0:
+                yield cert.Counterexample(tuple(sorted(point.items(), key=lambda kv: str(kv[0]))))
+                return
 
 
 def _indefinite(f, states, env) -> Iterator[cert.Certificate]:

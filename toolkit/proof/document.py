@@ -431,7 +431,7 @@ class Proof:
         """The kernel's variables: every declaration, plus the rates of functions of time (any real) and time."""
         out = [d.variable() for d in self.declared.values()]
         known = {v.symbol for v in out}
-        for s in extra:
+        for s in sorted(extra, key=str):
             if s in known:
                 continue
             if s == t:
@@ -494,7 +494,7 @@ class Proof:
         exact_point = detail.get("point")
         floats = None
         if exact_point:
-            floats = {k: float(sp.Rational(v)) for k, v in exact_point.items()}
+            floats = {k: float(sp.sympify(v)) for k, v in exact_point.items()}
         value = detail.get("value", detail.get("difference"))
         value_f = None
         if value is not None:

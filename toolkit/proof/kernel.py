@@ -36,8 +36,9 @@ Zero sets
     one bounded state vanishes only at 0 when rational boxes covering its interval each exclude 0 by enclosure or
     hold 0 with a derivative that excludes 0 (strict monotonicity) and g(0) = 0.
 Counterexamples
-    A rational point inside the domain (declared signs and open bounds checked exactly or by enclosure) where the
-    claim's expression is enclosed strictly on the forbidden side, or evaluates exactly to a forbidden rational.
+    An exact point inside the domain (rationals, or closed numbers such as 2*pi; declared signs and open bounds
+    checked exactly or by enclosure) where the claim's expression is enclosed strictly on the forbidden side, or
+    evaluates exactly (SymPy's automatic evaluation, e.g. cos(2*pi) = 1) to a forbidden rational.
 Chain rule
     dV/dt = sum over the given rates of dV/da * rate(a), computed by SymPy's differentiation with every atom that has
     a rate lifted to a function of t; a state or input of V without a rate is rejected (never held constant).
@@ -208,17 +209,17 @@ def _enclose(e: sp.Expr, point: Mapping[sp.Symbol, flint.arb]) -> flint.arb:
     raise _Unsupported(f"no enclosure for {e.func}")
 
 
-def enclosure(e: sp.Expr, point: Mapping[sp.Symbol, sp.Rational] | None = None,
+def enclosure(e: sp.Expr, point: Mapping[sp.Symbol, sp.Expr] | None = None,
               accept=lambda ball: True) -> flint.arb | None:
-    """The arb ball of ``e`` at the rational ``point``, at increasing precision until ``accept(ball)``; None if
-    ``e`` has no enclosure there (undefined, unsupported function)."""
+    """The arb ball of ``e`` at the exact ``point`` (rationals or closed numbers), at increasing precision until
+    ``accept(ball)``; None if ``e`` has no enclosure there (undefined, unsupported function)."""
     old = flint.ctx.prec
     try:
         ball = None
         for prec in _PRECISIONS:
             flint.ctx.prec = prec
             try:
-                ball = _enclose(e, {s: _arb_number(v) for s, v in (point or {}).items()})
+                ball = _enclose(e, {s: _enclose(v, {}) for s, v in (point or {}).items()})
             except (_Unsupported, ZeroDivisionError, ValueError):
                 return None
             if not ball.is_finite() or ball.is_nan():
@@ -230,16 +231,13 @@ def enclosure(e: sp.Expr, point: Mapping[sp.Symbol, sp.Rational] | None = None,
         flint.ctx.prec = old
 
 
-def _interval(a: sp.Rational, b: sp.Rational) -> flint.arb:
-    return _arb_number(a).union(_arb_number(b))
-
-
-def _enclose_box(e: sp.Expr, x: sp.Symbol, a: sp.Rational, b: sp.Rational) -> flint.arb | None:
+def _enclose_box(e: sp.Expr, x: sp.Symbol, a: sp.Expr, b: sp.Expr) -> flint.arb | None:
+    """A ball containing ``e`` for every x in [a, b] (exact real ends), or None."""
     old = flint.ctx.prec
     try:
         flint.ctx.prec = 128
         try:
-            ball = _enclose(e, {x: _interval(a, b)})
+            ball = _enclose(e, {x: _enclose(a, {}).union(_enclose(b, {}))})
         except (_Unsupported, ZeroDivisionError, ValueError):
             return None
         return ball if ball.is_finite() and not ball.is_nan() else None
@@ -530,6 +528,20 @@ class _Range:
         return _Range(lo, hi, self.strict_lo, self.strict_hi) if q > 0 else \
             _Range(hi, lo, self.strict_hi, self.strict_lo)
 
+    def power(self, n: int) -> _Range | None:
+        """The range of x**n (n >= 1) for x in this range: monotone pieces keep strictness, else closed."""
+        lo, hi = self.lo, self.hi
+        if lo is not None and lo >= 0:
+            return _Range(lo**n, None if hi is None else hi**n, self.strict_lo, self.strict_hi)
+        if n % 2 == 1:
+            return _Range(None if lo is None else lo**n, None if hi is None else hi**n, self.strict_lo,
+                          self.strict_hi)
+        if hi is not None and hi <= 0:
+            return _Range(hi**n, None if lo is None else lo**n, self.strict_hi, self.strict_lo)
+        if lo is None or hi is None:
+            return _Range(flint.arb(0), None)
+        return _Range(flint.arb(0), abs(lo).max(abs(hi)) ** n)
+
     def __add__(self, o: _Range) -> _Range:
         return _Range(None if self.lo is None or o.lo is None else self.lo + o.lo,
                       None if self.hi is None or o.hi is None else self.hi + o.hi,
@@ -571,6 +583,9 @@ class Signs:
             if q.is_Rational and q != 1:
                 r = self._range(rest)
                 return None if r is None else r.scaled(q)
+        if e.is_Pow and e.exp.is_Integer and e.exp > 0:
+            r = self._range(e.base)
+            return None if r is None else r.power(int(e.exp))
         return None
 
     def sign(self, e: sp.Expr) -> frozenset:
@@ -667,28 +682,27 @@ class Signs:
 # ----------------------------------------------------------------------------------------------- domain membership
 
 
-def _in_domain(point: Mapping[sp.Symbol, sp.Rational], env: Mapping[sp.Symbol, Variable]) -> None:
+def _in_domain(point: Mapping[sp.Symbol, sp.Expr], env: Mapping[sp.Symbol, Variable]) -> None:
+    """Every coordinate is an exact real number (a rational, or e.g. 2*pi) inside its variable's declared set."""
+    numbers = Signs({})
     for s, value in point.items():
-        if not (isinstance(value, sp.Rational)):
-            raise Rejected(f"{s} = {value} is not a rational number")
         v = env.get(s)
         if v is None:
             raise Rejected(f"{s} is not a declared symbol")
-        if v.sign == "positive" and not value > 0:
+        if not (isinstance(value, sp.Expr) and value.is_number and numbers.real(value)):
+            raise Rejected(f"{s} = {value} is not an exact real number")
+        sign = numbers.sign(value)
+        if v.sign == "positive" and sign != POS:
             raise Rejected(f"{s} = {value} is not positive")
-        if v.sign == "nonnegative" and not value >= 0:
+        if v.sign == "nonnegative" and not sign <= NONNEG:
             raise Rejected(f"{s} = {value} is negative")
         for bound, side in ((v.lower, 1), (v.upper, -1)):
-            if bound is None:
-                continue
-            gap = side * (value - bound)
-            ball = enclosure(gap, accept=lambda b: not b.contains(0))
-            if not (gap.is_Rational and gap > 0) and not (ball is not None and ball > 0):
+            if bound is not None and numbers.sign(side * (value - bound)) != POS:
                 raise Rejected(f"{s} = {value} is not strictly inside its bound {bound}")
 
 
-def _value_sign(e: sp.Expr, point: Mapping[sp.Symbol, sp.Rational]) -> tuple[frozenset, str]:
-    """The sign of ``e`` at a rational point: exact when it evaluates to a rational, else by enclosure."""
+def _value_sign(e: sp.Expr, point: Mapping[sp.Symbol, sp.Expr]) -> tuple[frozenset, str]:
+    """The sign of ``e`` at an exact point: exact when SymPy evaluates it to a rational, else by enclosure."""
     exact = e.xreplace(dict(point))
     if exact.is_Rational:
         return (ZERO if exact == 0 else POS if exact > 0 else NEG), str(exact)
@@ -810,6 +824,13 @@ def _check_linear_block(block: cert.LinearBlock, seps: dict, rules: Signs) -> No
 
 
 def _check_interval_block(block: cert.IntervalBlock, seps: dict, rules: Signs) -> None:
+    """g, a function of the bounded state x alone, vanishes on (lo, hi) only at 0.
+
+    The boxes [a, b] (exact real ends, sorted, touching) cover [lo, hi]; on each one of: (i) g's enclosure excludes
+    0; (ii) the box holds 0 and g' excludes 0, so g is strictly monotone there and its one zero is g(0) = 0;
+    (iii) an end of the box is the domain's own (open, excluded) bound, where g is exactly 0, and g' excludes 0, so
+    that end is the box's only zero.
+    """
     sep = seps.get(block.separator)
     x = block.state
     if sep is None or sep.g.free_symbols != {x}:
@@ -819,21 +840,28 @@ def _check_interval_block(block: cert.IntervalBlock, seps: dict, rules: Signs) -
         raise Rejected("an interval block needs a bounded state")
     if not is_zero(sep.g.xreplace({x: 0})):
         raise Rejected("g(0) is not 0")
-    boxes = sorted(block.boxes)
-    if not boxes or any(not (a.is_Rational and b.is_Rational and a < b) for a, b in boxes):
-        raise Rejected("boxes must be rational intervals")
-    if Signs({}).sign(v.lower - boxes[0][0]) not in (POS, ZERO, NONNEG) or \
-            Signs({}).sign(boxes[-1][1] - v.upper) not in (POS, ZERO, NONNEG):
+    numbers = Signs({})
+    boxes = list(block.boxes)
+    for a, b in boxes:
+        if not (a.is_number and b.is_number and numbers.real(a) and numbers.real(b) and numbers.sign(b - a) == POS):
+            raise Rejected("boxes must be intervals with exact real ends")
+    if numbers.sign(v.lower - boxes[0][0]) not in (POS, ZERO, NONNEG) or \
+            numbers.sign(boxes[-1][1] - v.upper) not in (POS, ZERO, NONNEG):
         raise Rejected("the boxes do not cover the state's interval")
-    if any(b1 < a2 for (_a1, b1), (a2, _b2) in itertools.pairwise(boxes)):
-        raise Rejected("the boxes leave a gap")
+    if any(numbers.sign(b1 - a2) not in (POS, ZERO, NONNEG) for (_a1, b1), (a2, _b2) in itertools.pairwise(boxes)):
+        raise Rejected("the boxes are not sorted and touching")
     dg = sp.diff(sep.g, x)
     for a, b in boxes:
         ball = _enclose_box(sep.g, x, a, b)
         if ball is not None and not ball.contains(0):
             continue
         slope = _enclose_box(dg, x, a, b)
-        if a <= 0 <= b and slope is not None and not slope.contains(0):
+        monotone = slope is not None and not slope.contains(0)
+        if monotone and numbers.sign(a) in (NEG, ZERO, NONPOS) and numbers.sign(b) in (POS, ZERO, NONNEG):
+            continue
+        at_open_end = any(end == bound and is_zero(sep.g.xreplace({x: end}))
+                          for end, bound in ((a, v.lower), (b, v.upper)))
+        if monotone and at_open_end:
             continue
         raise Rejected(f"on [{a}, {b}] neither g nor g' excludes 0")
 
@@ -934,8 +962,9 @@ def _refute_sign_goal(goal: Goal, c: cert.Certificate, env: Mapping[sp.Symbol, V
         why = "the value has the forbidden sign"
     if not ok:
         raise Rejected("the value at the point is not certainly on the forbidden side")
-    return Outcome("refuted", c.kind, {"point": _names(point), "value": f"{'-' if sign < 0 else ''}({shown})",
-                                       "reason": why})
+    if sign < 0:
+        shown = _value_sign(f, point)[1]
+    return Outcome("refuted", c.kind, {"point": _names(point), "value": shown, "reason": why})
 
 
 def _names(point: Mapping[sp.Symbol, sp.Rational]) -> dict[str, str]:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import faulthandler
 import multiprocessing as mp
 import os
 import runpy
@@ -138,6 +139,7 @@ def _die_with_parent() -> None:
 
 def _worker(path: str, conn) -> None:
     _die_with_parent()
+    faulthandler.disable()  # a crash is reported by the parent as the file's error, not as a stack dump
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides what an interrupt means
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     try:
