@@ -231,7 +231,7 @@ def test_every_verdict_carries_a_statement_and_a_certificate():
 
 def test_declaration_hygiene():
     pf = Proof("t")
-    with pytest.raises(ProofError, match="state 'x' carries a sign"):
+    with pytest.raises(ProofError, match=r"state .x. carries assumptions"):
         pf.states(sp.Symbol("x", positive=True))
     with pytest.raises(ProofError, match="bounds of 'y' are empty"):
         pf.states("y", bounds={"y": (1, -1)})
@@ -396,3 +396,46 @@ def test_markdown_written_whole_beside_the_file(tmp_path):
     assert "Statement: f >= 0 at every state vector with x real." in md
     assert "V = x^{2}" in md and r"\dot{x} = - x" in md
     assert not list(tmp_path.glob(".*.tmp"))
+
+
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGINT"])
+def test_interrupting_fabc_check_ends_every_worker_and_writes_nothing(tmp_path, sig):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    loop = _write(tmp_path, "from toolkit.proof import Proof\npf = Proof('x')\nwhile True:\n    pass\n", "loop.py")
+    slow = _write(tmp_path, "import time\nfrom toolkit.proof import Proof\npf = Proof('y')\ntime.sleep(60)\n",
+                  "slow.py")
+    proc = subprocess.Popen([sys.executable, "-m", "toolkit.cli", "check", str(loop), str(slow)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+
+    def workers() -> list[int]:
+        found = []
+        for pid in os.listdir("/proc"):
+            if pid.isdigit() and int(pid) != proc.pid:
+                try:
+                    cmd = Path(f"/proc/{pid}/cmdline").read_bytes().decode(errors="replace")
+                    state = Path(f"/proc/{pid}/stat").read_text().split(")")[-1].split()[0]
+                except OSError:
+                    continue
+                if str(loop) in cmd and state != "Z":
+                    found.append(int(pid))
+        return found
+
+    deadline = time.monotonic() + 30
+    while len(workers()) < 2 and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert len(workers()) == 2, "both files should be running in their own workers"
+    proc.send_signal(getattr(signal, sig))
+    _out, err = proc.communicate(timeout=30)
+    # the parent stops with the conventional code and one line; no worker outlives it; nothing is written
+    assert proc.returncode == (143 if sig == "SIGTERM" else 130)
+    assert "stopped before completion" in err and "Traceback" not in err
+    deadline = time.monotonic() + 10
+    while workers() and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert workers() == []
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["loop.py", "slow.py"]

@@ -93,6 +93,8 @@ class Claim:
     expect: str = "verified"
     #: Why the claim could not be stated (undeclared symbol, matrix for a scalar, ...): it ends as an error.
     error: str | None = None
+    #: The two sides as the user wrote them (unevaluated matrix expressions such as A^T P + P A), for display.
+    shown: tuple = ()
 
 
 _KINDS = ("verified", "refuted")
@@ -162,27 +164,24 @@ class Proof:
                 raise ProofError(f"'{item}' is not a valid symbol name", file, line)
             kw = {"positive": True} if sign == "positive" else {"real": True}
             return sp.Function(item, **kw)(t) if time_varying else sp.Symbol(item, **kw)
+        kw = {"positive": True} if sign == "positive" else {"real": True}
+        need = "positive" if sign == "positive" else "real, with no other assumption"
         if isinstance(item, sp.Symbol):
-            want_positive = sign == "positive"
-            if role is Role.STATE and (item.is_positive or item.is_negative or item.is_nonnegative
-                                       or item.is_nonpositive or item.is_integer):
-                raise ProofError(f"state '{item}' carries a sign or integer assumption; states are real: "
-                                 "restrict them with bounds instead", file, line)
-            if item.is_real is not True:
-                raise ProofError(f"symbol '{item}' is not declared real (make it with real=True or give its name "
-                                 "as a string)", file, line)
-            if bool(item.is_positive) != want_positive:
-                need = "positive" if want_positive else "real without a sign"
-                raise ProofError(f"symbol '{item}' has assumptions {item.assumptions0} but is declared {need}",
-                                 file, line)
+            if role is Role.STATE and item.assumptions0 != sp.Symbol("_", real=True).assumptions0:
+                raise ProofError(f"state '{item}' carries assumptions {item.assumptions0}; states are real with no "
+                                 "sign or integer assumption: restrict them with bounds instead", file, line)
+            if item.assumptions0 != sp.Symbol("_", **kw).assumptions0:
+                raise ProofError(f"symbol '{item}' has assumptions {item.assumptions0} but is declared {need} "
+                                 "(SymPy would simplify with them; give the name as a string)", file, line)
             return item
         if isinstance(item, sp.core.function.AppliedUndef):
             if item.args != (t,):
                 raise ProofError(f"'{item}' must be a function of t alone", file, line)
-            if item.is_real is not True:
-                raise ProofError(f"function '{item}' is not declared real", file, line)
             if role is Role.STATE:
                 raise ProofError(f"state '{item}' must be a symbol, not a function of time", file, line)
+            if item.assumptions0 != sp.Function("_", **kw)(t).assumptions0:
+                raise ProofError(f"function '{item}' has assumptions {item.assumptions0} but is declared {need}",
+                                 file, line)
             return item
         raise ProofError(f"cannot declare {item!r}: give a name or a SymPy symbol", file, line)
 
@@ -326,7 +325,7 @@ class Proof:
         """Claim ``lhs == rhs`` identically (scalars or matrices), wherever both sides are defined."""
         file, line = _caller()
         return self._claim(file, line, label=label, kind="identity", lhs=_sym(lhs), rhs=_sym(rhs), id=id,
-                           expect=expect)
+                           expect=expect, shown=(lhs, rhs))
 
     def sign(self, label: str, expr: sp.Basic, kind: str | SignKind, *, states: Sequence[sp.Symbol] | None = None,
              id: str | None = None, expect: str = "verified") -> Claim:
@@ -348,6 +347,8 @@ class Proof:
                 d = self.declared.get(s)
                 if d is None or d.role is not Role.STATE:
                     raise _Malformed(f"'{s}' is not a declared state")
+            if len(set(sts)) != len(sts):
+                raise _Malformed("a state is listed twice in states=")
             if not sts:
                 raise _Malformed("a sign claim needs at least one state (declare them with states())")
             if sk.definite:
@@ -376,6 +377,8 @@ class Proof:
                 raise _Malformed("V must be a scalar expression, not a matrix")
             Vx = exact(V)
             self._check_expr(Vx, "V", allow_t=True)
+            if Vx.atoms(sp.Derivative):
+                raise _Malformed("V contains a derivative: state V as a function of the states and inputs")
             rates = []
             for a, r in dynamics.items():
                 d = self.declared.get(a)
@@ -389,7 +392,7 @@ class Proof:
                 self._check_expr(r, f"the rate of '{a}'", allow_t=True)
                 rates.append((a, r))
             given = {a for a, _ in rates}
-            for s in sorted(Vx.free_symbols, key=str):
+            for s in sorted(Vx.free_symbols | Vx.atoms(sp.core.function.AppliedUndef), key=str):
                 d = self.declared.get(s)
                 if d is not None and d.role is Role.STATE and s not in given:
                     raise _Malformed(f"V depends on the state '{s}', but the dynamics give no rate for it")
@@ -464,7 +467,7 @@ class Proof:
         if isinstance(lhs, sp.MatrixBase) and lhs.shape != rhs.shape:
             raise kernel.Rejected(f"shapes differ: {lhs.shape} vs {rhs.shape}")
         diff = kernel.atomize(diff)
-        return kernel.Goal("identity", self._relevant(diff), diff)
+        return kernel.Goal("identity", self._relevant(diff, kernel.atomize(lhs), kernel.atomize(rhs)), diff)
 
     # ------------------------------------------------------------------ checking
     def _run_kernel(self, goal: kernel.Goal) -> tuple[kernel.Outcome | None, list[str]]:
@@ -562,6 +565,8 @@ class Proof:
 def _sym(x):
     if isinstance(x, sp.MatrixBase):
         return sp.ImmutableMatrix(x)
+    if isinstance(x, sp.MatrixExpr):  # e.g. MatAdd(A.T * P, P * A, evaluate=False): evaluate, keep for display
+        return sp.ImmutableMatrix(x.doit())
     if isinstance(x, (list, tuple)):
         return sp.ImmutableMatrix(x)
     return sp.sympify(x)

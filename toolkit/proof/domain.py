@@ -41,7 +41,7 @@ class Declared:
         """The kernel's variable for this declaration (a function of time becomes its plain atom)."""
         plain = atom_symbol(self.symbol) if isinstance(self.symbol, sp.core.function.AppliedUndef) else self.symbol
         role = {Role.STATE: "state", Role.INPUT: "input", Role.PARAMETER: "parameter",
-                Role.TIME_VARYING: "parameter"}[self.role]
+                Role.TIME_VARYING: "time-varying"}[self.role]
         return Variable(plain, role, self.sign, self.lower, self.upper, origin=self.symbol)
 
 

@@ -189,8 +189,8 @@ def _enclose(e: sp.Expr, point: Mapping[sp.Symbol, flint.arb]) -> flint.arb:
             if n < 0:
                 if b.contains(0):
                     raise _Unsupported("division by a ball holding 0")
-                return 1 / (b ** (-n))
-            return b**n
+                return 1 / _ipow(b, -n)
+            return _ipow(b, n)
         if ex.is_Rational:
             if not b >= 0:
                 raise _Unsupported("root of a ball that may be negative")
@@ -207,6 +207,24 @@ def _enclose(e: sp.Expr, point: Mapping[sp.Symbol, flint.arb]) -> flint.arb:
     if e.func is sp.Abs:
         return abs(args[0])
     raise _Unsupported(f"no enclosure for {e.func}")
+
+
+def _ipow(b: flint.arb, n: int) -> flint.arb:
+    """b**n for an integer n >= 0 by multiplication (flint's ``**`` returns nan on a ball holding 0); an even power
+    of a ball holding 0 is [0, max|b|**n], an odd power the hull of its ends' powers (x**n is monotone)."""
+    def mul(a: flint.arb, k: int) -> flint.arb:
+        out = flint.arb(1)
+        for _ in range(k):
+            out = out * a
+        return out
+
+    if n == 0:
+        return flint.arb(1)
+    if not b.contains(0):
+        return mul(b, n)
+    if n % 2 == 0:
+        return flint.arb(0).union(mul(flint.arb(b.abs_upper()), n))
+    return mul(b.lower(), n).union(mul(b.upper(), n))
 
 
 def enclosure(e: sp.Expr, point: Mapping[sp.Symbol, sp.Expr] | None = None,
@@ -679,33 +697,49 @@ class Signs:
         return False
 
 
+#: The sign rules for closed numbers (no variables).
+NUMBERS = Signs({})
+
+
 # ----------------------------------------------------------------------------------------------- domain membership
+
+
+def _member(value: sp.Expr, v: Variable, rules: Signs) -> None:
+    """``value`` (a number, or an expression in other variables) lies in ``v``'s set for every point of the
+    domain: its declared sign and its open bounds."""
+    if not (isinstance(value, sp.Expr) and rules.real(value)):
+        raise Rejected(f"{v.symbol} = {value} is not shown to be a defined real")
+    sign = rules.sign(value)
+    if v.sign == "positive" and sign != POS:
+        raise Rejected(f"{v.symbol} = {value} is not shown to be positive")
+    if v.sign == "nonnegative" and not sign <= NONNEG:
+        raise Rejected(f"{v.symbol} = {value} is not shown to be nonnegative")
+    for bound, side in ((v.lower, 1), (v.upper, -1)):
+        if bound is not None and rules.sign(side * (value - bound)) != POS:
+            raise Rejected(f"{v.symbol} = {value} is not shown to be strictly inside its bound {bound}")
 
 
 def _in_domain(point: Mapping[sp.Symbol, sp.Expr], env: Mapping[sp.Symbol, Variable]) -> None:
     """Every coordinate is an exact real number (a rational, or e.g. 2*pi) inside its variable's declared set."""
-    numbers = Signs({})
     for s, value in point.items():
         v = env.get(s)
         if v is None:
             raise Rejected(f"{s} is not a declared symbol")
-        if not (isinstance(value, sp.Expr) and value.is_number and numbers.real(value)):
-            raise Rejected(f"{s} = {value} is not an exact real number")
-        sign = numbers.sign(value)
-        if v.sign == "positive" and sign != POS:
-            raise Rejected(f"{s} = {value} is not positive")
-        if v.sign == "nonnegative" and not sign <= NONNEG:
-            raise Rejected(f"{s} = {value} is negative")
-        for bound, side in ((v.lower, 1), (v.upper, -1)):
-            if bound is not None and numbers.sign(side * (value - bound)) != POS:
-                raise Rejected(f"{s} = {value} is not strictly inside its bound {bound}")
+        if not (isinstance(value, sp.Expr) and value.is_number):
+            raise Rejected(f"{s} = {value} is not an exact number")
+        _member(value, v, NUMBERS)
 
 
 def _value_sign(e: sp.Expr, point: Mapping[sp.Symbol, sp.Expr]) -> tuple[frozenset, str]:
-    """The sign of ``e`` at an exact point: exact when SymPy evaluates it to a rational, else by enclosure."""
-    exact = e.xreplace(dict(point))
-    if exact.is_Rational:
-        return (ZERO if exact == 0 else POS if exact > 0 else NEG), str(exact)
+    """The sign of ``e`` at an exact point: exact when the unevaluated substitution is a defined real by the sign
+    rules (no roots of negatives, no division by zero, no floor/ceiling) and SymPy evaluates it to a rational;
+    else by enclosure."""
+    with sp.evaluate(False):
+        unevaluated = e.xreplace(dict(point))
+    if NUMBERS.real(unevaluated):
+        exact = e.xreplace(dict(point))
+        if exact.is_Rational:
+            return (ZERO if exact == 0 else POS if exact > 0 else NEG), str(exact)
     ball = enclosure(e, point, accept=lambda b: not b.contains(0))
     if ball is None:
         raise Rejected("the expression has no enclosure at the point (undefined there?)")
@@ -753,7 +787,7 @@ def _origin_inside(states: tuple, env: Mapping[sp.Symbol, Variable]) -> None:
         if v.sign != "real":
             raise Rejected(f"state {s} has a sign assumption")
         for bound, want in ((v.lower, NEG), (v.upper, POS)):
-            if bound is not None and Signs({}).sign(bound) != want:
+            if bound is not None and NUMBERS.sign(bound) != want:
                 raise Rejected(f"the origin is not inside the bounds of {s}")
 
 
@@ -840,7 +874,7 @@ def _check_interval_block(block: cert.IntervalBlock, seps: dict, rules: Signs) -
         raise Rejected("an interval block needs a bounded state")
     if not is_zero(sep.g.xreplace({x: 0})):
         raise Rejected("g(0) is not 0")
-    numbers = Signs({})
+    numbers = NUMBERS
     boxes = list(block.boxes)
     for a, b in boxes:
         if not (a.is_number and b.is_number and numbers.real(a) and numbers.real(b) and numbers.sign(b - a) == POS):
@@ -881,13 +915,9 @@ def _check_witnesses(f: sp.Expr, c: cert.Witnesses, states: tuple, rules: Signs)
         if set(point) != set(states) or not value_cert.strict:
             raise Rejected("a witness must give every state, with a strict value certificate")
         for s, w in point.items():
-            if w.free_symbols & set(states) or not rules.real(w):
-                raise Rejected("a witness coordinate must be a defined real free of the states")
-            v = rules.env[s]
-            if v.lower is not None and rules.sign(w - v.lower) != POS:
-                raise Rejected(f"witness {s} = {w} is not shown above its lower bound")
-            if v.upper is not None and rules.sign(v.upper - w) != POS:
-                raise Rejected(f"witness {s} = {w} is not shown below its upper bound")
+            if w.free_symbols & set(states):
+                raise Rejected("a witness coordinate must be free of the states")
+            _member(w, rules.env[s], rules)
         _check_terms(sign * f.xreplace(point), value_cert, rules)
 
 
@@ -901,6 +931,8 @@ def _check_sign_goal(goal: Goal, c: cert.Certificate, rules: Signs) -> Outcome:
     states = goal.states
     if not states:
         raise Rejected("a sign claim needs at least one state")
+    if not rules.real(f):
+        raise Rejected("the expression is not shown to be a defined real on the whole domain")
     if goal.sign == "indefinite":
         if isinstance(c, cert.QuadraticIndefinite):
             _check_quadratic_indefinite(f, c, states, rules)
@@ -945,17 +977,18 @@ def _refute_sign_goal(goal: Goal, c: cert.Certificate, env: Mapping[sp.Symbol, V
     if not isinstance(c, cert.Counterexample):
         raise Rejected(f"{type(c).__name__} does not refute a sign claim")
     point = dict(c.point)
-    if not f.free_symbols <= set(point):
-        raise Rejected("the counterexample does not give every symbol")
+    if not (f.free_symbols | states) <= set(point):
+        raise Rejected("the counterexample does not give every symbol and state")
     _in_domain(point, env)
     sign, definite = _semidefinite_sign(goal.sign)
     s, shown = _value_sign(sign * f, point)
-    at_origin = all(point.get(x, 0) == 0 for x in states)
+    at_origin = all(point[x] == 0 for x in states)
+    away = any(NUMBERS.sign(point[x]) in (POS, NEG) for x in states)
     if definite and at_origin:
         ok = 0 not in s
         why = "f(0) != 0"
     elif definite:
-        ok = s <= NONPOS
+        ok = away and s <= NONPOS
         why = "not > 0 away from the origin"
     else:
         ok = s == NEG
@@ -978,14 +1011,24 @@ def time_derivative(goal: Goal) -> sp.Expr:
     """
     t = goal.time
     V = _scalar(goal.V)
+    if V.atoms(sp.Derivative):
+        raise Rejected("V contains a derivative: state it as a function of the states and inputs")
     rates = dict(goal.rates)
     by_origin = {(v.origin if v.origin is not None else v.symbol): v for v in goal.variables}
-    for s in V.free_symbols - {t}:
+    for a in rates:
+        v = by_origin.get(a)
+        if a == t or v is None or v.role not in ("state", "input", "time-varying"):
+            raise Rejected(f"a rate is given for {a}, which is not a state, input or time-varying symbol")
+        if isinstance(a, sp.Symbol) == (v.role == "time-varying"):
+            raise Rejected(f"{a} has the wrong form for a {v.role}")
+    for s in (V.free_symbols - {t}) | V.atoms(sp.core.function.AppliedUndef):
         v = by_origin.get(s)
         if v is None:
             raise Rejected(f"{s} in V is not declared")
         if v.role in ("state", "input") and s not in rates:
             raise Rejected(f"V depends on the {v.role} {s}, whose rate is not given")
+        if v.role not in ("state", "input", "parameter", "time-varying"):
+            raise Rejected(f"V depends on {s}, a {v.role}, which has no rate")
     lift = {a: sp.Function(f"__lift_{i}", real=True)(t) for i, a in enumerate(rates) if isinstance(a, sp.Symbol)}
     Vt = V.xreplace(lift)
     dV = sp.diff(Vt, t)
@@ -1009,22 +1052,62 @@ def _free_ok(e: sp.Basic, env: Mapping[sp.Symbol, Variable]) -> None:
         raise Rejected(f"undeclared symbols {sorted(map(str, extra))}")
 
 
-def _nonempty(env: Mapping[sp.Symbol, Variable]) -> None:
-    """Each variable's set (sign and open bounds) is a nonempty interval: a claim over an empty domain would be
-    vacuously true, and the kernel does not report vacuous verdicts."""
-    for v in env.values():
+_ASSUMPTIONS = {"real": {"real": True}, "positive": {"positive": True}, "nonnegative": {"nonnegative": True}}
+_ROLES = ("state", "input", "parameter", "time-varying", "rate", "time")
+
+
+def _well_formed(goal: Goal) -> None:
+    """The goal's own invariants, checked here rather than trusted from the front end.
+
+    Each variable is a plain Symbol declared once, with a known role, whose SymPy assumptions are exactly those its
+    declared sign implies (SymPy simplifies with them: Abs(x) -> x for a positive x); bounds are numbers of known
+    sign; each set is nonempty (a claim over an empty set would be vacuously true); states are distinct, declared,
+    and carry no sign.
+    """
+    seen: set = set()
+    for v in goal.variables:
+        if not isinstance(v.symbol, sp.Symbol) or v.symbol in seen:
+            raise Rejected(f"variable {v.symbol} is not a plain symbol declared once")
+        seen.add(v.symbol)
+        if v.role not in _ROLES or v.sign not in _ASSUMPTIONS:
+            raise Rejected(f"variable {v.symbol} has an unknown role or sign")
+        if v.symbol.assumptions0 != sp.Symbol("_", **_ASSUMPTIONS[v.sign]).assumptions0:
+            raise Rejected(f"symbol {v.symbol} carries assumptions {v.symbol.assumptions0} other than '{v.sign}'")
+        if v.is_state and v.sign != "real":
+            raise Rejected(f"state {v.symbol} has a sign assumption")
         lo = v.lower
-        if v.sign in ("positive", "nonnegative") and (lo is None or Signs({}).sign(lo) <= NONPOS):
-            lo = sp.Integer(0)
-        if v.upper is not None and lo is not None and Signs({}).sign(v.upper - lo) != POS:
+        for bound in (v.lower, v.upper):
+            if bound is not None and not (bound.is_number and NUMBERS.sign(bound) in (POS, NEG, ZERO)):
+                raise Rejected(f"a bound of {v.symbol} is not a number of known sign")
+        if v.sign in ("positive", "nonnegative"):
+            if v.upper is not None and NUMBERS.sign(v.upper) != POS:
+                raise Rejected(f"the domain of {v.symbol} is empty")
+            if lo is None or NUMBERS.sign(lo) != POS:
+                lo = sp.Integer(0)
+        if v.upper is not None and lo is not None and NUMBERS.sign(v.upper - lo) != POS:
             raise Rejected(f"the domain of {v.symbol} is empty")
+    if len(set(goal.states)) != len(goal.states):
+        raise Rejected("a state is listed twice")
+    env = goal.env()
+    for s in goal.states:
+        if s not in env or not env[s].is_state:
+            raise Rejected(f"{s} is not a declared state")
 
 
 def check(goal: Goal, certificate: cert.Certificate) -> Outcome:
     """Re-check ``certificate`` against ``goal``; return the established :class:`Outcome` or raise
     :class:`Rejected`.  This is the only function whose result may be reported as verified or refuted."""
+    try:
+        return _check(goal, certificate)
+    except Rejected:
+        raise
+    except Exception as exc:  # a malformed certificate (bad index, SymPy refusing a Poly) proves nothing
+        raise Rejected(f"{type(exc).__name__}: {exc}") from None
+
+
+def _check(goal: Goal, certificate: cert.Certificate) -> Outcome:
+    _well_formed(goal)
     env = goal.env()
-    _nonempty(env)
     rules = Signs(env)
     if goal.kind in ("identity", "derivative"):
         diff = _identity_difference(goal)
@@ -1056,9 +1139,6 @@ def check(goal: Goal, certificate: cert.Certificate) -> Outcome:
         f = _scalar(goal.expr)
         _check_exact(f)
         _free_ok(f, env)
-        for s in goal.states:
-            if s not in env or not env[s].is_state:
-                raise Rejected(f"{s} is not a declared state")
         if isinstance(certificate, (cert.Counterexample, cert.SemidefiniteAt)):
             return _refute_sign_goal(goal, certificate, env)
         return _check_sign_goal(goal, certificate, rules)

@@ -67,7 +67,8 @@ def _claim_block(proof: Proof, claim: Claim, res: ClaimResult | None) -> str:
         out.append(f"> 💥 **malformed claim**: {claim.error}")
         return "\n\n".join(out)
     if claim.kind == "identity":
-        out.append(_display(f"{_tex(claim.lhs)} = {_tex(claim.rhs)}"))
+        lhs, rhs = claim.shown or (claim.lhs, claim.rhs)
+        out.append(_display(f"{_tex(lhs)} = {_tex(rhs)}"))
     elif claim.kind == "sign":
         states = ", ".join(map(sp.latex, claim.states))
         out.append(_display(rf"{_tex(claim.lhs)} \quad\text{{is {claim.sign.value} in }} ({states})"))
