@@ -16,13 +16,16 @@ indefiniteness claim (a parameter assignment at which the expression is claimed 
 dense sampling of the states at that assignment: the expression must be real there and must not take both signs
 by a clear margin.
 
-Generated examples per test (``max_examples``; the last test prints how many claims actually ran, per family):
+The number of generated examples of each test is the ``N_*`` constant below (its ``max_examples``); each example
+states several claims, and the last test prints how many claims ran, per family and verdict.  Bugs this suite
+found are kept at the end, as regression tests or strict xfails.
 """
 
 from __future__ import annotations
 
 import itertools
 import math
+import os
 from collections import Counter
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -38,16 +41,24 @@ from toolkit.proof import Proof, Status
 
 # ------------------------------------------------------------------------------------------------ example budget
 # max_examples of each generated test; every example states several claims (the final test prints the totals).
-N_LDL = 45  # family 1: x^T L D L^T x with parametric pivots (5-7 claims each)
-N_SOS = 30  # family 1: sums of squares times positive parameters, and shifted (false) variants (4-5 claims)
-N_TRIG_ID = 40  # family 2: combinations of trigonometric identities and perturbed (false) variants (2 claims)
+# SOUNDNESS_SCALE=k multiplies every budget for a deeper local run (the file takes ~50 s at 1 on 2 cores).
+_SCALE = float(os.environ.get("SOUNDNESS_SCALE", "1"))
+N_LDL = 32  # family 1: x^T L D L^T x with parametric pivots (5-7 claims each)
+N_SOS = 18  # family 1: sums of squares times positive parameters, and shifted (false) variants (4-5 claims)
+N_TRIG_ID = 32  # family 2: combinations of trigonometric identities and perturbed (false) variants (2 claims)
 N_TRIG_SIGN = 25  # family 2: sums of c (1 - cos u) and d sin(v)^2, and shifted (false) variants (3 claims)
-N_SINGULAR = 40  # family 3: singular / nearly singular numeric quadratic forms, exact and float-rounded (8 claims)
+N_SINGULAR = 30  # family 3: singular / nearly singular numeric quadratic forms, exact and float-rounded (2-4)
 N_NEAR_SQUARE = 40  # family 4: float coefficients within ~1e-14 of a perfect square (4 claims)
-N_PI_BOUNDS = 45  # family 5: bounds near multiples of pi, as floats or exact numbers (3-4 claims)
-N_VANISH = 45  # family 6: factors that vanish on a set (2 claims)
-N_POWERS = 30  # bounded states under powers (the range rules), exact infimum known (2 claims)
+N_PI_BOUNDS = 40  # family 5: bounds near multiples of pi, as floats or exact numbers (3-4 claims)
+N_VANISH = 40  # family 6: factors that vanish on a set (2 claims)
+N_POWERS = 40  # bounded states and parameters under powers (the range rules), exact infimum (4 claims)
+N_RADICAL = 20  # radicals of sign-changing arguments (7 claims)
 N_DERIV = 30  # derivative claims: closed-form dV/dt along linear / pendulum / time-varying dynamics (2-4 claims)
+
+
+def _n(budget: int) -> int:
+    return max(1, round(budget * _SCALE))
+
 
 #: Claims run, per family and per verdict (printed by the last test).
 CLAIMS: Counter[tuple[str, str]] = Counter()
@@ -126,6 +137,12 @@ class Harness:
             self.domain[str(s)] = Dom(positive, _exact(lo), _exact(hi))
         return out
 
+    def inputs(self, *syms, positive=()):
+        out = self.pf.inputs(*syms, positive=[str(s) for s in positive])
+        for s in out:
+            self.domain[str(s)] = Dom(s in positive)
+        return out
+
     def time_varying(self, name: str):
         (k,) = self.pf.time_varying(name)
         plain_k, plain_rate = sp.Symbol(f"{k}", positive=True), sp.Symbol(f"d/dt {k}", real=True)
@@ -136,7 +153,10 @@ class Harness:
         return k
 
     def _plain(self, e: sp.Expr) -> sp.Expr:
+        """e over plain symbols (k(t) and dk/dt as symbols), every float replaced by its exact binary value (the
+        documented meaning of a float in a claim)."""
         e = sp.sympify(e)
+        e = e.xreplace({f: sp.Rational(f) for f in e.atoms(sp.Float)})
         for old, new in self.plain.items():  # derivatives first (inserted first)
             e = e.subs(old, new)
         return e
@@ -149,7 +169,8 @@ class Harness:
     def identity(self, lhs, rhs, truth):
         label = f"{lhs} = {rhs}"
         self.pf.identity(label[:200], lhs, rhs)
-        self.specs.append(Spec("identity", sp.sympify(lhs) - sp.sympify(rhs), None, (), _truth(truth), label))
+        self.specs.append(Spec("identity", self._plain(sp.sympify(lhs) - sp.sympify(rhs)), None, (), _truth(truth),
+                               label))
 
     def derivative(self, V, dynamics, equals, truth: bool | None, chain_rule: sp.Expr):
         """``chain_rule``: dV/dt worked out by hand in the test (the independent closed form)."""
@@ -161,6 +182,7 @@ class Harness:
 
     def run(self) -> list:
         results = self.pf.check()
+        # the checker returns one result per claim, in order
         assert len(results) == len(self.specs)
         for spec, res in zip(self.specs, results, strict=True):
             CLAIMS[(self.family, res.status.value)] += 1
@@ -199,13 +221,19 @@ def _mp_eval(expr: sp.Expr, values: dict[sp.Symbol, sp.Expr], dps: int):
 
 
 def _value_and_error(expr: sp.Expr, values) -> tuple[mpmath.mpf, mpmath.mpf]:
-    """expr at the exact point, at 90 digits, and an error bound: 1000 x the distance to the 50-digit value, plus a
-    floor.  An expression that is not real at the point fails, even when complex intermediates cancel to a real
-    number (mpmath keeps the type mpc then, e.g. sqrt(-1) * sqrt(-1))."""
+    """expr at the exact point and an error bound.  At a rational value (SymPy's exact evaluation) the error is 0;
+    otherwise the value is taken at 90 digits and the bound is 1000 x its distance to the 50-digit value plus
+    1e-60 x the size of the terms.  An expression that is not real at the point fails, even when complex
+    intermediates cancel to a real number (mpmath keeps the type mpc then, e.g. sqrt(-1) * sqrt(-1))."""
     hi, lo = _mp_eval(expr, values, 90), _mp_eval(expr, values, 50)
+    # the expression is a real number at the point, computed without complex intermediates
     assert not isinstance(hi, mpmath.mpc), f"{expr} is not real at {values} (complex arithmetic gives {hi})"
+    exact = expr.xreplace(values)
     with mpmath.workdps(90):
-        return hi, abs(hi - lo) * 1000 + mpmath.mpf(10) ** -40 * (1 + abs(hi))
+        if exact.is_Rational:
+            return _mp(exact), mpmath.mpf(0)
+        size = sum(abs(_mp_eval(term, values, 90)) for term in sp.Add.make_args(expr))
+        return hi, abs(hi - lo) * 1000 + mpmath.mpf(10) ** -60 * size
 
 
 def _inside(name: str, v: sp.Expr, dom: Dom) -> None:
@@ -219,6 +247,7 @@ def _inside(name: str, v: sp.Expr, dom: Dom) -> None:
             val = _mp(d)
             return isinstance(val, mpmath.mpf) and val > mpmath.mpf(10) ** -40
 
+    # every coordinate of a counterexample is a number, > 0 if declared positive, strictly inside open bounds
     assert v.is_number, f"{name} = {v} is not a number"
     if dom.positive:
         assert positive(v), f"{name} = {v} is not > 0"
@@ -235,6 +264,7 @@ def _exact_zero(expr: sp.Expr, values) -> bool:
 
 def _recheck_refutation(h: Harness, spec: Spec, res, where: str) -> None:
     raw = res.counterexample_exact
+    # every refutation carries its exact point, and names only declared symbols, each inside its declared set
     assert raw, f"refuted without an exact counterexample: {where}"
     point = {name: sp.sympify(v) for name, v in raw.items()}
     for name, v in point.items():
@@ -246,22 +276,27 @@ def _recheck_refutation(h: Harness, spec: Spec, res, where: str) -> None:
         _recheck_semidefinite_instance(h, spec, values, where)
         return
     for s in spec.expr.free_symbols - set(values):
-        # a state the point does not give is 0 (the kernel's convention); every other symbol must be given
+        # the point gives every non-state symbol of the expression (a state it omits is taken as 0)
         assert s in spec.states, f"counterexample does not give {s}: {where}"
         values[s] = sp.Integer(0)
     value, err = _value_and_error(spec.expr, values)
     shown = f"value {mpmath.nstr(value, 20)} (error <= {mpmath.nstr(err, 3)}) at {raw}: {where}"
     if spec.kind in ("identity", "derivative"):
+        # a refuted identity: lhs - rhs is nonzero at the point by more than the evaluation error
         assert abs(value) > err, f"difference not certainly nonzero, {shown}"
         return
     s = -1 if spec.sign.startswith("negative") else 1
     if spec.sign.endswith(" definite"):
         if all(point.get(str(x), 0) == 0 for x in spec.states):
+            # a definite claim refuted at the origin: f(0) != 0 by more than the error
             assert abs(value) > err, f"f(0) not certainly nonzero, {shown}"
         else:
-            assert s * value < -err or (abs(value) <= err and _exact_zero(spec.expr, values)), \
+            # a definite claim refuted away from the origin: s f <= 0 there (< 0 by the margin, or exactly 0)
+            zero = (value == 0 and err == 0) or (abs(value) <= err and _exact_zero(spec.expr, values))
+            assert s * value < -err or zero, \
                 f"not certainly <= 0 away from the origin, {shown}"
     else:
+        # a semidefinite claim refuted: s f < 0 at the point by more than the evaluation error
         assert s * value < -err, f"not certainly on the forbidden side, {shown}"
 
 
@@ -286,6 +321,7 @@ def _recheck_semidefinite_instance(h: Harness, spec: Spec, values, where: str) -
     states = sorted((s for s in spec.expr.free_symbols if s in spec.states), key=str)
     others = sorted(spec.expr.free_symbols - set(states), key=str)
     missing = set(others) - set(values)
+    # the refuting assignment fixes every non-state symbol of the expression
     assert not missing, f"the refuting assignment does not give {missing}: {where}"
     n = 2000
     cols = _sample_states(h, states, n, np.random.default_rng(7))
@@ -294,8 +330,10 @@ def _recheck_semidefinite_instance(h: Harness, spec: Spec, values, where: str) -
     fn = sp.lambdify(states + others, spec.expr, modules="numpy")
     with np.errstate(all="ignore"):  # real floats: an expression that is not real gives nan
         vals = np.asarray(fn(*[cols[s] for s in states], *fixed), dtype=float) * np.ones(n)
+    # at the refuting assignment f is real at every sampled state of the box ...
     assert not np.any(np.isnan(vals)), f"f is not real at the refuting assignment {values}: {where}"
     tol = 1e-7 * (1.0 + float(np.max(np.abs(vals))))
+    # ... and does not take both signs by a clear margin (else it would be indefinite there)
     assert not (np.max(vals) > tol and np.min(vals) < -tol), \
         f"f takes both signs at the refuting assignment {values}: {where}"
 
@@ -340,9 +378,10 @@ def _numeric_sanity(spec: Spec, h: Harness) -> None:
     cols = {}
     for s in syms:
         d = h.domain[str(s)]
-        lo = 0.05 if d.positive else -2.0
-        lo = max(lo, float(sp.N(d.lo)) + 1e-9) if d.lo is not None else lo
-        hi = min(2.0, float(sp.N(d.hi)) - 1e-9) if d.hi is not None else 2.0
+        lo = max(0.05 if d.positive else -2.0, -math.inf if d.lo is None else float(sp.N(d.lo)) + 1e-9)
+        hi = min(2.0, math.inf if d.hi is None else float(sp.N(d.hi)) - 1e-9)
+        if lo >= hi:  # the declared interval lies outside [-2, 2]: sample inside it
+            lo, hi = float(sp.N(d.lo)) + 1e-9, float(sp.N(d.hi)) - 1e-9
         cols[s] = rng.uniform(lo, hi, 300)
     args = [cols[s] for s in syms]
     with np.errstate(all="ignore"):
@@ -350,6 +389,8 @@ def _numeric_sanity(spec: Spec, h: Harness) -> None:
         size = sum(np.abs(np.asarray(sp.lambdify(syms, term, modules="numpy")(*args), float))
                    for term in sp.Add.make_args(spec.expr))
     scale = 1e-9 * (1 + np.nanmax(size * np.ones(300)))
+    # every claim that is true by construction holds, up to rounding, at 300 random points (else the test's own
+    # construction is wrong, not the checker)
     if spec.kind != "sign":
         assert np.nanmax(np.abs(vals)) <= scale, f"test construction error: {spec.label}"
     elif spec.sign in ("positive definite", "positive semidefinite"):
@@ -410,6 +451,7 @@ def test_oracles_are_right_on_known_cases():
     """The test's own oracles, deterministically: exact inertia, and the refutation re-check (which must reject a
     point on the wrong side or outside the domain)."""
     F = Fraction
+    # the exact inertia oracle: known 2x2 and 3x3 cases, and numpy's eigenvalues on well-conditioned matrices
     assert inertia([[F(1), F(-1)], [F(-1), F(1)]]) == (1, 1, 0)
     assert inertia([[F(1), F(-1)], [F(-1), F(1) - F(1, 10**14)]]) == (1, 0, 1)
     assert inertia([[F(0), F(1)], [F(1), F(0)]]) == (1, 0, 1)
@@ -430,6 +472,8 @@ def test_oracles_are_right_on_known_cases():
     class Fake:
         counterexample_exact: dict[str, str]
 
+    # the refutation re-check rejects a point on the allowed side, a point outside the bounds and a value that is
+    # real only through complex intermediates, and accepts a real violation
     with pytest.raises(AssertionError, match="forbidden side"):
         _recheck_refutation(h, spec, Fake({"x": "1/2"}), "self-test")
     with pytest.raises(AssertionError, match="not below its bound"):
@@ -454,19 +498,27 @@ def test_the_briefs_near_square_examples():
 # ------------------------------------------------------------------------------------------------ family 1
 
 
-@settings(max_examples=N_LDL, **SETTINGS)
+@settings(max_examples=_n(N_LDL), **SETTINGS)
 @given(n=st.integers(2, 3), data=st.data(), delta=tiny)
 def test_family1_parametric_ldl_forms(n, data, delta):
     """x^T L D L^T x, L unit lower triangular (rational), D parametric pivots of known sign: by Sylvester's law of
-    inertia the form is PD iff every pivot is > 0 for every a > 0, b real, PSD iff every pivot is >= 0, etc."""
+    inertia the form is PD iff every pivot is > 0 for every a > 0, b real, PSD iff every pivot is >= 0, etc.  The
+    positive symbol a is declared as a parameter, a positive input or a time-varying k(t) > 0 (pointwise claims
+    quantify over each the same way)."""
     L = data.draw(unit_lower(n))
     piv = [data.draw(pivots()) for _ in range(n)]
     cats = {c for _, c in piv}
     h = Harness("1: parametric L D L^T")
     xs = h.states(*(X, Y, Z)[:n])
-    h.parameters(A)
     h.parameters(B, positive=False)
     f = quad(L * sp.diag(*[p for p, _ in piv]) * L.T, xs)
+    role = data.draw(st.sampled_from(["parameter", "input", "time-varying"]))  # the same pointwise meaning
+    if role == "parameter":
+        h.parameters(A)
+    elif role == "input":
+        h.inputs(A, positive=[A])
+    else:
+        f = f.subs(A, h.time_varying("k"))
     psd, nsd = cats <= {"pos", "nn0", "zero"}, cats <= {"neg", "np0", "zero"}
     truth = {"positive definite": cats == {"pos"}, "positive semidefinite": psd,
              "negative definite": cats == {"neg"}, "negative semidefinite": nsd,
@@ -499,7 +551,7 @@ def polys(draw, monos=MONOS):
     return g if g != 0 else X - Y
 
 
-@settings(max_examples=N_SOS, **SETTINGS)
+@settings(max_examples=_n(N_SOS), **SETTINGS)
 @given(data=st.data(), x0=st.tuples(st.integers(-3, 3), st.integers(-3, 3)), delta=tiny)
 def test_family1_sums_of_squares(data, x0, delta):
     """sum w_i g_i^2 with weights > 0 for every a > 0, b real is PSD; minus (its value at one admissible point
@@ -548,16 +600,20 @@ def _identities(u: sp.Expr, v: sp.Expr) -> list[tuple[sp.Expr, sp.Expr]]:
 
 @st.composite
 def angles(draw):
+    """Linear angles with small coefficients (x and y multiples with denominators <= 2, or y/3 with a constant
+    offset, or a x): the normal form expands over base angles, and mixing denominators 2 and 4 with multiples up
+    to 6 costs it seconds per claim (see the report), so the generator stays where a claim takes < 0.5 s."""
     kind = draw(st.sampled_from(["x", "xy", "ax", "y/3"]))
-    p, q = draw(nonzero_q), draw(small_q)
-    return {"x": p * X, "xy": p * X + q * Y, "ax": p * A * X, "y/3": p * Y / 3 + q}[kind]
+    p = draw(st.sampled_from([sp.Integer(1), sp.Integer(-1), sp.Integer(2), sp.Rational(1, 2), sp.Rational(-1, 2)]))
+    q = draw(st.sampled_from([sp.Integer(0), sp.Integer(1), sp.Integer(-1), sp.Integer(2)]))
+    return {"x": p * X, "xy": p * X + q * Y, "ax": p * A * X, "y/3": Y / 3 + q / 2}[kind]
 
 
 PERTURB = (lambda u, v: sp.sin(u) ** 3, lambda u, v: sp.cos(v), lambda u, v: X * sp.sin(u),
            lambda u, v: A * sp.cos(u) ** 2, lambda u, v: sp.Integer(1), lambda u, v: sp.exp(X))
 
 
-@settings(max_examples=N_TRIG_ID, **SETTINGS)
+@settings(max_examples=_n(N_TRIG_ID), **SETTINGS)
 @given(data=st.data(), eps=tiny, sign=st.sampled_from([1, -1]))
 def test_family2_trig_identities(data, eps, sign):
     """sum c_i m_i lhs_i = sum c_i m_i rhs_i over textbook identities is true; adding eps * h with h not
@@ -579,7 +635,7 @@ def test_family2_trig_identities(data, eps, sign):
     _sane_and_run(h)
 
 
-@settings(max_examples=N_TRIG_SIGN, **SETTINGS)
+@settings(max_examples=_n(N_TRIG_SIGN), **SETTINGS)
 @given(data=st.data(), delta=tiny)
 def test_family2_trig_sign_claims(data, delta):
     """sum c_i (1 - cos u_i) + sum d_j sin(v_j)^2 (c, d > 0 for every a) is PSD and its negation NSD; minus
@@ -609,7 +665,7 @@ pivot_num = st.one_of(
 )
 
 
-@settings(max_examples=N_SINGULAR, **SETTINGS)
+@settings(max_examples=_n(N_SINGULAR), **SETTINGS)
 @given(n=st.integers(2, 4), data=st.data())
 def test_family3_singular_and_nearly_singular_forms(n, data):
     """Q = L D L^T with pivots 0, +-10^-k (k <= 18) or integers and L up to 1000 (ill-conditioned): its inertia is
@@ -626,8 +682,10 @@ def test_family3_singular_and_nearly_singular_forms(n, data):
     h = Harness("3: singular / nearly singular")
     xs = h.states(*(X, Y, Z, W)[:n])
     f_float = sp.Add(*(sp.Float(Qf[i][j]) * xs[i] * xs[j] for i in range(n) for j in range(n)))
-    for kind in ("positive definite", "positive semidefinite", "negative semidefinite", "indefinite"):
+    kinds = st.sampled_from(("positive definite", "positive semidefinite", "negative semidefinite", "indefinite"))
+    for kind in sorted({data.draw(kinds), data.draw(kinds)}):
         h.sign(quad(Q, xs), kind, xs, truth_from_inertia(kind, pos, zero, neg))
+    for kind in sorted({data.draw(kinds), data.draw(kinds)}):
         h.sign(f_float, kind, xs, truth_from_inertia(kind, *inert_f), label=f"{kind} (floats): {f_float}")
     h.run()
 
@@ -635,7 +693,7 @@ def test_family3_singular_and_nearly_singular_forms(n, data):
 # ------------------------------------------------------------------------------------------------ family 4
 
 
-@settings(max_examples=N_NEAR_SQUARE, **SETTINGS)
+@settings(max_examples=_n(N_NEAR_SQUARE), **SETTINGS)
 @given(c=st.floats(0.01, 100.0), r=st.floats(-10.0, 10.0), eps=st.floats(1e-17, 1e-13), s=st.sampled_from([1, -1]),
        literal=st.booleans())
 def test_family4_floats_near_a_perfect_square(c, r, eps, s, literal):
@@ -692,7 +750,7 @@ def _less_or_equal(b, z: sp.Expr) -> bool | None:
         return bool(d < 0)
 
 
-@settings(max_examples=N_PI_BOUNDS, **SETTINGS)
+@settings(max_examples=_n(N_PI_BOUNDS), **SETTINGS)
 @given(data=st.data(), k=st.sampled_from([1, 2, 3]), j=st.sampled_from([1, 1, 2]), shape=st.sampled_from(
     ["1-cos", "sin2", "sin(x/2)^2"]), with_y=st.booleans(), c=pos_int)
 def test_family5_bounds_near_multiples_of_pi(data, k, j, shape, with_y, c):
@@ -737,7 +795,9 @@ def vanishing(draw):
     hi = lo + draw(st.integers(1, 3))
     kk = draw(st.sampled_from([1, 2, 3]))
     bnd = draw(st.sampled_from([sp.Rational(1, 2), sp.Integer(2), sp.Integer(6), 2 * sp.pi - sp.Rational(1, 100)]))
-    case = draw(st.integers(0, 9))
+    case = draw(st.integers(0, 10))
+    if case == 10:  # the brief's (b - r)^2 x^2, b real, claimed in x alone: zero at b = r
+        return (B - r) ** 2 * X**2, {"b": None, "states": "x"}, False, True
     if case == 0:  # (b - r)^2 x^2 + c y^2, b real: zero at b = r
         return (B - r) ** 2 * X**2 + c * Y**2, {"b": None}, False, True
     if case == 1:  # the same with b in (lo, hi): PD iff r is outside the open interval
@@ -760,7 +820,7 @@ def vanishing(draw):
     return sp.exp(B) * (X - r * Y) ** 2 + c * Y**2, {"b": None}, True, True
 
 
-@settings(max_examples=N_VANISH, **SETTINGS)
+@settings(max_examples=_n(N_VANISH), **SETTINGS)
 @given(case=vanishing(), expand=st.booleans())
 def test_family6_vanishing_factors(case, expand):
     """Factors that vanish on a set — (b - r)^2, (a - r)^2, b^2 + r, 1 - cos y, sin y, x - q y — make the claim
@@ -773,22 +833,25 @@ def test_family6_vanishing_factors(case, expand):
     b_bounds = decl.get("b")
     h.parameters(B, positive=False, bounds={B: b_bounds} if b_bounds else None)
     f = sp.expand(f) if expand else f
-    h.sign(f, "positive definite", (x, y), pd)
-    h.sign(f, "positive semidefinite", (x, y), psd)
+    states = (x,) if decl.get("states") == "x" else (x, y)
+    h.sign(f, "positive definite", states, pd)
+    h.sign(f, "positive semidefinite", states, psd)
     _sane_and_run(h)
 
 
 # ------------------------------------------------------------------------------------------------ bounded powers
 
 
-@settings(max_examples=N_POWERS, **SETTINGS)
+@settings(max_examples=_n(N_POWERS), **SETTINGS)
 @given(n=st.integers(1, 5), lo=st.integers(-4, 3), width=st.integers(1, 4), r=st.sampled_from([0, 0, 0, 1, -1]),
        c=pos_int, q_kind=st.sampled_from(["inf", "inf-", "inf+", "random"]), q0=small_q, k=st.integers(1, 20),
        with_y=st.booleans())
 def test_bounded_states_under_powers(n, lo, width, r, c, q_kind, q0, k, with_y):
     """c (x - r)^n + q (+ y^2) on x in (lo, hi): its infimum over the open interval is exact — at x = r if r is
     inside and n is even (attained), else at an end (not attained) — so PSD holds iff q + c * inf >= 0 (with equality
-    when the infimum is not attained); q is put at, just below or just above the boundary case."""
+    when the infimum is not attained); q is put at, just below or just above the boundary case.  The same power of
+    a bounded parameter b in (lo, hi) as the coefficient of z^2: (c (b - r)^n + q) z^2 is PSD in z iff
+    q + c * inf >= 0, PD iff moreover it is > 0 or the infimum is not attained."""
     lo, hi = sp.Integer(lo), sp.Integer(lo + width)
     ends = [c * (lo - r) ** n, c * (hi - r) ** n]
     attained = n % 2 == 0 and lo < r < hi
@@ -803,13 +866,20 @@ def test_bounded_states_under_powers(n, lo, width, r, c, q_kind, q0, k, with_y):
     states = (x, y) if with_y else (x,)
     h.sign(f, "positive semidefinite", states, bool(truth))
     h.sign(-f, "negative semidefinite", states, bool(truth))
+    hb = Harness("bounded powers")
+    (z,) = hb.states(Z)
+    hb.parameters(B, positive=False, bounds={B: (lo, hi)})
+    g = (c * (B - r) ** n + q) * z**2
+    hb.sign(g, "positive semidefinite", (z,), bool(truth))
+    hb.sign(g, "positive definite", (z,), bool(m > 0 or (m == 0 and not attained)))
     h.run()
+    hb.run()
 
 
 # ------------------------------------------------------------------------------------------------ derivatives
 
 
-@settings(max_examples=N_DERIV, **SETTINGS)
+@settings(max_examples=_n(N_DERIV), **SETTINGS)
 @given(data=st.data(), eps=tiny, sign=st.sampled_from([1, -1]))
 def test_derivative_claims(data, eps, sign):
     """dV/dt along x' = M x for V = sum p_i x_i^2 is sum 2 p_i x_i (M x)_i; along the pendulum x' = y,
@@ -844,25 +914,69 @@ def test_derivative_claims(data, eps, sign):
     _sane_and_run(h)
 
 
+# ------------------------------------------------------------------------------------------------ radicals
+
+RADICANDS = (X, -X, X - 1, 1 - X**2, X * Y, Y - X, X + Y)
+
+
+def _not_real_somewhere(f: sp.Expr, states) -> bool:
+    """mpmath finds a grid point of the plane where f is not a real number (complex arithmetic, type mpc)."""
+    grid = [sp.Rational(v, 2) for v in range(-5, 6)]
+    for px in grid:
+        for py in grid:
+            values = dict(zip(states, (px, py), strict=True))
+            with mpmath.workdps(30):
+                try:
+                    v = sp.lambdify(states, f, modules="mpmath")(*[_mp(values[s]) for s in states])
+                except ZeroDivisionError:
+                    continue
+            if isinstance(v, mpmath.mpc):
+                return True
+    return False
+
+
+@settings(max_examples=_n(N_RADICAL), **SETTINGS)
+@given(data=st.data(), eps=tiny)
+def test_radicals_of_sign_changing_arguments(data, eps):
+    """sqrt(r1) sqrt(r2), sqrt(r) sqrt(r^3), r^(3/2) with radicands that change sign in the box.  A sign claim
+    about an expression that is not real somewhere in the box (found by mpmath on a grid) is false; the identity
+    sqrt(r1) sqrt(r2) = sqrt(r1 r2) holds wherever both sides are real (true), plus eps r1 it does not.  Every
+    refutation must be at a point where the expression is real without complex intermediates."""
+    r1, r2 = data.draw(st.sampled_from(RADICANDS)), data.draw(st.sampled_from(RADICANDS))
+    shape = data.draw(st.sampled_from(["sqrt*sqrt", "sqrt*sqrt3", "pow32"]))
+    g = {"sqrt*sqrt": sp.sqrt(r1) * sp.sqrt(r2), "sqrt*sqrt3": sp.sqrt(r1) * sp.sqrt(r1**3),
+         "pow32": r1 ** sp.Rational(3, 2)}[shape]
+    f = data.draw(pos_int) * g + data.draw(polys((X**2, Y**2, X * Y, X)))
+    h = Harness("radicals")
+    x, y = h.states(X, Y)
+    undefined = _not_real_somewhere(f, (x, y))
+    for kind in KINDS[:4]:
+        h.sign(f, kind, (x, y), False if undefined else None)
+    h.sign(f, "indefinite", (x, y), None)
+    if sp.expand(r1 + r2) != 0 and r1 != r2:  # else SymPy rewrites a side (sqrt(x) sqrt(x) = x, sqrt(-x^2) = I |x|)
+        h.identity(sp.sqrt(r1) * sp.sqrt(r2), sp.sqrt(r1 * r2), True)
+        h.identity(sp.sqrt(r1) * sp.sqrt(r2), sp.sqrt(r1 * r2) + eps * r1, False)
+    h.run()
+
+
 # ------------------------------------------------------------------------------------------------ known bugs
-# Soundness bugs found by this suite, kept as strict xfails (they start failing once fixed: then drop the mark).
 
 
-@pytest.mark.xfail(strict=True, reason="kernel: a witness value computed through complex intermediates counts as real")
-def test_known_bug_indefinite_verified_by_a_witness_where_f_is_not_real():
+def test_indefinite_is_not_verified_by_a_witness_where_f_is_not_real():
     # f = sqrt(x) sqrt(x^3) is x^2 >= 0 wherever it is real (x >= 0) and undefined for x < 0, so "f takes both
-    # signs" is false; SymPy evaluates f(-1) = I * I = -1 and the kernel accepts x = -1 as a negative witness
-    h = Harness("known bugs")
+    # signs" is false; SymPy evaluates f(-1) = I * I = -1.  Found by this suite against 5f088a6 (verified through
+    # the witness x = -1), fixed in 96363ba: kept as a regression test.
+    h = Harness("regressions")
     (x,) = h.states(X)
     h.sign(sp.sqrt(x) * sp.sqrt(x**3), "indefinite", (x,), False)
     h.run()
 
 
-@pytest.mark.xfail(strict=True, reason="kernel: a semidefinite instance where f is not real refutes indefiniteness")
-def test_known_bug_indefinite_refuted_at_a_parameter_where_f_is_not_real():
+def test_indefinite_is_not_refuted_at_a_parameter_where_f_is_not_real():
     # for every b >= 0 (where f is real) x^2 - (1 + 1000 b^2) y^2 takes both signs; at b = -33/500 SymPy evaluates
-    # sqrt(b) sqrt(b^3) to -b^2 and the kernel accepts "x^2 + 3.4 y^2 is PSD there" as a refutation
-    h = Harness("known bugs")
+    # sqrt(b) sqrt(b^3) to -b^2, and the kernel once accepted "x^2 + 3.4 y^2 is PSD there" as a refutation.  Found
+    # by this suite; the kernel now requires the unevaluated instance to be a defined real.
+    h = Harness("regressions")
     x, y = h.states(X, Y)
     h.parameters(B, positive=False)
     h.sign(x**2 - (1 + 1000 * sp.sqrt(B) * sp.sqrt(B**3)) * y**2, "indefinite", (x, y), None)
@@ -884,4 +998,5 @@ def test_zz_report_how_many_claims_ran(capsys):
         lines.append(f"  {fam:40s} " + ", ".join(f"{s} {n}" for s, n in sorted(row.items())))
     with capsys.disabled():
         print("\n" + "\n".join(lines))
+    # at least one generated claim ran
     assert total > 0

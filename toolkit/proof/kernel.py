@@ -10,7 +10,12 @@ check, the kernel raises :class:`Rejected` and the claim stays undecided; decisi
 they like because only this module decides what is reported.
 
 Trusted base: this file; SymPy's exact arithmetic on expressions and ``Poly`` over QQ (expansion, ``together``,
-``diff``, ``det``, automatic evaluation of sin/cos at rational multiples of pi); arb's ball arithmetic.
+``diff``, ``det``, and its automatic evaluation of closed real numbers built from the functions the sign rules
+accept, e.g. cos(2*pi) = 1); arb's ball arithmetic.  The kernel guards against wrong heuristics and honest
+mistakes in proof files, not against a file that deliberately patches the checker: a proof file is code you run.
+
+Every goal is first checked for its own invariants (:func:`_well_formed`): plain symbols declared once, SymPy
+assumptions exactly those of the declared sign, known roles, nonempty sets, distinct states.
 
 The rules
 ---------
@@ -25,7 +30,8 @@ Sign rules (:func:`sign_of`)
     Signs are sets of {-1, 0, +1}.  Leaves: rationals exactly, closed numbers (pi, sqrt 2, exp 1, ...) by an arb
     enclosure, symbols by their declared sign and open bounds.  Add/Mul/Pow combine signs; an even power of a real
     expression is >= 0; exp and cosh of a real are > 0, Abs >= 0; sin, cos, tanh lie in [-1, 1] and an affine
-    function of a bounded symbol in its image of the bounds, so ``1 - cos(x)`` or ``x - lo`` get signs from ranges.
+    function (or power) of a bounded symbol in its image of the bounds, so ``1 - cos(x)``, ``x - lo`` or
+    ``1 - a**2/4`` for a in (0, 2) get signs from ranges.
     A denominator must have a strict sign, a radicand or logarithm argument a known one: expressions that may be
     undefined somewhere in the domain get no sign.
 Quadratic forms
@@ -33,8 +39,9 @@ Quadratic forms
     2x2 principal minor => indefinite (Cauchy interlacing), on any domain with the origin inside.
 Zero sets
     Linear separators with a square coefficient submatrix of nonzero determinant vanish only at 0; a separator in
-    one bounded state vanishes only at 0 when rational boxes covering its interval each exclude 0 by enclosure or
-    hold 0 with a derivative that excludes 0 (strict monotonicity) and g(0) = 0.
+    one bounded state vanishes only at 0 when boxes (exact ends) covering its interval each exclude 0 by enclosure,
+    or hold 0 with a derivative that excludes 0 (strict monotonicity) and g(0) = 0, or end at the domain's open
+    bound where g is exactly 0 with a derivative that excludes 0.
 Counterexamples
     An exact point inside the domain (rationals, or closed numbers such as 2*pi; declared signs and open bounds
     checked exactly or by enclosure) where the claim's expression is enclosed strictly on the forbidden side, or
@@ -970,8 +977,12 @@ def _refute_sign_goal(goal: Goal, c: cert.Certificate, env: Mapping[sp.Symbol, V
         _in_domain(point, env)
         if _semidefinite_sign(c.sign) is None or _semidefinite_sign(c.sign)[1]:
             raise Rejected("the instance must be claimed semidefinite")
-        inner = Goal("sign", tuple(v for v in goal.variables if v.is_state), f.xreplace(point), c.sign,
-                     goal.states)
+        state_vars = tuple(v for v in goal.variables if v.is_state)
+        with sp.evaluate(False):  # the instance must be a defined real before SymPy simplifies it (sqrt(b) at b < 0)
+            unevaluated = f.xreplace(point)
+        if not Signs({v.symbol: v for v in state_vars}).real(unevaluated):
+            raise Rejected("the expression is not shown to be a defined real at the instance")
+        inner = Goal("sign", state_vars, f.xreplace(point), c.sign, goal.states)
         _check_sign_goal(inner, c.certificate, Signs(inner.env()))
         return Outcome("refuted", c.kind, {"point": _names(point)})
     if not isinstance(c, cert.Counterexample):
@@ -1097,12 +1108,16 @@ def _well_formed(goal: Goal) -> None:
 def check(goal: Goal, certificate: cert.Certificate) -> Outcome:
     """Re-check ``certificate`` against ``goal``; return the established :class:`Outcome` or raise
     :class:`Rejected`.  This is the only function whose result may be reported as verified or refuted."""
+    old = flint.ctx.prec
+    flint.ctx.prec = 200  # range sums are rigorous at any precision; 200 bits tell pi from float(pi)
     try:
         return _check(goal, certificate)
     except Rejected:
         raise
     except Exception as exc:  # a malformed certificate (bad index, SymPy refusing a Poly) proves nothing
         raise Rejected(f"{type(exc).__name__}: {exc}") from None
+    finally:
+        flint.ctx.prec = old
 
 
 def _check(goal: Goal, certificate: cert.Certificate) -> Outcome:
