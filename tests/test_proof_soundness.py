@@ -225,15 +225,19 @@ def _value_and_error(expr: sp.Expr, values) -> tuple[mpmath.mpf, mpmath.mpf]:
     otherwise the value is taken at 90 digits and the bound is 1000 x its distance to the 50-digit value plus
     1e-60 x the size of the terms.  An expression that is not real at the point fails, even when complex
     intermediates cancel to a real number (mpmath keeps the type mpc then, e.g. sqrt(-1) * sqrt(-1))."""
-    hi, lo = _mp_eval(expr, values, 90), _mp_eval(expr, values, 50)
+    # terms of size 10^k cancel k digits (cosh(u)^2 - sinh(u)^2 at u = 100): evaluate with k more digits
+    with mpmath.workdps(30):
+        rough = sum(abs(mpmath.mpmathify(_mp_eval(term, values, 30))) for term in sp.Add.make_args(expr))
+    extra = int(mpmath.ceil(mpmath.log10(rough))) if rough > 1 and mpmath.isfinite(rough) else 0
+    hi, lo = _mp_eval(expr, values, 90 + extra), _mp_eval(expr, values, 50 + extra)
     # the expression is a real number at the point, computed without complex intermediates
     assert not isinstance(hi, mpmath.mpc), f"{expr} is not real at {values} (complex arithmetic gives {hi})"
     exact = expr.xreplace(values)
-    with mpmath.workdps(90):
+    with mpmath.workdps(90 + extra):
         if exact.is_Rational:
             return _mp(exact), mpmath.mpf(0)
-        size = sum(abs(_mp_eval(term, values, 90)) for term in sp.Add.make_args(expr))
-        return hi, abs(hi - lo) * 1000 + mpmath.mpf(10) ** -60 * size
+        size = sum(abs(_mp_eval(term, values, 90 + extra)) for term in sp.Add.make_args(expr))
+        return hi, abs(hi - lo) * 1000 + mpmath.mpf(10) ** -(60 + extra) * size
 
 
 def _inside(name: str, v: sp.Expr, dom: Dom) -> None:
