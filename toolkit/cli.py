@@ -358,7 +358,9 @@ def _run_reproduce(args: argparse.Namespace) -> int:
         html, pdf = write_reports(inputs, [out / "paper-reproduction.html", out / "paper-reproduction.pdf"])
         end(4)
     n_ok = sum(c["status"] == "verified" for c in check["claims"])
-    console.print(f"proof check: {len(check['claims'])} claims, {n_ok} verified, {len(check['errata'])} errata of "
+    n_ref = sum(c["own"] and c["expected"] == "refuted" and c["status"] == "refuted" for c in check["claims"])
+    console.print(f"proof check: {len(check['claims'])} claims, {n_ok} verified, {n_ref} refuted as expected "
+                  f"(claims of the paper shown to fail), {len(check['errata'])} errata of "
                   f"the paper{'' if check['ok'] else ', SOME CLAIMS FAILED'}")
     console.print(f"wrote {html} and {pdf}")
     return 0 if check["ok"] else 1

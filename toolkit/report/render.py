@@ -358,7 +358,13 @@ def _check_context(check: Mapping[str, Any]) -> dict[str, Any]:
             details.append(f"counterexample: {point}; value {_num(c.get('value_at_counterexample'))}")
         if c.get("residual"):
             details.append(f"residual: {c['residual']}")
-        rows.append({"id": c.get("id"), "label": c.get("label"), "kind": c.get("kind"), "status": c.get("status"),
+        status = css = str(c.get("status"))
+        if c.get("expected") == "refuted" and status == "refuted":
+            status, css = "refuted (as expected)", "expected"
+        if c.get("statement"):
+            details.append(f"statement: {c['statement']}")
+        rows.append({"id": c.get("id"), "label": c.get("label"), "kind": c.get("kind"), "status": status,
+                     "status_class": css,
                      "method": c.get("method"), "file": Path(str(c.get("file", ""))).name, "line": c.get("line"),
                      "source": "toolkit" if c.get("own", True) else "paper", "details": "; ".join(details)})
     errata = []
