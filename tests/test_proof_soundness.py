@@ -222,22 +222,27 @@ def _mp_eval(expr: sp.Expr, values: dict[sp.Symbol, sp.Expr], dps: int):
 
 def _value_and_error(expr: sp.Expr, values) -> tuple[mpmath.mpf, mpmath.mpf]:
     """expr at the exact point and an error bound.  At a rational value (SymPy's exact evaluation) the error is 0;
-    otherwise the value is taken at 90 digits and the bound is 1000 x its distance to the 50-digit value plus
-    1e-60 x the size of the terms.  An expression that is not real at the point fails, even when complex
+    otherwise the precision doubles from 50 digits until two values agree to half the digits, and the bound is
+    1000 x their distance plus 10^-digits.  An expression that is not real at the point fails, even when complex
     intermediates cancel to a real number (mpmath keeps the type mpc then, e.g. sqrt(-1) * sqrt(-1))."""
-    # terms of size 10^k cancel k digits (cosh(u)^2 - sinh(u)^2 at u = 100): evaluate with k more digits
-    with mpmath.workdps(30):
-        rough = sum(abs(mpmath.mpmathify(_mp_eval(term, values, 30))) for term in sp.Add.make_args(expr))
-    extra = int(mpmath.ceil(mpmath.log10(rough))) if rough > 1 and mpmath.isfinite(rough) else 0
-    hi, lo = _mp_eval(expr, values, 90 + extra), _mp_eval(expr, values, 50 + extra)
+    # terms that cancel (cosh(u)^2 - sinh(u)^2 at u = 100, even inside a product) lose digits: double the precision
+    # until two evaluations agree to a margin, and take their distance as the error
+    dps, lo = 50, _mp_eval(expr, values, 50)
     # the expression is a real number at the point, computed without complex intermediates
-    assert not isinstance(hi, mpmath.mpc), f"{expr} is not real at {values} (complex arithmetic gives {hi})"
+    assert not isinstance(lo, mpmath.mpc), f"{expr} is not real at {values} (complex arithmetic gives {lo})"
     exact = expr.xreplace(values)
-    with mpmath.workdps(90 + extra):
-        if exact.is_Rational:
+    if exact.is_Rational:
+        with mpmath.workdps(90):
             return _mp(exact), mpmath.mpf(0)
-        size = sum(abs(_mp_eval(term, values, 90 + extra)) for term in sp.Add.make_args(expr))
-        return hi, abs(hi - lo) * 1000 + mpmath.mpf(10) ** -(60 + extra) * size
+    while True:
+        hi = _mp_eval(expr, values, 2 * dps)
+        # the expression is a real number at the point, computed without complex intermediates
+        assert not isinstance(hi, mpmath.mpc), f"{expr} is not real at {values} (complex arithmetic gives {hi})"
+        with mpmath.workdps(2 * dps):
+            gap = abs(hi - lo)
+            if gap <= mpmath.mpf(10) ** (-dps // 2) * max(1, abs(hi)) or dps >= 1600:
+                return hi, gap * 1000 + mpmath.mpf(10) ** (-dps)
+        dps, lo = 2 * dps, hi
 
 
 def _inside(name: str, v: sp.Expr, dom: Dom) -> None:
