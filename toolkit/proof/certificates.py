@@ -13,6 +13,8 @@ Verification certificates
     :class:`Definite`            :class:`Terms` plus a proof that the terms vanish together only at the origin
     :class:`QuadraticIndefinite` a quadratic form with a negative 2x2 principal minor
     :class:`Witnesses`           one point of each sign, given as expressions in the non-state symbols
+    :class:`Cases`               one state's interval split into pieces, each by sign rules, monotonicity (a
+                                 certificate for the derivative) or interval/Taylor boxes
 
 Refutation certificates
     :class:`Counterexample`      an exact point of the domain where the claim fails (value exact or enclosed)
@@ -137,6 +139,50 @@ class Witnesses:
 
 
 @dataclass(frozen=True)
+class Boxes:
+    """On a bounded piece of a :class:`Cases` split: ``boxes`` ``(a, b, order)`` (exact ends) covering it.  Order 0:
+    the enclosure of f on [a, b] has the claimed sign.  Order m > 0 (Taylor at ``center``): f and its first m - 1
+    derivatives are exactly 0 at ``center`` and the m-th derivative's enclosure on [a, b] has the claimed sign
+    (m even; or m odd with ``center`` the box's left end)."""
+
+    boxes: tuple[tuple[sp.Expr, sp.Expr, int], ...]
+    center: sp.Expr = sp.S.Zero
+
+
+@dataclass(frozen=True)
+class Monotone:
+    """On a piece with a finite end ``anchor`` (the lower end if ``anchor_is_lower``): f(anchor) has the claimed
+    sign and ``derivative`` certifies that d f/dx, taken away from the anchor, has it too on the open piece (its
+    own certificate, for the goal with the state restricted to the piece), so f keeps the sign."""
+
+    anchor_is_lower: bool
+    derivative: object
+
+
+@dataclass(frozen=True)
+class Piece:
+    """One interval of a :class:`Cases` split (ends exact, None for infinite; each end closed or open) and the proof
+    of the claimed sign on it: :class:`Terms` (the kernel's sign rules with the state restricted to the piece),
+    :class:`Boxes` or :class:`Monotone`."""
+
+    lo: sp.Expr | None
+    hi: sp.Expr | None
+    lo_closed: bool
+    hi_closed: bool
+    proof: object
+
+
+@dataclass(frozen=True)
+class Cases:
+    """A split of one state's interval into pieces that touch or overlap and cover it (for a definite claim: all of
+    it but the origin), each with its own proof."""
+
+    state: sp.Symbol
+    pieces: tuple[Piece, ...]
+    kind = "case split on one state (ranges, monotonicity, Taylor and interval boxes)"
+
+
+@dataclass(frozen=True)
 class Counterexample:
     """An exact point of the domain (rationals, or closed numbers such as 2*pi) where the claim fails; for a matrix
     identity, ``entry`` is the entry."""
@@ -157,5 +203,5 @@ class SemidefiniteAt:
     kind = "semidefinite at one assignment of the non-state symbols"
 
 
-Certificate = (NormalForm | ChainRule | Terms | Sylvester | Definite | QuadraticIndefinite | Witnesses
+Certificate = (NormalForm | ChainRule | Terms | Sylvester | Definite | QuadraticIndefinite | Witnesses | Cases
                | Counterexample | SemidefiniteAt)

@@ -38,6 +38,40 @@ def _evaluate(expr: sp.Expr, symbols: Sequence[sp.Symbol], columns: dict) -> np.
         return np.full(n, np.nan)
 
 
+class Space(dict):
+    """The variables of a goal (symbol -> :class:`~toolkit.proof.kernel.Variable`) with its constraints (assumptions
+    and regions), which sampling respects and the sign rules use."""
+
+    def __init__(self, env: dict, constraints: Sequence[kernel.Constraint] = ()):
+        super().__init__(env)
+        self.constraints = tuple(constraints)
+
+    def restricted(self, x: sp.Symbol, lo: sp.Expr | None, hi: sp.Expr | None) -> Space:
+        """The space with x's interval intersected with (lo, hi) (exact ends, None for infinite)."""
+        v = self[x]
+        new_lo = lo if v.lower is None or (lo is not None and bool(sp.N(lo - v.lower, 30) > 0)) else v.lower
+        new_hi = hi if v.upper is None or (hi is not None and bool(sp.N(v.upper - hi, 30) > 0)) else v.upper
+        out = Space(self, self.constraints)
+        out[x] = kernel.Variable(x, v.role, v.sign, new_lo, new_hi, v.origin)
+        return out
+
+
+def _space(goal: kernel.Goal) -> Space:
+    return Space(goal.env(), goal.constraints)
+
+
+def _satisfied(cols: dict, constraints, n: int) -> np.ndarray:
+    """Which sampled points satisfy every constraint numerically (with a small margin)."""
+    ok = np.ones(n, dtype=bool)
+    for c in constraints:
+        syms = sorted(c.expr.free_symbols, key=str)
+        if not set(syms) <= set(cols):
+            continue
+        vals = _evaluate(c.expr, syms, cols)
+        ok &= np.isfinite(vals) & ((vals > 1e-12) if c.strict else (vals >= 0))
+    return ok
+
+
 def points(env: dict[sp.Symbol, kernel.Variable], symbols: Sequence[sp.Symbol], n: int = SAMPLES,
            seed: int = SEED, fixed: dict | None = None) -> dict[sp.Symbol, np.ndarray]:
     """Seeded random floats for ``symbols`` within their declared domains (``fixed`` ones held)."""
@@ -62,13 +96,18 @@ def violations(expr: sp.Expr, env: dict, violates, *, n: int = SAMPLES, seed: in
                tries: int = 4, symbols: Sequence[sp.Symbol] | None = None) -> Iterator[cert.Counterexample]:
     """Counterexample candidates: sampled points where ``violates(value)`` holds numerically, worst first
     (``symbols``: every symbol the point must give, default those of ``expr``)."""
-    syms = sorted(symbols if symbols is not None else expr.free_symbols, key=str)
+    constraints = getattr(env, "constraints", ())
+    every = set(symbols if symbols is not None else expr.free_symbols)
+    for c in constraints:
+        every |= c.expr.free_symbols
+    syms = sorted(every, key=str)
     if not syms:
         yield cert.Counterexample(())
         return
     cols = points(env, syms, n, seed, fixed)
-    vals = _evaluate(expr, syms, cols)
-    finite = np.isfinite(vals)
+    vals = _evaluate(expr, sorted(expr.free_symbols, key=str), cols) if expr.free_symbols else \
+        np.full(n, float(expr))
+    finite = np.isfinite(vals) & _satisfied(cols, constraints, n)
     bad = np.flatnonzero(finite & violates(np.where(finite, vals, 0.0)))
     order = bad[np.argsort(-np.abs(vals[bad]))]
     for i in order[:tries]:
@@ -84,7 +123,7 @@ def violations(expr: sp.Expr, env: dict, violates, *, n: int = SAMPLES, seed: in
 
 
 def _signs(env) -> kernel.Signs:
-    return kernel.Signs(env)
+    return kernel.Signs(env, getattr(env, "constraints", ()))
 
 
 def term_forms(e: sp.Expr, env, strict: bool) -> Iterator[cert.Terms]:
@@ -355,7 +394,7 @@ def nonpositive_direction(Q: sp.Matrix, allow_zero: bool) -> list[sp.Rational] |
 
 def sign_candidates(goal: kernel.Goal, budget_check=lambda: None) -> Iterator[cert.Certificate]:
     """Certificates for a sign goal, then counterexamples (each checked by the kernel by the caller)."""
-    env = goal.env()
+    env = _space(goal)
     f = goal.expr
     states = tuple(goal.states)
     if goal.sign == "indefinite":
@@ -382,6 +421,136 @@ def sign_candidates(goal: kernel.Goal, budget_check=lambda: None) -> Iterator[ce
         t = signed_form(g, env, strict=False)
         if t is not None:
             yield t
+    budget_check()
+    # one state carries the claim: split its interval (monotonicity, Taylor and interval boxes)
+    for x in states:
+        if all(s == x or s not in g.free_symbols for s in states):
+            one = _one_state(g, x, env, strict=definite, without_origin=definite)
+            if one is not None:
+                yield one
+            break
+
+
+# ----------------------------------------------------------------------------------------- one-state analysis
+
+
+def _first_nonzero_derivative(g: sp.Expr, x: sp.Symbol, c: sp.Expr, top: int = 8) -> int | None:
+    for m in range(top + 1):
+        if not kernel.is_zero(sp.diff(g, x, m).xreplace({x: c})):
+            return m
+    return None
+
+
+def _taylor_or_enclosure_boxes(g, x, lo, hi, strict: bool, excluded: set, depth: int = 12):
+    """Boxes for :class:`~toolkit.proof.certificates.Boxes` on [lo, hi] by bisection: plain enclosures, and a
+    Taylor box of the first non-vanishing order around 0 when 0 is in the piece."""
+    order0 = _first_nonzero_derivative(g, x, sp.Integer(0)) if bool(sp.N(lo, 30) <= 0 <= sp.N(hi, 30)) else None
+    todo, done = [(lo, hi, 0)], []
+    while todo:
+        a, b, d = todo.pop()
+        ball = kernel._enclose_box(g, x, a, b)
+        if ball is not None and (ball > 0 or (not strict and ball >= 0)):
+            done.append((a, b, 0))
+            continue
+        holds0 = bool(sp.N(a, 30) <= 0 <= sp.N(b, 30))
+        if holds0 and order0 and (not strict or sp.Integer(0) in excluded):
+            m = order0
+            slope = kernel._enclose_box(sp.diff(g, x, m), x, a, b)
+            if slope is not None and m % 2 == 0 and (slope > 0 or (not strict and slope >= 0)):
+                done.append((a, b, m))
+                continue
+            if slope is not None and m % 2 == 1 and (a == 0 or b == 0):
+                side = slope if a == 0 else -slope  # right of 0: f^(m) > 0; left of 0: f^(m) < 0
+                ok = side > 0 or (not strict and side >= 0)
+                if ok:
+                    done.append((a, b, m))
+                    continue
+        if d >= depth:
+            return None
+        mid = sp.Integer(0) if (holds0 and a != 0 and b != 0) else (a + b) / 2
+        todo.extend([(a, mid, d + 1), (mid, b, d + 1)])
+    return tuple(sorted(done, key=lambda box: float(sp.N(box[0], 30))))
+
+
+def _piece_proof(g, x, space: Space, lo, hi, lo_closed, hi_closed, strict, excluded, depth):
+    """A proof that g >= 0 (> 0) on the piece: sign rules, interval boxes, or monotonicity from a finite end."""
+    inner = space.restricted(x, lo, hi)
+    terms = signed_form(g, inner, strict)
+    if terms is not None and _ends_ok(g, x, space, lo, hi, lo_closed, hi_closed, strict, excluded):
+        return terms
+    if depth <= 0:
+        return None
+    if lo is not None and hi is not None and g.free_symbols == {x}:
+        boxes = _taylor_or_enclosure_boxes(g, x, lo, hi, strict, excluded)
+        if boxes is not None:
+            return cert.Boxes(boxes)
+    for anchor_is_lower, anchor in ((True, lo), (False, hi)):
+        if anchor is None or not _in_closure(anchor, space[x]):
+            continue
+        at = g.xreplace({x: anchor})
+        rules = _signs(space)
+        s_at = rules.sign(at)
+        if not s_at <= kernel.NONNEG:
+            continue
+        slope = sp.simplify((1 if anchor_is_lower else -1) * sp.diff(g, x))
+        strict_slope = strict and s_at != kernel.POS
+        sub = _one_state(slope, x, inner, strict_slope, False, depth - 1)
+        if sub is not None:
+            return cert.Monotone(anchor_is_lower, sub)
+    return None
+
+
+def _in_closure(e, v) -> bool:
+    lo_ok = v.lower is None or bool(sp.N(e - v.lower, 30) >= 0)
+    hi_ok = v.upper is None or bool(sp.N(v.upper - e, 30) >= 0)
+    return lo_ok and hi_ok
+
+
+def _ends_ok(g, x, space, lo, hi, lo_closed, hi_closed, strict, excluded) -> bool:
+    rules = _signs(space)
+    v = space[x]
+    for end, closed in ((lo, lo_closed), (hi, hi_closed)):
+        if not closed or end is None or end in excluded:
+            continue
+        if (v.lower is not None and not bool(sp.N(end - v.lower, 30) > 0)) or (
+                v.upper is not None and not bool(sp.N(v.upper - end, 30) > 0)):
+            continue  # the end lies outside the declared interval: not part of the claim
+        s_end = rules.sign(g.xreplace({x: end}))
+        if not (s_end == kernel.POS or (not strict and s_end <= kernel.NONNEG)):
+            return False
+    return True
+
+
+def _one_state(g, x, space: Space, strict: bool, without_origin: bool, depth: int = 3):
+    """A certificate that g >= 0 (> 0; without the origin for a definite claim) for x in its interval: the sign
+    rules on the whole interval, or a case split at 0 (and at a few cut points) proved piece by piece."""
+    whole = signed_form(g, space, strict)
+    if whole is not None and not without_origin:
+        return whole
+    v = space[x]
+    L, H = v.lower, v.upper
+    excluded = {sp.Integer(0)} if without_origin else set()
+    zero_inside = (L is None or bool(sp.N(L, 30) < 0)) and (H is None or bool(sp.N(H, 30) > 0))
+    cuts = [sp.Integer(0)] if zero_inside else []
+    layouts = [cuts]
+    for r in (1, 2, 5, 10, 100):
+        extra = [c for c in (-r, r) if (L is None or sp.N(L, 30) < c) and (H is None or sp.N(H, 30) > c)]
+        layouts.append(sorted({*cuts, *map(sp.Integer, extra)}, key=float))
+    for cut_points in layouts:
+        ends = [L, *cut_points, H]
+        pieces = []
+        for a, b in itertools.pairwise(ends):
+            lo_closed = a is not None and not (a == 0 and without_origin) and a != L
+            hi_closed = b is not None and not (b == 0 and without_origin) and b != H
+            proof = _piece_proof(g, x, space, a, b, lo_closed, hi_closed, strict, excluded, depth)
+            if proof is None:
+                break
+            pieces.append(cert.Piece(a, b, lo_closed, hi_closed, proof))
+        else:
+            if len(pieces) == 1 and isinstance(pieces[0].proof, cert.Terms) and not without_origin:
+                return pieces[0].proof
+            return cert.Cases(x, tuple(pieces))
+    return None
 
 
 def _unit_counterexamples(g, states, env) -> Iterator[cert.Counterexample]:
@@ -423,7 +592,8 @@ def _indefinite(f, states, env) -> Iterator[cert.Certificate]:
             if minor is not None:
                 yield cert.QuadraticIndefinite(Q, i, j, minor)
                 break
-    others = sorted(f.free_symbols - set(states), key=str)
+    others = sorted((f.free_symbols | {s for c in getattr(env, "constraints", ()) for s in c.expr.free_symbols})
+                    - set(states), key=str)
     pos, neg = _witness(f, states, env, others, 1), _witness(f, states, env, others, -1)
     if pos is not None and neg is not None:
         yield cert.Witnesses(pos[0], neg[0], pos[1], neg[1])
@@ -461,8 +631,10 @@ def _witness(f, states, env, others, sign):
 
 
 def _inside(point, env) -> bool:
+    """The point is in the variables' sets (constraints are checked where the point gives all their symbols)."""
+    given = [c for c in getattr(env, "constraints", ()) if c.expr.free_symbols <= set(point)]
     try:
-        kernel._in_domain(point, env)
+        kernel._in_domain(point, env, given)
     except kernel.Rejected:
         return False
     return True
@@ -495,10 +667,14 @@ def _semidefinite_instances(f, states, env, others) -> Iterator[cert.Semidefinit
         if key in tried:
             continue
         tried.add(key)
+        if not _inside(p, env):
+            continue
         fp = sp.expand(f.xreplace(p))
         state_env = {s: env[s] for s in states}
+        region = tuple(kernel.Constraint(c.expr.xreplace(p), c.strict, c.kind)
+                       for c in getattr(env, "constraints", ()) if c.expr.free_symbols & set(states))
         for kind in ("positive semidefinite", "negative semidefinite"):
-            inner = kernel.Goal("sign", tuple(state_env.values()), fp, kind, tuple(states))
+            inner = kernel.Goal("sign", tuple(state_env.values()), fp, kind, tuple(states), constraints=region)
             for c in sign_candidates(inner):
                 if isinstance(c, (cert.Terms, cert.Sylvester)):
                     yield cert.SemidefiniteAt(tuple(sorted(p.items(), key=lambda kv: str(kv[0]))), kind, c)
@@ -512,7 +688,7 @@ def identity_candidates(goal: kernel.Goal) -> Iterator[cert.Certificate]:
         diff = kernel._identity_difference(goal)
     except kernel.Rejected:
         return
-    env = goal.env()
+    env = _space(goal)
     entries = list(diff) if isinstance(diff, sp.MatrixBase) else [diff]
     for k, raw in enumerate(entries):
         entry = sp.expand(raw)

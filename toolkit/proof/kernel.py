@@ -56,7 +56,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from fractions import Fraction
 
 import flint
@@ -86,6 +86,17 @@ class Variable:
 
 
 @dataclass(frozen=True)
+class Constraint:
+    """A declared relation ``expr > 0`` (``strict``) or ``expr >= 0``: an assumption on the non-state symbols
+    (``kind="assumption"``) or a region of the states (``kind="region"``).  Every claim quantifies only over the
+    points that satisfy all of its goal's constraints."""
+
+    expr: sp.Expr
+    strict: bool = True
+    kind: str = "assumption"
+
+
+@dataclass(frozen=True)
 class Goal:
     """A claim in the kernel's terms.
 
@@ -103,9 +114,15 @@ class Goal:
     rates: tuple[tuple[sp.Expr, sp.Expr], ...] = ()
     equals: sp.Expr | None = None
     time: sp.Symbol | None = None
+    #: Assumptions and regions; with any, ``witness`` is a point satisfying all of them (the set is not empty).
+    constraints: tuple[Constraint, ...] = ()
+    witness: tuple[tuple[sp.Symbol, sp.Expr], ...] = ()
 
     def env(self) -> dict[sp.Symbol, Variable]:
         return {v.symbol: v for v in self.variables}
+
+    def rules(self) -> Signs:
+        return Signs(self.env(), self.constraints)
 
 
 class Rejected(Exception):
@@ -577,12 +594,30 @@ class Signs:
     """The kernel's sign rules over a domain: :meth:`sign` (a set of possible signs, ``ANY`` when unknown) and
     :meth:`real` (the expression is a well-defined real number at every point of the domain)."""
 
-    def __init__(self, env: Mapping[sp.Symbol, Variable]):
+    def __init__(self, env: Mapping[sp.Symbol, Variable], constraints: Iterable[Constraint] = ()):
         self.env = env
+        self.constraints = tuple(constraints)
+        #: each constraint's expression (as written and expanded) -> the sign it guarantees
+        self._known: dict[sp.Expr, frozenset] = {}
+        #: bounds on single symbols implied by affine constraints a*s + b > 0: {s: [(bound, is_lower, strict)]}
+        self._bounds: dict[sp.Symbol, list[tuple[sp.Expr, bool, bool]]] = {}
+        for c in self.constraints:
+            sign = POS if c.strict else NONNEG
+            for form in (c.expr, sp.expand(c.expr)):
+                self._known[form] = sign
+            e = sp.expand(c.expr)
+            if len(e.free_symbols) == 1:
+                (sym,) = e.free_symbols
+                a, b = e.coeff(sym, 1), e.coeff(sym, 0)
+                if a.is_Rational and a != 0 and b.is_number and sp.expand(e - a * sym - b) == 0:
+                    self._bounds.setdefault(sym, []).append((-b / a, a > 0, c.strict))
+
+    def with_constraints(self, extra: Iterable[Constraint]) -> Signs:
+        return Signs(self.env, self.constraints + tuple(extra))
 
     def _range(self, e: sp.Expr) -> _Range | None:
-        """An interval holding every value of ``e`` (numbers, bounded or signed symbols, sin/cos/tanh, and
-        rational multiples of these), or None."""
+        """An interval holding every value of ``e`` (numbers, bounded or signed symbols, sin/cos/tanh in [-1, 1],
+        cosh >= 1, exp > 0, and rational multiples and positive powers of these), or None."""
         if e.is_number:
             ball = enclosure(e) if self.real(e) else None
             return None if ball is None else _Range(ball, ball)
@@ -598,11 +633,24 @@ class Signs:
                 b = enclosure(v.lower)
                 if b is not None and (lo is None or b >= lo):
                     lo, strict_lo = b, True
+            strict_hi = v.upper is not None
             if v.upper is not None:
                 hi = enclosure(v.upper)
-            return _Range(lo, hi, strict_lo, v.upper is not None)
+            for bound, is_lower, strict in self._bounds.get(e, ()):
+                b = enclosure(bound)
+                if b is None:
+                    continue
+                if is_lower and (lo is None or b >= lo):
+                    lo, strict_lo = b, strict
+                elif not is_lower and (hi is None or b <= hi):
+                    hi, strict_hi = b, strict
+            return _Range(lo, hi, strict_lo, strict_hi)
         if e.func in (sp.sin, sp.cos, sp.tanh) and self.real(e.args[0]):
             return _Range(flint.arb(-1), flint.arb(1))
+        if e.func is sp.cosh and self.real(e.args[0]):
+            return _Range(flint.arb(1), None)
+        if e.func is sp.exp and self.real(e.args[0]):
+            return _Range(flint.arb(0), None, strict_lo=True)
         if e.is_Mul:
             q, rest = e.as_coeff_Mul()
             if q.is_Rational and q != 1:
@@ -616,6 +664,12 @@ class Signs:
     def sign(self, e: sp.Expr) -> frozenset:
         """The possible signs of ``e`` over the domain (a subset of {-1, 0, 1}; ``ANY`` when nothing is known)."""
         e = sp.sympify(e)
+        if self._known and not e.is_number:
+            known = self._known.get(e)
+            if known is None and e.is_Add:
+                known = self._known.get(sp.expand(e))
+            if known is not None:
+                return known
         if e.is_Rational:
             return ZERO if e == 0 else (POS if e > 0 else NEG)
         if e.is_number:
@@ -633,6 +687,8 @@ class Signs:
             return self._sign_pow(e)
         if e.func in (sp.exp, sp.cosh) and self.real(e.args[0]):
             return POS
+        if e.func in (sp.tanh, sp.atan, sp.sinh) and self.real(e.args[0]):  # odd and increasing: sign of the argument
+            return self.sign(e.args[0])
         if e.func is sp.Abs and self.real(e.args[0]):
             inner = self.sign(e.args[0])
             return POS if 0 not in inner else NONNEG
@@ -726,8 +782,10 @@ def _member(value: sp.Expr, v: Variable, rules: Signs) -> None:
             raise Rejected(f"{v.symbol} = {value} is not shown to be strictly inside its bound {bound}")
 
 
-def _in_domain(point: Mapping[sp.Symbol, sp.Expr], env: Mapping[sp.Symbol, Variable]) -> None:
-    """Every coordinate is an exact real number (a rational, or e.g. 2*pi) inside its variable's declared set."""
+def _in_domain(point: Mapping[sp.Symbol, sp.Expr], env: Mapping[sp.Symbol, Variable],
+               constraints: Iterable[Constraint] = ()) -> None:
+    """Every coordinate is an exact real number (a rational, or e.g. 2*pi) inside its variable's declared set, and
+    the point satisfies every constraint (which must therefore be given all its symbols)."""
     for s, value in point.items():
         v = env.get(s)
         if v is None:
@@ -735,6 +793,13 @@ def _in_domain(point: Mapping[sp.Symbol, sp.Expr], env: Mapping[sp.Symbol, Varia
         if not (isinstance(value, sp.Expr) and value.is_number):
             raise Rejected(f"{s} = {value} is not an exact number")
         _member(value, v, NUMBERS)
+    for c in constraints:
+        what = f"the {c.kind} {c.expr} {'>' if c.strict else '>='} 0"
+        if not c.expr.free_symbols <= set(point):
+            raise Rejected(f"the point does not give every symbol of {what}")
+        sign, _shown = _value_sign(c.expr, point)
+        if not (sign == POS or (not c.strict and sign <= NONNEG)):
+            raise Rejected(f"the point violates {what}")
 
 
 def _value_sign(e: sp.Expr, point: Mapping[sp.Symbol, sp.Expr]) -> tuple[frozenset, str]:
@@ -788,14 +853,20 @@ def _quadratic(f: sp.Expr, Q: sp.ImmutableMatrix, states: tuple, rules: Signs) -
         raise Rejected("f is not x^T Q x")
 
 
-def _origin_inside(states: tuple, env: Mapping[sp.Symbol, Variable]) -> None:
+def _origin_inside(states: tuple, rules: Signs) -> None:
+    """The origin is an interior point of the domain: inside every state's bounds, and every constraint that
+    involves the states is > 0 there (for every value of the other symbols)."""
     for s in states:
-        v = env[s]
+        v = rules.env[s]
         if v.sign != "real":
             raise Rejected(f"state {s} has a sign assumption")
         for bound, want in ((v.lower, NEG), (v.upper, POS)):
             if bound is not None and NUMBERS.sign(bound) != want:
                 raise Rejected(f"the origin is not inside the bounds of {s}")
+    origin = dict.fromkeys(states, sp.Integer(0))
+    for c in rules.constraints:
+        if c.expr.free_symbols & set(states) and rules.sign(c.expr.xreplace(origin)) != POS:
+            raise Rejected(f"the origin is not shown to be inside the region {c.expr} > 0")
 
 
 def _check_sylvester(f: sp.Expr, c: cert.Sylvester, states: tuple, rules: Signs, definite: bool) -> None:
@@ -909,7 +980,7 @@ def _check_interval_block(block: cert.IntervalBlock, seps: dict, rules: Signs) -
 
 def _check_quadratic_indefinite(f: sp.Expr, c: cert.QuadraticIndefinite, states: tuple, rules: Signs) -> None:
     _quadratic(f, c.matrix, states, rules)
-    _origin_inside(states, rules.env)
+    _origin_inside(states, rules)
     Q = c.matrix
     if c.i == c.j or not (0 <= c.i < len(states) and 0 <= c.j < len(states)) or not c.minor.strict:
         raise Rejected("bad minor")
@@ -925,12 +996,176 @@ def _check_witnesses(f: sp.Expr, c: cert.Witnesses, states: tuple, rules: Signs)
             if w.free_symbols & set(states):
                 raise Rejected("a witness coordinate must be free of the states")
             _member(w, rules.env[s], rules)
+        for k in rules.constraints:
+            value = rules.sign(k.expr.xreplace(point))
+            if not (value == POS or (not k.strict and value <= NONNEG)):
+                raise Rejected(f"a witness is not shown to satisfy {k.expr} {'>' if k.strict else '>='} 0")
         _check_terms(sign * f.xreplace(point), value_cert, rules)
 
 
 def _semidefinite_sign(kind: str) -> tuple[int, bool] | None:
     return {"positive definite": (1, True), "positive semidefinite": (1, False),
             "negative definite": (-1, True), "negative semidefinite": (-1, False)}.get(kind)
+
+
+# -------------------------------------------------------------------------------------- one-state case splits
+
+
+def _compare(a: sp.Expr | None, b: sp.Expr | None, lower: tuple[bool, bool]) -> int:
+    """-1, 0, 1 for a <, =, > b (exact numbers; None is -oo for an end in ``lower[0]`` position, +oo otherwise)."""
+    if a is None and b is None:
+        return 0 if lower[0] == lower[1] else (-1 if lower[0] else 1)
+    if a is None:
+        return -1 if lower[0] else 1
+    if b is None:
+        return 1 if lower[1] else -1
+    if a == b:
+        return 0
+    d = NUMBERS.sign(a - b)
+    if d == POS:
+        return 1
+    if d == NEG:
+        return -1
+    if d == ZERO:
+        return 0
+    raise Rejected(f"cannot order {a} and {b}")
+
+
+def _restricted(rules: Signs, x: sp.Symbol, lo: sp.Expr | None, hi: sp.Expr | None) -> Signs:
+    """The sign rules with the state x restricted to the open interval (lo, hi) within its declared bounds."""
+    v = rules.env[x]
+    new_lo = v.lower if lo is None or (v.lower is not None and _compare(v.lower, lo, (True, True)) >= 0) else lo
+    new_hi = v.upper if hi is None or (v.upper is not None and _compare(v.upper, hi, (False, False)) <= 0) else hi
+    if new_lo is not None and new_hi is not None and _compare(new_hi, new_lo, (False, True)) <= 0:
+        raise Rejected(f"the piece ({lo}, {hi}) misses the domain of {x}")
+    env = dict(rules.env)
+    env[x] = replace(v, lower=new_lo, upper=new_hi)
+    return Signs(env, rules.constraints)
+
+
+def _check_cases(g: sp.Expr, c: cert.Cases, goal: Goal, rules: Signs, strict: bool, without_origin: bool) -> None:
+    """g >= 0 (> 0 if ``strict``) on the state's interval (without the origin if ``without_origin``) by pieces.
+
+    The pieces come in order and touch or overlap: each one starts at or before the point the previous ones
+    reached, a shared end being covered by one of them (or being the excluded origin); together they reach
+    beyond both ends of the declared interval.
+    """
+    x = c.state
+    v = rules.env.get(x)
+    if v is None or not v.is_state or x not in goal.states or not c.pieces:
+        raise Rejected("a case split needs pieces of one of the claim's states")
+    L, H = v.lower, v.upper
+    first = c.pieces[0]
+    if _compare(first.lo, L, (True, True)) > 0:
+        raise Rejected("the first piece starts inside the domain")
+    reach, reach_closed = first.hi, first.hi_closed
+    for piece in c.pieces[1:]:
+        if reach is None:
+            break
+        order = _compare(piece.lo, reach, (True, False))
+        gap_ok = without_origin and reach == 0 and piece.lo == 0
+        if order > 0 or (order == 0 and not (reach_closed or piece.lo_closed or gap_ok)):
+            raise Rejected(f"the pieces leave a gap at {reach}")
+        later = _compare(piece.hi, reach, (False, False))
+        if later > 0:
+            reach, reach_closed = piece.hi, piece.hi_closed
+        elif later == 0:
+            reach_closed = reach_closed or piece.hi_closed
+    if _compare(reach, H, (False, False)) < 0:
+        raise Rejected("the pieces end inside the domain")
+    for piece in c.pieces:
+        _check_piece(g, piece, x, goal, rules, strict, without_origin)
+
+
+def _check_piece(g, piece: cert.Piece, x, goal: Goal, rules: Signs, strict: bool, without_origin: bool) -> None:
+    inner = _restricted(rules, x, piece.lo, piece.hi)
+    v = rules.env[x]
+    excluded = {sp.Integer(0)} if without_origin else set()
+
+    def inside(e) -> bool:  # strictly inside the declared (open) interval of x
+        return _compare(e, v.lower, (False, True)) > 0 and _compare(e, v.upper, (False, False)) < 0
+
+    def end_sign_ok(e) -> bool:
+        with sp.evaluate(False):
+            at = g.xreplace({x: e})
+        if not rules.real(at):
+            return False
+        s = rules.sign(g.xreplace({x: e}))
+        return s == POS or (not strict and s <= NONNEG)
+
+    proof = piece.proof
+    if isinstance(proof, cert.Terms):
+        if strict and not proof.strict:
+            raise Rejected("a piece needs a strict certificate")
+        _check_terms(g, proof, inner)
+        for end, closed in ((piece.lo, piece.lo_closed), (piece.hi, piece.hi_closed)):
+            if closed and end is not None and inside(end) and end not in excluded and not end_sign_ok(end):
+                raise Rejected(f"the sign at the closed end {end} is not shown")
+        return
+    if isinstance(proof, cert.Boxes):
+        _check_boxes(g, proof, piece, x, strict, excluded)
+        return
+    if isinstance(proof, cert.Monotone):
+        anchor = piece.lo if proof.anchor_is_lower else piece.hi
+        if anchor is None:
+            raise Rejected("monotonicity needs a finite anchor")
+        if _compare(anchor, v.lower, (False, True)) < 0 or _compare(anchor, v.upper, (False, False)) > 0:
+            raise Rejected("the anchor must lie in the closure of the state's interval")  # else f' is unchecked there
+        if not inner.real(g):
+            raise Rejected("f is not shown to be defined on the piece")
+        with sp.evaluate(False):
+            at = g.xreplace({x: anchor})
+        if not rules.real(at):
+            raise Rejected(f"f is not shown to be defined at the anchor {anchor}")
+        at_sign = rules.sign(g.xreplace({x: anchor}))
+        if not at_sign <= NONNEG:
+            raise Rejected(f"f's sign at the anchor {anchor} is not shown")
+        anchor_closed = piece.lo_closed if proof.anchor_is_lower else piece.hi_closed
+        needs_strict_slope = strict and at_sign != POS
+        if needs_strict_slope and anchor_closed and inside(anchor) and anchor not in excluded:
+            raise Rejected("f(anchor) = 0 on a strict claim: the anchor must be excluded from the piece")
+        slope = (1 if proof.anchor_is_lower else -1) * sp.diff(g, x)
+        kind = "positive" if needs_strict_slope else "positive semidefinite"
+        sub = Goal("sign", tuple(inner.env.values()), slope, kind, goal.states, constraints=goal.constraints,
+                   witness=goal.witness)
+        _check_sign_goal(sub, proof.derivative, inner)
+        return
+    raise Rejected(f"{type(proof).__name__} is not a proof of a piece")
+
+
+def _check_boxes(g, proof: cert.Boxes, piece: cert.Piece, x, strict: bool, excluded: set) -> None:
+    if g.free_symbols != {x} or piece.lo is None or piece.hi is None:
+        raise Rejected("interval boxes need a bounded piece and f of the one state alone")
+    boxes = list(proof.boxes)
+    if not boxes or _compare(boxes[0][0], piece.lo, (True, True)) > 0 or \
+            _compare(boxes[-1][1], piece.hi, (False, False)) < 0:
+        raise Rejected("the boxes do not cover the piece")
+    if any(_compare(b1, a2, (False, True)) < 0 for (_a1, b1, _m1), (a2, _b2, _m2) in itertools.pairwise(boxes)):
+        raise Rejected("the boxes leave a gap")
+    c0 = proof.center
+    for a, b, m in boxes:
+        if m == 0:
+            ball = _enclose_box(g, x, a, b)
+            if ball is None or not (ball > 0 or (not strict and ball >= 0)):
+                raise Rejected(f"on [{a}, {b}] the enclosure of f does not have the sign")
+            continue
+        if not (_compare(a, c0, (True, True)) <= 0 <= _compare(b, c0, (False, False))):
+            raise Rejected("a Taylor box must hold its center")
+        if any(not is_zero(sp.diff(g, x, k).xreplace({x: c0})) for k in range(m)):
+            raise Rejected(f"f and its first {m - 1} derivatives do not vanish at {c0}")
+        ball = _enclose_box(sp.diff(g, x, m), x, a, b)
+        if ball is None:
+            raise Rejected("no enclosure of the Taylor derivative")
+        if m % 2 == 0 or c0 == a:
+            sign_ok = ball > 0 or (not strict and ball >= 0)
+        elif c0 == b:
+            sign_ok = ball < 0 or (not strict and ball <= 0)
+        else:
+            sign_ok = False
+        if not sign_ok:
+            raise Rejected(f"on [{a}, {b}] the Taylor remainder does not have the sign")
+        if strict and c0 not in excluded:
+            raise Rejected("a strict Taylor box vanishes at its center, which the claim does not exclude")
 
 
 def _check_sign_goal(goal: Goal, c: cert.Certificate, rules: Signs) -> Outcome:
@@ -948,13 +1183,25 @@ def _check_sign_goal(goal: Goal, c: cert.Certificate, rules: Signs) -> Outcome:
         else:
             raise Rejected(f"{type(c).__name__} does not prove indefiniteness")
         return Outcome("verified", c.kind)
+    if goal.sign == "positive":  # internal: f > 0 everywhere (a slope in a monotonicity argument)
+        if isinstance(c, cert.Terms) and c.strict:
+            _check_terms(f, c, rules)
+        elif isinstance(c, cert.Cases):
+            _check_cases(f, c, goal, rules, strict=True, without_origin=False)
+        else:
+            raise Rejected(f"{type(c).__name__} does not prove f > 0")
+        return Outcome("verified", c.kind)
     sign, definite = _semidefinite_sign(goal.sign) or (None, None)
     if sign is None:
         raise Rejected(f"unknown sign kind {goal.sign}")
     g = sign * f
     if definite:
-        _origin_inside(states, rules.env)
-    if isinstance(c, cert.Terms) and not definite:
+        _origin_inside(states, rules)
+    if isinstance(c, cert.Cases):
+        if definite and (len(states) != 1 or not is_zero(g.xreplace({states[0]: 0}))):
+            raise Rejected("a definite case split needs one state and f(0) = 0")
+        _check_cases(g, c, goal, rules, strict=definite, without_origin=definite)
+    elif isinstance(c, cert.Terms) and not definite:
         _check_terms(g, c, rules)
     elif isinstance(c, cert.Sylvester):
         _check_sylvester(g, c, states, rules, definite)
@@ -972,9 +1219,11 @@ def _refute_sign_goal(goal: Goal, c: cert.Certificate, env: Mapping[sp.Symbol, V
         if not isinstance(c, cert.SemidefiniteAt):
             raise Rejected("indefiniteness is refuted only by a semidefinite instance")
         point = dict(c.point)
-        if set(point) != f.free_symbols - states:
-            raise Rejected("the instance must fix every non-state symbol of the expression")
-        _in_domain(point, env)
+        fixed = (f.free_symbols | {s for k in goal.constraints for s in k.expr.free_symbols}) - states
+        if set(point) != fixed:
+            raise Rejected("the instance must fix every non-state symbol of the expression and the constraints")
+        outer = [k for k in goal.constraints if not k.expr.free_symbols & states]
+        _in_domain(point, env, outer)
         if _semidefinite_sign(c.sign) is None or _semidefinite_sign(c.sign)[1]:
             raise Rejected("the instance must be claimed semidefinite")
         state_vars = tuple(v for v in goal.variables if v.is_state)
@@ -982,15 +1231,17 @@ def _refute_sign_goal(goal: Goal, c: cert.Certificate, env: Mapping[sp.Symbol, V
             unevaluated = f.xreplace(point)
         if not Signs({v.symbol: v for v in state_vars}).real(unevaluated):
             raise Rejected("the expression is not shown to be a defined real at the instance")
-        inner = Goal("sign", state_vars, f.xreplace(point), c.sign, goal.states)
-        _check_sign_goal(inner, c.certificate, Signs(inner.env()))
+        region = tuple(Constraint(k.expr.xreplace(point), k.strict, k.kind) for k in goal.constraints
+                       if k.expr.free_symbols & states)
+        inner = Goal("sign", state_vars, f.xreplace(point), c.sign, goal.states, constraints=region)
+        _check_sign_goal(inner, c.certificate, inner.rules())
         return Outcome("refuted", c.kind, {"point": _names(point)})
     if not isinstance(c, cert.Counterexample):
         raise Rejected(f"{type(c).__name__} does not refute a sign claim")
     point = dict(c.point)
     if not (f.free_symbols | states) <= set(point):
         raise Rejected("the counterexample does not give every symbol and state")
-    _in_domain(point, env)
+    _in_domain(point, env, goal.constraints)
     sign, definite = _semidefinite_sign(goal.sign)
     s, shown = _value_sign(sign * f, point)
     at_origin = all(point[x] == 0 for x in states)
@@ -1097,6 +1348,15 @@ def _well_formed(goal: Goal) -> None:
                 lo = sp.Integer(0)
         if v.upper is not None and lo is not None and NUMBERS.sign(v.upper - lo) != POS:
             raise Rejected(f"the domain of {v.symbol} is empty")
+    for c in goal.constraints:
+        _check_exact(c.expr)
+        if c.kind not in ("assumption", "region") or not c.expr.free_symbols <= seen:
+            raise Rejected(f"constraint {c.expr} is not over declared symbols")
+        if c.kind == "assumption" and any(v.is_state for v in goal.variables if v.symbol in c.expr.free_symbols):
+            raise Rejected(f"assumption {c.expr} involves a state: state it as a region")
+    if goal.constraints:
+        # a point that satisfies every constraint: the quantified set is not empty (no vacuous verdicts)
+        _in_domain(dict(goal.witness), goal.env(), goal.constraints)
     if len(set(goal.states)) != len(goal.states):
         raise Rejected("a state is listed twice")
     env = goal.env()
@@ -1123,7 +1383,7 @@ def check(goal: Goal, certificate: cert.Certificate) -> Outcome:
 def _check(goal: Goal, certificate: cert.Certificate) -> Outcome:
     _well_formed(goal)
     env = goal.env()
-    rules = Signs(env)
+    rules = goal.rules()
     if goal.kind in ("identity", "derivative"):
         diff = _identity_difference(goal)
         _check_exact(diff)
@@ -1143,7 +1403,7 @@ def _check(goal: Goal, certificate: cert.Certificate) -> Outcome:
             entry = entries[certificate.entry]
             if not entry.free_symbols <= set(point):
                 raise Rejected("the counterexample does not give every symbol")
-            _in_domain(point, env)
+            _in_domain(point, env, goal.constraints)
             s, shown = _value_sign(entry, point)
             if 0 in s:
                 raise Rejected("the difference is not certainly nonzero at the point")
