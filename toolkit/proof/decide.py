@@ -143,6 +143,13 @@ def term_forms(e: sp.Expr, env, strict: bool) -> Iterator[cert.Terms]:
     completed = _complete_cosines(expanded, rules)
     if completed is not None and ok(completed):
         yield cert.Terms(tuple(completed), strict)
+    for c in getattr(env, "constraints", ()):  # e = q g + r for a constraint g > 0: terms q g and r
+        q, r = _divide(expanded, c.expr)
+        if q is not None and q != 0:
+            parts = [sp.Mul(q, c.expr, evaluate=False) if q != 1 else c.expr, *sp.Add.make_args(r)]
+            parts = [p for p in parts if p != 0]
+            if ok(parts):
+                yield cert.Terms(tuple(parts), strict)
     forms = [e]
     for rewrite in (sp.factor, sp.cancel, lambda x: sp.factor(sp.cancel(x))):
         try:
@@ -153,6 +160,18 @@ def term_forms(e: sp.Expr, env, strict: bool) -> Iterator[cert.Terms]:
         if ok([form]):
             yield cert.Terms((form,), strict)
             return
+
+
+def _divide(e: sp.Expr, g: sp.Expr) -> tuple[sp.Expr | None, sp.Expr]:
+    """Polynomial division e = q g + r in g's variables (None when they are not polynomials)."""
+    gens = sorted(g.free_symbols, key=str)
+    if not gens:
+        return None, e
+    try:
+        q, r = sp.div(sp.Poly(e, *gens), sp.Poly(g, *gens))
+    except (sp.PolynomialError, sp.GeneratorsNeeded, sp.CoercionFailed):
+        return None, e
+    return sp.factor(q.as_expr()), r.as_expr()
 
 
 def signed_form(e: sp.Expr, env, strict: bool) -> cert.Terms | None:
@@ -713,3 +732,22 @@ def residual(goal: kernel.Goal) -> str:
     except kernel.Rejected as exc:
         return str(exc)
     return str(e if isinstance(e, sp.MatrixBase) else sp.expand(e))
+
+
+def witness_point(goal: kernel.Goal) -> dict[sp.Symbol, sp.Expr] | None:
+    """A rational point that satisfies every constraint of the goal (so that its quantified set is not empty), from
+    the origin of the states and sampled values of the other symbols; None if none is found."""
+    env = goal.env()
+    syms = sorted({s for c in goal.constraints for s in c.expr.free_symbols}, key=str)
+    cols = points(env, syms, SAMPLES, SEED + 11)
+    states = [s for s in syms if env[s].is_state]
+    for i in range(SAMPLES):
+        for p in _rational_points(cols, i):
+            for candidate in ({**p, **dict.fromkeys(states, sp.Integer(0))}, p):
+                try:
+                    kernel._in_domain(candidate, env, goal.constraints)
+                except kernel.Rejected:
+                    continue
+                return candidate
+            break
+    return None

@@ -25,7 +25,7 @@ import re
 import sys
 import time
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import sympy as sp
@@ -95,6 +95,8 @@ class Claim:
     error: str | None = None
     #: The two sides as the user wrote them (unevaluated matrix expressions such as A^T P + P A), for display.
     shown: tuple = ()
+    #: Region constraints of this claim (relations on the states, ``region=``).
+    region: tuple = ()
 
 
 _KINDS = ("verified", "refuted")
@@ -121,6 +123,10 @@ class Proof:
     errata: list[Erratum] = field(default_factory=list)
     #: Claim ids already used in this file (shared by every Proof of one file, so ids are unique across them).
     used_ids: set[str] = field(default_factory=set)
+    #: Relations on the non-state symbols (:meth:`assume`), in every claim of this proof.
+    assumptions: list[kernel.Constraint] = field(default_factory=list)
+    #: Symbolic state bounds, as region constraints of the state they bound.
+    bound_constraints: dict[sp.Expr, list[kernel.Constraint]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         collector = _COLLECTOR.get()
@@ -142,11 +148,24 @@ class Proof:
                 if other.name == name and other.symbol != sym:
                     raise ProofError(f"'{name}' is declared twice with different assumptions", file, line)
             lo, hi = bounds.pop(name, (None, None))
+            symbolic = []
             try:
+                if lo is not None and exact(lo).free_symbols:
+                    if role is not Role.STATE:
+                        raise ValueError(f"bound {lo} of '{name}' is symbolic: state it with assume()")
+                    symbolic.append(kernel.Constraint(sym - exact(lo), True, "region"))
+                    lo = None
+                if hi is not None and exact(hi).free_symbols:
+                    if role is not Role.STATE:
+                        raise ValueError(f"bound {hi} of '{name}' is symbolic: state it with assume()")
+                    symbolic.append(kernel.Constraint(exact(hi) - sym, True, "region"))
+                    hi = None
                 lo, hi = exact_bound(lo, name) if lo is not None else None, \
                     exact_bound(hi, name) if hi is not None else None
-            except ValueError as exc:
+            except (ValueError, TypeError, sp.SympifyError) as exc:
                 raise ProofError(str(exc), file, line) from None
+            if symbolic:
+                self.bound_constraints[sym] = symbolic
             if lo is not None and hi is not None and not (hi - lo).is_positive:
                 raise ProofError(f"bounds of '{name}' are empty: ({lo}, {hi})", file, line)
             if sign == "positive" and hi is not None and not hi.is_positive:
@@ -230,6 +249,48 @@ class Proof:
         return self._declare(items, Role.TIME_VARYING, bounds, "positive" if positive else "real",
                              time_varying=True)
 
+    def assume(self, *relations) -> None:
+        """Assume relations on the non-state symbols, e.g. ``pf.assume(k > 1)`` or ``pf.assume(Kp > m*g*l)``.
+
+        Every claim of this proof then quantifies only over the values that satisfy them (and the statement says
+        so); ``<``, ``<=``, ``>``, ``>=`` and ``sympy.And`` of these are accepted.  For states, use ``region=``.
+        """
+        file, line = _caller()
+        for c in self._relations(relations, "assumption", file, line):
+            bad = [str(s) for s in c.expr.free_symbols if s in self.declared
+                   and self.declared[s].role is Role.STATE]
+            if bad:
+                raise ProofError(f"assumption {c.expr} > 0 involves the state(s) {', '.join(bad)}: give a region= on "
+                                 "the claim instead", file, line)
+            try:
+                self._check_expr(c.expr, "the assumption")
+            except _Malformed as exc:
+                raise ProofError(str(exc), file, line) from None
+            self.assumptions.append(c)
+
+    @staticmethod
+    def _relations(relations, kind: str, file: str, line: int) -> list[kernel.Constraint]:
+        out = []
+        flat = []
+        for r in relations:
+            if isinstance(r, (list, tuple)):
+                flat.extend(r)
+            elif isinstance(r, sp.And):
+                flat.extend(r.args)
+            else:
+                flat.append(r)
+        for r in flat:
+            if r is sp.true or r is True:
+                raise ProofError(f"the {kind} is always true (SymPy evaluated it): nothing to assume", file, line)
+            if r is sp.false or r is False:
+                raise ProofError(f"the {kind} is always false: nothing satisfies it", file, line)
+            if not isinstance(r, (sp.StrictGreaterThan, sp.GreaterThan, sp.StrictLessThan, sp.LessThan)):
+                raise ProofError(f"a {kind} must be a relation <, <=, > or >= (not {r!r})", file, line)
+            lhs, rhs = exact(r.lhs), exact(r.rhs)
+            expr = lhs - rhs if isinstance(r, (sp.StrictGreaterThan, sp.GreaterThan)) else rhs - lhs
+            out.append(kernel.Constraint(expr, isinstance(r, (sp.StrictGreaterThan, sp.StrictLessThan)), kind))
+        return out
+
     # ------------------------------------------------------------------ prose
     def text(self, markdown: str) -> None:
         """A paragraph of the document (Markdown; ``$...$`` for inline mathematics)."""
@@ -253,11 +314,20 @@ class Proof:
         expect = kw.pop("expect", "verified")
         cid = self._new_id(label, kw.pop("id", None))
         build = kw.pop("build", None)
+        region = kw.pop("region", None)
         error = None
         if expect not in _KINDS:
             error = f"expect must be one of {list(_KINDS)}, not {expect!r}"
         else:
             try:
+                if region is not None:
+                    try:
+                        parsed = self._relations([region], "region", file, line)
+                    except ProofError as exc:
+                        raise _Malformed(exc.reason) from None
+                    for c in parsed:
+                        self._check_expr(c.expr, "the region")
+                    kw["region"] = tuple(parsed)
                 if build is not None:
                     kw.update(build())
                 self._hygiene(kw)
@@ -321,18 +391,20 @@ class Proof:
                                                 "correction": "the correction"}[part])
 
     def identity(self, label: str, lhs: sp.Basic, rhs: sp.Basic, *, id: str | None = None,
-                 expect: str = "verified") -> Claim:
-        """Claim ``lhs == rhs`` identically (scalars or matrices), wherever both sides are defined."""
+                 expect: str = "verified", region=None) -> Claim:
+        """Claim ``lhs == rhs`` identically (scalars or matrices), wherever both sides are defined (on ``region``,
+        relations on the states, if given)."""
         file, line = _caller()
         return self._claim(file, line, label=label, kind="identity", lhs=_sym(lhs), rhs=_sym(rhs), id=id,
-                           expect=expect, shown=(lhs, rhs))
+                           expect=expect, shown=(lhs, rhs), region=region)
 
     def sign(self, label: str, expr: sp.Basic, kind: str | SignKind, *, states: Sequence[sp.Symbol] | None = None,
-             id: str | None = None, expect: str = "verified") -> Claim:
+             id: str | None = None, expect: str = "verified", region=None) -> Claim:
         """Claim that ``expr`` is positive/negative (semi)definite (or indefinite) in ``states``.
 
         ``states`` defaults to every declared state; all other symbols range over their declared domains (see
-        :mod:`toolkit.proof.semantics` for the exact statement).
+        :mod:`toolkit.proof.semantics` for the exact statement).  ``region``: relations on the states (a disk
+        ``x**2 + y**2 < 2``, a sublevel set ``V < c``, or a list of them); the claim is then made on the region.
         """
         file, line = _caller()
 
@@ -359,10 +431,11 @@ class Proof:
                         raise _Malformed(f"a definite claim needs the origin inside the bounds of '{s}'")
             return {"sign": sk, "states": sts}
 
-        return self._claim(file, line, label=label, kind="sign", lhs=_sym(expr), id=id, expect=expect, build=build)
+        return self._claim(file, line, label=label, kind="sign", lhs=_sym(expr), id=id, expect=expect, build=build,
+                           region=region)
 
     def derivative(self, label: str, V: sp.Basic, dynamics: Mapping[sp.Expr, sp.Basic], equals: sp.Basic, *,
-                   id: str | None = None, expect: str = "verified") -> Claim:
+                   id: str | None = None, expect: str = "verified", region=None) -> Claim:
         """Claim :math:`\\dot V` equals ``equals`` along ``dynamics``, by the chain rule.
 
         ``dynamics`` maps each state that V depends on to its rate, and may give the rates of inputs (required for
@@ -413,7 +486,7 @@ class Proof:
                                     and self.declared[a].role is Role.STATE)}
 
         return self._claim(file, line, label=label, kind="derivative", lhs=None, id=id, expect=expect,
-                           build=build)
+                           build=build, region=region)
 
     def printed(self, equation: str, printed: sp.Basic, derived: sp.Basic, *, label: str | None = None,
                 correction: sp.Basic | None = None, note: str = "", id: str | None = None) -> Claim:
@@ -451,23 +524,51 @@ class Proof:
                 free |= e.free_symbols
         return tuple(v for v in self._variables(free) if v.symbol in free)
 
+    def _constraints(self, claim: Claim, symbols: set) -> tuple[kernel.Constraint, ...]:
+        """The assumptions, the claim's region, and the symbolic bounds of the states the claim involves."""
+        out = [kernel.Constraint(kernel.atomize(c.expr), c.strict, c.kind) for c in self.assumptions]
+        out += [kernel.Constraint(kernel.atomize(c.expr), c.strict, c.kind) for c in claim.region]
+        involved = symbols | set(claim.states)
+        for c in claim.region:
+            involved |= c.expr.free_symbols
+        for s, cs in self.bound_constraints.items():
+            if s in involved:
+                out += cs
+        return tuple(out)
+
     def goal(self, claim: Claim, lhs=None, rhs=None) -> kernel.Goal:
         """The kernel's goal for ``claim`` (for printed claims, ``lhs``/``rhs`` select the sides compared)."""
         if claim.kind == "sign":
             f = kernel.atomize(claim.lhs)
-            return kernel.Goal("sign", self._relevant(f, *claim.states), f, claim.sign.value, tuple(claim.states))
+            cons = self._constraints(claim, f.free_symbols)
+            variables = self._relevant(f, *claim.states, *(c.expr for c in cons))
+            return self._with_witness(kernel.Goal("sign", variables, f, claim.sign.value, tuple(claim.states),
+                                                  constraints=cons))
         if claim.kind == "derivative":
             rates = claim.dynamics
-            variables = self._relevant(kernel.atomize(claim.value), kernel.atomize(claim.rhs), kernel.atomize(claim.V),
-                                       *(kernel.atomize(r) for _, r in rates))
-            return kernel.Goal("derivative", variables, V=claim.V, rates=rates, equals=claim.rhs, time=t)
+            exprs = [kernel.atomize(claim.value), kernel.atomize(claim.rhs), kernel.atomize(claim.V),
+                     *(kernel.atomize(r) for _, r in rates)]
+            cons = self._constraints(claim, set().union(*(e.free_symbols for e in exprs)))
+            variables = self._relevant(*exprs, *(c.expr for c in cons))
+            return self._with_witness(kernel.Goal("derivative", variables, V=claim.V, rates=rates, equals=claim.rhs,
+                                                  time=t, constraints=cons))
         lhs = claim.lhs if lhs is None else lhs
         rhs = claim.rhs if rhs is None else rhs
         diff = (sp.ImmutableMatrix(lhs) - sp.ImmutableMatrix(rhs)) if isinstance(lhs, sp.MatrixBase) else lhs - rhs
         if isinstance(lhs, sp.MatrixBase) and lhs.shape != rhs.shape:
             raise kernel.Rejected(f"shapes differ: {lhs.shape} vs {rhs.shape}")
         diff = kernel.atomize(diff)
-        return kernel.Goal("identity", self._relevant(diff, kernel.atomize(lhs), kernel.atomize(rhs)), diff)
+        sides = (kernel.atomize(lhs), kernel.atomize(rhs))
+        cons = self._constraints(claim, diff.free_symbols | sides[0].free_symbols | sides[1].free_symbols)
+        return self._with_witness(kernel.Goal("identity", self._relevant(diff, *sides, *(c.expr for c in cons)), diff,
+                                              constraints=cons))
+
+    def _with_witness(self, goal: kernel.Goal) -> kernel.Goal:
+        """The goal with a point that satisfies all its constraints (found by sampling, checked by the kernel)."""
+        if not goal.constraints:
+            return goal
+        point = decide.witness_point(goal)
+        return goal if point is None else replace(goal, witness=tuple(sorted(point.items(), key=lambda kv: str(kv[0]))))
 
     # ------------------------------------------------------------------ checking
     def _run_kernel(self, goal: kernel.Goal) -> tuple[kernel.Outcome | None, list[str]]:
@@ -521,6 +622,10 @@ class Proof:
             goal = self.goal(claim)
         except kernel.Rejected as exc:
             return self._result(claim, Status.ERROR, str(exc), None, None, started)
+        if goal.constraints and not goal.witness:
+            return self._result(claim, Status.INCONCLUSIVE, "no point was found that satisfies all the assumptions "
+                                "and the region: they may be contradictory (a claim over an empty set is never "
+                                "reported verified)", goal, None, started)
         outcome, rejected = self._run_kernel(goal)
         why = "; ".join(rejected[-3:]) if rejected else "no certificate or counterexample found"
         if claim.kind != "printed":

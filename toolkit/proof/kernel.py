@@ -664,12 +664,13 @@ class Signs:
     def sign(self, e: sp.Expr) -> frozenset:
         """The possible signs of ``e`` over the domain (a subset of {-1, 0, 1}; ``ANY`` when nothing is known)."""
         e = sp.sympify(e)
-        if self._known and not e.is_number:
-            known = self._known.get(e)
-            if known is None and e.is_Add:
-                known = self._known.get(sp.expand(e))
-            if known is not None:
-                return known
+        if self._known and not e.is_number and (e.is_Add or e.is_Symbol or e.is_Mul):
+            for sign, form in ((1, e), (-1, -e)):  # a constraint, or its negation
+                known = self._known.get(form)
+                if known is None and e.is_Add:
+                    known = self._known.get(sp.expand(form))
+                if known is not None:
+                    return known if sign == 1 else frozenset(-k for k in known)
         if e.is_Rational:
             return ZERO if e == 0 else (POS if e > 0 else NEG)
         if e.is_number:

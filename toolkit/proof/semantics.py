@@ -54,12 +54,22 @@ def quantifier(variables: list[Variable]) -> str:
     return "for all " + ", ".join(_range(v) for v in variables) if variables else ""
 
 
+def _relation(c) -> str:
+    return f"{c.expr} {'>' if c.strict else '>='} 0"
+
+
 def statement(goal: Goal) -> str:
     """The exact quantified statement of ``goal`` in words (its ``variables`` are the symbols that occur)."""
     others = [v for v in goal.variables if not v.is_state]
     states = [v for v in goal.variables if v.is_state]
+    assumed = [_relation(c) for c in goal.constraints if c.kind == "assumption"]
+    region = [_relation(c) for c in goal.constraints if c.kind == "region"]
     outer = quantifier(others)
+    if assumed:
+        outer += (" " if outer else "for all values ") + "with " + " and ".join(assumed)
     outer = f"{outer}: " if outer else ""
+    if region:
+        outer += "on the region " + " and ".join(region) + ", "
     if goal.kind == "identity":
         every = quantifier(states)
         return f"{outer}{every + ': ' if every else ''}lhs = rhs wherever both sides are defined"
