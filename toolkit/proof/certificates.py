@@ -140,13 +140,12 @@ class Witnesses:
 
 @dataclass(frozen=True)
 class Boxes:
-    """On a bounded piece of a :class:`Cases` split: ``boxes`` ``(a, b, order)`` (exact ends) covering it.  Order 0:
-    the enclosure of f on [a, b] has the claimed sign.  Order m > 0 (Taylor at ``center``): f and its first m - 1
-    derivatives are exactly 0 at ``center`` and the m-th derivative's enclosure on [a, b] has the claimed sign
-    (m even; or m odd with ``center`` the box's left end)."""
+    """On a bounded piece of a :class:`Cases` split: ``boxes`` ``(a, b, order, center)`` (exact numbers) covering
+    it.  Order 0: the enclosure of f on [a, b] has the claimed sign.  Order m > 0 (Taylor at ``center`` in [a, b]):
+    f and its first m - 1 derivatives are exactly 0 at the center and the m-th derivative's enclosure on [a, b] has
+    the sign that makes f's (m even; for m odd, with the center at an end of the box)."""
 
-    boxes: tuple[tuple[sp.Expr, sp.Expr, int], ...]
-    center: sp.Expr = sp.S.Zero
+    boxes: tuple[tuple[sp.Expr, sp.Expr, int, sp.Expr], ...]
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ import numpy as np
 import sympy as sp
 
 from toolkit.proof import certificates as cert
-from toolkit.proof import kernel
+from toolkit.proof import kernel, realsearch, sos
 from toolkit.proof.domain import rationals, sample
 
 SAMPLES = 400
@@ -136,6 +136,9 @@ def term_forms(e: sp.Expr, env, strict: bool) -> Iterator[cert.Terms]:
         signs = [rules.sign(t) for t in terms]
         return all(s <= kernel.NONNEG for s in signs) and (not strict or any(s == kernel.POS for s in signs))
 
+    as_written = sp.Add.make_args(e)  # before expanding: sums of squares keep their squares
+    if len(as_written) > 1 and ok(as_written):
+        yield cert.Terms(tuple(as_written), strict)
     expanded = sp.expand(e)
     terms = sp.Add.make_args(expanded)
     if ok(terms):
@@ -297,6 +300,22 @@ def _zero_set(terms: cert.Terms, states, env, rules) -> cert.Definite | None:
             seps.append(sep)
             new_terms[i] = rewritten
     terms = cert.Terms(tuple(new_terms))
+    linear = [sep for sep in seps if _is_linear(sep.g, states)]
+    for chosen in (linear, seps) if linear and len(linear) < len(seps) else (seps,):
+        found = _blocks(terms, chosen, states, env)
+        if found is not None:
+            return found
+    return None
+
+
+def _is_linear(g, states) -> bool:
+    try:
+        return sp.Poly(sp.expand(g), *states).total_degree() <= 1
+    except sp.PolynomialError:
+        return False
+
+
+def _blocks(terms, seps, states, env) -> cert.Definite | None:
     groups: list[tuple[set, list[cert.Separator]]] = []  # separators sharing states belong together
     for sep in seps:
         sts = {s for s in sep.g.free_symbols if s in states}
@@ -421,7 +440,8 @@ def sign_candidates(goal: kernel.Goal, budget_check=lambda: None) -> Iterator[ce
         return
     sign = -1 if goal.sign.startswith("negative") else 1
     definite = goal.sign.endswith(" definite")
-    g = sp.expand(sign * f)
+    raw = sign * f  # as written: sums of squares keep their squares
+    g = sp.expand(raw)
     every = set(f.free_symbols) | set(states)
     # cheap refutations first: a missing state, a sampled point, an exact null direction
     if definite:
@@ -435,9 +455,9 @@ def sign_candidates(goal: kernel.Goal, budget_check=lambda: None) -> Iterator[ce
     yield from _nullspace_counterexamples(g, states, env, definite)
     budget_check()
     if definite:
-        yield from _definite(g, states, env)
+        yield from _definite(raw, states, env)
     else:
-        t = signed_form(g, env, strict=False)
+        t = signed_form(raw, env, strict=False)
         if t is not None:
             yield t
     budget_check()
@@ -448,6 +468,15 @@ def sign_candidates(goal: kernel.Goal, budget_check=lambda: None) -> Iterator[ce
             if one is not None:
                 yield one
             break
+    budget_check()
+    # a sum-of-squares decomposition (SDP, rounded to exact rationals) for polynomial claims
+    if all(env[s].lower is None and env[s].upper is None for s in states):
+        found = sos.certificate(raw, states, env.constraints, definite)
+        if found is not None:
+            yield found
+    budget_check()
+    # exact real algebra: a z3 model of the claim's negation (zeros that sampling never hits, such as b = 1)
+    yield from realsearch.counterexamples(goal)
 
 
 # ----------------------------------------------------------------------------------------- one-state analysis
@@ -455,44 +484,83 @@ def sign_candidates(goal: kernel.Goal, budget_check=lambda: None) -> Iterator[ce
 
 def _first_nonzero_derivative(g: sp.Expr, x: sp.Symbol, c: sp.Expr, top: int = 8) -> int | None:
     for m in range(top + 1):
-        if not kernel.is_zero(sp.diff(g, x, m).xreplace({x: c})):
-            return m
+        try:
+            if not kernel.is_zero(sp.diff(g, x, m).xreplace({x: c})):
+                return m
+        except kernel.Rejected:
+            return None
     return None
 
 
-def _taylor_or_enclosure_boxes(g, x, lo, hi, strict: bool, excluded: set, depth: int = 12):
-    """Boxes for :class:`~toolkit.proof.certificates.Boxes` on [lo, hi] by bisection: plain enclosures, and a
-    Taylor box of the first non-vanishing order around 0 when 0 is in the piece."""
-    order0 = _first_nonzero_derivative(g, x, sp.Integer(0)) if bool(sp.N(lo, 30) <= 0 <= sp.N(hi, 30)) else None
-    todo, done = [(lo, hi, 0)], []
+def _is_zero(e: sp.Expr) -> bool:
+    try:
+        return kernel.is_zero(e)
+    except kernel.Rejected:
+        return False
+
+
+_BOX_BUDGET = 400
+
+
+def _taylor_or_enclosure_boxes(g, x, lo, hi, strict: bool, excluded: set, depth: int = 10):
+    """Boxes for :class:`~toolkit.proof.certificates.Boxes` on [lo, hi] by bisection: plain enclosures, and Taylor
+    boxes at the zeros of g that the claim allows (0 when it is excluded or the claim is weak, and the piece's
+    ends), of the first non-vanishing order there."""
+    centers = []
+    for c in {sp.Integer(0), lo, hi}:
+        if bool(sp.N(lo - c, 30) <= 0) and bool(sp.N(hi - c, 30) >= 0) and _is_zero(g.xreplace({x: c})):
+            m = _first_nonzero_derivative(g, x, c)
+            if m:
+                centers.append((c, m))
+    todo, done, spent = [(lo, hi, 0)], [], 0
     while todo:
         a, b, d = todo.pop()
+        spent += 1
+        if spent > _BOX_BUDGET:
+            return None
         ball = kernel._enclose_box(g, x, a, b)
         if ball is not None and (ball > 0 or (not strict and ball >= 0)):
-            done.append((a, b, 0))
+            done.append((a, b, 0, sp.Integer(0)))
             continue
-        holds0 = bool(sp.N(a, 30) <= 0 <= sp.N(b, 30))
-        if holds0 and order0 and (not strict or sp.Integer(0) in excluded):
-            m = order0
-            slope = kernel._enclose_box(sp.diff(g, x, m), x, a, b)
-            if slope is not None and m % 2 == 0 and (slope > 0 or (not strict and slope >= 0)):
-                done.append((a, b, m))
+        placed = False
+        for c, m in centers:
+            if not (bool(sp.N(a - c, 30) <= 0) and bool(sp.N(b - c, 30) >= 0)):
                 continue
-            if slope is not None and m % 2 == 1 and (a == 0 or b == 0):
-                side = slope if a == 0 else -slope  # right of 0: f^(m) > 0; left of 0: f^(m) < 0
-                ok = side > 0 or (not strict and side >= 0)
-                if ok:
-                    done.append((a, b, m))
-                    continue
+            if m % 2 == 1 and c != a and c != b:
+                continue
+            slope = kernel._enclose_box(sp.diff(g, x, m), x, a, b)
+            if slope is None:
+                continue
+            side = slope if (m % 2 == 0 or c == a) else -slope
+            if side > 0 or (not strict and side >= 0):
+                done.append((a, b, m, c))
+                placed = True
+                break
+        if placed:
+            continue
         if d >= depth:
             return None
-        mid = sp.Integer(0) if (holds0 and a != 0 and b != 0) else (a + b) / 2
+        holds0 = bool(sp.N(a, 30) < 0 < sp.N(b, 30))
+        mid = sp.Integer(0) if holds0 else (a + b) / 2
         todo.extend([(a, mid, d + 1), (mid, b, d + 1)])
     return tuple(sorted(done, key=lambda box: float(sp.N(box[0], 30))))
 
 
-def _piece_proof(g, x, space: Space, lo, hi, lo_closed, hi_closed, strict, excluded, depth):
+class _Effort:
+    """What one one-state analysis may still spend: piece attempts (each a few SymPy rewrites and enclosures)."""
+
+    def __init__(self, pieces: int = 80):
+        self.pieces = pieces
+
+    def spend(self) -> bool:
+        self.pieces -= 1
+        return self.pieces >= 0
+
+
+def _piece_proof(g, x, space: Space, lo, hi, lo_closed, hi_closed, strict, excluded, depth, effort: _Effort):
     """A proof that g >= 0 (> 0) on the piece: sign rules, interval boxes, or monotonicity from a finite end."""
+    if not effort.spend():
+        return None
     inner = space.restricted(x, lo, hi)
     terms = signed_form(g, inner, strict)
     if terms is not None and _ends_ok(g, x, space, lo, hi, lo_closed, hi_closed, strict, excluded):
@@ -513,7 +581,7 @@ def _piece_proof(g, x, space: Space, lo, hi, lo_closed, hi_closed, strict, exclu
             continue
         slope = sp.simplify((1 if anchor_is_lower else -1) * sp.diff(g, x))
         strict_slope = strict and s_at != kernel.POS
-        sub = _one_state(slope, x, inner, strict_slope, False, depth - 1)
+        sub = _one_state(slope, x, inner, strict_slope, False, depth - 1, effort)
         if sub is not None:
             return cert.Monotone(anchor_is_lower, sub)
     return None
@@ -540,9 +608,12 @@ def _ends_ok(g, x, space, lo, hi, lo_closed, hi_closed, strict, excluded) -> boo
     return True
 
 
-def _one_state(g, x, space: Space, strict: bool, without_origin: bool, depth: int = 3):
+def _one_state(g, x, space: Space, strict: bool, without_origin: bool, depth: int = 3,
+               effort: _Effort | None = None):
     """A certificate that g >= 0 (> 0; without the origin for a definite claim) for x in its interval: the sign
-    rules on the whole interval, or a case split at 0 (and at a few cut points) proved piece by piece."""
+    rules on the whole interval, or a case split at 0 (and at a few cut points) proved piece by piece, within a
+    shared budget of piece attempts."""
+    effort = effort or _Effort()
     whole = signed_form(g, space, strict)
     if whole is not None and not without_origin:
         return whole
@@ -561,7 +632,7 @@ def _one_state(g, x, space: Space, strict: bool, without_origin: bool, depth: in
         for a, b in itertools.pairwise(ends):
             lo_closed = a is not None and not (a == 0 and without_origin) and a != L
             hi_closed = b is not None and not (b == 0 and without_origin) and b != H
-            proof = _piece_proof(g, x, space, a, b, lo_closed, hi_closed, strict, excluded, depth)
+            proof = _piece_proof(g, x, space, a, b, lo_closed, hi_closed, strict, excluded, depth, effort)
             if proof is None:
                 break
             pieces.append(cert.Piece(a, b, lo_closed, hi_closed, proof))
@@ -591,8 +662,15 @@ def _angle_counterexamples(g, states, env) -> Iterator[cert.Counterexample]:
     others = sorted(g.free_symbols - set(states), key=str)
     cols = points(env, others, 1, SEED)
     base = next(_rational_points(cols, 0)) if others else {}
+    multiples = {sp.Integer(1)}
+    for f in g.atoms(sp.sin, sp.cos, sp.tan):
+        for term in sp.Add.make_args(sp.expand(f.args[0])):
+            q, _m = term.as_coeff_Mul()
+            if q.is_Rational and q != 0:
+                multiples.add(abs(q))
     for x in trig_states:
-        for value in (2 * sp.pi, -2 * sp.pi, sp.pi, -sp.pi, 4 * sp.pi):
+        values = sorted({k * sp.pi / q for q in multiples for k in (2, -2, 1, -1, 4)}, key=lambda v: abs(float(v)))
+        for value in values:
             point = {**base, **dict.fromkeys(states, sp.Integer(0)), x: value}
             if not _inside(point, env):
                 continue
@@ -715,6 +793,7 @@ def identity_candidates(goal: kernel.Goal) -> Iterator[cert.Certificate]:
             continue
         for c in violations(entry, env, lambda v: np.abs(v) > 0, tries=3, symbols=raw.free_symbols):
             yield cert.Counterexample(c.point, k)
+    yield from realsearch.counterexamples(goal)
 
 
 def candidates(goal: kernel.Goal, budget_check=lambda: None) -> Iterator[cert.Certificate]:

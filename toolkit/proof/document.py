@@ -590,6 +590,9 @@ class Proof:
                     break
         except TimeoutError:
             rejected.append(f"time budget of {CLAIM_BUDGET_S:g} s spent")
+        except (kernel.Rejected, ArithmeticError, ValueError, TypeError, sp.PolynomialError) as exc:
+            # a procedure that gives up part-way leaves the claim undecided, never decided
+            rejected.append(f"a decision procedure stopped: {type(exc).__name__}: {exc}")
         return None, rejected
 
     def _result(self, claim: Claim, status: Status, method: str, goal: kernel.Goal | None,

@@ -367,7 +367,7 @@ class _Bases:
     def trig(self, base: sp.Expr) -> tuple[sp.Expr, sp.Expr]:
         if base not in self.sin:
             s, c = sp.sin(base), sp.cos(base)
-            if not (s.is_number and c.is_number):  # special angles stay exact numbers
+            if s.func is sp.sin or c.func is sp.cos:  # special angles (pi/6, ...) evaluate to exact numbers
                 ds, dc = sp.Dummy("s"), sp.Dummy("c")
                 self.value[ds], self.value[dc] = s, c
                 s, c = ds, dc
@@ -1141,10 +1141,9 @@ def _check_boxes(g, proof: cert.Boxes, piece: cert.Piece, x, strict: bool, exclu
     if not boxes or _compare(boxes[0][0], piece.lo, (True, True)) > 0 or \
             _compare(boxes[-1][1], piece.hi, (False, False)) < 0:
         raise Rejected("the boxes do not cover the piece")
-    if any(_compare(b1, a2, (False, True)) < 0 for (_a1, b1, _m1), (a2, _b2, _m2) in itertools.pairwise(boxes)):
+    if any(_compare(b1, a2, (False, True)) < 0 for (_a1, b1, *_r1), (a2, _b2, *_r2) in itertools.pairwise(boxes)):
         raise Rejected("the boxes leave a gap")
-    c0 = proof.center
-    for a, b, m in boxes:
+    for a, b, m, c0 in boxes:
         if m == 0:
             ball = _enclose_box(g, x, a, b)
             if ball is None or not (ball > 0 or (not strict and ball >= 0)):
@@ -1165,7 +1164,8 @@ def _check_boxes(g, proof: cert.Boxes, piece: cert.Piece, x, strict: bool, exclu
             sign_ok = False
         if not sign_ok:
             raise Rejected(f"on [{a}, {b}] the Taylor remainder does not have the sign")
-        if strict and c0 not in excluded:
+        if strict and c0 not in excluded and not (_compare(c0, piece.lo, (False, True)) == 0 and not piece.lo_closed) \
+                and not (_compare(c0, piece.hi, (False, False)) == 0 and not piece.hi_closed):
             raise Rejected("a strict Taylor box vanishes at its center, which the claim does not exclude")
 
 
