@@ -278,7 +278,7 @@ def _claims() -> list[Labelled]:
 
     @claim(T, True)
     def _(pf):
-        """(x^2 + y^2)/2 + k (1 - cos th) positive definite on |th| < pi (a positive definite quadratic plus a(1 - cos))"""
+        """(x^2 + y^2)/2 + k (1 - cos th) positive definite on |th| < pi (a definite quadratic plus a(1 - cos))"""
         x, y, th = pf.states("x y th", bounds={"th": (-pi, pi)})
         (k,) = pf.parameters("k")
         pf.sign("c", (x**2 + y**2) / 2 + k * (1 - cos(th)), "positive definite")

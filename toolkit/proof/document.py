@@ -481,6 +481,14 @@ class Proof:
                 value = sp.expand(kernel.time_derivative(goal))
             except kernel.Rejected as exc:
                 raise _Malformed(str(exc)) from None
+            # the claimed form, when the kernel's normal form already shows it equal and no denominator can vanish:
+            # later claims (a sign claim on .value) then see the simplified expression, not an identically-zero rest
+            difference = kernel.atomize(value - eq)
+            try:
+                if not sp.fraction(sp.together(difference))[1].free_symbols and kernel.is_zero(difference):
+                    value = eq
+            except kernel.Rejected:
+                pass
             return {"lhs": value, "rhs": eq, "value": value, "V": Vx, "dynamics": tuple(rates),
                     "states": tuple(a for a, _ in rates if a in self.declared
                                     and self.declared[a].role is Role.STATE)}
