@@ -207,3 +207,45 @@ def test_time_varying_rates_are_arbitrary_and_enter_the_derivative():
     assert verdict(goal, cert.ChainRule()) == "verified"
     held = kernel.Goal("derivative", env, V=k * x**2, rates=((x, -x),), equals=-2 * k * x**2, time=t)
     assert verdict(held, cert.ChainRule()) == "rejected"
+
+
+# ------------------------------------------------------------------------------------ constraints (second review)
+
+
+def test_monotonicity_is_not_proved_through_a_region():
+    # f = x^2 - 1/4 on x > -1 restricted to the region x > 0 is false at x = 1/4; the slope 2x is >= 0 only on the
+    # region, not along the path from the anchor -1
+    g = kernel.Goal("sign", (var(x, lo=-ONE),), x**2 - sp.Rational(1, 4), "positive semidefinite", (x,),
+                    constraints=(kernel.Constraint(x, True, "region"),), witness=((x, ONE),))
+    c = cert.Cases(x, (cert.Piece(-ONE, None, True, False, cert.Monotone(True, cert.Terms((2 * x,)))),))
+    assert verdict(g, c) == "rejected"
+    assert verdict(g, cert.Counterexample(((x, sp.Rational(1, 4)),))) == "refuted"
+
+
+def test_a_region_is_a_neighbourhood_of_the_origin_only_where_it_is_defined():
+    # sqrt(x) + sqrt(y) < 1 lies in the closed quadrant, where x y >= 0: not indefinite
+    g = kernel.Goal("sign", (var(x), var(y)), x * y, "indefinite", (x, y),
+                    constraints=(kernel.Constraint(1 - sp.sqrt(x) - sp.sqrt(y), True, "region"),),
+                    witness=((x, sp.Rational(1, 9)), (y, sp.Rational(1, 9))))
+    Q = sp.ImmutableMatrix([[0, sp.Rational(1, 2)], [sp.Rational(1, 2), 0]])
+    assert verdict(g, cert.QuadraticIndefinite(Q, 0, 1, cert.Terms((sp.Rational(1, 4),), True))) == "rejected"
+
+
+def test_a_witness_must_lie_where_the_region_is_defined():
+    # the region 1 + x sqrt(x - 1) > 0 is x >= 1, where x - 1/2 > 0: the witness x = 0 (0*sqrt(-1)) is outside
+    g = kernel.Goal("sign", (var(x),), x - sp.Rational(1, 2), "indefinite", (x,),
+                    constraints=(kernel.Constraint(1 + x * sp.sqrt(x - 1), True, "region"),), witness=((x, 2 * ONE),))
+    w = cert.Witnesses(((x, 2 * ONE),), ((x, sp.Integer(0)),), cert.Terms((sp.Rational(3, 2),), True),
+                       cert.Terms((sp.Rational(1, 2),), True))
+    assert verdict(g, w) == "rejected"
+
+
+def test_a_region_without_a_state_and_the_internal_kind_are_refused():
+    a = sp.Symbol("a", positive=True)
+    g = kernel.Goal("sign", (var(x), var(a, "parameter", "positive")), x**2 - (a - 1), "indefinite", (x,),
+                    constraints=(kernel.Constraint(a - 1, True, "region"),), witness=((a, 2 * ONE),))
+    w = cert.Witnesses(((x, a + 1),), ((x, sp.Integer(0)),), cert.Terms((a**2 + a + 2,), True),
+                       cert.Terms((a - 1,), True))
+    assert verdict(g, w) == "rejected"
+    inner = kernel.Goal("sign", (var(x),), x**2 + 1, "positive", (x,))
+    assert verdict(inner, cert.Terms((x**2, ONE), True)) == "rejected"

@@ -152,7 +152,8 @@ class Boxes:
 class Monotone:
     """On a piece with a finite end ``anchor`` (the lower end if ``anchor_is_lower``): f(anchor) has the claimed
     sign and ``derivative`` certifies that d f/dx, taken away from the anchor, has it too on the open piece (its
-    own certificate, for the goal with the state restricted to the piece), so f keeps the sign."""
+    own certificate, for the goal with the state restricted to the piece and without the constraints that mention
+    the state, since f' is integrated along the whole path from the anchor), so f keeps the sign."""
 
     anchor_is_lower: bool
     derivative: object
@@ -198,7 +199,7 @@ class SemidefiniteAt:
 
     point: tuple[tuple[sp.Symbol, sp.Rational], ...]
     sign: str
-    certificate: Terms | Sylvester
+    certificate: Terms | Sylvester | Cases
     kind = "semidefinite at one assignment of the non-state symbols"
 
 

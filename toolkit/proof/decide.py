@@ -581,7 +581,8 @@ def _piece_proof(g, x, space: Space, lo, hi, lo_closed, hi_closed, strict, exclu
             continue
         slope = sp.simplify((1 if anchor_is_lower else -1) * sp.diff(g, x))
         strict_slope = strict and s_at != kernel.POS
-        sub = _one_state(slope, x, inner, strict_slope, False, depth - 1, effort)
+        path = Space(inner, [c for c in inner.constraints if x not in c.expr.free_symbols])  # as the kernel checks
+        sub = _one_state(slope, x, path, strict_slope, False, depth - 1, effort)
         if sub is not None:
             return cert.Monotone(anchor_is_lower, sub)
     return None

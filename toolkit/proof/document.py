@@ -327,6 +327,9 @@ class Proof:
                         raise _Malformed(exc.reason) from None
                     for c in parsed:
                         self._check_expr(c.expr, "the region")
+                        if not any(s in self.declared and self.declared[s].role is Role.STATE
+                                   for s in c.expr.free_symbols):
+                            raise _Malformed(f"the region {c.expr} > 0 involves no state: state it with assume()")
                     kw["region"] = tuple(parsed)
                 if build is not None:
                     kw.update(build())

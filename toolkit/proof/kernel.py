@@ -88,8 +88,8 @@ class Variable:
 @dataclass(frozen=True)
 class Constraint:
     """A declared relation ``expr > 0`` (``strict``) or ``expr >= 0``: an assumption on the non-state symbols
-    (``kind="assumption"``) or a region of the states (``kind="region"``).  Every claim quantifies only over the
-    points that satisfy all of its goal's constraints."""
+    (``kind="assumption"``) or a region of the states (``kind="region"``, which must involve a state).  Every claim
+    quantifies only over the points where all of its goal's constraints are defined and hold."""
 
     expr: sp.Expr
     strict: bool = True
@@ -865,9 +865,15 @@ def _origin_inside(states: tuple, rules: Signs) -> None:
             if bound is not None and NUMBERS.sign(bound) != want:
                 raise Rejected(f"the origin is not inside the bounds of {s}")
     origin = dict.fromkeys(states, sp.Integer(0))
+    # a region constraint > 0 at the origin gives a neighbourhood only if it is defined (so continuous) around it:
+    # shown on the whole box, under the constraints that do not involve the states
+    outer = Signs(rules.env, [k for k in rules.constraints if not k.expr.free_symbols & set(states)])
     for c in rules.constraints:
-        if c.expr.free_symbols & set(states) and rules.sign(c.expr.xreplace(origin)) != POS:
-            raise Rejected(f"the origin is not shown to be inside the region {c.expr} > 0")
+        if c.expr.free_symbols & set(states):
+            with sp.evaluate(False):
+                at = c.expr.xreplace(origin)
+            if not outer.real(c.expr) or not outer.real(at) or rules.sign(c.expr.xreplace(origin)) != POS:
+                raise Rejected(f"the origin is not shown to be inside the region {c.expr} > 0")
 
 
 def _check_sylvester(f: sp.Expr, c: cert.Sylvester, states: tuple, rules: Signs, definite: bool) -> None:
@@ -998,8 +1004,10 @@ def _check_witnesses(f: sp.Expr, c: cert.Witnesses, states: tuple, rules: Signs)
                 raise Rejected("a witness coordinate must be free of the states")
             _member(w, rules.env[s], rules)
         for k in rules.constraints:
+            with sp.evaluate(False):  # defined at the witness before SymPy simplifies (0*sqrt(-1) is not 0)
+                at = k.expr.xreplace(point)
             value = rules.sign(k.expr.xreplace(point))
-            if not (value == POS or (not k.strict and value <= NONNEG)):
+            if not rules.real(at) or not (value == POS or (not k.strict and value <= NONNEG)):
                 raise Rejected(f"a witness is not shown to satisfy {k.expr} {'>' if k.strict else '>='} 0")
         _check_terms(sign * f.xreplace(point), value_cert, rules)
 
@@ -1123,11 +1131,17 @@ def _check_piece(g, piece: cert.Piece, x, goal: Goal, rules: Signs, strict: bool
             raise Rejected(f"f's sign at the anchor {anchor} is not shown")
         anchor_closed = piece.lo_closed if proof.anchor_is_lower else piece.hi_closed
         needs_strict_slope = strict and at_sign != POS
+        # f(x) - f(anchor) integrates f' along the whole path from the anchor: a constraint on x (a region) may
+        # exclude parts of that path, so f' and f's definedness are shown without any constraint that mentions x
+        path = tuple(k for k in rules.constraints if x not in k.expr.free_symbols)
+        inner = Signs(inner.env, path)
+        if not inner.real(g):
+            raise Rejected("f is not shown to be defined on the whole piece")
         if needs_strict_slope and anchor_closed and inside(anchor) and anchor not in excluded:
             raise Rejected("f(anchor) = 0 on a strict claim: the anchor must be excluded from the piece")
         slope = (1 if proof.anchor_is_lower else -1) * sp.diff(g, x)
         kind = "positive" if needs_strict_slope else "positive semidefinite"
-        sub = Goal("sign", tuple(inner.env.values()), slope, kind, goal.states, constraints=goal.constraints,
+        sub = Goal("sign", tuple(inner.env.values()), slope, kind, goal.states, constraints=path,
                    witness=goal.witness)
         _check_sign_goal(sub, proof.derivative, inner)
         return
@@ -1353,8 +1367,14 @@ def _well_formed(goal: Goal) -> None:
         _check_exact(c.expr)
         if c.kind not in ("assumption", "region") or not c.expr.free_symbols <= seen:
             raise Rejected(f"constraint {c.expr} is not over declared symbols")
-        if c.kind == "assumption" and any(v.is_state for v in goal.variables if v.symbol in c.expr.free_symbols):
+        involves_state = any(v.is_state for v in goal.variables if v.symbol in c.expr.free_symbols)
+        if c.kind == "assumption" and involves_state:
             raise Rejected(f"assumption {c.expr} involves a state: state it as a region")
+        if c.kind == "region" and not involves_state:
+            raise Rejected(f"region {c.expr} involves no state: state it as an assumption")
+    if goal.kind == "sign" and goal.sign not in ("positive definite", "positive semidefinite", "negative definite",
+                                                  "negative semidefinite", "indefinite"):
+        raise Rejected(f"unknown sign kind {goal.sign}")
     if goal.constraints:
         # a point that satisfies every constraint: the quantified set is not empty (no vacuous verdicts)
         _in_domain(dict(goal.witness), goal.env(), goal.constraints)
