@@ -1,12 +1,35 @@
-"""Test settings: in CI (``CI`` set) hypothesis runs derandomized, so a submission's verdict does not depend on
-which random examples were drawn; locally it keeps exploring new ones."""
+"""Test settings.
+
+* In CI (``CI`` set) hypothesis runs derandomized, so a submission's verdict does not depend on which random
+  examples were drawn; locally it keeps exploring new ones.
+* The symbolic cache (:mod:`toolkit.symbolic_cache`) of the whole session is one folder of its own, removed at the
+  end, unless ``$FABC_SYMBOLIC_CACHE_DIR`` is set: tests that give a command its own compile cache
+  (``$FABC_CACHE_DIR``) still share the derivation, and find nothing of the user's cache.  Tests of the cache
+  itself set their own folder.
+"""
 
 from __future__ import annotations
 
 import os
+import shutil
+import tempfile
 
 from hypothesis import settings
 
 settings.register_profile("ci", derandomize=True, print_blob=True)
 if os.environ.get("CI"):
     settings.load_profile("ci")
+
+_OWN_SYMBOLIC_CACHE: list[str] = []
+
+
+def pytest_configure(config) -> None:
+    if not os.environ.get("FABC_SYMBOLIC_CACHE_DIR"):
+        folder = tempfile.mkdtemp(prefix="fabc-symbolic-cache-")
+        _OWN_SYMBOLIC_CACHE.append(folder)
+        os.environ["FABC_SYMBOLIC_CACHE_DIR"] = folder
+
+
+def pytest_unconfigure(config) -> None:
+    for folder in _OWN_SYMBOLIC_CACHE:
+        shutil.rmtree(folder, ignore_errors=True)

@@ -29,3 +29,26 @@ def test_bench_reports_every_figure_with_its_ratio():
     mc = figures["monte_carlo_case_a_fabc"]
     assert mc["runs"] == 20 and mc["success_rate"] == 1.0
     assert mc["extrapolated_10000_runs_s"] == pytest.approx(10_000 / mc["runs_per_second"])
+
+
+def test_peers_agree_before_they_are_timed_and_the_compiled_path_imports_little():
+    from toolkit.bench import NOT_ON_THE_COMPILED_PATH, peer_figures, speed_targets
+
+    pe = peer_figures(("case_a",), whole_process=True, repeats=1)
+    a = pe["case_a"]
+    assert a["samples"] == 6001 and a["toolkit_rollout_s"] > 0
+    for label in ("plain_python", "python_control", "scipy_solve_ivp"):
+        row = a["peers"][label]
+        assert row["available"] and row["agreement"] < 1e-12, label
+        assert row["toolkit_rollout_speedup"] == pytest.approx(row["seconds"] / a["toolkit_rollout_s"])
+    assert a["peers"]["python_control"]["extrapolated"] and not a["peers"]["plain_python"]["extrapolated"]
+    w = a["whole_process"]
+    assert w["plain_script_agreement"] < 1e-12
+    assert w["ratio"] == pytest.approx(w["fabc_simulate_s"] / w["plain_script_s"])
+    # the compiled path of fabc simulate loads none of the integrator, plotting, report or fuzzy-oracle stacks
+    assert pe["imports"]["forbidden_imported"] == [], NOT_ON_THE_COMPILED_PATH
+    assert pe["imports"]["import_ms"] > 0 and pe["imports"]["modules"] > 100
+    rows = speed_targets({"peers": pe, "monte_carlo_case_a_fabc": {"extrapolated_10000_runs_s": 25.0}})
+    by = {r["target"]: r for r in rows}
+    assert by["10 000 case-A FABC Monte-Carlo runs"]["met"] is False  # 25 s > 20 s
+    assert by["modules of NOT_ON_THE_COMPILED_PATH imported by fabc simulate"]["met"] is True

@@ -70,3 +70,36 @@ def test_numpy_only_features_are_refused_clearly():
          "simulation": {"duration": 1.0}, "realism": {"pose_noise_std": 0.01}}
     with pytest.raises(CompiledPathUnavailableError, match="numpy path only"):
         simulate_compiled(parse_scenario(d))
+
+
+@pytest.mark.parametrize(("kind", "with_states", "batch"), [("bc", True, 1), ("fabc", True, 1), ("fabc", False, 1),
+                                                           ("bc", True, 3), ("fabc", False, 2)])
+def test_the_rollout_loop_equals_mapaccum_bit_for_bit(kind, with_states, batch, tmp_path):
+    """The generated loops (rollout_driver_source) against CasADi's own mapaccum rollout of the same step, generated
+    and compiled the same way, on random inputs: the same arithmetic, so the same bits; both also against CasADi's
+    virtual machine."""
+    import casadi as ca
+
+    from toolkit.codegen.c_code import build_shared, generate_c, load
+    from toolkit.fastsim import compiled_rollout
+
+    sc = _short("case_a", 2.0)
+    ranges = sc.controller.fuzzy
+    n = 37
+    fast = compiled_rollout(kind, n, ranges, batch, True, with_states)
+    vm = compiled_rollout(kind, n, ranges, batch, False, with_states)
+    args = vm.mx_in()
+    reference = ca.Function("mapaccum_ref", args, vm.call(args), vm.name_in(), vm.name_out())
+    generate_c([reference], tmp_path, "mapaccum_ref")
+    mapaccum = load(build_shared(tmp_path, "mapaccum_ref"), "mapaccum_ref")
+    assert [fast.name_in(i) for i in range(3)] == [vm.name_in(i) for i in range(3)]
+    assert [fast.name_out(i) for i in range(fast.n_out())] == [vm.name_out(i) for i in range(vm.n_out())]
+    assert [fast.size_out(i) for i in range(fast.n_out())] == [vm.size_out(i) for i in range(vm.n_out())]
+    rng = np.random.default_rng(7)
+    for _ in range(3):
+        x = [rng.uniform(-1.0, 1.0, fast.size_in(i)) + (2.0 if i == 2 else 0.0) for i in range(fast.n_in())]
+        got, ref, slow = (f(*x) for f in (fast, mapaccum, vm))
+        got, ref, slow = ([o] if fast.n_out() == 1 else o for o in (got, ref, slow))
+        for a, b, c in zip(got, ref, slow, strict=True):
+            np.testing.assert_array_equal(np.array(a), np.array(b))
+            np.testing.assert_allclose(np.array(a), np.array(c), rtol=1e-12, atol=1e-12)

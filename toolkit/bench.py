@@ -89,8 +89,12 @@ def _skfuzzy_pair(ranges):
     return sims
 
 
-def run(mc_runs: int = 2000, workers: int = 2) -> dict[str, object]:
-    """Measure every figure; return them (with ratios) as a JSON-serialisable dict."""
+def run(mc_runs: int = 2000, workers: int = 2, peers: bool = False) -> dict[str, object]:
+    """Measure every figure; return them (with ratios) as a JSON-serialisable dict.
+
+    ``peers``: also time the toolkit against its peers (:func:`peer_figures`) and judge the speed targets
+    (:func:`speed_targets`).
+    """
     sc_a = load_scenario(builtin_scenario("case_a"))
     m, values = operating_point(sc_a)
     ranges = sc_a.controller.fuzzy
@@ -168,7 +172,38 @@ def run(mc_runs: int = 2000, workers: int = 2) -> dict[str, object]:
                                       "success_rate": res.summary["success_rate"]}
     out["targets"] = {"bc_step_c_ns": 100, "fabc_step_c_ns": 10_000, "fabc_c_vs_skfuzzy": 1000,
                       "case_b_compiled_s": 0.5, "case_b_speedup": 50, "monte_carlo_10000_s": 60}
+    if peers:
+        out["peers"] = peer_figures()
+        out["speed_targets"] = speed_targets(out)
     return out
+
+
+def speed_targets(figures: dict[str, object]) -> list[dict[str, object]]:
+    """Each speed target with its measured value and whether it is met (figures of the same run)."""
+    pe = figures["peers"]
+    mc = figures["monte_carlo_case_a_fabc"]
+    rows = []
+
+    def target(name, value, limit, unit):
+        rows.append({"target": name, "value": value, "limit": limit, "unit": unit,
+                     "met": None if value is None else bool(value <= limit)})
+
+    a, b = pe.get("case_a"), pe.get("case_b")
+    if a is not None and "whole_process" in a:
+        target("fabc simulate case_a (process, warm) / plain Python script", a["whole_process"]["ratio"], 3.0, "x")
+    if b is not None and "whole_process" in b:
+        target("fabc simulate case_b (process, warm)", b["whole_process"]["fabc_simulate_s"], 1.0, "s")
+    for name, entry in (("case_a", a), ("case_b", b)):
+        if entry is None:
+            continue
+        nb = entry["peers"]["numba"]
+        target(f"compiled rollout {name} / numba", entry["toolkit_rollout_s"] / nb["seconds"]
+               if nb.get("available") else None, 1.0, "x")
+    target("10 000 case-A FABC Monte-Carlo runs", mc["extrapolated_10000_runs_s"], 20.0, "s")
+    if "imports" in pe:
+        target("modules of NOT_ON_THE_COMPILED_PATH imported by fabc simulate",
+               len(pe["imports"]["forbidden_imported"]), 0, "modules")
+    return rows
 
 
 def codegen_section(compiled: dict[str, SimulationResult], numpy_runs: dict[str, SimulationResult]) -> ExtraSection:
@@ -198,3 +233,142 @@ def codegen_section(compiled: dict[str, SimulationResult], numpy_runs: dict[str,
         tables=(ReportTable("Compiled path against numpy path: max |difference|", ["controller", *columns], rows),
                 ReportTable("Generated C, ns per control step", ["controller", "ns"], speed)),
     )
+
+
+# ------------------------------------------------------------------------------------------------ peers
+
+#: Modules the compiled path of ``fabc simulate`` must not import (issue: import only what a command uses).
+NOT_ON_THE_COMPILED_PATH = ("scipy.integrate", "matplotlib", "toolkit.report", "toolkit.plots", "weasyprint",
+                            "jinja2", "skfuzzy", "control")
+#: Samples the slow peers (python-control, scipy) are timed on; their time for the whole run is extrapolated.
+SLOW_PEER_SAMPLES = 2000
+
+
+def _best(fn: Callable[[], object], repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def loop_problem(sc: Scenario):
+    """Follower 1 of ``sc`` under BC as a :class:`toolkit.peers.LoopProblem` (the toolkit's own signals)."""
+    from toolkit.fastsim import exogenous_problem
+    from toolkit.peers import LoopProblem
+
+    prob = exogenous_problem(sc, "bc")
+    rob, ctl = sc.robot, sc.controller
+    if rob.wheel_speed_limit_rad_s:
+        raise ValueError(f"{sc.name}: the peers model no wheel speed limit (robot.wheel_speed_limit_rad_s)")
+    return prob, LoopProblem(prob.signals[0], tuple(float(x) for x in prob.state0[0][:4]), rob.c,
+                             rob.wheel_radius, rob.half_axle, ctl.sample_time, ctl.k1, ctl.k2, ctl.k3)
+
+
+def _run_process(cmd: list[str], env: dict[str, str], cwd: Path) -> float:
+    import subprocess
+
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=cwd, timeout=600)
+    seconds = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}): {proc.stderr.strip()[-500:]}")
+    return seconds
+
+
+def import_profile(scenario: str = "case_a") -> dict[str, object]:
+    """``python -X importtime`` of ``fabc simulate SCENARIO --controller bc``: total import time (ms, the sum of the
+    top-level imports) and which of :data:`NOT_ON_THE_COMPILED_PATH` were imported."""
+    import os
+    import subprocess
+    import sys
+
+    with tempfile.TemporaryDirectory() as tmp:
+        proc = subprocess.run([sys.executable, "-X", "importtime", "-m", "toolkit.cli", "simulate", scenario,
+                               "--controller", "bc", "--out", str(Path(tmp) / "run")], capture_output=True,
+                              text=True, env=dict(os.environ), timeout=600)
+    if proc.returncode != 0:
+        raise RuntimeError(f"fabc simulate {scenario} failed: {proc.stderr.strip()[-500:]}")
+    total_us, modules = 0, set()
+    for line in proc.stderr.splitlines():
+        if not line.startswith("import time:") or "|" not in line:
+            continue
+        _, cumulative, name = line.split("|", 2)
+        if cumulative.strip().isdigit() and not name.startswith("  "):  # a top-level import
+            total_us += int(cumulative)
+        modules.add(name.strip())
+    bad = sorted(m for m in NOT_ON_THE_COMPILED_PATH if m in modules)
+    return {"scenario": scenario, "import_ms": total_us / 1000, "modules": len(modules), "forbidden_imported": bad}
+
+
+def peer_figures(scenarios: tuple[str, ...] = ("case_a", "case_b"), *, whole_process: bool = True,
+                 repeats: int = 5) -> dict[str, object]:
+    """The toolkit against its peers (:mod:`toolkit.peers`) on BC, in one run.
+
+    For each scenario: each peer's agreement with the toolkit's compiled run (largest difference relative to each
+    column's magnitude, checked before any time counts), the time of the compiled rollout in process and of each
+    peer (the best of ``repeats``; python-control and scipy on the first :data:`SLOW_PEER_SAMPLES` samples,
+    extrapolated to the whole run), and with ``whole_process`` the wall time of ``fabc simulate`` as a process
+    (warm caches) against a plain Python script of the same loop.
+    """
+    import os
+    import sys
+
+    from toolkit import peers
+    from toolkit.fastsim import call_buffered, compiled_rollout
+
+    out: dict[str, object] = {}
+    for name in scenarios:
+        sc = load_scenario(builtin_scenario(name))
+        prob, p = loop_problem(sc)
+        n = p.signals.shape[1]
+        res = simulate_compiled(sc, "bc")
+        reference = np.column_stack([res.followers[0][c] for c in peers.COLUMNS])
+        roll = compiled_rollout("bc", n, None)
+        args = [prob.state0[0], prob.signals[0], prob.params]
+        rollout_s = _best(lambda roll=roll, args=args: call_buffered(roll, args), repeats)
+        in_process_s = _best(lambda sc=sc: simulate_compiled(sc, "bc"), max(1, repeats // 2))
+        short = peers.LoopProblem(p.signals[:, :min(n, SLOW_PEER_SAMPLES)], *list(p.__dict__.values())[1:])
+        rows: dict[str, dict[str, object]] = {}
+
+        def add(label, fn, problem, ref, reps, rows=rows, n=n):
+            result = fn(problem)
+            if result is None:
+                rows[label] = {"available": False}
+                return
+            agree = peers.agreement(result, ref)
+            seconds = _best(lambda: fn(problem), reps)
+            m = problem.signals.shape[1]
+            rows[label] = {"available": True, "agreement": agree, "samples_timed": m,
+                           "seconds": seconds * n / m, "extrapolated": m != n}
+
+        add("plain_python", peers.plain_loop, p, reference, max(1, repeats // 2))
+        add("python_control", peers.control_loop, short, reference[:short.signals.shape[1]], 1)
+        add("scipy_solve_ivp", peers.scipy_loop, short, reference[:short.signals.shape[1]], 1)
+        add("numba", peers.numba_loop, p, reference, repeats)
+        for row in rows.values():
+            if row.get("available"):
+                row["toolkit_rollout_speedup"] = row["seconds"] / rollout_s
+        entry: dict[str, object] = {"samples": n, "toolkit_rollout_s": rollout_s,
+                                    "toolkit_simulate_in_process_s": in_process_s, "peers": rows}
+        if whole_process:
+            env = dict(os.environ)
+            with tempfile.TemporaryDirectory() as tmp:
+                tmpd = Path(tmp)
+                script = tmpd / "plain_loop.py"
+                script.write_text(peers.script_source())
+                peers.save_problem(p, tmpd / "problem.npz")
+                fabc = [sys.executable, "-m", "toolkit.cli", "simulate", name, "--controller", "bc", "--out"]
+                _run_process([*fabc, str(tmpd / "warm")], env, tmpd)  # fills the caches
+                sim_s = min(_run_process([*fabc, str(tmpd / f"run{i}")], env, tmpd) for i in range(3))
+                plain_cmd = [sys.executable, str(script), str(tmpd / "problem.npz"), str(tmpd / "plain.csv")]
+                plain_s = min(_run_process(plain_cmd, env, tmpd) for _ in range(3))
+                written = np.loadtxt(tmpd / "plain.csv", delimiter=",", skiprows=1)
+            entry["whole_process"] = {"fabc_simulate_s": sim_s, "plain_script_s": plain_s,
+                                      "ratio": sim_s / plain_s,
+                                      "plain_script_agreement": peers.agreement(written, reference)}
+        out[name] = entry
+    if whole_process:
+        out["imports"] = import_profile("case_a")
+    return out

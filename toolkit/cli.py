@@ -308,7 +308,7 @@ def _run_bench(args: argparse.Namespace) -> int:
 
     from toolkit.bench import run
 
-    figures = run(mc_runs=args.runs, workers=args.workers)
+    figures = run(mc_runs=args.runs, workers=args.workers, peers=args.peers)
     if args.json:
         print(json.dumps(figures, indent=2))
         return 0
@@ -331,7 +331,53 @@ def _run_bench(args: argparse.Namespace) -> int:
     mc = figures["monte_carlo_case_a_fabc"]
     console.print(f"Monte-Carlo, case A, FABC: {mc['runs']} runs on {mc['workers']} workers in {mc['seconds']:.1f} s "
                   f"= {mc['runs_per_second']:.0f} runs/s (10 000 runs: {mc['extrapolated_10000_runs_s']:.0f} s)")
+    if args.peers:
+        _print_peers(console, figures)
     return 0
+
+
+def _print_peers(console: Console, figures: dict) -> None:
+    from toolkit.bench import NOT_ON_THE_COMPILED_PATH, SLOW_PEER_SAMPLES
+
+    pe = figures["peers"]
+    table = Table(title="fabc bench --peers: BC closed loop, seconds per run (ratio against the compiled rollout)")
+    for col in ("scenario", "samples", "compiled rollout", "fabc in process", "plain Python", "python-control",
+                "scipy solve_ivp", "numba", "max rel. difference"):
+        table.add_column(col, justify="right")
+    for name in ("case_a", "case_b"):
+        e = pe[name]
+        cells, worst = [], 0.0
+        for key in ("plain_python", "python_control", "scipy_solve_ivp", "numba"):
+            r = e["peers"][key]
+            if not r.get("available"):
+                cells.append("not installed")
+                continue
+            worst = max(worst, r["agreement"])
+            star = "*" if r["extrapolated"] else ""
+            cells.append(f"{r['seconds']:.4g}{star} ({r['toolkit_rollout_speedup']:.1f}x)")
+        table.add_row(name, str(e["samples"]), f"{e['toolkit_rollout_s']:.4g}",
+                      f"{e['toolkit_simulate_in_process_s']:.4g}", *cells, f"{worst:.1e}")
+    console.print(table)
+    console.print(f"* timed on the first {SLOW_PEER_SAMPLES} samples, extrapolated to the run")
+    table = Table(title="whole process, warm caches: seconds")
+    for col in ("scenario", "fabc simulate --controller bc", "plain Python script", "ratio"):
+        table.add_column(col, justify="right")
+    for name in ("case_a", "case_b"):
+        w = pe[name]["whole_process"]
+        table.add_row(name, f"{w['fabc_simulate_s']:.3f}", f"{w['plain_script_s']:.3f}", f"{w['ratio']:.1f}x")
+    console.print(table)
+    imp = pe["imports"]
+    console.print(f"imports of fabc simulate case_a (python -X importtime): {imp['import_ms']:.0f} ms, "
+                  f"{imp['modules']} modules; of {', '.join(NOT_ON_THE_COMPILED_PATH)}: "
+                  f"{', '.join(imp['forbidden_imported']) or 'none'}")
+    table = Table(title="speed targets")
+    for col in ("target", "measured", "limit", "met"):
+        table.add_column(col, justify="right")
+    for t in figures["speed_targets"]:
+        value = "n/a" if t["value"] is None else f"{t['value']:.3g} {t['unit']}"
+        met = "n/a" if t["met"] is None else ("yes" if t["met"] else "NO")
+        table.add_row(t["target"], value, f"{t['limit']:g} {t['unit']}", met)
+    console.print(table)
 
 
 def _fmt(x: object) -> str:
@@ -608,6 +654,9 @@ def build_parser() -> argparse.ArgumentParser:
     be.add_argument("--runs", type=_positive_int("--runs"), default=2000,
                     help="Monte-Carlo runs to time (default 2000)")
     be.add_argument("--workers", type=_positive_int("--workers"), default=2)
+    be.add_argument("--peers", action="store_true",
+                    help="also time the same closed loop through peers (plain Python, python-control, scipy, numba if "
+                         "installed), whole processes included, and judge the speed targets")
     be.set_defaults(func=_run_bench)
 
     cmp_ = sub.add_parser("compare", help="run BC and FABC on a scenario; print Table 3 and the other metrics")
@@ -715,6 +764,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             except DependencyVersionError as exc:
                 print(f"error: {exc}", file=sys.stderr)
                 return EXIT_TOOL
+        from toolkit.symbolic_cache import SymbolicCacheSettingError, enabled
+
+        try:
+            enabled()  # a bad $FABC_SYMBOLIC_CACHE is named before any work, not in the middle of a derivation
+        except SymbolicCacheSettingError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
         return int(args.func(args))
     except (KeyboardInterrupt, _Terminated) as exc:
         if args is None:

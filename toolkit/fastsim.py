@@ -28,16 +28,17 @@ import hashlib
 import logging
 import os
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
+from toolkit import symbolic_cache
 from toolkit.atomic import write_atomic
 from toolkit.codegen.c_code import BuildError, build_shared, compiler_timeout, generate_c, load, shared_library_path
-from toolkit.codegen.closed_loop import OUTPUTS, rollout_function
+from toolkit.codegen.closed_loop import OUTPUTS, closed_loop_step_function, rollout_driver_source, rollout_function
 from toolkit.controllers import numeric_law
 from toolkit.fuzzy import FabcFuzzyRanges
 from toolkit.results import FOLLOWER_COLUMNS, SimulationResult, Trace
@@ -123,9 +124,11 @@ def _cached_problem(out: Path, lib: Path) -> str | None:
     return None if actual == recorded else f"has SHA-256 {actual[:12]}..., not the recorded {recorded[:12]}..."
 
 
-def _build_and_load(flat: ca.Function, out: Path, name: str) -> ca.Function:
+def _build_and_load(build: Callable[[], tuple[list[ca.Function], str]], out: Path, name: str) -> ca.Function:
     lib = shared_library_path(out, name)
-    generate_c([flat], out, name)
+    functions, extra_c = build()
+    source = generate_c(functions, out, name).source
+    write_atomic(source, source.read_text() + extra_c, keep_unchanged=True)
     built = build_shared(out, name)
     write_atomic(out / LIBRARY_HASH_FILE, _sha256(built) + "\n")
     try:
@@ -135,11 +138,12 @@ def _build_and_load(flat: ca.Function, out: Path, name: str) -> ca.Function:
         raise
 
 
-def _cached_library(flat: ca.Function, out: Path, name: str) -> ca.Function:
-    """Load the cached library of ``flat`` from ``out``, building it if absent and rebuilding it once if broken."""
+def _cached_library(build: Callable[[], tuple[list[ca.Function], str]], out: Path, name: str) -> ca.Function:
+    """Load the cached library ``name`` from ``out``, building it (``build``: the functions and the extra C) if
+    absent and rebuilding it once if broken."""
     lib = shared_library_path(out, name)
     if not (lib.exists() or (out / LIBRARY_HASH_FILE).exists()):
-        return _build_and_load(flat, out, name)
+        return _build_and_load(build, out, name)
     problem = _cached_problem(out, lib)
     if problem is None:
         try:
@@ -149,7 +153,7 @@ def _cached_library(flat: ca.Function, out: Path, name: str) -> ca.Function:
     _log.warning("compile cache: the cached library %s %s; rebuilding it", lib, problem)
     _discard(out, lib)
     try:
-        return _build_and_load(flat, out, name)
+        return _build_and_load(build, out, name)
     except BuildError as exc:
         raise BuildError(f"compile cache: the cached library {lib} {problem}, and rebuilding it failed: {exc}",
                          exc.stderr, command=exc.command, returncode=exc.returncode, timed_out=exc.timed_out) from None
@@ -171,25 +175,54 @@ def compiled_rollout(kind: str, n_steps: int, ranges: FabcFuzzyRanges | None, ba
         The compiler failed, hung (``$FABC_CC_TIMEOUT`` s, default 120) or wrote a library that does not load,
         also after one rebuild; the cache folder is not writable; or ``$FABC_CC_TIMEOUT`` is invalid.
     """
-    f = rollout_function(kind, n_steps, ranges if kind == "fabc" else None, with_states=with_states)
-    if batch > 1:
-        f = f.map(f"{f.name()}_x{batch}", "serial", batch, [1], [])  # the signals (input 1) are shared by all runs
+    ranges = ranges if kind == "fabc" else None
     if not compile_c:
-        return f
-    # Keyed by what the function computes (its serialized graph), so any change of the step means a new build.
-    key = hashlib.sha256(f.serialize().encode() + ca.__version__.encode()).hexdigest()[:16]
+        return _rollout(kind, n_steps, ranges, batch, with_states)
+    key = rollout_key(kind, n_steps, ranges, batch, with_states)
     name = f"rollout_{kind}_{key}"
     timeout = compiler_timeout()  # a bad $FABC_CC_TIMEOUT is reported even when the cache holds the library
     root = cache_dir()
     out = root / name
-    args = f.mx_in()
-    flat = ca.Function(name, args, f.call(args), f.name_in(), f.name_out())  # renamed for its own C symbols
+
+    def build() -> tuple[list[ca.Function], str]:  # the step's C and the loops around it
+        step = closed_loop_step_function(kind, ranges)
+        sx = step.sx_in()
+        step = ca.Function(f"{name}_step", sx, step.call(sx), step.name_in(), step.name_out())
+        return [step], rollout_driver_source(name, step.name(), step, n_steps, with_states, batch)
+
     try:
         out.mkdir(parents=True, exist_ok=True)
         with _entry_lock(root / f"{name}.lock", timeout + LOCK_WAIT_MARGIN_S):
-            return _cached_library(flat, out, name)
+            return _cached_library(build, out, name)
     except OSError as exc:  # the cache folder cannot be written or read
         raise BuildError(f"compile cache {out} ($FABC_CACHE_DIR): {exc}") from None
+
+
+def _rollout(kind: str, n_steps: int, ranges: FabcFuzzyRanges | None, batch: int, with_states: bool) -> ca.Function:
+    f = rollout_function(kind, n_steps, ranges, with_states=with_states)
+    if batch > 1:
+        f = f.map(f"{f.name()}_x{batch}", "serial", batch, [1], [])  # the signals (input 1) are shared by all runs
+    return f
+
+
+#: The modules whose code shapes a compiled rollout beyond its one-step function: how the step is rolled and
+#: mapped, and how C is generated and compiled.
+ROLLOUT_SOURCES = ("toolkit.codegen.closed_loop", "toolkit.codegen.c_code", "toolkit.fastsim")
+
+
+def rollout_key(kind: str, n_steps: int, ranges: FabcFuzzyRanges | None, batch: int, with_states: bool) -> str:
+    """The compile-cache key of a rollout: a hash of the one-step function and the horizon, not of the rollout.
+
+    The rollout is the step repeated (:func:`~toolkit.codegen.closed_loop.rollout_driver_source`), so the
+    serialized step (a few kB, whatever ``n_steps``), the horizon, the batch width, the outputs kept, the CasADi
+    version and the sources of :data:`ROLLOUT_SOURCES` determine the library; hashing the serialized rollout
+    instead cost 0.4 s for case B.
+    """
+    step = closed_loop_step_function(kind, ranges)
+    digest = hashlib.sha256(step.serialize().encode())
+    digest.update(f"|{n_steps}|{batch}|{int(with_states)}|casadi {ca.__version__}|".encode())
+    digest.update(symbolic_cache.key("rollout", (), ROLLOUT_SOURCES).encode())
+    return digest.hexdigest()[:16]
 
 
 def call_buffered(f: ca.Function, args: Sequence[np.ndarray]) -> list[np.ndarray]:

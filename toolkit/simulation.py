@@ -3,7 +3,8 @@
 Sampled-data: at each sample :math:`t_k = kT` the controller measures the poses (optionally with seeded noise),
 computes the commands, which a zero-order hold keeps over :math:`[t_k, t_{k+1})`.  With the commands constant, a
 follower's axle centre moves on an exact circular arc, so the robots are integrated *exactly* between samples; the
-leader's commands are functions of time and it is integrated with scipy's DOP853 at the scenario's tolerances.
+leader's commands are functions of time: constant ones have a closed form, others are integrated with scipy's DOP853
+at the scenario's tolerances.
 Optional realism: wheel-speed saturation (both wheels scaled by the same factor, which keeps the turning radius),
 the motors' velocity loop (:mod:`toolkit.motor`, stepped at substeps of the sample), pose noise.
 
@@ -18,7 +19,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from toolkit.controllers import (
     BacksteppingController,
@@ -105,10 +105,45 @@ def advance_point(pose: np.ndarray, v: float, w: float, c: float, dt: float) -> 
     return np.array([ax + c * math.cos(th2), ay + c * math.sin(th2), th2])
 
 
+def _constant(f: Callable) -> float | None:
+    """The value of a time signal that does not depend on t (``None`` if it may)."""
+    expr = getattr(f, "expr", None)
+    if expr is None or not expr.is_number:
+        return None
+    return float(expr)
+
+
+def leader_arc(pose0: tuple[float, float, float], v: float, w: float, c: float, t: np.ndarray) -> np.ndarray:
+    """The leader's pose at times ``t`` (rows) under constant ``v``, ``w``: Eq. (1) solved in closed form.
+
+    The axle centre moves on a circle (a line if ``w = 0``): it advances by the chord
+    :math:`v t\\,\\mathrm{sinc}(\\omega t/2)` along the heading :math:`\\theta_0 + \\omega t/2`, the form of
+    :func:`advance_point` with ``dt = t``, and the controlled point is ``c`` ahead of it.
+    """
+    x0, y0, th0 = pose0
+    t = np.asarray(t, float)
+    half = 0.5 * w * t
+    chord = v * t * np.sinc(half / np.pi)  # np.sinc(x) = sin(pi x)/(pi x), exact at 0
+    mid, th = th0 + half, th0 + w * t
+    ax = x0 - c * math.cos(th0) + chord * np.cos(mid)
+    ay = y0 - c * math.sin(th0) + chord * np.sin(mid)
+    return np.column_stack([ax + c * np.cos(th), ay + c * np.sin(th), th])
+
+
 def leader_trajectory(scenario: Scenario, sig: TimeSignals, t_samples: np.ndarray) -> np.ndarray:
-    """The leader's pose at ``t_samples`` (rows), Eq. (1) integrated open loop by DOP853."""
+    """The leader's pose at ``t_samples`` (rows): Eq. (1) integrated open loop.
+
+    Constant commands (``v`` and ``omega`` free of t, as in both of the paper's cases) have the closed form of
+    :func:`leader_arc`; any other leader is integrated by DOP853 at the scenario's tolerances (scipy is imported
+    only then, so the compiled path of a constant-command scenario never loads ``scipy.integrate``).
+    """
     L = scenario.leader
     c = scenario.robot.c
+    v, w = _constant(sig.v), _constant(sig.omega)
+    if v is not None and w is not None:
+        return leader_arc((L.x0, L.y0, L.theta0), v, w, c, t_samples)
+    from scipy.integrate import solve_ivp
+
     with np.errstate(all="ignore"):  # a failure is reported once, below, not as a stream of warnings
         sol = solve_ivp(lambda t, s: _point_rates(s, sig.v(t), sig.omega(t), c), (0.0, float(t_samples[-1])),
                         [L.x0, L.y0, L.theta0], method="DOP853", t_eval=t_samples,
@@ -268,6 +303,8 @@ def _simulate_sampled(scenario: Scenario, controller: BacksteppingController,
 
 
 def _simulate_continuous(scenario: Scenario, controller: BacksteppingController) -> SimulationResult:
+    from scipy.integrate import solve_ivp  # only this mode integrates the closed loop
+
     sig = time_signals(scenario)
     t = sample_times(scenario)
     robot = scenario.robot

@@ -132,6 +132,7 @@ def _advance(x, y, th, v, w, c, dt):
 STATE = ("x_f", "y_f", "theta_f", *MEMORY)
 
 
+@functools.lru_cache(maxsize=8)
 def closed_loop_step_function(kind: str, ranges: FabcFuzzyRanges | None = None,
                               convention: Convention = DEFAULT_CONVENTION) -> ca.Function:
     """``(state[7], signals[9], params) -> (state_next[7], out[11])``: the controller step, then the follower's
@@ -168,3 +169,80 @@ def rollout_function(kind: str, n_steps: int, ranges: FabcFuzzyRanges | None = N
                            ["state0", "signals", "params"], ["outs"])
     return ca.Function(f"{kind}_rollout_{n_steps}", [s0, sig, par], [states, outs],
                        ["state0", "signals", "params"], ["states", "outs"])
+
+
+def rollout_driver_source(name: str, step: str, step_fn: ca.Function, n_steps: int, with_states: bool,
+                          batch: int = 1) -> str:
+    """C of ``name``: :func:`rollout_function` (mapped over ``batch`` runs) as plain loops over the generated step.
+
+    ``step`` is the C name of ``step_fn`` (:func:`closed_loop_step_function`) generated in the same file.
+    ``mapaccum``'s generated C copies every column in and out of work vectors and ``repmat`` materialises the
+    parameters ``n`` times; these loops hand the step pointers straight into the caller's arrays (column ``k`` of
+    the signals, the state after sample ``k - 1``, column ``k`` of the outputs), which halves the time of a case-A
+    rollout, with bit-identical results (``tests/test_fastsim.py``).  It is a CasADi external function with the
+    inputs, outputs, names and dense shapes of ``rollout_function(...).map(batch, "serial", [1], [])``, so
+    ``casadi.external(name, lib)`` stands in for it: run ``r`` of a batch reads column ``r`` of the initial states
+    and of the parameters and writes the ``r``-th block of ``n`` columns of each output; the signals are shared.
+    A missing input is zero (CasADi's convention, passed on to the step); a missing output is not written.
+    """
+    ns, nsig, nout, npar = len(STATE), len(SIGNALS_IN), len(OUTPUTS), step_fn.nnz_in(2)
+    sz_arg, sz_res = max(step_fn.sz_arg(), 3), max(step_fn.sz_res(), 2)
+    sz_iw, sz_w = step_fn.sz_iw(), step_fn.sz_w()
+    outs_in = [("state0", ns, batch), ("signals", nsig, n_steps), ("params", npar, batch)]
+    outs_out = ([("states", ns, n_steps * batch)] if with_states else []) + [("outs", nout, n_steps * batch)]
+    sparsity = "\n".join(f"static const casadi_int {name}_sp_{io}{i}[3] = {{{r}, {c}, 1}};"
+                         for io, table in (("in", outs_in), ("out", outs_out)) for i, (_, r, c) in enumerate(table))
+
+    def switch(io: str, table: list, what: str) -> str:
+        cases = " ".join(f"case {i}: return {what.format(i=i, n=n)};" for i, (n, _, _) in enumerate(table))
+        return f"switch (i) {{ {cases} default: return 0; }}"
+
+    out_index = 1 if with_states else 0
+    states_line = "casadi_real* states = res[0];" if with_states else "casadi_real* states = 0;"
+    return f"""
+/* ---- {name}: the rollout as plain loops over {step} (toolkit.codegen.closed_loop.rollout_driver_source) ---- */
+{sparsity}
+CASADI_SYMBOL_EXPORT casadi_int {name}_n_in(void) {{ return 3; }}
+CASADI_SYMBOL_EXPORT casadi_int {name}_n_out(void) {{ return {len(outs_out)}; }}
+CASADI_SYMBOL_EXPORT const char* {name}_name_in(casadi_int i) {{ {switch("in", outs_in, '"{n}"')} }}
+CASADI_SYMBOL_EXPORT const char* {name}_name_out(casadi_int i) {{ {switch("out", outs_out, '"{n}"')} }}
+CASADI_SYMBOL_EXPORT const casadi_int* {name}_sparsity_in(casadi_int i) {{
+  {switch("in", outs_in, name + "_sp_in{i}")}
+}}
+CASADI_SYMBOL_EXPORT const casadi_int* {name}_sparsity_out(casadi_int i) {{
+  {switch("out", outs_out, name + "_sp_out{i}")}
+}}
+CASADI_SYMBOL_EXPORT int {name}_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {{
+  if (sz_arg) *sz_arg = 3;
+  if (sz_res) *sz_res = {len(outs_out)};
+  if (sz_iw) *sz_iw = {max(sz_iw, 1)};
+  if (sz_w) *sz_w = {sz_w + 2 * ns + nout};
+  return 0;
+}}
+CASADI_SYMBOL_EXPORT int {name}(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w,
+                               int mem) {{
+  const casadi_real* sa[{sz_arg}];
+  casadi_real* sr[{sz_res}];
+  casadi_real* spare = w + {sz_w};  /* two states (ping-pong) and one output column, when not written */
+  {states_line}
+  casadi_real* outs = res[{out_index}];
+  const casadi_real* prev;
+  casadi_int r, k, j;
+  (void)mem;
+  for (j = 0; j < {sz_arg}; ++j) sa[j] = 0;
+  for (j = 0; j < {sz_res}; ++j) sr[j] = 0;
+  for (r = 0; r < {batch}; ++r) {{
+    prev = arg[0] ? arg[0] + {ns} * r : 0;
+    sa[2] = arg[2] ? arg[2] + {npar} * r : 0;
+    for (k = 0; k < {n_steps}; ++k) {{
+      sa[0] = prev;
+      sa[1] = arg[1] ? arg[1] + {nsig} * k : 0;
+      sr[0] = states ? states + {ns} * ({n_steps} * r + k) : spare + {ns} * (k % 2);
+      sr[1] = outs ? outs + {nout} * ({n_steps} * r + k) : spare + {2 * ns};
+      if ({step}(sa, sr, iw, w, 0)) return 1;
+      prev = sr[0];
+    }}
+  }}
+  return 0;
+}}
+"""

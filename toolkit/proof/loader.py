@@ -25,6 +25,7 @@ from toolkit.atomic import InterruptedAfterWrite, signals_held, write_atomic
 from toolkit.proof.claims import ClaimResult, Erratum, Status
 from toolkit.proof.document import Proof, ProofError, collect, stop_collecting
 from toolkit.proof.markdown import render
+from toolkit.symbolic_cache import fresh
 from toolkit.workers import die_with_parent
 
 #: Seconds one proof file may take (``fabc check --timeout``).
@@ -107,14 +108,16 @@ def run_file(path: Path, write: bool = True) -> FileReport:
     """Execute the proof file ``path`` in this process, check every :class:`Proof` it made (also those made before
     an error), and write ``path.md`` beside it when ``write``."""
     start = time.perf_counter()
-    proofs, error = _execute(path)
+    with fresh():  # the claims are checked against a derivation made here, never one loaded from the disk cache
+        proofs, error = _execute(path)
+        results: list[ClaimResult] = []
+        for proof in proofs:
+            results.extend(proof.check())
     if not proofs and error is None:
         error = f"{path}: defines no Proof (create one with toolkit.proof.Proof)"
-    results: list[ClaimResult] = []
     errata: list[Erratum] = []
     docs = []
     for proof in proofs:
-        results.extend(proof.check())
         errata.extend(proof.errata)
         docs.append(render(proof, path.name))
     markdown = "\n\n---\n\n".join(docs) if docs and error is None else None

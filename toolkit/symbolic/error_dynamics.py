@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
+from toolkit import symbolic_cache as cache
 from toolkit.symbolic.formation import DEFAULT_CONVENTION, Convention, body_frame_errors, desired_point
 from toolkit.symbolic.kinematics import RobotTrajectory, kinematics_substitution, robot_trajectory
 from toolkit.symbolic.variables import FollowerVariables, follower_variables, t
@@ -120,13 +121,25 @@ def in_paper_variables(dyn: ErrorDynamics, expr: sp.Expr, *, keep_heading: bool 
     return r
 
 
-@functools.lru_cache(maxsize=16)
 def derive_error_dynamics(convention: Convention = DEFAULT_CONVENTION, index: int | None = None) -> ErrorDynamics:
     """Derive :math:`\\dot{\\hat e}` of follower ``index`` under ``convention`` from Eq. (1), (2), (7).
 
     Differentiates Eq. (7) along Eq. (1) for both robots, then rewrites the result with
     :func:`in_paper_variables`; the result is free of the follower's absolute pose (asserted).
+
+    Derived once: the result is kept for the process and, unless the symbolic cache is off, on disk
+    (:mod:`toolkit.symbolic_cache`, keyed by the symbolic core's sources and the versions).  The proof checker
+    runs with the cache off, so what it checks was derived in its own process.
     """
+    return _derive_error_dynamics(convention, index, cache.enabled())
+
+
+@functools.lru_cache(maxsize=32)
+def _derive_error_dynamics(convention: Convention, index: int | None, from_disk: bool) -> ErrorDynamics:
+    # ``from_disk`` is part of the memo key, so a result loaded from disk never answers a caller in fresh mode
+    if from_disk:
+        return cache.cached("error_dynamics", (convention.name, index),
+                            lambda: _derive_error_dynamics(convention, index, False))
     v = follower_variables(index)
     sfx = "" if index is None else str(index)
     leader = robot_trajectory("l", v.v_l, v.omega_l)

@@ -1,0 +1,206 @@
+"""The on-disk symbolic cache (toolkit.symbolic_cache): a warm process does no symbolic work, an edit of the
+symbolic sources gives a new derivation, a damaged entry is derived again, and the proof checker never reads it.
+
+The reference for "the same derivation" is always a derivation made afresh in this process (SymPy equality of
+the matrices), never the cache's own bytes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import pickle
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import sympy as sp
+
+import toolkit
+from toolkit import symbolic_cache
+from toolkit.symbolic import Convention, derive_error_dynamics
+from toolkit.symbolic.error_dynamics import _derive_error_dynamics
+
+PACKAGE = Path(toolkit.__file__).parent
+
+#: Run in a child: derive follower 1's error dynamics under the default convention and print a digest of the
+#: rates; with ``NO_SYMPY_WORK`` set, the simplifier raises, so only a cache hit can succeed.
+CHILD = """
+import hashlib, os, sys
+if os.environ.get("NO_SYMPY_WORK"):
+    import toolkit.symbolic.error_dynamics as ed
+    def refuse(*a, **k):
+        raise SystemExit("symbolic work was done")
+    ed.in_paper_variables = refuse
+from toolkit.symbolic import derive_error_dynamics
+import sympy as sp
+dyn = derive_error_dynamics()
+print(hashlib.sha256(sp.srepr(dyn.rates).encode()).hexdigest())
+import toolkit
+print(toolkit.__file__, file=sys.stderr)
+"""
+
+
+def _child(env: dict[str, str], *, pythonpath: Path | None = None, no_work: bool = False):
+    e = {**os.environ, **env}
+    e.pop("NO_SYMPY_WORK", None)
+    if no_work:
+        e["NO_SYMPY_WORK"] = "1"
+    if pythonpath is not None:
+        e["PYTHONPATH"] = str(pythonpath)
+    # cwd: the package copy (on PYTHONPATH) must not be shadowed by the checkout that `python -c` puts first
+    return subprocess.run([sys.executable, "-c", CHILD], capture_output=True, text=True, env=e, timeout=300,
+                          cwd=pythonpath or Path.cwd())
+
+
+def _fresh_digest() -> str:
+    dyn = _derive_error_dynamics(Convention.LEADER_AXLE_CENTRE, None, False)
+    return hashlib.sha256(sp.srepr(dyn.rates).encode()).hexdigest()
+
+
+@pytest.fixture
+def folder(tmp_path, monkeypatch):
+    f = tmp_path / "symbolic"
+    monkeypatch.setenv("FABC_SYMBOLIC_CACHE_DIR", str(f))
+    monkeypatch.delenv("FABC_SYMBOLIC_CACHE", raising=False)
+    return f
+
+
+def test_a_second_process_loads_the_derivation_and_does_no_symbolic_work(folder):
+    first = _child({})
+    assert first.returncode == 0, first.stderr
+    assert len(list(folder.glob("error_dynamics-*.pickle"))) == 1
+    # the guard is real: without a cache entry the same child fails
+    empty = _child({"FABC_SYMBOLIC_CACHE_DIR": str(folder.parent / "empty")}, no_work=True)
+    assert empty.returncode != 0 and "symbolic work was done" in empty.stderr
+    second = _child({}, no_work=True)
+    assert second.returncode == 0, second.stderr
+    assert first.stdout == second.stdout == _fresh_digest() + "\n"
+
+
+def test_a_loaded_derivation_equals_a_fresh_one(folder):
+    _derive_error_dynamics.cache_clear()
+    built = derive_error_dynamics(Convention.LEADER_AXLE_CENTRE, 2)  # miss: derived and stored
+    _derive_error_dynamics.cache_clear()
+    loaded = derive_error_dynamics(Convention.LEADER_AXLE_CENTRE, 2)  # hit: from the file
+    assert loaded is not built
+    fresh = _derive_error_dynamics(Convention.LEADER_AXLE_CENTRE, 2, False)
+    assert loaded == fresh
+    assert sp.simplify(loaded.rates - fresh.rates) == sp.zeros(3, 1)
+    assert loaded.l_of_t.func.is_real  # the assumptions of the functions of time survive
+
+
+def test_an_edit_of_the_symbolic_sources_gives_a_new_derivation(folder, tmp_path):
+    """'Change a law, get a new derivation': a copy of the package whose derivation doubles the rates."""
+    assert _child({}).returncode == 0
+    copy = tmp_path / "copy"
+    shutil.copytree(PACKAGE, copy / "toolkit", ignore=shutil.ignore_patterns("__pycache__"))
+    source = copy / "toolkit" / "symbolic" / "error_dynamics.py"
+    text = source.read_text()
+    old = "rates = sp.Matrix([in_paper_variables(dyn, r) for r in rates_world])"
+    assert old in text
+    source.write_text(text.replace(old, "rates = sp.Matrix([2 * in_paper_variables(dyn, r) for r in rates_world])"))
+    edited = _child({}, pythonpath=copy)
+    assert edited.returncode == 0, edited.stderr
+    assert edited.stderr.strip() == str(copy / "toolkit" / "__init__.py")  # the copy ran, not the checkout
+    assert len(list(folder.glob("error_dynamics-*.pickle"))) == 2  # a new entry, the old one untouched
+    doubled = sp.Matrix([2 * r for r in _derive_error_dynamics(Convention.LEADER_AXLE_CENTRE, None, False).rates])
+    assert edited.stdout.strip() == hashlib.sha256(sp.srepr(doubled).encode()).hexdigest() != _fresh_digest()
+
+
+def test_the_key_names_every_ingredient(monkeypatch):
+    base = symbolic_cache.key("error_dynamics", ("LEADER_AXLE_CENTRE", None))
+    assert symbolic_cache.key("error_dynamics", ("LEADER_AXLE_CENTRE", 2)) != base
+    assert symbolic_cache.key("laws", ("LEADER_AXLE_CENTRE", None)) != base
+    assert symbolic_cache.key("error_dynamics", ("LEADER_AXLE_CENTRE", None),
+                              (*symbolic_cache.SYMBOLIC_SOURCES, "toolkit.codegen.sympy_to_casadi")) != base
+    monkeypatch.setattr(toolkit, "__version__", toolkit.__version__ + ".post1")
+    assert symbolic_cache.key("error_dynamics", ("LEADER_AXLE_CENTRE", None)) != base
+
+
+@pytest.mark.parametrize("damage", ["flip a byte of the pickle", "truncate", "not an entry", "valid hash, bad pickle"])
+def test_a_damaged_entry_is_derived_again(folder, damage, caplog):
+    args = ("LEADER_AXLE_CENTRE", None)
+    assert _child({}).returncode == 0
+    (path,) = folder.glob("error_dynamics-*.pickle")
+    assert path == symbolic_cache.entry_path("error_dynamics", args)
+    raw = path.read_bytes()
+    if damage == "flip a byte of the pickle":
+        raw = raw[:-10] + bytes([raw[-10] ^ 0xFF]) + raw[-9:]
+    elif damage == "truncate":
+        raw = raw[: len(raw) // 2]
+    elif damage == "not an entry":
+        raw = b"hello"
+    else:
+        body = b"\x80\x05not a pickle."
+        raw = b"fabc-symbolic-cache 1\n" + hashlib.sha256(body).hexdigest().encode() + b"\n" + body
+    path.write_bytes(raw)
+    with caplog.at_level("WARNING"):
+        value = symbolic_cache.cached("error_dynamics", args,
+                                      lambda: _derive_error_dynamics(Convention.LEADER_AXLE_CENTRE, None, False))
+    assert "removing it and deriving again" in caplog.text
+    assert value.rates == _derive_error_dynamics(Convention.LEADER_AXLE_CENTRE, None, False).rates
+    again = _child({}, no_work=True)  # the entry was rewritten whole
+    assert again.returncode == 0 and again.stdout.strip() == _fresh_digest()
+
+
+def test_an_unwritable_cache_costs_the_derivation_not_the_command(tmp_path, monkeypatch, caplog):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    monkeypatch.setenv("FABC_SYMBOLIC_CACHE_DIR", str(blocker / "sub"))
+    with caplog.at_level("WARNING"):
+        value = symbolic_cache.cached("probe", (1,), lambda: sp.Integer(7))
+    assert value == 7 and "not cached" in caplog.text
+
+
+def test_the_switch_is_validated(monkeypatch, tmp_path):
+    monkeypatch.setenv("FABC_SYMBOLIC_CACHE_DIR", str(tmp_path / "c"))
+    monkeypatch.setenv("FABC_SYMBOLIC_CACHE", "sometimes")
+    with pytest.raises(symbolic_cache.SymbolicCacheSettingError, match=r"FABC_SYMBOLIC_CACHE = 'sometimes'.*on.*off"):
+        symbolic_cache.enabled()
+    proc = subprocess.run([sys.executable, "-m", "toolkit.cli", "simulate", "case_a", "--out", str(tmp_path / "o")],
+                          capture_output=True, text=True, env={**os.environ}, timeout=120)
+    assert proc.returncode == 2 and "FABC_SYMBOLIC_CACHE = 'sometimes'" in proc.stderr
+    assert "Traceback" not in proc.stderr and not (tmp_path / "o").exists()
+    monkeypatch.setenv("FABC_SYMBOLIC_CACHE", "off")
+    calls = []
+    assert symbolic_cache.cached("probe", (), lambda: calls.append(1) or 3) == 3
+    assert symbolic_cache.cached("probe", (), lambda: calls.append(1) or 3) == 3
+    assert calls == [1, 1] and not (tmp_path / "c").exists()  # off: nothing read, nothing written
+
+
+PROOF = '''
+from toolkit.proof import Proof
+from toolkit.symbolic import derive_error_dynamics
+
+dyn = derive_error_dynamics()
+v = dyn.variables
+pf = Proof("The checker derives for itself")
+pf.states(*v.errors)
+pf.inputs(v.lam, v.gam, v.v_l, v.omega_l, v.l, v.ldot, v.alphadot, v.v_f, v.omega_f, v.omega_d)
+pf.parameters(v.c)
+pf.identity("the rate of e_x is not identically zero", dyn.rates[0], 0, expect="refuted")
+'''
+
+
+def test_the_proof_checker_never_reads_the_cache(folder, tmp_path):
+    """A poisoned entry (valid hash, rates set to zero) is what a derivation in a simulating process gets, but
+    `fabc check` derives for itself and refutes a claim that the poison would make true."""
+    args = ("LEADER_AXLE_CENTRE", None)
+    fresh = _derive_error_dynamics(Convention.LEADER_AXLE_CENTRE, None, False)
+    poisoned = type(fresh)(**{**fresh.__dict__, "rates": sp.zeros(3, 1)})
+    body = pickle.dumps(poisoned, protocol=pickle.HIGHEST_PROTOCOL)
+    path = symbolic_cache.entry_path("error_dynamics", args)
+    path.parent.mkdir(parents=True)
+    path.write_bytes(b"fabc-symbolic-cache 1\n" + hashlib.sha256(body).hexdigest().encode() + b"\n" + body)
+    read = _child({}, no_work=True)
+    assert read.returncode == 0
+    assert read.stdout.strip() == hashlib.sha256(sp.srepr(sp.zeros(3, 1)).encode()).hexdigest()  # the poison
+    proof = tmp_path / "claim.py"
+    proof.write_text(PROOF)
+    check = subprocess.run([sys.executable, "-m", "toolkit.cli", "check", str(proof), "--no-write", "--json"],
+                           capture_output=True, text=True, env={**os.environ}, timeout=300)
+    assert check.returncode == 0, check.stdout + check.stderr
+    assert '"refuted"' in check.stdout

@@ -1,0 +1,193 @@
+"""Derive once: an on-disk cache of symbolic results, keyed by what they are computed from.
+
+Deriving the error dynamics (Eq. 8-13) takes SymPy about a second and a half (trigsimp, factor, solve), and every
+command that simulates, generates code or writes a report needs them.  Nothing in that derivation depends on a
+scenario, so :func:`cached` stores the result on disk, pickled, and a later process loads it in milliseconds.
+
+**The key** of an entry is the SHA-256 of
+
+* the source text of every module the result is computed from (by default every module of
+  :mod:`toolkit.symbolic`, :data:`SYMBOLIC_SOURCES`; a caller that also translates to CasADi adds its modules);
+* the versions of Python, SymPy, CasADi and the toolkit;
+* the name of the result and the ``repr`` of its arguments.
+
+So an edit of any of those modules, or an upgrade, gives a new key and a fresh derivation ("change a law, get a
+new derivation"); an entry is never updated in place.
+
+**Integrity.**  Each file starts with the SHA-256 of the pickle that follows.  An entry whose hash does not match,
+or that does not unpickle, is removed and derived again (a warning is logged); a cache folder that cannot be
+written costs the derivation, never the command.
+
+**Where and when.**  Entries live in ``$FABC_SYMBOLIC_CACHE_DIR``, or else ``symbolic/`` inside the compile cache
+(``$FABC_CACHE_DIR``, or ``~/.cache/fabc-toolkit``).  ``FABC_SYMBOLIC_CACHE=off`` turns the cache off (``on`` is the
+default).  The proof checker never reads it: :func:`fresh` is how :func:`toolkit.proof.loader.run_file` runs a
+proof file, so a verdict always rests on a derivation made in the checking process, never on a file.
+
+Pickle runs code when it loads, like the compiled libraries of the compile cache: the cache folder must be as
+private as the user's home.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import hashlib
+import importlib.util
+import logging
+import os
+import pickle
+import platform
+import sys
+from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
+from typing import TypeVar
+
+_log = logging.getLogger(__name__)
+
+T = TypeVar("T")
+
+#: The modules a symbolic result is derived from, by default: the whole symbolic core.
+SYMBOLIC_SOURCES: tuple[str, ...] = (
+    "toolkit.symbolic.variables",
+    "toolkit.symbolic.kinematics",
+    "toolkit.symbolic.formation",
+    "toolkit.symbolic.error_dynamics",
+    "toolkit.symbolic.laws",
+    "toolkit.symbolic_cache",
+)
+#: The environment variable that turns the cache on or off, and its allowed values.
+SWITCH = "FABC_SYMBOLIC_CACHE"
+_ON, _OFF = ("on", "1", "yes"), ("off", "0", "no")
+_MAGIC = b"fabc-symbolic-cache 1\n"
+
+
+class SymbolicCacheSettingError(ValueError):
+    """``$FABC_SYMBOLIC_CACHE`` has a value other than on/off."""
+
+
+def enabled() -> bool:
+    """Whether :func:`cached` reads and writes the disk (``$FABC_SYMBOLIC_CACHE``: on, the default, or off)."""
+    value = os.environ.get(SWITCH, "").strip().lower()
+    if value in ("", *_ON):
+        return True
+    if value in _OFF:
+        return False
+    raise SymbolicCacheSettingError(f"${SWITCH} = {os.environ[SWITCH]!r}: must be 'on' or 'off'")
+
+
+@contextlib.contextmanager
+def fresh() -> Iterator[None]:
+    """Within the block (and in processes started from it), every symbolic result is derived, never loaded."""
+    before = os.environ.get(SWITCH)
+    os.environ[SWITCH] = "off"
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop(SWITCH, None)
+        else:
+            os.environ[SWITCH] = before
+
+
+def cache_folder() -> Path:
+    """``$FABC_SYMBOLIC_CACHE_DIR``, or ``symbolic/`` in ``$FABC_CACHE_DIR`` (unset or empty:
+    ``~/.cache/fabc-toolkit``)."""
+    own = os.environ.get("FABC_SYMBOLIC_CACHE_DIR")
+    if own:
+        return Path(own)
+    return Path(os.environ.get("FABC_CACHE_DIR") or Path.home() / ".cache" / "fabc-toolkit") / "symbolic"
+
+
+@functools.lru_cache(maxsize=64)
+def _source_digest(module: str) -> bytes:
+    spec = importlib.util.find_spec(module)
+    if spec is None or spec.origin is None or not Path(spec.origin).is_file():
+        raise ModuleNotFoundError(f"symbolic cache: cannot find the source of {module}")
+    return hashlib.sha256(Path(spec.origin).read_bytes()).digest()
+
+
+def _version(dist: str) -> str:
+    from importlib import metadata
+
+    try:
+        return metadata.version(dist)
+    except metadata.PackageNotFoundError:
+        return "absent"
+
+
+def key(name: str, args: tuple[object, ...], sources: Sequence[str] = SYMBOLIC_SOURCES) -> str:
+    """The cache key of result ``name`` computed with ``args`` from the modules ``sources`` (hex SHA-256).
+
+    Source digests are memoised per process: a module edited while a process runs is seen by the next process.
+    """
+    import toolkit
+
+    h = hashlib.sha256()
+    for part in (name, repr(args), platform.python_implementation(), sys.version.split()[0],
+                 _version("sympy"), _version("casadi"), toolkit.__version__):
+        h.update(part.encode() + b"\0")
+    for module in sorted(set(sources)):
+        h.update(module.encode() + b"\0" + _source_digest(module))
+    return h.hexdigest()
+
+
+def entry_path(name: str, args: tuple[object, ...], sources: Sequence[str] = SYMBOLIC_SOURCES) -> Path:
+    """The file that holds (or would hold) result ``name`` for ``args``."""
+    return cache_folder() / f"{name}-{key(name, args, sources)[:32]}.pickle"
+
+
+def _load(path: Path) -> tuple[bool, object]:
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        return False, None
+    except OSError as exc:
+        _log.warning("symbolic cache: cannot read %s (%s); deriving", path, exc)
+        return False, None
+    head, digest, body = raw[:len(_MAGIC)], raw[len(_MAGIC):len(_MAGIC) + 64], raw[len(_MAGIC) + 65:]
+    problem = None
+    if head != _MAGIC or raw[len(_MAGIC) + 64:len(_MAGIC) + 65] != b"\n":
+        problem = "is not a symbolic cache entry"
+    elif hashlib.sha256(body).hexdigest().encode() != digest:
+        problem = "does not match its recorded SHA-256"
+    else:
+        try:
+            return True, pickle.loads(body)
+        except Exception as exc:  # a pickle from an incompatible build, say
+            problem = f"does not load ({type(exc).__name__}: {exc})"
+    _log.warning("symbolic cache: %s %s; removing it and deriving again", path, problem)
+    with contextlib.suppress(OSError):
+        path.unlink()
+    return False, None
+
+
+def _store(path: Path, value: object) -> None:
+    from toolkit.atomic import WriteError, write_atomic
+
+    try:
+        body = pickle.dumps(value, protocol=pickle.HIGHEST_PROTOCOL)
+    except Exception as exc:  # pragma: no cover - every cached type pickles; this names a new one that does not
+        _log.warning("symbolic cache: %s cannot be pickled (%s); not cached", path.name, exc)
+        return
+    try:
+        write_atomic(path, _MAGIC + hashlib.sha256(body).hexdigest().encode() + b"\n" + body)
+    except WriteError as exc:
+        _log.warning("symbolic cache: %s; the result is not cached", exc)
+
+
+def cached(name: str, args: tuple[object, ...], build: Callable[[], T],
+           sources: Sequence[str] = SYMBOLIC_SOURCES) -> T:
+    """``build()``, or the result a previous process stored for the same key (see the module docstring).
+
+    With the cache off (``$FABC_SYMBOLIC_CACHE=off``, or inside :func:`fresh`) this is ``build()``: nothing is
+    read or written.
+    """
+    if not enabled():
+        return build()
+    path = entry_path(name, args, sources)
+    found, value = _load(path)
+    if found:
+        return value  # type: ignore[return-value]
+    value = build()
+    _store(path, value)
+    return value
