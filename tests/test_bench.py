@@ -16,7 +16,7 @@ def _cache(tmp_path, monkeypatch):
 
 
 def test_bench_reports_every_figure_with_its_ratio():
-    figures = run(mc_runs=20, workers=1)
+    figures = run(mc_runs=20, workers=1, c_iterations=20_000)
     for kind in ("bc", "fabc"):
         row = figures["steps"][kind]
         for key in ("c_loop_ns", "c_loop_law_only_ns", "casadi_buffer_ns", "numpy_reference_ns"):

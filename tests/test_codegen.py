@@ -552,3 +552,22 @@ def test_generate_c_rejects_bad_names(tmp_path: Path) -> None:
         generate_c([wheels_function(), wheels_function()], tmp_path, "w")
     with pytest.raises(ValueError, match="at least one"):
         generate_c([], tmp_path, "w")
+
+
+def test_inline_min_and_max_keep_libm_meaning(tmp_path):
+    """The generated C's min/max, written inline instead of calling libm (c_code._INLINE_HELPERS), against numpy's
+    fmin/fmax (C's fmin/fmax: a NaN operand is ignored) on signed zeros, infinities, NaN and ordinary values."""
+    x, y = ca.SX.sym("x"), ca.SX.sym("y")
+    f = ca.Function("minmax", [x, y], [ca.fmin(x, y), ca.fmax(x, y), ca.fabs(x) * ca.fmin(y, 2.0)])
+    out = generate_c([f], tmp_path, "minmax")
+    source = out.source.read_text()
+    assert "return fmin(x, y);" not in source and "static casadi_real casadi_fmin(" in source
+    g = load(build_shared(tmp_path, "minmax"), "minmax")
+    special = [0.0, -0.0, 1.0, -1.0, 1e-300, -1e300, math.inf, -math.inf, math.nan, 2.0, 3.5]
+    for a in special:
+        for b in special:
+            lo, hi, other = (float(v) for v in g(a, b))
+            with np.errstate(all="ignore"):  # inf * 0 and overflow alike on both sides
+                wants = (np.fmin(a, b), np.fmax(a, b), abs(a) * np.fmin(b, 2.0))
+            for got, want in zip((lo, hi, other), wants, strict=True):
+                assert (math.isnan(got) and math.isnan(want)) or got == want, (a, b, got, want)

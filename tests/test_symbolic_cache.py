@@ -68,16 +68,21 @@ def folder(tmp_path, monkeypatch):
     return f
 
 
+def _store_here() -> None:
+    """Fill the cache from this process (its derivation is memoised, so this costs no second derivation)."""
+    symbolic_cache.cached("error_dynamics", ("LEADER_AXLE_CENTRE", None),
+                          lambda: _derive_error_dynamics(Convention.LEADER_AXLE_CENTRE, None, False))
+
+
 def test_a_second_process_loads_the_derivation_and_does_no_symbolic_work(folder):
-    first = _child({})
-    assert first.returncode == 0, first.stderr
+    _store_here()
     assert len(list(folder.glob("error_dynamics-*.pickle"))) == 1
     # the guard is real: without a cache entry the same child fails
     empty = _child({"FABC_SYMBOLIC_CACHE_DIR": str(folder.parent / "empty")}, no_work=True)
     assert empty.returncode != 0 and "symbolic work was done" in empty.stderr
     second = _child({}, no_work=True)
     assert second.returncode == 0, second.stderr
-    assert first.stdout == second.stdout == _fresh_digest() + "\n"
+    assert second.stdout == _fresh_digest() + "\n"
 
 
 def test_a_loaded_derivation_equals_a_fresh_one(folder):
@@ -87,14 +92,13 @@ def test_a_loaded_derivation_equals_a_fresh_one(folder):
     loaded = derive_error_dynamics(Convention.LEADER_AXLE_CENTRE, 2)  # hit: from the file
     assert loaded is not built
     fresh = _derive_error_dynamics(Convention.LEADER_AXLE_CENTRE, 2, False)
-    assert loaded == fresh
-    assert sp.simplify(loaded.rates - fresh.rates) == sp.zeros(3, 1)
+    assert loaded == fresh and loaded.rates == fresh.rates
     assert loaded.l_of_t.func.is_real  # the assumptions of the functions of time survive
 
 
 def test_an_edit_of_the_symbolic_sources_gives_a_new_derivation(folder, tmp_path):
     """'Change a law, get a new derivation': a copy of the package whose derivation doubles the rates."""
-    assert _child({}).returncode == 0
+    _store_here()
     copy = tmp_path / "copy"
     shutil.copytree(PACKAGE, copy / "toolkit", ignore=shutil.ignore_patterns("__pycache__"))
     source = copy / "toolkit" / "symbolic" / "error_dynamics.py"
@@ -123,7 +127,7 @@ def test_the_key_names_every_ingredient(monkeypatch):
 @pytest.mark.parametrize("damage", ["flip a byte of the pickle", "truncate", "not an entry", "valid hash, bad pickle"])
 def test_a_damaged_entry_is_derived_again(folder, damage, caplog):
     args = ("LEADER_AXLE_CENTRE", None)
-    assert _child({}).returncode == 0
+    _store_here()
     (path,) = folder.glob("error_dynamics-*.pickle")
     assert path == symbolic_cache.entry_path("error_dynamics", args)
     raw = path.read_bytes()
@@ -142,8 +146,8 @@ def test_a_damaged_entry_is_derived_again(folder, damage, caplog):
                                       lambda: _derive_error_dynamics(Convention.LEADER_AXLE_CENTRE, None, False))
     assert "removing it and deriving again" in caplog.text
     assert value.rates == _derive_error_dynamics(Convention.LEADER_AXLE_CENTRE, None, False).rates
-    again = _child({}, no_work=True)  # the entry was rewritten whole
-    assert again.returncode == 0 and again.stdout.strip() == _fresh_digest()
+    found, again = symbolic_cache._load(path)  # the entry was rewritten whole
+    assert found and again.rates == value.rates
 
 
 def test_an_unwritable_cache_costs_the_derivation_not_the_command(tmp_path, monkeypatch, caplog):

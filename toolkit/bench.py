@@ -89,11 +89,11 @@ def _skfuzzy_pair(ranges):
     return sims
 
 
-def run(mc_runs: int = 2000, workers: int = 2, peers: bool = False) -> dict[str, object]:
+def run(mc_runs: int = 2000, workers: int = 2, peers: bool = False, c_iterations: int = 2_000_000) -> dict[str, object]:
     """Measure every figure; return them (with ratios) as a JSON-serialisable dict.
 
     ``peers``: also time the toolkit against its peers (:func:`peer_figures`) and judge the speed targets
-    (:func:`speed_targets`).
+    (:func:`speed_targets`).  ``c_iterations``: calls per C timing loop (fewer: a quicker, noisier figure).
     """
     sc_a = load_scenario(builtin_scenario("case_a"))
     m, values = operating_point(sc_a)
@@ -103,12 +103,12 @@ def run(mc_runs: int = 2000, workers: int = 2, peers: bool = False) -> dict[str,
         for kind in ("bc", "fabc"):
             f = controller_step_function(kind, ranges if kind == "fabc" else None)
             args = [values[f.name_in(i)] for i in range(f.n_in())]
-            c_ns = statistics.median(measure_ns_per_call(f, args, Path(tmp), iterations=2_000_000) for _ in range(3))
+            c_ns = statistics.median(measure_ns_per_call(f, args, Path(tmp), iterations=c_iterations) for _ in range(3))
             law_f = bc_law_function() if kind == "bc" else fabc_law_function(ranges)
             law_values = {**values, "e_x": 30.0, "e_y": 150.0, "e_theta": 0.05, "lambda": 0.0, "gamma": 4.7,
                           "e_theta_dot": 0.1, "e_tilde_dot": 1.0}
             law_args = [law_values[law_f.name_in(i)] for i in range(law_f.n_in())]
-            law_ns = statistics.median(measure_ns_per_call(law_f, law_args, Path(tmp), iterations=2_000_000)
+            law_ns = statistics.median(measure_ns_per_call(law_f, law_args, Path(tmp), iterations=c_iterations)
                                        for _ in range(3))
             buf, trigger = f.buffer()
             ins = [np.array([a], dtype=float) for a in args]

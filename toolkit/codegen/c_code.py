@@ -237,6 +237,33 @@ def _mark_unused_parameters(source: str) -> str:
     return "".join(out)
 
 
+#: CasADi's C99 helpers ``casadi_fmin``/``casadi_fmax``/``casadi_fabs``/``casadi_sq`` are exported functions (so
+#: a shared library cannot inline them: they could be interposed) and the first two call libm's ``fmin``/``fmax``,
+#: which the compiler does not inline either (their NaN rule is not the ``minsd`` instruction's); a FABC step
+#: makes 264 such calls, most of its time.  The helpers are made ``static`` and min/max are written inline with
+#: libm's meaning: the non-NaN operand if exactly one is NaN, else the smaller (larger) one (for ``fmin(+0, -0)``
+#: C leaves the choice open, and so does this).
+_INLINE_HELPERS = {
+    "return fmin(x, y);": "return (x < y || y != y) ? x : y;  /* fmin(x, y), inline */",
+    "return fmax(x, y);": "return (x > y || y != y) ? x : y;  /* fmax(x, y), inline */",
+}
+_STATIC_HELPERS = ("fmin", "fmax", "fabs", "sq")
+
+
+def _inline_min_max(source: str) -> str:
+    """``source`` with CasADi's scalar helpers static and min/max written inline (:data:`_INLINE_HELPERS`)."""
+    for old, new in _INLINE_HELPERS.items():
+        if source.count(old) > 1:  # pragma: no cover - CasADi writes each helper once
+            raise ValueError(f"the generated C has {old!r} more than once")
+        source = source.replace(old, new)
+    for helper in _STATIC_HELPERS:
+        definition = f"\ncasadi_real casadi_{helper}("
+        # only a helper that is called: an unused static function is a warning (-Wunused-function)
+        if source.count(definition) == 1 and source.count(f"casadi_{helper}(") > 1:
+            source = source.replace(definition, f"\nstatic casadi_real casadi_{helper}(")
+    return source
+
+
 def _c_string(s: str) -> str:
     return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
@@ -383,7 +410,7 @@ def generate_c(
     block = _layout_block(funcs, name)
     result = GeneratedC(out / f"{name}.c", out / f"{name}.h", out / f"{name}_main.c")
     _write_atomic(result.header, (block + h_src).encode())
-    _write_atomic(result.source, (block + _mark_unused_parameters(c_src)).encode())
+    _write_atomic(result.source, (block + _mark_unused_parameters(_inline_min_max(c_src))).encode())
     _write_atomic(result.main, (block + _main_source(funcs, name)).encode())
     return result
 
