@@ -10,13 +10,19 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
+import json
 import os
 import shutil
 import tempfile
+from pathlib import Path
 
+import pytest
 from hypothesis import settings
 
-settings.register_profile("ci", derandomize=True, print_blob=True)
+# no deadline in CI: a shared machine's pauses made a 200 ms deadline fail a correct test (no test times anything)
+settings.register_profile("ci", derandomize=True, print_blob=True, deadline=None)
 if os.environ.get("CI"):
     settings.load_profile("ci")
 
@@ -33,3 +39,19 @@ def pytest_configure(config) -> None:
 def pytest_unconfigure(config) -> None:
     for folder in _OWN_SYMBOLIC_CACHE:
         shutil.rmtree(folder, ignore_errors=True)
+
+
+@pytest.fixture(scope="session")
+def paper_check() -> tuple[int, dict]:
+    """``fabc check --json --no-write`` on the paper's derivations (run from the repository root), once per session:
+    its exit code and JSON document (the tests that read it do not change it)."""
+    from toolkit.cli import main
+
+    out, before = io.StringIO(), Path.cwd()
+    os.chdir(Path(__file__).resolve().parent.parent)
+    try:
+        with contextlib.redirect_stdout(out):
+            code = main(["check", "--json", "--no-write"])
+    finally:
+        os.chdir(before)
+    return code, json.loads(out.getvalue())

@@ -8,9 +8,8 @@ import textwrap
 from toolkit.cli import main
 
 
-def test_check_all_derivations_json(capsys):
-    code = main(["check", "--json", "--no-write"])
-    out = json.loads(capsys.readouterr().out)
+def test_check_all_derivations_json(paper_check):
+    code, out = paper_check  # `fabc check --json --no-write` from the repository root (tests/conftest.py)
     assert code == 0 and out["ok"]
     claims = {c["id"]: c for c in out["claims"]}
     # Theorem 1 from the derived dynamics, not from the printed Eq. (12)

@@ -12,7 +12,6 @@ import sympy as sp
 from toolkit.proof import Proof
 from toolkit.proof.claims import Status
 from toolkit.proof.document import paper_form, residual
-from toolkit.proof.loader import run_file
 from toolkit.proof.markdown import errata_table, render
 
 DERIVATIONS = sorted((Path(__file__).resolve().parent.parent / "derivations").glob("[0-9]*.py"))
@@ -147,10 +146,12 @@ def test_markdown_shows_as_printed_derived_and_residual():
 
 
 @pytest.mark.parametrize("path", DERIVATIONS, ids=lambda p: p.name)
-def test_every_erratum_of_the_derivations_has_the_paper_equation(path: Path):
-    report = run_file(path, write=False)
-    assert report.error is None
-    for e in report.errata:
-        assert e.as_printed_latex and e.as_printed_latex.strip(), e.equation
-        assert e.residual and e.residual_latex and e.derived_paper_latex, e.equation
-        assert e.example is not None, e.equation
+def test_every_erratum_of_the_derivations_has_the_paper_equation(path: Path, paper_check):
+    _, out = paper_check  # the session's `fabc check --json` of derivations/ (tests/conftest.py)
+    (entry,) = [f for f in out["files"] if Path(f["path"]).name == path.name]
+    assert entry["error"] is None
+    errata = [e for e in out["errata"] if Path(e["file"]).name == path.name]
+    for e in errata:
+        assert e["as_printed_latex"] and e["as_printed_latex"].strip(), e["equation"]
+        assert e["residual"] and e["residual_latex"] and e["derived_paper_latex"], e["equation"]
+        assert e["example"] is not None, e["equation"]

@@ -310,7 +310,7 @@ def peer_figures(scenarios: tuple[str, ...] = ("case_a", "case_b"), *, whole_pro
     column's magnitude, checked before any time counts), the time of the compiled rollout in process and of each
     peer (the best of ``repeats``; python-control and scipy on the first :data:`SLOW_PEER_SAMPLES` samples,
     extrapolated to the whole run), and with ``whole_process`` the wall time of ``fabc simulate`` as a process
-    (warm caches) against a plain Python script of the same loop.
+    (warm caches; the best of 3, or of 1 when ``repeats`` is 1) against a plain Python script of the same loop.
     """
     import os
     import sys
@@ -361,9 +361,10 @@ def peer_figures(scenarios: tuple[str, ...] = ("case_a", "case_b"), *, whole_pro
                 peers.save_problem(p, tmpd / "problem.npz")
                 fabc = [sys.executable, "-m", "toolkit.cli", "simulate", name, "--controller", "bc", "--out"]
                 _run_process([*fabc, str(tmpd / "warm")], env, tmpd)  # fills the caches
-                sim_s = min(_run_process([*fabc, str(tmpd / f"run{i}")], env, tmpd) for i in range(3))
+                reps = 3 if repeats > 1 else 1
+                sim_s = min(_run_process([*fabc, str(tmpd / f"run{i}")], env, tmpd) for i in range(reps))
                 plain_cmd = [sys.executable, str(script), str(tmpd / "problem.npz"), str(tmpd / "plain.csv")]
-                plain_s = min(_run_process(plain_cmd, env, tmpd) for _ in range(3))
+                plain_s = min(_run_process(plain_cmd, env, tmpd) for _ in range(reps))
                 written = np.loadtxt(tmpd / "plain.csv", delimiter=",", skiprows=1)
             entry["whole_process"] = {"fabc_simulate_s": sim_s, "plain_script_s": plain_s,
                                       "ratio": sim_s / plain_s,
