@@ -189,19 +189,41 @@ pf.identity("the rate of e_x is not identically zero", dyn.rates[0], 0, expect="
 '''
 
 
-def test_the_proof_checker_never_reads_the_cache(folder, tmp_path):
-    """A poisoned entry (valid hash, rates set to zero) is what a derivation in a simulating process gets, but
-    `fabc check` derives for itself and refutes a claim that the poison would make true."""
+def _poison() -> None:
+    """A valid entry (its hash matches) whose rates are zero: what a tampered cache could hold."""
     args = ("LEADER_AXLE_CENTRE", None)
     fresh = _derive_error_dynamics(Convention.LEADER_AXLE_CENTRE, None, False)
     poisoned = type(fresh)(**{**fresh.__dict__, "rates": sp.zeros(3, 1)})
     body = pickle.dumps(poisoned, protocol=pickle.HIGHEST_PROTOCOL)
     path = symbolic_cache.entry_path("error_dynamics", args)
-    path.parent.mkdir(parents=True)
+    path.parent.mkdir(parents=True, exist_ok=True)
     path.write_bytes(b"fabc-symbolic-cache 1\n" + hashlib.sha256(body).hexdigest().encode() + b"\n" + body)
     read = _child({}, no_work=True)
     assert read.returncode == 0
     assert read.stdout.strip() == hashlib.sha256(sp.srepr(sp.zeros(3, 1)).encode()).hexdigest()  # the poison
+
+
+def test_the_generated_c_never_comes_from_the_cache(folder, tmp_path):
+    """`fabc codegen` with the poisoned entry still writes the law of the real dynamics: with v_l = 1 and every
+    other input 0 but the gains and c, Eq. (17) gives v_f = v_l cos(lambda) = 1; the poison would give 0."""
+    import casadi as ca
+
+    _poison()
+    out = tmp_path / "c"
+    proc = subprocess.run([sys.executable, "-m", "toolkit.cli", "codegen", "--controller", "bc", "--out", str(out)],
+                          capture_output=True, text=True, env={**os.environ}, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    law = ca.external("bc_law", str(out / "libfabc_bc.so"))
+    values = {law.name_in(i): 0.0 for i in range(law.n_in())}
+    values.update(v_l=1.0, c=0.1, kappa_1=1.0, kappa_2=1.0, kappa_3=1.0)
+    v_f = float(law(*(values[law.name_in(i)] for i in range(law.n_in())))[0])
+    assert v_f == pytest.approx(1.0, abs=1e-12)
+
+
+def test_the_proof_checker_never_reads_the_cache(folder, tmp_path):
+    """A poisoned entry (valid hash, rates set to zero) is what a derivation in a simulating process gets, but
+    `fabc check` derives for itself and refutes a claim that the poison would make true."""
+    _poison()
     proof = tmp_path / "claim.py"
     proof.write_text(PROOF)
     check = subprocess.run([sys.executable, "-m", "toolkit.cli", "check", str(proof), "--no-write", "--json"],

@@ -207,6 +207,13 @@ def _run_simulate(args: argparse.Namespace) -> int:
 
 
 def _run_codegen(args: argparse.Namespace) -> int:
+    from toolkit.symbolic_cache import fresh
+
+    with fresh():  # the C for the robot comes from a derivation made here, the way `fabc check` checks it
+        return _codegen(args)
+
+
+def _codegen(args: argparse.Namespace) -> int:
     from toolkit.atomic import MARKER, output_folder
     from toolkit.codegen.c_code import BuildError, CompilerNotFoundError, build_example, build_shared, generate_c, load
     from toolkit.codegen.closed_loop import controller_step_function

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
+from toolkit import symbolic_cache
 from toolkit.fuzzy import FabcFuzzyRanges, casadi_function, kappa1_system, kappa23_system
 from toolkit.symbolic.error_dynamics import derive_error_dynamics, pose_form
 from toolkit.symbolic.formation import DEFAULT_CONVENTION, Convention, reference_point, wrap_angle
@@ -99,7 +100,6 @@ class NumericLaw:
     convention: Convention
 
 
-@functools.lru_cache(maxsize=4)
 def numeric_law(convention: Convention = DEFAULT_CONVENTION, modules: str = "math") -> NumericLaw:
     """Compile the symbolic law of ``convention`` once (``modules='math'`` for scalars, ``'numpy'`` for arrays).
 
@@ -107,6 +107,12 @@ def numeric_law(convention: Convention = DEFAULT_CONVENTION, modules: str = "mat
     ``law(*BacksteppingLaw.inputs()) -> (v_f, omega_f, omega_d)``;
     ``lyapunov(e_x, e_y, e_theta, c, k2, k3) -> V2`` (Eq. 19 with Eq. 24).
     """
+    return _numeric_law(convention, modules, symbolic_cache.enabled())
+
+
+@functools.lru_cache(maxsize=8)
+def _numeric_law(convention: Convention, modules: str, from_disk: bool) -> NumericLaw:
+    # keyed like derive_error_dynamics: compiled from a derivation loaded from disk only for callers that allow it
     dyn = derive_error_dynamics(convention)
     v = dyn.variables
     law = backstepping_law(dyn)

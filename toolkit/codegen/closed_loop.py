@@ -20,6 +20,7 @@ import functools
 import casadi as ca
 import sympy as sp
 
+from toolkit import symbolic_cache
 from toolkit.codegen.sympy_to_casadi import to_casadi
 from toolkit.fuzzy import FabcFuzzyRanges, casadi_function, kappa1_system, kappa23_system
 from toolkit.symbolic.error_dynamics import derive_error_dynamics, pose_form
@@ -48,8 +49,13 @@ def _wrap(a):
     return to_casadi(_WRAPPED, {_ANGLE: a})
 
 
-@functools.lru_cache(maxsize=4)
 def _symbolic(convention: Convention):
+    return _symbolic_memo(convention, symbolic_cache.enabled())
+
+
+@functools.lru_cache(maxsize=4)
+def _symbolic_memo(convention: Convention, from_disk: bool):
+    # keyed like derive_error_dynamics: a law built from a derivation loaded from disk never answers a fresh caller
     dyn = derive_error_dynamics(convention)
     form = pose_form(dyn)
     return dyn.variables, backstepping_law(dyn), form.pose, form.theta_d, form.errors
