@@ -12,6 +12,7 @@ Timings are medians of repeats; they are figures to read, not assertions (no tes
 
 from __future__ import annotations
 
+import dataclasses
 import statistics
 import tempfile
 import time
@@ -329,7 +330,7 @@ def peer_figures(scenarios: tuple[str, ...] = ("case_a", "case_b"), *, whole_pro
         args = [prob.state0[0], prob.signals[0], prob.params]
         rollout_s = _best(lambda roll=roll, args=args: call_buffered(roll, args), repeats)
         in_process_s = _best(lambda sc=sc: simulate_compiled(sc, "bc"), max(1, repeats // 2))
-        short = peers.LoopProblem(p.signals[:, :min(n, SLOW_PEER_SAMPLES)], *list(p.__dict__.values())[1:])
+        short = dataclasses.replace(p, signals=p.signals[:, :min(n, SLOW_PEER_SAMPLES)])
         rows: dict[str, dict[str, object]] = {}
 
         def add(label, fn, problem, ref, reps, rows=rows, n=n):

@@ -106,7 +106,8 @@ def _source_digest(module: str) -> bytes:
     return hashlib.sha256(Path(spec.origin).read_bytes()).digest()
 
 
-def _version(dist: str) -> str:
+@functools.lru_cache(maxsize=8)
+def _version(dist: str) -> str:  # read once per process: key() runs on every cache look-up
     from importlib import metadata
 
     try:

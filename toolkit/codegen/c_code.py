@@ -251,7 +251,8 @@ _STATIC_HELPERS = ("fmin", "fmax", "fabs", "sq")
 
 
 def _inline_min_max(source: str) -> str:
-    """``source`` with CasADi's scalar helpers static and min/max written inline (:data:`_INLINE_HELPERS`)."""
+    """``source`` with min/max written inline (:data:`_INLINE_HELPERS`) and the called helpers of
+    :data:`_STATIC_HELPERS` made ``static``."""
     for old, new in _INLINE_HELPERS.items():
         if source.count(old) > 1:  # pragma: no cover - CasADi writes each helper once
             raise ValueError(f"the generated C has {old!r} more than once")

@@ -194,12 +194,12 @@ def rollout_driver_source(name: str, step: str, step_fn: ca.Function, n_steps: i
     ns, nsig, nout, npar = len(STATE), len(SIGNALS_IN), len(OUTPUTS), step_fn.nnz_in(2)
     sz_arg, sz_res = max(step_fn.sz_arg(), 3), max(step_fn.sz_res(), 2)
     sz_iw, sz_w = step_fn.sz_iw(), step_fn.sz_w()
-    outs_in = [("state0", ns, batch), ("signals", nsig, n_steps), ("params", npar, batch)]
-    outs_out = ([("states", ns, n_steps * batch)] if with_states else []) + [("outs", nout, n_steps * batch)]
+    inputs = [("state0", ns, batch), ("signals", nsig, n_steps), ("params", npar, batch)]
+    outputs = ([("states", ns, n_steps * batch)] if with_states else []) + [("outs", nout, n_steps * batch)]
     sparsity = "\n".join(f"static const casadi_int {name}_sp_{io}{i}[3] = {{{r}, {c}, 1}};"
-                         for io, table in (("in", outs_in), ("out", outs_out)) for i, (_, r, c) in enumerate(table))
+                         for io, table in (("in", inputs), ("out", outputs)) for i, (_, r, c) in enumerate(table))
 
-    def switch(io: str, table: list, what: str) -> str:
+    def switch(table: list, what: str) -> str:
         cases = " ".join(f"case {i}: return {what.format(i=i, n=n)};" for i, (n, _, _) in enumerate(table))
         return f"switch (i) {{ {cases} default: return 0; }}"
 
@@ -209,18 +209,18 @@ def rollout_driver_source(name: str, step: str, step_fn: ca.Function, n_steps: i
 /* ---- {name}: the rollout as plain loops over {step} (toolkit.codegen.closed_loop.rollout_driver_source) ---- */
 {sparsity}
 CASADI_SYMBOL_EXPORT casadi_int {name}_n_in(void) {{ return 3; }}
-CASADI_SYMBOL_EXPORT casadi_int {name}_n_out(void) {{ return {len(outs_out)}; }}
-CASADI_SYMBOL_EXPORT const char* {name}_name_in(casadi_int i) {{ {switch("in", outs_in, '"{n}"')} }}
-CASADI_SYMBOL_EXPORT const char* {name}_name_out(casadi_int i) {{ {switch("out", outs_out, '"{n}"')} }}
+CASADI_SYMBOL_EXPORT casadi_int {name}_n_out(void) {{ return {len(outputs)}; }}
+CASADI_SYMBOL_EXPORT const char* {name}_name_in(casadi_int i) {{ {switch(inputs, '"{n}"')} }}
+CASADI_SYMBOL_EXPORT const char* {name}_name_out(casadi_int i) {{ {switch(outputs, '"{n}"')} }}
 CASADI_SYMBOL_EXPORT const casadi_int* {name}_sparsity_in(casadi_int i) {{
-  {switch("in", outs_in, name + "_sp_in{i}")}
+  {switch(inputs, name + "_sp_in{i}")}
 }}
 CASADI_SYMBOL_EXPORT const casadi_int* {name}_sparsity_out(casadi_int i) {{
-  {switch("out", outs_out, name + "_sp_out{i}")}
+  {switch(outputs, name + "_sp_out{i}")}
 }}
 CASADI_SYMBOL_EXPORT int {name}_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {{
   if (sz_arg) *sz_arg = 3;
-  if (sz_res) *sz_res = {len(outs_out)};
+  if (sz_res) *sz_res = {len(outputs)};
   if (sz_iw) *sz_iw = {max(sz_iw, 1)};
   if (sz_w) *sz_w = {sz_w + 2 * ns + nout};
   return 0;
