@@ -244,7 +244,7 @@ def test_a_duplicate_key_is_refused(run):
      "SHA-256"),
     (lambda d: d["files"].__setitem__("../../etc/passwd", {"sha256": "0" * 64, "bytes": 0}),
      "files.../../etc/passwd: unknown key"),
-    (lambda d: d["info"].__setitem__("controller", "pid"), "info.controller: must be 'bc' or 'fabc'"),
+    (lambda d: d["info"].__setitem__("controller", "../pid"), "info.controller: "),  # a name, not a path
     (lambda d: d["info"].__setitem__("sample_time", 0), "info.sample_time: must be > 0"),
     (lambda d: d["info"].__setitem__("gains", [1.0, 2.0]), "info.gains: must have 3 items, has 2"),
     (lambda d: d["info"].__setitem__("scenario_file", 7), "info.scenario_file: "),

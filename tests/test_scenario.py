@@ -197,8 +197,9 @@ def test_with_controller_switches_kind() -> None:
     without_fuzzy = dataclasses.replace(bc, controller=dataclasses.replace(bc.controller, fuzzy=None))
     with pytest.raises(ScenarioError, match=r"case_b\.toml: controller\.fuzzy: .*required"):
         without_fuzzy.with_controller("fabc")
-    with pytest.raises(ScenarioError, match=r'controller\.kind = "pid": must be "bc" or "fabc"'):
-        scenario.with_controller("pid")  # type: ignore[arg-type]
+    # any other name is a design (toolkit.design): a file, or one of the package's own
+    with pytest.raises(ScenarioError, match=r"'pid': neither a design file \(\.py\) nor a package design \(bc, fabc\)"):
+        scenario.with_controller("pid")
 
 
 def test_parse_scenario_from_a_dict_names_the_source() -> None:

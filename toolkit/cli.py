@@ -193,8 +193,8 @@ def _run_simulate(args: argparse.Namespace) -> int:
     out = Path(args.out)
     try:
         scenario = _scenario(args.scenario)
-        kind = args.controller or scenario.controller.kind
-        scenario = scenario.with_controller(kind)
+        scenario = scenario.with_controller(args.controller or scenario.controller.kind)
+        kind = scenario.controller.kind
         with output_folder(out) as (stage, outputs):
             result = _simulate_with_progress(scenario, kind, args.mode, console, args.engine)
             write_run_files(stage, result, metrics_document(result), scenario.source_text)
@@ -220,6 +220,8 @@ def _codegen(args: argparse.Namespace) -> int:
     from toolkit.codegen.firmware import FirmwareParams, build_firmware_demo, write_firmware
     from toolkit.codegen.functions import bc_law_function, fabc_law_function, lyapunov_function, wheels_function
 
+    if args.controller not in ("bc", "fabc"):
+        return _codegen_design(args)
     console = Console(stderr=True)
     out = Path(args.out)
     messages: list[str] = []
@@ -273,6 +275,43 @@ def _codegen(args: argparse.Namespace) -> int:
     return code
 
 
+def _codegen_design(args: argparse.Namespace) -> int:
+    """``fabc codegen`` for a design file: its step as C, compiled, compared with the Python step, and the loop."""
+    from toolkit.atomic import output_folder
+    from toolkit.codegen.c_code import build_shared, generate_c, load
+    from toolkit.codegen.design_c import build_follower_demo, compare, reached_inputs, step_function, write_follower
+    from toolkit.simulation import make_controller
+
+    console = Console(stderr=True)
+    out = Path(args.out)
+    try:
+        scenario = _scenario(args.scenario or "case_a").with_controller(args.controller)
+        controller = make_controller(scenario)
+        step = step_function(controller)
+        name = f"{controller.kind}_step"
+        with output_folder(out) as (stage, outputs):
+            paths = generate_c([step], stage, name)
+            lib = build_shared(stage, name)
+            loaded = load(lib, step.name())
+            agreement = compare(loaded, controller, reached_inputs(scenario, controller))
+            if not agreement.ok():
+                raise RuntimeError(f"the compiled {step.name()} disagrees with the Python step: relative difference "
+                                   f"{agreement.max_relative_difference:.3g} in {agreement.worst_output} (tolerance "
+                                   "1e-9); nothing was written")
+            write_follower(stage, controller, scenario, step.name(), paths.header.name)
+            demo = build_follower_demo(stage, controller.kind, paths.source, paths.header)
+            outputs.commit()
+    except _expected_errors() as exc:
+        return _fail(console, exc)
+    console.print(f"wrote {out / paths.source.name} and {out / paths.header.name} ({step.name()}: "
+                  f"{step.n_in()} inputs, {step.n_out()} outputs), the follower loop {controller.kind}_follower.c/.h "
+                  f"and {out / demo.name}")
+    console.print(f"compiled and loaded back; C and Python agree on {agreement.inputs} inputs along a closed-loop run "
+                  f"of {scenario.name}: largest relative difference {agreement.max_relative_difference:.2g} "
+                  f"({agreement.worst_output})")
+    return 0
+
+
 def _run_sweep(args: argparse.Namespace) -> int:
     import csv
     import io
@@ -286,8 +325,8 @@ def _run_sweep(args: argparse.Namespace) -> int:
     out = Path(args.out)
     try:
         scenario = _scenario(args.scenario)
-        kind = args.controller or scenario.controller.kind
-        scenario = scenario.with_controller(kind)
+        scenario = scenario.with_controller(args.controller or scenario.controller.kind)
+        kind = scenario.controller.kind
         with output_folder(out) as (stage, outputs):
             with Progress(TextColumn(f"sweep {scenario.name} {kind}"), BarColumn(), MofNCompleteColumn(),
                           TimeRemainingColumn(), console=console, disable=not console.is_terminal) as bar:
@@ -395,6 +434,13 @@ def _fmt(x: object) -> str:
     return str(x)
 
 
+def _controller_list(text: str) -> list[str]:
+    names = [n.strip() for n in text.split(",")]
+    if not names or any(not n for n in names):
+        raise ValueError(f"--controllers {text!r}: give comma-separated controllers (bc, fabc, a design file ...)")
+    return names
+
+
 def _run_compare(args: argparse.Namespace) -> int:
     from toolkit.atomic import Outputs
     from toolkit.evaluation import comparison, metrics_document, run_metrics
@@ -404,48 +450,57 @@ def _run_compare(args: argparse.Namespace) -> int:
     console = Console()
     try:
         scenario = _scenario(args.scenario)
-        outputs = Outputs(Path(args.out), ["bc/", "fabc/"]) if args.out else None
+        chosen = {}
+        for name in _controller_list(args.controllers):
+            sc = scenario.with_controller(name)
+            label = sc.controller.kind
+            if label in chosen:
+                raise ValueError(f"--controllers: {label} is named twice")
+            chosen[label] = sc
+        outputs = Outputs(Path(args.out), [f"{k}/" for k in chosen]) if args.out else None
         if outputs is None:
-            runs = {k: _simulate_with_progress(scenario.with_controller(k), k, "sampled", console)
-                    for k in ("bc", "fabc")}
+            runs = {k: _simulate_with_progress(sc, k, "sampled", console) for k, sc in chosen.items()}
         else:
-            with outputs as stage:  # both runs, or neither
-                runs = {k: _simulate_with_progress(scenario.with_controller(k), k, "sampled", console)
-                        for k in ("bc", "fabc")}
+            with outputs as stage:  # every run, or none
+                runs = {k: _simulate_with_progress(sc, k, "sampled", console) for k, sc in chosen.items()}
                 for k, res in runs.items():
-                    write_run_files(stage / k, res, metrics_document(res), scenario.source_text)
+                    write_run_files(stage / k, res, metrics_document(res), chosen[k].source_text)
                 outputs.commit()
     except _expected_errors() as exc:
         return _fail(Console(stderr=True), exc)
     # Table 3 is printed for case A only; other scenarios are compared without the paper's columns.
     paper = {row["wheel"]: row for row in PAPER_TABLE3} if scenario.name in TABLE3_SCENARIOS else None
-    for i, rows in enumerate(comparison(runs["bc"], runs["fabc"])):
-        table = Table(title=f"{scenario.name}, follower {i + 1}: peak wheel speeds (rad/s), as in Table 3")
-        cols = ["wheel", "BC", "FABC", "decrease %"] + (["paper BC", "paper FABC", "paper decrease %"] if paper else [])
-        for col in cols:
-            table.add_column(col, justify="right")
-        for row in rows:
-            cells = [row["wheel"], f"{row['bc']:.2f}", f"{row['fabc']:.2f}", f"{row['decrease_pct']:.0f}"]
-            if paper:
-                p = paper[row["wheel"]]
-                cells += [f"{p['bc']}", f"{p['fabc']}", f"{p['decrease_pct']:.0f}"]
-            table.add_row(*cells)
-        console.print(table)
+    if "bc" in runs and "fabc" in runs:
+        for i, rows in enumerate(comparison(runs["bc"], runs["fabc"])):
+            table = Table(title=f"{scenario.name}, follower {i + 1}: peak wheel speeds (rad/s), as in Table 3")
+            cols = ["wheel", "BC", "FABC", "decrease %"] + (["paper BC", "paper FABC", "paper decrease %"]
+                                                            if paper else [])
+            for col in cols:
+                table.add_column(col, justify="right")
+            for row in rows:
+                cells = [row["wheel"], f"{row['bc']:.2f}", f"{row['fabc']:.2f}", f"{row['decrease_pct']:.0f}"]
+                if paper:
+                    p = paper[row["wheel"]]
+                    cells += [f"{p['bc']}", f"{p['fabc']}", f"{p['decrease_pct']:.0f}"]
+                table.add_row(*cells)
+            console.print(table)
     per = {k: [m.to_json() for m in run_metrics(res)] for k, res in runs.items()}
-    for i in range(len(per["bc"])):
-        table = Table(title=f"{scenario.name}, follower {i + 1}: other metrics")
+    labels = list(per)
+    for i in range(len(per[labels[0]])):
+        table = Table(title=f"{scenario.name}, follower {i + 1}: metrics" if len(labels) != 2 or
+                      set(labels) != {"bc", "fabc"} else f"{scenario.name}, follower {i + 1}: other metrics")
         table.add_column("metric")
-        table.add_column("BC", justify="right")
-        table.add_column("FABC", justify="right")
-        for key, value in per["bc"][i].items():
+        for k in labels:
+            table.add_column(k.upper() if k in ("bc", "fabc") else k, justify="right")
+        for key, value in per[labels[0]][i].items():
             if isinstance(value, dict):
-                for sub, v in value.items():
-                    table.add_row(f"{key} {sub}", _fmt(v), _fmt(per["fabc"][i][key][sub]))
+                for sub in value:
+                    table.add_row(f"{key} {sub}", *(_fmt(per[k][i][key][sub]) for k in labels))
             else:
-                table.add_row(key, _fmt(value), _fmt(per["fabc"][i][key]))
+                table.add_row(key, *(_fmt(per[k][i][key]) for k in labels))
         console.print(table)
     if args.out:
-        console.print(f"runs written to {Path(args.out) / 'bc'} and {Path(args.out) / 'fabc'}")
+        console.print("runs written to " + ", ".join(str(Path(args.out) / k) for k in labels))
     return 0
 
 
@@ -618,7 +673,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     sim = sub.add_parser("simulate", help="simulate a scenario in closed loop; write timeseries.csv, metrics.json")
     sim.add_argument("scenario", help="a scenario TOML file, or case_a / case_b")
-    sim.add_argument("--controller", choices=("bc", "fabc"), help="override the scenario's controller.kind")
+    sim.add_argument("--controller", metavar="NAME|FILE",
+                     help="override the scenario's controller: bc, fabc, a package design's name or a design file "
+                          "(.py, toolkit.design); its parameters come from the scenario's [controller] by name")
     sim.add_argument("--mode", choices=("sampled", "continuous"), default="sampled",
                      help="sampled-data loop (default) or continuous time (BC only)")
     sim.add_argument("--out", required=True, type=_path("--out"), help="output folder")
@@ -627,7 +684,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim.set_defaults(func=_run_simulate)
 
     cg = sub.add_parser("codegen", help="generate C for a controller, compile it, load it back")
-    cg.add_argument("--controller", choices=("bc", "fabc"), required=True)
+    cg.add_argument("--controller", required=True, metavar="NAME|FILE",
+                    help="bc or fabc (with the firmware example), or a design file / package design's name (its "
+                         "controller step as C99, compiled and compared with the Python step)")
     cg.add_argument("--scenario", help="scenario whose fuzzy ranges and robot parameters to use (default case_a)")
     cg.add_argument("--out", required=True, type=_path("--out"), help="output folder")
     cg.set_defaults(func=_run_codegen)
@@ -668,7 +727,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     cmp_ = sub.add_parser("compare", help="run BC and FABC on a scenario; print Table 3 and the other metrics")
     cmp_.add_argument("scenario", help="a scenario TOML file, or case_a / case_b")
-    cmp_.add_argument("--out", type=_path("--out"), help="also write both runs (DIR/bc, DIR/fabc)")
+    cmp_.add_argument("--controllers", default="bc,fabc", metavar="A,B,...",
+                      help="the controllers to compare, comma-separated: bc, fabc, package designs' names or design "
+                           "files (default bc,fabc; Table 3 is printed when both bc and fabc are among them)")
+    cmp_.add_argument("--out", type=_path("--out"), help="also write every run (DIR/<controller>)")
     cmp_.set_defaults(func=_run_compare)
     return parser
 

@@ -44,7 +44,10 @@ from toolkit.fuzzy import FabcFuzzyRanges
 from toolkit.results import FOLLOWER_COLUMNS, SimulationResult, Trace
 from toolkit.scenario import Scenario
 from toolkit.simulation import (
+    DesignController,
     check_divergence,
+    design_columns,
+    design_step_at,
     leader_trajectory,
     make_controller,
     run_info,
@@ -176,19 +179,24 @@ def compiled_rollout(kind: str, n_steps: int, ranges: FabcFuzzyRanges | None, ba
         also after one rebuild; the cache folder is not writable; or ``$FABC_CC_TIMEOUT`` is invalid.
     """
     ranges = ranges if kind == "fabc" else None
+    step = closed_loop_step_function(kind, ranges)
     if not compile_c:
         return _rollout(kind, n_steps, ranges, batch, with_states)
-    key = rollout_key(kind, n_steps, ranges, batch, with_states)
-    name = f"rollout_{kind}_{key}"
+    return _compiled_step_rollout(step, kind, n_steps, batch, with_states)
+
+
+def _compiled_step_rollout(step: ca.Function, label: str, n_steps: int, batch: int, with_states: bool) -> ca.Function:
+    """The rollout of the closed-loop ``step`` as C loops, from the compile cache (see :func:`compiled_rollout`)."""
+    key = step_rollout_key(step, n_steps, batch, with_states)
+    name = f"rollout_{label}_{key}"
     timeout = compiler_timeout()  # a bad $FABC_CC_TIMEOUT is reported even when the cache holds the library
     root = cache_dir()
     out = root / name
 
     def build() -> tuple[list[ca.Function], str]:  # the step's C and the loops around it
-        step = closed_loop_step_function(kind, ranges)
         sx = step.sx_in()
-        step = ca.Function(f"{name}_step", sx, step.call(sx), step.name_in(), step.name_out())
-        return [step], rollout_driver_source(name, step.name(), step, n_steps, with_states, batch)
+        named = ca.Function(f"{name}_step", sx, step.call(sx), step.name_in(), step.name_out())
+        return [named], rollout_driver_source(name, named.name(), named, n_steps, with_states, batch)
 
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -199,7 +207,10 @@ def compiled_rollout(kind: str, n_steps: int, ranges: FabcFuzzyRanges | None, ba
 
 
 def _rollout(kind: str, n_steps: int, ranges: FabcFuzzyRanges | None, batch: int, with_states: bool) -> ca.Function:
-    f = rollout_function(kind, n_steps, ranges, with_states=with_states)
+    return _mapped(rollout_function(kind, n_steps, ranges, with_states=with_states), batch)
+
+
+def _mapped(f: ca.Function, batch: int) -> ca.Function:
     if batch > 1:
         f = f.map(f"{f.name()}_x{batch}", "serial", batch, [1], [])  # the signals (input 1) are shared by all runs
     return f
@@ -218,7 +229,11 @@ def rollout_key(kind: str, n_steps: int, ranges: FabcFuzzyRanges | None, batch: 
     version and the sources of :data:`ROLLOUT_SOURCES` determine the library; hashing the serialized rollout
     instead cost 0.4 s for case B.
     """
-    step = closed_loop_step_function(kind, ranges)
+    return step_rollout_key(closed_loop_step_function(kind, ranges), n_steps, batch, with_states)
+
+
+def step_rollout_key(step: ca.Function, n_steps: int, batch: int, with_states: bool) -> str:
+    """:func:`rollout_key` of any closed-loop step function (a design's too)."""
     digest = hashlib.sha256(step.serialize().encode())
     digest.update(f"|{n_steps}|{batch}|{int(with_states)}|casadi {ca.__version__}|".encode())
     digest.update(symbolic_cache.key("rollout", (), ROLLOUT_SOURCES).encode())
@@ -292,6 +307,8 @@ def simulate_compiled(scenario: Scenario, kind: str | None = None, *, compile_c:
     """Run ``scenario`` on the compiled path; the same :class:`~toolkit.results.SimulationResult` as the numpy path."""
     _check_supported(scenario)
     controller = make_controller(scenario, kind)
+    if isinstance(controller, DesignController):
+        return _simulate_design_compiled(scenario, controller, compile_c)
     kind = controller.kind
     prob = exogenous_problem(scenario, kind)
     n = len(prob.t)
@@ -341,3 +358,84 @@ def batch_outputs(scenario: Scenario, kind: str, state0s: Sequence[np.ndarray],
         outs = outs.reshape(len(OUTPUTS), batch, n)  # columns: run-major, then time
         for k in range(len(idx)):
             yield outs[:, k, :]
+
+
+# ---- design files (toolkit.design) -------------------------------------------------------------------------------
+@functools.lru_cache(maxsize=16)
+def design_closed_loop_step(controller: DesignController) -> ca.Function:
+    """``(state, signals[9], params) -> (state_next, out)`` of a design: its step
+    (:func:`toolkit.design_step.casadi_step`), then the follower's exact arc over one sample with the wheels held.
+
+    ``state`` = ``(x_f, y_f, theta_f, *states)``; ``params`` = the robot's (:data:`~toolkit.design_step.ROBOT`)
+    and the runtime parameters; ``out`` = the program's ``output_names``.
+    """
+    from toolkit.codegen.closed_loop import advance
+    from toolkit.design_step import POSE, ROBOT, SIGNALS, casadi_step
+
+    prog = controller.program
+    f = casadi_step(prog)
+    sx = {n: ca.SX.sym(n) for n in prog.input_names}
+    res = dict(zip(f.name_out(), f.call([sx[n] for n in prog.input_names]), strict=True))
+    r, b = sx["wheel_radius"], sx["half_axle"]
+    v_act = r * (res["wheel_left"] + res["wheel_right"]) / 2
+    w_act = r * (res["wheel_right"] - res["wheel_left"]) / (2 * b)
+    x2, y2, th2 = advance(sx["x_f"], sx["y_f"], sx["theta_f"], v_act, w_act, sx["c"], sx["sample_time"])
+    state = ca.vertcat(*(sx[n] for n in (*POSE, *prog.state_names)))
+    signals = ca.vertcat(*(sx[n] for n in SIGNALS))
+    params = ca.vertcat(*(sx[n] for n in (*ROBOT, *(f"par_{p}" for p in prog.parameter_names))))
+    nxt = ca.vertcat(x2, y2, th2, *(res[f"{n}_next"] for n in prog.state_names))
+    out = ca.vertcat(*(res[n] for n in prog.output_names))
+    return ca.Function(f"{controller.kind}_closed_loop_step", [state, signals, params], [nxt, out],
+                       ["state", "signals", "params"], ["state_next", "out"], {"cse": True})
+
+
+def design_rollout(controller: DesignController, n_steps: int, batch: int = 1, compile_c: bool = True,
+                   with_states: bool = True) -> ca.Function:
+    """:func:`compiled_rollout` for a design: C loops over its closed-loop step (CasADi's ``mapaccum`` if not
+    ``compile_c``), from the same compile cache."""
+    step = design_closed_loop_step(controller)
+    if not compile_c:
+        acc = step.mapaccum("rollout", n_steps, [0], [0])
+        s0, sig = ca.MX.sym("state0", step.size1_in(0)), ca.MX.sym("signals", step.size1_in(1), n_steps)
+        par = ca.MX.sym("params", step.size1_in(2))
+        states, outs = acc(s0, sig, ca.repmat(par, 1, n_steps))
+        f = (ca.Function(f"{controller.kind}_rollout_{n_steps}", [s0, sig, par], [states, outs],
+                         ["state0", "signals", "params"], ["states", "outs"]) if with_states else
+             ca.Function(f"{controller.kind}_rollout_outs_{n_steps}", [s0, sig, par], [outs],
+                         ["state0", "signals", "params"], ["outs"]))
+        return _mapped(f, batch)
+    return _compiled_step_rollout(step, controller.kind, n_steps, batch, with_states)
+
+
+def _simulate_design_compiled(scenario: Scenario, controller: DesignController, compile_c: bool) -> SimulationResult:
+    from toolkit.design_step import initial_states
+
+    prob = exogenous_problem(scenario, "design")
+    prog = controller.program
+    n = len(prob.t)
+    roll = design_rollout(controller, n, 1, compile_c)
+    law = numeric_law(controller.convention, "numpy")
+    params = np.concatenate([prob.params[:5], np.asarray(controller.runtime, float)])
+    columns = design_columns(prog)
+    followers = []
+    for i, spec in enumerate(scenario.followers):
+        s0 = np.concatenate([prob.state0[i][:3], initial_states(prog, spec)])
+        sig0 = prob.signals[i][:, 0]
+        # the first sample in Python first: a law that raises or is not finite there is named with its file and line
+        design_step_at(controller, controller.step, tuple(float(a) for a in (*sig0, *s0, *params)), 0.0, i)
+        states, outs = call_buffered(roll, [s0, prob.signals[i], params])
+        before = np.column_stack([s0, states[:, :-1]])  # the state at each sample
+        cols = dict(zip(prog.output_names, outs, strict=True))
+        x, y, th = before[0], before[1], before[2]
+        sig = prob.signals[i]
+        cols.update({"x": x, "y": y, "theta": th, "l": sig[5], "alpha": sig[7],
+                     "l_actual": law.distance(sig[0], sig[1], sig[2], x, y, sig[7], scenario.robot.c)})
+        if "theta_d" in prog.state_names:
+            cols["theta_d"] = before[3 + prog.state_names.index("theta_d")]
+        check_divergence(scenario, prob.t, i, cols)
+        followers.append(Trace({c: np.asarray(cols[c], float) for c in columns}))
+    lead = Trace({"x": prob.leader[:, 0], "y": prob.leader[:, 1], "theta": prob.leader[:, 2],
+                  "v": prob.signals[0][3], "omega": prob.signals[0][4]})
+    info = run_info(scenario, controller, "sampled")
+    info["engine"] = "compiled" if compile_c else "casadi"
+    return SimulationResult(prob.t, lead, tuple(followers), info)

@@ -19,6 +19,8 @@ LEADER_COLUMNS = ("x", "y", "theta", "v", "omega")
 #: actual distance along the desired bearing (``l_actual``), desired angular velocity and heading, and V2.
 FOLLOWER_COLUMNS = ("x", "y", "theta", "v", "omega", "wheel_left", "wheel_right", "e_x", "e_y", "e_theta",
                     "k1", "k2", "k3", "l", "alpha", "l_actual", "omega_d", "theta_d", "V2")
+#: The columns a run may lack: what a design file reports optionally (:mod:`toolkit.design`).
+OPTIONAL_COLUMNS = ("k1", "k2", "k3", "omega_d", "theta_d", "V2")
 
 
 @dataclass(frozen=True)
@@ -46,15 +48,19 @@ class SimulationResult:
 
     def header(self) -> list[str]:
         cols = ["t"] + [f"{c}_leader" for c in LEADER_COLUMNS]
-        for i in range(1, len(self.followers) + 1):
-            cols += [f"{c}_{i}" for c in FOLLOWER_COLUMNS]
+        for i, f in enumerate(self.followers, start=1):
+            cols += [f"{c}_{i}" for c in FOLLOWER_COLUMNS if c in f.columns]
         return cols
 
     def table(self) -> np.ndarray:
-        """All columns stacked as an (n_samples, n_columns) array, in :meth:`header` order."""
+        """All columns stacked as an (n_samples, n_columns) array, in :meth:`header` order.
+
+        A follower's trace may lack the optional columns (:data:`OPTIONAL_COLUMNS`: a design file that reports no
+        gains has no ``k1``); the others are always there.
+        """
         parts = [self.t] + [self.leader[c] for c in LEADER_COLUMNS]
         for f in self.followers:
-            parts += [f[c] for c in FOLLOWER_COLUMNS]
+            parts += [f[c] for c in FOLLOWER_COLUMNS if c in f.columns]
         return np.column_stack(parts)
 
     def to_csv(self) -> str:

@@ -35,7 +35,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from pydantic_core import ErrorDetails
 
 from toolkit.atomic import MARKER
-from toolkit.results import FOLLOWER_COLUMNS, LEADER_COLUMNS, RUN_FORMAT, SimulationResult, Trace
+from toolkit.results import FOLLOWER_COLUMNS, LEADER_COLUMNS, OPTIONAL_COLUMNS, RUN_FORMAT, SimulationResult, Trace
 
 __all__ = ["MARKER", "RUN_FORMAT", "RunDir", "RunDirError", "read_run_dir"]
 
@@ -96,7 +96,8 @@ class _Info(_Model):
     # Keys beyond these are allowed (checked to hold finite numbers only); the report shows only the typed ones.
     model_config = ConfigDict(extra="allow")
     scenario: str = Field(min_length=1)
-    controller: Literal["bc", "fabc"]
+    # "bc", "fabc", or a design file's name (toolkit.design: an identifier)
+    controller: str = Field(min_length=1, max_length=200, pattern=r"^[A-Za-z_][A-Za-z0-9_]*$")
     mode: Literal["sampled", "continuous"]
     units: Literal["m", "mm"]
     sample_time: _PositiveFloat
@@ -104,7 +105,9 @@ class _Info(_Model):
     c: _PositiveFloat
     wheel_radius: _PositiveFloat
     half_axle: _PositiveFloat
-    gains: list[float] = Field(min_length=3, max_length=3)
+    gains: list[float] | None = Field(default=None, min_length=3, max_length=3)  # BC's and FABC's
+    design_file: str | None = None  # a design file's run: the file and its parameter values
+    design_parameters: dict[str, float] | None = None
     convention: str = Field(min_length=1)
     scenario_file: str | None
     scenario_sha256: _Sha256 | None
@@ -360,10 +363,12 @@ def _check_file(folder: Path, name: str, entry: Mapping[str, Any]) -> bytes:
 # --------------------------------------------------------------------------------------------------
 
 
-def expected_header(n_followers: int) -> list[str]:
-    """The columns of ``timeseries.csv`` for ``n_followers`` followers (:meth:`SimulationResult.header`)."""
+def expected_header(n_followers: int, omitted: tuple[str, ...] = ()) -> list[str]:
+    """The columns of ``timeseries.csv`` for ``n_followers`` followers (:meth:`SimulationResult.header`), without the
+    optional columns ``omitted`` (:data:`~toolkit.results.OPTIONAL_COLUMNS`, which a design file may not report)."""
     empty = Trace({})
-    return SimulationResult(np.empty(0), empty, (empty,) * n_followers).header()
+    full = Trace({c: np.empty(0) for c in FOLLOWER_COLUMNS if c not in omitted})
+    return SimulationResult(np.empty(0), empty, (full,) * n_followers).header()
 
 
 def _check_header(path: Path, found: list[str], expected: list[str], n: int) -> None:
@@ -411,7 +416,8 @@ def _parse_timeseries(path: Path, raw: bytes, n_followers: int) -> SimulationRes
         raise RunDirError(path, f"line {line}: carriage return; lines must end in \\n only")
     head, _, body = text.partition("\n")
     header = head.split(",")
-    expected = expected_header(n_followers)
+    omitted = tuple(c for c in OPTIONAL_COLUMNS if f"{c}_1" not in header)
+    expected = expected_header(n_followers, omitted)
     _check_header(path, header, expected, n_followers)
     lines = body.split("\n")
     if lines and lines[-1] == "":
@@ -439,7 +445,8 @@ def _parse_timeseries(path: Path, raw: bytes, n_followers: int) -> SimulationRes
                                 "(t must be strictly increasing)")
     cols = {name: data[:, k] for k, name in enumerate(header)}
     leader = Trace({c: cols[f"{c}_leader"] for c in LEADER_COLUMNS})
-    followers = tuple(Trace({c: cols[f"{c}_{i}"] for c in FOLLOWER_COLUMNS}) for i in range(1, n_followers + 1))
+    followers = tuple(Trace({c: cols[f"{c}_{i}"] for c in FOLLOWER_COLUMNS if c not in omitted})
+                      for i in range(1, n_followers + 1))
     return SimulationResult(t, leader, followers, {})
 
 

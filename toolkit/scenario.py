@@ -12,6 +12,11 @@ Schema (``[table]`` and ``key``; "expr" is a number or an expression string in `
     [leader]      x0, y0, theta0 (const), v, omega (expr)
     [[followers]] x0, y0, theta0 (const), l, alpha (expr), theta_d0 (const, optional: = theta0)
     [controller]  kind = "bc" | "fabc", k1, k2, k3 > 0, sample_time > 0 (<= simulation.duration)
+                  or: file = "design.py" (a design file, :mod:`toolkit.design`; a relative path is taken from the
+                  scenario's folder), sample_time, and the design's parameters by name (each within the range
+                  its file declares; a name the design does not declare is an error)
+    [controller.parameters]  (optional) name = number: values of a design's parameters for a scenario of BC or
+                  FABC run with another controller (``--controller FILE``)
     [controller.fuzzy]  e_x_max, e_theta_dot_max, e_tilde_max, e_tilde_dot_max,
                   k1_min < k1_max, k23_min < k23_max (all > 0; required when kind = "fabc")
     [simulation]  duration > 0, a whole multiple of controller.sample_time; rtol in (0, 1) (default 1e-9),
@@ -151,14 +156,28 @@ FuzzyRangesSpec = FabcFuzzyRanges
 
 @dataclass(frozen=True)
 class ControllerSpec:
-    """Controller choice, backstepping gains and sample time; ``fuzzy`` is required for ``fabc``."""
+    """Controller choice, backstepping gains and sample time; ``fuzzy`` is required for ``fabc``.
 
-    kind: ControllerKind
-    k1: float
-    k2: float
-    k3: float
+    A design-file controller has ``file`` (absolute) and ``kind`` = the design's name; its parameters are
+    ``parameters`` (name, value) and, for designs that use them, the gains and ``fuzzy`` ranges by name.
+    """
+
+    kind: str
+    k1: float | None
+    k2: float | None
+    k3: float | None
     sample_time: float
     fuzzy: FuzzyRangesSpec | None = None
+    file: Path | None = None
+    parameters: tuple[tuple[str, float], ...] = ()
+
+    def named_values(self) -> dict[str, float]:
+        """Every value the scenario gives a controller, by name: the gains, the fuzzy ranges and ``parameters``."""
+        out = {k: v for k, v in (("k1", self.k1), ("k2", self.k2), ("k3", self.k3)) if v is not None}
+        if self.fuzzy is not None:
+            out.update(dataclasses.asdict(self.fuzzy))
+        out.update(dict(self.parameters))
+        return out
 
 
 @dataclass(frozen=True)
@@ -221,16 +240,29 @@ class Scenario:
     source_text: str | None = dataclasses.field(default=None, repr=False, compare=False)
     """The file's text (stored with every run, so that a report never reopens the file); ``None`` from a dict."""
 
-    def with_controller(self, kind: ControllerKind) -> Scenario:
-        """The same scenario with ``controller.kind`` set to ``kind`` (``"bc"`` or ``"fabc"``)."""
+    def with_controller(self, kind: str) -> Scenario:
+        """The same scenario with the controller ``kind``: ``"bc"`` or ``"fabc"``, or a design (a file or a
+        package design's name, :func:`toolkit.design.resolve_design`) whose parameters this scenario sets by name."""
         where = str(self.source_path) if self.source_path is not None else self.name
-        if kind not in _CONTROLLER_KINDS:
-            raise ScenarioError(f'{where}: controller.kind = {_show(kind)}: must be "bc" or "fabc"')
-        if kind == "fabc" and self.controller.fuzzy is None:
-            raise ScenarioError(
-                f'{where}: controller.fuzzy: the [controller.fuzzy] table is required for kind = "fabc"'
-            )
-        return dataclasses.replace(self, controller=dataclasses.replace(self.controller, kind=kind))
+        if kind == self.controller.kind:
+            return self
+        if kind in _CONTROLLER_KINDS:
+            for name in ("k1", "k2", "k3"):
+                if getattr(self.controller, name) is None:
+                    raise ScenarioError(f'{where}: controller.{name}: required (> 0) for kind = "{kind}"')
+            if kind == "fabc" and self.controller.fuzzy is None:
+                raise ScenarioError(
+                    f'{where}: controller.fuzzy: the [controller.fuzzy] table is required for kind = "fabc"'
+                )
+            return dataclasses.replace(self, controller=dataclasses.replace(self.controller, kind=kind, file=None))
+        from toolkit.design import DesignError, resolve_design
+
+        try:
+            path = resolve_design(kind).resolve()
+        except DesignError as exc:
+            raise ScenarioError(f"{where}: {exc}; or the kinds \"bc\", \"fabc\"") from None
+        return _attach_design(dataclasses.replace(self, controller=dataclasses.replace(self.controller, file=path)),
+                              where)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -375,16 +407,28 @@ class _FuzzyModel(_Model):
 
 
 class _ControllerModel(_Model):
-    kind: ControllerKind
-    k1: _Size
-    k2: _Size
-    k3: _Size
+    kind: ControllerKind | None = None
+    file: Annotated[str, Field(min_length=1)] | None = None
+    k1: _Size | None = None
+    k2: _Size | None = None
+    k3: _Size | None = None
+    parameters: dict[str, Annotated[float, Field(ge=-1e9, le=1e9, allow_inf_nan=False)]] = Field(
+        default_factory=dict)
     sample_time: Annotated[float, Field(gt=0, le=1e9, allow_inf_nan=False),
                            AfterValidator(_at_least(1e-6, "seconds; a microsecond is the shortest sample time"))]
     fuzzy: _FuzzyModel | None = None
 
     @model_validator(mode="after")
     def _fuzzy_for_fabc(self) -> _ControllerModel:
+        if self.file is not None:
+            if self.kind is not None:
+                raise _KeyedError(("kind",), "give kind or file, not both", self.kind)
+            return self
+        if self.kind is None:
+            raise _KeyedError(("kind",), 'required: "bc" or "fabc" (or file = "design.py")')
+        for name in ("k1", "k2", "k3"):
+            if getattr(self, name) is None:
+                raise _KeyedError((name,), f'required (> 0) for kind = "{self.kind}"')
         if self.kind == "fabc" and self.fuzzy is None:
             names = ", ".join(_FuzzyModel.model_fields)
             raise _KeyedError(
@@ -662,12 +706,14 @@ def _to_scenario(model: _ScenarioModel, source_path: Path | None, source_sha256:
             for f in model.followers
         ),
         controller=ControllerSpec(
-            kind=model.controller.kind,
+            kind=model.controller.kind or "design",
             k1=model.controller.k1,
             k2=model.controller.k2,
             k3=model.controller.k3,
             sample_time=model.controller.sample_time,
             fuzzy=FuzzyRangesSpec(**fuzzy.model_dump()) if fuzzy is not None else None,
+            file=_design_path(model.controller.file, source_path),
+            parameters=tuple(sorted(model.controller.parameters.items())),
         ),
         simulation=SimulationSpec(**model.simulation.model_dump()),
         realism=RealismSpec(**model.realism.model_dump()),
@@ -676,6 +722,57 @@ def _to_scenario(model: _ScenarioModel, source_path: Path | None, source_sha256:
         source_sha256=source_sha256,
         source_text=source_text,
     )
+
+
+def _design_path(file: str | None, source_path: Path | None) -> Path | None:
+    if file is None:
+        return None
+    p = Path(file).expanduser()
+    if not p.is_absolute() and source_path is not None:
+        p = source_path.parent / p
+    return p.resolve()
+
+
+#: The keys of ``[controller]`` that are not a design's parameters.
+_CONTROLLER_KEYS: Final[frozenset[str]] = frozenset({"kind", "file", "k1", "k2", "k3", "sample_time", "fuzzy"})
+
+
+def _split_design_parameters(data: Mapping[str, Any]) -> dict[str, Any]:
+    """With ``[controller] file = ...``, the keys that are not the table's own go to ``parameters``."""
+    data = dict(data)
+    ctl = data.get("controller")
+    if isinstance(ctl, Mapping) and "file" in ctl and "parameters" not in ctl:
+        own = {k: v for k, v in ctl.items() if k in _CONTROLLER_KEYS}
+        own["parameters"] = {k: v for k, v in ctl.items() if k not in _CONTROLLER_KEYS}
+        data["controller"] = own
+    return data
+
+
+def _attach_design(scenario: Scenario, source: str) -> Scenario:
+    """Load the scenario's design file: its name becomes ``controller.kind``; every parameter is checked."""
+    from toolkit.design import DesignError, load_design
+
+    ctl = scenario.controller
+    if ctl.file is None:
+        return scenario
+    try:
+        design = load_design(ctl.file)
+    except (DesignError, OSError) as exc:
+        raise ScenarioError(f"{source}: controller.file = {_show(str(ctl.file))}: {exc}") from None
+    unknown = [k for k, _ in ctl.parameters if k not in design.parameters]
+    if unknown:
+        lines = []
+        for k in unknown:
+            close = difflib.get_close_matches(k, list(design.parameters), n=1)
+            hint = f"; did you mean {close[0]}?" if close else ""
+            lines.append(f"controller.{k}: not a parameter of design {design.name} (its parameters: "
+                         f"{', '.join(design.parameters) or 'none'}){hint}")
+        _raise_for(source, lines)
+    try:
+        design.values(ctl.named_values(), source)
+    except DesignError as exc:
+        raise ScenarioError(str(exc)) from None
+    return dataclasses.replace(scenario, controller=dataclasses.replace(ctl, kind=design.name))
 
 
 def _check_horizon(scenario: Scenario, source: str) -> None:
@@ -736,12 +833,13 @@ def parse_scenario(
     if not isinstance(data, Mapping):
         raise ScenarioError(f"{source}: a scenario must be a table, got {type(data).__name__}")
     try:
-        model = _ScenarioModel.model_validate(dict(data), context={"max_run_values": max_run_values()})
+        model = _ScenarioModel.model_validate(_split_design_parameters(data),
+                                              context={"max_run_values": max_run_values()})
     except ValidationError as exc:
         _raise_for(source, [_describe(error) for error in _merge_misspellings(exc.errors())])
     except RecursionError:
         raise ScenarioError(f"{source}: the scenario is nested too deeply") from None
-    scenario = _to_scenario(model, source_path, source_sha256, source_text)
+    scenario = _attach_design(_to_scenario(model, source_path, source_sha256, source_text), source)
     _check_horizon(scenario, source)
     return scenario
 

@@ -14,9 +14,11 @@ Continuous (BC only): the commands are the law evaluated at every instant and th
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -28,9 +30,12 @@ from toolkit.controllers import (
     numeric_law,
     numeric_wheel_speeds,
 )
+from toolkit.design import Design, DesignError, load_design
+from toolkit.design_step import StepProgram, initial_states, numeric_step, step_program
 from toolkit.expressions import time_function
 from toolkit.results import FOLLOWER_COLUMNS, LEADER_COLUMNS, SimulationResult, Trace
 from toolkit.scenario import Scenario
+from toolkit.symbolic.formation import DEFAULT_CONVENTION, Convention
 
 #: Errors beyond this multiple of the initial error scale mean the loop has diverged.
 DIVERGENCE_FACTOR = 1e6
@@ -45,10 +50,52 @@ class SimulationDivergedError(RuntimeError):
 ProgressCallback = Callable[[int, int], None]
 
 
-def make_controller(scenario: Scenario, kind: str | None = None) -> BacksteppingController:
-    """The controller a scenario describes (``kind`` overrides ``controller.kind``)."""
+@dataclass(frozen=True)
+class DesignController:
+    """A design file's controller (:mod:`toolkit.design`) at a scenario's parameter values.
+
+    ``program`` is its :class:`~toolkit.design_step.StepProgram`; ``runtime`` the values of its runtime
+    parameters, in the program's order.
+    """
+
+    design: Design
+    values: tuple[tuple[str, float], ...]
+    program: StepProgram
+    runtime: tuple[float, ...]
+    path: Path
+    convention: Convention = DEFAULT_CONVENTION
+
+    @property
+    def kind(self) -> str:
+        return self.design.name
+
+    @functools.cached_property
+    def step(self) -> Callable[..., tuple[tuple[float, ...], tuple[float, ...]]]:
+        """The numeric step (:func:`toolkit.design_step.numeric_step`)."""
+        return numeric_step(self.program)
+
+
+@functools.lru_cache(maxsize=16)
+def design_controller(path: Path, values: tuple[tuple[str, float], ...]) -> DesignController:
+    """The controller of the design file ``path`` at the parameter ``values`` (checked against its ranges)."""
+    design = load_design(path)
+    vals = dict(values)
+    program = step_program(design, vals)
+    return DesignController(design, values, program, tuple(vals[n] for n in program.parameter_names), Path(path))
+
+
+def make_controller(scenario: Scenario, kind: str | None = None) -> BacksteppingController | DesignController:
+    """The controller a scenario describes (``kind`` overrides ``controller.kind``: ``"bc"``, ``"fabc"``, or a
+    design file or package design's name)."""
+    if kind is not None and kind != scenario.controller.kind:
+        scenario = scenario.with_controller(kind)
     spec = scenario.controller
-    kind = kind or spec.kind
+    if spec.file is not None:
+        design = load_design(spec.file)
+        where = str(scenario.source_path) if scenario.source_path is not None else scenario.name
+        values = design.values(spec.named_values(), where)
+        return design_controller(spec.file, tuple(sorted(values.items())))
+    kind = spec.kind
     gains = Gains(spec.k1, spec.k2, spec.k3)
     if kind == "bc":
         return BacksteppingController(gains, scenario.robot.c, spec.sample_time)
@@ -203,6 +250,11 @@ def simulate(scenario: Scenario, kind: str | None = None, *, mode: str = "sample
              progress: ProgressCallback | None = None) -> SimulationResult:
     """Run ``scenario`` in closed loop with its controller (or ``kind``), ``mode`` 'sampled' or 'continuous'."""
     controller = make_controller(scenario, kind)
+    if isinstance(controller, DesignController):
+        if mode != "sampled":
+            raise ValueError(f"mode must be 'sampled' for the design {controller.kind} (the continuous mode is BC's "
+                             f"alone), got {mode!r}")
+        return _simulate_design(scenario, controller, progress)
     if mode == "continuous":
         if controller.kind != "bc":
             raise ValueError("the continuous mode is for BC only: FABC's derivative inputs need a sample time")
@@ -219,8 +271,19 @@ def sample_times(scenario: Scenario) -> np.ndarray:
     return np.arange(n + 1) * T
 
 
-def run_info(scenario: Scenario, controller: BacksteppingController, mode: str) -> dict[str, object]:
+def run_info(scenario: Scenario, controller: BacksteppingController | DesignController,
+             mode: str) -> dict[str, object]:
     """What produced a run, for ``metrics.json`` and the reports (JSON-serialisable)."""
+    if isinstance(controller, DesignController):
+        return {
+            "scenario": scenario.name, "controller": controller.kind, "mode": mode, "units": scenario.units,
+            "sample_time": scenario.controller.sample_time, "duration": scenario.simulation.duration,
+            "c": scenario.robot.c, "wheel_radius": scenario.robot.wheel_radius,
+            "half_axle": scenario.robot.half_axle, "convention": controller.convention.name,
+            "design_file": str(controller.path), "design_parameters": dict(controller.values),
+            "scenario_file": None if scenario.source_path is None else str(scenario.source_path),
+            "scenario_sha256": scenario.source_sha256,
+        }
     return {
         "scenario": scenario.name, "controller": controller.kind, "mode": mode, "units": scenario.units,
         "sample_time": scenario.controller.sample_time, "duration": scenario.simulation.duration,
@@ -356,3 +419,109 @@ def _simulate_continuous(scenario: Scenario, controller: BacksteppingController)
     lead = Trace({"x": sol.y[0], "y": sol.y[1], "theta": sol.y[2], "v": sig.v(t), "omega": sig.omega(t)})
     assert set(LEADER_COLUMNS) == set(lead.columns)
     return SimulationResult(t, lead, tuple(Trace(o) for o in out), run_info(scenario, controller, "continuous"))
+
+
+def design_columns(program: StepProgram) -> tuple[str, ...]:
+    """The result columns of a design's run, in :data:`~toolkit.results.FOLLOWER_COLUMNS` order."""
+    have = {*program.output_names, "x", "y", "theta", "l", "alpha", "l_actual"}
+    if "theta_d" in program.state_names:
+        have.add("theta_d")
+    return tuple(c for c in FOLLOWER_COLUMNS if c in have)
+
+
+def design_step_at(controller: DesignController, step: Callable, args: tuple[float, ...], t: float,
+                   i: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """``step(*args)``, with a :class:`~toolkit.design.DesignError` naming the design file, the time and the output
+    where the step raises or is not finite (a law not defined at a state the loop reaches)."""
+    design = controller.design
+    try:
+        outs, nxt = step(*args)  # Python floats: a division by zero raises, it does not warn and travel on
+    except (ArithmeticError, ValueError, TypeError) as exc:
+        raise DesignError(f"{design.law_where}: design {design.name}: its step cannot be evaluated at t = {t:.6g} s, "
+                          f"follower {i + 1}: {type(exc).__name__}: {exc}") from None
+    for name, value in zip((*controller.program.output_names, *(f"{s}_next" for s in controller.program.state_names)),
+                           (*outs, *nxt), strict=True):
+        if not math.isfinite(value):
+            where = design.law_where if name in ("v", "omega", "wheel_left", "wheel_right") else design.where
+            raise DesignError(f"{where}: design {design.name}: {name} = {value} at t = {t:.6g} s, follower {i + 1} "
+                              "(a state the closed loop reaches): the law must be finite there; no output was written")
+    return outs, nxt
+
+
+def _simulate_design(scenario: Scenario, controller: DesignController, progress: ProgressCallback | None,
+                     record: list[tuple[float, ...]] | None = None) -> SimulationResult:
+    """The sampled-data loop of :func:`_simulate_sampled` with a design's step (wheels saturated inside it).
+
+    ``record`` (a list) receives the step's input vector at every sample and follower (the code generator compares
+    the generated C with the Python step on them: states the closed loop really reaches).
+    """
+    sig = time_signals(scenario)
+    t = sample_times(scenario)
+    T = scenario.controller.sample_time
+    robot = scenario.robot
+    c, r, b = robot.c, robot.wheel_radius, robot.half_axle
+    robot_args = (c, r, b, T, robot.wheel_speed_limit_rad_s or 0.0)
+    law = numeric_law(controller.convention)
+    leader = leader_trajectory(scenario, sig, t)
+    nf = len(scenario.followers)
+    real = scenario.realism
+    rng = np.random.default_rng(real.seed)
+    noisy = bool(real.pose_noise_std or real.heading_noise_std)
+    noise = [real.pose_noise_std, real.pose_noise_std, real.heading_noise_std]
+    motor = None
+    if real.motor_loop:
+        from toolkit.motor import DiscreteMotorLoop, MotorLoopParams  # only when asked for
+
+        motor = DiscreteMotorLoop(MotorLoopParams(time_constant_s=real.motor_time_constant), T / MOTOR_SUBSTEPS)
+        motor_state = motor.initial_state(2 * nf, speed=0.0)
+    scale = _scale(scenario)
+    prog = controller.program
+    step = controller.step
+    names = prog.output_names
+    theta_d_index = prog.state_names.index("theta_d") if "theta_d" in prog.state_names else None
+    columns = design_columns(prog)
+    n = len(t)
+    out = [{c_: np.empty(n) for c_ in columns} for _ in range(nf)]
+    poses = [np.array([f.x0, f.y0, f.theta0], dtype=float) for f in scenario.followers]
+    states = [initial_states(prog, f) for f in scenario.followers]
+    for k, tk in enumerate(t):
+        lp = leader[k] + rng.normal(0.0, noise) if noisy else leader[k]
+        signals = (*lp.tolist(), float(sig.v(tk)), float(sig.omega(tk)))
+        commands = []
+        for i in range(nf):
+            fp = poses[i]
+            meas_fp = fp + rng.normal(0.0, noise) if noisy else fp
+            li, ai = float(sig.l[i](tk)), float(sig.alpha[i](tk))
+            args = (*signals, li, float(sig.ldot[i](tk)), ai, float(sig.alphadot[i](tk)), *meas_fp.tolist(),
+                    *states[i], *robot_args, *controller.runtime)
+            if record is not None:
+                record.append(args)
+            outs, nxt = design_step_at(controller, step, args, tk, i)
+            vals = dict(zip(names, outs, strict=True))
+            _check(scenario, tk, i, {w: vals[w] for w in WATCHED}, scale)
+            vals.update({"x": fp[0], "y": fp[1], "theta": fp[2], "l": li, "alpha": ai,
+                         "l_actual": law.distance(*leader[k][:3], fp[0], fp[1], ai, c)})
+            if theta_d_index is not None:
+                vals["theta_d"] = states[i][theta_d_index]
+            row = out[i]
+            for name in columns:
+                row[name][k] = vals[name]
+            states[i] = nxt
+            commands.append((vals["wheel_left"], vals["wheel_right"]))
+        if k == n - 1:
+            break
+        if motor is None:
+            for i, (left, right) in enumerate(commands):
+                poses[i] = advance_point(poses[i], r * (left + right) / 2, r * (right - left) / (2 * b), c, T)
+        else:
+            u = np.array([w for pair in commands for w in pair])
+            for _ in range(MOTOR_SUBSTEPS):
+                motor_state, actual = motor.step(motor_state, u)
+                for i in range(nf):
+                    left, right = actual[2 * i], actual[2 * i + 1]
+                    poses[i] = advance_point(poses[i], r * (left + right) / 2, r * (right - left) / (2 * b), c,
+                                             T / MOTOR_SUBSTEPS)
+        if progress is not None:
+            progress(k + 1, n)
+    lead = Trace({"x": leader[:, 0], "y": leader[:, 1], "theta": leader[:, 2], "v": sig.v(t), "omega": sig.omega(t)})
+    return SimulationResult(t, lead, tuple(Trace(o) for o in out), run_info(scenario, controller, "sampled"))

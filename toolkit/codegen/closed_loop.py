@@ -4,7 +4,7 @@ Both are built from the symbolic core through :func:`~toolkit.codegen.sympy_to_c
 numpy path (:mod:`toolkit.controllers`, :mod:`toolkit.simulation`) operation for operation:
 
 * :func:`controller_step_function`: what one follower's controller does at one sample -- measured poses in;
-  body-frame errors (Eq. 7, 10), heading error wrapped to (-pi, pi], gains (constant for BC, fuzzy for FABC with
+  body-frame errors (Eq. 7, 10), heading error wrapped to [-pi, pi), gains (constant for BC, fuzzy for FABC with
   backward-difference derivative inputs), the law (Eq. 17, 22), wheel speeds (with optional saturation); the
   controller memory (theta^d, previous errors) out.
 * :func:`closed_loop_step_function`: the controller step followed by the exact motion of the follower's point over
@@ -122,7 +122,7 @@ def controller_step_function(kind: str, ranges: FabcFuzzyRanges | None = None,
                        names_in, names_out, {"cse": True})
 
 
-def _advance(x, y, th, v, w, c, dt):
+def advance(x, y, th, v, w, c, dt):
     """The exact arc of :func:`toolkit.simulation.advance_point`, in CasADi."""
     ax, ay = x - c * ca.cos(th), y - c * ca.sin(th)
     half = 0.5 * w * dt
@@ -148,7 +148,7 @@ def closed_loop_step_function(kind: str, ranges: FabcFuzzyRanges | None = None,
     r, b = sx["wheel_radius"], sx["half_axle"]
     v_act = r * (outs["wheel_left"] + outs["wheel_right"]) / 2
     w_act = r * (outs["wheel_right"] - outs["wheel_left"]) / (2 * b)
-    x2, y2, th2 = _advance(sx["x_f"], sx["y_f"], sx["theta_f"], v_act, w_act, sx["c"], sx["sample_time"])
+    x2, y2, th2 = advance(sx["x_f"], sx["y_f"], sx["theta_f"], v_act, w_act, sx["c"], sx["sample_time"])
     state = ca.vertcat(*(sx[n] for n in STATE))
     signals = ca.vertcat(*(sx[n] for n in SIGNALS_IN))
     params = ca.vertcat(*(sx[n] for n in (*PARAMETERS, *_gains_in(kind))))
@@ -191,7 +191,8 @@ def rollout_driver_source(name: str, step: str, step_fn: ca.Function, n_steps: i
     and of the parameters and writes the ``r``-th block of ``n`` columns of each output; the signals are shared.
     A missing input is zero (CasADi's convention, passed on to the step); a missing output is not written.
     """
-    ns, nsig, nout, npar = len(STATE), len(SIGNALS_IN), len(OUTPUTS), step_fn.nnz_in(2)
+    # the sizes are the step's own: a design's step (toolkit.fastsim) has its own state and outputs
+    ns, nsig, nout, npar = step_fn.nnz_in(0), step_fn.nnz_in(1), step_fn.nnz_out(1), step_fn.nnz_in(2)
     sz_arg, sz_res = max(step_fn.sz_arg(), 3), max(step_fn.sz_res(), 2)
     sz_iw, sz_w = step_fn.sz_iw(), step_fn.sz_w()
     inputs = [("state0", ns, batch), ("signals", nsig, n_steps), ("params", npar, batch)]

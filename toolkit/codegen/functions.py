@@ -106,7 +106,7 @@ FUNCTION_DOCS: dict[str, str] = {
     "e_theta_dot) and kappa_2 = kappa_3 = F2(e_theta - e_y, e_tilde_dot); the gains are also returned.",
     "wheels": "Differential-drive wheel speeds (v -/+ b omega)/r (not in the paper).",
     "bc_controller_step": "One sample of a follower's BC controller: body-frame errors from the measured poses "
-    "(Eq. 7, 10), e_theta wrapped to (-pi, pi], the law (Eq. 17, 22), wheel speeds (optionally saturated) and the "
+    "(Eq. 7, 10), e_theta wrapped to [-pi, pi), the law (Eq. 17, 22), wheel speeds (optionally saturated) and the "
     "next controller memory (theta_d + T omega_d).",
     "fabc_controller_step": "One sample of a follower's FABC controller: as bc_controller_step, with kappa_1 and "
     "kappa_2 = kappa_3 from the fuzzy systems on backward-difference derivative inputs (0 at the first sample).",

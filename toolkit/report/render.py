@@ -37,6 +37,7 @@ class FigureSpec:
     """One figure of a scenario's section: the :mod:`toolkit.plots` function (by name), its arguments and caption.
 
     ``controllers`` restricts the runs plotted to those whose ``info["controller"]`` is listed (``None``: all).
+    A run whose followers lack a column the figure draws (a design file that reports no gains) is left out of it.
     """
 
     key: str
@@ -188,14 +189,21 @@ def _svg_of(function: str, runs: Mapping[str, SimulationResult], spec: FigureSpe
         return plots.figure_to_svg_base64(fig)
 
 
+#: The optional columns (:data:`~toolkit.results.OPTIONAL_COLUMNS`) each figure draws.
+_FIGURE_COLUMNS: Mapping[str, tuple[str, ...]] = {"plot_gains": ("k1", "k2", "k3"),
+                                                  "plot_desired_angular_velocity": ("omega_d",)}
+
+
 def _figures(scenario: str, runs: Mapping[str, RunEntry]) -> list[dict[str, Any]]:
     from toolkit.plots import run_colours
 
     colours = run_colours(list(runs))  # one colour per run in every figure, also where only some are shown
     out = []
     for spec in figure_specs(scenario):
+        needs = _FIGURE_COLUMNS.get(spec.function, ())
         chosen = {label: res for label, (res, _) in runs.items()
-                  if spec.controllers is None or str(res.info.get("controller", "")).lower() in spec.controllers}
+                  if (spec.controllers is None or str(res.info.get("controller", "")).lower() in spec.controllers)
+                  and all(c in f.columns for f in res.followers for c in needs)}
         if not chosen:
             continue
         out.append({"key": spec.key, "caption": spec.caption, "paper_figure": spec.paper_figure,

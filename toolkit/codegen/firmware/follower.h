@@ -46,7 +46,7 @@ typedef struct {
 } fabc_measurement;
 
 /* One sample's outputs: wheel speeds (rad/s, after saturation), the law's v and omega, the body-frame errors
- * (e_theta wrapped to (-pi, pi]) and the gains used (BC: kappa; FABC: the fuzzy gains, k2 = k3). */
+ * (e_theta wrapped to [-pi, pi)) and the gains used (BC: kappa; FABC: the fuzzy gains, k2 = k3). */
 typedef struct {
     double wheel_left, wheel_right, v, omega, e_x, e_y, e_theta, k1, k2, k3;
 } fabc_command;

@@ -1,0 +1,283 @@
+"""Design files (toolkit.design): a controller written outside the package flows through check, both engines,
+compare, C and the report; BC and FABC as the package's own design files give the hand-wired classes' numbers;
+mistakes are named with their file, line and symbol."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import subprocess
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from toolkit.cli import main
+from toolkit.design import DesignError, load_design, package_designs, resolve_design
+from toolkit.fastsim import simulate_compiled
+from toolkit.scenario import ScenarioError, builtin_scenario, load_scenario
+from toolkit.simulation import DesignController, make_controller, simulate
+
+COLUMNS = ("x", "y", "theta", "v", "omega", "wheel_left", "wheel_right", "e_x", "e_y", "e_theta", "l_actual")
+
+#: A user's controller, Kanayama-style tracking of the desired point, with a Lyapunov function and two claims
+#: (one true, one false on purpose), exactly as a user writes it outside the package.
+USER_DESIGN = '''
+"""Tracking of the desired point: a user's design file."""
+import sympy as sp
+from toolkit.design import Design
+from toolkit.proof import Proof
+
+d = Design("tracker", "proportional tracking of the desired point", source="written for the tests")
+e_x, e_y, e_theta, lam, v_l, omega_l, T = d.inputs("e_x", "e_y", "e_theta", "lambda", "v_l", "omega_l", "T")
+kx = d.parameter("kx", unit="1/s", low=0, high=100, default=1.0)
+ky = d.parameter("ky", unit="rad/(s length^2)", low=0, high=100)
+kth = d.parameter("kth", unit="1/s", low=0, high=100, default=2.0)
+theta_d = d.state("theta_d", initial="theta_d0")
+d.update(theta_d=theta_d + T * omega_l)
+d.law(v_f=v_l * sp.cos(lam) + kx * e_x, omega_f=omega_l + v_l * ky * e_y + kth * sp.sin(e_theta))
+V = (e_x**2 + e_y**2) / 2 + e_theta**2 / 2
+d.lyapunov(V)
+d.report(k1=kx + 0 * e_x)
+
+pf = Proof("tracker: its Lyapunov function", "tests/test_design.py")
+pf.states(e_x, e_y, e_theta)
+pf.sign("V is positive definite", V, "positive definite", states=[e_x, e_y, e_theta])
+pf.sign("e_x**2 - e_y**2 is positive definite (false)", e_x**2 - e_y**2, "positive definite",
+        states=[e_x, e_y], expect="refuted")
+'''
+
+
+def _write(folder: Path, name: str, text: str) -> Path:
+    path = folder / name
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+@pytest.fixture
+def user_design(tmp_path: Path) -> Path:
+    return _write(tmp_path, "tracker.py", USER_DESIGN)
+
+
+def _with_controller(controller_table: str) -> str:
+    """Case A's scenario text with its [controller] (and [controller.fuzzy]) tables replaced."""
+    kept, skip = [], False
+    for line in builtin_scenario("case_a").read_text().splitlines():
+        if line.startswith("["):
+            skip = line.strip() in ("[controller]", "[controller.fuzzy]")
+        if not skip:
+            kept.append(line)
+    return "\n".join(kept) + "\n\n" + controller_table
+
+
+@pytest.fixture
+def user_scenario(tmp_path: Path, user_design: Path) -> Path:
+    """Case A with the user's controller selected by file and its parameters set by name."""
+    return _write(tmp_path, "tracker_case_a.toml", _with_controller(
+        f'[controller]\nfile = "{user_design.name}"\nsample_time = 0.01\nky = 0.002\nkth = 2.5\n'))
+
+
+def _short(scenario, seconds):
+    return dataclasses.replace(scenario, simulation=dataclasses.replace(scenario.simulation, duration=seconds))
+
+
+# ---- BC and FABC as design files ------------------------------------------------------------------------------
+def test_the_package_designs_are_bc_and_fabc():
+    assert {"bc", "fabc"} <= set(package_designs())
+    assert load_design("bc").name == "bc" and load_design("fabc").name == "fabc"
+
+
+@pytest.mark.parametrize("kind", ["bc", "fabc"])
+def test_bc_and_fabc_design_files_give_the_classes_numbers(kind):
+    """The design files (toolkit/designs/) against the hand-wired classes, both engines, the first 20 s of case A,
+    at the tolerance tests/test_fastsim.py uses between the engines."""
+    sc = _short(load_scenario(builtin_scenario("case_a")), 20.0)
+    path = str(resolve_design(kind))
+    for engine in (simulate, simulate_compiled):
+        ref, des = engine(sc, kind), engine(sc, path)
+        assert des.info["design_file"] == path
+        for col in (*COLUMNS, "k1", "k2", "k3", "omega_d", "theta_d", "V2"):
+            a, b = des.followers[0][col], ref.followers[0][col]
+            scale = max(1.0, float(np.max(np.abs(b))))
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-9 * scale, err_msg=f"{engine.__name__} {col}")
+
+
+# ---- a user's design file, end to end ----------------------------------------------------------------------------
+def test_a_users_design_is_selected_by_the_scenario_and_runs_on_both_engines(user_scenario, user_design):
+    sc = load_scenario(user_scenario)
+    assert sc.controller.kind == "tracker" and sc.controller.file == user_design.resolve()
+    ctl = make_controller(sc)
+    assert isinstance(ctl, DesignController)
+    assert dict(ctl.values) == {"kx": 1.0, "ky": 0.002, "kth": 2.5}  # kx from the design's default
+    sc = _short(sc, 20.0)
+    ref, fast = simulate(sc), simulate_compiled(sc)
+    assert fast.info["engine"] == "compiled"
+    assert set(fast.followers[0].columns) == {*COLUMNS, "l", "alpha", "theta_d", "V2", "k1"}
+    for col in fast.followers[0].columns:
+        a, b = fast.followers[0][col], ref.followers[0][col]
+        scale = max(1.0, float(np.max(np.abs(b))))
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-9 * scale, err_msg=col)
+    # the loop is a real closed loop: the errors shrink
+    e0 = np.hypot(ref.followers[0]["e_x"][0], ref.followers[0]["e_y"][0])
+    e1 = np.hypot(ref.followers[0]["e_x"][-1], ref.followers[0]["e_y"][-1])
+    assert e1 < 0.2 * e0
+
+
+def test_a_users_design_through_the_cli(tmp_path, user_scenario, user_design, capsys):
+    """check, simulate, compare, codegen and report, from the file alone (no toolkit code edited)."""
+    assert main(["check", str(user_design), "--json", "--no-write"]) == 0  # one claim verified, one refuted
+    doc = json.loads(capsys.readouterr().out)
+    assert [c["status"] for c in doc["claims"]] == ["verified", "refuted"]
+
+    run = tmp_path / "run"
+    assert main(["simulate", str(user_scenario), "--out", str(run)]) == 0
+    header = (run / "timeseries.csv").read_text().splitlines()[0].split(",")
+    assert "V2_1" in header and "k2_1" not in header  # what the design reports, and nothing else
+
+    cmp_dir = tmp_path / "cmp"
+    # case A as shipped, with the parameter the design has no default for in [controller.parameters]
+    case_a = _write(tmp_path, "case_a_ky.toml", builtin_scenario("case_a").read_text()
+                    + "\n[controller.parameters]\nky = 0.002\n")
+    assert main(["compare", str(case_a), "--controllers", f"bc,{user_design},fabc", "--out", str(cmp_dir)]) == 0
+    assert sorted(p.name for p in cmp_dir.iterdir()) == ["bc", "fabc", "tracker"]
+
+    html = tmp_path / "report.html"
+    assert main(["report", str(cmp_dir / "bc"), str(cmp_dir / "tracker"), "--out", str(html)]) == 0
+    assert "TRACKER" in html.read_text()
+
+    out = tmp_path / "c"
+    assert main(["codegen", "--controller", str(user_design), "--scenario", str(user_scenario),
+                 "--out", str(out)]) == 0
+    assert "agree on" in capsys.readouterr().err
+    assert (out / "tracker_step.c").is_file() and (out / "tracker_follower_demo").is_file()
+
+
+def test_the_generated_follower_loop_reproduces_a_whole_run(tmp_path, user_scenario):
+    """The firmware-shaped loop (demo + follower loop + generated step, compiled with -Wall -Wextra -pedantic and
+    no warning) fed the measurements of a numpy-engine run gives that run's commands at every sample."""
+    from toolkit.codegen.c_code import generate_c
+    from toolkit.codegen.design_c import build_follower_demo, step_function, write_follower
+
+    sc = _short(load_scenario(user_scenario), 10.0)
+    ctl = make_controller(sc)
+    res = simulate(sc)
+    f = res.followers[0]
+    step = step_function(ctl)
+    paths = generate_c([step], tmp_path, "tracker_step")
+    write_follower(tmp_path, ctl, sc, step.name(), paths.header.name)
+    demo = build_follower_demo(tmp_path, ctl.kind, paths.source, paths.header)
+    lead = res.leader
+    lines = []
+    spec = sc.followers[0]
+    from toolkit.simulation import time_signals
+
+    sig = time_signals(sc)
+    for k, t in enumerate(res.t):
+        row = [lead["x"][k], lead["y"][k], lead["theta"][k], sig.v(t), sig.omega(t), sig.l[0](t), sig.ldot[0](t),
+               sig.alpha[0](t), sig.alphadot[0](t), f["x"][k], f["y"][k], f["theta"][k]]
+        lines.append(" ".join(repr(float(x)) for x in row))
+    done = subprocess.run([str(demo), repr(spec.theta_d0), repr(spec.theta0)], input="\n".join(lines) + "\n",
+                          capture_output=True, text=True, check=True, timeout=60)
+    got = np.array([[float(x) for x in line.split()] for line in done.stdout.splitlines()])
+    assert got.shape == (len(res.t), len(ctl.program.output_names))
+    for j, name in enumerate(ctl.program.output_names):
+        want = f[{"v": "v", "omega": "omega"}.get(name, name)]
+        scale = max(1.0, float(np.max(np.abs(want))))
+        np.testing.assert_allclose(got[:, j], want, rtol=0, atol=1e-9 * scale, err_msg=name)
+
+
+@pytest.fixture(scope="module")
+def compiled_tracker(tmp_path_factory):
+    """The user's design at case A's values with ky = 0.002, and its step compiled to C and loaded back."""
+    from toolkit.codegen.c_code import build_shared, generate_c, load
+    from toolkit.codegen.design_c import step_function
+
+    folder = tmp_path_factory.mktemp("design_c_random")
+    path = folder / "tracker.py"
+    path.write_text(textwrap.dedent(USER_DESIGN))
+    sc = load_scenario(builtin_scenario("case_a"))
+    sc = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, parameters=(("ky", 0.002),)))
+    ctl = make_controller(sc.with_controller(str(path)))
+    generate_c([step_function(ctl)], folder, "tracker_step")
+    return ctl, load(build_shared(folder, "tracker_step"), "tracker_controller_step")
+
+
+@settings(max_examples=40, deadline=None)
+@given(u=st.lists(st.floats(-1.0, 1.0), min_size=21, max_size=21))
+def test_c_and_python_steps_agree_on_random_inputs(compiled_tracker, u):
+    ctl, compiled = compiled_tracker
+    # inputs in the magnitudes of case A (mm, rad, s): signals, pose, theta_d, robot, kx, ky, kth
+    scale = [500, 500, 3.2, 50, 1, 400, 20, 3.2, 1, 500, 500, 3.2, 3.2, 30, 69, 101, 0.01, 30, 2, 0.002, 2]
+    x = [a * s for a, s in zip(u, scale, strict=True)]
+    for i in (13, 14, 15, 16):  # c, wheel radius, half axle, sample time: > 0
+        x[i] = abs(x[i]) + 1e-3
+    outs, nxt = ctl.step(*x)
+    c_values = [float(v) for v in compiled(*x)]
+    np.testing.assert_allclose(c_values, [*outs, *nxt], rtol=1e-12, atol=1e-9)
+
+
+# ---- mistakes, named with file, line and symbol -----------------------------------------------------------------
+_HEAD = "import sympy as sp\nfrom toolkit.design import Design\nd = Design('bad')\n"
+
+
+@pytest.mark.parametrize(("body", "line", "fragment"), [
+    ("e_x = d.inputs('e_x')\nq = sp.Symbol('q')\nd.law(v_f=e_x + q, omega_f=0)\n", 6,
+     "v_f uses the symbol q, which the design does not declare"),
+    ("e_x = d.inputs('e_x')\ne_y = sp.Symbol('e_y', real=True)\nd.law(v_f=e_x, omega_f=e_y)\n", 6,
+     "it is the documented input e_y: add it to d.inputs(...)"),
+    ("e_x = d.inputs('e_xx')\n", 4, "'e_xx' is not a documented input"),
+    ("e_x = d.inputs('e_x')\nd.law(v_f=e_x, omega_f=sp.Derivative(e_x, e_x))\n", 5, "Derivative"),
+    ("e_x = d.inputs('e_x')\n", 3, "declares no law"),
+    ("e_x = d.inputs('e_x')\nd.update(z=1)\n", 5, "update of 'z': no state of that name"),
+    ("e_x = d.inputs('e_x')\nd.parameter('k', unit='1/s', low=0, high=1, default=2)\n", 5, "must be a number with"),
+    ("e_x = d.inputs('e_x')\nraise RuntimeError('boom')\n", 5, "the design file raised RuntimeError: boom"),
+])
+def test_a_design_mistake_names_file_line_and_symbol(tmp_path, body, line, fragment):
+    path = _write(tmp_path, "bad.py", _HEAD + body)
+    with pytest.raises(DesignError) as info:
+        load_design(path)
+    assert f"{path}:{line}" in str(info.value) and fragment in str(info.value)
+
+
+def _case_a_with(tmp_path: Path, design_body: str, params: str = "") -> Path:
+    _write(tmp_path, "mine.py", _HEAD + design_body)
+    return _write(tmp_path, "s.toml", _with_controller(f'[controller]\nfile = "mine.py"\nsample_time = 0.01\n{params}'))
+
+
+def test_a_parameter_the_scenario_does_not_set_is_named(tmp_path):
+    path = _case_a_with(tmp_path, "e_x = d.inputs('e_x')\nk = d.parameter('k', unit='1/s')\n"
+                                  "d.law(v_f=k * e_x, omega_f=0)\n")
+    with pytest.raises(ScenarioError, match=r"sets no parameter k of design bad .*mine\.py:5.*add k = \.\.\."):
+        load_scenario(path)
+
+
+def test_an_unknown_parameter_name_is_named_with_a_suggestion(tmp_path):
+    path = _case_a_with(tmp_path, "e_x = d.inputs('e_x')\nk = d.parameter('gain', unit='1/s', default=1)\n"
+                                  "d.law(v_f=k * e_x, omega_f=0)\n", "gian = 2\n")
+    with pytest.raises(ScenarioError, match=r"controller\.gian: not a parameter of design bad .*did you mean gain\?"):
+        load_scenario(path)
+
+
+def test_a_parameter_outside_its_range_is_named(tmp_path):
+    path = _case_a_with(tmp_path, "e_x = d.inputs('e_x')\nk = d.parameter('k', unit='1/s', high=10)\n"
+                                  "d.law(v_f=k * e_x, omega_f=0)\n", "k = 20\n")
+    with pytest.raises(ScenarioError, match=r"parameter k = 20.*0 < k <= 10 \(1/s; declared at .*mine\.py:5\)"):
+        load_scenario(path)
+
+
+@pytest.mark.parametrize("engine", [simulate, simulate_compiled])
+def test_a_law_not_finite_at_a_reached_state_is_named(tmp_path, engine):
+    # case A starts with e_theta = 0: the law divides by it at the first sample
+    path = _case_a_with(tmp_path, "e_x, e_theta = d.inputs('e_x', 'e_theta')\n"
+                                  "d.law(v_f=e_x, omega_f=1 / e_theta)\n")
+    with pytest.raises(DesignError, match=r"mine\.py:5: design bad: .*t = 0 s, follower 1"):
+        engine(load_scenario(path))
+
+
+def test_an_expression_that_cannot_be_compiled_is_named(tmp_path):
+    path = _case_a_with(tmp_path, "e_x = d.inputs('e_x')\nd.law(v_f=sp.besselj(0, e_x), omega_f=0)\n")
+    with pytest.raises(DesignError, match=r"mine\.py:5: design bad: .*cannot be compiled"):
+        simulate_compiled(load_scenario(path))
