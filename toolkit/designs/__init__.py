@@ -1,0 +1,2 @@
+"""The package's own design files (:mod:`toolkit.design`): ``bc.py`` and ``fabc.py``, the paper's controllers written
+the way a user writes one.  ``fabc simulate --controller NAME`` finds a file of this folder by its name."""
