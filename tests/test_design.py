@@ -281,3 +281,26 @@ def test_an_expression_that_cannot_be_compiled_is_named(tmp_path):
     path = _case_a_with(tmp_path, "e_x = d.inputs('e_x')\nd.law(v_f=sp.besselj(0, e_x), omega_f=0)\n")
     with pytest.raises(DesignError, match=r"mine\.py:5: design bad: .*cannot be compiled"):
         simulate_compiled(load_scenario(path))
+
+
+def test_a_design_file_that_hangs_exits_or_is_no_file_is_named(tmp_path, monkeypatch):
+    import os
+
+    monkeypatch.setenv("FABC_DESIGN_TIMEOUT", "1")
+    hang = _write(tmp_path, "hang.py", _HEAD + "while True:\n    pass\n")
+    with pytest.raises(DesignError, match=r"hang\.py: the design file ran for more than 1 s"):
+        load_design(hang)
+    leave = _write(tmp_path, "leave.py", _HEAD + "import sys\nsys.exit(3)\n")
+    with pytest.raises(DesignError, match=r"leave\.py:5: the design file called sys\.exit\(3\)"):
+        load_design(leave)
+    fifo = tmp_path / "fifo.py"
+    os.mkfifo(fifo)
+    with pytest.raises(DesignError, match=r"fifo\.py: not a regular file"):
+        load_design(fifo)
+    two = _write(tmp_path, "two.py", _HEAD + "e = Design('other')\n")
+    with pytest.raises(DesignError, match=r"two\.py: a design file makes exactly one toolkit\.design\.Design, this one "
+                                          r"makes 2"):
+        load_design(two)
+    monkeypatch.setenv("FABC_DESIGN_TIMEOUT", "soon")
+    with pytest.raises(DesignError, match=r"FABC_DESIGN_TIMEOUT = 'soon': must be a number of seconds"):
+        load_design(two)

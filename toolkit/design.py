@@ -34,9 +34,12 @@ Every mistake is a :class:`DesignError` naming the file, the line of the declara
 
 from __future__ import annotations
 
+import contextlib
 import math
-import runpy
+import os
+import signal
 import sys
+import threading
 import traceback
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -413,9 +416,9 @@ def resolve_design(name_or_path: str | Path) -> Path:
     text = str(name_or_path)
     p = Path(text)
     if p.suffix == ".py" or p.exists():
-        if not p.is_file():
-            raise FileNotFoundError(f"no such design file: {p}")
-        return p
+        if not p.exists():
+            raise DesignError(f"no such design file: {p}")
+        return p  # read_regular_file (load_design) refuses a folder, a FIFO or a device by name
     known = package_designs()
     if text in known:
         return known[text]
@@ -433,25 +436,84 @@ def _deepest(exc: BaseException, path: Path) -> str:
 
 
 _LOADED: dict[tuple[str, int, int], Design] = {}
+#: The largest design file read (bytes).
+MAX_DESIGN_BYTES = 1 << 20
+#: Seconds a design file may take to run (``$FABC_DESIGN_TIMEOUT`` changes it).
+DESIGN_TIMEOUT_S = 120.0
+
+
+def design_timeout() -> float:
+    """``$FABC_DESIGN_TIMEOUT`` (seconds, > 0), or :data:`DESIGN_TIMEOUT_S`."""
+    text = os.environ.get("FABC_DESIGN_TIMEOUT", "").strip()
+    if not text:
+        return DESIGN_TIMEOUT_S
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and 0 < value <= 86400):
+        raise DesignError(f"FABC_DESIGN_TIMEOUT = {text!r}: must be a number of seconds, 0 < value <= 86400")
+    return value
+
+
+@contextlib.contextmanager
+def _time_limit(seconds: float, path: Path):
+    """Raise :class:`DesignError` if the block runs longer than ``seconds`` (POSIX main thread; elsewhere none)."""
+    if not hasattr(signal, "setitimer") or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def expired(signum, frame):
+        raise DesignError(f"{path}: the design file ran for more than {seconds:g} s (FABC_DESIGN_TIMEOUT) and was "
+                          "stopped; a design file only declares the controller")
+
+    previous = signal.signal(signal.SIGALRM, expired)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
 
 
 def load_design(path: str | Path) -> Design:
     """Run the design file ``path`` and return its validated :class:`Design`.
 
-    The file must make exactly one :class:`Design` (kept in any module-level variable).  Loaded once per process
-    and file state (path, size, modification time).
+    The file must be a regular file of at most :data:`MAX_DESIGN_BYTES` bytes and make exactly one
+    :class:`Design` (kept in any module-level variable).  It runs in this process, at most :func:`design_timeout`
+    seconds; whatever it raises (``sys.exit`` too) is a :class:`DesignError` naming its line.  Loaded once per
+    process and file state (path, size, modification time).
     """
+    from toolkit.inputfile import InputFileError, read_regular_file
+
     path = resolve_design(path)
-    st = path.stat()
+    try:
+        raw = read_regular_file(path, MAX_DESIGN_BYTES)
+        st = path.stat()
+    except (InputFileError, OSError) as exc:
+        raise DesignError(f"cannot read the design file: {exc}") from None
     key = (str(path.resolve()), st.st_size, st.st_mtime_ns)
     if key in _LOADED:
         return _LOADED[key]
     try:
-        namespace = runpy.run_path(str(path), run_name="__design__")
-    except DesignError:
-        raise
+        source = raw.decode("utf-8")
+        code = compile(source, str(path), "exec", dont_inherit=True)
+    except UnicodeDecodeError as exc:
+        raise DesignError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     except SyntaxError as exc:
         raise DesignError(f"{path}:{exc.lineno}: syntax error: {exc.msg}") from None
+    except ValueError as exc:  # a NUL byte
+        raise DesignError(f"{path}: cannot be compiled: {exc}") from None
+    namespace: dict[str, object] = {"__name__": "__design__", "__file__": str(path), "__builtins__": __builtins__}
+    try:
+        with _time_limit(design_timeout(), path):
+            exec(code, namespace)
+    except DesignError:
+        raise
+    except SystemExit as exc:
+        raise DesignError(f"{_deepest(exc, path)}: the design file called sys.exit({exc.code!r})") from None
+    except RecursionError:
+        raise DesignError(f"{path}: the design file recursed too deeply") from None
     except Exception as exc:
         raise DesignError(f"{_deepest(exc, path)}: the design file raised {type(exc).__name__}: {exc}") from exc
     found = {id(v): v for v in namespace.values() if isinstance(v, Design)}
