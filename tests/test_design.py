@@ -304,3 +304,34 @@ def test_a_design_file_that_hangs_exits_or_is_no_file_is_named(tmp_path, monkeyp
     monkeypatch.setenv("FABC_DESIGN_TIMEOUT", "soon")
     with pytest.raises(DesignError, match=r"FABC_DESIGN_TIMEOUT = 'soon': must be a number of seconds"):
         load_design(two)
+
+
+def test_a_design_with_no_state_and_no_parameter_on_two_followers(tmp_path):
+    """The smallest design (no state, no parameter, e_theta against the leader's heading) on a formation of two
+    followers: both engines agree, and the C of its follower loop builds without a warning."""
+    from toolkit.codegen.c_code import generate_c
+    from toolkit.codegen.design_c import build_follower_demo, step_function, write_follower
+
+    _write(tmp_path, "bare.py", _HEAD.replace("'bad'", "'bare'") + (
+        "e_x, e_y, v_l, lam = d.inputs('e_x', 'e_y', 'v_l', 'lambda')\n"
+        "d.law(v_f=v_l * sp.cos(lam) + e_x / 2, omega_f=sp.atan2(e_y, 100) + sp.Max(-1, sp.Min(1, e_y / 100)))\n"))
+    text = _with_controller('[controller]\nfile = "bare.py"\nsample_time = 0.01\n')
+    block = text[text.index("[[followers]]"):]
+    block = block[:block.index("\n[", 1)]
+    second = block.replace("[[followers]]", "[[followers]]\n# a second follower, on the other side").replace(
+        'alpha = "3*pi/2"', 'alpha = "pi/2"')
+    path = _write(tmp_path, "two.toml", text.replace(block, block + "\n\n" + second))
+    sc = _short(load_scenario(path), 10.0)
+    assert len(sc.followers) == 2
+    ref, fast = simulate(sc), simulate_compiled(sc)
+    for i in range(2):
+        assert "theta_d" not in ref.followers[i].columns and "k1" not in ref.followers[i].columns
+        for col in COLUMNS:
+            a, b = fast.followers[i][col], ref.followers[i][col]
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-9 * max(1.0, float(np.max(np.abs(b)))), err_msg=col)
+    assert not np.allclose(ref.followers[0]["y"], ref.followers[1]["y"])  # two different followers
+    ctl = make_controller(sc)
+    step = step_function(ctl)
+    paths = generate_c([step], tmp_path / "c", "bare_step")
+    write_follower(tmp_path / "c", ctl, sc, step.name(), paths.header.name)
+    assert build_follower_demo(tmp_path / "c", ctl.kind, paths.source, paths.header).is_file()

@@ -36,12 +36,14 @@ from pathlib import Path
 
 import numpy as np
 
+from toolkit.errors import ToolkitError, ToolkitRuntimeError, ToolkitTypeError, ToolkitValueError
+
 #: The file that marks a folder as written by fabc (so it may be replaced by a later run).
 MARKER = ".fabc-output"
 STAGE_PREFIX = ".fabc-stage-"
 
 
-class WriteError(OSError):
+class WriteError(ToolkitError, OSError):
     """An output could not be written (full disk, file too large, no permission ...); names the output."""
 
     def __init__(self, err: int | None, message: str) -> None:
@@ -49,11 +51,11 @@ class WriteError(OSError):
         self.errno = err
 
 
-class NonFiniteError(ValueError):
+class NonFiniteError(ToolkitError, ValueError):
     """A value to be written is NaN or infinite; the message names the field."""
 
 
-class OutputPlaceError(ValueError):
+class OutputPlaceError(ToolkitError, ValueError):
     """An output's place cannot be used (a file where a folder is needed, a folder fabc did not write ...)."""
 
 
@@ -149,7 +151,7 @@ def _json_default(value: object) -> object:
         return value.item()
     if isinstance(value, tuple | set | frozenset):
         return list(value)
-    raise TypeError(f"{type(value).__name__} is not JSON-serialisable")
+    raise ToolkitTypeError(f"{type(value).__name__} is not JSON-serialisable")
 
 
 # --------------------------------------------------------------------------------------------------
@@ -275,11 +277,11 @@ class Outputs:
         self.parent = Path(parent)
         self.option = option
         if not entries:
-            raise ValueError("Outputs needs at least one entry")
+            raise ToolkitValueError("Outputs needs at least one entry")
         self.entries: tuple[tuple[str, bool], ...] = tuple((e.rstrip("/"), e.endswith("/")) for e in entries)
         for name, _ in self.entries:
             if not name or "/" in name or name in (".", ".."):
-                raise ValueError(f"an output entry must be a plain name, not {name!r}")
+                raise ToolkitValueError(f"an output entry must be a plain name, not {name!r}")
         self._stage: Path | None = None
         self._lock_fd: int | None = None
         self._committed = False
@@ -379,7 +381,7 @@ class Outputs:
     def stage_path(self, name: str) -> Path:
         """Where entry ``name`` is written before the commit."""
         if self._stage is None:
-            raise RuntimeError("Outputs.stage_path outside its with block")
+            raise ToolkitRuntimeError("Outputs.stage_path outside its with block")
         return self._stage / name
 
     def commit(self) -> list[Path]:
@@ -388,12 +390,12 @@ class Outputs:
         A signal that arrived during the commit is raised afterwards as :class:`InterruptedAfterWrite`.
         """
         if self._stage is None or self._committed:
-            raise RuntimeError("Outputs.commit called twice or outside its with block")
+            raise ToolkitRuntimeError("Outputs.commit called twice or outside its with block")
         stage = self._stage
         for name, is_dir in self.entries:
             entry = stage / name
             if not entry.exists():
-                raise RuntimeError(f"output {name} was declared but not written")
+                raise ToolkitRuntimeError(f"output {name} was declared but not written")
             if is_dir and not (entry / MARKER).exists():
                 write_atomic(entry / MARKER, json.dumps({"kind": "output"}) + "\n")
         with signals_held() as received:

@@ -26,6 +26,7 @@ from toolkit.codegen.bench import measure_ns_per_call
 from toolkit.codegen.closed_loop import controller_step_function
 from toolkit.codegen.functions import bc_law_function, fabc_law_function
 from toolkit.controllers import Measurement, numeric_law
+from toolkit.errors import ToolkitRuntimeError, ToolkitValueError
 from toolkit.fastsim import simulate_compiled
 from toolkit.fuzzy import evaluate
 from toolkit.report import ExtraSection, ReportTable
@@ -262,7 +263,7 @@ def loop_problem(sc: Scenario):
     prob = exogenous_problem(sc, "bc")
     rob, ctl = sc.robot, sc.controller
     if rob.wheel_speed_limit_rad_s:
-        raise ValueError(f"{sc.name}: the peers model no wheel speed limit (robot.wheel_speed_limit_rad_s)")
+        raise ToolkitValueError(f"{sc.name}: the peers model no wheel speed limit (robot.wheel_speed_limit_rad_s)")
     return prob, LoopProblem(prob.signals[0], tuple(float(x) for x in prob.state0[0][:4]), rob.c,
                              rob.wheel_radius, rob.half_axle, ctl.sample_time, ctl.k1, ctl.k2, ctl.k3)
 
@@ -274,7 +275,7 @@ def _run_process(cmd: list[str], env: dict[str, str], cwd: Path) -> float:
     proc = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=cwd, timeout=600)
     seconds = time.perf_counter() - t0
     if proc.returncode != 0:
-        raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}): {proc.stderr.strip()[-500:]}")
+        raise ToolkitRuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}): {proc.stderr.strip()[-500:]}")
     return seconds
 
 
@@ -290,7 +291,7 @@ def import_profile(scenario: str = "case_a") -> dict[str, object]:
                                "--controller", "bc", "--out", str(Path(tmp) / "run")], capture_output=True,
                               text=True, env=dict(os.environ), timeout=600)
     if proc.returncode != 0:
-        raise RuntimeError(f"fabc simulate {scenario} failed: {proc.stderr.strip()[-500:]}")
+        raise ToolkitRuntimeError(f"fabc simulate {scenario} failed: {proc.stderr.strip()[-500:]}")
     total_us, modules = 0, set()
     for line in proc.stderr.splitlines():
         if not line.startswith("import time:") or "|" not in line:

@@ -30,6 +30,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from toolkit import __version__
+from toolkit.errors import ToolkitRuntimeError, ToolkitValueError
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_TOOL, EXIT_RUN_FAILED, EXIT_WRITE = 0, 1, 2, 3, 4, 5
 EXIT_SIGINT, EXIT_SIGTERM = 130, 143
@@ -118,7 +119,7 @@ def _simulate_with_progress(scenario, kind: str, mode: str, console: Console, en
 
         if mode != "sampled":
             if engine == "compiled":
-                raise ValueError("--engine compiled runs the sampled-data loop only; use --engine numpy")
+                raise ToolkitValueError("--engine compiled runs the sampled-data loop only; use --engine numpy")
         else:
             try:
                 return simulate_compiled(scenario, kind)
@@ -173,15 +174,13 @@ def _fail(console: Console, exc: BaseException) -> int:
     return exit_code(exc)
 
 
-#: What the commands catch and turn into one message and an exit code: everything the toolkit raises for bad
-#: input, failed tools, failed runs and failed writes (the classes are imported when a command runs).
+#: What the commands catch and turn into one message and an exit code: the toolkit's own errors (bad input, failed
+#: tools, failed runs, failed writes: every one derives from toolkit.errors.ToolkitError) and the operating system's.
+#: Anything else is a bug of ours and keeps its traceback.
 def _expected_errors() -> tuple[type[BaseException], ...]:
-    from toolkit.codegen.c_code import BuildError, CompilerNotFoundError
-    from toolkit.fastsim import CompiledPathUnavailableError
-    from toolkit.simulation import SimulationDivergedError
+    from toolkit.errors import ToolkitError
 
-    return (ValueError, OSError, RuntimeError, SimulationDivergedError, BuildError, CompilerNotFoundError,
-            CompiledPathUnavailableError)
+    return (ToolkitError, OSError)
 
 
 def _run_simulate(args: argparse.Namespace) -> int:
@@ -230,7 +229,7 @@ def _codegen(args: argparse.Namespace) -> int:
         scenario = _scenario(args.scenario or "case_a")
         ranges = scenario.controller.fuzzy
         if args.controller == "fabc" and ranges is None:
-            raise ValueError(f"{args.scenario}: controller.fuzzy is needed to generate FABC")
+            raise ToolkitValueError(f"{args.scenario}: controller.fuzzy is needed to generate FABC")
         name = f"fabc_{args.controller}"
         law = bc_law_function() if args.controller == "bc" else fabc_law_function(ranges)
         funcs = [controller_step_function(args.controller, ranges), law, lyapunov_function(), wheels_function()]
@@ -295,9 +294,9 @@ def _codegen_design(args: argparse.Namespace) -> int:
             loaded = load(lib, step.name())
             agreement = compare(loaded, controller, reached_inputs(scenario, controller))
             if not agreement.ok():
-                raise RuntimeError(f"the compiled {step.name()} disagrees with the Python step: relative difference "
-                                   f"{agreement.max_relative_difference:.3g} in {agreement.worst_output} (tolerance "
-                                   "1e-9); nothing was written")
+                raise ToolkitRuntimeError(f"the compiled {step.name()} disagrees with the Python step: relative "
+                                          f"difference {agreement.max_relative_difference:.3g} in "
+                                          f"{agreement.worst_output} (tolerance 1e-9); nothing was written")
             write_follower(stage, controller, scenario, step.name(), paths.header.name)
             demo = build_follower_demo(stage, controller.kind, paths.source, paths.header)
             outputs.commit()
@@ -437,7 +436,8 @@ def _fmt(x: object) -> str:
 def _controller_list(text: str) -> list[str]:
     names = [n.strip() for n in text.split(",")]
     if not names or any(not n for n in names):
-        raise ValueError(f"--controllers {text!r}: give comma-separated controllers (bc, fabc, a design file ...)")
+        raise ToolkitValueError(f"--controllers {text!r}: give comma-separated controllers (bc, fabc, a "
+                                f"design file ...)")
     return names
 
 
@@ -455,7 +455,7 @@ def _run_compare(args: argparse.Namespace) -> int:
             sc = scenario.with_controller(name)
             label = sc.controller.kind
             if label in chosen:
-                raise ValueError(f"--controllers: {label} is named twice")
+                raise ToolkitValueError(f"--controllers: {label} is named twice")
             chosen[label] = sc
         outputs = Outputs(Path(args.out), [f"{k}/" for k in chosen]) if args.out else None
         if outputs is None:
@@ -594,7 +594,7 @@ def _run_report(args: argparse.Namespace) -> int:
     out = Path(args.out)
     try:
         if out.suffix.lower() not in (".html", ".htm", ".pdf"):
-            raise ValueError(f"--out {out}: the report's file name must end in .html or .pdf")
+            raise ToolkitValueError(f"--out {out}: the report's file name must end in .html or .pdf")
         outputs = Outputs(out.parent, [out.name])
         check = None
         if args.check:
@@ -604,12 +604,12 @@ def _run_report(args: argparse.Namespace) -> int:
             try:
                 check = json.loads(raw.decode("utf-8"))
             except json.JSONDecodeError as exc:
-                raise ValueError(f"--check {args.check}: not valid JSON (line {exc.lineno}, column {exc.colno}: "
-                                 f"{exc.msg})") from None
+                raise ToolkitValueError(f"--check {args.check}: not valid JSON (line {exc.lineno}, column {exc.colno}: "
+                                        f"{exc.msg})") from None
             except UnicodeDecodeError as exc:
-                raise ValueError(f"--check {args.check}: not UTF-8 text ({exc.reason})") from None
+                raise ToolkitValueError(f"--check {args.check}: not UTF-8 text ({exc.reason})") from None
             except ValueError as exc:  # e.g. an integer of more digits than Python converts
-                raise ValueError(f"--check {args.check}: cannot be read as JSON: {exc}") from None
+                raise ToolkitValueError(f"--check {args.check}: cannot be read as JSON: {exc}") from None
             _validate_check(args.check, check)
         inputs = load_inputs([Path(d) for d in args.runs], check, args.title)
         with outputs as stage:
@@ -629,26 +629,26 @@ def _validate_check(source: str, check: object) -> None:
     """``--check``'s document has the shape of ``fabc check --json``; ValueError naming the first key that is off."""
     where = f"--check {source}"
     if not isinstance(check, dict) or not {"ok", "claims", "errata"} <= set(check):
-        raise ValueError(f"{where}: not the output of fabc check --json (an object with ok, claims, errata)")
+        raise ToolkitValueError(f"{where}: not the output of fabc check --json (an object with ok, claims, errata)")
     if not isinstance(check["ok"], bool):
-        raise ValueError(f"{where}: ok must be true or false, not {check['ok']!r}")
+        raise ToolkitValueError(f"{where}: ok must be true or false, not {check['ok']!r}")
     for key, needed in (("claims", _CLAIM_KEYS), ("errata", _ERRATUM_KEYS)):
         items = check[key]
         if not isinstance(items, list):
-            raise ValueError(f"{where}: {key} must be a list, not {type(items).__name__}")
+            raise ToolkitValueError(f"{where}: {key} must be a list, not {type(items).__name__}")
         for k, item in enumerate(items):
             if not isinstance(item, dict):
-                raise ValueError(f"{where}: {key}[{k}] must be an object, not {type(item).__name__}")
+                raise ToolkitValueError(f"{where}: {key}[{k}] must be an object, not {type(item).__name__}")
             missing = [n for n in needed if n not in item]
             if missing:
-                raise ValueError(f"{where}: {key}[{k}] has no {', '.join(missing)}")
+                raise ToolkitValueError(f"{where}: {key}[{k}] has no {', '.join(missing)}")
             for n in needed:
                 if n == "own" and not isinstance(item[n], bool):
-                    raise ValueError(f"{where}: {key}[{k}].own must be true or false")
+                    raise ToolkitValueError(f"{where}: {key}[{k}].own must be true or false")
                 if n != "own" and n != "expected" and not isinstance(item[n], str):
-                    raise ValueError(f"{where}: {key}[{k}].{n} must be a string")
+                    raise ToolkitValueError(f"{where}: {key}[{k}].{n} must be a string")
     if "files" in check and not isinstance(check["files"], list):
-        raise ValueError(f"{where}: files must be a list")
+        raise ToolkitValueError(f"{where}: files must be a list")
 
 
 def build_parser() -> argparse.ArgumentParser:

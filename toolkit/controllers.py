@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from toolkit import symbolic_cache
+from toolkit.errors import ToolkitValueError
 from toolkit.fuzzy import FabcFuzzyRanges, casadi_function, kappa1_system, kappa23_system
 from toolkit.symbolic.error_dynamics import derive_error_dynamics, pose_form
 from toolkit.symbolic.formation import DEFAULT_CONVENTION, Convention, reference_point, wrap_angle
@@ -43,7 +44,7 @@ class Gains:
         for name in ("k1", "k2", "k3"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                raise ValueError(f"gain {name} must be a finite number > 0, got {value!r}")
+                raise ToolkitValueError(f"gain {name} must be a finite number > 0, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -152,9 +153,9 @@ class BacksteppingController:
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.c) and self.c > 0):
-            raise ValueError(f"c must be a finite number > 0, got {self.c!r}")
+            raise ToolkitValueError(f"c must be a finite number > 0, got {self.c!r}")
         if not (math.isfinite(self.sample_time) and self.sample_time > 0):
-            raise ValueError(f"sample_time must be a finite number > 0, got {self.sample_time!r}")
+            raise ToolkitValueError(f"sample_time must be a finite number > 0, got {self.sample_time!r}")
 
     def initial_state(self, theta_d0: float) -> ControllerState:
         return ControllerState(theta_d=theta_d0)
@@ -195,7 +196,7 @@ class FuzzyAdaptiveController(BacksteppingController):
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.ranges is None:
-            raise ValueError("FuzzyAdaptiveController needs ranges (controller.fuzzy in a scenario)")
+            raise ToolkitValueError("FuzzyAdaptiveController needs ranges (controller.fuzzy in a scenario)")
 
     @functools.cached_property
     def systems(self):
@@ -238,6 +239,6 @@ def suggest_fuzzy_ranges(bc: BacksteppingController, m: Measurement, theta_d0: f
     nonzero = [("e_x", ex), ("e_tilde", eth - ey), ("e_theta_dot", eth_dot), ("e_tilde_dot", eth_dot - ey_dot)]
     for name, val in nonzero:
         if abs(val) < 1e-12:
-            raise ValueError(f"cannot scale the fuzzy input {name} by its initial value: it is 0 at the start")
+            raise ToolkitValueError(f"cannot scale the fuzzy input {name} by its initial value: it is 0 at the start")
     return FabcFuzzyRanges(abs(ex), abs(eth_dot), abs(eth - ey), abs(eth_dot - ey_dot),
                            g.k1 / 10, g.k1, g.k3 / 10, g.k3)

@@ -48,6 +48,7 @@ from typing import Any
 
 import sympy as sp
 
+from toolkit.errors import ToolkitError
 from toolkit.symbolic.variables import follower_variables
 
 __all__ = ["INPUTS", "REPORTED", "Design", "DesignError", "load_design", "package_designs", "resolve_design"]
@@ -92,7 +93,7 @@ REPORTED: dict[str, str] = {
 SCENARIO_INITIAL = ("theta_d0", "theta0")
 
 
-class DesignError(ValueError):
+class DesignError(ToolkitError, ValueError):
     """A mistake in a design file; the message names the file, the line and the symbol."""
 
 

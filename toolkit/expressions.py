@@ -54,6 +54,8 @@ import numpy as np
 import sympy as sp
 from numpy.typing import ArrayLike, NDArray
 
+from toolkit.errors import ToolkitError
+
 __all__ = [
     "ALLOWED_FUNCTIONS",
     "ALLOWED_NAMES",
@@ -174,7 +176,7 @@ _NODE_TEXT: Final[dict[type[ast.AST], str]] = {
 _TOO_LARGE_EXPONENT: Final = f"exponent larger than {MAX_EXPONENT} in magnitude in {{piece}}"
 
 
-class ExpressionError(ValueError):
+class ExpressionError(ToolkitError, ValueError):
     """A user expression was rejected.
 
     ``str(error)`` is ``"<key>: <detail>"``; :attr:`key` and :attr:`detail` are kept separately so that

@@ -40,6 +40,7 @@ from toolkit.atomic import write_atomic
 from toolkit.codegen.c_code import BuildError, build_shared, compiler_timeout, generate_c, load, shared_library_path
 from toolkit.codegen.closed_loop import OUTPUTS, closed_loop_step_function, rollout_driver_source, rollout_function
 from toolkit.controllers import numeric_law
+from toolkit.errors import ToolkitError
 from toolkit.fuzzy import FabcFuzzyRanges
 from toolkit.results import FOLLOWER_COLUMNS, SimulationResult, Trace
 from toolkit.scenario import Scenario
@@ -68,7 +69,7 @@ LIBRARY_HASH_FILE = "lib.sha256"
 LOCK_WAIT_MARGIN_S = 120.0
 
 
-class CompiledPathUnavailableError(ValueError):
+class CompiledPathUnavailableError(ToolkitError, ValueError):
     """The scenario asks for something only the numpy path models (names what)."""
 
 

@@ -11,8 +11,10 @@ import os
 import stat
 from pathlib import Path
 
+from toolkit.errors import ToolkitError
 
-class InputFileError(ValueError):
+
+class InputFileError(ToolkitError, ValueError):
     """The file cannot be used as input; the message starts with its path."""
 
 

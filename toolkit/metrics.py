@@ -29,6 +29,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from toolkit.errors import ToolkitTypeError, ToolkitValueError
+
 __all__ = [
     "ERROR_NAMES",
     "MIN_BAND_FRACTION",
@@ -82,12 +84,12 @@ def _as_1d(name: str, x: ArrayLike) -> NDArray[np.float64]:
     try:
         arr = np.asarray(x)
         if np.iscomplexobj(arr):
-            raise TypeError("complex values")
+            raise ToolkitTypeError("complex values")
         arr = arr.astype(np.float64, copy=False)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be an array of real numbers ({exc})") from None
+        raise ToolkitValueError(f"{name} must be an array of real numbers ({exc})") from None
     if arr.ndim != 1:
-        raise ValueError(f"{name} must be 1-D, got shape {arr.shape}")
+        raise ToolkitValueError(f"{name} must be 1-D, got shape {arr.shape}")
     return arr
 
 
@@ -97,19 +99,19 @@ def _check_finite(name: str, arr: NDArray[np.float64]) -> None:
     if bad.any():
         k = int(np.argmax(bad))
         what = "NaN" if np.isnan(arr[k]) else ("+inf" if arr[k] > 0 else "-inf")
-        raise ValueError(f"{name} contains {what} at sample {k}")
+        raise ToolkitValueError(f"{name} contains {what} at sample {k}")
 
 
 def _check_time(t: ArrayLike) -> NDArray[np.float64]:
     arr = _as_1d("t", t)
     if arr.size < 2:
-        raise ValueError(f"t has {arr.size} sample{'s' if arr.size != 1 else ''}; at least 2 are needed")
+        raise ToolkitValueError(f"t has {arr.size} sample{'s' if arr.size != 1 else ''}; at least 2 are needed")
     _check_finite("t", arr)
     with np.errstate(over="ignore"):
         steps = np.diff(arr)
     if (steps <= 0).any():
         k = int(np.argmax(steps <= 0)) + 1
-        raise ValueError(
+        raise ToolkitValueError(
             f"t must be strictly increasing, but t[{k}] = {float(arr[k])!r} <= t[{k - 1}] = {float(arr[k - 1])!r}"
         )
     return arr
@@ -118,7 +120,7 @@ def _check_time(t: ArrayLike) -> NDArray[np.float64]:
 def _check_signal(name: str, x: ArrayLike, n: int) -> NDArray[np.float64]:
     arr = _as_1d(name, x)
     if arr.size != n:
-        raise ValueError(f"{name} has {arr.size} samples, t has {n}")
+        raise ToolkitValueError(f"{name} has {arr.size} samples, t has {n}")
     _check_finite(name, arr)
     return arr
 
@@ -131,31 +133,32 @@ def _show(value: object) -> str:
 def _check_positive(name: str, value: object) -> float:
     """``value`` as a float if it is a finite real number > 0; ValueError naming ``name`` otherwise."""
     if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise ValueError(f"{name} must be a finite number > 0, got {_show(value)}")
+        raise ToolkitValueError(f"{name} must be a finite number > 0, got {_show(value)}")
     f = float(value)
     if not (math.isfinite(f) and f > 0):
-        raise ValueError(f"{name} must be a finite number > 0, got {_show(value)}")
+        raise ToolkitValueError(f"{name} must be a finite number > 0, got {_show(value)}")
     return f
 
 
 def _check_finite_number(name: str, value: object) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise ValueError(f"{name} must be a finite number, got {_show(value)}")
+        raise ToolkitValueError(f"{name} must be a finite number, got {_show(value)}")
     f = float(value)
     if not math.isfinite(f):
-        raise ValueError(f"{name} must be a finite number, got {_show(value)}")
+        raise ToolkitValueError(f"{name} must be a finite number, got {_show(value)}")
     return f
 
 
 def _check_bands(bands: Mapping[str, float]) -> dict[str, float]:
     if not isinstance(bands, Mapping):
-        raise ValueError(f"bands must be a mapping with keys {list(ERROR_NAMES)}, got {type(bands).__name__}")
+        raise ToolkitValueError(f"bands must be a mapping with keys {list(ERROR_NAMES)}, got {type(bands).__name__}")
     missing = [k for k in ERROR_NAMES if k not in bands]
     if missing:
-        raise ValueError(f"bands is missing {', '.join(map(repr, missing))}; it needs {list(ERROR_NAMES)}")
+        raise ToolkitValueError(f"bands is missing {', '.join(map(repr, missing))}; it needs {list(ERROR_NAMES)}")
     unknown = sorted(str(k) for k in bands if k not in ERROR_NAMES)
     if unknown:
-        raise ValueError(f"bands has unknown key(s) {', '.join(map(repr, unknown))}; it takes {list(ERROR_NAMES)}")
+        raise ToolkitValueError(f"bands has unknown key(s) {', '.join(map(repr, unknown))}; it takes "
+                                f"{list(ERROR_NAMES)}")
     return {k: _check_positive(f"bands[{k!r}]", bands[k]) for k in ERROR_NAMES}
 
 
@@ -178,7 +181,7 @@ def signed_peak(x: ArrayLike) -> float:
     """
     arr = _as_1d("x", x)
     if arr.size == 0:
-        raise ValueError("x is empty; signed_peak needs at least 1 sample")
+        raise ToolkitValueError("x is empty; signed_peak needs at least 1 sample")
     _check_finite("x", arr)
     return float(arr[int(np.argmax(np.abs(arr)))])
 
@@ -371,7 +374,7 @@ def follower_metrics(
         for key, x in values:
             if x is not None and not math.isfinite(x):
                 where = name if key is None else f"{name}[{key!r}]"
-                raise ValueError(f"metric {where} is not finite ({x}); the inputs are too large to integrate")
+                raise ToolkitValueError(f"metric {where} is not finite ({x}); the inputs are too large to integrate")
     return metrics
 
 
@@ -405,7 +408,7 @@ def percentage_decrease(baseline_peak: float, new_peak: float) -> float:
     base = _check_finite_number("baseline_peak", baseline_peak)
     new = _check_finite_number("new_peak", new_peak)
     if base == 0:
-        raise ValueError("baseline_peak is 0; the percentage decrease is undefined")
+        raise ToolkitValueError("baseline_peak is 0; the percentage decrease is undefined")
     return 100.0 * (1.0 - abs(new) / abs(base))
 
 

@@ -54,6 +54,8 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from toolkit.errors import ToolkitRuntimeError, ToolkitValueError
+
 __all__ = [
     "DEFAULT_DERIVATIVE_FILTER_RATIO",
     "MIN_DECAY_PER_STEP",
@@ -77,10 +79,10 @@ and rounding would visibly change the DC gain."""
 
 def _check_real(name: str, value: object) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise ValueError(f"MotorLoopParams.{name} = {value!r}: must be a real number")
+        raise ToolkitValueError(f"MotorLoopParams.{name} = {value!r}: must be a real number")
     x = float(value)
     if not math.isfinite(x):
-        raise ValueError(f"MotorLoopParams.{name} = {value!r}: must be finite")
+        raise ToolkitValueError(f"MotorLoopParams.{name} = {value!r}: must be finite")
     return x
 
 
@@ -111,21 +113,22 @@ class MotorLoopParams:
     def __post_init__(self) -> None:
         kp = _check_real("kp", self.kp)
         if kp <= 0:
-            raise ValueError(f"MotorLoopParams.kp = {self.kp!r}: must be > 0")
+            raise ToolkitValueError(f"MotorLoopParams.kp = {self.kp!r}: must be > 0")
         ki = _check_real("ki", self.ki)
         if ki < 0:
-            raise ValueError(f"MotorLoopParams.ki = {self.ki!r}: must be >= 0")
+            raise ToolkitValueError(f"MotorLoopParams.ki = {self.ki!r}: must be >= 0")
         kd = _check_real("kd", self.kd)
         if kd < 0:
-            raise ValueError(f"MotorLoopParams.kd = {self.kd!r}: must be >= 0")
+            raise ToolkitValueError(f"MotorLoopParams.kd = {self.kd!r}: must be >= 0")
         tau = _check_real("time_constant_s", self.time_constant_s)
         if tau <= 0:
-            raise ValueError(f"MotorLoopParams.time_constant_s = {self.time_constant_s!r}: must be > 0 (seconds)")
+            raise ToolkitValueError(f"MotorLoopParams.time_constant_s = {self.time_constant_s!r}: must be > 0 "
+                                    f"(seconds)")
         tf: float | None = None
         if self.derivative_filter_s is not None:
             tf = _check_real("derivative_filter_s", self.derivative_filter_s)
             if tf <= 0:
-                raise ValueError(
+                raise ToolkitValueError(
                     f"MotorLoopParams.derivative_filter_s = {self.derivative_filter_s!r}: "
                     "must be None (time_constant_s / 10) or > 0 (seconds)"
                 )
@@ -182,9 +185,9 @@ class DiscreteMotorLoop:
 
     def __init__(self, params: MotorLoopParams, dt: float) -> None:
         if isinstance(dt, bool) or not isinstance(dt, int | float | np.integer | np.floating):
-            raise ValueError(f"DiscreteMotorLoop dt = {dt!r}: must be a real number (seconds)")
+            raise ToolkitValueError(f"DiscreteMotorLoop dt = {dt!r}: must be a real number (seconds)")
         if not (math.isfinite(dt) and dt > 0):
-            raise ValueError(f"DiscreteMotorLoop dt = {dt!r}: must be finite and > 0 (seconds)")
+            raise ToolkitValueError(f"DiscreteMotorLoop dt = {dt!r}: must be finite and > 0 (seconds)")
         self.params = params
         self.dt = float(dt)
         sysd = control.c2d(control.ss(closed_loop(params)), self.dt, method="zoh")
@@ -193,11 +196,12 @@ class DiscreteMotorLoop:
         C = np.array(sysd.C, dtype=float)
         D = np.array(sysd.D, dtype=float)
         if B.shape[1] != 1 or C.shape[0] != 1 or np.any(D != 0):
-            raise RuntimeError("the motor loop must be SISO and strictly proper")  # cannot happen: G is strictly proper
+            raise ToolkitRuntimeError("the motor loop must be SISO and strictly "
+                                      "proper")  # cannot happen: G is strictly proper
         n = A.shape[0]
         decay = 1.0 - float(np.max(np.abs(np.linalg.eigvals(A))))
         if not decay >= MIN_DECAY_PER_STEP:
-            raise ValueError(
+            raise ToolkitValueError(
                 f"DiscreteMotorLoop dt = {dt!r}: the slowest closed-loop mode decays by {decay:.3g} per step, "
                 f"must be >= {MIN_DECAY_PER_STEP:g} (a tiny ki = {params.ki!r} gives a slow pole near "
                 "-ki / (1 + kp); use a larger ki, ki = 0 or a larger dt)"
@@ -229,7 +233,7 @@ class DiscreteMotorLoop:
         ``speed`` (DC gain 1); with ``ki = 0`` it is ``dc_gain * speed``.
         """
         if isinstance(n_wheels, bool) or not isinstance(n_wheels, int | np.integer) or n_wheels < 0:
-            raise ValueError(f"initial_state n_wheels = {n_wheels!r}: must be an integer >= 0")
+            raise ToolkitValueError(f"initial_state n_wheels = {n_wheels!r}: must be an integer >= 0")
         u = np.broadcast_to(np.asarray(speed, dtype=float), (int(n_wheels),))
         return self._ss_gain * u
 

@@ -30,6 +30,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from toolkit.errors import ToolkitValueError
+
 #: The columns a peer returns, in order.
 COLUMNS = ("x", "y", "theta", "wheel_left", "wheel_right")
 
@@ -173,7 +175,7 @@ def agreement(peer: np.ndarray, reference: np.ndarray) -> float:
     """Largest difference of a peer's columns from the reference's, relative to each column's largest magnitude."""
     peer, reference = np.asarray(peer, float), np.asarray(reference, float)
     if peer.shape != reference.shape:
-        raise ValueError(f"a peer returned shape {peer.shape}, the reference {reference.shape}")
+        raise ToolkitValueError(f"a peer returned shape {peer.shape}, the reference {reference.shape}")
     scale = np.maximum(np.max(np.abs(reference), axis=0), 1e-300)
     return float(np.max(np.max(np.abs(peer - reference), axis=0) / scale))
 

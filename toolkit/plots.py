@@ -60,6 +60,7 @@ from matplotlib.colors import to_hex, to_rgb
 from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 
+from toolkit.errors import ToolkitValueError
 from toolkit.results import SimulationResult, Trace
 
 __all__ = [
@@ -113,8 +114,8 @@ def _minmax_indices(columns: Sequence[np.ndarray], max_points: int) -> np.ndarra
     per_bucket = 2 * len(columns)
     n_buckets = (max_points - 2) // per_bucket
     if n_buckets < 1:
-        raise ValueError(f"max_points must be at least {2 + per_bucket} to decimate {len(columns)} column(s), "
-                         f"got {max_points}")
+        raise ToolkitValueError(f"max_points must be at least {2 + per_bucket} to decimate {len(columns)} column(s), "
+                                f"got {max_points}")
     # buckets of the interior samples 1 .. n-2: [edges[j], edges[j + 1]), none empty (the step is > 1)
     edges = np.floor(np.linspace(1, n - 1, n_buckets + 1)).astype(int)
     bucket = np.repeat(np.arange(n_buckets), np.diff(edges))  # bucket of each interior sample
@@ -143,9 +144,9 @@ def decimate_minmax(t: np.ndarray, y: np.ndarray, max_points: int) -> tuple[np.n
     t = np.asarray(t)
     y = np.asarray(y)
     if t.ndim != 1 or y.shape != t.shape:
-        raise ValueError(f"t and y must be 1-D arrays of one length, got shapes {t.shape} and {y.shape}")
+        raise ToolkitValueError(f"t and y must be 1-D arrays of one length, got shapes {t.shape} and {y.shape}")
     if isinstance(max_points, bool) or not isinstance(max_points, int | np.integer):
-        raise ValueError(f"max_points must be a whole number, got {max_points!r}")
+        raise ToolkitValueError(f"max_points must be a whole number, got {max_points!r}")
     if len(y) <= max_points:
         return t, y
     keep = _minmax_indices([y.astype(float)], int(max_points))
@@ -190,10 +191,10 @@ class _Series:
 
 def _check_runs(runs: Runs) -> None:
     if not isinstance(runs, Mapping) or not runs:
-        raise ValueError("runs must be a non-empty mapping {label: SimulationResult}")
+        raise ToolkitValueError("runs must be a non-empty mapping {label: SimulationResult}")
     for label, result in runs.items():
         if not isinstance(result, SimulationResult):
-            raise ValueError(f"runs[{label!r}] is a {type(result).__name__}, not a SimulationResult")
+            raise ToolkitValueError(f"runs[{label!r}] is a {type(result).__name__}, not a SimulationResult")
 
 
 def run_colours(labels: Sequence[str], colours: Mapping[str, str] | None = None) -> dict[str, str]:
@@ -232,7 +233,7 @@ def length_unit(runs: Runs) -> str:
     """The runs' common ``info["units"]`` (``"L"`` when none says); ValueError if they differ."""
     units = {str(r.info["units"]) for r in runs.values() if r.info.get("units")}
     if len(units) > 1:
-        raise ValueError(f"the runs of one figure must share their length unit, got {sorted(units)}")
+        raise ToolkitValueError(f"the runs of one figure must share their length unit, got {sorted(units)}")
     return units.pop() if units else "L"
 
 
@@ -264,9 +265,9 @@ def _zoom_window(runs: Runs, zoom: tuple[float, float] | None) -> tuple[float, f
     try:
         t0, t1 = (float(v) for v in zoom)
     except (TypeError, ValueError):
-        raise ValueError(f"zoom must be None or a pair (t0, t1) of times, got {zoom!r}") from None
+        raise ToolkitValueError(f"zoom must be None or a pair (t0, t1) of times, got {zoom!r}") from None
     if not (math.isfinite(t0) and math.isfinite(t1) and t0 < t1):
-        raise ValueError(f"zoom must be a finite window t0 < t1, got {zoom!r}")
+        raise ToolkitValueError(f"zoom must be a finite window t0 < t1, got {zoom!r}")
     ends = [float(r.t[-1]) for r in runs.values() if len(r.t)]
     return (t0, t1) if ends and max(ends) >= t1 else None
 
@@ -411,7 +412,7 @@ def plot_trajectories(runs: Runs, *, outlines: int = 8, paper_figure: str | None
     """
     _check_runs(runs)
     if outlines < 0:
-        raise ValueError(f"outlines must be >= 0, got {outlines}")
+        raise ToolkitValueError(f"outlines must be >= 0, got {outlines}")
     unit = length_unit(runs)
     fig = Figure(figsize=(7.0, 5.6), layout="constrained")
     ax = fig.subplots()
@@ -463,7 +464,7 @@ def plot_wheel_speeds(runs: Runs, wheels: Sequence[str] = ("left", "right"), *,
     _check_runs(runs)
     wheels = tuple(wheels)
     if not wheels or any(w not in ("left", "right") for w in wheels):
-        raise ValueError(f"wheels must be a non-empty sequence of 'left' / 'right', got {wheels!r}")
+        raise ToolkitValueError(f"wheels must be a non-empty sequence of 'left' / 'right', got {wheels!r}")
     tf = _time_figure(runs, len(wheels), zoom)
     for row, wheel in enumerate(wheels):
         for s in _series(runs, colours):

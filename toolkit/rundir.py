@@ -35,6 +35,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from pydantic_core import ErrorDetails
 
 from toolkit.atomic import MARKER
+from toolkit.errors import ToolkitError
 from toolkit.results import FOLLOWER_COLUMNS, LEADER_COLUMNS, OPTIONAL_COLUMNS, RUN_FORMAT, SimulationResult, Trace
 
 __all__ = ["MARKER", "RUN_FORMAT", "RunDir", "RunDirError", "read_run_dir"]
@@ -46,7 +47,7 @@ SCENARIO: Final = "scenario.toml"
 _MAX_PROBLEMS = 20
 
 
-class RunDirError(ValueError):
+class RunDirError(ToolkitError, ValueError):
     """A run folder cannot be trusted; the message starts with the path of the file (or folder) at fault."""
 
     def __init__(self, path: Path, problem: str) -> None:

@@ -75,6 +75,7 @@ from pydantic import (
 )
 from pydantic_core import ErrorDetails, PydanticCustomError
 
+from toolkit.errors import ToolkitError, ToolkitValueError
 from toolkit.expressions import ExpressionError, parse_constant, parse_number_or_expression, time_function
 from toolkit.fuzzy.paper import FabcFuzzyRanges
 
@@ -104,7 +105,7 @@ BUILTIN_SCENARIOS: Final[tuple[str, ...]] = ("case_a", "case_b", "case_a_table3_
 _CONTROLLER_KINDS: Final[tuple[str, ...]] = typing.get_args(ControllerKind)
 
 
-class ScenarioError(ValueError):
+class ScenarioError(ToolkitError, ValueError):
     """A scenario file could not be read or is invalid; the message says where and why."""
 
 
@@ -336,21 +337,21 @@ def _to_range(value: object) -> tuple[float, float]:
     ok = isinstance(value, list | tuple) and len(value) == 2 and all(
         isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in value)
     if not ok:
-        raise ValueError("must be [low, high]: two finite numbers")
+        raise ToolkitValueError("must be [low, high]: two finite numbers")
     low, high = float(value[0]), float(value[1])
     if low > high:
-        raise ValueError("must be [low, high] with low <= high")
+        raise ToolkitValueError("must be [low, high] with low <= high")
     if max(abs(low), abs(high)) > MAX_MAGNITUDE:
-        raise ValueError(f"must be [low, high] within [-{MAX_MAGNITUDE:g}, {MAX_MAGNITUDE:g}]")
+        raise ToolkitValueError(f"must be [low, high] within [-{MAX_MAGNITUDE:g}, {MAX_MAGNITUDE:g}]")
     return (low, high)
 
 
 def _to_positive_range(value: object) -> tuple[float, float]:
     low, high = _to_range(value)
     if low <= 0:
-        raise ValueError("must be [low, high] with 0 < low <= high")
+        raise ToolkitValueError("must be [low, high] with 0 < low <= high")
     if low < 1e-9:
-        raise ValueError("must be [low, high] with 1e-9 <= low <= high (smaller values underflow)")
+        raise ToolkitValueError("must be [low, high] with 1e-9 <= low <= high (smaller values underflow)")
     return (low, high)
 
 

@@ -32,6 +32,7 @@ from toolkit.controllers import (
 )
 from toolkit.design import Design, DesignError, load_design
 from toolkit.design_step import StepProgram, initial_states, numeric_step, step_program
+from toolkit.errors import ToolkitError, ToolkitValueError
 from toolkit.expressions import time_function
 from toolkit.results import FOLLOWER_COLUMNS, LEADER_COLUMNS, SimulationResult, Trace
 from toolkit.scenario import Scenario
@@ -43,7 +44,7 @@ DIVERGENCE_FACTOR = 1e6
 MOTOR_SUBSTEPS = 10
 
 
-class SimulationDivergedError(RuntimeError):
+class SimulationDivergedError(ToolkitError, RuntimeError):
     """The closed loop left any sensible range; the message names the time, the follower and the quantity."""
 
 
@@ -101,9 +102,9 @@ def make_controller(scenario: Scenario, kind: str | None = None) -> Backstepping
         return BacksteppingController(gains, scenario.robot.c, spec.sample_time)
     if kind == "fabc":
         if spec.fuzzy is None:
-            raise ValueError(f"{scenario.name}: controller.fuzzy is required for kind 'fabc'")
+            raise ToolkitValueError(f"{scenario.name}: controller.fuzzy is required for kind 'fabc'")
         return FuzzyAdaptiveController(gains, scenario.robot.c, spec.sample_time, ranges=spec.fuzzy)
-    raise ValueError(f"controller kind must be 'bc' or 'fabc', got {kind!r}")
+    raise ToolkitValueError(f"controller kind must be 'bc' or 'fabc', got {kind!r}")
 
 
 @dataclass(frozen=True)
@@ -252,15 +253,16 @@ def simulate(scenario: Scenario, kind: str | None = None, *, mode: str = "sample
     controller = make_controller(scenario, kind)
     if isinstance(controller, DesignController):
         if mode != "sampled":
-            raise ValueError(f"mode must be 'sampled' for the design {controller.kind} (the continuous mode is BC's "
-                             f"alone), got {mode!r}")
+            raise ToolkitValueError(f"mode must be 'sampled' for the design {controller.kind} (the continuous "
+                                    f"mode is BC's "
+                                    f"alone), got {mode!r}")
         return _simulate_design(scenario, controller, progress)
     if mode == "continuous":
         if controller.kind != "bc":
-            raise ValueError("the continuous mode is for BC only: FABC's derivative inputs need a sample time")
+            raise ToolkitValueError("the continuous mode is for BC only: FABC's derivative inputs need a sample time")
         return _simulate_continuous(scenario, controller)
     if mode != "sampled":
-        raise ValueError(f"mode must be 'sampled' or 'continuous', got {mode!r}")
+        raise ToolkitValueError(f"mode must be 'sampled' or 'continuous', got {mode!r}")
     return _simulate_sampled(scenario, controller, progress)
 
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from toolkit.codegen.closed_loop import OUTPUTS, PARAMETERS
+from toolkit.errors import ToolkitError, ToolkitValueError
 from toolkit.fastsim import batch_outputs, compiled_rollout, exogenous_problem
 from toolkit.metrics import signed_peak
 from toolkit.scenario import Scenario
@@ -28,7 +29,7 @@ METRICS = ("success", "final_error", "peak_wheel_left_rad_s", "peak_wheel_right_
            "peak_abs_omega", "iae_position", "control_effort")
 
 
-class ClusterUnavailableError(RuntimeError):
+class ClusterUnavailableError(ToolkitError, RuntimeError):
     """The Dask scheduler named by ``--dask`` cannot be reached."""
 
 
@@ -44,8 +45,9 @@ def draw(scenario: Scenario, kind: str, runs: int, seed: int) -> tuple[list[np.n
                                                                        list[dict[str, float]]]:
     """Initial states, parameter vectors and the drawn values of ``runs`` runs (follower 1), seeded."""
     if not 1 <= runs <= MAX_RUNS:
-        raise ValueError(f"--runs must be between 1 and {MAX_RUNS} (the drawn initial states are held in memory), "
-                         f"got {runs}; split a larger sweep into several with different --seed")
+        raise ToolkitValueError(f"--runs must be between 1 and {MAX_RUNS} (the drawn initial states are held "
+                                f"in memory), "
+                                f"got {runs}; split a larger sweep into several with different --seed")
     rng = np.random.default_rng(seed)
     sw, f, ctl = scenario.sweep, scenario.followers[0], scenario.controller
     base = exogenous_problem(scenario, kind).params
@@ -116,9 +118,10 @@ def sweep(scenario: Scenario, kind: str, runs: int, seed: int, *, workers: int =
     """Run ``runs`` Monte-Carlo runs of follower 1 and summarise them."""
     real = scenario.realism
     if real.motor_loop or real.pose_noise_std or real.heading_noise_std:
-        raise ValueError(f"{scenario.source_path or scenario.name}: fabc sweep runs the compiled path only, which does "
-                         "not model [realism] (motor_loop, pose_noise_std, heading_noise_std); remove them for the "
-                         "sweep, or simulate single runs with fabc simulate --engine numpy")
+        raise ToolkitValueError(f"{scenario.source_path or scenario.name}: fabc sweep runs the compiled path "
+                                "only, which does not model [realism] (motor_loop, pose_noise_std, "
+                                "heading_noise_std); remove them for the sweep, or simulate single runs with fabc "
+                                "simulate --engine numpy")
     start = time.perf_counter()
     n = len(exogenous_problem(scenario, kind).t)
     compiled_rollout(kind, n, scenario.controller.fuzzy, batch, with_states=False)  # compile once, here
@@ -132,7 +135,7 @@ def sweep(scenario: Scenario, kind: str, runs: int, seed: int, *, workers: int =
         try:
             client_cm = Client(dask_address, timeout=30)
         except ValueError as exc:
-            raise ValueError(f"--dask {dask_address}: {exc}") from None
+            raise ToolkitValueError(f"--dask {dask_address}: {exc}") from None
         except OSError as exc:  # unreachable scheduler, connection timed out
             raise ClusterUnavailableError(f"--dask {dask_address}: cannot reach the scheduler: {exc}") from None
         with client_cm as client:

@@ -42,6 +42,8 @@ from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import TypeVar
 
+from toolkit.errors import ToolkitError
+
 _log = logging.getLogger(__name__)
 
 T = TypeVar("T")
@@ -61,7 +63,7 @@ _ON, _OFF = ("on", "1", "yes"), ("off", "0", "no")
 _MAGIC = b"fabc-symbolic-cache 1\n"
 
 
-class SymbolicCacheSettingError(ValueError):
+class SymbolicCacheSettingError(ToolkitError, ValueError):
     """``$FABC_SYMBOLIC_CACHE`` has a value other than on/off."""
 
 

@@ -20,11 +20,13 @@ from importlib import metadata
 from packaging.requirements import InvalidRequirement, Requirement
 from packaging.version import InvalidVersion
 
+from toolkit.errors import ToolkitError
+
 #: The distribution name, ``[project] name`` in pyproject.toml (tests/test_versions.py checks that they agree).
 DIST_NAME = "fabc-toolkit"
 
 
-class DependencyVersionError(RuntimeError):
+class DependencyVersionError(ToolkitError, RuntimeError):
     """Installed dependencies do not meet the declared requirements; ``problems`` has one line for each."""
 
     def __init__(self, problems: Iterable[str], requirements: Iterable[str]) -> None:

@@ -27,6 +27,7 @@ from toolkit.codegen.c_code import (
     generate_c,
 )
 from toolkit.codegen.functions import bc_law_function, fabc_law_function
+from toolkit.errors import ToolkitValueError
 from toolkit.fuzzy.paper import FabcFuzzyRanges
 from toolkit.workers import child_dies_with_us
 
@@ -37,7 +38,7 @@ def harness_source(f: ca.Function, header: str, values: Sequence[float]) -> str:
     """C source timing ``f`` (declared in ``header``) at the input vector ``values`` (all inputs scalar)."""
     fn = f.name()
     if any(f.nnz_in(i) != 1 for i in range(f.n_in())) or len(values) != f.n_in():
-        raise ValueError(f"{fn}: the harness needs {f.n_in()} scalar inputs")
+        raise ToolkitValueError(f"{fn}: the harness needs {f.n_in()} scalar inputs")
     n_out = sum(f.nnz_out(i) for i in range(f.n_out()))
     init = ", ".join(repr(float(v)) for v in values)
     return f"""#define _POSIX_C_SOURCE 199309L

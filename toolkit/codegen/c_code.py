@@ -50,6 +50,7 @@ import casadi as ca
 
 from toolkit.atomic import write_atomic
 from toolkit.codegen.functions import FUNCTION_DOCS, signal_doc
+from toolkit.errors import ToolkitError, ToolkitValueError
 
 __all__ = [
     "CC_TIMEOUT_ENV",
@@ -92,7 +93,7 @@ _STDERR_TAIL_LINES = 20
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 
 
-class CompilerNotFoundError(RuntimeError):
+class CompilerNotFoundError(ToolkitError, RuntimeError):
     """No C compiler: ``$CC`` names a program that does not exist, or neither ``cc`` nor ``gcc`` is on ``PATH``."""
 
 
@@ -100,7 +101,7 @@ class CompilerNotFoundError(RuntimeError):
 CompilerNotFound = CompilerNotFoundError
 
 
-class BuildError(RuntimeError):
+class BuildError(ToolkitError, RuntimeError):
     """A build failed: the compiler timed out, was killed by a signal, exited nonzero or printed anything (a warning
     counts as a failure), or its product is unusable (empty, or a library that does not load); also a bad
     ``$FABC_CC_TIMEOUT``.
@@ -219,7 +220,7 @@ def _mark_unused_parameters(source: str) -> str:
             depth += (ch == "{") - (ch == "}")
             i += 1
         if depth:
-            raise ValueError("the generated C ends inside a function body: it is incomplete")
+            raise ToolkitValueError("the generated C ends inside a function body: it is incomplete")
         body = source[start : i - 1]
         unused = []
         for param in m.group(1).split(","):
@@ -255,7 +256,7 @@ def _inline_min_max(source: str) -> str:
     :data:`_STATIC_HELPERS` made ``static``."""
     for old, new in _INLINE_HELPERS.items():
         if source.count(old) > 1:  # pragma: no cover - CasADi writes each helper once
-            raise ValueError(f"the generated C has {old!r} more than once")
+            raise ToolkitValueError(f"the generated C has {old!r} more than once")
         source = source.replace(old, new)
     for helper in _STATIC_HELPERS:
         definition = f"\ncasadi_real casadi_{helper}("
@@ -381,15 +382,15 @@ def generate_c(
     """
     funcs = [functions] if isinstance(functions, ca.Function) else list(functions)
     if not funcs:
-        raise ValueError("generate_c: need at least one casadi.Function")
+        raise ToolkitValueError("generate_c: need at least one casadi.Function")
     if not _IDENT.match(name):
-        raise ValueError(f"generate_c: name must be a C identifier, got {name!r}")
+        raise ToolkitValueError(f"generate_c: name must be a C identifier, got {name!r}")
     names = [f.name() for f in funcs]
     for fn in names:
         if not _IDENT.match(fn):
-            raise ValueError(f"generate_c: function name {fn!r} is not a C identifier")
+            raise ToolkitValueError(f"generate_c: function name {fn!r} is not a C identifier")
     if len(set(names)) != len(names):
-        raise ValueError(f"generate_c: duplicate function names {names}")
+        raise ToolkitValueError(f"generate_c: duplicate function names {names}")
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -468,10 +469,10 @@ def compiler_timeout(timeout_s: float | None = None) -> float:
     allowed = f"a number of seconds greater than 0 and at most {MAX_CC_TIMEOUT_S:g}"
     if timeout_s is not None:
         if isinstance(timeout_s, bool) or not isinstance(timeout_s, (int, float)):
-            raise ValueError(f"timeout_s={timeout_s!r}: the compiler time limit must be {allowed}")
+            raise ToolkitValueError(f"timeout_s={timeout_s!r}: the compiler time limit must be {allowed}")
         value = float(timeout_s)
         if not (math.isfinite(value) and 0 < value <= MAX_CC_TIMEOUT_S):
-            raise ValueError(f"timeout_s={timeout_s!r}: the compiler time limit must be {allowed}")
+            raise ToolkitValueError(f"timeout_s={timeout_s!r}: the compiler time limit must be {allowed}")
         return value
     raw = os.environ.get(CC_TIMEOUT_ENV, "").strip()
     if not raw:

@@ -22,6 +22,7 @@ import sympy as sp
 
 from toolkit import symbolic_cache
 from toolkit.codegen.sympy_to_casadi import to_casadi
+from toolkit.errors import ToolkitValueError
 from toolkit.fuzzy import FabcFuzzyRanges, casadi_function, kappa1_system, kappa23_system
 from toolkit.symbolic.error_dynamics import derive_error_dynamics, pose_form
 from toolkit.symbolic.formation import DEFAULT_CONVENTION, Convention, wrap_angle
@@ -75,7 +76,7 @@ def _step_graph(kind: str, ranges: FabcFuzzyRanges | None, convention: Conventio
         k1, k2, k3 = sx["kappa_1"], sx["kappa_2"], sx["kappa_3"]
     elif kind == "fabc":
         if ranges is None:
-            raise ValueError("the FABC step needs the fuzzy ranges")
+            raise ToolkitValueError("the FABC step needs the fuzzy ranges")
         f1, f23 = casadi_function(kappa1_system(ranges)), casadi_function(kappa23_system(ranges))
         first = sx["has_prev"] < 0.5
         eth_dot = ca.if_else(first, 0, _wrap(eth - sx["prev_e_theta"]) / T)
@@ -83,7 +84,7 @@ def _step_graph(kind: str, ranges: FabcFuzzyRanges | None, convention: Conventio
         k1 = f1(ex, eth_dot)
         k2 = k3 = f23(e_tilde, e_tilde_dot)
     else:
-        raise ValueError(f"controller kind must be 'bc' or 'fabc', got {kind!r}")
+        raise ToolkitValueError(f"controller kind must be 'bc' or 'fabc', got {kind!r}")
     law_map = {v.e_x: ex, v.e_y: ey, v.e_theta: eth, v.lam: lam, v.gam: gam, v.v_l: sx["v_l"],
                v.omega_l: sx["omega_l"], v.l: sx["l"], v.ldot: sx["ldot"], v.alphadot: sx["alphadot"],
                v.c: sx["c"], v.k1: k1, v.k2: k2, v.k3: k3}

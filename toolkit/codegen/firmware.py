@@ -35,6 +35,7 @@ from pathlib import Path
 
 from toolkit.codegen.c_code import CFLAGS, GeneratedC, _build, _write_atomic, generate_c
 from toolkit.codegen.closed_loop import controller_step_function
+from toolkit.errors import ToolkitRuntimeError, ToolkitTypeError, ToolkitValueError
 from toolkit.fuzzy import FabcFuzzyRanges
 from toolkit.scenario import Scenario
 from toolkit.symbolic.formation import DEFAULT_CONVENTION, Convention
@@ -92,15 +93,15 @@ class FirmwareParams:
     def __post_init__(self) -> None:
         kappa = tuple(self.kappa)
         if len(kappa) != 3:
-            raise ValueError(f"FirmwareParams: kappa needs 3 gains, got {self.kappa!r}")
+            raise ToolkitValueError(f"FirmwareParams: kappa needs 3 gains, got {self.kappa!r}")
         object.__setattr__(self, "kappa", kappa)  # a list becomes a tuple: the dataclass stays hashable
         values = self.values()
         bad = [n for n, v in zip(self.names(), values, strict=True) if not math.isfinite(v)]
         if bad:
-            raise ValueError(f"FirmwareParams: not finite: {', '.join(bad)}")
+            raise ToolkitValueError(f"FirmwareParams: not finite: {', '.join(bad)}")
         for name in ("c", "wheel_radius", "half_axle", "sample_time"):
             if not getattr(self, name) > 0:
-                raise ValueError(f"FirmwareParams: {name} must be > 0, got {getattr(self, name)!r}")
+                raise ToolkitValueError(f"FirmwareParams: {name} must be > 0, got {getattr(self, name)!r}")
 
     @staticmethod
     def names() -> tuple[str, ...]:
@@ -148,14 +149,14 @@ def _work_sizes(source: str, header: str, fn: str) -> dict[str, int]:
     """The work sizes ``arg, res, iw, w`` of ``fn`` from its generated ``<fn>_work`` (checked against the header)."""
     m = re.search(rf"\b{re.escape(fn)}_work\s*\([^)]*\)\s*\{{(.*?)\}}", source, re.DOTALL)
     if m is None:
-        raise RuntimeError(f"generated C has no {fn}_work function")
+        raise ToolkitRuntimeError(f"generated C has no {fn}_work function")
     sizes = {k: int(v) for k, v in _SIZE.findall(m.group(1))}
     if set(sizes) != {"arg", "res", "iw", "w"}:
-        raise RuntimeError(f"could not read the work sizes of {fn}_work: {m.group(1)!r}")
+        raise ToolkitRuntimeError(f"could not read the work sizes of {fn}_work: {m.group(1)!r}")
     for key, val in sizes.items():
         d = re.search(rf"#define\s+{re.escape(fn)}_SZ_{key.upper()}\s+(\d+)", header)
         if d is not None and int(d.group(1)) != val:
-            raise RuntimeError(f"{fn}: {fn}_work gives sz_{key} = {val}, the header {d.group(1)}")
+            raise ToolkitRuntimeError(f"{fn}: {fn}_work gives sz_{key} = {val}, the header {d.group(1)}")
     return sizes
 
 
@@ -223,22 +224,23 @@ def write_firmware(kind: str, ranges: FabcFuzzyRanges | None, params: FirmwarePa
         The paths written.
     """
     if kind not in _KINDS:
-        raise ValueError(f"controller kind must be 'bc' or 'fabc', got {kind!r}")
+        raise ToolkitValueError(f"controller kind must be 'bc' or 'fabc', got {kind!r}")
     if kind == "fabc" and ranges is None:
-        raise ValueError("write_firmware: the 'fabc' controller needs the fuzzy ranges")
+        raise ToolkitValueError("write_firmware: the 'fabc' controller needs the fuzzy ranges")
     if not isinstance(params, FirmwareParams):
-        raise TypeError(f"write_firmware: params must be a FirmwareParams, got {type(params).__name__}")
+        raise ToolkitTypeError(f"write_firmware: params must be a FirmwareParams, got {type(params).__name__}")
     f = controller_step_function(kind, ranges if kind == "fabc" else None, convention)
     fn = f.name()
     names_in = [f.name_in(i) for i in range(f.n_in())]
     names_out = [f.name_out(i) for i in range(f.n_out())]
     want_in = [*_C_INPUTS, *(_C_GAINS if kind == "bc" else ())]
     if sorted(names_in) != sorted(want_in) or sorted(names_out) != sorted(_C_OUTPUTS):
-        raise RuntimeError(f"{fn} has inputs {names_in} and outputs {names_out}; follower.c wires up {want_in} and "
-                           f"{list(_C_OUTPUTS)}: the template is out of date")
+        raise ToolkitRuntimeError(f"{fn} has inputs {names_in} and outputs {names_out}; follower.c wires up "
+                                  f"{want_in} and "
+                                  f"{list(_C_OUTPUTS)}: the template is out of date")
     scalar = all(f.nnz_in(i) == 1 for i in range(f.n_in())) and all(f.nnz_out(i) == 1 for i in range(f.n_out()))
     if not scalar:
-        raise RuntimeError(f"{fn}: follower.c expects scalar inputs and outputs")
+        raise ToolkitRuntimeError(f"{fn}: follower.c expects scalar inputs and outputs")
 
     out = Path(out_dir)
     step = generate_c([f], out, STEP_NAME)

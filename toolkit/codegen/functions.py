@@ -19,6 +19,7 @@ import casadi as ca
 import sympy as sp
 
 from toolkit.codegen.sympy_to_casadi import to_casadi
+from toolkit.errors import ToolkitValueError
 from toolkit.fuzzy.inference import casadi_function
 from toolkit.fuzzy.paper import FabcFuzzyRanges, kappa1_system, kappa23_system
 from toolkit.symbolic.error_dynamics import ErrorDynamics, derive_error_dynamics
@@ -126,7 +127,7 @@ def signal_doc(name: str) -> tuple[str, str] | None:
 def _name(sym: sp.Symbol) -> str:
     name = sym.name
     if not _IDENT.match(name):
-        raise ValueError(f"symbol {name!r} is not a C identifier and cannot name a function argument")
+        raise ToolkitValueError(f"symbol {name!r} is not a C identifier and cannot name a function argument")
     return name
 
 

@@ -28,12 +28,14 @@ import casadi as ca
 import sympy as sp
 from sympy.logic import boolalg
 
+from toolkit.errors import ToolkitError, ToolkitTypeError, ToolkitValueError
+
 __all__ = ["UnsupportedExpressionError", "to_casadi"]
 
 CasadiExpr = ca.SX | ca.MX
 
 
-class UnsupportedExpressionError(TypeError):
+class UnsupportedExpressionError(ToolkitError, TypeError):
     """A SymPy node that :func:`to_casadi` has no translation rule for."""
 
 
@@ -74,7 +76,7 @@ _RELATIONS: dict[type[sp.Basic], Callable[[Any, Any], Any]] = {
 def _is_mx(mapping: Mapping[sp.Symbol, Any]) -> bool:
     kinds = {type(v) for v in mapping.values() if isinstance(v, ca.SX | ca.MX)}
     if kinds == {ca.SX, ca.MX}:
-        raise TypeError("to_casadi: the mapping mixes casadi.SX and casadi.MX values; use one kind")
+        raise ToolkitTypeError("to_casadi: the mapping mixes casadi.SX and casadi.MX values; use one kind")
     return kinds == {ca.MX}
 
 
@@ -97,7 +99,7 @@ class _Translator:
     def _translate(self, e: sp.Basic) -> Any:
         if isinstance(e, sp.Symbol):
             if e not in self.mapping:
-                raise ValueError(
+                raise ToolkitValueError(
                     f"to_casadi: symbol {e.name!r} (assumptions {e.assumptions0}) has no entry in the mapping"
                 )
             return self.mapping[e]

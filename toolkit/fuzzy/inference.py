@@ -26,6 +26,7 @@ from typing import Any, Protocol
 import casadi as ca
 import numpy as np
 
+from toolkit.errors import ToolkitValueError
 from toolkit.fuzzy.membership import MembershipFunction, trapezoid_params
 from toolkit.fuzzy.system import MamdaniSystem
 
@@ -453,7 +454,7 @@ def evaluate(system: MamdaniSystem, inputs: Mapping[str, Any]) -> np.ndarray:
     if set(inputs) != set(names):
         missing = [n for n in names if n not in inputs]
         unknown = [n for n in inputs if n not in names]
-        raise ValueError(
+        raise ToolkitValueError(
             f"MamdaniSystem '{system.name}' expects inputs {list(names)}; missing {missing}, unknown {unknown}"
         )
     arrays = {n: np.asarray(inputs[n], dtype=float) for n in names}

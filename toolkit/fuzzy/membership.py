@@ -18,6 +18,8 @@ import math
 import numbers
 from dataclasses import dataclass, fields
 
+from toolkit.errors import ToolkitValueError
+
 __all__ = ["MembershipFunction", "Trap", "Tri", "check_shape", "trapezoid_params"]
 
 
@@ -32,10 +34,10 @@ def _coerce_params(obj: object) -> None:
     for f in fields(obj):  # type: ignore[arg-type]
         value = getattr(obj, f.name)
         if isinstance(value, bool) or not isinstance(value, numbers.Real):
-            raise ValueError(f"{kind}: parameter {f.name} must be a real number, got {value!r}")
+            raise ToolkitValueError(f"{kind}: parameter {f.name} must be a real number, got {value!r}")
         value = float(value)
         if not math.isfinite(value):
-            raise ValueError(f"{kind}: parameter {f.name} must be finite, got {value!r}")
+            raise ToolkitValueError(f"{kind}: parameter {f.name} must be finite, got {value!r}")
         object.__setattr__(obj, f.name, value)
 
 
@@ -122,24 +124,24 @@ def check_shape(mf: MembershipFunction, where: str, universe_min: float, univers
     """
     if isinstance(mf, Tri):
         if not mf.a <= mf.b <= mf.c:
-            raise ValueError(f"{where}: need a <= b <= c, got ({_fmt(mf.a)}, {_fmt(mf.b)}, {_fmt(mf.c)})")
+            raise ToolkitValueError(f"{where}: need a <= b <= c, got ({_fmt(mf.a)}, {_fmt(mf.b)}, {_fmt(mf.c)})")
     elif isinstance(mf, Trap):
         if not mf.a <= mf.b <= mf.c <= mf.d:
-            raise ValueError(
+            raise ToolkitValueError(
                 f"{where}: need a <= b <= c <= d, got ({_fmt(mf.a)}, {_fmt(mf.b)}, {_fmt(mf.c)}, {_fmt(mf.d)})"
             )
     else:
-        raise ValueError(f"{where}: membership function must be Tri or Trap, got {type(mf).__name__}")
+        raise ToolkitValueError(f"{where}: membership function must be Tri or Trap, got {type(mf).__name__}")
     a, b, c, d = trapezoid_params(mf)
     lo, hi = universe_min, universe_max
     universe = f"[{_fmt(lo)}, {_fmt(hi)}]"
     if a == b and lo < a <= hi:
-        raise ValueError(
+        raise ToolkitValueError(
             f"{where}: vertical rising edge (a == b == {_fmt(a)}) inside the universe {universe}; "
             f"a shoulder with a == b must sit at or left of universe_min"
         )
     if c == d and lo <= d < hi:
-        raise ValueError(
+        raise ToolkitValueError(
             f"{where}: vertical falling edge ({'b == c' if isinstance(mf, Tri) else 'c == d'} == {_fmt(d)}) "
             f"inside the universe {universe}; a shoulder with that equality must sit at or right of "
             f"universe_max"

@@ -27,6 +27,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from toolkit.errors import ToolkitValueError
 from toolkit.fuzzy.membership import Tri
 from toolkit.fuzzy.system import MamdaniSystem, Rule, Term, Variable
 
@@ -87,11 +88,11 @@ class FabcFuzzyRanges:
                 or not math.isfinite(float(value))
                 or not float(value) > 0.0
             ):
-                raise ValueError(f"FabcFuzzyRanges.{f.name} must be a finite number > 0, got {value!r}")
+                raise ToolkitValueError(f"FabcFuzzyRanges.{f.name} must be a finite number > 0, got {value!r}")
             object.__setattr__(self, f.name, float(value))
         for lo, hi in (("k1_min", "k1_max"), ("k23_min", "k23_max")):
             if not getattr(self, lo) < getattr(self, hi):
-                raise ValueError(
+                raise ToolkitValueError(
                     f"FabcFuzzyRanges: need 0 < {lo} < {hi}, got {lo}={getattr(self, lo)!r}, {hi}={getattr(self, hi)!r}"
                 )
 

@@ -13,6 +13,7 @@ import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from toolkit.errors import ToolkitValueError
 from toolkit.fuzzy.membership import MembershipFunction, Trap, Tri, _fmt, check_shape
 
 __all__ = ["MamdaniSystem", "Rule", "Term", "Variable"]
@@ -23,7 +24,7 @@ _NAME_RE = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
 def _check_identifier(value: object, what: str) -> None:
     """Names of systems and variables become CasADi (and later C) identifiers."""
     if not isinstance(value, str) or not _NAME_RE.match(value):
-        raise ValueError(
+        raise ToolkitValueError(
             f"{what} must be an identifier (a letter followed by letters, digits or '_'; it becomes a "
             f"CasADi/C name), got {value!r}"
         )
@@ -31,7 +32,7 @@ def _check_identifier(value: object, what: str) -> None:
 
 def _finite_real(value: object, what: str) -> float:
     if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(float(value)):
-        raise ValueError(f"{what} must be a finite real number, got {value!r}")
+        raise ToolkitValueError(f"{what} must be a finite real number, got {value!r}")
     return float(value)
 
 
@@ -52,9 +53,9 @@ class Term:
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
-            raise ValueError(f"Term name must be a non-empty string, got {self.name!r}")
+            raise ToolkitValueError(f"Term name must be a non-empty string, got {self.name!r}")
         if not isinstance(self.mf, Tri | Trap):
-            raise ValueError(f"Term '{self.name}': mf must be Tri or Trap, got {type(self.mf).__name__}")
+            raise ToolkitValueError(f"Term '{self.name}': mf must be Tri or Trap, got {type(self.mf).__name__}")
 
 
 @dataclass(frozen=True)
@@ -94,31 +95,32 @@ class Variable:
         lo = _finite_real(self.universe_min, f"Variable '{self.name}': universe_min")
         hi = _finite_real(self.universe_max, f"Variable '{self.name}': universe_max")
         if not lo < hi:
-            raise ValueError(
+            raise ToolkitValueError(
                 f"Variable '{self.name}': empty universe, need universe_min < universe_max, "
                 f"got ({_fmt(lo)}, {_fmt(hi)})"
             )
         object.__setattr__(self, "universe_min", lo)
         object.__setattr__(self, "universe_max", hi)
         if not isinstance(self.terms, Sequence) or isinstance(self.terms, str):
-            raise ValueError(f"Variable '{self.name}': terms must be a sequence of Term")
+            raise ToolkitValueError(f"Variable '{self.name}': terms must be a sequence of Term")
         terms = tuple(self.terms)
         object.__setattr__(self, "terms", terms)
         if not terms:
-            raise ValueError(f"Variable '{self.name}': terms must contain at least one Term")
+            raise ToolkitValueError(f"Variable '{self.name}': terms must contain at least one Term")
         seen: set[str] = set()
         for term in terms:
             if not isinstance(term, Term):
-                raise ValueError(f"Variable '{self.name}': terms must be Term objects, got {term!r}")
+                raise ToolkitValueError(f"Variable '{self.name}': terms must be Term objects, got {term!r}")
             if term.name in seen:
-                raise ValueError(f"Variable '{self.name}': duplicate term name '{term.name}'")
+                raise ToolkitValueError(f"Variable '{self.name}': duplicate term name '{term.name}'")
             seen.add(term.name)
             where = f"{type(term.mf).__name__} '{term.name}' of variable '{self.name}'"
             check_shape(term.mf, where, lo, hi)
         if self.samples is not None and (
             isinstance(self.samples, bool) or not isinstance(self.samples, numbers.Integral) or self.samples < 2
         ):
-            raise ValueError(f"Variable '{self.name}': samples must be None or an integer >= 2, got {self.samples!r}")
+            raise ToolkitValueError(f"Variable '{self.name}': samples must be None or an integer >= 2, got "
+                                    f"{self.samples!r}")
         if self.samples is not None:
             object.__setattr__(self, "samples", int(self.samples))
 
@@ -155,16 +157,16 @@ class Rule:
         try:
             antecedent = tuple((v, t) for v, t in self.antecedent)
         except (TypeError, ValueError):
-            raise ValueError(
+            raise ToolkitValueError(
                 f"Rule antecedent must be a sequence of (variable name, term name) pairs, got {self.antecedent!r}"
             ) from None
         if not antecedent:
-            raise ValueError("Rule antecedent must contain at least one (variable name, term name) pair")
+            raise ToolkitValueError("Rule antecedent must contain at least one (variable name, term name) pair")
         for v, t in antecedent:
             if not (isinstance(v, str) and v and isinstance(t, str) and t):
-                raise ValueError(f"Rule antecedent entries must be pairs of non-empty strings, got {(v, t)!r}")
+                raise ToolkitValueError(f"Rule antecedent entries must be pairs of non-empty strings, got {(v, t)!r}")
         if not isinstance(self.consequent, str) or not self.consequent:
-            raise ValueError(f"Rule consequent must be a non-empty term name, got {self.consequent!r}")
+            raise ToolkitValueError(f"Rule consequent must be a non-empty term name, got {self.consequent!r}")
         object.__setattr__(self, "antecedent", antecedent)
 
 
@@ -198,50 +200,50 @@ class MamdaniSystem:
         _check_identifier(self.name, "MamdaniSystem name")
         sys_ = f"MamdaniSystem '{self.name}'"
         if not isinstance(self.inputs, Sequence) or isinstance(self.inputs, str):
-            raise ValueError(f"{sys_}: inputs must be a sequence of Variable")
+            raise ToolkitValueError(f"{sys_}: inputs must be a sequence of Variable")
         inputs = tuple(self.inputs)
         object.__setattr__(self, "inputs", inputs)
         if not inputs:
-            raise ValueError(f"{sys_}: inputs must contain at least one Variable")
+            raise ToolkitValueError(f"{sys_}: inputs must contain at least one Variable")
         if not all(isinstance(v, Variable) for v in inputs):
-            raise ValueError(f"{sys_}: inputs must be Variable objects")
+            raise ToolkitValueError(f"{sys_}: inputs must be Variable objects")
         if not isinstance(self.output, Variable):
-            raise ValueError(f"{sys_}: output must be a Variable, got {type(self.output).__name__}")
+            raise ToolkitValueError(f"{sys_}: output must be a Variable, got {type(self.output).__name__}")
         names = [v.name for v in inputs]
         if len(set(names)) != len(names):
-            raise ValueError(f"{sys_}: duplicate input variable names in {names}")
+            raise ToolkitValueError(f"{sys_}: duplicate input variable names in {names}")
         if self.output.name in names:
-            raise ValueError(f"{sys_}: output name '{self.output.name}' is also an input name")
+            raise ToolkitValueError(f"{sys_}: output name '{self.output.name}' is also an input name")
         if not isinstance(self.rules, Sequence) or isinstance(self.rules, str):
-            raise ValueError(f"{sys_}: rules must be a sequence of Rule")
+            raise ToolkitValueError(f"{sys_}: rules must be a sequence of Rule")
         rules = tuple(self.rules)
         object.__setattr__(self, "rules", rules)
         if not rules:
-            raise ValueError(f"{sys_}: rules must contain at least one Rule")
+            raise ToolkitValueError(f"{sys_}: rules must contain at least one Rule")
         by_name = {v.name: v for v in inputs}
         for i, rule in enumerate(rules):
             if not isinstance(rule, Rule):
-                raise ValueError(f"{sys_}: rule {i} must be a Rule, got {type(rule).__name__}")
+                raise ToolkitValueError(f"{sys_}: rule {i} must be a Rule, got {type(rule).__name__}")
             for var_name, term_name in rule.antecedent:
                 if var_name not in by_name:
-                    raise ValueError(
+                    raise ToolkitValueError(
                         f"{sys_}: rule {i}: unknown input variable '{var_name}' (inputs: {', '.join(names)})"
                     )
                 var = by_name[var_name]
                 if term_name not in var.term_names:
-                    raise ValueError(
+                    raise ToolkitValueError(
                         f"{sys_}: rule {i}: unknown term '{term_name}' of input '{var_name}' "
                         f"(terms: {', '.join(var.term_names)})"
                     )
             if rule.consequent not in self.output.term_names:
-                raise ValueError(
+                raise ToolkitValueError(
                     f"{sys_}: rule {i}: unknown term '{rule.consequent}' of output '{self.output.name}' "
                     f"(terms: {', '.join(self.output.term_names)})"
                 )
         fallback = _finite_real(self.fallback, f"{sys_}: fallback")
         lo, hi = self.output.universe_min, self.output.universe_max
         if not lo <= fallback <= hi:
-            raise ValueError(
+            raise ToolkitValueError(
                 f"{sys_}: fallback {_fmt(fallback)} outside the output universe [{_fmt(lo)}, {_fmt(hi)}] "
                 f"of '{self.output.name}'"
             )

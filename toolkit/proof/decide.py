@@ -792,7 +792,10 @@ def identity_candidates(goal: kernel.Goal) -> Iterator[cert.Certificate]:
         entry = sp.expand(raw)
         if entry == 0:
             continue
-        for c in violations(entry, env, lambda v: np.abs(v) > 0, tries=3, symbols=raw.free_symbols):
+        # a difference free of every symbol (exp(2x) - (exp(2x) + 1) is -1) is refuted at any point: give one for
+        # the claim's states, so the counterexample names the point it was checked at
+        where = raw.free_symbols or {v.symbol for v in goal.variables if v.is_state}
+        for c in violations(entry, env, lambda v: np.abs(v) > 0, tries=3, symbols=where):
             yield cert.Counterexample(c.point, k)
     yield from realsearch.counterexamples(goal)
 

@@ -31,6 +31,7 @@ from pathlib import Path
 
 import sympy as sp
 
+from toolkit.errors import ToolkitError, ToolkitTypeError, ToolkitValueError
 from toolkit.proof import certificates as cert
 from toolkit.proof import decide, kernel
 from toolkit.proof.claims import ClaimResult, Erratum, SignKind, Status
@@ -45,7 +46,7 @@ _COLLECTOR: contextvars.ContextVar[list | None] = contextvars.ContextVar("proof_
 CLAIM_BUDGET_S = 30.0
 
 
-class ProofError(ValueError):
+class ProofError(ToolkitError, ValueError):
     """A malformed proof: names the file, the line and the claim."""
 
     def __init__(self, message: str, file: str, line: int, claim: str | None = None):
@@ -166,12 +167,12 @@ class Proof:
             try:
                 if lo is not None and exact(lo).free_symbols:
                     if role is not Role.STATE:
-                        raise ValueError(f"bound {lo} of '{name}' is symbolic: state it with assume()")
+                        raise ToolkitValueError(f"bound {lo} of '{name}' is symbolic: state it with assume()")
                     symbolic.append(kernel.Constraint(sym - exact(lo), True, "region"))
                     lo = None
                 if hi is not None and exact(hi).free_symbols:
                     if role is not Role.STATE:
-                        raise ValueError(f"bound {hi} of '{name}' is symbolic: state it with assume()")
+                        raise ToolkitValueError(f"bound {hi} of '{name}' is symbolic: state it with assume()")
                     symbolic.append(kernel.Constraint(exact(hi) - sym, True, "region"))
                     hi = None
                 lo, hi = exact_bound(lo, name) if lo is not None else None, \
@@ -547,10 +548,10 @@ class Proof:
         if isinstance(key, str):
             d = self._known().get(key)
             if d is None:
-                raise ValueError(f"'{key}' is not a declared name (give the SymPy expression instead)")
+                raise ToolkitValueError(f"'{key}' is not a declared name (give the SymPy expression instead)")
             return d.symbol
         if isinstance(key, sp.MatrixBase) or not isinstance(key, (sp.Basic, int, float)):
-            raise TypeError(f"a notation key must be a SymPy expression or a declared name, not {key!r}")
+            raise ToolkitTypeError(f"a notation key must be a SymPy expression or a declared name, not {key!r}")
         return exact(key)
 
     def _notation_pairs(self, mapping: Mapping) -> list[tuple[sp.Expr, sp.Expr]]:
@@ -559,12 +560,12 @@ class Proof:
             k = self._resolve(key)
             if isinstance(value, str):
                 if not value.strip():
-                    raise ValueError(f"empty paper symbol for {key}")
+                    raise ToolkitValueError(f"empty paper symbol for {key}")
                 v = sp.Symbol(value, real=True)
             elif isinstance(value, sp.Basic):
                 v = value
             else:
-                raise TypeError(f"a paper symbol must be a LaTeX string or a SymPy expression, not {value!r}")
+                raise ToolkitTypeError(f"a paper symbol must be a LaTeX string or a SymPy expression, not {value!r}")
             out.append((k, v))
         return out
 
@@ -602,7 +603,7 @@ class Proof:
             sym = self._resolve(key)
             lo, hi = (exact(x) for x in rng)
             if not (lo.is_number and hi.is_number and (hi - lo).is_positive):
-                raise ValueError(f"empty or non-numeric range {rng!r} for {key}")
+                raise ToolkitValueError(f"empty or non-numeric range {rng!r} for {key}")
             out[sym] = (lo, hi)
             out[kernel.atomize(sym)] = (lo, hi)  # the kernel's plain symbol for k(t) or dk/dt
         return out
@@ -933,7 +934,7 @@ def residual(printed: sp.Basic, derived: sp.Basic) -> sp.Basic:
     if isinstance(printed, sp.MatrixBase) or isinstance(derived, sp.MatrixBase):
         a, b = sp.ImmutableMatrix(printed), sp.ImmutableMatrix(derived)
         if a.shape != b.shape:
-            raise ValueError(f"shapes differ: {a.shape} vs {b.shape}")
+            raise ToolkitValueError(f"shapes differ: {a.shape} vs {b.shape}")
         return sp.ImmutableMatrix(a.shape[0], a.shape[1], [_shortest(x - y) for x, y in zip(a, b, strict=True)])
     return _shortest(sp.sympify(printed) - sp.sympify(derived))
 

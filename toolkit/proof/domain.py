@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
+from toolkit.errors import ToolkitValueError
 from toolkit.proof.kernel import Variable, atom_symbol
 
 
@@ -62,11 +63,11 @@ def exact_bound(value, name: str) -> sp.Expr | None:
     try:
         b = exact(value)
     except (sp.SympifyError, TypeError) as exc:
-        raise ValueError(f"bound {value!r} of '{name}' is not a number") from exc
+        raise ToolkitValueError(f"bound {value!r} of '{name}' is not a number") from exc
     if b in (sp.oo, -sp.oo):
         return None
     if not (b.is_number and b.is_real and b.is_finite):
-        raise ValueError(f"bound {value!r} of '{name}' is not a finite real number (or +-oo)")
+        raise ToolkitValueError(f"bound {value!r} of '{name}' is not a finite real number (or +-oo)")
     return b
 
 

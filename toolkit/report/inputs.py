@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from toolkit import __version__
+from toolkit.errors import ToolkitValueError
 from toolkit.results import SimulationResult
 from toolkit.rundir import RunDir, read_run_dir
 
@@ -49,8 +50,9 @@ class ReportTable:
     def __post_init__(self) -> None:
         for k, row in enumerate(self.rows):
             if len(row) != len(self.columns):
-                raise ValueError(f"{self.caption!r}: row {k} has {len(row)} cells, the table {len(self.columns)} "
-                                 "columns")
+                raise ToolkitValueError(f"{self.caption!r}: row {k} has {len(row)} cells, the table "
+                                        f"{len(self.columns)} "
+                                        "columns")
 
 
 @dataclass(frozen=True)
@@ -204,7 +206,7 @@ def load_inputs(run_dirs: Sequence[Path], check: Mapping[str, Any] | None = None
     """
     dirs = [Path(d) for d in run_dirs]
     if not dirs:
-        raise ValueError("load_inputs needs at least one run folder")
+        raise ToolkitValueError("load_inputs needs at least one run folder")
     loaded: list[RunDir] = [read_run_dir(d) for d in dirs]
     scenarios = sorted({str(r.result.info["scenario"]) for r in loaded})
     grouped: dict[str, dict[str, RunEntry]] = {}

@@ -21,6 +21,8 @@ import warnings
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
+from toolkit.errors import ToolkitValueError
+
 __all__ = ["RenderedMath", "render_latex", "render_many"]
 
 _ROW_TAGS = frozenset({"math", "mrow", "mtd", "mstyle", "mpadded", "mphantom", "menclose"})
@@ -84,7 +86,7 @@ def _mathml(latex: str) -> ET.Element:
     mml = _import_ziamath().tex.tex2mml(latex)
     unknown = {next(g for g in m.groups() if g) for m in _UNKNOWN_MACRO.finditer(mml)}
     if unknown:
-        raise ValueError("unsupported LaTeX command(s): " + ", ".join(f"\\{name}" for name in sorted(unknown)))
+        raise ToolkitValueError("unsupported LaTeX command(s): " + ", ".join(f"\\{name}" for name in sorted(unknown)))
     root = ET.fromstring(mml)
     for node in root.iter():
         node.tag = _local(node.tag)

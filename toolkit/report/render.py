@@ -21,6 +21,7 @@ import jinja2
 import numpy as np
 from markupsafe import Markup
 
+from toolkit.errors import ToolkitRuntimeError, ToolkitValueError
 from toolkit.metrics import PAPER_TABLE3, STARTUP_WINDOW_S, TABLE3_SCENARIOS, extremes, percentage_decrease
 from toolkit.report import summary
 from toolkit.report.inputs import ReportInputs, RunEntry
@@ -844,7 +845,7 @@ def html_to_pdf(html: str) -> bytes:
     document = weasyprint.HTML(string=html, base_url=None, url_fetcher=URLFetcher(allowed_protocols=("data",)))
     pdf = document.write_pdf()
     if not pdf:
-        raise RuntimeError("WeasyPrint produced no PDF")
+        raise ToolkitRuntimeError("WeasyPrint produced no PDF")
     return bytes(pdf)
 
 
@@ -861,7 +862,7 @@ def write_report(inputs: ReportInputs, path: Path) -> Path:
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in (".html", ".htm", ".pdf"):
-        raise ValueError(f"{path}: the report's file name must end in .html or .pdf")
+        raise ToolkitValueError(f"{path}: the report's file name must end in .html or .pdf")
     html = render_html(inputs)
     data = html_to_pdf(html) if suffix == ".pdf" else html.encode("utf-8")
     write_atomic(path, data)
@@ -878,7 +879,7 @@ def write_reports(inputs: ReportInputs, paths: Sequence[Path]) -> list[Path]:
     paths = [Path(p) for p in paths]
     for path in paths:
         if path.suffix.lower() not in (".html", ".htm", ".pdf"):
-            raise ValueError(f"{path}: the report's file name must end in .html or .pdf")
+            raise ToolkitValueError(f"{path}: the report's file name must end in .html or .pdf")
     html = render_html(inputs)
     data = [html_to_pdf(html) if p.suffix.lower() == ".pdf" else html.encode("utf-8") for p in paths]
     for path, blob in zip(paths, data, strict=True):

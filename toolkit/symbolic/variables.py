@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import sympy as sp
 
+from toolkit.errors import ToolkitValueError
+
 #: Time, the one independent variable.
 t = sp.Symbol("t", real=True)
 
@@ -73,7 +75,7 @@ def follower_variables(index: int | None = None) -> FollowerVariables:
     Leader quantities and ``c`` (all robots are the same, as in the paper) carry no index.
     """
     if index is not None and (not isinstance(index, int) or index < 1):
-        raise ValueError(f"follower index must be an integer >= 1 or None, got {index!r}")
+        raise ToolkitValueError(f"follower index must be an integer >= 1 or None, got {index!r}")
     sfx = "" if index is None else f"_{index}"
     real = {"real": True}
     pos = {"positive": True}
