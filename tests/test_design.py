@@ -335,3 +335,32 @@ def test_a_design_with_no_state_and_no_parameter_on_two_followers(tmp_path):
     paths = generate_c([step], tmp_path / "c", "bare_step")
     write_follower(tmp_path / "c", ctl, sc, step.name(), paths.header.name)
     assert build_follower_demo(tmp_path / "c", ctl.kind, paths.source, paths.header).is_file()
+
+
+def test_sweeps_run_design_files(tmp_path, user_design):
+    """fabc sweep with a design file: BC's design file gives the class's runs (same draws, same metrics), and a
+    user's design runs in worker processes, which load the file again by its path."""
+    import csv
+
+    from toolkit.sweep import sweep
+
+    sc = _short(load_scenario(builtin_scenario("case_a")), 5.0)
+    sc = dataclasses.replace(sc, sweep=dataclasses.replace(sc.sweep, k1=(2.0, 4.0)))
+    ref = sweep(sc.with_controller("bc"), "bc", 40, 7, workers=1)
+    des_sc = sc.with_controller(str(resolve_design("bc")))
+    des = sweep(des_sc, des_sc.controller.kind, 40, 7, workers=1)
+    for a, b in zip(ref.rows, des.rows, strict=True):
+        assert a["k1"] == b["k1"] and a["x0"] == b["x0"]
+        for key in ("final_error", "peak_wheel_left_rad_s", "control_effort"):
+            assert b[key] == pytest.approx(a[key], rel=1e-9, abs=1e-9)
+    with pytest.raises(ValueError, match=r"sweep\.k1: the design tracker has no run-time parameter k1"):
+        case = _write(tmp_path, "ky.toml", builtin_scenario("case_a").read_text()
+                      + "\n[controller.parameters]\nky = 0.002\n")
+        tracker = dataclasses.replace(load_scenario(case), sweep=sc.sweep).with_controller(str(user_design))
+        sweep(tracker, tracker.controller.kind, 4, 0, workers=1)
+    out = tmp_path / "sw"
+    assert main(["sweep", str(case), "--controller", str(user_design), "--runs", "300", "--workers", "2",
+                 "--out", str(out)]) == 0
+    rows = list(csv.DictReader((out / "runs.csv").read_text().splitlines()))
+    assert len(rows) == 300 and all(r["peak_wheel_left_rad_s"] for r in rows)
+    assert json.loads((out / "summary.json").read_text())["controller"] == "tracker"

@@ -695,7 +695,8 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("scenario", help="a scenario TOML file (with a [sweep] table), or case_a / case_b")
     sw.add_argument("--runs", type=_positive_int("--runs"), required=True)
     sw.add_argument("--seed", type=_nonnegative_int("--seed"), default=0, help="random seed, a whole number >= 0")
-    sw.add_argument("--controller", choices=("bc", "fabc"))
+    sw.add_argument("--controller", metavar="NAME|FILE",
+                    help="bc, fabc, a package design's name or a design file (default: the scenario's)")
     sw.add_argument("--workers", type=_positive_int("--workers"), default=2, help="local worker processes (default 2)")
     sw.add_argument("--dask", metavar="ADDRESS", help="send the chunks to a Dask scheduler instead")
     sw.add_argument("--out", required=True, type=_path("--out"), help="output folder (runs.csv, summary.json)")

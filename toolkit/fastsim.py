@@ -342,12 +342,19 @@ def batch_outputs(scenario: Scenario, kind: str, state0s: Sequence[np.ndarray],
     """Roll out follower 1 of ``scenario`` from many initial states (and parameter vectors), ``batch`` at a time.
 
     Yields the controller outputs of each run, an array ``(11, n)`` (:data:`~toolkit.codegen.closed_loop.OUTPUTS`
-    over the samples), in the order of ``state0s``; one mapped call of the compiled rollout per batch.
+    over the samples; a design file's scenario: its ``program.output_names``), in the order of ``state0s``; one
+    mapped call of the compiled rollout per batch.
     """
     _check_supported(scenario)
     prob = exogenous_problem(scenario, kind)
     n = len(prob.t)
-    f = compiled_rollout(kind, n, scenario.controller.fuzzy, batch, compile_c, with_states=False)
+    if scenario.controller.file is not None:  # a design file (its own outputs: program.output_names)
+        controller = make_controller(scenario)
+        f = design_rollout(controller, n, batch, compile_c, with_states=False)
+        n_out = len(controller.program.output_names)
+    else:
+        f = compiled_rollout(kind, n, scenario.controller.fuzzy, batch, compile_c, with_states=False)
+        n_out = len(OUTPUTS)
     runs = len(state0s)
     params = [prob.params] * runs if params is None else list(params)
     for start in range(0, runs, batch):
@@ -356,7 +363,7 @@ def batch_outputs(scenario: Scenario, kind: str, state0s: Sequence[np.ndarray],
         s0 = np.column_stack([state0s[j] for j in pad])
         par = np.column_stack([params[j] for j in pad])
         (outs,) = call_buffered(f, [s0, prob.signals[0], par])
-        outs = outs.reshape(len(OUTPUTS), batch, n)  # columns: run-major, then time
+        outs = outs.reshape(n_out, batch, n)  # columns: run-major, then time
         for k in range(len(idx)):
             yield outs[:, k, :]
 
@@ -390,6 +397,7 @@ def design_closed_loop_step(controller: DesignController) -> ca.Function:
                        ["state", "signals", "params"], ["state_next", "out"], {"cse": True})
 
 
+@functools.lru_cache(maxsize=16)
 def design_rollout(controller: DesignController, n_steps: int, batch: int = 1, compile_c: bool = True,
                    with_states: bool = True) -> ca.Function:
     """:func:`compiled_rollout` for a design: C loops over its closed-loop step (CasADi's ``mapaccum`` if not

@@ -50,6 +50,8 @@ def draw(scenario: Scenario, kind: str, runs: int, seed: int) -> tuple[list[np.n
                                 f"got {runs}; split a larger sweep into several with different --seed")
     rng = np.random.default_rng(seed)
     sw, f, ctl = scenario.sweep, scenario.followers[0], scenario.controller
+    if ctl.file is not None:
+        return _draw_design(scenario, runs, rng)
     base = exogenous_problem(scenario, kind).params
     states, params, drawn = [], [], []
     for _ in range(runs):
@@ -69,14 +71,56 @@ def draw(scenario: Scenario, kind: str, runs: int, seed: int) -> tuple[list[np.n
     return states, params, drawn
 
 
-def rollout_metrics(t: np.ndarray, outs: np.ndarray, band: float | None) -> dict[str, object]:
-    """Metrics of one rolled-out run from its output rows (:data:`toolkit.codegen.closed_loop.OUTPUTS`).
+def _draw_design(scenario: Scenario, runs: int, rng: np.random.Generator) -> tuple[
+        list[np.ndarray], list[np.ndarray], list[dict[str, float]]]:
+    """:func:`draw` for a design file's controller: its own state layout and runtime parameters.
+
+    The ranges ``k1``, ``k2``, ``k3`` of ``[sweep]`` draw the design's runtime parameters of those names (an error
+    if it has none of that name: the range would be silently ignored).
+    """
+    import dataclasses
+
+    from toolkit.design_step import initial_states
+    from toolkit.simulation import make_controller
+
+    ctl = make_controller(scenario)
+    prog = ctl.program
+    sw, f = scenario.sweep, scenario.followers[0]
+    base = np.concatenate([exogenous_problem(scenario, "design").params[:len(PARAMETERS)],
+                           np.asarray(ctl.runtime, float)])
+    ranged = [(name, rng_k) for name, rng_k in (("k1", sw.k1), ("k2", sw.k2), ("k3", sw.k3)) if rng_k is not None]
+    for name, _ in ranged:
+        if name not in prog.parameter_names:
+            raise ToolkitValueError(f"{scenario.source_path or scenario.name}: sweep.{name}: the design "
+                                    f"{ctl.kind} has no run-time parameter {name} (it has "
+                                    f"{', '.join(prog.parameter_names) or 'none'})")
+    states, params, drawn = [], [], []
+    for _ in range(runs):
+        x0 = f.x0 + rng.uniform(*sw.x0)
+        y0 = f.y0 + rng.uniform(*sw.y0)
+        th0 = f.theta0 + rng.uniform(*sw.theta0)
+        row = {"x0": x0, "y0": y0, "theta0": th0}
+        p = base.copy()
+        for name, rng_k in ranged:
+            row[name] = rng.uniform(*rng_k)
+            p[len(PARAMETERS) + prog.parameter_names.index(name)] = row[name]
+        moved = dataclasses.replace(f, x0=x0, y0=y0, theta0=th0, theta_d0=th0 + (f.theta_d0 - f.theta0))
+        states.append(np.array([x0, y0, th0, *initial_states(prog, moved)]))
+        params.append(p)
+        drawn.append(row)
+    return states, params, drawn
+
+
+def rollout_metrics(t: np.ndarray, outs: np.ndarray, band: float | None,
+                    names: tuple[str, ...] = OUTPUTS) -> dict[str, object]:
+    """Metrics of one rolled-out run from its output rows (``names``: :data:`toolkit.codegen.closed_loop.OUTPUTS`,
+    or a design's ``output_names``).
 
     A run whose outputs or metrics are not all finite is failed: ``success`` 0, ``failure_reason`` says why (the
     first time an output is not finite, or the metric that is not), and its metrics are ``None`` (empty cells in
     ``runs.csv``), so no NaN or infinity is ever written.
     """
-    o = dict(zip(OUTPUTS, outs, strict=True))
+    o = dict(zip(names, outs, strict=True))
     with np.errstate(all="ignore"):
         pos = np.hypot(o["e_x"], o["e_y"])
         bad = ~np.all(np.isfinite(outs), axis=0)
@@ -108,7 +152,12 @@ def run_chunk(scenario: Scenario, kind: str, states: list[np.ndarray], params: l
               batch: int) -> list[dict[str, float]]:
     """Roll out one chunk on the compiled path and return its metrics rows (runs in a worker)."""
     t = exogenous_problem(scenario, kind).t
-    return [rollout_metrics(t, o, scenario.sweep.success_band)
+    names = OUTPUTS
+    if scenario.controller.file is not None:  # a design file: loaded again in this worker, by its path
+        from toolkit.simulation import make_controller
+
+        names = make_controller(scenario).program.output_names
+    return [rollout_metrics(t, o, scenario.sweep.success_band, names)
             for o in batch_outputs(scenario, kind, states, params, batch=batch)]
 
 
@@ -124,7 +173,13 @@ def sweep(scenario: Scenario, kind: str, runs: int, seed: int, *, workers: int =
                                 "simulate --engine numpy")
     start = time.perf_counter()
     n = len(exogenous_problem(scenario, kind).t)
-    compiled_rollout(kind, n, scenario.controller.fuzzy, batch, with_states=False)  # compile once, here
+    if scenario.controller.file is not None:
+        from toolkit.fastsim import design_rollout
+        from toolkit.simulation import make_controller
+
+        design_rollout(make_controller(scenario), n, batch, with_states=False)  # compile once, here
+    else:
+        compiled_rollout(kind, n, scenario.controller.fuzzy, batch, with_states=False)
     states, params, drawn = draw(scenario, kind, runs, seed)
     pieces = [(states[i:i + chunk], params[i:i + chunk]) for i in range(0, runs, chunk)]
     results: list[list[dict[str, float]]] = []
