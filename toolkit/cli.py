@@ -219,7 +219,7 @@ def _codegen(args: argparse.Namespace) -> int:
     from toolkit.codegen.firmware import FirmwareParams, build_firmware_demo, write_firmware
     from toolkit.codegen.functions import bc_law_function, fabc_law_function, lyapunov_function, wheels_function
 
-    if args.controller not in ("bc", "fabc"):
+    if args.controller not in ("bc", "fabc") or args.precision == "single":
         return _codegen_design(args)
     console = Console(stderr=True)
     out = Path(args.out)
@@ -275,39 +275,60 @@ def _codegen(args: argparse.Namespace) -> int:
 
 
 def _codegen_design(args: argparse.Namespace) -> int:
-    """``fabc codegen`` for a design file: its step as C, compiled, compared with the Python step, and the loop."""
+    """``fabc codegen`` for a design file (and for BC and FABC in single precision, through their design files):
+    its step as C, compiled, compared with the Python step (double) or measured in closed loop against it (single),
+    and the follower loop."""
     from toolkit.atomic import output_folder
-    from toolkit.codegen.c_code import build_shared, generate_c, load
-    from toolkit.codegen.design_c import build_follower_demo, compare, reached_inputs, step_function, write_follower
+    from toolkit.codegen.c_code import SINGLE_FLAGS, build_shared, generate_c, load
+    from toolkit.codegen.design_c import (
+        build_follower_demo,
+        compare,
+        reached_inputs,
+        single_precision_accuracy,
+        step_function,
+        write_follower,
+    )
+    from toolkit.design import resolve_design
     from toolkit.simulation import make_controller
 
     console = Console(stderr=True)
     out = Path(args.out)
+    single = args.precision == "single"
     try:
-        scenario = _scenario(args.scenario or "case_a").with_controller(args.controller)
+        which = str(resolve_design(args.controller)) if args.controller in ("bc", "fabc") else args.controller
+        scenario = _scenario(args.scenario or "case_a").with_controller(which)
         controller = make_controller(scenario)
         step = step_function(controller)
         name = f"{controller.kind}_step"
         with output_folder(out) as (stage, outputs):
-            paths = generate_c([step], stage, name)
-            lib = build_shared(stage, name)
-            loaded = load(lib, step.name())
-            agreement = compare(loaded, controller, reached_inputs(scenario, controller))
-            if not agreement.ok():
-                raise ToolkitRuntimeError(f"the compiled {step.name()} disagrees with the Python step: relative "
-                                          f"difference {agreement.max_relative_difference:.3g} in "
-                                          f"{agreement.worst_output} (tolerance 1e-9); nothing was written")
-            write_follower(stage, controller, scenario, step.name(), paths.header.name)
-            demo = build_follower_demo(stage, controller.kind, paths.source, paths.header)
+            paths = generate_c([step], stage, name, precision=args.precision)
+            lib = build_shared(stage, name, extra_flags=SINGLE_FLAGS if single else ())
+            if single:
+                accuracy = single_precision_accuracy(scenario, controller, lib)
+            else:
+                agreement = compare(load(lib, step.name()), controller, reached_inputs(scenario, controller))
+                if not agreement.ok():
+                    raise ToolkitRuntimeError(f"the compiled {step.name()} disagrees with the Python step: relative "
+                                              f"difference {agreement.max_relative_difference:.3g} in "
+                                              f"{agreement.worst_output} (tolerance 1e-9); nothing was written")
+            write_follower(stage, controller, scenario, step.name(), paths.header.name, args.precision)
+            demo = build_follower_demo(stage, controller.kind, paths.source, paths.header, args.precision)
             outputs.commit()
     except _expected_errors() as exc:
         return _fail(console, exc)
-    console.print(f"wrote {out / paths.source.name} and {out / paths.header.name} ({step.name()}: "
-                  f"{step.n_in()} inputs, {step.n_out()} outputs), the follower loop {controller.kind}_follower.c/.h "
-                  f"and {out / demo.name}")
-    console.print(f"compiled and loaded back; C and Python agree on {agreement.inputs} inputs along a closed-loop run "
-                  f"of {scenario.name}: largest relative difference {agreement.max_relative_difference:.2g} "
-                  f"({agreement.worst_output})")
+    console.print(f"wrote {out / paths.source.name} and {out / paths.header.name} ({step.name()}, {args.precision} "
+                  f"precision: {step.n_in()} inputs, {step.n_out()} outputs), the follower loop "
+                  f"{controller.kind}_follower.c/.h and {out / demo.name}", soft_wrap=True)
+    if single:
+        console.print(f"single precision, compiled with -Wdouble-promotion and no warning; in closed loop over the "
+                      f"whole {scenario.name} run ({accuracy.samples} samples) its wheel commands differ from double "
+                      f"precision by at most {accuracy.max_wheel_error_rad_s:.3g} rad/s (at t = "
+                      f"{accuracy.worst_time_s:.4g} s; peak wheel speed {accuracy.peak_wheel_rad_s:.4g} rad/s)",
+                      soft_wrap=True)
+    else:
+        console.print(f"compiled and loaded back; C and Python agree on {agreement.inputs} inputs along a closed-loop "
+                      f"run of {scenario.name}: largest relative difference {agreement.max_relative_difference:.2g} "
+                      f"({agreement.worst_output})", soft_wrap=True)
     return 0
 
 
@@ -688,6 +709,10 @@ def build_parser() -> argparse.ArgumentParser:
                     help="bc or fabc (with the firmware example), or a design file / package design's name (its "
                          "controller step as C99, compiled and compared with the Python step)")
     cg.add_argument("--scenario", help="scenario whose fuzzy ranges and robot parameters to use (default case_a)")
+    cg.add_argument("--precision", choices=("double", "single"), default="double",
+                    help="single: float types, literals and libm functions (a single-precision FPU such as a "
+                         "Cortex-M4's), compiled with -Wdouble-promotion, and its closed-loop accuracy against "
+                         "double measured over the scenario's run (BC and FABC through their design files)")
     cg.add_argument("--out", required=True, type=_path("--out"), help="output folder")
     cg.set_defaults(func=_run_codegen)
 

@@ -451,11 +451,12 @@ def design_step_at(controller: DesignController, step: Callable, args: tuple[flo
 
 
 def _simulate_design(scenario: Scenario, controller: DesignController, progress: ProgressCallback | None,
-                     record: list[tuple[float, ...]] | None = None) -> SimulationResult:
+                     record: list[tuple[float, ...]] | None = None, step: Callable | None = None) -> SimulationResult:
     """The sampled-data loop of :func:`_simulate_sampled` with a design's step (wheels saturated inside it).
 
     ``record`` (a list) receives the step's input vector at every sample and follower (the code generator compares
-    the generated C with the Python step on them: states the closed loop really reaches).
+    the generated C with the Python step on them: states the closed loop really reaches).  ``step`` replaces the
+    design's Python step (same arguments and results: the single-precision C step, to measure its accuracy).
     """
     sig = time_signals(scenario)
     t = sample_times(scenario)
@@ -478,7 +479,7 @@ def _simulate_design(scenario: Scenario, controller: DesignController, progress:
         motor_state = motor.initial_state(2 * nf, speed=0.0)
     scale = _scale(scenario)
     prog = controller.program
-    step = controller.step
+    step = controller.step if step is None else step
     names = prog.output_names
     theta_d_index = prog.state_names.index("theta_d") if "theta_d" in prog.state_names else None
     columns = design_columns(prog)
