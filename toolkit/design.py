@@ -424,7 +424,7 @@ def resolve_design(name_or_path: str | Path) -> Path:
     if text in known:
         return known[text]
     raise DesignError(f"controller {text!r}: neither a design file (.py) nor a package design "
-                      f"({', '.join(known)})")
+                      f"({', '.join(known)}); the kinds are \"bc\", \"fabc\" or a design file")
 
 
 def _deepest(exc: BaseException, path: Path) -> str:
@@ -480,10 +480,29 @@ def _time_limit(seconds: float, path: Path):
 def load_design(path: str | Path) -> Design:
     """Run the design file ``path`` and return its validated :class:`Design`.
 
-    The file must be a regular file of at most :data:`MAX_DESIGN_BYTES` bytes and make exactly one
-    :class:`Design` (kept in any module-level variable).  It runs in this process, at most :func:`design_timeout`
-    seconds; whatever it raises (``sys.exit`` too) is a :class:`DesignError` naming its line.  Loaded once per
-    process and file state (path, size, modification time).
+    Parameters
+    ----------
+    path : str or Path
+        A design file (``.py``), or the name of a package design (``"bc"``, ``"fabc"``).
+
+    Returns
+    -------
+    Design
+        The file's one :class:`Design`, validated (:meth:`Design.validate`).  Loaded once per process and file
+        state (path, size, modification time).
+
+    Raises
+    ------
+    DesignError
+        The file is not a regular file of at most :data:`MAX_DESIGN_BYTES` bytes, is not UTF-8 Python, raises
+        (``sys.exit`` too), runs longer than :func:`design_timeout` seconds, makes no or several designs, or
+        declares something wrong; the message names the file, the line and the symbol.
+
+    Examples
+    --------
+    >>> d = load_design("bc")
+    >>> d.name, sorted(d.parameters), list(d.states)
+    ('bc', ['k1', 'k2', 'k3'], ['theta_d'])
     """
     from toolkit.inputfile import InputFileError, read_regular_file
 

@@ -305,7 +305,45 @@ def exogenous_problem(scenario: Scenario, kind: str) -> ExogenousProblem:
 
 
 def simulate_compiled(scenario: Scenario, kind: str | None = None, *, compile_c: bool = True) -> SimulationResult:
-    """Run ``scenario`` on the compiled path; the same :class:`~toolkit.results.SimulationResult` as the numpy path."""
+    """Run ``scenario`` on the compiled path: the closed-loop step as generated C, rolled over the horizon.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        What to simulate; the ideal model with optional wheel-speed saturation (the motor loop and measurement
+        noise are the numpy engine's only).
+    kind : str, optional
+        The controller, overriding the scenario's: ``"bc"``, ``"fabc"``, a package design's name or a design file.
+    compile_c : bool
+        ``False``: CasADi's virtual machine instead of C (no compiler needed, slower).
+
+    Returns
+    -------
+    SimulationResult
+        The same columns as :func:`toolkit.simulation.simulate`, which it agrees with to 1e-9 of each column's
+        scale (``tests/test_fastsim.py``, ``tests/test_design.py``); ``info["engine"]`` says which engine ran.
+
+    Raises
+    ------
+    CompiledPathUnavailableError
+        The scenario asks for what only the numpy engine models.
+    toolkit.codegen.c_code.CompilerNotFoundError, toolkit.codegen.c_code.BuildError
+        No C compiler, or it failed (see the module docstring; callers may fall back to the numpy engine).
+    SimulationDivergedError
+        The loop left any sensible range.
+
+    Examples
+    --------
+    >>> import dataclasses
+    >>> import numpy as np
+    >>> from toolkit.scenario import builtin_scenario, load_scenario
+    >>> from toolkit.simulation import simulate
+    >>> sc = load_scenario(builtin_scenario("case_a"))
+    >>> sc = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, duration=1.0))
+    >>> fast, ref = simulate_compiled(sc, "bc", compile_c=False), simulate(sc, "bc")
+    >>> bool(np.allclose(fast.followers[0]["wheel_left"], ref.followers[0]["wheel_left"], rtol=0, atol=1e-9))
+    True
+    """
     _check_supported(scenario)
     controller = make_controller(scenario, kind)
     if isinstance(controller, DesignController):
@@ -341,9 +379,41 @@ def batch_outputs(scenario: Scenario, kind: str, state0s: Sequence[np.ndarray],
                   compile_c: bool = True) -> Iterator[np.ndarray]:
     """Roll out follower 1 of ``scenario`` from many initial states (and parameter vectors), ``batch`` at a time.
 
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario (its controller: the class's or a design file's).
+    kind : str
+        ``scenario.controller.kind``.
+    state0s : sequence of numpy.ndarray
+        One initial closed-loop state per run (the follower's pose, then the controller's memory).
+    params : sequence of numpy.ndarray, optional
+        One parameter vector per run (robot parameters, then the controller's); ``None``: the scenario's.
+    batch : int
+        Runs per call of the mapped rollout.
+    compile_c : bool
+        ``False``: CasADi's virtual machine instead of C.
+
     Yields the controller outputs of each run, an array ``(11, n)`` (:data:`~toolkit.codegen.closed_loop.OUTPUTS`
     over the samples; a design file's scenario: its ``program.output_names``), in the order of ``state0s``; one
     mapped call of the compiled rollout per batch.
+
+    Raises
+    ------
+    CompiledPathUnavailableError, toolkit.codegen.c_code.CompilerNotFoundError, toolkit.codegen.c_code.BuildError
+        As :func:`simulate_compiled`.
+
+    Examples
+    --------
+    >>> import dataclasses
+    >>> import numpy as np
+    >>> from toolkit.scenario import builtin_scenario, load_scenario
+    >>> sc = load_scenario(builtin_scenario("case_a"))
+    >>> sc = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, duration=1.0))
+    >>> f = sc.followers[0]
+    >>> starts = [np.array([f.x0 + dx, f.y0, f.theta0, f.theta_d0, 0, 0, 0]) for dx in (0.0, 50.0)]
+    >>> [o.shape for o in batch_outputs(sc, "bc", starts, None, batch=2, compile_c=False)]
+    [(11, 101), (11, 101)]
     """
     _check_supported(scenario)
     prob = exogenous_problem(scenario, kind)

@@ -261,7 +261,7 @@ class Scenario:
         try:
             path = resolve_design(kind).resolve()
         except DesignError as exc:
-            raise ScenarioError(f"{where}: {exc}; or the kinds \"bc\", \"fabc\"") from None
+            raise ScenarioError(f"{where}: {exc}") from None
         return _attach_design(dataclasses.replace(self, controller=dataclasses.replace(self.controller, file=path)),
                               where)
 

@@ -249,7 +249,47 @@ def _scale(scenario: Scenario) -> float:
 
 def simulate(scenario: Scenario, kind: str | None = None, *, mode: str = "sampled",
              progress: ProgressCallback | None = None) -> SimulationResult:
-    """Run ``scenario`` in closed loop with its controller (or ``kind``), ``mode`` 'sampled' or 'continuous'."""
+    """Run ``scenario`` in closed loop on the numpy engine (the reference for the compiled one).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        What to simulate (:func:`toolkit.scenario.load_scenario`).
+    kind : str, optional
+        The controller, overriding the scenario's: ``"bc"``, ``"fabc"``, a package design's name or a design file
+        (:mod:`toolkit.design`).
+    mode : {"sampled", "continuous"}
+        ``"sampled"``: the sampled-data loop of the experiment (zero-order hold, exact arcs between samples);
+        ``"continuous"``: BC evaluated at every instant, the whole loop integrated by DOP853.
+    progress : callable, optional
+        ``progress(done, total)`` after each sample (sampled mode).
+
+    Returns
+    -------
+    SimulationResult
+        The leader's and every follower's columns at the sample times, and ``info`` (what produced the run).
+
+    Raises
+    ------
+    SimulationDivergedError
+        The loop left any sensible range (names the time, the follower and the quantity).
+    toolkit.design.DesignError
+        A design's law raises or is not finite at a state the loop reaches (names the file and line).
+    toolkit.scenario.ScenarioError
+        ``kind`` is not a controller, or the scenario lacks what it needs (the fuzzy ranges of FABC).
+
+    Examples
+    --------
+    >>> import dataclasses
+    >>> from toolkit.scenario import builtin_scenario, load_scenario
+    >>> sc = load_scenario(builtin_scenario("case_a"))
+    >>> sc = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, duration=1.0))
+    >>> res = simulate(sc, "bc")
+    >>> len(res.t), res.info["controller"]
+    (101, 'bc')
+    >>> float(res.followers[0]["e_y"][0])  # the initial error of case A's printed poses, mm
+    150.0
+    """
     controller = make_controller(scenario, kind)
     if isinstance(controller, DesignController):
         if mode != "sampled":

@@ -121,6 +121,19 @@ class Proof:
         Heading of the written document.
     paper_section
         Where in the paper this part lives (shown under the title).
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> pf = Proof("a Lyapunov function", "an example")
+    >>> x, y = pf.states("x y")
+    >>> k, = pf.parameters("k")
+    >>> V = (x**2 + y**2) / 2
+    >>> _ = pf.sign("V is positive definite", V, "positive definite")
+    >>> _ = pf.derivative("dV/dt along x' = -k x, y' = -k y", V, {x: -k * x, y: -k * y}, equals=-k * (x**2 + y**2))
+    >>> _ = pf.identity("a false identity", (x + y)**2, x**2 + y**2, expect="refuted")
+    >>> [r.status.value for r in pf.check()]
+    ['verified', 'verified', 'refuted']
     """
 
     title: str
@@ -410,8 +423,31 @@ class Proof:
 
     def identity(self, label: str, lhs: sp.Basic, rhs: sp.Basic, *, id: str | None = None,
                  expect: str = "verified", region=None) -> Claim:
-        """Claim ``lhs == rhs`` identically (scalars or matrices), wherever both sides are defined (on ``region``,
-        relations on the states, if given)."""
+        """Claim ``lhs == rhs`` identically (scalars or matrices), wherever both sides are defined.
+
+        Parameters
+        ----------
+        label : str
+            What the claim says, in words (the document's heading of the claim).
+        lhs, rhs : sympy.Basic
+            The two sides, in declared symbols only.
+        id : str, optional
+            A stable identifier (default: from the label).
+        expect : {"verified", "refuted", "inconclusive"}
+            The outcome the author expects; ``fabc check`` fails when a claim ends otherwise.
+        region : relation or list of relations, optional
+            Relations on the states; the claim is made on that region only.
+
+        Returns
+        -------
+        Claim
+            The declared claim (checked by :meth:`check`).
+
+        Raises
+        ------
+        ProofError
+            A symbol that is not declared, or an argument of the wrong kind (names the file and line).
+        """
         file, line = _caller()
         return self._claim(file, line, label=label, kind="identity", lhs=_sym(lhs), rhs=_sym(rhs), id=id,
                            expect=expect, shown=(lhs, rhs), region=region)
@@ -762,7 +798,15 @@ class Proof:
         return self._result(claim, Status.ERRATUM, outcome.certificate, goal, outcome, started)
 
     def check(self) -> list[ClaimResult]:
-        """Decide every claim, in order; fills :attr:`results` and :attr:`errata`."""
+        """Decide every claim, in order; fills :attr:`results` and :attr:`errata`.
+
+        Returns
+        -------
+        list of ClaimResult
+            One per claim, in order: ``status`` (verified, refuted or inconclusive), the method, the certificate the
+            kernel re-checked or the counterexample it confirmed, and the residual of an inconclusive claim.  A claim
+            that raises while being decided ends as its own error, never as a traceback.
+        """
         self.results.clear()
         self.errata.clear()
         self.erratum_of.clear()
