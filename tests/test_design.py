@@ -90,17 +90,47 @@ def test_the_package_designs_are_bc_and_fabc():
     assert load_design("bc").name == "bc" and load_design("fabc").name == "fabc"
 
 
+def _classic_run(sc, kind: str) -> dict[str, np.ndarray]:
+    """The hand-wired classes (toolkit.controllers) in the sampled-data loop, written out here as the independent
+    reference: their step, the wheel speeds and saturation, the exact arc (toolkit.simulation.advance_point)."""
+    from toolkit.controllers import Measurement, numeric_wheel_speeds
+    from toolkit.simulation import advance_point, leader_trajectory, sample_times, time_signals
+
+    ctl = make_controller(sc, kind)  # a scenario without a design file: the class
+    sig, t = time_signals(sc), sample_times(sc)
+    leader = leader_trajectory(sc, sig, t)
+    r, b, c = sc.robot.wheel_radius, sc.robot.half_axle, sc.robot.c
+    f = sc.followers[0]
+    pose, state = np.array([f.x0, f.y0, f.theta0]), ctl.initial_state(f.theta_d0)
+    cols: dict[str, list[float]] = {k: [] for k in ("x", "y", "theta", "v", "omega", "wheel_left", "wheel_right",
+                                                    "e_x", "e_y", "e_theta", "k1", "k2", "k3", "omega_d", "theta_d")}
+    for k, tk in enumerate(t):
+        m = Measurement(tuple(leader[k]), tuple(pose), sig.v(tk), sig.omega(tk), sig.l[0](tk), sig.ldot[0](tk),
+                        sig.alpha[0](tk), sig.alphadot[0](tk))
+        cmd, nxt = ctl.step(m, state)
+        left, right = numeric_wheel_speeds()(cmd.v, cmd.omega, r, b)
+        for name, value in (("x", pose[0]), ("y", pose[1]), ("theta", pose[2]), ("wheel_left", left),
+                            ("wheel_right", right), ("theta_d", state.theta_d)):
+            cols[name].append(value)
+        for name in ("v", "omega", "e_x", "e_y", "e_theta", "k1", "k2", "k3", "omega_d"):
+            cols[name].append(getattr(cmd, name))
+        v, w = r * (left + right) / 2, r * (right - left) / (2 * b)
+        pose, state = advance_point(pose, v, w, c, sc.controller.sample_time), nxt
+    return {k: np.array(v) for k, v in cols.items()}
+
+
 @pytest.mark.parametrize("kind", ["bc", "fabc"])
 def test_bc_and_fabc_design_files_give_the_classes_numbers(kind):
-    """The design files (toolkit/designs/) against the hand-wired classes, both engines, the first 20 s of case A,
-    at the tolerance tests/test_fastsim.py uses between the engines."""
+    """BC and FABC run through their design files (toolkit/designs/) on both engines; the hand-wired classes in a
+    loop written out in this test are the reference: the first 20 s of case A, within 1e-9 of each column's scale
+    (the tolerance of tests/test_fastsim.py between the engines)."""
     sc = _short(load_scenario(builtin_scenario("case_a")), 20.0)
-    path = str(resolve_design(kind))
+    ref = _classic_run(sc, kind)
     for engine in (simulate, simulate_compiled):
-        ref, des = engine(sc, kind), engine(sc, path)
-        assert des.info["design_file"] == path
-        for col in (*COLUMNS, "k1", "k2", "k3", "omega_d", "theta_d", "V2"):
-            a, b = des.followers[0][col], ref.followers[0][col]
+        des = engine(sc, kind)
+        assert des.info["design_file"] == str(resolve_design(kind))
+        for col, b in ref.items():
+            a = des.followers[0][col]
             scale = max(1.0, float(np.max(np.abs(b))))
             np.testing.assert_allclose(a, b, rtol=0, atol=1e-9 * scale, err_msg=f"{engine.__name__} {col}")
 
@@ -338,24 +368,28 @@ def test_a_design_with_no_state_and_no_parameter_on_two_followers(tmp_path):
 
 
 def test_sweeps_run_design_files(tmp_path, user_design):
-    """fabc sweep with a design file: BC's design file gives the class's runs (same draws, same metrics), and a
-    user's design runs in worker processes, which load the file again by its path."""
+    """fabc sweep with a design file: BC's sweep (through its design file) against the hand-wired BC's compiled
+    rollout on the same draws, and a user's design in worker processes, which load the file again by its path."""
     import csv
 
-    from toolkit.sweep import sweep
+    from toolkit.fastsim import batch_outputs
+    from toolkit.sweep import rollout_metrics, sweep
 
     sc = _short(load_scenario(builtin_scenario("case_a")), 5.0)
     sc = dataclasses.replace(sc, sweep=dataclasses.replace(sc.sweep, k1=(2.0, 4.0)))
-    ref = sweep(sc.with_controller("bc"), "bc", 40, 7, workers=1)
-    des_sc = sc.with_controller(str(resolve_design("bc")))
-    des = sweep(des_sc, des_sc.controller.kind, 40, 7, workers=1)
-    for a, b in zip(ref.rows, des.rows, strict=True):
-        assert a["k1"] == b["k1"] and a["x0"] == b["x0"]
+    des = sweep(sc, "bc", 40, 7, workers=1)
+    f, rob, ctl = sc.followers[0], sc.robot, sc.controller
+    states = [np.array([r["x0"], r["y0"], r["theta0"], r["theta0"] + f.theta_d0 - f.theta0, 0, 0, 0]) for r in des.rows]
+    params = [np.array([rob.c, rob.wheel_radius, rob.half_axle, ctl.sample_time, 0.0, r["k1"], ctl.k2, ctl.k3])
+              for r in des.rows]
+    t = np.arange(round(5.0 / ctl.sample_time) + 1) * ctl.sample_time
+    for row, outs in zip(des.rows, batch_outputs(sc, "bc", states, params, batch=8), strict=True):
+        classic = rollout_metrics(t, outs, sc.sweep.success_band)
         for key in ("final_error", "peak_wheel_left_rad_s", "control_effort"):
-            assert b[key] == pytest.approx(a[key], rel=1e-9, abs=1e-9)
+            assert row[key] == pytest.approx(classic[key], rel=1e-9, abs=1e-9)
+    case = _write(tmp_path, "ky.toml",
+                  builtin_scenario("case_a").read_text() + "\n[controller.parameters]\nky = 0.002\n")
     with pytest.raises(ValueError, match=r"sweep\.k1: the design tracker has no run-time parameter k1"):
-        case = _write(tmp_path, "ky.toml", builtin_scenario("case_a").read_text()
-                      + "\n[controller.parameters]\nky = 0.002\n")
         tracker = dataclasses.replace(load_scenario(case), sweep=sc.sweep).with_controller(str(user_design))
         sweep(tracker, tracker.controller.kind, 4, 0, workers=1)
     out = tmp_path / "sw"

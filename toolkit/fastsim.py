@@ -42,12 +42,13 @@ from toolkit.codegen.closed_loop import OUTPUTS, closed_loop_step_function, roll
 from toolkit.controllers import numeric_law
 from toolkit.errors import ToolkitError
 from toolkit.fuzzy import FabcFuzzyRanges
-from toolkit.results import FOLLOWER_COLUMNS, SimulationResult, Trace
+from toolkit.results import SimulationResult, Trace
 from toolkit.scenario import Scenario
 from toolkit.simulation import (
     DesignController,
     check_divergence,
     design_columns,
+    design_scenario,
     design_step_at,
     leader_trajectory,
     make_controller,
@@ -345,33 +346,8 @@ def simulate_compiled(scenario: Scenario, kind: str | None = None, *, compile_c:
     True
     """
     _check_supported(scenario)
-    controller = make_controller(scenario, kind)
-    if isinstance(controller, DesignController):
-        return _simulate_design_compiled(scenario, controller, compile_c)
-    kind = controller.kind
-    prob = exogenous_problem(scenario, kind)
-    n = len(prob.t)
-    roll = compiled_rollout(kind, n, scenario.controller.fuzzy, 1, compile_c)
-    law = numeric_law(controller.convention, "numpy")
-    followers = []
-    for i in range(len(scenario.followers)):
-        states, outs = call_buffered(roll, [prob.state0[i], prob.signals[i], prob.params])
-        before = np.column_stack([prob.state0[i], states[:, :-1]])  # the state at each sample
-        cols = dict(zip(OUTPUTS, outs, strict=True))
-        x, y, th, thd = before[0], before[1], before[2], before[3]
-        sig = prob.signals[i]
-        cols.update({
-            "x": x, "y": y, "theta": th, "theta_d": thd, "l": sig[5], "alpha": sig[7],
-            "l_actual": law.distance(sig[0], sig[1], sig[2], x, y, sig[7], scenario.robot.c),
-            "V2": law.lyapunov(cols["e_x"], cols["e_y"], cols["e_theta"], scenario.robot.c, cols["k2"], cols["k3"]),
-        })
-        check_divergence(scenario, prob.t, i, cols)
-        followers.append(Trace({c: np.asarray(cols[c], float) for c in FOLLOWER_COLUMNS}))
-    lead = Trace({"x": prob.leader[:, 0], "y": prob.leader[:, 1], "theta": prob.leader[:, 2],
-                  "v": prob.signals[0][3], "omega": prob.signals[0][4]})
-    info = run_info(scenario, controller, "sampled")
-    info["engine"] = "compiled" if compile_c else "casadi"
-    return SimulationResult(prob.t, lead, tuple(followers), info)
+    scenario = design_scenario(scenario, kind)  # BC and FABC through their design files, like every controller
+    return _simulate_design_compiled(scenario, make_controller(scenario), compile_c)
 
 
 def batch_outputs(scenario: Scenario, kind: str, state0s: Sequence[np.ndarray],

@@ -263,7 +263,7 @@ class Scenario:
         except DesignError as exc:
             raise ScenarioError(f"{where}: {exc}") from None
         return _attach_design(dataclasses.replace(self, controller=dataclasses.replace(self.controller, file=path)),
-                              where)
+                              where, strict=False)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -749,8 +749,12 @@ def _split_design_parameters(data: Mapping[str, Any]) -> dict[str, Any]:
     return data
 
 
-def _attach_design(scenario: Scenario, source: str) -> Scenario:
-    """Load the scenario's design file: its name becomes ``controller.kind``; every parameter is checked."""
+def _attach_design(scenario: Scenario, source: str, strict: bool = True) -> Scenario:
+    """Load the scenario's design file: its name becomes ``controller.kind``; every parameter it needs is checked.
+
+    ``strict``: a parameter the scenario gives that the design does not declare is an error (the scenario names
+    this design); otherwise it is left alone (a scenario of another controller run with this one).
+    """
     from toolkit.design import DesignError, load_design
 
     ctl = scenario.controller
@@ -760,7 +764,7 @@ def _attach_design(scenario: Scenario, source: str) -> Scenario:
         design = load_design(ctl.file)
     except (DesignError, OSError) as exc:
         raise ScenarioError(f"{source}: controller.file = {_show(str(ctl.file))}: {exc}") from None
-    unknown = [k for k, _ in ctl.parameters if k not in design.parameters]
+    unknown = [k for k, _ in ctl.parameters if k not in design.parameters] if strict else []
     if unknown:
         lines = []
         for k in unknown:

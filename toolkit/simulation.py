@@ -7,6 +7,8 @@ leader's commands are functions of time: constant ones have a closed form, other
 at the scenario's tolerances.
 Optional realism: wheel-speed saturation (both wheels scaled by the same factor, which keeps the turning radius),
 the motors' velocity loop (:mod:`toolkit.motor`, stepped at substeps of the sample), pose noise.
+Every controller's sampled-data run takes one path, its design file's step (:mod:`toolkit.design_step`): BC and
+FABC through the package's own design files (:func:`design_scenario`).
 
 Continuous (BC only): the commands are the law evaluated at every instant and the whole loop, with
 :math:`\\theta^d` as a state, is integrated with DOP853.
@@ -26,11 +28,10 @@ from toolkit.controllers import (
     BacksteppingController,
     FuzzyAdaptiveController,
     Gains,
-    Measurement,
     numeric_law,
     numeric_wheel_speeds,
 )
-from toolkit.design import Design, DesignError, load_design
+from toolkit.design import Design, DesignError, load_design, resolve_design
 from toolkit.design_step import StepProgram, initial_states, numeric_step, step_program
 from toolkit.errors import ToolkitError, ToolkitValueError
 from toolkit.expressions import time_function
@@ -202,15 +203,6 @@ def leader_trajectory(scenario: Scenario, sig: TimeSignals, t_samples: np.ndarra
     return sol.y.T
 
 
-def _saturate(left: float, right: float, limit: float | None) -> tuple[float, float]:
-    if limit is None:
-        return left, right
-    peak = max(abs(left), abs(right))
-    if peak <= limit:
-        return left, right
-    return left * limit / peak, right * limit / peak
-
-
 def _diverged(scenario: Scenario, t: float, i: int, name: str, val: float, scale: float) -> SimulationDivergedError:
     return SimulationDivergedError(
         f"{scenario.name}: follower {i + 1} diverged at t = {t:.6g} s: {name} = {val:.6g} "
@@ -290,20 +282,32 @@ def simulate(scenario: Scenario, kind: str | None = None, *, mode: str = "sample
     >>> float(res.followers[0]["e_y"][0])  # the initial error of case A's printed poses, mm
     150.0
     """
+    if mode == "sampled":
+        scenario = design_scenario(scenario, kind)
+        return _simulate_design(scenario, make_controller(scenario), progress)
+    if mode != "continuous":
+        raise ToolkitValueError(f"mode must be 'sampled' or 'continuous', got {mode!r}")
     controller = make_controller(scenario, kind)
     if isinstance(controller, DesignController):
-        if mode != "sampled":
-            raise ToolkitValueError(f"mode must be 'sampled' for the design {controller.kind} (the continuous "
-                                    f"mode is BC's "
-                                    f"alone), got {mode!r}")
-        return _simulate_design(scenario, controller, progress)
-    if mode == "continuous":
-        if controller.kind != "bc":
-            raise ToolkitValueError("the continuous mode is for BC only: FABC's derivative inputs need a sample time")
-        return _simulate_continuous(scenario, controller)
-    if mode != "sampled":
-        raise ToolkitValueError(f"mode must be 'sampled' or 'continuous', got {mode!r}")
-    return _simulate_sampled(scenario, controller, progress)
+        raise ToolkitValueError(f"mode must be 'sampled' for the design {controller.kind} (the continuous mode is "
+                                f"BC's alone), got {mode!r}")
+    if controller.kind != "bc":
+        raise ToolkitValueError("the continuous mode is for BC only: FABC's derivative inputs need a sample time")
+    return _simulate_continuous(scenario, controller)
+
+
+def design_scenario(scenario: Scenario, kind: str | None = None) -> Scenario:
+    """``scenario`` with its controller (or ``kind``) as a design file.
+
+    BC and FABC become the package's own design files (``toolkit/designs/bc.py``, ``fabc.py``), which give the
+    classes' numbers (``tests/test_design.py``): the sampled-data runs of both engines and the sweeps go through
+    them, so every controller takes one path.  A design file stays as it is.
+    """
+    if kind is not None and kind != scenario.controller.kind:
+        scenario = scenario.with_controller(kind)
+    if scenario.controller.file is None:
+        scenario = scenario.with_controller(str(resolve_design(scenario.controller.kind)))
+    return scenario
 
 
 def sample_times(scenario: Scenario) -> np.ndarray:
@@ -323,6 +327,8 @@ def run_info(scenario: Scenario, controller: BacksteppingController | DesignCont
             "c": scenario.robot.c, "wheel_radius": scenario.robot.wheel_radius,
             "half_axle": scenario.robot.half_axle, "convention": controller.convention.name,
             "design_file": str(controller.path), "design_parameters": dict(controller.values),
+            **({"gains": [scenario.controller.k1, scenario.controller.k2, scenario.controller.k3]}
+               if None not in (scenario.controller.k1, scenario.controller.k2, scenario.controller.k3) else {}),
             "scenario_file": None if scenario.source_path is None else str(scenario.source_path),
             "scenario_sha256": scenario.source_sha256,
         }
@@ -335,76 +341,6 @@ def run_info(scenario: Scenario, controller: BacksteppingController | DesignCont
         "scenario_file": None if scenario.source_path is None else str(scenario.source_path),
         "scenario_sha256": scenario.source_sha256,
     }
-
-
-def _simulate_sampled(scenario: Scenario, controller: BacksteppingController,
-                      progress: ProgressCallback | None) -> SimulationResult:
-    sig = time_signals(scenario)
-    t = sample_times(scenario)
-    T = scenario.controller.sample_time
-    robot = scenario.robot
-    c, r, b = robot.c, robot.wheel_radius, robot.half_axle
-    wheels = numeric_wheel_speeds()
-    law = numeric_law(controller.convention)
-    leader = leader_trajectory(scenario, sig, t)
-    nf = len(scenario.followers)
-    real = scenario.realism
-    rng = np.random.default_rng(real.seed)
-    motor = None
-    if real.motor_loop:
-        from toolkit.motor import DiscreteMotorLoop, MotorLoopParams  # only when asked for
-
-        motor = DiscreteMotorLoop(MotorLoopParams(time_constant_s=real.motor_time_constant), T / MOTOR_SUBSTEPS)
-        motor_state = motor.initial_state(2 * nf, speed=0.0)
-    scale = _scale(scenario)
-
-    n = len(t)
-    out = [{c_: np.empty(n) for c_ in FOLLOWER_COLUMNS} for _ in range(nf)]
-    poses = [np.array([f.x0, f.y0, f.theta0], dtype=float) for f in scenario.followers]
-    states = [controller.initial_state(f.theta_d0) for f in scenario.followers]
-    for k, tk in enumerate(t):
-        lp = leader[k]
-        if real.pose_noise_std or real.heading_noise_std:
-            lp = lp + rng.normal(0.0, [real.pose_noise_std, real.pose_noise_std, real.heading_noise_std])
-        commands = []
-        for i in range(nf):
-            fp = poses[i]
-            meas_fp = fp
-            if real.pose_noise_std or real.heading_noise_std:
-                meas_fp = fp + rng.normal(0.0, [real.pose_noise_std, real.pose_noise_std, real.heading_noise_std])
-            m = Measurement(tuple(lp), tuple(meas_fp), sig.v(tk), sig.omega(tk), sig.l[i](tk), sig.ldot[i](tk),
-                            sig.alpha[i](tk), sig.alphadot[i](tk))
-            cmd, nxt = controller.step(m, states[i])
-            left, right = _saturate(*wheels(cmd.v, cmd.omega, r, b), robot.wheel_speed_limit_rad_s)
-            _check(scenario, tk, i, {n: getattr(cmd, n) for n in WATCHED}, scale)
-            row = out[i]
-            for name, val in (("x", fp[0]), ("y", fp[1]), ("theta", fp[2]), ("v", cmd.v), ("omega", cmd.omega),
-                              ("wheel_left", left), ("wheel_right", right), ("e_x", cmd.e_x), ("e_y", cmd.e_y),
-                              ("e_theta", cmd.e_theta), ("k1", cmd.k1), ("k2", cmd.k2), ("k3", cmd.k3),
-                              ("l", m.l), ("alpha", m.alpha),
-                              ("l_actual", law.distance(*leader[k][:3], fp[0], fp[1], m.alpha, c)),
-                              ("omega_d", cmd.omega_d), ("theta_d", states[i].theta_d),
-                              ("V2", law.lyapunov(cmd.e_x, cmd.e_y, cmd.e_theta, c, cmd.k2, cmd.k3))):
-                row[name][k] = val
-            states[i] = nxt
-            commands.append((left, right))
-        if k == n - 1:
-            break
-        if motor is None:
-            for i, (left, right) in enumerate(commands):
-                poses[i] = advance_point(poses[i], r * (left + right) / 2, r * (right - left) / (2 * b), c, T)
-        else:
-            u = np.array([w for pair in commands for w in pair])
-            for _ in range(MOTOR_SUBSTEPS):
-                motor_state, actual = motor.step(motor_state, u)
-                for i in range(nf):
-                    left, right = actual[2 * i], actual[2 * i + 1]
-                    poses[i] = advance_point(poses[i], r * (left + right) / 2, r * (right - left) / (2 * b), c,
-                                             T / MOTOR_SUBSTEPS)
-        if progress is not None:
-            progress(k + 1, n)
-    lead = Trace({"x": leader[:, 0], "y": leader[:, 1], "theta": leader[:, 2], "v": sig.v(t), "omega": sig.omega(t)})
-    return SimulationResult(t, lead, tuple(Trace(o) for o in out), run_info(scenario, controller, "sampled"))
 
 
 def _simulate_continuous(scenario: Scenario, controller: BacksteppingController) -> SimulationResult:
@@ -492,7 +428,7 @@ def design_step_at(controller: DesignController, step: Callable, args: tuple[flo
 
 def _simulate_design(scenario: Scenario, controller: DesignController, progress: ProgressCallback | None,
                      record: list[tuple[float, ...]] | None = None, step: Callable | None = None) -> SimulationResult:
-    """The sampled-data loop of :func:`_simulate_sampled` with a design's step (wheels saturated inside it).
+    """The sampled-data loop with a design's step (the wheels saturated inside it), for every controller.
 
     ``record`` (a list) receives the step's input vector at every sample and follower (the code generator compares
     the generated C with the Python step on them: states the closed loop really reaches).  ``step`` replaces the

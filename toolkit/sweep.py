@@ -76,7 +76,7 @@ def _draw_design(scenario: Scenario, runs: int, rng: np.random.Generator) -> tup
     """:func:`draw` for a design file's controller: its own state layout and runtime parameters.
 
     The ranges ``k1``, ``k2``, ``k3`` of ``[sweep]`` draw the design's runtime parameters of those names (an error
-    if it has none of that name: the range would be silently ignored).
+    if it has none of that name: the range would be silently ignored); each row records every runtime parameter.
     """
     import dataclasses
 
@@ -102,8 +102,9 @@ def _draw_design(scenario: Scenario, runs: int, rng: np.random.Generator) -> tup
         row = {"x0": x0, "y0": y0, "theta0": th0}
         p = base.copy()
         for name, rng_k in ranged:
-            row[name] = rng.uniform(*rng_k)
-            p[len(PARAMETERS) + prog.parameter_names.index(name)] = row[name]
+            p[len(PARAMETERS) + prog.parameter_names.index(name)] = rng.uniform(*rng_k)
+        # every run-time parameter's value, drawn or the scenario's (BC: k1, k2, k3, as its runs always had)
+        row.update({name: float(p[len(PARAMETERS) + j]) for j, name in enumerate(prog.parameter_names)})
         moved = dataclasses.replace(f, x0=x0, y0=y0, theta0=th0, theta_d0=th0 + (f.theta_d0 - f.theta0))
         states.append(np.array([x0, y0, th0, *initial_states(prog, moved)]))
         params.append(p)
@@ -164,7 +165,12 @@ def run_chunk(scenario: Scenario, kind: str, states: list[np.ndarray], params: l
 def sweep(scenario: Scenario, kind: str, runs: int, seed: int, *, workers: int = 2, chunk: int = 250,
           batch: int = 50, dask_address: str | None = None,
           progress: Callable[[int, int], None] | None = None) -> SweepResult:
-    """Run ``runs`` Monte-Carlo runs of follower 1 and summarise them."""
+    """Run ``runs`` Monte-Carlo runs of follower 1 and summarise them (BC and FABC through their design files,
+    :func:`toolkit.simulation.design_scenario`)."""
+    from toolkit.simulation import design_scenario
+
+    scenario = design_scenario(scenario, kind)
+    kind = scenario.controller.kind
     real = scenario.realism
     if real.motor_loop or real.pose_noise_std or real.heading_noise_std:
         raise ToolkitValueError(f"{scenario.source_path or scenario.name}: fabc sweep runs the compiled path "
