@@ -398,3 +398,17 @@ def test_sweeps_run_design_files(tmp_path, user_design):
     rows = list(csv.DictReader((out / "runs.csv").read_text().splitlines()))
     assert len(rows) == 300 and all(r["peak_wheel_left_rad_s"] for r in rows)
     assert json.loads((out / "summary.json").read_text())["controller"] == "tracker"
+
+
+def test_an_edited_design_file_is_loaded_again(tmp_path):
+    """A long-running process (a notebook) that edits a design file gets the edited law, never a stale one."""
+    import os
+
+    body = "e_x = d.inputs('e_x')\nd.law(v_f={gain} * e_x, omega_f=0)\n"
+    path = _case_a_with(tmp_path, body.format(gain=1))
+    sc = _short(load_scenario(path), 0.1)
+    first = simulate(sc).followers[0]["v"][0]
+    design_file = tmp_path / "mine.py"
+    design_file.write_text(_HEAD + body.format(gain=2) + "# edited\n")
+    os.utime(design_file, ns=(design_file.stat().st_mtime_ns + 10**9,) * 2)
+    assert simulate(_short(load_scenario(path), 0.1)).followers[0]["v"][0] == pytest.approx(2 * first)

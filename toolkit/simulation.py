@@ -77,10 +77,17 @@ class DesignController:
         return numeric_step(self.program)
 
 
-@functools.lru_cache(maxsize=16)
 def design_controller(path: Path, values: tuple[tuple[str, float], ...]) -> DesignController:
-    """The controller of the design file ``path`` at the parameter ``values`` (checked against its ranges)."""
-    design = load_design(path)
+    """The controller of the design file ``path`` at the parameter ``values`` (checked against its ranges).
+
+    Built once per loaded design (:func:`toolkit.design.load_design` loads a file again when it changed, and an
+    edited file then gives a new controller) and parameter values.
+    """
+    return _design_controller(load_design(path), Path(path), values)
+
+
+@functools.lru_cache(maxsize=16)
+def _design_controller(design: Design, path: Path, values: tuple[tuple[str, float], ...]) -> DesignController:
     vals = dict(values)
     program = step_program(design, vals)
     return DesignController(design, values, program, tuple(vals[n] for n in program.parameter_names), Path(path))
