@@ -412,3 +412,51 @@ def test_an_edited_design_file_is_loaded_again(tmp_path):
     design_file.write_text(_HEAD + body.format(gain=2) + "# edited\n")
     os.utime(design_file, ns=(design_file.stat().st_mtime_ns + 10**9,) * 2)
     assert simulate(_short(load_scenario(path), 0.1)).followers[0]["v"][0] == pytest.approx(2 * first)
+
+
+def test_what_review_found_is_named(tmp_path, monkeypatch):
+    """Names and values that used to crash or to run something else: each is now a named error or the right run."""
+    # a folder named like a package design in the working folder does not hide the package's design
+    (tmp_path / "fabc").mkdir()
+    monkeypatch.chdir(tmp_path)
+    assert resolve_design("fabc") == package_designs()["fabc"]
+    sc = _short(load_scenario(builtin_scenario("case_a")), 0.1)
+    assert simulate(sc, "fabc").info["design_file"] == str(package_designs()["fabc"])
+    # names the generated C could not take, or that clash with the step's own inputs and outputs
+    for body, fragment in (
+        ("d2 = Design('tracker_')\n", "must be ASCII letters and digits"),
+        ("e_x = d.inputs('e_x')\nk1 = d.state('k1')\n", "state 'k1': the name is taken"),
+        ("e_x = d.inputs('e_x')\nd.law(v_f=sp.Piecewise((e_x, e_x > 1)), omega_f=0)\n", "a Piecewise needs a last"),
+    ):
+        path = _write(tmp_path, "odd.py", _HEAD + body)
+        with pytest.raises(DesignError, match=fragment):
+            load_design(path)
+    # a user's design may not take a package design's name
+    with pytest.raises(DesignError, match=r"Design name 'bc' is the package's own design"):
+        load_design(_write(tmp_path, "mybc.py", _HEAD.replace("'bad'", "'bc'")
+                           + "e_x = d.inputs('e_x')\nd.law(v_f=e_x, omega_f=0)\n"))
+    # a schedule's factory may read only baked parameters
+    sched = _write(tmp_path, "sched.py", _HEAD + textwrap.dedent('''\
+        from toolkit.fuzzy import FabcFuzzyRanges, kappa1_system
+        e_x, e_y = d.inputs("e_x", "e_y")
+        k = d.parameter("k", unit="1/s", default=3.0)
+        g = d.schedule("g", lambda p: kappa1_system(FabcFuzzyRanges(1, 1, 1, 1, 0.1 * p["k"], p["k"], 1, 2)),
+                       (e_x, e_y))
+        d.law(v_f=g * e_x, omega_f=0)
+        '''))
+    with pytest.raises(DesignError, match=r"reads the parameter k, which is not declared baked=True"):
+        simulate(dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, parameters=())),
+                 str(sched))
+    # a sweep range outside the parameter's declared range
+    from toolkit.sweep import sweep
+
+    lin = _write(tmp_path, "lin.py", _HEAD.replace("'bad'", "'lin'") + "e_x = d.inputs('e_x')\n"
+                 "k1 = d.parameter('k1', unit='1/s', high=5, default=1)\nd.law(v_f=k1 * e_x, omega_f=0)\n")
+    wide = dataclasses.replace(sc, sweep=dataclasses.replace(sc.sweep, k1=(1.0, 100.0))).with_controller(str(lin))
+    with pytest.raises(DesignError, match=r"sweep\.k1 = \[1, 100\]: the design's: parameter k1 = 100.0"):
+        sweep(wide, "lin", 2, 0, workers=1)
+    # a reported column that is not finite on the compiled path is named with the design's file
+    rep = _write(tmp_path, "rep.py", _HEAD.replace("'bad'", "'rep'") + "e_x, e_y = d.inputs('e_x', 'e_y')\n"
+                 "d.law(v_f=e_x, omega_f=e_y / 100)\nd.report(k1=sp.sqrt(e_y - 149))\n")
+    with pytest.raises(DesignError, match=r"rep\.py:\d+: design rep: .*t = "):
+        simulate_compiled(_short(load_scenario(builtin_scenario("case_a")), 2.0), str(rep))

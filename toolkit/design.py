@@ -37,6 +37,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+import re
 import signal
 import sys
 import threading
@@ -89,6 +90,13 @@ REPORTED: dict[str, str] = {
     "k2": "gain kappa_2 used at this sample",
     "k3": "gain kappa_3 used at this sample",
 }
+#: A design's name: it names the generated C functions (CasADi refuses leading, trailing and double underscores).
+_DESIGN_NAME = re.compile(r"[A-Za-z][A-Za-z0-9]*(?:_[A-Za-z0-9]+)*")
+#: Names a state may not take: the step's other inputs and outputs (toolkit.design_step), which share its C names.
+_STEP_NAMES = frozenset({"x_l", "y_l", "theta_l", "v_l", "omega_l", "l", "ldot", "alpha", "alphadot", "x_f", "y_f",
+                         "theta_f", "c", "wheel_radius", "half_axle", "sample_time", "wheel_speed_limit",
+                         "wheel_left", "wheel_right", "v", "omega", "e_x", "e_y", "e_theta", "omega_d", "k1", "k2",
+                         "k3", "V2"})
 #: Initial values a state may take from the scenario's follower (besides a number).
 SCENARIO_INITIAL = ("theta_d0", "theta0")
 
@@ -184,8 +192,9 @@ class Design:
     lyapunov_function: tuple[sp.Expr, Where] | None = None
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.name, str) and self.name.isidentifier()):
-            raise DesignError(f"{self.where}: Design name {self.name!r}: must be an identifier (letters, digits, _)")
+        if not (isinstance(self.name, str) and _DESIGN_NAME.fullmatch(self.name)):
+            raise DesignError(f"{self.where}: Design name {self.name!r}: must be ASCII letters and digits, words "
+                              "joined by single underscores, starting with a letter (it names the generated C)")
 
     # ---- declarations ------------------------------------------------------------------------------------------
     def inputs(self, *names: str) -> tuple[sp.Symbol, ...]:
@@ -208,6 +217,8 @@ class Design:
         """
         where = _caller()
         self._new_name(name, where)
+        if name.endswith("_next"):
+            raise DesignError(f"{where}: parameter {name!r}: names ending in _next are the states' next values")
         if not (isinstance(low, int | float) and isinstance(high, int | float) and low < high):
             raise DesignError(f"{where}: parameter {name}: needs low < high, got low={low!r}, high={high!r}")
         sym = symbol if symbol is not None else sp.Symbol(name, real=True)
@@ -225,6 +236,9 @@ class Design:
         """
         where = _caller()
         self._new_name(name, where)
+        if name in _STEP_NAMES or name.endswith("_next") or name.startswith("par_"):
+            raise DesignError(f"{where}: state {name!r}: the name is taken by the step's inputs and outputs (the "
+                              "robot's, the commands, the reported columns, par_* and *_next): choose another")
         if isinstance(initial, str):
             if initial not in SCENARIO_INITIAL:
                 raise DesignError(f"{where}: state {name}: initial = {initial!r}: must be a number or one of "
@@ -339,6 +353,10 @@ class Design:
             bad = [f for f in expr.atoms(sp.Function) if isinstance(f, sp.core.function.AppliedUndef)]
             if bad:
                 raise DesignError(f"{where}: {what} uses the undefined function {bad[0]}: it has no numeric meaning")
+            for pw in expr.atoms(sp.Piecewise):
+                if pw.args[-1].cond is not sp.true:
+                    raise DesignError(f"{where}: {what}: a Piecewise needs a last branch (value, True), the value "
+                                      f"where no condition holds: {pw}")
             if expr.has(sp.Derivative, sp.Integral):
                 raise DesignError(f"{where}: {what} holds a Derivative or Integral: the law must be an expression "
                                   "of the current sample's values (declare a state for a memory)")
@@ -386,7 +404,7 @@ class Design:
             system = b.system
             if not isinstance(system, MamdaniSystem):
                 try:
-                    system = system(dict(values))
+                    system = system(_BakedOnly(self, values, b.where))
                 except DesignError:
                     raise
                 except Exception as exc:  # the user's factory: name where it was declared
@@ -400,6 +418,28 @@ class Design:
                                       f"{system.name} has {len(system.inputs)}")
             out[b.symbol.name] = system
         return out
+
+
+class _BakedOnly(Mapping):
+    """The parameter values a schedule factory may read: the ``baked=True`` ones (the others are inputs of the
+    generated code, which a fuzzy system built once could never follow)."""
+
+    def __init__(self, design: Design, values: Mapping[str, float], where: Where) -> None:
+        self._design, self._values, self._where = design, values, where
+
+    def __getitem__(self, name: str) -> float:
+        p = self._design.parameters.get(name)
+        if p is not None and not p.baked:
+            raise DesignError(f"{self._where}: the schedule's system reads the parameter {name}, which is not "
+                              f"declared baked=True (declared at {p.where}): a run-time parameter cannot shape a "
+                              "fuzzy system built once")
+        return self._values[name]
+
+    def __iter__(self):
+        return (n for n, p in self._design.parameters.items() if p.baked)
+
+    def __len__(self) -> int:
+        return sum(1 for p in self._design.parameters.values() if p.baked)
 
 
 # ---- loading -----------------------------------------------------------------------------------------------------
@@ -416,13 +456,13 @@ def resolve_design(name_or_path: str | Path) -> Path:
     """The design file ``name_or_path``: a path to a ``.py`` file, or the name of a package design."""
     text = str(name_or_path)
     p = Path(text)
+    known = package_designs()
+    if text in known:  # a bare name is the package's design, whatever the working folder holds
+        return known[text]
     if p.suffix == ".py" or p.exists():
         if not p.exists():
             raise DesignError(f"no such design file: {p}")
         return p  # read_regular_file (load_design) refuses a folder, a FIFO or a device by name
-    known = package_designs()
-    if text in known:
-        return known[text]
     raise DesignError(f"controller {text!r}: neither a design file (.py) nor a package design "
                       f"({', '.join(known)}); the kinds are \"bc\", \"fabc\" or a design file")
 
@@ -541,5 +581,9 @@ def load_design(path: str | Path) -> Design:
         raise DesignError(f"{path}: a design file makes exactly one toolkit.design.Design, this one makes "
                           f"{len(found)}")
     design = next(iter(found.values())).validate()
+    package = package_designs()
+    if design.name in package and path.resolve() != package[design.name].resolve():
+        raise DesignError(f"{design.where}: Design name {design.name!r} is the package's own design "
+                          f"({package[design.name]}); choose another name")
     _LOADED[key] = design
     return design

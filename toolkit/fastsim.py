@@ -40,6 +40,7 @@ from toolkit.atomic import write_atomic
 from toolkit.codegen.c_code import BuildError, build_shared, compiler_timeout, generate_c, load, shared_library_path
 from toolkit.codegen.closed_loop import OUTPUTS, closed_loop_step_function, rollout_driver_source, rollout_function
 from toolkit.controllers import numeric_law
+from toolkit.design import DesignError
 from toolkit.errors import ToolkitError
 from toolkit.fuzzy import FabcFuzzyRanges
 from toolkit.results import SimulationResult, Trace
@@ -480,6 +481,14 @@ def _simulate_design_compiled(scenario: Scenario, controller: DesignController, 
         design_step_at(controller, controller.step, tuple(float(a) for a in (*sig0, *s0, *params)), 0.0, i)
         states, outs = call_buffered(roll, [s0, prob.signals[i], params])
         before = np.column_stack([s0, states[:, :-1]])  # the state at each sample
+        bad = ~(np.isfinite(outs).all(axis=0) & np.isfinite(states).all(axis=0))
+        if bad.any():  # the first sample where a value is not finite, named by the Python step at that sample
+            k = int(np.argmax(bad))
+            args = tuple(float(a) for a in (*prob.signals[i][:, k], *before[:, k], *params))
+            design_step_at(controller, controller.step, args, float(prob.t[k]), i)
+            raise DesignError(f"{controller.design.where}: design {controller.kind}: the compiled step gave a value "
+                              f"that is not finite at t = {float(prob.t[k]):.6g} s, follower {i + 1}, where the "
+                              "Python step gives finite values; no output was written")
         cols = dict(zip(prog.output_names, outs, strict=True))
         x, y, th = before[0], before[1], before[2]
         sig = prob.signals[i]

@@ -728,10 +728,14 @@ def _to_scenario(model: _ScenarioModel, source_path: Path | None, source_sha256:
 def _design_path(file: str | None, source_path: Path | None) -> Path | None:
     if file is None:
         return None
-    p = Path(file).expanduser()
-    if not p.is_absolute() and source_path is not None:
-        p = source_path.parent / p
-    return p.resolve()
+    try:
+        p = Path(file).expanduser()
+        if not p.is_absolute() and source_path is not None:
+            p = source_path.parent / p
+        return p.resolve()
+    except (ValueError, RuntimeError, OSError) as exc:  # a NUL byte, an unknown ~user, a loop of links
+        raise ScenarioError(f"{source_path or '<scenario>'}: controller.file = {_show(file)}: not a usable path "
+                            f"({exc})") from None
 
 
 #: The keys of ``[controller]`` that are not a design's parameters.

@@ -89,11 +89,14 @@ def _draw_design(scenario: Scenario, runs: int, rng: np.random.Generator) -> tup
     base = np.concatenate([exogenous_problem(scenario, "design").params[:len(PARAMETERS)],
                            np.asarray(ctl.runtime, float)])
     ranged = [(name, rng_k) for name, rng_k in (("k1", sw.k1), ("k2", sw.k2), ("k3", sw.k3)) if rng_k is not None]
-    for name, _ in ranged:
+    for name, (low, high) in ranged:
         if name not in prog.parameter_names:
             raise ToolkitValueError(f"{scenario.source_path or scenario.name}: sweep.{name}: the design "
                                     f"{ctl.kind} has no run-time parameter {name} (it has "
                                     f"{', '.join(prog.parameter_names) or 'none'})")
+        for value in (low, high):  # every draw lies in [low, high]: both ends must be admissible
+            ctl.design.parameters[name].check(value, f"{scenario.source_path or scenario.name}: sweep.{name} = "
+                                                     f"[{low:g}, {high:g}]: the design's")
     states, params, drawn = [], [], []
     for _ in range(runs):
         x0 = f.x0 + rng.uniform(*sw.x0)
