@@ -460,3 +460,15 @@ def test_what_review_found_is_named(tmp_path, monkeypatch):
                  "d.law(v_f=e_x, omega_f=e_y / 100)\nd.report(k1=sp.sqrt(e_y - 149))\n")
     with pytest.raises(DesignError, match=r"rep\.py:\d+: design rep: .*t = "):
         simulate_compiled(_short(load_scenario(builtin_scenario("case_a")), 2.0), str(rep))
+
+
+def test_a_fresh_derivation_never_reuses_a_design_loaded_from_the_disk_cache():
+    """fabc codegen derives in the process (symbolic_cache.fresh): the package's bc.py, which derives when it runs,
+    is loaded again there, not taken from a load made with the disk cache on."""
+    from toolkit import symbolic_cache
+
+    cached = load_design("bc")
+    with symbolic_cache.fresh():
+        derived = load_design("bc")
+        assert derived is not cached and load_design("bc") is derived
+    assert load_design("bc") is cached

@@ -288,15 +288,13 @@ def _codegen_design(args: argparse.Namespace) -> int:
         step_function,
         write_follower,
     )
-    from toolkit.design import resolve_design
-    from toolkit.simulation import make_controller
+    from toolkit.simulation import design_scenario, make_controller
 
     console = Console(stderr=True)
     out = Path(args.out)
     single = args.precision == "single"
     try:
-        which = str(resolve_design(args.controller)) if args.controller in ("bc", "fabc") else args.controller
-        scenario = _scenario(args.scenario or "case_a").with_controller(which)
+        scenario = design_scenario(_scenario(args.scenario or "case_a"), args.controller)
         controller = make_controller(scenario)
         step = step_function(controller)
         name = f"{controller.kind}_step"

@@ -41,7 +41,6 @@ import re
 import signal
 import sys
 import threading
-import traceback
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -49,7 +48,7 @@ from typing import Any
 
 import sympy as sp
 
-from toolkit.errors import ToolkitError
+from toolkit.errors import ToolkitError, deepest_frame
 from toolkit.symbolic.variables import follower_variables
 
 __all__ = ["INPUTS", "REPORTED", "Design", "DesignError", "load_design", "package_designs", "resolve_design"]
@@ -468,15 +467,11 @@ def resolve_design(name_or_path: str | Path) -> Path:
 
 
 def _deepest(exc: BaseException, path: Path) -> str:
-    target = path.resolve()
-    found = None
-    for frame in traceback.extract_tb(exc.__traceback__):
-        if Path(frame.filename).resolve() == target:
-            found = frame
+    found = deepest_frame(exc, path)
     return f"{path}:{found.lineno}" if found is not None else str(path)
 
 
-_LOADED: dict[tuple[str, int, int], Design] = {}
+_LOADED: dict[tuple[str, int, int, bool], Design] = {}
 #: The largest design file read (bytes).
 MAX_DESIGN_BYTES = 1 << 20
 #: Seconds a design file may take to run (``$FABC_DESIGN_TIMEOUT`` changes it).
@@ -528,8 +523,8 @@ def load_design(path: str | Path) -> Design:
     Returns
     -------
     Design
-        The file's one :class:`Design`, validated (:meth:`Design.validate`).  Loaded once per process and file
-        state (path, size, modification time).
+        The file's one :class:`Design`, validated (:meth:`Design.validate`).  Loaded once per process, file state
+        (path, size, modification time) and setting of the symbolic cache (:mod:`toolkit.symbolic_cache`).
 
     Raises
     ------
@@ -552,7 +547,10 @@ def load_design(path: str | Path) -> Design:
         st = path.stat()
     except (InputFileError, OSError) as exc:
         raise DesignError(f"cannot read the design file: {exc}") from None
-    key = (str(path.resolve()), st.st_size, st.st_mtime_ns)
+    from toolkit import symbolic_cache
+
+    # a file that derives (the package's bc.py) under fabc codegen's fresh() never reuses a run from the disk cache
+    key = (str(path.resolve()), st.st_size, st.st_mtime_ns, symbolic_cache.enabled())
     if key in _LOADED:
         return _LOADED[key]
     try:

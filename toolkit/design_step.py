@@ -27,6 +27,7 @@ from typing import Any
 
 import sympy as sp
 
+from toolkit import symbolic_cache
 from toolkit.design import INPUTS, THETA_D, Design, DesignError
 from toolkit.symbolic.error_dynamics import derive_error_dynamics, pose_form
 from toolkit.symbolic.formation import wrap_angle
@@ -79,11 +80,12 @@ class StepProgram:
 
 
 def _errors() -> tuple[sp.Expr, ...]:
-    return _pose_errors()
+    return _pose_errors(symbolic_cache.enabled())
 
 
 @functools.lru_cache(maxsize=2)
-def _pose_errors() -> tuple[sp.Expr, ...]:
+def _pose_errors(from_disk: bool) -> tuple[sp.Expr, ...]:
+    # keyed like derive_error_dynamics: errors from a derivation loaded from disk never answer a fresh caller
     return pose_form(derive_error_dynamics()).errors
 
 

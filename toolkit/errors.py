@@ -7,7 +7,10 @@ Each keeps its standard parent (``ValueError`` for bad input, ``RuntimeError`` f
 
 from __future__ import annotations
 
-__all__ = ["ToolkitError", "ToolkitRuntimeError", "ToolkitTypeError", "ToolkitValueError"]
+import traceback
+from pathlib import Path
+
+__all__ = ["ToolkitError", "ToolkitRuntimeError", "ToolkitTypeError", "ToolkitValueError", "deepest_frame"]
 
 
 class ToolkitError(Exception):
@@ -24,3 +27,14 @@ class ToolkitRuntimeError(ToolkitError, RuntimeError):
 
 class ToolkitTypeError(ToolkitError, TypeError):
     """An argument of the wrong kind given to a public function."""
+
+
+def deepest_frame(exc: BaseException, path: str | Path) -> traceback.FrameSummary | None:
+    """The deepest frame of ``exc``'s traceback inside the file ``path`` (a user's proof or design file), or
+    ``None``: where in that file the error arose."""
+    target = Path(path).resolve()
+    found = None
+    for frame in traceback.extract_tb(exc.__traceback__):
+        if Path(frame.filename).resolve() == target:
+            found = frame
+    return found

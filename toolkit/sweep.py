@@ -16,7 +16,7 @@ import numpy as np
 
 from toolkit.codegen.closed_loop import OUTPUTS, PARAMETERS
 from toolkit.errors import ToolkitError, ToolkitValueError
-from toolkit.fastsim import batch_outputs, compiled_rollout, exogenous_problem
+from toolkit.fastsim import batch_outputs, exogenous_problem
 from toolkit.metrics import signed_peak
 from toolkit.scenario import Scenario
 from toolkit.workers import process_pool
@@ -43,46 +43,23 @@ class SweepResult:
 
 def draw(scenario: Scenario, kind: str, runs: int, seed: int) -> tuple[list[np.ndarray], list[np.ndarray],
                                                                        list[dict[str, float]]]:
-    """Initial states, parameter vectors and the drawn values of ``runs`` runs (follower 1), seeded."""
-    if not 1 <= runs <= MAX_RUNS:
-        raise ToolkitValueError(f"--runs must be between 1 and {MAX_RUNS} (the drawn initial states are held "
-                                f"in memory), "
-                                f"got {runs}; split a larger sweep into several with different --seed")
-    rng = np.random.default_rng(seed)
-    sw, f, ctl = scenario.sweep, scenario.followers[0], scenario.controller
-    if ctl.file is not None:
-        return _draw_design(scenario, runs, rng)
-    base = exogenous_problem(scenario, kind).params
-    states, params, drawn = [], [], []
-    for _ in range(runs):
-        x0 = f.x0 + rng.uniform(*sw.x0)
-        y0 = f.y0 + rng.uniform(*sw.y0)
-        th0 = f.theta0 + rng.uniform(*sw.theta0)
-        row = {"x0": x0, "y0": y0, "theta0": th0}
-        p = base.copy()
-        if kind == "bc":
-            for j, (name, rng_k, own) in enumerate((("k1", sw.k1, ctl.k1), ("k2", sw.k2, ctl.k2),
-                                                    ("k3", sw.k3, ctl.k3))):
-                row[name] = own if rng_k is None else rng.uniform(*rng_k)
-                p[len(PARAMETERS) + j] = row[name]  # the gains follow the robot parameters
-        states.append(np.array([x0, y0, th0, th0 + (f.theta_d0 - f.theta0), 0.0, 0.0, 0.0]))
-        params.append(p)
-        drawn.append(row)
-    return states, params, drawn
+    """Initial states, parameter vectors and the drawn values of ``runs`` runs (follower 1), seeded.
 
-
-def _draw_design(scenario: Scenario, runs: int, rng: np.random.Generator) -> tuple[
-        list[np.ndarray], list[np.ndarray], list[dict[str, float]]]:
-    """:func:`draw` for a design file's controller: its own state layout and runtime parameters.
-
-    The ranges ``k1``, ``k2``, ``k3`` of ``[sweep]`` draw the design's runtime parameters of those names (an error
-    if it has none of that name: the range would be silently ignored); each row records every runtime parameter.
+    The controller is taken as a design file (:func:`toolkit.simulation.design_scenario`: BC and FABC as theirs),
+    so the states and parameters have its layout.  The ranges ``k1``, ``k2``, ``k3`` of ``[sweep]`` draw its
+    run-time parameters of those names (an error if it has none of that name, or if a range leaves the declared
+    one); each row records every run-time parameter.
     """
     import dataclasses
 
     from toolkit.design_step import initial_states
-    from toolkit.simulation import make_controller
+    from toolkit.simulation import design_scenario, make_controller
 
+    if not 1 <= runs <= MAX_RUNS:
+        raise ToolkitValueError(f"--runs must be between 1 and {MAX_RUNS} (the drawn initial states are held "
+                                f"in memory), got {runs}; split a larger sweep into several with different --seed")
+    rng = np.random.default_rng(seed)
+    scenario = design_scenario(scenario, kind)
     ctl = make_controller(scenario)
     prog = ctl.program
     sw, f = scenario.sweep, scenario.followers[0]
@@ -170,7 +147,8 @@ def sweep(scenario: Scenario, kind: str, runs: int, seed: int, *, workers: int =
           progress: Callable[[int, int], None] | None = None) -> SweepResult:
     """Run ``runs`` Monte-Carlo runs of follower 1 and summarise them (BC and FABC through their design files,
     :func:`toolkit.simulation.design_scenario`)."""
-    from toolkit.simulation import design_scenario
+    from toolkit.fastsim import design_rollout
+    from toolkit.simulation import design_scenario, make_controller
 
     scenario = design_scenario(scenario, kind)
     kind = scenario.controller.kind
@@ -182,13 +160,7 @@ def sweep(scenario: Scenario, kind: str, runs: int, seed: int, *, workers: int =
                                 "simulate --engine numpy")
     start = time.perf_counter()
     n = len(exogenous_problem(scenario, kind).t)
-    if scenario.controller.file is not None:
-        from toolkit.fastsim import design_rollout
-        from toolkit.simulation import make_controller
-
-        design_rollout(make_controller(scenario), n, batch, with_states=False)  # compile once, here
-    else:
-        compiled_rollout(kind, n, scenario.controller.fuzzy, batch, with_states=False)
+    design_rollout(make_controller(scenario), n, batch, with_states=False)  # compile once, here
     states, params, drawn = draw(scenario, kind, runs, seed)
     pieces = [(states[i:i + chunk], params[i:i + chunk]) for i in range(0, runs, chunk)]
     results: list[list[dict[str, float]]] = []

@@ -16,12 +16,12 @@ import os
 import runpy
 import signal
 import time
-import traceback
 from dataclasses import dataclass, field
 from multiprocessing.connection import wait
 from pathlib import Path
 
 from toolkit.atomic import InterruptedAfterWrite, signals_held, write_atomic
+from toolkit.errors import deepest_frame
 from toolkit.proof.claims import ClaimResult, Erratum, Status
 from toolkit.proof.document import Proof, ProofError, collect, stop_collecting
 from toolkit.proof.markdown import render
@@ -75,11 +75,7 @@ def discover(paths: list[Path]) -> list[Path]:
 
 def _where(exc: BaseException, path: Path) -> str:
     """``file:line: source`` of the deepest frame of ``exc`` inside the proof file."""
-    target = path.resolve()
-    line = None
-    for frame in traceback.extract_tb(exc.__traceback__):
-        if Path(frame.filename).resolve() == target:
-            line = frame
+    line = deepest_frame(exc, path)
     if line is None:
         return f"{path}"
     return f"{path}:{line.lineno}: `{(line.line or '').strip()}`"
