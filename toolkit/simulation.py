@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import sympy as sp
 
 from toolkit.controllers import (
     BacksteppingController,
@@ -38,6 +39,7 @@ from toolkit.expressions import time_function
 from toolkit.results import FOLLOWER_COLUMNS, LEADER_COLUMNS, SimulationResult, Trace
 from toolkit.scenario import Scenario
 from toolkit.symbolic.formation import DEFAULT_CONVENTION, Convention
+from toolkit.symbolic.kinematics import exact_arc, point_velocity
 
 #: Errors beyond this multiple of the initial error scale mean the loop has diverged.
 DIVERGENCE_FACTOR = 1e6
@@ -139,26 +141,31 @@ def time_signals(scenario: Scenario) -> TimeSignals:
     return TimeSignals(v, w, tuple(ls), tuple(lds), tuple(als), tuple(ads))
 
 
+_ARC_ARGS = sp.symbols("x y theta v omega c dt", real=True)
+
+
+@functools.lru_cache(maxsize=2)
+def _arc(modules: str) -> Callable[..., list]:
+    """:func:`toolkit.symbolic.kinematics.exact_arc` lambdified (``"math"``: scalars; ``"numpy"``: arrays)."""
+    return sp.lambdify(_ARC_ARGS, list(exact_arc(*_ARC_ARGS)), modules=modules, cse=True)
+
+
+@functools.lru_cache(maxsize=1)
+def _rates() -> Callable[..., list]:
+    theta, v, w, c = _ARC_ARGS[2], _ARC_ARGS[3], _ARC_ARGS[4], _ARC_ARGS[5]
+    return sp.lambdify((theta, v, w, c), list(point_velocity(theta, v, w, c)), modules="numpy")
+
+
 def _point_rates(pose, v, w, c):
-    """Eq. (1) for numpy arrays (the leader's open-loop integration and the continuous mode)."""
-    th = pose[2]
-    return np.array([v * np.cos(th) - c * w * np.sin(th), v * np.sin(th) + c * w * np.cos(th), w])
+    """Eq. (1) (:func:`toolkit.symbolic.kinematics.point_velocity`, lambdified): the leader's open-loop
+    integration and the continuous mode."""
+    return np.array(_rates()(pose[2], v, w, c), dtype=float)
 
 
 def advance_point(pose: np.ndarray, v: float, w: float, c: float, dt: float) -> np.ndarray:
-    """Exact motion of the controlled point over ``dt`` with constant ``(v, w)`` (Eq. 1 integrated).
-
-    The axle centre :math:`p - c(\\cos\\theta, \\sin\\theta)` moves :math:`v\\,dt\\,\\mathrm{sinc}(w\\,dt/2)` along
-    the mean heading :math:`\\theta + w\\,dt/2`; the point is then re-attached at the new heading.
-    """
-    x, y, th = pose
-    ax, ay = x - c * math.cos(th), y - c * math.sin(th)
-    half = 0.5 * w * dt
-    chord = v * dt * (math.sin(half) / half if abs(half) > 1e-12 else 1.0 - half * half / 6.0)
-    mid = th + half
-    ax, ay = ax + chord * math.cos(mid), ay + chord * math.sin(mid)
-    th2 = th + w * dt
-    return np.array([ax + c * math.cos(th2), ay + c * math.sin(th2), th2])
+    """Exact motion of the controlled point over ``dt`` with constant ``(v, w)``: Eq. (1) integrated
+    (:func:`toolkit.symbolic.kinematics.exact_arc`, lambdified; the compiled path translates the same form)."""
+    return np.array(_arc("math")(float(pose[0]), float(pose[1]), float(pose[2]), v, w, c, dt))
 
 
 def _constant(f: Callable) -> float | None:
@@ -170,20 +177,12 @@ def _constant(f: Callable) -> float | None:
 
 
 def leader_arc(pose0: tuple[float, float, float], v: float, w: float, c: float, t: np.ndarray) -> np.ndarray:
-    """The leader's pose at times ``t`` (rows) under constant ``v``, ``w``: Eq. (1) solved in closed form.
-
-    The axle centre moves on a circle (a line if ``w = 0``): it advances by the chord
-    :math:`v t\\,\\mathrm{sinc}(\\omega t/2)` along the heading :math:`\\theta_0 + \\omega t/2`, the form of
-    :func:`advance_point` with ``dt = t``, and the controlled point is ``c`` ahead of it.
-    """
-    x0, y0, th0 = pose0
+    """The leader's pose at times ``t`` (rows) under constant ``v``, ``w``: Eq. (1) solved in closed form, the
+    arc of :func:`advance_point` from ``pose0`` over ``dt = t``."""
     t = np.asarray(t, float)
-    half = 0.5 * w * t
-    chord = v * t * np.sinc(half / np.pi)  # np.sinc(x) = sin(pi x)/(pi x), exact at 0
-    mid, th = th0 + half, th0 + w * t
-    ax = x0 - c * math.cos(th0) + chord * np.cos(mid)
-    ay = y0 - c * math.sin(th0) + chord * np.sin(mid)
-    return np.column_stack([ax + c * np.cos(th), ay + c * np.sin(th), th])
+    with np.errstate(divide="ignore", invalid="ignore"):  # the quotient branch of sinc at 0, which is not taken
+        x, y, th = _arc("numpy")(*pose0, v, w, c, t)
+    return np.column_stack([np.broadcast_to(q, t.shape) for q in (x, y, th)])
 
 
 def leader_trajectory(scenario: Scenario, sig: TimeSignals, t_samples: np.ndarray) -> np.ndarray:

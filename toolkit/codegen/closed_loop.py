@@ -26,7 +26,7 @@ from toolkit.errors import ToolkitValueError
 from toolkit.fuzzy import FabcFuzzyRanges, casadi_function, kappa1_system, kappa23_system
 from toolkit.symbolic.error_dynamics import derive_error_dynamics, pose_form
 from toolkit.symbolic.formation import DEFAULT_CONVENTION, Convention, wrap_angle
-from toolkit.symbolic.kinematics import wheel_speeds
+from toolkit.symbolic.kinematics import exact_arc, wheel_speeds
 from toolkit.symbolic.laws import backstepping_law
 
 #: Controller memory, in this order: desired heading, previous e_theta, previous e~, whether they exist (0/1).
@@ -123,16 +123,15 @@ def controller_step_function(kind: str, ranges: FabcFuzzyRanges | None = None,
                        names_in, names_out, {"cse": True})
 
 
+_ARC_ARGS = sp.symbols("x y theta v omega c dt", real=True)
+_ARC = exact_arc(*_ARC_ARGS)
+
+
 def advance(x, y, th, v, w, c, dt):
-    """The exact arc of :func:`toolkit.simulation.advance_point`, in CasADi."""
-    ax, ay = x - c * ca.cos(th), y - c * ca.sin(th)
-    half = 0.5 * w * dt
-    sinc = ca.if_else(ca.fabs(half) > 1e-12, ca.sin(half) / half, 1 - half * half / 6)
-    chord = v * dt * sinc
-    mid = th + half
-    ax, ay = ax + chord * ca.cos(mid), ay + chord * ca.sin(mid)
-    th2 = th + w * dt
-    return ax + c * ca.cos(th2), ay + c * ca.sin(th2), th2
+    """:func:`toolkit.symbolic.kinematics.exact_arc` translated to CasADi (the numpy path lambdifies the same
+    form, :func:`toolkit.simulation.advance_point`)."""
+    mapping = dict(zip(_ARC_ARGS, (x, y, th, v, w, c, dt), strict=True))
+    return tuple(to_casadi(q, mapping) for q in _ARC)
 
 
 #: The closed-loop state of one follower: its pose and the controller memory.

@@ -7,6 +7,11 @@ the centre of the rear axle, and the heading.  With linear and angular velocity 
     \\dot x = v\\cos\\theta - c\\,\\omega\\sin\\theta,\\quad
     \\dot y = v\\sin\\theta + c\\,\\omega\\cos\\theta,\\quad
     \\dot\\theta = \\omega. \\qquad (1)
+
+Under a zero-order hold :math:`(v, \\omega)` are constant over a sample, and Eq. (1) has the closed-form solution
+:func:`exact_arc`: the one statement of a robot's motion between samples, from which the numpy loop
+(:mod:`toolkit.simulation`), the compiled loop and its C (:mod:`toolkit.fastsim`) are generated.
+``tests/test_simulation.py`` checks with SymPy that it solves Eq. (1).
 """
 
 from __future__ import annotations
@@ -47,6 +52,33 @@ def point_velocity(theta: sp.Expr, v: sp.Expr, omega: sp.Expr, c: sp.Expr) -> tu
         v * sp.sin(theta) + c * omega * sp.cos(theta),  # Eq. (1), second row
         omega,  # Eq. (1), third row
     )
+
+
+#: Below this :math:`|\\omega\\,dt/2|`, :func:`exact_arc` takes the series :math:`1 - h^2/6` for
+#: :math:`\\sin h / h` (whose error there is below :math:`h^4/120 < 10^{-48}`): the quotient itself is 0/0 at 0.
+SINC_SERIES_BELOW = 1e-12
+
+
+def sinc(h: sp.Expr) -> sp.Expr:
+    """:math:`\\sin h / h`, finite at :math:`h = 0` (the series below :data:`SINC_SERIES_BELOW`)."""
+    return sp.Piecewise((sp.sin(h) / h, sp.Abs(h) > SINC_SERIES_BELOW), (1 - h**2 / 6, True))
+
+
+def exact_arc(x: sp.Expr, y: sp.Expr, theta: sp.Expr, v: sp.Expr, omega: sp.Expr, c: sp.Expr,
+              dt: sp.Expr) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
+    """The pose after ``dt`` of Eq. (1) from :math:`(x, y, \\theta)` with constant :math:`(v, \\omega)`.
+
+    The axle centre :math:`(x, y) - c(\\cos\\theta, \\sin\\theta)` moves on a circle (a line if
+    :math:`\\omega = 0`): it advances by the chord :math:`v\\,dt\\,\\mathrm{sinc}(\\omega\\,dt/2)` along the
+    mean heading :math:`\\theta + \\omega\\,dt/2`; the controlled point is then re-attached ``c`` ahead at the
+    new heading :math:`\\theta + \\omega\\,dt`.  Heading not wrapped: a robot's heading is continuous.
+    """
+    half = omega * dt / 2
+    chord = v * dt * sinc(half)
+    mid, theta2 = theta + half, theta + omega * dt
+    ax = x - c * sp.cos(theta) + chord * sp.cos(mid)
+    ay = y - c * sp.sin(theta) + chord * sp.sin(mid)
+    return ax + c * sp.cos(theta2), ay + c * sp.sin(theta2), theta2
 
 
 def kinematics_substitution(robot: RobotTrajectory, c: sp.Expr) -> dict[sp.Expr, sp.Expr]:
