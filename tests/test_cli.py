@@ -117,13 +117,14 @@ def test_compare_prints_table3_with_the_paper(capsys):
 def test_codegen_writes_compiles_and_loads(tmp_path, capsys):
     out = tmp_path / "c"
     assert main(["codegen", "--controller", "bc", "--out", str(out)]) == 0
-    for name in ("fabc_bc.c", "fabc_bc.h", "fabc_bc_main.c", "libfabc_bc.so", "firmware/follower.c",
-                 "firmware/follower_demo"):
+    for name in ("bc_step.c", "bc_step.h", "bc_step_main.c", "libbc_step.so", "bc_step_main", "bc_follower.c",
+                 "bc_follower.h", "bc_follower_demo.c", "bc_follower_demo"):
         assert (out / name).exists(), name
-    assert "loaded bc_controller_step back" in capsys.readouterr().err.replace("\n", " ")
-    mtime = (out / "libfabc_bc.so").stat().st_mtime_ns
+    err = capsys.readouterr().err.replace("\n", " ")
+    assert "loaded bc_controller_step back" in err and "C and Python agree on" in err
+    mtime = (out / "libbc_step.so").stat().st_mtime_ns
     assert main(["codegen", "--controller", "bc", "--out", str(out)]) == 0
-    assert (out / "libfabc_bc.so").stat().st_mtime_ns == mtime  # unchanged inputs: no rebuild
+    assert (out / "libbc_step.so").stat().st_mtime_ns == mtime  # unchanged inputs: no rebuild
 
 
 def test_codegen_without_a_compiler_keeps_the_sources(tmp_path, capsys, monkeypatch):
@@ -131,7 +132,8 @@ def test_codegen_without_a_compiler_keeps_the_sources(tmp_path, capsys, monkeypa
     out = tmp_path / "c"
     assert main(["codegen", "--controller", "fabc", "--out", str(out)]) == 3
     assert "not compiled" in capsys.readouterr().err
-    assert (out / "fabc_fabc.c").exists() and not (out / "libfabc_fabc.so").exists()
+    assert (out / "fabc_step.c").exists() and (out / "fabc_follower.c").exists()
+    assert not (out / "libfabc_step.so").exists()
 
 
 def test_sweep_writes_runs_and_summary(tmp_path, capsys, monkeypatch):

@@ -206,10 +206,11 @@ def test_the_generated_follower_loop_reproduces_a_whole_run(tmp_path, user_scena
 
     sig = time_signals(sc)
     for k, t in enumerate(res.t):
-        row = [lead["x"][k], lead["y"][k], lead["theta"][k], sig.v(t), sig.omega(t), sig.l[0](t), sig.ldot[0](t),
+        row = [t, lead["x"][k], lead["y"][k], lead["theta"][k], sig.v(t), sig.omega(t), sig.l[0](t), sig.ldot[0](t),
                sig.alpha[0](t), sig.alphadot[0](t), f["x"][k], f["y"][k], f["theta"][k]]
         lines.append(" ".join(repr(float(x)) for x in row))
-    done = subprocess.run([str(demo), repr(spec.theta_d0), repr(spec.theta0)], input="\n".join(lines) + "\n",
+    done = subprocess.run([str(demo), f"theta_d0={spec.theta_d0!r}", f"theta0={spec.theta0!r}"],
+                          input="\n".join(lines) + "\n",
                           capture_output=True, text=True, check=True, timeout=60)
     got = np.array([[float(x) for x in line.split()] for line in done.stdout.splitlines()])
     assert got.shape == (len(res.t), len(ctl.program.output_names))

@@ -4,17 +4,20 @@ the Cortex-M4 cross-compile (code size, stack, no heap) and cppcheck on the gene
 from __future__ import annotations
 
 import dataclasses
+import functools
 import os
 import re
 import shutil
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from toolkit.cli import main
 from toolkit.codegen.c_code import SINGLE_FLAGS, build_shared, generate_c, single_precision
 from toolkit.codegen.design_c import (
+    DEMO_INPUTS,
     build_follower_demo,
     single_precision_accuracy,
     step_function,
@@ -125,8 +128,159 @@ def test_cppcheck_finds_nothing_in_the_generated_sources(tmp_path, capsys):
     assert CPPCHECK, "CI must install cppcheck (.ci/run)"
     assert main(["codegen", "--controller", "fabc", "--out", str(tmp_path / "d")]) == 0
     _single(tmp_path / "s", "fabc")
-    for folder in (tmp_path / "d", tmp_path / "d" / "firmware", tmp_path / "s"):
+    for folder in (tmp_path / "d", tmp_path / "s"):
         sources = sorted(str(p) for p in folder.glob("*.c") if not p.name.endswith("_main.c"))
         done = subprocess.run([CPPCHECK, "--error-exitcode=1", "--enable=warning,portability,performance",
                                "--std=c99", "--quiet", *sources], capture_output=True, text=True, timeout=600)
         assert done.returncode == 0, done.stderr
+
+
+# ---- the follower loop (robot firmware) of a design, double precision --------------------------------------------
+# The demo gets the measurements a numpy-engine run of case A recorded, one sample per line, in one process for the
+# whole run, and must print that run's wheel speeds, errors and gains: the C keeps theta^d and the derivative memory
+# in its own state struct, never fed from Python.  Tolerance as tests/test_fastsim.py: 1e-9 of each column's scale.
+FIRMWARE_RTOL = 1e-9
+
+
+@functools.cache
+def _case_a_run(kind: str):
+    """Case A's full run (60 s, 6001 samples) on the numpy engine and the demo's stdin for it."""
+    from toolkit.simulation import simulate, time_signals
+
+    sc, _ = _controller(kind)
+    res = simulate(sc)
+    t = res.t
+    sig = time_signals(sc)
+    lead, fol = res.leader, res.followers[0]
+    cols = {"t": t, "x_l": lead["x"], "y_l": lead["y"], "theta_l": lead["theta"], "v_l": sig.v(t),
+            "omega_l": sig.omega(t), "l": sig.l[0](t), "ldot": sig.ldot[0](t), "alpha": sig.alpha[0](t),
+            "alphadot": sig.alphadot[0](t), "x_f": fol["x"], "y_f": fol["y"], "theta_f": fol["theta"]}
+    table = np.column_stack([np.broadcast_to(np.asarray(cols[c], float), t.shape) for c in DEMO_INPUTS])
+    return res, "".join(" ".join(repr(v) for v in row) + "\n" for row in table.tolist())
+
+
+def _follower_demo(kind: str, out: Path, scenario=None) -> tuple[Path, object]:
+    sc, ctl = _controller(kind) if scenario is None else (scenario, make_controller(scenario))
+    step = step_function(ctl)
+    paths = generate_c([step], out, f"{ctl.kind}_step")
+    write_follower(out, ctl, sc, step.name(), paths.header.name)
+    return build_follower_demo(out, ctl.kind, paths.source, paths.header), ctl
+
+
+def _demo(exe: Path, stdin: str, args: list[str]) -> subprocess.CompletedProcess:
+    return subprocess.run([str(exe), *args], input=stdin, capture_output=True, text=True, check=False, timeout=120)
+
+
+def _assert_matches(stdout: str, ref, names, n: int) -> np.ndarray:
+    out = np.loadtxt(stdout.splitlines(), ndmin=2)
+    assert out.shape == (n, len(names))
+    for j, col in enumerate(names):
+        b = ref.followers[0][col][:n]
+        scale = max(1.0, float(np.max(np.abs(b))))
+        np.testing.assert_allclose(out[:, j], b, rtol=0, atol=FIRMWARE_RTOL * scale, err_msg=col)
+    return out
+
+
+@pytest.mark.parametrize("kind", ["bc", "fabc"])
+def test_the_follower_demo_reproduces_the_python_run_of_case_a(kind, tmp_path):
+    ref, stdin = _case_a_run(kind)
+    exe, ctl = _follower_demo(kind, tmp_path)
+    names = ctl.program.output_names
+    assert {"wheel_left", "wheel_right", "e_x", "k1"} <= set(names)
+    proc = _demo(exe, stdin, [])  # theta_d0 defaults to the first theta_f, case A's theta_d0
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    out = _assert_matches(proc.stdout, ref, names, len(ref.t))
+    # the run is not trivial: the controller acts and (FABC) adapts its gains
+    assert np.ptp(out[:, names.index("e_x")]) > 1.0
+    if kind == "fabc":
+        assert np.ptp(out[:, names.index("k1")]) > 0.1
+
+
+def test_the_demo_defaults_are_the_scenarios_and_arguments_override_them(tmp_path):
+    ref, stdin = _case_a_run("bc")
+    sc, _ = _controller("bc")
+    n = 500
+    head = "".join(stdin.splitlines(keepends=True)[:n])
+    wrong = sc.with_controller(sc.controller.file)
+    wrong = dataclasses.replace(wrong, robot=dataclasses.replace(sc.robot, c=2 * sc.robot.c,
+                                                                 wheel_radius=1.5 * sc.robot.wheel_radius),
+                                controller=dataclasses.replace(wrong.controller, parameters=(("k1", 1.0), ("k2", 1.0),
+                                                                                             ("k3", 1.0))))
+    exe, ctl = _follower_demo("bc", tmp_path / "wrong", wrong)
+    names = ctl.program.output_names
+    off = _demo(exe, head, [])
+    assert off.returncode == 0, off.stderr
+    assert not np.allclose(np.loadtxt(off.stdout.splitlines()), np.loadtxt(_demo(
+        _follower_demo("bc", tmp_path / "right")[0], head, []).stdout.splitlines()))
+    c = sc.controller
+    fixed = _demo(exe, head, [f"c={sc.robot.c!r}", f"wheel_radius={sc.robot.wheel_radius!r}", f"k1={c.k1!r}",
+                              f"k2={c.k2!r}", f"k3={c.k3!r}", f"theta_d0={sc.followers[0].theta_d0!r}"])
+    assert fixed.returncode == 0, fixed.stderr
+    _assert_matches(fixed.stdout, ref, names, n)
+
+
+def test_the_follower_loop_has_no_globals_and_no_heap(tmp_path):
+    _follower_demo("fabc", tmp_path)
+    source = (tmp_path / "fabc_follower.c").read_text()
+    for banned in ("malloc", "calloc", "realloc", "free(", "static ", "stdlib.h", "stdio.h"):
+        assert banned not in source, banned
+    header = (tmp_path / "fabc_follower.h").read_text()
+    assert ("int fabc_follower_step(const fabc_params* p, const fabc_measurement* m, fabc_follower_state* s, "
+            "fabc_command* cmd);") in header
+
+
+def test_the_demo_build_is_cached(tmp_path):
+    exe, _ = _follower_demo("bc", tmp_path)
+    stamp = exe.with_name(exe.name + ".sha256")
+    before = (exe.stat().st_mtime_ns, stamp.read_text())
+    assert _follower_demo("bc", tmp_path)[0] == exe
+    assert (exe.stat().st_mtime_ns, stamp.read_text()) == before
+
+
+def test_a_failed_step_bad_parameters_and_bad_input_are_reported(tmp_path):
+    _, stdin = _case_a_run("fabc")
+    exe, _ = _follower_demo("fabc", tmp_path)
+    lines = stdin.splitlines(keepends=True)
+    # a non-finite measurement: the step fails, the demo stops at that line after printing the earlier ones
+    bad = lines[3].split()
+    bad[10] = "nan"
+    proc = _demo(exe, "".join([*lines[:3], " ".join(bad) + "\n", *lines[4:6]]), [])
+    assert proc.returncode == 1
+    assert "line 4" in proc.stderr and "non-finite" in proc.stderr
+    assert len(proc.stdout.splitlines()) == 3
+    # invalid parameters: the robot's, and none in FABC's baked ranges but the sample time
+    for arg in ("sample_time=0", "c=-1", "wheel_speed_limit=inf"):
+        proc = _demo(exe, "".join(lines[:2]), [arg])
+        assert proc.returncode == 1 and "invalid parameters" in proc.stderr, arg
+        assert proc.stdout == ""
+    # a short line, comments and blank lines, an unknown argument
+    proc = _demo(exe, "# comment\n\n" + lines[0] + "1 2 3\n", [])
+    assert proc.returncode == 1 and "line 4" in proc.stderr
+    assert len(proc.stdout.splitlines()) == 1
+    proc = _demo(exe, "", ["gain=3"])
+    assert proc.returncode == 2 and "bad argument" in proc.stderr
+
+
+def test_a_design_parameter_outside_its_declared_range_is_refused(tmp_path):
+    """BC declares k1 in (0, 1e9]: the firmware refuses k1 = 0 and k1 = -1, as the scenario loader does."""
+    _, stdin = _case_a_run("bc")
+    exe, _ = _follower_demo("bc", tmp_path)
+    head = "".join(stdin.splitlines(keepends=True)[:2])
+    assert _demo(exe, head, ["k1=1e-3"]).returncode == 0
+    for value in ("0", "-1", "2e9", "nan"):
+        proc = _demo(exe, head, [f"k1={value}"])
+        assert proc.returncode == 1 and "invalid parameters" in proc.stderr, value
+
+
+def test_without_a_compiler_the_sources_stay(tmp_path, monkeypatch):
+    from toolkit.codegen.c_code import CompilerNotFoundError
+
+    sc, ctl = _controller("fabc")
+    step = step_function(ctl)
+    paths = generate_c([step], tmp_path, "fabc_step")
+    written = write_follower(tmp_path, ctl, sc, step.name(), paths.header.name)
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-compiler"))
+    with pytest.raises(CompilerNotFoundError):
+        build_follower_demo(tmp_path, ctl.kind, paths.source, paths.header)
+    assert all(p.is_file() and p.stat().st_size > 0 for p in (*written, paths.source, paths.header))
+    assert not (tmp_path / "fabc_follower_demo").exists()

@@ -309,7 +309,7 @@ def test_codegen_with_a_failing_compiler_keeps_the_sources(tmp_path):
                CC=fake_cc(tmp_path, "echo 'boom' >&2; exit 1"))
     assert proc.returncode == cli.EXIT_TOOL, proc.stderr
     no_traceback(proc)
-    assert {"fabc_bc.c", "fabc_bc.h"} <= {p.name for p in out.iterdir()}
+    assert {"bc_step.c", "bc_step.h", "bc_follower.c"} <= {p.name for p in out.iterdir()}
 
 
 def test_without_a_compiler_simulate_and_codegen_share_one_exit_code(tmp_path):
@@ -609,7 +609,7 @@ def test_sighup_is_a_clean_stop(tmp_path):
 
 def test_a_write_limit_during_code_generation_is_a_write_failure(tmp_path):
     proc = run(["codegen", "--controller", "fabc", "--out", str(tmp_path / "cg")], tmp_path,
-               preexec=limit_file_size(40_000))
+               preexec=limit_file_size(20_000))  # below the 32 kB of fabc_step.c
     assert proc.returncode == cli.EXIT_WRITE, proc.stderr
     no_traceback(proc)
     assert not (tmp_path / "cg").exists()
@@ -618,12 +618,13 @@ def test_a_write_limit_during_code_generation_is_a_write_failure(tmp_path):
 def test_codegen_with_a_failing_compiler_leaves_no_binaries_of_an_earlier_build(tmp_path):
     out = tmp_path / "gen"
     assert run(["codegen", "--controller", "bc", "--out", str(out)], tmp_path).returncode == 0
-    assert (out / "libfabc_bc.so").exists()
+    assert (out / "libbc_step.so").exists()
     proc = run(["codegen", "--controller", "bc", "--out", str(out)], tmp_path,
                CC=fake_cc(tmp_path, "echo 'boom' >&2; exit 1"))
     assert proc.returncode == cli.EXIT_TOOL
     assert ".fabc-stage" not in proc.stderr
-    assert files_under(out) == {"fabc_bc.c", "fabc_bc.h", "fabc_bc_main.c", ".fabc-output"}
+    assert files_under(out) == {"bc_step.c", "bc_step.h", "bc_step_main.c", "bc_follower.c", "bc_follower.h",
+                                "bc_follower_demo.c", ".fabc-output"}
 
 
 # --------------------------------------------------------------------------------------------------

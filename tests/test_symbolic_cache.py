@@ -204,8 +204,9 @@ def _poison() -> None:
 
 
 def test_the_generated_c_never_comes_from_the_cache(folder, tmp_path):
-    """`fabc codegen` with the poisoned entry still writes the law of the real dynamics: with v_l = 1 and every
-    other input 0 but the gains and c, Eq. (17) gives v_f = v_l cos(lambda) = 1; the poison would give 0."""
+    """`fabc codegen` with the poisoned entry still writes the law of the real dynamics: with the follower on its
+    desired point (all errors 0), v_l = 1 and the formation at rest, Eq. (17) gives v_f = v_l cos(lambda) = 1; the
+    poison would give 0."""
     import casadi as ca
 
     _poison()
@@ -213,11 +214,21 @@ def test_the_generated_c_never_comes_from_the_cache(folder, tmp_path):
     proc = subprocess.run([sys.executable, "-m", "toolkit.cli", "codegen", "--controller", "bc", "--out", str(out)],
                           capture_output=True, text=True, env={**os.environ}, timeout=300)
     assert proc.returncode == 0, proc.stderr
-    law = ca.external("bc_law", str(out / "libfabc_bc.so"))
-    values = {law.name_in(i): 0.0 for i in range(law.n_in())}
-    values.update(v_l=1.0, c=0.1, kappa_1=1.0, kappa_2=1.0, kappa_3=1.0)
-    v_f = float(law(*(values[law.name_in(i)] for i in range(law.n_in())))[0])
-    assert v_f == pytest.approx(1.0, abs=1e-12)
+    step = ca.external("bc_controller_step", str(out / "libbc_step.so"))
+    names = [step.name_in(i) for i in range(step.n_in())]
+    outs = [step.name_out(i) for i in range(step.n_out())]
+    values = dict.fromkeys(names, 0.0)
+    values.update(v_l=1.0, c=0.1, wheel_radius=0.05, half_axle=0.2, sample_time=0.01, par_k1=1.0, par_k2=1.0,
+                  par_k3=1.0)
+
+    def run():
+        return dict(zip(outs, (float(x) for x in step(*(values[n] for n in names))), strict=True))
+
+    first = run()  # the follower at the origin: its errors are its offset from the desired point
+    values.update(x_f=first["e_x"], y_f=first["e_y"])  # heading 0: the body frame is the world frame
+    at = run()
+    assert abs(at["e_x"]) < 1e-12 and abs(at["e_y"]) < 1e-12 and abs(at["e_theta"]) < 1e-12
+    assert at["v"] == pytest.approx(1.0, abs=1e-12)
 
 
 def test_the_proof_checker_never_reads_the_cache(folder, tmp_path):

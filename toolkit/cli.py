@@ -213,73 +213,20 @@ def _run_codegen(args: argparse.Namespace) -> int:
 
 
 def _codegen(args: argparse.Namespace) -> int:
+    """``fabc codegen``: a controller's step as C (its design file's, BC's and FABC's too), compiled, compared with
+    the Python step on states a closed-loop run reaches (double precision) or measured in closed loop against it
+    (single), and the follower loop (robot firmware) with a demo.  Without a working compiler the C sources are
+    written and kept, and the exit code says so."""
     from toolkit.atomic import MARKER, output_folder
-    from toolkit.codegen.c_code import BuildError, CompilerNotFoundError, build_example, build_shared, generate_c, load
-    from toolkit.codegen.closed_loop import controller_step_function
-    from toolkit.codegen.firmware import FirmwareParams, build_firmware_demo, write_firmware
-    from toolkit.codegen.functions import bc_law_function, fabc_law_function, lyapunov_function, wheels_function
-
-    if args.controller not in ("bc", "fabc") or args.precision == "single":
-        return _codegen_design(args)
-    console = Console(stderr=True)
-    out = Path(args.out)
-    messages: list[str] = []
-    code = 0
-    try:
-        scenario = _scenario(args.scenario or "case_a")
-        ranges = scenario.controller.fuzzy
-        if args.controller == "fabc" and ranges is None:
-            raise ToolkitValueError(f"{args.scenario}: controller.fuzzy is needed to generate FABC")
-        name = f"fabc_{args.controller}"
-        law = bc_law_function() if args.controller == "bc" else fabc_law_function(ranges)
-        funcs = [controller_step_function(args.controller, ranges), law, lyapunov_function(), wheels_function()]
-        with output_folder(out) as (stage, outputs):
-
-            def shown(path: Path) -> Path:
-                return out / Path(path).relative_to(stage)
-
-            if out.is_dir():
-                # start from the previous outputs (mtimes kept): unchanged sources are not recompiled
-                shutil.copytree(out, stage, dirs_exist_ok=True, symlinks=True)
-
-            paths = generate_c(funcs, stage, name)
-            messages.append(f"wrote {shown(paths.source)}, {shown(paths.header)}, {shown(paths.main)}")
-            try:
-                lib = build_shared(stage, name)
-                exe = build_example(stage, name)
-            except (CompilerNotFoundError, BuildError) as exc:
-                # the sources are complete and kept; binaries of an earlier codegen would not match them
-                keep = {paths.source.name, paths.header.name, paths.main.name}
-                for entry in stage.iterdir():
-                    if entry.name not in keep and entry.name != MARKER:
-                        shutil.rmtree(entry) if entry.is_dir() and not entry.is_symlink() else entry.unlink()
-                outputs.commit()
-                console.print(messages[0])
-                text = str(exc).replace(str(stage), str(out))
-                console.print(f"[yellow]not compiled:[/yellow] {escape(text)}", soft_wrap=True)
-                console.print(f"the C sources are in {out}")
-                return exit_code(exc)
-            step = load(lib, funcs[0].name())
-            messages.append(f"compiled {shown(lib)} and {shown(exe)}; loaded {step.name()} back "
-                            f"({step.n_in()} inputs, {step.n_out()} outputs)")
-            fw_dir = stage / "firmware"
-            write_firmware(args.controller, ranges, FirmwareParams.from_scenario(scenario), fw_dir)
-            demo = build_firmware_demo(fw_dir)
-            messages.append(f"firmware example (follower.c, follower_demo.c): {shown(fw_dir)}; demo {shown(demo)}")
-            outputs.commit()
-    except _expected_errors() as exc:
-        return _fail(console, exc)
-    for m in messages:
-        console.print(m)
-    return code
-
-
-def _codegen_design(args: argparse.Namespace) -> int:
-    """``fabc codegen`` for a design file (and for BC and FABC in single precision, through their design files):
-    its step as C, compiled, compared with the Python step (double) or measured in closed loop against it (single),
-    and the follower loop."""
-    from toolkit.atomic import output_folder
-    from toolkit.codegen.c_code import SINGLE_FLAGS, build_shared, generate_c, load
+    from toolkit.codegen.c_code import (
+        SINGLE_FLAGS,
+        BuildError,
+        CompilerNotFoundError,
+        build_example,
+        build_shared,
+        generate_c,
+        load,
+    )
     from toolkit.codegen.design_c import (
         build_follower_demo,
         compare,
@@ -299,8 +246,28 @@ def _codegen_design(args: argparse.Namespace) -> int:
         step = step_function(controller)
         name = f"{controller.kind}_step"
         with output_folder(out) as (stage, outputs):
+            if out.is_dir():
+                # start from the previous outputs (mtimes kept): unchanged sources are not recompiled
+                shutil.copytree(out, stage, dirs_exist_ok=True, symlinks=True)
             paths = generate_c([step], stage, name, precision=args.precision)
-            lib = build_shared(stage, name, extra_flags=SINGLE_FLAGS if single else ())
+            loop = write_follower(stage, controller, scenario, step.name(), paths.header.name, args.precision)
+            sources = (paths.source, paths.header, paths.main, *loop)
+            try:
+                lib = build_shared(stage, name, extra_flags=SINGLE_FLAGS if single else ())
+                demo = build_follower_demo(stage, controller.kind, paths.source, paths.header, args.precision)
+                if not single:  # the example main prints doubles; the follower demo is single precision's example
+                    build_example(stage, name)
+            except (CompilerNotFoundError, BuildError) as exc:
+                # the sources are complete and kept; binaries of an earlier codegen would not match them
+                keep = {p.name for p in sources}
+                for entry in stage.iterdir():
+                    if entry.name not in keep and entry.name != MARKER:
+                        shutil.rmtree(entry) if entry.is_dir() and not entry.is_symlink() else entry.unlink()
+                outputs.commit()
+                console.print(f"wrote the C sources of {step.name()} and the follower loop to {out}", soft_wrap=True)
+                text = str(exc).replace(str(stage), str(out))
+                console.print(f"[yellow]not compiled:[/yellow] {escape(text)}", soft_wrap=True)
+                return exit_code(exc)
             if single:
                 accuracy = single_precision_accuracy(scenario, controller, lib)
             else:
@@ -309,14 +276,12 @@ def _codegen_design(args: argparse.Namespace) -> int:
                     raise ToolkitRuntimeError(f"the compiled {step.name()} disagrees with the Python step: relative "
                                               f"difference {agreement.max_relative_difference:.3g} in "
                                               f"{agreement.worst_output} (tolerance 1e-9); nothing was written")
-            write_follower(stage, controller, scenario, step.name(), paths.header.name, args.precision)
-            demo = build_follower_demo(stage, controller.kind, paths.source, paths.header, args.precision)
             outputs.commit()
     except _expected_errors() as exc:
         return _fail(console, exc)
     console.print(f"wrote {out / paths.source.name} and {out / paths.header.name} ({step.name()}, {args.precision} "
                   f"precision: {step.n_in()} inputs, {step.n_out()} outputs), the follower loop "
-                  f"{controller.kind}_follower.c/.h and {out / demo.name}", soft_wrap=True)
+                  f"{controller.kind}_follower.c/.h and its demo {out / demo.name}", soft_wrap=True)
     if single:
         console.print(f"single precision, compiled with -Wdouble-promotion and no warning; in closed loop over the "
                       f"whole {scenario.name} run ({accuracy.samples} samples) its wheel commands differ from double "
@@ -324,9 +289,9 @@ def _codegen_design(args: argparse.Namespace) -> int:
                       f"{accuracy.worst_time_s:.4g} s; peak wheel speed {accuracy.peak_wheel_rad_s:.4g} rad/s)",
                       soft_wrap=True)
     else:
-        console.print(f"compiled and loaded back; C and Python agree on {agreement.inputs} inputs along a closed-loop "
-                      f"run of {scenario.name}: largest relative difference {agreement.max_relative_difference:.2g} "
-                      f"({agreement.worst_output})", soft_wrap=True)
+        console.print(f"compiled {out / lib.name} and loaded {step.name()} back; C and Python agree on "
+                      f"{agreement.inputs} inputs along a closed-loop run of {scenario.name}: largest relative "
+                      f"difference {agreement.max_relative_difference:.2g} ({agreement.worst_output})", soft_wrap=True)
     return 0
 
 
@@ -704,8 +669,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     cg = sub.add_parser("codegen", help="generate C for a controller, compile it, load it back")
     cg.add_argument("--controller", required=True, metavar="NAME|FILE",
-                    help="bc or fabc (with the firmware example), or a design file / package design's name (its "
-                         "controller step as C99, compiled and compared with the Python step)")
+                    help="bc, fabc, a package design's name or a design file: its controller step as C99, compiled "
+                         "and compared with the Python step, and its follower loop (robot firmware) with a demo")
     cg.add_argument("--scenario", help="scenario whose fuzzy ranges and robot parameters to use (default case_a)")
     cg.add_argument("--precision", choices=("double", "single"), default="double",
                     help="single: float types, literals and libm functions (a single-precision FPU such as a "

@@ -8,10 +8,11 @@ with the Python step, and a firmware-shaped follower loop around it.
   defined, which would test nothing about the code).
 * :func:`compare`: the compiled step against the Python step (:func:`toolkit.design_step.numeric_step`) on those
   inputs, output by output.
-* :func:`write_follower`: ``<design>_follower.h`` and ``.c`` (the follower loop: the caller owns the state struct,
-  the work arrays are on the stack, no globals, no heap, C99 and libm only) and ``<design>_follower_demo.c``,
-  which reads one sample per stdin line (``x_l y_l theta_l v_l omega_l l ldot alpha alphadot x_f y_f theta_f``)
-  and prints the step's outputs (``%.17g``), its parameters built in from the scenario.
+* :func:`write_follower`: ``<design>_follower.h`` and ``.c`` (the robot firmware's follower loop: the caller owns
+  the state struct, the work arrays are on the stack, no globals, no heap, C99 and libm only; parameters checked
+  against the design's declared ranges, every input and output checked finite) and ``<design>_follower_demo.c``,
+  which reads one sample per stdin line (:data:`DEMO_INPUTS`) and prints the step's outputs (``%.17g``), its
+  parameters the scenario's unless ``name=value`` arguments say otherwise.
 """
 
 from __future__ import annotations
@@ -88,10 +89,50 @@ def _ident(text: str) -> str:
     return "".join(ch if ch.isalnum() or ch == "_" else "_" for ch in text)
 
 
+#: The demo's stdin columns, one sample per line (``t`` only names the line in messages: the controller assumes
+#: the lines are ``sample_time`` apart).
+DEMO_INPUTS = ("t", *SIGNALS, *POSE)
+#: The follower loop's return codes (``<K>_OK`` ...), in this order from 0.
+STATUS = ("OK", "ERR_NULL", "ERR_PARAMS", "ERR_NONFINITE", "ERR_EVAL")
+_STATUS_TEXT = ("ok", "null pointer", "invalid parameters", "non-finite input or output", "controller step failed")
+
+
+def demo_parameter_names(controller) -> tuple[str, ...]:
+    """The names the demo's ``name=value`` arguments take: the robot's (:data:`~toolkit.design_step.ROBOT`), the
+    design's runtime parameters (``par_<name>`` where a name is taken), then ``theta_d0`` and ``theta0``."""
+    taken = {*ROBOT, "theta_d0", "theta0"}
+    pars = tuple(f"par_{n}" if n in taken else n for n in controller.program.parameter_names)
+    return (*ROBOT, *pars, "theta_d0", "theta0")
+
+
+def _literal(value: float, lit: str) -> str:
+    return f"{float(value)!r}{lit}"
+
+
+def _range_test(name: str, low: float, high: float, low_inclusive: bool, lit: str) -> str:
+    """The C condition that ``name`` is finite and in ``low < name <= high`` (the design's declared range)."""
+    parts = [f"isfinite({name})"]
+    if math.isfinite(low):
+        parts.append(f"{name} {'>=' if low_inclusive else '>'} {_literal(low, lit)}")
+    if math.isfinite(high):
+        parts.append(f"{name} <= {_literal(high, lit)}")
+    return " && ".join(parts)
+
+
 def write_follower(out: Path, controller, scenario: Scenario, step_name: str, header: str,
                    precision: str = "double") -> tuple[Path, Path, Path]:
     """Write ``<design>_follower.h``, ``.c`` and ``_demo.c`` beside the generated step (``header``: its .h), in
-    ``precision`` (``"single"``: every value a ``float``, as the step generated with that precision)."""
+    ``precision`` (``"single"``: every value a ``float``, as the step generated with that precision).
+
+    ``<design>_follower_step`` checks the parameters (finite; ``c``, the wheel radius, the half axle and the
+    sample time > 0; each design parameter in its declared range), runs the step on the stack and checks that
+    every input and output is finite; on any failure it returns an error code and leaves the state and the command
+    as they were.  The demo reads one sample per line (:data:`DEMO_INPUTS`; blank lines and ``#`` comments are
+    skipped) and prints the step's outputs (``%.17g``); ``name=value`` arguments (:func:`demo_parameter_names`)
+    override the scenario's values, and ``theta_d0``/``theta0`` default to the first line's ``theta_f``.  Exit
+    status: 0 at the end of the input, 1 on a malformed line or a failed step (after the lines already printed),
+    2 on a bad argument.
+    """
     real = "float" if precision == "single" else "double"
     lit = "f" if precision == "single" else ""
     prog = controller.program
@@ -99,22 +140,34 @@ def write_follower(out: Path, controller, scenario: Scenario, step_name: str, he
     K = k.upper()
     f = step_function(controller)
     ns, npar, nout = len(prog.state_names), len(prog.parameter_names), len(prog.output_names)
+    nmeas = len(SIGNALS) + len(POSE)
+    nin = len(prog.input_names)
     rob = scenario.robot
     robot_values = (rob.c, rob.wheel_radius, rob.half_axle, scenario.controller.sample_time,
                     rob.wheel_speed_limit_rad_s or 0.0)
+    design = controller.design
+    status_defs = "\n".join(f"#define {K}_{name} {i}" for i, name in enumerate(STATUS))
     out_defs = "\n".join(f"#define {K}_OUT_{_ident(n).upper()} {i}" for i, n in enumerate(prog.output_names))
     state_defs = "\n".join(f"#define {K}_STATE_{_ident(n).upper()} {i}" for i, n in enumerate(prog.state_names))
     par_defs = "\n".join(f"#define {K}_PAR_{_ident(n).upper()} {i}" for i, n in enumerate(prog.parameter_names))
-    design = controller.design
-    units = "\n".join(f" *   par[{i}] {n}: {design.parameters[n].unit}" for i, n in enumerate(prog.parameter_names))
+
+    def range_text(n: str) -> str:
+        p = design.parameters[n]
+        return f"{p.low:g} {'<=' if p.low_inclusive else '<'} {n} <= {p.high:g}"
+
+    units = "\n".join(f" *   par[{i}] {n} ({design.parameters[n].unit}): {range_text(n)}"
+                      for i, n in enumerate(prog.parameter_names))
     h = f"""/* {k}_follower.h: the follower loop of the design {controller.kind} ({controller.path}).
  * Generated by toolkit.codegen.design_c: do not edit; regenerate with fabc codegen --controller.
  * Units: the scenario's length unit for lengths, rad for angles, s for time, rad/s for the wheel speeds.
+ * Outputs (cmd.out[i]): {' '.join(prog.output_names)}.
  * Parameters:
 {units or " *   (none at run time)"}
+ * No globals, no heap: the caller owns the structs; the step's work arrays are on its stack.
  */
 #ifndef {K}_FOLLOWER_H
 #define {K}_FOLLOWER_H
+{status_defs}
 #define {K}_N_STATES {ns}
 #define {K}_N_PARAMS {npar}
 #define {K}_N_OUTPUTS {nout}
@@ -128,84 +181,233 @@ typedef struct {{ {k}_real state[{max(ns, 1)}]; }} {k}_follower_state;
 typedef struct {{ {k}_real x_l, y_l, theta_l, v_l, omega_l, l, ldot, alpha, alphadot, x_f, y_f, theta_f; }}
   {k}_measurement;
 typedef struct {{ {k}_real out[{nout}]; }} {k}_command;
-/* The scenario's values: robot, sample time, saturation (0: none) and the design's parameters. */
+/* The scenario's values: robot, sample time, saturation (<= 0: none) and the design's parameters. */
 void {k}_default_params({k}_params* p);
+/* 1 if every parameter is finite, c, wheel_radius, half_axle, sample_time > 0 and each par[i] in its range. */
+int {k}_params_valid(const {k}_params* p);
 /* The states' initial values (theta_d0, theta0: the follower's, as in the scenario). */
 void {k}_follower_init({k}_follower_state* s, {k}_real theta_d0, {k}_real theta0);
-/* One sample: the commands and reported values into cmd, the state advanced. 0 on success. */
+/* One sample: the commands and reported values into cmd, the state advanced; {K}_OK (0) on success, else an
+ * error code ({K}_ERR_*) with cmd and s unchanged. */
 int {k}_follower_step(const {k}_params* p, const {k}_measurement* m, {k}_follower_state* s, {k}_command* cmd);
+/* A short text for a return code of {k}_follower_step. */
+const char* {k}_status_text(int status);
 #endif
 """
     init_lines = []
     for i, n in enumerate(prog.state_names):
         init = design.states[n].initial
-        value = init if isinstance(init, str) else repr(float(init)) + lit
+        value = init if isinstance(init, str) else _literal(init, lit)
         init_lines.append(f"  s->state[{i}] = {value};")
-    par_lines = [f"  p->par[{i}] = {float(v)!r}{lit};" for i, v in enumerate(controller.runtime)]
-    nin = len(prog.input_names)
-    meas = ", ".join(f"m->{n}" for n in (*SIGNALS, *POSE))
+    par_lines = [f"  p->par[{i}] = {_literal(v, lit)};" for i, v in enumerate(controller.runtime)]
+    zero = f"(({k}_real) 0)"
+    robot_tests = [f"isfinite(p->{n}) && p->{n} > {zero}" for n in ROBOT[:4]] + ["isfinite(p->wheel_speed_limit)"]
+    par_tests = [_range_test(f"p->par[{i}]", design.parameters[n].low, design.parameters[n].high,
+                             design.parameters[n].low_inclusive, lit) for i, n in enumerate(prog.parameter_names)]
+    valid = "\n".join(f"  if (!({t})) return 0;" for t in (*robot_tests, *par_tests))
+    meas_lines = "\n".join(f"  in[{j}] = m->{n};" for j, n in enumerate((*SIGNALS, *POSE)))
+    texts = " ".join(f"case {i}: return \"{t}\";" for i, t in enumerate(_STATUS_TEXT))
     c = f"""/* {k}_follower.c: generated by toolkit.codegen.design_c; do not edit. */
+#include <math.h>
+#include <stddef.h>
+
 #include "{k}_follower.h"
 #include "{header}"
 
+/* The generated step's real type must be the structs' {real}. */
+typedef char {k}_check_real[sizeof(casadi_real) == sizeof({k}_real) ? 1 : -1];
+
 void {k}_default_params({k}_params* p) {{
-  p->c = {robot_values[0]!r}{lit}; p->wheel_radius = {robot_values[1]!r}{lit}; p->half_axle = {robot_values[2]!r}{lit};
-  p->sample_time = {robot_values[3]!r}{lit}; p->wheel_speed_limit = {robot_values[4]!r}{lit};
-{chr(10).join(par_lines) or f"  p->par[0] = 0.0{lit};"}
+  if (p == NULL) return;
+  p->c = {_literal(robot_values[0], lit)}; p->wheel_radius = {_literal(robot_values[1], lit)};
+  p->half_axle = {_literal(robot_values[2], lit)}; p->sample_time = {_literal(robot_values[3], lit)};
+  p->wheel_speed_limit = {_literal(robot_values[4], lit)};
+{chr(10).join(par_lines) or f"  p->par[0] = {zero};"}
+}}
+
+int {k}_params_valid(const {k}_params* p) {{
+  if (p == NULL) return 0;
+{valid}
+  return 1;
 }}
 
 void {k}_follower_init({k}_follower_state* s, {k}_real theta_d0, {k}_real theta0) {{
   (void)theta_d0; (void)theta0;
-{chr(10).join(init_lines) or f"  s->state[0] = 0.0{lit};"}
+  if (s == NULL) return;
+{chr(10).join(init_lines) or f"  s->state[0] = {zero};"}
+}}
+
+const char* {k}_status_text(int status) {{
+  switch (status) {{ {texts} default: return "unknown status"; }}
 }}
 
 int {k}_follower_step(const {k}_params* p, const {k}_measurement* m, {k}_follower_state* s, {k}_command* cmd) {{
   casadi_real in[{nin}];
-  casadi_real next[{max(ns, 1)}] = {{0}};
-  const casadi_real* arg[{max(f.sz_arg(), 1)}];
-  casadi_real* res[{max(f.sz_res(), 1)}];
+  casadi_real outs[{nout + ns}];
+  const casadi_real* arg[{max(f.sz_arg(), nin)}];
+  casadi_real* res[{max(f.sz_res(), nout + ns)}];
   casadi_int iw[{max(f.sz_iw(), 1)}];
   casadi_real w[{max(f.sz_w(), 1)}];
-  casadi_real signals[{len(SIGNALS) + len(POSE)}];
   int i;
-{chr(10).join(f"  signals[{j}] = {m};" for j, m in enumerate(meas.split(", ")))}
-  for (i = 0; i < {len(SIGNALS) + len(POSE)}; ++i) in[i] = signals[i];
-  for (i = 0; i < {ns}; ++i) in[{len(SIGNALS) + len(POSE)} + i] = s->state[i];
-  in[{len(SIGNALS) + len(POSE) + ns}] = p->c; in[{len(SIGNALS) + len(POSE) + ns + 1}] = p->wheel_radius;
-  in[{len(SIGNALS) + len(POSE) + ns + 2}] = p->half_axle; in[{len(SIGNALS) + len(POSE) + ns + 3}] = p->sample_time;
-  in[{len(SIGNALS) + len(POSE) + ns + 4}] = p->wheel_speed_limit;
-  for (i = 0; i < {npar}; ++i) in[{len(SIGNALS) + len(POSE) + ns + len(ROBOT)} + i] = p->par[i];
-  for (i = 0; i < {nin}; ++i) arg[i] = in + i;
-  for (i = 0; i < {nout}; ++i) res[i] = cmd->out + i;
-  for (i = 0; i < {ns}; ++i) res[{nout} + i] = next + i;
-  if ({step_name}(arg, res, iw, w, 0)) return 1;
-  for (i = 0; i < {ns}; ++i) s->state[i] = next[i];
-  return 0;
+  if (p == NULL || m == NULL || s == NULL || cmd == NULL) return {K}_ERR_NULL;
+  if (!{k}_params_valid(p)) return {K}_ERR_PARAMS;
+{meas_lines}
+  for (i = 0; i < {ns}; ++i) in[{nmeas} + i] = s->state[i];
+  in[{nmeas + ns}] = p->c; in[{nmeas + ns + 1}] = p->wheel_radius; in[{nmeas + ns + 2}] = p->half_axle;
+  in[{nmeas + ns + 3}] = p->sample_time; in[{nmeas + ns + 4}] = p->wheel_speed_limit;
+  for (i = 0; i < {npar}; ++i) in[{nmeas + ns + len(ROBOT)} + i] = p->par[i];
+  for (i = 0; i < {nin}; ++i) {{
+    if (!isfinite(in[i])) return {K}_ERR_NONFINITE;
+    arg[i] = in + i;
+  }}
+  for (i = 0; i < {nout + ns}; ++i) res[i] = outs + i;
+  if ({step_name}(arg, res, iw, w, 0)) return {K}_ERR_EVAL;
+  for (i = 0; i < {nout + ns}; ++i) {{
+    if (!isfinite(outs[i])) return {K}_ERR_NONFINITE;
+  }}
+  for (i = 0; i < {nout}; ++i) cmd->out[i] = outs[i];
+  for (i = 0; i < {ns}; ++i) s->state[i] = outs[{nout} + i];
+  return {K}_OK;
 }}
 """
-    demo = f"""/* {k}_follower_demo.c: one sample per stdin line (x_l y_l theta_l v_l omega_l l ldot alpha alphadot x_f
- * y_f theta_f); prints the step's outputs. argv: theta_d0 theta0. Generated by toolkit.codegen.design_c. */
+    arg_names = demo_parameter_names(controller)
+    targets = [f"&p.{n}" for n in ROBOT] + [f"&p.par[{i}]" for i in range(npar)] + ["&theta_d0", "&theta0"]
+    target_lines = "\n".join(f"  targets[{i}] = {t};" for i, t in enumerate(targets))
+    names_c = ", ".join(f'"{n}"' for n in arg_names)
+    nfields = len(DEMO_INPUTS)
+    assign = "\n".join(f"    m.{n} = ({k}_real) v[{j + 1}];" for j, n in enumerate((*SIGNALS, *POSE)))
+    demo = f"""/* {k}_follower_demo.c: the follower loop of the design {controller.kind}, one sample per stdin line.
+ * Generated by toolkit.codegen.design_c; do not edit.
+ *
+ *   {k}_follower_demo [name=value ...] < measurements > commands
+ *
+ * names: {' '.join(arg_names)}
+ *   (default: the scenario's values; theta_d0 and theta0: theta_f of the first sample)
+ * stdin per line ({nfields} numbers; blank lines and lines starting with '#' are skipped; t names the line only):
+ *   {' '.join(DEMO_INPUTS)}
+ * stdout per line (%.17g): {' '.join(prog.output_names)}
+ * Exit status: 0 at the end of input; 1 on a malformed line or a failed step (after the lines already printed);
+ * 2 on a bad argument.
+ */
+#include <ctype.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
+
 #include "{k}_follower.h"
+
+#define DEMO_LINE_CHARS 4096
+#define DEMO_FIELDS {nfields}
+#define DEMO_N_NAMES {len(arg_names)}
+
+static const char* const demo_names[DEMO_N_NAMES] = {{ {names_c} }};
+
+static void usage(FILE* to, const char* prog) {{
+  fprintf(to, "usage: %s [name=value ...] < measurements\\n", prog);
+  fprintf(to, "  names: {' '.join(arg_names)}\\n");
+  fprintf(to, "  stdin per line: {' '.join(DEMO_INPUTS)}\\n");
+  fprintf(to, "  stdout per line: {' '.join(prog.output_names)}\\n");
+}}
+
+/* The number s, entirely; 1 on success. */
+static int parse_number(const char* s, {k}_real* value) {{
+  char* end;
+  double x;
+  if (*s == '\\0' || isspace((unsigned char) *s)) return 0;
+  x = strtod(s, &end);
+  *value = ({k}_real) x;
+  return end != s && *end == '\\0';
+}}
+
+/* Parse one line into v[DEMO_FIELDS]: 1 read, 0 blank or comment, -1 malformed. */
+static int parse_line(const char* line, double* v) {{
+  const char* s = line;
+  char* end;
+  int i;
+  while (isspace((unsigned char) *s)) ++s;
+  if (*s == '\\0' || *s == '#') return 0;
+  for (i = 0; i < DEMO_FIELDS; ++i) {{
+    v[i] = strtod(s, &end);
+    if (end == s) return -1;
+    s = end;
+  }}
+  while (isspace((unsigned char) *s)) ++s;
+  return *s == '\\0' ? 1 : -1;
+}}
 
 int main(int argc, char** argv) {{
   {k}_params p;
   {k}_follower_state s;
   {k}_measurement m;
   {k}_command cmd;
-  double v[12];
-  int i;
+  {k}_real theta_d0 = ({k}_real) 0, theta0 = ({k}_real) 0;
+  {k}_real* targets[DEMO_N_NAMES];
+  int given[DEMO_N_NAMES];
+  char line[DEMO_LINE_CHARS];
+  double v[DEMO_FIELDS];
+  int i, j, status, parsed, started = 0;
+  unsigned long lineno = 0;
   {k}_default_params(&p);
-  {k}_follower_init(&s, ({k}_real) (argc > 1 ? atof(argv[1]) : 0.0), ({k}_real) (argc > 2 ? atof(argv[2]) : 0.0));
-  while (scanf("%lf %lf %lf %lf %lf %lf %lf %lf %lf %lf %lf %lf", v, v + 1, v + 2, v + 3, v + 4, v + 5, v + 6,
-               v + 7, v + 8, v + 9, v + 10, v + 11) == 12) {{
-    m.x_l = ({k}_real) v[0]; m.y_l = ({k}_real) v[1]; m.theta_l = ({k}_real) v[2]; m.v_l = ({k}_real) v[3];
-    m.omega_l = ({k}_real) v[4]; m.l = ({k}_real) v[5]; m.ldot = ({k}_real) v[6]; m.alpha = ({k}_real) v[7];
-    m.alphadot = ({k}_real) v[8]; m.x_f = ({k}_real) v[9]; m.y_f = ({k}_real) v[10]; m.theta_f = ({k}_real) v[11];
-    if ({k}_follower_step(&p, &m, &s, &cmd)) return 1;
-    for (i = 0; i < {k.upper()}_N_OUTPUTS; ++i) printf(i ? " %.17g" : "%.17g", (double) cmd.out[i]);
+{target_lines}
+  for (j = 0; j < DEMO_N_NAMES; ++j) given[j] = 0;
+  for (i = 1; i < argc; ++i) {{
+    const char* eq = strchr(argv[i], '=');
+    size_t len = eq == NULL ? 0 : (size_t) (eq - argv[i]);
+    int ok = 0;
+    if (strcmp(argv[i], "-h") == 0 || strcmp(argv[i], "--help") == 0) {{
+      usage(stdout, argv[0]);
+      return 0;
+    }}
+    for (j = 0; eq != NULL && j < DEMO_N_NAMES; ++j) {{
+      if (strlen(demo_names[j]) == len && strncmp(argv[i], demo_names[j], len) == 0) {{
+        ok = parse_number(eq + 1, targets[j]);
+        given[j] = 1;
+        break;
+      }}
+    }}
+    if (!ok) {{
+      fprintf(stderr, "%s: bad argument '%s' (expected name=number)\\n", argv[0], argv[i]);
+      usage(stderr, argv[0]);
+      return 2;
+    }}
+  }}
+  while (fgets(line, (int) sizeof line, stdin) != NULL) {{
+    size_t len = strlen(line);
+    ++lineno;
+    if (len > 0 && line[len - 1] != '\\n' && !feof(stdin)) {{
+      fprintf(stderr, "%s: line %lu: longer than %d characters\\n", argv[0], lineno, DEMO_LINE_CHARS - 2);
+      return 1;
+    }}
+    parsed = parse_line(line, v);
+    if (parsed == 0) continue;
+    if (parsed < 0) {{
+      fprintf(stderr, "%s: line %lu: expected %d numbers: {' '.join(DEMO_INPUTS)}\\n", argv[0], lineno,
+              DEMO_FIELDS);
+      return 1;
+    }}
+{assign}
+    if (!started) {{
+      {k}_follower_init(&s, given[DEMO_N_NAMES - 2] ? theta_d0 : m.theta_f,
+                        given[DEMO_N_NAMES - 1] ? theta0 : m.theta_f);
+      started = 1;
+    }}
+    status = {k}_follower_step(&p, &m, &s, &cmd);
+    if (status != {K}_OK) {{
+      fflush(stdout);
+      fprintf(stderr, "%s: line %lu (t = %.17g): {k}_follower_step returned %d (%s)\\n", argv[0], lineno, v[0],
+              status, {k}_status_text(status));
+      return 1;
+    }}
+    for (i = 0; i < {K}_N_OUTPUTS; ++i) printf(i ? " %.17g" : "%.17g", (double) cmd.out[i]);
     printf("\\n");
+  }}
+  if (ferror(stdin)) {{
+    fprintf(stderr, "%s: error reading stdin\\n", argv[0]);
+    return 1;
+  }}
+  if (fflush(stdout) != 0 || ferror(stdout)) {{
+    fprintf(stderr, "%s: error writing stdout\\n", argv[0]);
+    return 1;
   }}
   return 0;
 }}
