@@ -21,15 +21,26 @@ from pathlib import Path
 
 INPROCESS = r"""
 import json, time
-from toolkit.fastsim import call_buffered, compiled_rollout, exogenous_problem
+from toolkit.fastsim import call_buffered, exogenous_problem
 from toolkit.scenario import builtin_scenario, load_scenario
 from toolkit.sweep import sweep
+try:  # a tree with design files only
+    from toolkit.fastsim import design_rollout, initial_state, step_parameters
+    from toolkit.simulation import make_controller
+except ImportError:  # an earlier tree, with the hand-wired classes
+    design_rollout = None
 res = {}
 for name in ("case_a", "case_b"):
     sc = load_scenario(builtin_scenario(name))
-    prob = exogenous_problem(sc, "bc")
-    roll = compiled_rollout("bc", len(prob.t), None, 1, True)
-    args = [prob.state0[0], prob.signals[0], prob.params]
+    if design_rollout is not None:
+        prob, bc = exogenous_problem(sc), make_controller(sc, "bc")
+        roll = design_rollout(bc, len(prob.t))
+        args = [initial_state(prob, bc, sc, 0), prob.signals[0], step_parameters(prob, bc)]
+    else:
+        from toolkit.fastsim import compiled_rollout
+        prob = exogenous_problem(sc, "bc")
+        roll = compiled_rollout("bc", len(prob.t), None, 1, True)
+        args = [prob.state0[0], prob.signals[0], prob.params]
     times = []
     for _ in range(15):
         t0 = time.perf_counter()

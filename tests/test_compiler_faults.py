@@ -35,7 +35,7 @@ from toolkit.codegen.c_code import (
     shared_library_path,
 )
 from toolkit.codegen.functions import wheels_function
-from toolkit.fastsim import LIBRARY_HASH_FILE, compiled_rollout
+from toolkit.fastsim import LIBRARY_HASH_FILE, design_rollout
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="POSIX shell scripts as fake compilers")
 
@@ -300,12 +300,20 @@ def test_build_error_survives_pickling() -> None:  # sweep workers send it back 
 # The compile cache
 
 
+def compiled_rollout(n_steps: int, compile_c: bool = True):
+    """BC's compiled rollout (its design file at case A's values) over ``n_steps`` samples."""
+    from toolkit.scenario import builtin_scenario, load_scenario
+    from toolkit.simulation import make_controller
+
+    return design_rollout(make_controller(load_scenario(builtin_scenario("case_a")), "bc"), n_steps, 1, compile_c)
+
+
 @pytest.fixture(autouse=True)
 def _fresh_rollouts():
-    """compiled_rollout is memoised per process regardless of $FABC_CACHE_DIR: start and end empty."""
-    compiled_rollout.cache_clear()
+    """design_rollout is memoised per process regardless of $FABC_CACHE_DIR: start and end empty."""
+    design_rollout.cache_clear()
     yield
-    compiled_rollout.cache_clear()
+    design_rollout.cache_clear()
 
 
 @pytest.fixture(scope="module")
@@ -318,9 +326,9 @@ def built_entry(tmp_path_factory) -> Path:
         mp.setenv("FABC_CACHE_DIR", str(root))
         mp.delenv("CC", raising=False)
         mp.delenv("FABC_CC_TIMEOUT", raising=False)
-        compiled_rollout.cache_clear()
-        compiled_rollout("bc", N_STEPS, None)
-        compiled_rollout.cache_clear()
+        design_rollout.cache_clear()
+        compiled_rollout(N_STEPS)
+        design_rollout.cache_clear()
     (entry,) = [p for p in root.iterdir() if p.is_dir()]
     return entry
 
@@ -344,8 +352,11 @@ def _sha(path: Path) -> str:
 #: Compare the compiled rollout with CasADi's VM in a fresh process (a process that loaded a library keeps it).
 EVALUATE = f"""
 import numpy as np
-from toolkit.fastsim import compiled_rollout
-f, g = compiled_rollout("bc", {N_STEPS}, None), compiled_rollout("bc", {N_STEPS}, None, 1, False)
+from toolkit.fastsim import design_rollout
+from toolkit.scenario import builtin_scenario, load_scenario
+from toolkit.simulation import make_controller
+bc = make_controller(load_scenario(builtin_scenario("case_a")), "bc")
+f, g = design_rollout(bc, {N_STEPS}), design_rollout(bc, {N_STEPS}, 1, False)
 rng = np.random.default_rng(1)
 args = [rng.uniform(0.2, 1.0, f.size_in(i)) for i in range(f.n_in())]
 ok = all(np.allclose(np.array(a), np.array(b), rtol=1e-12, atol=1e-12, equal_nan=True)
@@ -406,7 +417,7 @@ def test_failed_rebuild_of_a_cache_entry_is_a_build_error(body, phrase, cache, t
     monkeypatch.setenv("CC", str(fake_cc(tmp_path, body, pids=pid_file)))
     monkeypatch.setenv("FABC_CC_TIMEOUT", "1")
     with pytest.raises(BuildError) as info:
-        compiled_rollout("bc", N_STEPS, None)
+        compiled_rollout(N_STEPS)
     assert type(info.value) is BuildError
     msg = str(info.value)
     assert msg.startswith(f"compile cache: the cached library {lib} has SHA-256 ")
@@ -421,7 +432,7 @@ def test_fresh_build_with_a_broken_compiler(tmp_path, monkeypatch) -> None:
     monkeypatch.setenv("CC", str(fake_cc(tmp_path, GARBAGE)))
     with pytest.raises(BuildError, match=r"^library rollout_bc_\w+: the C compiler reported success but its output "
                                          r"does not load"):
-        compiled_rollout("bc", N_STEPS, None)
+        compiled_rollout(N_STEPS)
     (entry,) = [p for p in (tmp_path / "cache").iterdir() if p.is_dir()]
     assert sorted(p.suffix for p in entry.iterdir()) == [".c", ".c", ".h"]
 
@@ -431,13 +442,13 @@ def test_unusable_cache_folder_is_a_build_error(tmp_path, monkeypatch) -> None:
     not_a_folder.write_text("")
     monkeypatch.setenv("FABC_CACHE_DIR", str(not_a_folder))
     with pytest.raises(BuildError, match=r"compile cache .*file/rollout_bc_\w+ \(\$FABC_CACHE_DIR\)"):
-        compiled_rollout("bc", N_STEPS, None)
+        compiled_rollout(N_STEPS)
 
 
 def test_bad_timeout_variable_with_a_cached_library(cache, monkeypatch) -> None:
     monkeypatch.setenv("FABC_CC_TIMEOUT", "abc")
     with pytest.raises(CompilerTimeoutSettingError, match="FABC_CC_TIMEOUT='abc'"):
-        compiled_rollout("bc", N_STEPS, None)
+        compiled_rollout(N_STEPS)
 
 
 def test_entry_locked_too_long_is_a_build_error(cache, monkeypatch) -> None:
@@ -447,7 +458,7 @@ def test_entry_locked_too_long_is_a_build_error(cache, monkeypatch) -> None:
     with open(root / f"{entry.name}.lock", "w") as held:  # another open file: flock conflicts even in-process
         fcntl.flock(held, fcntl.LOCK_EX)
         with pytest.raises(BuildError, match=r"locked by another process for more than 0.5 s"):
-            compiled_rollout("bc", N_STEPS, None)
+            compiled_rollout(N_STEPS)
 
 
 @needs_cc

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import subprocess
 import textwrap
 from pathlib import Path
@@ -90,42 +91,76 @@ def test_the_package_designs_are_bc_and_fabc():
     assert load_design("bc").name == "bc" and load_design("fabc").name == "fabc"
 
 
-def _classic_run(sc, kind: str) -> dict[str, np.ndarray]:
-    """The hand-wired classes (toolkit.controllers) in the sampled-data loop, written out here as the independent
-    reference: their step, the wheel speeds and saturation, the exact arc (toolkit.simulation.advance_point)."""
-    from toolkit.controllers import Measurement, numeric_wheel_speeds
-    from toolkit.simulation import advance_point, leader_trajectory, sample_times, time_signals
+def _reference_run(sc, kind: str) -> dict[str, np.ndarray]:
+    """BC or FABC in the sampled-data loop, typed in here from the paper as the independent reference (as a user's
+    script would have it, and as toolkit/peers.py does): the errors of Eq. (7) and (10) with l from the leader's
+    axle centre, the law of Eq. (17) with its erratum corrected and Eq. (22), FABC's gains from the fuzzy engine's
+    numpy form (scikit-fuzzy checks it, tests/test_fuzzy.py) on backward differences, the wheels, saturation and
+    the exact arc of Eq. (1) over each sample."""
+    from toolkit.fuzzy import evaluate, kappa1_system, kappa23_system
+    from toolkit.simulation import leader_trajectory, sample_times, time_signals
 
-    ctl = make_controller(sc, kind)  # a scenario without a design file: the class
     sig, t = time_signals(sc), sample_times(sc)
     leader = leader_trajectory(sc, sig, t)
-    r, b, c = sc.robot.wheel_radius, sc.robot.half_axle, sc.robot.c
+    r, b, c, T = sc.robot.wheel_radius, sc.robot.half_axle, sc.robot.c, sc.controller.sample_time
+    limit = sc.robot.wheel_speed_limit_rad_s or 0.0
+    ctl = sc.controller
+    systems = (kappa1_system(ctl.fuzzy), kappa23_system(ctl.fuzzy)) if kind == "fabc" else None
     f = sc.followers[0]
-    pose, state = np.array([f.x0, f.y0, f.theta0]), ctl.initial_state(f.theta_d0)
-    cols: dict[str, list[float]] = {k: [] for k in ("x", "y", "theta", "v", "omega", "wheel_left", "wheel_right",
-                                                    "e_x", "e_y", "e_theta", "k1", "k2", "k3", "omega_d", "theta_d")}
+    x, y, th, thd = f.x0, f.y0, f.theta0, f.theta_d0
+    prev = None
+    names = ("x", "y", "theta", "v", "omega", "wheel_left", "wheel_right", "e_x", "e_y", "e_theta", "k1", "k2", "k3",
+             "omega_d", "theta_d")
+    cols: dict[str, list[float]] = {k: [] for k in names}
+
+    def wrap(a):
+        return a - 2 * math.pi * math.floor((a + math.pi) / (2 * math.pi))
+
     for k, tk in enumerate(t):
-        m = Measurement(tuple(leader[k]), tuple(pose), sig.v(tk), sig.omega(tk), sig.l[0](tk), sig.ldot[0](tk),
-                        sig.alpha[0](tk), sig.alphadot[0](tk))
-        cmd, nxt = ctl.step(m, state)
-        left, right = numeric_wheel_speeds()(cmd.v, cmd.omega, r, b)
-        for name, value in (("x", pose[0]), ("y", pose[1]), ("theta", pose[2]), ("wheel_left", left),
-                            ("wheel_right", right), ("theta_d", state.theta_d)):
+        xl, yl, thl = leader[k]
+        vl, wl = float(sig.v(tk)), float(sig.omega(tk))
+        l, ld, al, ad = (float(g[0](tk)) for g in (sig.l, sig.ldot, sig.alpha, sig.alphadot))
+        dx = xl - c * math.cos(thl) + l * math.cos(al + thl) - x
+        dy = yl - c * math.sin(thl) + l * math.sin(al + thl) - y
+        ex, ey = dx * math.cos(th) + dy * math.sin(th), dy * math.cos(th) - dx * math.sin(th)
+        eth = wrap(thd - th)
+        lam, gam = thl - th, al + thl - th
+        if systems is None:
+            k1, k2, k3 = ctl.k1, ctl.k2, ctl.k3
+        else:
+            eth_dot, et_dot = (0.0, 0.0) if prev is None else (wrap(eth - prev[0]) / T, ((eth - ey) - prev[1]) / T)
+            k1 = float(evaluate(systems[0], {"e_x": ex, "e_theta_dot": eth_dot}))
+            k2 = k3 = float(evaluate(systems[1], {"e_tilde": eth - ey, "e_tilde_dot": et_dot}))
+        fx = vl * math.cos(lam) + ld * math.cos(gam) - l * (wl + ad) * math.sin(gam)
+        fy = vl * math.sin(lam) + ld * math.sin(gam) + l * (wl + ad) * math.cos(gam)
+        v, w = fx + k1 * ex, (fy + k2 * ey + k3 * eth) / c  # Eq. (17), corrected
+        wd = (fy + 2 * k2 * ey) / c  # Eq. (22)
+        left, right = (v - b * w) / r, (v + b * w) / r
+        peak = max(abs(left), abs(right))
+        if limit > 0 and peak > limit:
+            left, right = left * limit / peak, right * limit / peak
+        for name, value in zip(names, (x, y, th, v, w, left, right, ex, ey, eth, k1, k2, k3, wd, thd), strict=True):
             cols[name].append(value)
-        for name in ("v", "omega", "e_x", "e_y", "e_theta", "k1", "k2", "k3", "omega_d"):
-            cols[name].append(getattr(cmd, name))
-        v, w = r * (left + right) / 2, r * (right - left) / (2 * b)
-        pose, state = advance_point(pose, v, w, c, sc.controller.sample_time), nxt
+        va, wa = r * (left + right) / 2, r * (right - left) / (2 * b)
+        half = wa * T / 2
+        chord = va * T * (math.sin(half) / half if half else 1.0)
+        ax, ay = x - c * math.cos(th) + chord * math.cos(th + half), y - c * math.sin(th) + chord * math.sin(th + half)
+        th += wa * T
+        x, y = ax + c * math.cos(th), ay + c * math.sin(th)
+        prev, thd = (eth, eth - ey), thd + T * wd
     return {k: np.array(v) for k, v in cols.items()}
 
 
-@pytest.mark.parametrize("kind", ["bc", "fabc"])
-def test_bc_and_fabc_design_files_give_the_classes_numbers(kind):
-    """BC and FABC run through their design files (toolkit/designs/) on both engines; the hand-wired classes in a
-    loop written out in this test are the reference: the first 20 s of case A, within 1e-9 of each column's scale
-    (the tolerance of tests/test_fastsim.py between the engines)."""
-    sc = _short(load_scenario(builtin_scenario("case_a")), 20.0)
-    ref = _classic_run(sc, kind)
+@pytest.mark.parametrize(("kind", "case"), [("bc", "case_a"), ("fabc", "case_a"), ("bc", "case_b_saturated")])
+def test_bc_and_fabc_design_files_give_the_papers_loop(kind, case):
+    """BC and FABC run through their design files (toolkit/designs/) on both engines; the loop typed in from the
+    paper in this test is the reference: the first 20 s of case A, and 4 s of the saturated case B with BC, within
+    1e-9 of each column's scale (the tolerance of tests/test_fastsim.py between the engines).  Saturated FABC is
+    left out: its loop amplifies rounding (summation order alone moves it by 1e-8 within 3 s)."""
+    sc = _short(load_scenario(builtin_scenario(case)), 4.0 if "saturated" in case else 20.0)
+    ref = _reference_run(sc, kind)
+    if "saturated" in case:
+        assert np.max(np.abs(ref["wheel_left"])) == pytest.approx(sc.robot.wheel_speed_limit_rad_s)
     for engine in (simulate, simulate_compiled):
         des = engine(sc, kind)
         assert des.info["design_file"] == str(resolve_design(kind))
@@ -369,25 +404,28 @@ def test_a_design_with_no_state_and_no_parameter_on_two_followers(tmp_path):
 
 
 def test_sweeps_run_design_files(tmp_path, user_design):
-    """fabc sweep with a design file: BC's sweep (through its design file) against the hand-wired BC's compiled
-    rollout on the same draws, and a user's design in worker processes, which load the file again by its path."""
+    """fabc sweep with a design file: BC's sweep (through its design file, on the compiled rollout) against single
+    numpy-engine runs from the same draws, and a user's design in worker processes, which load the file again by
+    its path."""
     import csv
 
-    from toolkit.fastsim import batch_outputs
-    from toolkit.sweep import rollout_metrics, sweep
+    from toolkit.sweep import sweep
 
     sc = _short(load_scenario(builtin_scenario("case_a")), 5.0)
     sc = dataclasses.replace(sc, sweep=dataclasses.replace(sc.sweep, k1=(2.0, 4.0)))
     des = sweep(sc, "bc", 40, 7, workers=1)
-    f, rob, ctl = sc.followers[0], sc.robot, sc.controller
-    states = [np.array([r["x0"], r["y0"], r["theta0"], r["theta0"] + f.theta_d0 - f.theta0, 0, 0, 0]) for r in des.rows]
-    params = [np.array([rob.c, rob.wheel_radius, rob.half_axle, ctl.sample_time, 0.0, r["k1"], ctl.k2, ctl.k3])
-              for r in des.rows]
-    t = np.arange(round(5.0 / ctl.sample_time) + 1) * ctl.sample_time
-    for row, outs in zip(des.rows, batch_outputs(sc, "bc", states, params, batch=8), strict=True):
-        classic = rollout_metrics(t, outs, sc.sweep.success_band)
-        for key in ("final_error", "peak_wheel_left_rad_s", "control_effort"):
-            assert row[key] == pytest.approx(classic[key], rel=1e-9, abs=1e-9)
+    f = sc.followers[0]
+    for row in des.rows[:4]:  # the sweep's rollout against single runs of the numpy engine from the same draws
+        moved = dataclasses.replace(f, x0=row["x0"], y0=row["y0"], theta0=row["theta0"],
+                                    theta_d0=row["theta0"] + f.theta_d0 - f.theta0)
+        one = dataclasses.replace(sc, followers=(moved,),
+                                  controller=dataclasses.replace(sc.controller, k1=row["k1"]))
+        run = simulate(one, "bc").followers[0]
+        assert row["k2"] == sc.controller.k2 and 2.0 <= row["k1"] <= 4.0
+        final = float(np.hypot(run["e_x"][-1], run["e_y"][-1]))
+        peak = run["wheel_left"][np.argmax(np.abs(run["wheel_left"]))]
+        assert row["final_error"] == pytest.approx(final, rel=1e-9, abs=1e-9)
+        assert row["peak_wheel_left_rad_s"] == pytest.approx(peak, rel=1e-9, abs=1e-9)
     case = _write(tmp_path, "ky.toml",
                   builtin_scenario("case_a").read_text() + "\n[controller.parameters]\nky = 0.002\n")
     with pytest.raises(ValueError, match=r"sweep\.k1: the design tracker has no run-time parameter k1"):

@@ -9,7 +9,7 @@ import pytest
 
 from toolkit.fastsim import CompiledPathUnavailableError, batch_outputs, simulate_compiled
 from toolkit.scenario import builtin_scenario, load_scenario, parse_scenario
-from toolkit.simulation import simulate
+from toolkit.simulation import make_controller, simulate
 
 #: The compiled path performs the numpy path's operations in the same order in C; what differs is rounding in
 #: libm and the order of floating-point sums: agreement to 1e-9 relative to each column's scale.
@@ -55,7 +55,8 @@ def test_batch_outputs_equal_single_runs():
     offsets = ((0, 0), (30, -20), (-50, 10))
     starts = [np.array([f.x0 + dx, f.y0 + dy, f.theta0, f.theta0, 0, 0, 0]) for dx, dy in offsets]
     outs = list(batch_outputs(sc, "fabc", starts, None, batch=2))
-    assert len(outs) == 3 and outs[0].shape == (11, len(simulate(sc, "fabc").t))
+    names = make_controller(sc, "fabc").program.output_names
+    assert len(outs) == 3 and outs[0].shape == (len(names), len(simulate(sc, "fabc").t)) and names[0] == "wheel_left"
     for k, s0 in enumerate(starts):
         one = dataclasses.replace(sc, followers=(dataclasses.replace(f, x0=float(s0[0]), y0=float(s0[1])),))
         ref = simulate(one, "fabc").followers[0]
@@ -81,13 +82,13 @@ def test_the_rollout_loop_equals_mapaccum_bit_for_bit(kind, with_states, batch, 
     import casadi as ca
 
     from toolkit.codegen.c_code import build_shared, generate_c, load
-    from toolkit.fastsim import compiled_rollout
+    from toolkit.fastsim import design_rollout
+    from toolkit.simulation import make_controller
 
-    sc = _short("case_a", 2.0)
-    ranges = sc.controller.fuzzy
+    ctl = make_controller(_short("case_a", 2.0), kind)
     n = 37
-    fast = compiled_rollout(kind, n, ranges, batch, True, with_states)
-    vm = compiled_rollout(kind, n, ranges, batch, False, with_states)
+    fast = design_rollout(ctl, n, batch, True, with_states)
+    vm = design_rollout(ctl, n, batch, False, with_states)
     args = vm.mx_in()
     reference = ca.Function("mapaccum_ref", args, vm.call(args), vm.name_in(), vm.name_out())
     generate_c([reference], tmp_path, "mapaccum_ref")

@@ -12,6 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
+from toolkit.design import DesignError
 from toolkit.scenario import builtin_scenario, load_scenario, parse_scenario
 from toolkit.simulation import SimulationDivergedError, advance_point, simulate
 
@@ -172,11 +173,13 @@ def test_divergence_stops_with_a_clear_message():
         simulate(parse_scenario(d))
 
 
-def test_fabc_has_no_continuous_mode():
+def test_fabc_has_no_continuous_mode_and_the_error_names_its_states():
+    """FABC's memories of the previous sample have no time derivative (its design file declares none)."""
     d = scenario_dict(controller={"kind": "fabc"})
     d["controller"]["fuzzy"] = {"e_x_max": 1, "e_theta_dot_max": 1, "e_tilde_max": 1, "e_tilde_dot_max": 1,
                                 "k1_min": 0.1, "k1_max": 1, "k23_min": 0.1, "k23_max": 1}
-    with pytest.raises(ValueError, match="continuous mode is for BC only"):
+    with pytest.raises(DesignError, match=r"designs/fabc.py:\d+: design fabc: the continuous mode needs the time "
+                       r"derivative of every state, and theta_d, prev_e_theta, prev_e_tilde, has_prev has none"):
         simulate(parse_scenario(d), mode="continuous")
 
 

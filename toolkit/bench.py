@@ -1,9 +1,10 @@
 """``fabc bench``: speed figures measured in one run, each with its ratio against a baseline of the same run.
 
-* ns per call of the BC and FABC control step (errors, law, wheels; FABC with both fuzzy systems): generated C in a
-  C loop, CasADi from Python through ``Function.buffer``, the numpy reference (:mod:`toolkit.controllers` with the
-  fuzzy engine's numpy form), and scikit-fuzzy's ``compute()`` for the same two fuzzy systems (baselines: the numpy
-  reference, and for FABC also the two scikit-fuzzy computes);
+* ns per call of the BC and FABC control step (their design files' step, :func:`toolkit.codegen.design_c.step_function`:
+  errors, law, wheels; FABC with both fuzzy systems): generated C in a C loop, CasADi from Python through
+  ``Function.buffer``, the numpy engine's step (:func:`toolkit.design_step.numeric_step`), and scikit-fuzzy's
+  ``compute()`` for the same two fuzzy systems (baselines: the numpy engine's step, and for FABC also the two
+  scikit-fuzzy computes);
 * wall time of case B end to end on the compiled path against the numpy path;
 * Monte-Carlo throughput of case A on the compiled path (runs per second, the time for 10 000 runs extrapolated).
 
@@ -23,12 +24,10 @@ from pathlib import Path
 import numpy as np
 
 from toolkit.codegen.bench import measure_ns_per_call
-from toolkit.codegen.closed_loop import controller_step_function
+from toolkit.codegen.design_c import step_function
 from toolkit.codegen.functions import bc_law_function, fabc_law_function
-from toolkit.controllers import Measurement, numeric_law
 from toolkit.errors import ToolkitRuntimeError, ToolkitValueError
 from toolkit.fastsim import simulate_compiled
-from toolkit.fuzzy import evaluate
 from toolkit.report import ExtraSection, ReportTable
 from toolkit.results import SimulationResult
 from toolkit.scenario import Scenario, builtin_scenario, load_scenario
@@ -46,18 +45,28 @@ def _per_call_ns(fn: Callable[[], object], n: int, repeats: int = 5) -> float:
     return statistics.median(times)
 
 
-def operating_point(sc: Scenario) -> tuple[Measurement, dict[str, float]]:
+def operating_point(sc: Scenario) -> dict[str, float]:
+    """The step's inputs at a point near case A's start (the follower a little off its initial pose, FABC's memory
+    as after one sample), by input name; the gains both as BC's parameters and as the law functions' inputs."""
     s, lead, f = time_signals(sc), sc.leader, sc.followers[0]
-    m = Measurement((lead.x0, lead.y0, lead.theta0), (f.x0 + 5.0, f.y0 - 3.0, f.theta0 + 0.1), s.v(0.0),
-                    s.omega(0.0), s.l[0](0.0), s.ldot[0](0.0), s.alpha[0](0.0), s.alphadot[0](0.0))
     rob, ctl = sc.robot, sc.controller
-    values = {"x_l": lead.x0, "y_l": lead.y0, "theta_l": lead.theta0, "v_l": m.v_l, "omega_l": m.omega_l,
-              "l": m.l, "ldot": m.ldot, "alpha": m.alpha, "alphadot": m.alphadot, "x_f": m.follower_pose[0],
-              "y_f": m.follower_pose[1], "theta_f": m.follower_pose[2], "theta_d": f.theta0, "prev_e_theta": 0.01,
-              "prev_e_tilde": -140.0, "has_prev": 1.0, "c": rob.c, "wheel_radius": rob.wheel_radius,
-              "half_axle": rob.half_axle, "sample_time": ctl.sample_time, "wheel_speed_limit": 0.0,
-              "kappa_1": ctl.k1, "kappa_2": ctl.k2, "kappa_3": ctl.k3}
-    return m, values
+    return {"x_l": lead.x0, "y_l": lead.y0, "theta_l": lead.theta0, "v_l": float(s.v(0.0)),
+            "omega_l": float(s.omega(0.0)), "l": float(s.l[0](0.0)), "ldot": float(s.ldot[0](0.0)),
+            "alpha": float(s.alpha[0](0.0)), "alphadot": float(s.alphadot[0](0.0)), "x_f": f.x0 + 5.0,
+            "y_f": f.y0 - 3.0, "theta_f": f.theta0 + 0.1, "theta_d": f.theta0, "prev_e_theta": 0.01,
+            "prev_e_tilde": -140.0, "has_prev": 1.0, "c": rob.c, "wheel_radius": rob.wheel_radius,
+            "half_axle": rob.half_axle, "sample_time": ctl.sample_time, "wheel_speed_limit": 0.0,
+            "par_k1": ctl.k1, "par_k2": ctl.k2, "par_k3": ctl.k3, "kappa_1": ctl.k1, "kappa_2": ctl.k2,
+            "kappa_3": ctl.k3}
+
+
+def control_step(sc: Scenario, kind: str):
+    """The controller of ``kind`` (its design file) and its step as a CasADi Function, with the step's inputs at
+    :func:`operating_point`."""
+    ctl = make_controller(sc, kind)
+    f = step_function(ctl)
+    values = operating_point(sc)
+    return ctl, f, [values[f.name_in(i)] for i in range(f.n_in())]
 
 
 def _skfuzzy_pair(ranges):
@@ -98,13 +107,12 @@ def run(mc_runs: int = 2000, workers: int = 2, peers: bool = False, c_iterations
     (:func:`speed_targets`).  ``c_iterations``: calls per C timing loop (fewer: a quicker, noisier figure).
     """
     sc_a = load_scenario(builtin_scenario("case_a"))
-    m, values = operating_point(sc_a)
+    values = operating_point(sc_a)
     ranges = sc_a.controller.fuzzy
     out: dict[str, object] = {"steps": {}}
     with tempfile.TemporaryDirectory() as tmp:
         for kind in ("bc", "fabc"):
-            f = controller_step_function(kind, ranges if kind == "fabc" else None)
-            args = [values[f.name_in(i)] for i in range(f.n_in())]
+            ctl, f, args = control_step(sc_a, kind)
             c_ns = statistics.median(measure_ns_per_call(f, args, Path(tmp), iterations=c_iterations) for _ in range(3))
             law_f = bc_law_function() if kind == "bc" else fabc_law_function(ranges)
             law_values = {**values, "e_x": 30.0, "e_y": 150.0, "e_theta": 0.05, "lambda": 0.0, "gamma": 4.7,
@@ -120,20 +128,10 @@ def run(mc_runs: int = 2000, workers: int = 2, peers: bool = False, c_iterations
             for j, o in enumerate(outs):
                 buf.set_res(j, memoryview(o))
             casadi_ns = _per_call_ns(trigger, 20_000)
-            ctrl_obj = make_controller(sc_a, kind)
-            state = ctrl_obj.initial_state(values["theta_d"])
-            if kind == "fabc":
-                s1, s2 = ctrl_obj.systems
-                law = numeric_law().law
+            step = ctl.step
 
-                def numpy_step(c=ctrl_obj, st=state, s1=s1, s2=s2, law=law):
-                    ex, ey, eth, lam, gam = c.errors(m, st)
-                    k1 = float(evaluate(s1, {"e_x": ex, "e_theta_dot": 0.1}))
-                    k23 = float(evaluate(s2, {"e_tilde": eth - ey, "e_tilde_dot": 0.1}))
-                    return law(ex, ey, eth, lam, gam, m.v_l, m.omega_l, m.l, m.ldot, m.alphadot, c.c, k1, k23, k23)
-            else:
-                def numpy_step(c=ctrl_obj, st=state):
-                    return c.step(m, st)
+            def numpy_step(step=step, args=tuple(args)):
+                return step(*args)
             numpy_ns = _per_call_ns(numpy_step, 300 if kind == "fabc" else 3000)
             row = {"c_loop_ns": c_ns, "c_loop_law_only_ns": law_ns, "casadi_buffer_ns": casadi_ns,
                    "numpy_reference_ns": numpy_ns, "speedup_c_vs_numpy": numpy_ns / c_ns,
@@ -217,13 +215,11 @@ def codegen_section(compiled: dict[str, SimulationResult], numpy_runs: dict[str,
         ref = numpy_runs[label]
         rows.append([label, *(f"{np.max(np.abs(fast.followers[0][c] - ref.followers[0][c])):.2e}" for c in columns)])
     sc_a = load_scenario(builtin_scenario("case_a"))
-    _, values = operating_point(sc_a)
     speed = []
     with tempfile.TemporaryDirectory() as tmp:
         for kind in ("bc", "fabc"):
-            f = controller_step_function(kind, sc_a.controller.fuzzy if kind == "fabc" else None)
-            ns = measure_ns_per_call(f, [values[f.name_in(i)] for i in range(f.n_in())], Path(tmp),
-                                     iterations=200_000)
+            _ctl, f, args = control_step(sc_a, kind)
+            ns = measure_ns_per_call(f, args, Path(tmp), iterations=200_000)
             speed.append([kind.upper(), f"{ns:.0f}"])
     return ExtraSection(
         "Code generation",
@@ -260,11 +256,11 @@ def loop_problem(sc: Scenario):
     from toolkit.fastsim import exogenous_problem
     from toolkit.peers import LoopProblem
 
-    prob = exogenous_problem(sc, "bc")
-    rob, ctl = sc.robot, sc.controller
+    prob = exogenous_problem(sc)
+    rob, ctl, f = sc.robot, sc.controller, sc.followers[0]
     if rob.wheel_speed_limit_rad_s:
         raise ToolkitValueError(f"{sc.name}: the peers model no wheel speed limit (robot.wheel_speed_limit_rad_s)")
-    return prob, LoopProblem(prob.signals[0], tuple(float(x) for x in prob.state0[0][:4]), rob.c,
+    return prob, LoopProblem(prob.signals[0], (f.x0, f.y0, f.theta0, f.theta_d0), rob.c,
                              rob.wheel_radius, rob.half_axle, ctl.sample_time, ctl.k1, ctl.k2, ctl.k3)
 
 
@@ -318,7 +314,7 @@ def peer_figures(scenarios: tuple[str, ...] = ("case_a", "case_b"), *, whole_pro
     import sys
 
     from toolkit import peers
-    from toolkit.fastsim import call_buffered, compiled_rollout
+    from toolkit.fastsim import call_buffered, design_rollout, initial_state, step_parameters
 
     out: dict[str, object] = {}
     for name in scenarios:
@@ -327,8 +323,9 @@ def peer_figures(scenarios: tuple[str, ...] = ("case_a", "case_b"), *, whole_pro
         n = p.signals.shape[1]
         res = simulate_compiled(sc, "bc")
         reference = np.column_stack([res.followers[0][c] for c in peers.COLUMNS])
-        roll = compiled_rollout("bc", n, None)
-        args = [prob.state0[0], prob.signals[0], prob.params]
+        bc = make_controller(sc, "bc")
+        roll = design_rollout(bc, n)
+        args = [initial_state(prob, bc, sc, 0), prob.signals[0], step_parameters(prob, bc)]
         rollout_s = _best(lambda roll=roll, args=args: call_buffered(roll, args), repeats)
         in_process_s = _best(lambda sc=sc: simulate_compiled(sc, "bc"), max(1, repeats // 2))
         short = dataclasses.replace(p, signals=p.signals[:, :min(n, SLOW_PEER_SAMPLES)])

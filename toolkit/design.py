@@ -7,7 +7,8 @@ it, in this order of thought:
 * the **inputs** it reads, by name, from the documented set :data:`INPUTS` (the formation errors, the leader's
   velocities, ``l``, ``alpha`` and their rates, the measured poses, ``c`` and the sample time ``T``);
 * its **parameters** (gains, with a unit and an admissible range; the scenario sets their values by name);
-* its internal **states**, each with an initial value and an update rule (the value at the next sample);
+* its internal **states**, each with an initial value and an update rule (the value at the next sample), and
+  optionally its time derivative (:meth:`Design.rate`) for the continuous mode;
 * intermediate quantities (:meth:`Design.let`) and gain **schedules** (:meth:`Design.schedule`: a Mamdani system
   of :mod:`toolkit.fuzzy` evaluated on expressions);
 * the **law**: SymPy expressions for :math:`(v_f, \\omega_f)`;
@@ -187,6 +188,7 @@ class Design:
     omega_f: sp.Expr | None = None
     law_where: Where | None = None
     updates: dict[str, tuple[sp.Expr, Where]] = field(default_factory=dict)
+    rates: dict[str, tuple[sp.Expr, Where]] = field(default_factory=dict)
     reported: dict[str, tuple[sp.Expr, Where]] = field(default_factory=dict)
     lyapunov_function: tuple[sp.Expr, Where] | None = None
 
@@ -292,6 +294,21 @@ class Design:
                                   f"(states: {', '.join(self.states) or 'none'})")
             self.updates[name] = (self._expr(expr, where, f"the update of {name}"), where)
 
+    def rate(self, **derivatives: object) -> None:
+        """The states' time derivatives, by state name, for the continuous mode (``fabc simulate --mode
+        continuous``), which integrates the law evaluated at every instant; every state needs one there.
+
+        The sampled-data loop does not read them: it takes :meth:`update`.  A state whose update is the forward
+        Euler step of its rate, :math:`s_{k+1} = s_k + T\\,\\dot s_k` (BC's :math:`\\theta^d`), is the same
+        state in both; a memory of the previous sample (FABC's) has no rate, and such a design runs sampled only.
+        """
+        where = _caller()
+        for name, expr in derivatives.items():
+            if name not in self.states:
+                raise DesignError(f"{where}: rate of {name!r}: no state of that name is declared "
+                                  f"(states: {', '.join(self.states) or 'none'})")
+            self.rates[name] = (self._expr(expr, where, f"the rate of {name}"), where)
+
     def report(self, **columns: object) -> None:
         """Optional columns of the results (:data:`REPORTED`), by name."""
         where = _caller()
@@ -371,6 +388,8 @@ class Design:
         known[sp.Symbol("omega_f", real=True)] = "the law's omega_f"
         for name, (e, where) in self.updates.items():
             check(e, where, f"the update of {name}")
+        for name, (e, where) in self.rates.items():
+            check(e, where, f"the rate of {name}")
         for name, (e, where) in self.reported.items():
             check(e, where, f"report {name}")
         if self.lyapunov_function is not None:

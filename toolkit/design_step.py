@@ -89,8 +89,19 @@ def _pose_errors(from_disk: bool) -> tuple[sp.Expr, ...]:
     return pose_form(derive_error_dynamics()).errors
 
 
-def step_program(design: Design, values: Mapping[str, float]) -> StepProgram:
-    """The :class:`StepProgram` of ``design``; ``values`` gives the baked parameters (the others stay symbols)."""
+def step_program(design: Design, values: Mapping[str, float], *, rates: bool = False) -> StepProgram:
+    """The :class:`StepProgram` of ``design``; ``values`` gives the baked parameters (the others stay symbols).
+
+    ``rates``: the program of the continuous mode, whose ``next_states`` are the states' time derivatives
+    (:meth:`~toolkit.design.Design.rate`) instead of their next values; a :class:`DesignError` if a state has none.
+    """
+    if rates:
+        missing = [s.name for s in design.states.values() if s.name not in design.rates]
+        if missing:
+            where = design.states[missing[0]].where
+            raise DesignError(f"{where}: design {design.name}: the continuous mode needs the time derivative of "
+                              f"every state, and {', '.join(missing)} has none (declare it with d.rate(...), or "
+                              "simulate the sampled-data loop)")
     states = tuple(design.states.values())
     runtime = tuple(p for p in design.parameters.values() if not p.baked)
     baked = {p.symbol: sp.Float(values[p.name]) for p in design.parameters.values() if p.baked}
@@ -147,7 +158,9 @@ def step_program(design: Design, values: Mapping[str, float]) -> StepProgram:
         outs.append(assign("V2", design.lyapunov_function[0].xreplace(sub), design.lyapunov_function[1]))
     nxt = []
     for s in states:
-        if s.name in design.updates:
+        if rates:
+            nxt.append(assign(f"{s.name}_rate", design.rates[s.name][0].xreplace(sub), design.rates[s.name][1]))
+        elif s.name in design.updates:
             nxt.append(assign(f"{s.name}_next", design.updates[s.name][0].xreplace(sub), design.updates[s.name][1]))
         else:
             nxt.append(assign(f"{s.name}_next", s.symbol))

@@ -38,15 +38,14 @@ import numpy as np
 from toolkit import symbolic_cache
 from toolkit.atomic import write_atomic
 from toolkit.codegen.c_code import BuildError, build_shared, compiler_timeout, generate_c, load, shared_library_path
-from toolkit.codegen.closed_loop import OUTPUTS, closed_loop_step_function, rollout_driver_source, rollout_function
-from toolkit.controllers import numeric_law
+from toolkit.codegen.closed_loop import rollout_driver_source
 from toolkit.design import DesignError
 from toolkit.errors import ToolkitError
-from toolkit.fuzzy import FabcFuzzyRanges
 from toolkit.results import SimulationResult, Trace
 from toolkit.scenario import Scenario
 from toolkit.simulation import (
     DesignController,
+    actual_distance,
     check_divergence,
     design_columns,
     design_scenario,
@@ -165,31 +164,8 @@ def _cached_library(build: Callable[[], tuple[list[ca.Function], str]], out: Pat
                          exc.stderr, command=exc.command, returncode=exc.returncode, timed_out=exc.timed_out) from None
 
 
-@functools.lru_cache(maxsize=16)
-def compiled_rollout(kind: str, n_steps: int, ranges: FabcFuzzyRanges | None, batch: int = 1,
-                     compile_c: bool = True, with_states: bool = True) -> ca.Function:
-    """The rollout of ``n_steps`` samples, mapped over ``batch`` runs, compiled to C (or CasADi's VM if not).
-
-    Compiled: the library comes from the compile cache (:func:`cache_dir`; built, verified by its recorded SHA-256
-    and rebuilt once if broken, see the module docstring).
-
-    Raises
-    ------
-    CompilerNotFoundError
-        No C compiler.
-    BuildError
-        The compiler failed, hung (``$FABC_CC_TIMEOUT`` s, default 120) or wrote a library that does not load,
-        also after one rebuild; the cache folder is not writable; or ``$FABC_CC_TIMEOUT`` is invalid.
-    """
-    ranges = ranges if kind == "fabc" else None
-    step = closed_loop_step_function(kind, ranges)
-    if not compile_c:
-        return _rollout(kind, n_steps, ranges, batch, with_states)
-    return _compiled_step_rollout(step, kind, n_steps, batch, with_states)
-
-
 def _compiled_step_rollout(step: ca.Function, label: str, n_steps: int, batch: int, with_states: bool) -> ca.Function:
-    """The rollout of the closed-loop ``step`` as C loops, from the compile cache (see :func:`compiled_rollout`)."""
+    """The rollout of the closed-loop ``step`` as C loops, from the compile cache (see :func:`design_rollout`)."""
     key = step_rollout_key(step, n_steps, batch, with_states)
     name = f"rollout_{label}_{key}"
     timeout = compiler_timeout()  # a bad $FABC_CC_TIMEOUT is reported even when the cache holds the library
@@ -209,10 +185,6 @@ def _compiled_step_rollout(step: ca.Function, label: str, n_steps: int, batch: i
         raise BuildError(f"compile cache {out} ($FABC_CACHE_DIR): {exc}") from None
 
 
-def _rollout(kind: str, n_steps: int, ranges: FabcFuzzyRanges | None, batch: int, with_states: bool) -> ca.Function:
-    return _mapped(rollout_function(kind, n_steps, ranges, with_states=with_states), batch)
-
-
 def _mapped(f: ca.Function, batch: int) -> ca.Function:
     if batch > 1:
         f = f.map(f"{f.name()}_x{batch}", "serial", batch, [1], [])  # the signals (input 1) are shared by all runs
@@ -224,7 +196,7 @@ def _mapped(f: ca.Function, batch: int) -> ca.Function:
 ROLLOUT_SOURCES = ("toolkit.codegen.closed_loop", "toolkit.codegen.c_code", "toolkit.fastsim")
 
 
-def rollout_key(kind: str, n_steps: int, ranges: FabcFuzzyRanges | None, batch: int, with_states: bool) -> str:
+def step_rollout_key(step: ca.Function, n_steps: int, batch: int, with_states: bool) -> str:
     """The compile-cache key of a rollout: a hash of the one-step function and the horizon, not of the rollout.
 
     The rollout is the step repeated (:func:`~toolkit.codegen.closed_loop.rollout_driver_source`), so the
@@ -232,11 +204,6 @@ def rollout_key(kind: str, n_steps: int, ranges: FabcFuzzyRanges | None, batch: 
     version and the sources of :data:`ROLLOUT_SOURCES` determine the library; hashing the serialized rollout
     instead cost 0.4 s for case B.
     """
-    return step_rollout_key(closed_loop_step_function(kind, ranges), n_steps, batch, with_states)
-
-
-def step_rollout_key(step: ca.Function, n_steps: int, batch: int, with_states: bool) -> str:
-    """:func:`rollout_key` of any closed-loop step function (a design's too)."""
     digest = hashlib.sha256(step.serialize().encode())
     digest.update(f"|{n_steps}|{batch}|{int(with_states)}|casadi {ca.__version__}|".encode())
     digest.update(symbolic_cache.key("rollout", (), ROLLOUT_SOURCES).encode())
@@ -266,11 +233,15 @@ def call_buffered(f: ca.Function, args: Sequence[np.ndarray]) -> list[np.ndarray
 
 @dataclass(frozen=True)
 class ExogenousProblem:
+    """What a compiled run takes besides the controller: the sample times, the leader's trajectory, each follower's
+    signals (:data:`~toolkit.design_step.SIGNALS` x n), the robot's parameters (:data:`~toolkit.design_step.ROBOT`)
+    and each follower's initial pose."""
+
     t: np.ndarray
     leader: np.ndarray
-    signals: list[np.ndarray]  # per follower, 9 x n
+    signals: list[np.ndarray]
     params: np.ndarray
-    state0: list[np.ndarray]
+    poses0: list[np.ndarray]
 
 
 def _check_supported(scenario: Scenario) -> None:
@@ -284,8 +255,9 @@ def _check_supported(scenario: Scenario) -> None:
 
 
 @functools.lru_cache(maxsize=8)
-def exogenous_problem(scenario: Scenario, kind: str) -> ExogenousProblem:
-    """The exogenous signals of every sample (the leader integrated once), the parameters and initial states.
+def exogenous_problem(scenario: Scenario) -> ExogenousProblem:
+    """The exogenous signals of every sample (the leader integrated once), the robot's parameters and the initial
+    poses.
 
     Cached: a sweep's chunks in one worker share the leader's trajectory.
     """
@@ -298,12 +270,21 @@ def exogenous_problem(scenario: Scenario, kind: str) -> ExogenousProblem:
                 sig.alpha[i](t), sig.alphadot[i](t)]
         signals.append(np.vstack([np.broadcast_to(np.asarray(c, float), t.shape) for c in cols]))
     rob, ctl = scenario.robot, scenario.controller
-    limit = rob.wheel_speed_limit_rad_s or 0.0
-    params = [rob.c, rob.wheel_radius, rob.half_axle, ctl.sample_time, limit]
-    if kind == "bc":
-        params += [ctl.k1, ctl.k2, ctl.k3]
-    state0 = [np.array([f.x0, f.y0, f.theta0, f.theta_d0, 0.0, 0.0, 0.0]) for f in scenario.followers]
-    return ExogenousProblem(t, leader, signals, np.array(params), state0)
+    params = [rob.c, rob.wheel_radius, rob.half_axle, ctl.sample_time, rob.wheel_speed_limit_rad_s or 0.0]
+    poses0 = [np.array([f.x0, f.y0, f.theta0]) for f in scenario.followers]
+    return ExogenousProblem(t, leader, signals, np.array(params), poses0)
+
+
+def step_parameters(prob: ExogenousProblem, controller: DesignController) -> np.ndarray:
+    """The closed-loop step's ``params``: the robot's, then the design's runtime parameters."""
+    return np.concatenate([prob.params, np.asarray(controller.runtime, float)])
+
+
+def initial_state(prob: ExogenousProblem, controller: DesignController, scenario: Scenario, i: int) -> np.ndarray:
+    """Follower ``i``'s initial closed-loop state: its pose, then the design's states' initial values."""
+    from toolkit.design_step import initial_states
+
+    return np.concatenate([prob.poses0[i], initial_states(controller.program, scenario.followers[i])])
 
 
 def simulate_compiled(scenario: Scenario, kind: str | None = None, *, compile_c: bool = True) -> SimulationResult:
@@ -351,7 +332,7 @@ def simulate_compiled(scenario: Scenario, kind: str | None = None, *, compile_c:
     return _simulate_design_compiled(scenario, make_controller(scenario), compile_c)
 
 
-def batch_outputs(scenario: Scenario, kind: str, state0s: Sequence[np.ndarray],
+def batch_outputs(scenario: Scenario, kind: str | None, state0s: Sequence[np.ndarray],
                   params: Sequence[np.ndarray] | None, batch: int = 64,
                   compile_c: bool = True) -> Iterator[np.ndarray]:
     """Roll out follower 1 of ``scenario`` from many initial states (and parameter vectors), ``batch`` at a time.
@@ -359,21 +340,22 @@ def batch_outputs(scenario: Scenario, kind: str, state0s: Sequence[np.ndarray],
     Parameters
     ----------
     scenario : Scenario
-        The scenario (its controller: the class's or a design file's).
-    kind : str
-        ``scenario.controller.kind``.
+        The scenario.
+    kind : str or None
+        The controller, overriding the scenario's (as :func:`simulate_compiled`).
     state0s : sequence of numpy.ndarray
-        One initial closed-loop state per run (the follower's pose, then the controller's memory).
+        One initial closed-loop state per run (the follower's pose, then the design's states:
+        :func:`initial_state`).
     params : sequence of numpy.ndarray, optional
-        One parameter vector per run (robot parameters, then the controller's); ``None``: the scenario's.
+        One parameter vector per run (the robot's, then the design's runtime parameters: :func:`step_parameters`);
+        ``None``: the scenario's.
     batch : int
         Runs per call of the mapped rollout.
     compile_c : bool
         ``False``: CasADi's virtual machine instead of C.
 
-    Yields the controller outputs of each run, an array ``(11, n)`` (:data:`~toolkit.codegen.closed_loop.OUTPUTS`
-    over the samples; a design file's scenario: its ``program.output_names``), in the order of ``state0s``; one
-    mapped call of the compiled rollout per batch.
+    Yields the controller outputs of each run, an array ``(len(program.output_names), n)`` over the samples, in
+    the order of ``state0s``; one mapped call of the compiled rollout per batch.
 
     Raises
     ------
@@ -388,22 +370,19 @@ def batch_outputs(scenario: Scenario, kind: str, state0s: Sequence[np.ndarray],
     >>> sc = load_scenario(builtin_scenario("case_a"))
     >>> sc = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, duration=1.0))
     >>> f = sc.followers[0]
-    >>> starts = [np.array([f.x0 + dx, f.y0, f.theta0, f.theta_d0, 0, 0, 0]) for dx in (0.0, 50.0)]
+    >>> starts = [np.array([f.x0 + dx, f.y0, f.theta0, f.theta_d0]) for dx in (0.0, 50.0)]  # BC: one state
     >>> [o.shape for o in batch_outputs(sc, "bc", starts, None, batch=2, compile_c=False)]
-    [(11, 101), (11, 101)]
+    [(12, 101), (12, 101)]
     """
     _check_supported(scenario)
-    prob = exogenous_problem(scenario, kind)
+    scenario = design_scenario(scenario, kind)
+    prob = exogenous_problem(scenario)
     n = len(prob.t)
-    if scenario.controller.file is not None:  # a design file (its own outputs: program.output_names)
-        controller = make_controller(scenario)
-        f = design_rollout(controller, n, batch, compile_c, with_states=False)
-        n_out = len(controller.program.output_names)
-    else:
-        f = compiled_rollout(kind, n, scenario.controller.fuzzy, batch, compile_c, with_states=False)
-        n_out = len(OUTPUTS)
+    controller = make_controller(scenario)
+    f = design_rollout(controller, n, batch, compile_c, with_states=False)
+    n_out = len(controller.program.output_names)
     runs = len(state0s)
-    params = [prob.params] * runs if params is None else list(params)
+    params = [step_parameters(prob, controller)] * runs if params is None else list(params)
     for start in range(0, runs, batch):
         idx = list(range(start, min(start + batch, runs)))
         pad = idx + [idx[-1]] * (batch - len(idx))  # the mapped function has a fixed width
@@ -447,8 +426,21 @@ def design_closed_loop_step(controller: DesignController) -> ca.Function:
 @functools.lru_cache(maxsize=16)
 def design_rollout(controller: DesignController, n_steps: int, batch: int = 1, compile_c: bool = True,
                    with_states: bool = True) -> ca.Function:
-    """:func:`compiled_rollout` for a design: C loops over its closed-loop step (CasADi's ``mapaccum`` if not
-    ``compile_c``), from the same compile cache."""
+    """The rollout of ``n_steps`` samples of a design's closed loop, mapped over ``batch`` runs: C loops over its
+    closed-loop step (:func:`design_closed_loop_step`) from the compile cache, or CasADi's ``mapaccum`` on its
+    virtual machine if not ``compile_c``.
+
+    Compiled: the library comes from the compile cache (:func:`cache_dir`; built, verified by its recorded SHA-256
+    and rebuilt once if broken, see the module docstring).
+
+    Raises
+    ------
+    CompilerNotFoundError
+        No C compiler.
+    BuildError
+        The compiler failed, hung (``$FABC_CC_TIMEOUT`` s, default 120) or wrote a library that does not load,
+        also after one rebuild; the cache folder is not writable; or ``$FABC_CC_TIMEOUT`` is invalid.
+    """
     step = design_closed_loop_step(controller)
     if not compile_c:
         acc = step.mapaccum("rollout", n_steps, [0], [0])
@@ -464,18 +456,15 @@ def design_rollout(controller: DesignController, n_steps: int, batch: int = 1, c
 
 
 def _simulate_design_compiled(scenario: Scenario, controller: DesignController, compile_c: bool) -> SimulationResult:
-    from toolkit.design_step import initial_states
-
-    prob = exogenous_problem(scenario, "design")
+    prob = exogenous_problem(scenario)
     prog = controller.program
     n = len(prob.t)
     roll = design_rollout(controller, n, 1, compile_c)
-    law = numeric_law(controller.convention, "numpy")
-    params = np.concatenate([prob.params[:5], np.asarray(controller.runtime, float)])
+    params = step_parameters(prob, controller)
     columns = design_columns(prog)
     followers = []
-    for i, spec in enumerate(scenario.followers):
-        s0 = np.concatenate([prob.state0[i][:3], initial_states(prog, spec)])
+    for i in range(len(scenario.followers)):
+        s0 = initial_state(prob, controller, scenario, i)
         sig0 = prob.signals[i][:, 0]
         # the first sample in Python first: a law that raises or is not finite there is named with its file and line
         design_step_at(controller, controller.step, tuple(float(a) for a in (*sig0, *s0, *params)), 0.0, i)
@@ -493,7 +482,7 @@ def _simulate_design_compiled(scenario: Scenario, controller: DesignController, 
         x, y, th = before[0], before[1], before[2]
         sig = prob.signals[i]
         cols.update({"x": x, "y": y, "theta": th, "l": sig[5], "alpha": sig[7],
-                     "l_actual": law.distance(sig[0], sig[1], sig[2], x, y, sig[7], scenario.robot.c)})
+                     "l_actual": actual_distance("numpy")(sig[0], sig[1], sig[2], x, y, sig[7], scenario.robot.c)})
         if "theta_d" in prog.state_names:
             cols["theta_d"] = before[3 + prog.state_names.index("theta_d")]
         check_divergence(scenario, prob.t, i, cols)

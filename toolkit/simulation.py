@@ -10,8 +10,9 @@ the motors' velocity loop (:mod:`toolkit.motor`, stepped at substeps of the samp
 Every controller's sampled-data run takes one path, its design file's step (:mod:`toolkit.design_step`): BC and
 FABC through the package's own design files (:func:`design_scenario`).
 
-Continuous (BC only): the commands are the law evaluated at every instant and the whole loop, with
-:math:`\\theta^d` as a state, is integrated with DOP853.
+Continuous: the commands are the law evaluated at every instant and the whole loop, with the design's states
+integrated from their declared time derivatives (BC's :math:`\\dot\\theta^d = \\omega^d`), is integrated with
+DOP853; a design with a state that has none (FABC's memories of the previous sample) runs sampled only.
 """
 
 from __future__ import annotations
@@ -25,21 +26,14 @@ from pathlib import Path
 import numpy as np
 import sympy as sp
 
-from toolkit.controllers import (
-    BacksteppingController,
-    FuzzyAdaptiveController,
-    Gains,
-    numeric_law,
-    numeric_wheel_speeds,
-)
 from toolkit.design import Design, DesignError, load_design, resolve_design
 from toolkit.design_step import StepProgram, initial_states, numeric_step, step_program
 from toolkit.errors import ToolkitError, ToolkitValueError
 from toolkit.expressions import time_function
 from toolkit.results import FOLLOWER_COLUMNS, LEADER_COLUMNS, SimulationResult, Trace
 from toolkit.scenario import Scenario
-from toolkit.symbolic.formation import DEFAULT_CONVENTION, Convention
-from toolkit.symbolic.kinematics import exact_arc, point_velocity
+from toolkit.symbolic.formation import DEFAULT_CONVENTION, Convention, distance_along_bearing
+from toolkit.symbolic.kinematics import RobotTrajectory, exact_arc, point_velocity
 
 #: Errors beyond this multiple of the initial error scale mean the loop has diverged.
 DIVERGENCE_FACTOR = 1e6
@@ -78,6 +72,12 @@ class DesignController:
         """The numeric step (:func:`toolkit.design_step.numeric_step`)."""
         return numeric_step(self.program)
 
+    @functools.cached_property
+    def continuous_step(self) -> Callable[..., tuple[tuple[float, ...], tuple[float, ...]]]:
+        """The law at one instant with the states' time derivatives in place of their next values
+        (:func:`toolkit.design_step.step_program` with ``rates=True``): the continuous mode's right-hand side."""
+        return numeric_step(step_program(self.design, dict(self.values), rates=True))
+
 
 def design_controller(path: Path, values: tuple[tuple[str, float], ...]) -> DesignController:
     """The controller of the design file ``path`` at the parameter ``values`` (checked against its ranges).
@@ -95,26 +95,16 @@ def _design_controller(design: Design, path: Path, values: tuple[tuple[str, floa
     return DesignController(design, values, program, tuple(vals[n] for n in program.parameter_names), Path(path))
 
 
-def make_controller(scenario: Scenario, kind: str | None = None) -> BacksteppingController | DesignController:
-    """The controller a scenario describes (``kind`` overrides ``controller.kind``: ``"bc"``, ``"fabc"``, or a
-    design file or package design's name)."""
-    if kind is not None and kind != scenario.controller.kind:
-        scenario = scenario.with_controller(kind)
+def make_controller(scenario: Scenario, kind: str | None = None) -> DesignController:
+    """The controller a scenario describes (``kind`` overrides the scenario's: ``"bc"``, ``"fabc"``, a package
+    design's name or a design file), at the scenario's parameter values: always a design file's
+    (:func:`design_scenario`)."""
+    scenario = design_scenario(scenario, kind)
     spec = scenario.controller
-    if spec.file is not None:
-        design = load_design(spec.file)
-        where = str(scenario.source_path) if scenario.source_path is not None else scenario.name
-        values = design.values(spec.named_values(), where)
-        return design_controller(spec.file, tuple(sorted(values.items())))
-    kind = spec.kind
-    gains = Gains(spec.k1, spec.k2, spec.k3)
-    if kind == "bc":
-        return BacksteppingController(gains, scenario.robot.c, spec.sample_time)
-    if kind == "fabc":
-        if spec.fuzzy is None:
-            raise ToolkitValueError(f"{scenario.name}: controller.fuzzy is required for kind 'fabc'")
-        return FuzzyAdaptiveController(gains, scenario.robot.c, spec.sample_time, ranges=spec.fuzzy)
-    raise ToolkitValueError(f"controller kind must be 'bc' or 'fabc', got {kind!r}")
+    design = load_design(spec.file)
+    where = str(scenario.source_path) if scenario.source_path is not None else scenario.name
+    values = design.values(spec.named_values(), where)
+    return design_controller(spec.file, tuple(sorted(values.items())))
 
 
 @dataclass(frozen=True)
@@ -166,6 +156,16 @@ def advance_point(pose: np.ndarray, v: float, w: float, c: float, dt: float) -> 
     """Exact motion of the controlled point over ``dt`` with constant ``(v, w)``: Eq. (1) integrated
     (:func:`toolkit.symbolic.kinematics.exact_arc`, lambdified; the compiled path translates the same form)."""
     return np.array(_arc("math")(float(pose[0]), float(pose[1]), float(pose[2]), v, w, c, dt))
+
+
+@functools.lru_cache(maxsize=4)
+def actual_distance(modules: str = "math", convention: Convention = DEFAULT_CONVENTION) -> Callable[..., float]:
+    """``(x_l, y_l, theta_l, x_f, y_f, alpha, c) -> l_actual``:
+    :func:`toolkit.symbolic.formation.distance_along_bearing` lambdified (``"numpy"``: on arrays)."""
+    xl, yl, thl, xf, yf, al, c = sp.symbols("x_l y_l theta_l x_f y_f alpha c", real=True)
+    leader = RobotTrajectory("l", xl, yl, thl, sp.Symbol("v_l"), sp.Symbol("omega_l"))
+    expr = distance_along_bearing(leader, xf, yf, al, c, convention)
+    return sp.lambdify((xl, yl, thl, xf, yf, al, c), expr, modules=modules)
 
 
 def _constant(f: Callable) -> float | None:
@@ -258,7 +258,8 @@ def simulate(scenario: Scenario, kind: str | None = None, *, mode: str = "sample
         (:mod:`toolkit.design`).
     mode : {"sampled", "continuous"}
         ``"sampled"``: the sampled-data loop of the experiment (zero-order hold, exact arcs between samples);
-        ``"continuous"``: BC evaluated at every instant, the whole loop integrated by DOP853.
+        ``"continuous"``: the law evaluated at every instant, the whole loop (the states by their declared time
+        derivatives, :meth:`toolkit.design.Design.rate`) integrated by DOP853.
     progress : callable, optional
         ``progress(done, total)`` after each sample (sampled mode).
 
@@ -272,7 +273,8 @@ def simulate(scenario: Scenario, kind: str | None = None, *, mode: str = "sample
     SimulationDivergedError
         The loop left any sensible range (names the time, the follower and the quantity).
     toolkit.design.DesignError
-        A design's law raises or is not finite at a state the loop reaches (names the file and line).
+        A design's law raises or is not finite at a state the loop reaches (names the file and line), or, in the
+        continuous mode, a state has no declared time derivative (FABC's memories of the previous sample).
     toolkit.scenario.ScenarioError
         ``kind`` is not a controller, or the scenario lacks what it needs (the fuzzy ranges of FABC).
 
@@ -288,17 +290,12 @@ def simulate(scenario: Scenario, kind: str | None = None, *, mode: str = "sample
     >>> float(res.followers[0]["e_y"][0])  # the initial error of case A's printed poses, mm
     150.0
     """
-    if mode == "sampled":
-        scenario = design_scenario(scenario, kind)
-        return _simulate_design(scenario, make_controller(scenario), progress)
-    if mode != "continuous":
+    if mode not in ("sampled", "continuous"):
         raise ToolkitValueError(f"mode must be 'sampled' or 'continuous', got {mode!r}")
-    controller = make_controller(scenario, kind)
-    if isinstance(controller, DesignController):
-        raise ToolkitValueError(f"mode must be 'sampled' for the design {controller.kind} (the continuous mode is "
-                                f"BC's alone), got {mode!r}")
-    if controller.kind != "bc":
-        raise ToolkitValueError("the continuous mode is for BC only: FABC's derivative inputs need a sample time")
+    scenario = design_scenario(scenario, kind)
+    controller = make_controller(scenario)
+    if mode == "sampled":
+        return _simulate_design(scenario, controller, progress)
     return _simulate_continuous(scenario, controller)
 
 
@@ -323,83 +320,81 @@ def sample_times(scenario: Scenario) -> np.ndarray:
     return np.arange(n + 1) * T
 
 
-def run_info(scenario: Scenario, controller: BacksteppingController | DesignController,
-             mode: str) -> dict[str, object]:
+def run_info(scenario: Scenario, controller: DesignController, mode: str) -> dict[str, object]:
     """What produced a run, for ``metrics.json`` and the reports (JSON-serialisable)."""
-    if isinstance(controller, DesignController):
-        return {
-            "scenario": scenario.name, "controller": controller.kind, "mode": mode, "units": scenario.units,
-            "sample_time": scenario.controller.sample_time, "duration": scenario.simulation.duration,
-            "c": scenario.robot.c, "wheel_radius": scenario.robot.wheel_radius,
-            "half_axle": scenario.robot.half_axle, "convention": controller.convention.name,
-            "design_file": str(controller.path), "design_parameters": dict(controller.values),
-            **({"gains": [scenario.controller.k1, scenario.controller.k2, scenario.controller.k3]}
-               if None not in (scenario.controller.k1, scenario.controller.k2, scenario.controller.k3) else {}),
-            "scenario_file": None if scenario.source_path is None else str(scenario.source_path),
-            "scenario_sha256": scenario.source_sha256,
-        }
+    ctl = scenario.controller
     return {
         "scenario": scenario.name, "controller": controller.kind, "mode": mode, "units": scenario.units,
-        "sample_time": scenario.controller.sample_time, "duration": scenario.simulation.duration,
-        "c": scenario.robot.c, "wheel_radius": scenario.robot.wheel_radius, "half_axle": scenario.robot.half_axle,
-        "gains": [scenario.controller.k1, scenario.controller.k2, scenario.controller.k3],
-        "convention": controller.convention.name,
+        "sample_time": ctl.sample_time, "duration": scenario.simulation.duration,
+        "c": scenario.robot.c, "wheel_radius": scenario.robot.wheel_radius,
+        "half_axle": scenario.robot.half_axle, "convention": controller.convention.name,
+        "design_file": str(controller.path), "design_parameters": dict(controller.values),
+        **({"gains": [ctl.k1, ctl.k2, ctl.k3]} if None not in (ctl.k1, ctl.k2, ctl.k3) else {}),
         "scenario_file": None if scenario.source_path is None else str(scenario.source_path),
         "scenario_sha256": scenario.source_sha256,
     }
 
 
-def _simulate_continuous(scenario: Scenario, controller: BacksteppingController) -> SimulationResult:
+def _simulate_continuous(scenario: Scenario, controller: DesignController) -> SimulationResult:
+    """The continuous mode: the design's law at every instant, the robots by Eq. (1) with the (saturated) wheels'
+    velocities and the states by their time derivatives, all integrated by DOP853 at the scenario's tolerances;
+    the columns are those of the sampled loop, at the sample times.  ``T`` (if the law reads it) is the output
+    sample time."""
     from scipy.integrate import solve_ivp  # only this mode integrates the closed loop
 
+    step = controller.continuous_step  # a DesignError first if a state has no rate
+    prog = controller.program
     sig = time_signals(scenario)
     t = sample_times(scenario)
     robot = scenario.robot
-    c = robot.c
-    law = numeric_law(controller.convention)
-    k = controller.gains
-    nf = len(scenario.followers)
+    c, r, b = robot.c, robot.wheel_radius, robot.half_axle
+    tail = (c, r, b, scenario.controller.sample_time, robot.wheel_speed_limit_rad_s or 0.0, *controller.runtime)
+    nf, ns = len(scenario.followers), len(prog.state_names)
+    width = 3 + ns
+    names = prog.output_names
 
-    def commands(tt, y):
-        lp = y[:3]
-        res = []
-        for i in range(nf):
-            fp, th_d = y[3 + 4 * i: 6 + 4 * i], y[6 + 4 * i]
-            ex, ey, eth, lam, gam = law.errors(*lp, *fp, sig.l[i](tt), sig.alpha[i](tt), th_d, c)
-            v, w, wd = law.law(ex, ey, eth, lam, gam, sig.v(tt), sig.omega(tt), sig.l[i](tt), sig.ldot[i](tt),
-                               sig.alphadot[i](tt), c, k.k1, k.k2, k.k3)
-            res.append((v, w, wd, ex, ey, eth))
-        return res
+    def evaluate(tt: float, y: np.ndarray, i: int):
+        lp, fy = y[:3], y[3 + width * i: 3 + width * (i + 1)]
+        args = (*lp.tolist(), float(sig.v(tt)), float(sig.omega(tt)), float(sig.l[i](tt)), float(sig.ldot[i](tt)),
+                float(sig.alpha[i](tt)), float(sig.alphadot[i](tt)), *fy.tolist(), *tail)
+        outs, rates = design_step_at(controller, step, args, tt, i)
+        return dict(zip(names, outs, strict=True)), rates
 
     def rhs(tt, y):
         dy = np.empty_like(y)
         dy[:3] = _point_rates(y[:3], sig.v(tt), sig.omega(tt), c)
-        for i, (v, w, wd, *_rest) in enumerate(commands(tt, y)):
-            dy[3 + 4 * i: 6 + 4 * i] = _point_rates(y[3 + 4 * i: 6 + 4 * i], v, w, c)
-            dy[6 + 4 * i] = wd
+        for i in range(nf):
+            vals, rates = evaluate(tt, y, i)
+            left, right = vals["wheel_left"], vals["wheel_right"]
+            base = 3 + width * i
+            dy[base: base + 3] = _point_rates(y[base: base + 3], r * (left + right) / 2, r * (right - left) / (2 * b),
+                                              c)
+            dy[base + 3: base + width] = rates
         return dy
 
     y0 = [scenario.leader.x0, scenario.leader.y0, scenario.leader.theta0]
-    for f in scenario.followers:
-        y0 += [f.x0, f.y0, f.theta0, f.theta_d0]
+    for i, f in enumerate(scenario.followers):
+        y0 += [f.x0, f.y0, f.theta0, *initial_states(prog, scenario.followers[i])]
     sol = solve_ivp(rhs, (0.0, float(t[-1])), y0, method="DOP853", t_eval=t, rtol=scenario.simulation.rtol,
                     atol=scenario.simulation.atol)
     if not sol.success or not np.all(np.isfinite(sol.y)):
         raise SimulationDivergedError(f"{scenario.name}: the continuous closed loop failed: {sol.message}")
-    wheels = numeric_wheel_speeds()
-    out = [{c_: np.empty(len(t)) for c_ in FOLLOWER_COLUMNS} for _ in range(nf)]
+    distance = actual_distance("math", controller.convention)
+    columns = design_columns(prog)
+    theta_d_index = prog.state_names.index("theta_d") if "theta_d" in prog.state_names else None
+    out = [{c_: np.empty(len(t)) for c_ in columns} for _ in range(nf)]
     for j, tt in enumerate(t):
         y = sol.y[:, j]
-        for i, (v, w, wd, ex, ey, eth) in enumerate(commands(tt, y)):
-            left, right = wheels(v, w, robot.wheel_radius, robot.half_axle)
-            fp = y[3 + 4 * i: 6 + 4 * i]
-            vals = {"x": fp[0], "y": fp[1], "theta": fp[2], "v": v, "omega": w, "wheel_left": left,
-                    "wheel_right": right, "e_x": ex, "e_y": ey, "e_theta": eth, "k1": k.k1, "k2": k.k2,
-                    "k3": k.k3, "l": sig.l[i](tt), "alpha": sig.alpha[i](tt),
-                    "l_actual": law.distance(*y[:3], fp[0], fp[1], sig.alpha[i](tt), c), "omega_d": wd,
-                    "theta_d": y[6 + 4 * i], "V2": law.lyapunov(ex, ey, eth, c, k.k2, k.k3)}
-            for name, val in vals.items():
-                out[i][name][j] = val
+        for i in range(nf):
+            vals, _ = evaluate(tt, y, i)
+            fp = y[3 + width * i: 6 + width * i]
+            ai = float(sig.alpha[i](tt))
+            vals.update({"x": fp[0], "y": fp[1], "theta": fp[2], "l": float(sig.l[i](tt)), "alpha": ai,
+                         "l_actual": distance(*y[:3], fp[0], fp[1], ai, c)})
+            if theta_d_index is not None:
+                vals["theta_d"] = y[6 + width * i + theta_d_index]
+            for name in columns:
+                out[i][name][j] = vals[name]
     lead = Trace({"x": sol.y[0], "y": sol.y[1], "theta": sol.y[2], "v": sig.v(t), "omega": sig.omega(t)})
     assert set(LEADER_COLUMNS) == set(lead.columns)
     return SimulationResult(t, lead, tuple(Trace(o) for o in out), run_info(scenario, controller, "continuous"))
@@ -446,7 +441,7 @@ def _simulate_design(scenario: Scenario, controller: DesignController, progress:
     robot = scenario.robot
     c, r, b = robot.c, robot.wheel_radius, robot.half_axle
     robot_args = (c, r, b, T, robot.wheel_speed_limit_rad_s or 0.0)
-    law = numeric_law(controller.convention)
+    distance = actual_distance("math", controller.convention)
     leader = leader_trajectory(scenario, sig, t)
     nf = len(scenario.followers)
     real = scenario.realism
@@ -485,7 +480,7 @@ def _simulate_design(scenario: Scenario, controller: DesignController, progress:
             vals = dict(zip(names, outs, strict=True))
             _check(scenario, tk, i, {w: vals[w] for w in WATCHED}, scale)
             vals.update({"x": fp[0], "y": fp[1], "theta": fp[2], "l": li, "alpha": ai,
-                         "l_actual": law.distance(*leader[k][:3], fp[0], fp[1], ai, c)})
+                         "l_actual": distance(*leader[k][:3], fp[0], fp[1], ai, c)})
             if theta_d_index is not None:
                 vals["theta_d"] = states[i][theta_d_index]
             row = out[i]

@@ -14,9 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from toolkit.codegen.closed_loop import OUTPUTS, PARAMETERS
+from toolkit.design_step import ROBOT
 from toolkit.errors import ToolkitError, ToolkitValueError
-from toolkit.fastsim import batch_outputs, exogenous_problem
+from toolkit.fastsim import batch_outputs, exogenous_problem, step_parameters
 from toolkit.metrics import signed_peak
 from toolkit.scenario import Scenario
 from toolkit.workers import process_pool
@@ -63,8 +63,7 @@ def draw(scenario: Scenario, kind: str, runs: int, seed: int) -> tuple[list[np.n
     ctl = make_controller(scenario)
     prog = ctl.program
     sw, f = scenario.sweep, scenario.followers[0]
-    base = np.concatenate([exogenous_problem(scenario, "design").params[:len(PARAMETERS)],
-                           np.asarray(ctl.runtime, float)])
+    base = step_parameters(exogenous_problem(scenario), ctl)
     ranged = [(name, rng_k) for name, rng_k in (("k1", sw.k1), ("k2", sw.k2), ("k3", sw.k3)) if rng_k is not None]
     for name, (low, high) in ranged:
         if name not in prog.parameter_names:
@@ -82,9 +81,9 @@ def draw(scenario: Scenario, kind: str, runs: int, seed: int) -> tuple[list[np.n
         row = {"x0": x0, "y0": y0, "theta0": th0}
         p = base.copy()
         for name, rng_k in ranged:
-            p[len(PARAMETERS) + prog.parameter_names.index(name)] = rng.uniform(*rng_k)
+            p[len(ROBOT) + prog.parameter_names.index(name)] = rng.uniform(*rng_k)
         # every run-time parameter's value, drawn or the scenario's (BC: k1, k2, k3, as its runs always had)
-        row.update({name: float(p[len(PARAMETERS) + j]) for j, name in enumerate(prog.parameter_names)})
+        row.update({name: float(p[len(ROBOT) + j]) for j, name in enumerate(prog.parameter_names)})
         moved = dataclasses.replace(f, x0=x0, y0=y0, theta0=th0, theta_d0=th0 + (f.theta_d0 - f.theta0))
         states.append(np.array([x0, y0, th0, *initial_states(prog, moved)]))
         params.append(p)
@@ -93,9 +92,8 @@ def draw(scenario: Scenario, kind: str, runs: int, seed: int) -> tuple[list[np.n
 
 
 def rollout_metrics(t: np.ndarray, outs: np.ndarray, band: float | None,
-                    names: tuple[str, ...] = OUTPUTS) -> dict[str, object]:
-    """Metrics of one rolled-out run from its output rows (``names``: :data:`toolkit.codegen.closed_loop.OUTPUTS`,
-    or a design's ``output_names``).
+                    names: tuple[str, ...]) -> dict[str, object]:
+    """Metrics of one rolled-out run from its output rows (``names``: the design's ``program.output_names``).
 
     A run whose outputs or metrics are not all finite is failed: ``success`` 0, ``failure_reason`` says why (the
     first time an output is not finite, or the metric that is not), and its metrics are ``None`` (empty cells in
@@ -132,12 +130,10 @@ def rollout_metrics(t: np.ndarray, outs: np.ndarray, band: float | None,
 def run_chunk(scenario: Scenario, kind: str, states: list[np.ndarray], params: list[np.ndarray],
               batch: int) -> list[dict[str, float]]:
     """Roll out one chunk on the compiled path and return its metrics rows (runs in a worker)."""
-    t = exogenous_problem(scenario, kind).t
-    names = OUTPUTS
-    if scenario.controller.file is not None:  # a design file: loaded again in this worker, by its path
-        from toolkit.simulation import make_controller
+    from toolkit.simulation import make_controller
 
-        names = make_controller(scenario).program.output_names
+    t = exogenous_problem(scenario).t
+    names = make_controller(scenario).program.output_names  # the design file, loaded again in this worker
     return [rollout_metrics(t, o, scenario.sweep.success_band, names)
             for o in batch_outputs(scenario, kind, states, params, batch=batch)]
 
@@ -159,7 +155,7 @@ def sweep(scenario: Scenario, kind: str, runs: int, seed: int, *, workers: int =
                                 "heading_noise_std); remove them for the sweep, or simulate single runs with fabc "
                                 "simulate --engine numpy")
     start = time.perf_counter()
-    n = len(exogenous_problem(scenario, kind).t)
+    n = len(exogenous_problem(scenario).t)
     design_rollout(make_controller(scenario), n, batch, with_states=False)  # compile once, here
     states, params, drawn = draw(scenario, kind, runs, seed)
     pieces = [(states[i:i + chunk], params[i:i + chunk]) for i in range(0, runs, chunk)]

@@ -27,3 +27,4 @@ d.law(v_f=law.v_f, omega_f=law.omega_f)  # Eq. (17)
 d.update(theta_d=theta_d + T * omega_d)
 d.report(omega_d=omega_d, k1=k1, k2=k2, k3=k3)
 d.lyapunov(lyapunov_v2(v))  # Eq. (19) with Eq. (24)
+d.rate(theta_d=omega_d)  # the continuous mode: Eq. (22), dtheta^d/dt = omega^d

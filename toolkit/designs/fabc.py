@@ -5,10 +5,11 @@ fuzzy system (inputs :math:`\\hat e_x, \\dot{\\hat e}_\\theta`) and :math:`\\kap
 (inputs :math:`\\tilde e = \\hat e_\\theta - \\hat e_y` and :math:`\\dot{\\tilde e}`, Eq. 31), Table 1's rules
 (:mod:`toolkit.fuzzy.paper`).  The membership ranges are parameters baked into the generated code.
 
-Departure from the paper (stated in :mod:`toolkit.controllers` too): the derivative inputs are backward
-differences over one sample, :math:`(e_k - e_{k-1})/T`, and 0 at the first sample, which breaks the algebraic
-loop :math:`\\dot{\\hat e}_\\theta = \\omega^d - \\omega_f(\\kappa(\\dot{\\hat e}_\\theta))` the way the
-sampled experiment did.
+Departure from the paper: the derivative inputs are backward differences over one sample,
+:math:`(e_k - e_{k-1})/T`, and 0 at the first sample.  In continuous time :math:`\\dot{\\hat e}_\\theta =
+\\omega^d - \\omega_f` depends on :math:`\\kappa_2, \\kappa_3` through :math:`\\omega_f`, which the fuzzy system
+computes from :math:`\\dot{\\hat e}_\\theta`: an algebraic loop, broken here the way the paper's sampled experiment
+ran it.  The memories of the previous sample have no time derivative, so FABC runs sampled only.
 """
 
 import sympy as sp

@@ -19,7 +19,7 @@ from toolkit.fuzzy.inference import (
     output_grid,
 )
 from toolkit.fuzzy.membership import MembershipFunction, Trap, Tri
-from toolkit.fuzzy.paper import FabcFuzzyRanges, kappa1_system, kappa23_system
+from toolkit.fuzzy.paper import FabcFuzzyRanges, kappa1_system, kappa23_system, suggest_fuzzy_ranges
 from toolkit.fuzzy.system import MamdaniSystem, Rule, Term, Variable
 
 __all__ = [
@@ -42,4 +42,5 @@ __all__ = [
     "kappa1_system",
     "kappa23_system",
     "output_grid",
+    "suggest_fuzzy_ranges",
 ]

@@ -169,3 +169,47 @@ def kappa23_system(r: FabcFuzzyRanges, *, output_samples: int | None = None) -> 
         _table_rules("e_tilde", "e_tilde_dot"),
         0.5 * (r.k23_min + r.k23_max),
     )
+
+
+#: The names :func:`suggest_fuzzy_ranges` reads: BC's inputs at the first sample (Eq. 17, 22).
+RULE_INPUTS = ("e_x", "e_y", "e_theta", "lambda", "gamma", "v_l", "omega_l", "l", "ldot", "alphadot", "c", "k1",
+               "k2", "k3")
+
+
+def suggest_fuzzy_ranges(first_sample: dict[str, float]) -> FabcFuzzyRanges:
+    """The default membership ranges: each input's universe is that input's magnitude at the first sample under BC.
+
+    ``first_sample`` holds BC's inputs there by name (:data:`RULE_INPUTS`: the errors of Eq. 7 and 10, the
+    signals, ``c`` and BC's gains).  The paper's Figures 2-3 (the ranges) are lost.  This rule makes the fuzzy inputs
+    dimensionless in the way a designer normalises a PD-type fuzzy system: :math:`E_{\\hat e_x} = |\\hat e_x(0)|`,
+    :math:`E_{\\tilde e} = |\\tilde e(0)|`, and the derivative inputs by the rates BC would produce at the start,
+    :math:`|\\dot{\\hat e}_\\theta(0)|` and :math:`|\\dot{\\tilde e}(0)|` (from the derived closed-loop error dynamics,
+    Eq. 13 with Eq. 17 and 22: :func:`toolkit.symbolic.laws.closed_loop_rates`).  The gains' output universes are
+    :math:`[\\kappa/10, \\kappa]` of BC's :math:`\\kappa_1` and :math:`\\kappa_3`, so FABC never exceeds BC's gains
+    and stays bounded away from zero.
+    """
+    import sympy as sp
+
+    from toolkit.symbolic.error_dynamics import derive_error_dynamics
+    from toolkit.symbolic.laws import backstepping_law, closed_loop_rates
+
+    missing = [n for n in RULE_INPUTS if n not in first_sample]
+    if missing:
+        raise ToolkitValueError(f"suggest_fuzzy_ranges: the first sample needs {', '.join(missing)}")
+    dyn = derive_error_dynamics()
+    v = dyn.variables
+    symbols = dict(zip(RULE_INPUTS, (v.e_x, v.e_y, v.e_theta, v.lam, v.gam, v.v_l, v.omega_l, v.l, v.ldot,
+                                     v.alphadot, v.c, v.k1, v.k2, v.k3), strict=True))
+    at = {symbols[n]: sp.Float(float(first_sample[n])) for n in RULE_INPUTS}
+    rates = closed_loop_rates(dyn, backstepping_law(dyn)).xreplace(at)
+    if rates.free_symbols:
+        held = sorted(map(str, rates.free_symbols))
+        raise ToolkitValueError(f"suggest_fuzzy_ranges: the closed-loop rates still hold {held}")
+    _ex_dot, ey_dot, eth_dot = (float(r) for r in rates)
+    ex, ey, eth = (float(first_sample[n]) for n in ("e_x", "e_y", "e_theta"))
+    values = [("e_x", ex), ("e_tilde", eth - ey), ("e_theta_dot", eth_dot), ("e_tilde_dot", eth_dot - ey_dot)]
+    for name, val in values:
+        if abs(val) < 1e-12:
+            raise ToolkitValueError(f"cannot scale the fuzzy input {name} by its initial value: it is 0 at the start")
+    k1, k3 = float(first_sample["k1"]), float(first_sample["k3"])
+    return FabcFuzzyRanges(abs(ex), abs(eth_dot), abs(eth - ey), abs(eth_dot - ey_dot), k1 / 10, k1, k3 / 10, k3)

@@ -62,6 +62,15 @@ def reference_point(leader: RobotTrajectory, c: sp.Expr, convention: Convention)
     return (leader.x + s * c * sp.cos(leader.theta), leader.y + s * c * sp.sin(leader.theta))
 
 
+def distance_along_bearing(leader: RobotTrajectory, x_f: sp.Expr, y_f: sp.Expr, alpha: sp.Expr, c: sp.Expr,
+                           convention: Convention) -> sp.Expr:
+    """The follower's actual distance :math:`l`: its point minus the reference point (:func:`reference_point`),
+    projected on the desired bearing :math:`\\alpha + \\theta_l` (cf. Eq. 2-3; the ``l_actual`` column)."""
+    ref = reference_point(leader, c, convention)
+    beta = alpha + leader.theta
+    return (x_f - ref[0]) * sp.cos(beta) + (y_f - ref[1]) * sp.sin(beta)
+
+
 def body_frame_errors(
     follower: RobotTrajectory, xd: sp.Expr, yd: sp.Expr, theta_d: sp.Expr
 ) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
