@@ -511,3 +511,28 @@ def test_a_fresh_derivation_never_reuses_a_design_loaded_from_the_disk_cache():
         derived = load_design("bc")
         assert derived is not cached and load_design("bc") is derived
     assert load_design("bc") is cached
+
+
+def test_a_users_design_with_state_rates_runs_in_continuous_time(tmp_path, user_scenario, user_design, capsys):
+    """With d.rate for every state the continuous mode runs a user's design (the law at every instant, DOP853); it
+    approaches the sampled-data loop as T shrinks (zero-order hold: O(T)), and a design without rates is refused
+    with its state named."""
+    with pytest.raises(DesignError, match=r"tracker\.py:\d+: design tracker: the continuous mode needs the time "
+                                          r"derivative of every state, and theta_d has none"):
+        simulate(_short(load_scenario(user_scenario), 1.0), mode="continuous")
+    user_design.write_text(user_design.read_text() + "d.rate(theta_d=omega_l)\n")
+    sc = _short(load_scenario(user_scenario), 5.0)
+    cont = simulate(sc, mode="continuous")
+    assert cont.info["mode"] == "continuous" and cont.info["controller"] == "tracker"
+    gaps = []
+    for T in (0.01, 0.001):
+        fine = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, sample_time=T))
+        sampled = simulate(fine)
+        k = np.searchsorted(sampled.t, cont.t)
+        gaps.append(max(float(np.max(np.abs(sampled.followers[0][c][k] - cont.followers[0][c])))
+                        for c in ("e_x", "e_y")))
+    scale = float(np.max(np.abs(cont.followers[0]["e_y"])))
+    assert gaps[1] < 0.2 * gaps[0] and gaps[1] < 0.01 * scale, (gaps, scale)
+    out = tmp_path / "cont"
+    assert main(["simulate", str(user_scenario), "--mode", "continuous", "--out", str(out)]) == 0
+    assert json.loads((out / "metrics.json").read_text())["info"]["mode"] == "continuous"

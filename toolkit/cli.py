@@ -661,7 +661,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="override the scenario's controller: bc, fabc, a package design's name or a design file "
                           "(.py, toolkit.design); its parameters come from the scenario's [controller] by name")
     sim.add_argument("--mode", choices=("sampled", "continuous"), default="sampled",
-                     help="sampled-data loop (default) or continuous time (BC only)")
+                     help="sampled-data loop (default) or continuous time (a design whose states all declare "
+                          "d.rate, as BC)")
     sim.add_argument("--out", required=True, type=_path("--out"), help="output folder")
     sim.add_argument("--engine", choices=("auto", "numpy", "compiled"), default="auto",
                      help="compiled C closed loop (auto: when a C compiler is there and the scenario allows it)")
