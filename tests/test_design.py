@@ -1,6 +1,6 @@
 """Design files (toolkit.design): a controller written outside the package flows through check, both engines,
-compare, C and the report; BC and FABC as the package's own design files give the numbers of a loop typed in from the paper;
-mistakes are named with their file, line and symbol."""
+compare, C and the report; BC and FABC as the package's own design files give the numbers of a loop typed in from
+the paper; mistakes are named with their file, line and symbol."""
 
 from __future__ import annotations
 
