@@ -334,7 +334,7 @@ BAD = [
     ),
     pytest.param(
         set_key(CASE_A_TEXT, "[controller]", "kind", '"pid"'),
-        "controller.kind = \"pid\": must be 'bc' or 'fabc'",
+        'controller.kind = "pid": not a controller: give one of the package designs (bc, fabc), or file = "design.py"',
         id="kind",
     ),
     pytest.param(
@@ -543,3 +543,38 @@ def test_a_saturated_variant_differs_from_its_base_only_in_the_limit(base: str) 
                                source_path=plain.source_path, source_sha256=plain.source_sha256,
                                source_text=plain.source_text)
     assert same == plain
+
+
+def test_kind_names_any_package_design(tmp_path, monkeypatch):
+    """A design added to toolkit/designs/ is selected by kind = NAME with its parameters by name, and no module of
+    the toolkit changes (here the package's design folder is stood in for by a temporary one)."""
+    import shutil
+
+    import toolkit.design as design_module
+    from toolkit.simulation import simulate
+
+    folder = tmp_path / "designs"
+    folder.mkdir()
+    for name in ("bc.py", "fabc.py"):
+        shutil.copy(design_module.PACKAGE_DESIGNS / name, folder / name)
+    (folder / "p_tracker.py").write_text(
+        "import sympy as sp\nfrom toolkit.design import Design\n"
+        "d = Design('p_tracker', 'proportional tracking')\n"
+        "e_x, e_y, lam, v_l = d.inputs('e_x', 'e_y', 'lambda', 'v_l')\n"
+        "kx = d.parameter('kx', unit='1/s', low=0, high=100)\n"
+        "d.law(v_f=v_l * sp.cos(lam) + kx * e_x, omega_f=sp.atan(e_y / 100))\n")
+    monkeypatch.setattr(design_module, "PACKAGE_DESIGNS", folder)
+    text = builtin_scenario("case_a").read_text()
+    start = text.index("[controller]")
+    end = text.index("[simulation]")
+    body = text[:start] + '[controller]\nkind = "p_tracker"\nsample_time = 0.01\nkx = 2.0\n\n' + text[end:]
+    path = tmp_path / "s.toml"
+    path.write_text(body.replace("duration = 60.0", "duration = 1.0"))
+    sc = load_scenario(path)
+    assert sc.controller.kind == "p_tracker" and sc.controller.file == (folder / "p_tracker.py").resolve()
+    assert dict(sc.controller.parameters) == {"kx": 2.0}
+    assert simulate(sc).info["design_parameters"] == {"kx": 2.0}
+    path.write_text(body.replace('kind = "p_tracker"', 'kind = "p_trackr"'))
+    with pytest.raises(ScenarioError, match=r"controller\.kind.*not a controller: give one of the package designs "
+                                            r"\(bc, fabc, p_tracker\)"):
+        load_scenario(path)

@@ -13,8 +13,9 @@ Schema (``[table]`` and ``key``; "expr" is a number or an expression string in `
     [[followers]] x0, y0, theta0 (const), l, alpha (expr), theta_d0 (const, optional: = theta0)
     [controller]  kind = "bc" | "fabc", k1, k2, k3 > 0, sample_time > 0 (<= simulation.duration)
                   or: file = "design.py" (a design file, :mod:`toolkit.design`; a relative path is taken from the
-                  scenario's folder), sample_time, and the design's parameters by name (each within the range
-                  its file declares; a name the design does not declare is an error)
+                  scenario's folder), or kind = the name of another package design (``toolkit/designs/``),
+                  sample_time, and the design's parameters by name (each within the range its file declares; a
+                  name the design does not declare is an error)
     [controller.parameters]  (optional) name = number: values of a design's parameters for a scenario of BC or
                   FABC run with another controller (``--controller FILE``)
     [controller.fuzzy]  e_x_max, e_theta_dot_max, e_tilde_max, e_tilde_dot_max,
@@ -408,7 +409,7 @@ class _FuzzyModel(_Model):
 
 
 class _ControllerModel(_Model):
-    kind: ControllerKind | None = None
+    kind: Annotated[str, Field(min_length=1)] | None = None
     file: Annotated[str, Field(min_length=1)] | None = None
     k1: _Size | None = None
     k2: _Size | None = None
@@ -427,6 +428,14 @@ class _ControllerModel(_Model):
             return self
         if self.kind is None:
             raise _KeyedError(("kind",), 'required: "bc" or "fabc" (or file = "design.py")')
+        if self.kind not in _CONTROLLER_KINDS:  # another package design: its own parameters, checked on load
+            from toolkit.design import package_designs
+
+            known = package_designs()
+            if self.kind not in known:
+                raise _KeyedError(("kind",), f"not a controller: give one of the package designs "
+                                             f"({', '.join(known)}), or file = \"design.py\"", self.kind)
+            return self
         for name in ("k1", "k2", "k3"):
             if getattr(self, name) is None:
                 raise _KeyedError((name,), f'required (> 0) for kind = "{self.kind}"')
@@ -713,7 +722,7 @@ def _to_scenario(model: _ScenarioModel, source_path: Path | None, source_sha256:
             k3=model.controller.k3,
             sample_time=model.controller.sample_time,
             fuzzy=FuzzyRangesSpec(**fuzzy.model_dump()) if fuzzy is not None else None,
-            file=_design_path(model.controller.file, source_path),
+            file=_design_path(model.controller.file, source_path) or _package_design(model.controller.kind),
             parameters=tuple(sorted(model.controller.parameters.items())),
         ),
         simulation=SimulationSpec(**model.simulation.model_dump()),
@@ -723,6 +732,16 @@ def _to_scenario(model: _ScenarioModel, source_path: Path | None, source_sha256:
         source_sha256=source_sha256,
         source_text=source_text,
     )
+
+
+def _package_design(kind: str | None) -> Path | None:
+    """The file of a package design other than BC and FABC named by ``kind`` (BC and FABC keep ``file = None``:
+    :func:`toolkit.simulation.design_scenario` maps them when they run)."""
+    if kind is None or kind in _CONTROLLER_KINDS:
+        return None
+    from toolkit.design import resolve_design
+
+    return resolve_design(kind).resolve()
 
 
 def _design_path(file: str | None, source_path: Path | None) -> Path | None:
@@ -743,10 +762,12 @@ _CONTROLLER_KEYS: Final[frozenset[str]] = frozenset({"kind", "file", "k1", "k2",
 
 
 def _split_design_parameters(data: Mapping[str, Any]) -> dict[str, Any]:
-    """With ``[controller] file = ...``, the keys that are not the table's own go to ``parameters``."""
+    """With ``[controller] file = ...`` (or the ``kind`` of a package design other than BC and FABC), the keys that
+    are not the table's own go to ``parameters``."""
     data = dict(data)
     ctl = data.get("controller")
-    if isinstance(ctl, Mapping) and "file" in ctl and "parameters" not in ctl:
+    other_kind = isinstance(ctl, Mapping) and isinstance(ctl.get("kind"), str) and ctl["kind"] not in _CONTROLLER_KINDS
+    if isinstance(ctl, Mapping) and ("file" in ctl or other_kind) and "parameters" not in ctl:
         own = {k: v for k, v in ctl.items() if k in _CONTROLLER_KEYS}
         own["parameters"] = {k: v for k, v in ctl.items() if k not in _CONTROLLER_KEYS}
         data["controller"] = own
