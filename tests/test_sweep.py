@@ -6,6 +6,8 @@ import dataclasses
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from toolkit.evaluation import run_metrics
 from toolkit.scenario import builtin_scenario, load_scenario
@@ -68,3 +70,34 @@ def test_bad_run_count():
     sc = load_scenario(builtin_scenario("case_a"))
     with pytest.raises(ValueError, match="runs must be between 1 and"):
         draw(sc, "bc", 0, seed=0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(2, 60), st.integers(0, 2**32 - 1), st.sampled_from([None, "nan", "inf", "huge"]))
+def test_rollout_metrics_equal_the_metrics_modules(n, seed, fault):
+    """The sweep's one-pass metrics against metrics.signed_peak and numpy's trapezoid on non-uniform times; a
+    value that is not finite fails the run at its time, and finite values whose sum overflows do not."""
+    from toolkit.metrics import signed_peak
+    from toolkit.sweep import rollout_metrics
+
+    rng = np.random.default_rng(seed)
+    names = ("wheel_left", "wheel_right", "v", "omega", "e_x", "e_y", "k1")
+    t = np.cumsum(rng.uniform(0.01, 0.2, n)) - 0.01
+    outs = rng.normal(0, 3, (len(names), n))
+    k = int(rng.integers(0, n))
+    if fault == "huge":
+        outs[6, :] = 1.7e308  # finite, but the sum overflows
+    elif fault is not None:
+        outs[int(rng.integers(0, len(names))), k] = float(fault)
+    got = rollout_metrics(t, outs, None, names)
+    if fault in ("nan", "inf"):
+        assert got["success"] == 0.0 and got["failure_reason"] == f"diverged: outputs not finite from t = {t[k]:.6g} s"
+        return
+    o = dict(zip(names, outs, strict=True))
+    pos = np.hypot(o["e_x"], o["e_y"])
+    assert got["peak_wheel_left_rad_s"] == signed_peak(o["wheel_left"])
+    assert got["peak_wheel_right_rad_s"] == signed_peak(o["wheel_right"])
+    assert got["iae_position"] == pytest.approx(float(np.trapezoid(pos, t)), rel=1e-12)
+    effort = float(np.trapezoid(o["wheel_left"] ** 2 + o["wheel_right"] ** 2, t))
+    assert got["control_effort"] == pytest.approx(effort, rel=1e-12)
+    assert got["final_error"] == float(pos[-1])

@@ -17,7 +17,6 @@ import numpy as np
 from toolkit.design_step import ROBOT
 from toolkit.errors import ToolkitError, ToolkitValueError
 from toolkit.fastsim import batch_outputs, exogenous_problem, step_parameters
-from toolkit.metrics import signed_peak
 from toolkit.scenario import Scenario
 from toolkit.workers import process_pool
 
@@ -91,32 +90,46 @@ def draw(scenario: Scenario, kind: str, runs: int, seed: int) -> tuple[list[np.n
     return states, params, drawn
 
 
+def trapezoid_weights(t: np.ndarray) -> np.ndarray:
+    """Weights ``w`` with ``y @ w`` = the trapezoidal integral of the samples ``y`` over the sample times ``t``."""
+    dt = np.diff(np.asarray(t, float))
+    w = np.zeros(len(t))
+    w[:-1] += dt / 2
+    w[1:] += dt / 2
+    return w
+
+
 def rollout_metrics(t: np.ndarray, outs: np.ndarray, band: float | None,
-                    names: tuple[str, ...]) -> dict[str, object]:
+                    names: tuple[str, ...], weights: np.ndarray | None = None) -> dict[str, object]:
     """Metrics of one rolled-out run from its output rows (``names``: the design's ``program.output_names``).
 
+    ``weights``: :func:`trapezoid_weights` of ``t`` (computed if not given; a sweep computes them once).
     A run whose outputs or metrics are not all finite is failed: ``success`` 0, ``failure_reason`` says why (the
     first time an output is not finite, or the metric that is not), and its metrics are ``None`` (empty cells in
     ``runs.csv``), so no NaN or infinity is ever written.
     """
     o = dict(zip(names, outs, strict=True))
+    w = trapezoid_weights(t) if weights is None else weights
     with np.errstate(all="ignore"):
+        # one pass: any value not finite makes the sum not finite (a sum that only overflows is looked at too)
+        if not math.isfinite(float(np.sum(outs))):
+            bad = ~np.isfinite(outs).all(axis=0)
+            if bad.any():
+                k = int(np.argmax(bad))
+                return {"success": 0.0, "failure_reason": f"diverged: outputs not finite from t = {t[k]:.6g} s",
+                        **{name: None for name in METRICS[1:]}}
         pos = np.hypot(o["e_x"], o["e_y"])
-        bad = ~np.all(np.isfinite(outs), axis=0)
-        if bad.any():
-            k = int(np.argmax(bad))
-            return {"success": 0.0, "failure_reason": f"diverged: outputs not finite from t = {t[k]:.6g} s",
-                    **{name: None for name in METRICS[1:]}}
+        left, right = o["wheel_left"], o["wheel_right"]
         final = float(pos[-1])
         tol = 0.01 * float(pos[0]) if band is None else band
         values = {
             "final_error": final,
-            "peak_wheel_left_rad_s": signed_peak(o["wheel_left"]),
-            "peak_wheel_right_rad_s": signed_peak(o["wheel_right"]),
+            "peak_wheel_left_rad_s": float(left[np.argmax(np.abs(left))]),  # metrics.signed_peak: first of ties
+            "peak_wheel_right_rad_s": float(right[np.argmax(np.abs(right))]),
             "peak_abs_v": float(np.max(np.abs(o["v"]))),
             "peak_abs_omega": float(np.max(np.abs(o["omega"]))),
-            "iae_position": float(np.trapezoid(pos, t)),
-            "control_effort": float(np.trapezoid(o["wheel_left"] ** 2 + o["wheel_right"] ** 2, t)),
+            "iae_position": float(pos @ w),
+            "control_effort": float((left * left + right * right) @ w),
         }
     for name, value in values.items():
         if not math.isfinite(value):
@@ -134,7 +147,8 @@ def run_chunk(scenario: Scenario, kind: str, states: list[np.ndarray], params: l
 
     t = exogenous_problem(scenario).t
     names = make_controller(scenario).program.output_names  # the design file, loaded again in this worker
-    return [rollout_metrics(t, o, scenario.sweep.success_band, names)
+    weights = trapezoid_weights(t)
+    return [rollout_metrics(t, o, scenario.sweep.success_band, names, weights)
             for o in batch_outputs(scenario, kind, states, params, batch=batch)]
 
 
