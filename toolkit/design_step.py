@@ -198,7 +198,8 @@ def numeric_step(program: StepProgram) -> Callable[..., tuple[tuple[float, ...],
     for a in program.assignments:
         if a.system is None:
             assert a.expr is not None
-            inline[a.target] = a.expr.xreplace(inline)
+            with sp.evaluate(False):  # the inlined form is only printed: no simplification (Max's cost 0.5 s)
+                inline[a.target] = a.expr.xreplace(inline)
             pending.append(a)
             continue
         flush()
