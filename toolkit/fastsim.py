@@ -465,9 +465,7 @@ def _simulate_design_compiled(scenario: Scenario, controller: DesignController, 
     followers = []
     for i in range(len(scenario.followers)):
         s0 = initial_state(prob, controller, scenario, i)
-        sig0 = prob.signals[i][:, 0]
-        # the first sample in Python first: a law that raises or is not finite there is named with its file and line
-        design_step_at(controller, controller.step, tuple(float(a) for a in (*sig0, *s0, *params)), 0.0, i)
+        # the Python step is built only where the C gives a value that is not finite: it names the file and line
         states, outs = call_buffered(roll, [s0, prob.signals[i], params])
         before = np.column_stack([s0, states[:, :-1]])  # the state at each sample
         bad = ~(np.isfinite(outs).all(axis=0) & np.isfinite(states).all(axis=0))
