@@ -150,3 +150,47 @@ def test_the_rule_names_what_it_lacks_and_a_zero_input():
         suggest_fuzzy_ranges({k: v for k, v in point.items() if k != "k3"})
     with pytest.raises(ValueError, match="fuzzy input e_x by its initial value: it is 0"):
         suggest_fuzzy_ranges({**point, "e_x": 0.0})
+
+
+# ---- Kanayama et al. (1990), a baseline shipped as a package design ---------------------------------------------
+def test_kanayamas_claims_hold_and_a_wrong_one_is_refuted(tmp_path):
+    """The design file's claims tie Kanayama's proof to the toolkit's derived Eq. (13); the kernel verifies them, and
+    the same file with the sign of dV/dt flipped is refuted (the check can fail)."""
+    from toolkit.design import resolve_design
+    from toolkit.proof.loader import run_file
+
+    path = resolve_design("kanayama")
+    report = run_file(path, write=False)
+    assert report.error is None and len(report.results) == 3
+    assert [r.status for r in report.results] == ["verified"] * 3  # a StrEnum
+    wrong = tmp_path / "kanayama_wrong.py"
+    text = path.read_text()
+    assert "V_dot, -KX * ax**2" in text
+    wrong.write_text(text.replace("V_dot, -KX * ax**2", "V_dot, KX * ax**2").replace('Design("kanayama"',
+                                                                                  'Design("kanayama_wrong"'))
+    assert [r.status for r in run_file(wrong, write=False).results] == ["verified", "verified", "refuted"]
+
+
+def test_kanayama_converges_on_both_cases_and_both_engines_agree():
+    from toolkit.fastsim import simulate_compiled
+
+    for case in ("case_a", "case_b"):
+        sc = load_scenario(builtin_scenario(case))
+        fast, ref = simulate_compiled(sc, "kanayama"), simulate(sc, "kanayama")
+        f = ref.followers[0]
+        assert ref.info["controller"] == "kanayama"
+        for col in ("e_x", "e_y", "e_theta", "wheel_left", "wheel_right", "V2"):
+            b = f[col]
+            np.testing.assert_allclose(fast.followers[0][col], b, rtol=0, atol=1e-9 * max(1.0, np.max(np.abs(b))),
+                                       err_msg=f"{case} {col}")
+        pos = np.hypot(f["e_x"], f["e_y"])
+        assert pos[-1] < 0.01 * pos[0], case
+
+
+def test_kanayamas_lyapunov_function_decreases_along_its_continuous_loop():
+    """Kanayama's V (the V2 column) never increases along the continuous closed loop of case A (v_r > 0 there)."""
+    sc = load_scenario(builtin_scenario("case_a"))
+    sc = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, duration=10.0))
+    V = simulate(sc, "kanayama", mode="continuous").followers[0]["V2"]
+    assert V[0] > 0 and V[-1] < 0.2 * V[0]
+    assert np.all(np.diff(V) <= 1e-9 * V[0]), float(np.max(np.diff(V)))

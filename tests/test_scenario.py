@@ -198,7 +198,8 @@ def test_with_controller_switches_kind() -> None:
     with pytest.raises(ScenarioError, match=r"case_b\.toml: controller\.fuzzy: .*required"):
         without_fuzzy.with_controller("fabc")
     # any other name is a design (toolkit.design): a file, or one of the package's own
-    with pytest.raises(ScenarioError, match=r"'pid': neither a design file \(\.py\) nor a package design \(bc, fabc\)"):
+    with pytest.raises(ScenarioError, match=r"'pid': neither a design file \(\.py\) nor a package design "
+                                            r"\(bc, fabc, kanayama\)"):
         scenario.with_controller("pid")
 
 
@@ -334,7 +335,8 @@ BAD = [
     ),
     pytest.param(
         set_key(CASE_A_TEXT, "[controller]", "kind", '"pid"'),
-        'controller.kind = "pid": not a controller: give one of the package designs (bc, fabc), or file = "design.py"',
+        'controller.kind = "pid": not a controller: give one of the package designs (bc, fabc, kanayama), or '
+        'file = "design.py"',
         id="kind",
     ),
     pytest.param(

@@ -482,7 +482,7 @@ def resolve_design(name_or_path: str | Path) -> Path:
             raise DesignError(f"no such design file: {p}")
         return p  # read_regular_file (load_design) refuses a folder, a FIFO or a device by name
     raise DesignError(f"controller {text!r}: neither a design file (.py) nor a package design "
-                      f"({', '.join(known)}); the kinds are \"bc\", \"fabc\" or a design file")
+                      f"({', '.join(known)})")
 
 
 def _deepest(exc: BaseException, path: Path) -> str:
