@@ -125,6 +125,11 @@ def test_codegen_writes_compiles_and_loads(tmp_path, capsys):
     mtime = (out / "libbc_step.so").stat().st_mtime_ns
     assert main(["codegen", "--controller", "bc", "--out", str(out)]) == 0
     assert (out / "libbc_step.so").stat().st_mtime_ns == mtime  # unchanged inputs: no rebuild
+    # single precision into the same folder: the double-precision example is not left beside the float sources
+    (out / "unrelated.txt").write_text("left by an earlier run")
+    assert main(["codegen", "--controller", "bc", "--precision", "single", "--out", str(out)]) == 0
+    assert not (out / "bc_step_main").exists() and not (out / "unrelated.txt").exists()
+    assert "#define casadi_real float" in (out / "bc_step.c").read_text() and (out / "bc_follower_demo").is_file()
 
 
 def test_codegen_without_a_compiler_keeps_the_sources(tmp_path, capsys, monkeypatch):

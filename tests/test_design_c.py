@@ -248,10 +248,11 @@ def test_a_failed_step_bad_parameters_and_bad_input_are_reported(tmp_path):
     assert proc.returncode == 1
     assert "line 4" in proc.stderr and "non-finite" in proc.stderr
     assert len(proc.stdout.splitlines()) == 3
-    # invalid parameters: the robot's, and none in FABC's baked ranges but the sample time
+    # invalid parameters (FABC's are baked, so the robot's): named before any line is read
     for arg in ("sample_time=0", "c=-1", "wheel_speed_limit=inf"):
         proc = _demo(exe, "".join(lines[:2]), [arg])
-        assert proc.returncode == 1 and "invalid parameters" in proc.stderr, arg
+        name = arg.split("=")[0]
+        assert proc.returncode == 2 and f"bad parameter {name} = " in proc.stderr, (arg, proc.stderr)
         assert proc.stdout == ""
     # a short line, comments and blank lines, an unknown argument
     proc = _demo(exe, "# comment\n\n" + lines[0] + "1 2 3\n", [])
@@ -269,7 +270,9 @@ def test_a_design_parameter_outside_its_declared_range_is_refused(tmp_path):
     assert _demo(exe, head, ["k1=1e-3"]).returncode == 0
     for value in ("0", "-1", "2e9", "nan"):
         proc = _demo(exe, head, [f"k1={value}"])
-        assert proc.returncode == 1 and "invalid parameters" in proc.stderr, value
+        assert proc.returncode == 2 and "bad parameter k1 = " in proc.stderr and "0 < k1 <= 1e+09" in proc.stderr, \
+            (value, proc.stderr)
+        assert _demo(exe, "", [f"k1={value}"]).returncode == 2  # also with no input at all
 
 
 def test_without_a_compiler_the_sources_stay(tmp_path, monkeypatch):
@@ -284,3 +287,41 @@ def test_without_a_compiler_the_sources_stay(tmp_path, monkeypatch):
         build_follower_demo(tmp_path, ctl.kind, paths.source, paths.header)
     assert all(p.is_file() and p.stat().st_size > 0 for p in (*written, paths.source, paths.header))
     assert not (tmp_path / "fabc_follower_demo").exists()
+
+
+def _tiny_design(tmp_path: Path, body: str, name: str = "tiny") -> Path:
+    path = tmp_path / f"{name}.py"
+    path.write_text("import sympy as sp\nfrom toolkit.design import Design\n"
+                    f"d = Design('{name}', 'a law for the C checks')\n"
+                    "e_x, e_y, lam, v_l = d.inputs('e_x', 'e_y', 'lambda', 'v_l')\n" + body)
+    return path
+
+
+def test_single_precision_refuses_what_the_float_firmware_would_refuse(tmp_path, capsys):
+    """A value just above an exclusive bound rounds onto it in float (the firmware would refuse every sample), and a
+    value beyond the float range is no float: both are named at codegen; a bound beyond the float range is left out."""
+    near = _tiny_design(tmp_path, "k = d.parameter('k', unit='1/s', low=0.1, high=10, default=0.1000000001)\n"
+                                  "d.law(v_f=v_l * sp.cos(lam) + k * e_x, omega_f=sp.atan(e_y / 100))\n", "near")
+    assert main(["codegen", "--controller", str(near), "--precision", "single", "--out", str(tmp_path / "a")]) == 2
+    err = capsys.readouterr().err.replace("\n", " ")
+    assert "near.py:5" in err and "k = 0.1000000001 rounds to the float" in err
+    assert main(["codegen", "--controller", str(near), "--out", str(tmp_path / "b")]) == 0  # double holds it
+    huge = _tiny_design(tmp_path, "k = d.parameter('k', unit='1/s', low=0, high=1e300, default=1e39)\n"
+                                  "d.law(v_f=v_l * sp.cos(lam) + 1e-39 * k * e_x, omega_f=sp.atan(e_y / 100))\n",
+                        "huge")
+    assert main(["codegen", "--controller", str(huge), "--precision", "single", "--out", str(tmp_path / "c")]) == 2
+    assert "beyond the range of a single-precision float" in capsys.readouterr().err.replace("\n", " ")
+    bound = _tiny_design(tmp_path, "k = d.parameter('k', unit='1/s', low=0, high=1e39, default=2.0)\n"
+                                   "d.law(v_f=v_l * sp.cos(lam) + k * e_x, omega_f=sp.atan(e_y / 100))\n", "bound")
+    assert main(["codegen", "--controller", str(bound), "--precision", "single", "--out", str(tmp_path / "d")]) == 0
+    assert "1e+39" not in (tmp_path / "d" / "bound_follower.c").read_text()
+
+
+def test_names_that_differ_only_in_case_are_refused_before_the_c(tmp_path, capsys):
+    case = _tiny_design(tmp_path, "k = d.parameter('k', unit='1/s', low=0, high=10, default=1.0)\n"
+                                  "K = d.parameter('K', unit='1/s', low=0, high=10, default=1.0)\n"
+                                  "d.law(v_f=v_l * sp.cos(lam) + k * e_x, omega_f=K * sp.atan(e_y / 100))\n", "cased")
+    assert main(["codegen", "--controller", str(case), "--out", str(tmp_path / "a")]) == 2
+    err = capsys.readouterr().err.replace("\n", " ")
+    assert "cased.py" in err and "the parameters 'k' and 'K' differ only in case" in err, err
+    assert not (tmp_path / "a").exists()

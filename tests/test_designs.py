@@ -150,6 +150,10 @@ def test_the_rule_names_what_it_lacks_and_a_zero_input():
         suggest_fuzzy_ranges({k: v for k, v in point.items() if k != "k3"})
     with pytest.raises(ValueError, match="fuzzy input e_x by its initial value: it is 0"):
         suggest_fuzzy_ranges({**point, "e_x": 0.0})
+    with pytest.raises(ValueError, match="c must be > 0, got 0"):
+        suggest_fuzzy_ranges({**point, "c": 0})
+    with pytest.raises(ValueError, match="e_y must be a finite real number, got 'abc'"):
+        suggest_fuzzy_ranges({**point, "e_y": "abc"})
 
 
 # ---- Kanayama et al. (1990), a baseline shipped as a package design ---------------------------------------------

@@ -255,8 +255,9 @@ def _codegen(args: argparse.Namespace) -> int:
             try:
                 lib = build_shared(stage, name, extra_flags=SINGLE_FLAGS if single else ())
                 demo = build_follower_demo(stage, controller.kind, paths.source, paths.header, args.precision)
+                products = [lib, demo]
                 if not single:  # the example main prints doubles; the follower demo is single precision's example
-                    build_example(stage, name)
+                    products.append(build_example(stage, name))
             except (CompilerNotFoundError, BuildError) as exc:
                 # the sources are complete and kept; binaries of an earlier codegen would not match them
                 keep = {p.name for p in sources}
@@ -268,6 +269,13 @@ def _codegen(args: argparse.Namespace) -> int:
                 text = str(exc).replace(str(stage), str(out))
                 console.print(f"[yellow]not compiled:[/yellow] {escape(text)}", soft_wrap=True)
                 return exit_code(exc)
+            # what an earlier codegen into this folder left and this one did not write (another controller's or
+            # precision's binaries) would not match these sources
+            keep = {MARKER, *(p.name for p in sources), *(p.name for p in products),
+                    *(f"{p.name}.sha256" for p in products)}
+            for entry in stage.iterdir():
+                if entry.name not in keep:
+                    shutil.rmtree(entry) if entry.is_dir() and not entry.is_symlink() else entry.unlink()
             if single:
                 accuracy = single_precision_accuracy(scenario, controller, lib)
             else:

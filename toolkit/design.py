@@ -599,6 +599,9 @@ def load_design(path: str | Path) -> Design:
                           f"{len(found)}")
     design = next(iter(found.values())).validate()
     package = package_designs()
+    if path.resolve().parent == PACKAGE_DESIGNS.resolve() and design.name != path.stem:
+        raise DesignError(f"{design.where}: a package design is named after its file: Design({design.name!r}) in "
+                          f"{path.name} must be Design({path.stem!r}) (kind = \"{path.stem}\" selects it)")
     if design.name in package and path.resolve() != package[design.name].resolve():
         raise DesignError(f"{design.where}: Design name {design.name!r} is the package's own design "
                           f"({package[design.name]}); choose another name")

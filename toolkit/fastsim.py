@@ -44,6 +44,7 @@ from toolkit.errors import ToolkitError
 from toolkit.results import SimulationResult, Trace
 from toolkit.scenario import Scenario
 from toolkit.simulation import (
+    WATCHED,
     DesignController,
     actual_distance,
     check_divergence,
@@ -471,6 +472,9 @@ def _simulate_design_compiled(scenario: Scenario, controller: DesignController, 
         bad = ~(np.isfinite(outs).all(axis=0) & np.isfinite(states).all(axis=0))
         if bad.any():  # the first sample where a value is not finite, named by the Python step at that sample
             k = int(np.argmax(bad))
+            # a loop that diverged before (beyond the numpy engine's divergence bound) is said so, as there
+            named = dict(zip(prog.output_names, outs, strict=True))
+            check_divergence(scenario, prob.t[:k], i, {w: named[w][:k] for w in WATCHED})
             args = tuple(float(a) for a in (*prob.signals[i][:, k], *before[:, k], *params))
             design_step_at(controller, controller.step, args, float(prob.t[k]), i)
             raise DesignError(f"{controller.design.where}: design {controller.kind}: the compiled step gave a value "
@@ -480,7 +484,8 @@ def _simulate_design_compiled(scenario: Scenario, controller: DesignController, 
         x, y, th = before[0], before[1], before[2]
         sig = prob.signals[i]
         cols.update({"x": x, "y": y, "theta": th, "l": sig[5], "alpha": sig[7],
-                     "l_actual": actual_distance("numpy")(sig[0], sig[1], sig[2], x, y, sig[7], scenario.robot.c)})
+                     "l_actual": actual_distance("numpy", controller.convention)(sig[0], sig[1], sig[2], x, y, sig[7],
+                                                                          scenario.robot.c)})
         if "theta_d" in prog.state_names:
             cols["theta_d"] = before[3 + prog.state_names.index("theta_d")]
         check_divergence(scenario, prob.t, i, cols)

@@ -296,15 +296,22 @@ def simulate(scenario: Scenario, kind: str | None = None, *, mode: str = "sample
     controller = make_controller(scenario)
     if mode == "sampled":
         return _simulate_design(scenario, controller, progress)
+    real = scenario.realism
+    asked = [k for k, on in (("motor_loop", real.motor_loop), ("pose_noise_std", real.pose_noise_std),
+                             ("heading_noise_std", real.heading_noise_std)) if on]
+    if asked:
+        raise ToolkitValueError(f"{scenario.source_path or scenario.name}: realism.{', realism.'.join(asked)}: "
+                                "modelled by the sampled-data loop only; the continuous mode would ignore them "
+                                "(remove them, or use --mode sampled)")
     return _simulate_continuous(scenario, controller)
 
 
 def design_scenario(scenario: Scenario, kind: str | None = None) -> Scenario:
     """``scenario`` with its controller (or ``kind``) as a design file.
 
-    BC and FABC become the package's own design files (``toolkit/designs/bc.py``, ``fabc.py``), which give the
-    classes' numbers (``tests/test_design.py``): the sampled-data runs of both engines and the sweeps go through
-    them, so every controller takes one path.  A design file stays as it is.
+    BC and FABC become the package's own design files (``toolkit/designs/bc.py``, ``fabc.py``; ``tests/test_design.py``
+    holds them to a loop typed in from the paper): every run, sweep and code generation goes through a design file,
+    so every controller takes one path.  A design file stays as it is.
     """
     if kind is not None and kind != scenario.controller.kind:
         scenario = scenario.with_controller(kind)
@@ -357,7 +364,7 @@ def _simulate_continuous(scenario: Scenario, controller: DesignController) -> Si
         lp, fy = y[:3], y[3 + width * i: 3 + width * (i + 1)]
         args = (*lp.tolist(), float(sig.v(tt)), float(sig.omega(tt)), float(sig.l[i](tt)), float(sig.ldot[i](tt)),
                 float(sig.alpha[i](tt)), float(sig.alphadot[i](tt)), *fy.tolist(), *tail)
-        outs, rates = design_step_at(controller, step, args, tt, i)
+        outs, rates = design_step_at(controller, step, args, tt, i, rates=True)
         return dict(zip(names, outs, strict=True)), rates
 
     def rhs(tt, y):
@@ -409,19 +416,26 @@ def design_columns(program: StepProgram) -> tuple[str, ...]:
 
 
 def design_step_at(controller: DesignController, step: Callable, args: tuple[float, ...], t: float,
-                   i: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """``step(*args)``, with a :class:`~toolkit.design.DesignError` naming the design file, the time and the output
-    where the step raises or is not finite (a law not defined at a state the loop reaches)."""
+                   i: int, rates: bool = False) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """``step(*args)``, with a :class:`~toolkit.design.DesignError` naming the design file, the line, the time and
+    the output where the step raises or is not finite (a law not defined at a state the loop reaches).
+
+    ``rates``: ``step`` is the continuous mode's (its second result the states' rates, named ``<state>_rate``)."""
     design = controller.design
     try:
         outs, nxt = step(*args)  # Python floats: a division by zero raises, it does not warn and travel on
     except (ArithmeticError, ValueError, TypeError) as exc:
         raise DesignError(f"{design.law_where}: design {design.name}: its step cannot be evaluated at t = {t:.6g} s, "
                           f"follower {i + 1}: {type(exc).__name__}: {exc}") from None
-    for name, value in zip((*controller.program.output_names, *(f"{s}_next" for s in controller.program.state_names)),
-                           (*outs, *nxt), strict=True):
+    reported = dict(design.reported)
+    if design.lyapunov_function is not None:
+        reported["V2"] = design.lyapunov_function
+    declared = design.rates if rates else design.updates
+    names = [(n, reported[n][1] if n in reported else design.law_where) for n in controller.program.output_names]
+    names += [(f"{s}_{'rate' if rates else 'next'}", declared[s][1] if s in declared else design.states[s].where)
+              for s in controller.program.state_names]
+    for (name, where), value in zip(names, (*outs, *nxt), strict=True):
         if not math.isfinite(value):
-            where = design.law_where if name in ("v", "omega", "wheel_left", "wheel_right") else design.where
             raise DesignError(f"{where}: design {design.name}: {name} = {value} at t = {t:.6g} s, follower {i + 1} "
                               "(a state the closed loop reaches): the law must be finite there; no output was written")
     return outs, nxt

@@ -27,6 +27,7 @@ import casadi as ca
 import numpy as np
 
 from toolkit.codegen.c_code import CFLAGS, SINGLE_FLAGS, _build, _write_atomic
+from toolkit.design import DesignError
 from toolkit.design_step import POSE, ROBOT, SIGNALS, casadi_step, numeric_step
 from toolkit.errors import ToolkitRuntimeError
 from toolkit.scenario import Scenario
@@ -105,18 +106,78 @@ def demo_parameter_names(controller) -> tuple[str, ...]:
     return (*ROBOT, *pars, "theta_d0", "theta0")
 
 
+#: The largest finite float (single precision); a bound beyond it is no bound for a float.
+FLT_MAX = float(np.finfo(np.float32).max)
+
+
 def _literal(value: float, lit: str) -> str:
     return f"{float(value)!r}{lit}"
 
 
 def _range_test(name: str, low: float, high: float, low_inclusive: bool, lit: str) -> str:
-    """The C condition that ``name`` is finite and in ``low < name <= high`` (the design's declared range)."""
+    """The C condition that ``name`` is finite and in ``low < name <= high`` (the design's declared range); in single
+    precision (``lit == "f"``) a bound beyond the float range is left out (``isfinite`` already holds it)."""
+    limit = FLT_MAX if lit == "f" else math.inf
     parts = [f"isfinite({name})"]
-    if math.isfinite(low):
+    if math.isfinite(low) and abs(low) < limit:
         parts.append(f"{name} {'>=' if low_inclusive else '>'} {_literal(low, lit)}")
-    if math.isfinite(high):
+    if math.isfinite(high) and abs(high) < limit:
         parts.append(f"{name} <= {_literal(high, lit)}")
     return " && ".join(parts)
+
+
+def _check_representable(controller, robot_values: tuple[float, ...], precision: str) -> None:
+    """A :class:`~toolkit.design.DesignError` naming the value that the firmware in ``precision`` would refuse
+    although the scenario's check accepts it: a float rounds a value just above an exclusive bound onto the bound,
+    and a value beyond the float range is no float at all."""
+    if precision != "single":
+        return
+    f32 = np.float32
+    design = controller.design
+    named = [(n, v, None) for n, v in zip(ROBOT, robot_values, strict=True)]
+    named += [(n, v, design.parameters[n]) for n, v in zip(controller.program.parameter_names, controller.runtime,
+                                                           strict=True)]
+    for name, value, param in named:
+        with np.errstate(over="ignore"):
+            x = f32(value)
+        if not np.isfinite(x):
+            raise DesignError(f"{design.where}: design {design.name}: {name} = {value!r} is beyond the range of a "
+                              f"single-precision float (|x| <= {FLT_MAX:.7g}); the float firmware cannot hold it")
+        ok = x > f32(0) if param is None and name != "wheel_speed_limit" else True
+        if param is not None:
+            low_ok = (x >= f32(param.low) if param.low_inclusive else x > f32(param.low)) if abs(param.low) < FLT_MAX \
+                else True
+            high_ok = x <= f32(param.high) if abs(param.high) < FLT_MAX else True
+            ok = low_ok and high_ok
+        if not ok:
+            raise DesignError(f"{param.where if param is not None else design.where}: design {design.name}: {name} = "
+                              f"{value!r} rounds to the float {float(x)!r}, which the single-precision firmware's "
+                              "range check refuses; choose a value further inside the range")
+
+
+def _check_c_names(controller) -> None:
+    """The C macros ``<K>_OUT_*``, ``<K>_STATE_*``, ``<K>_PAR_*`` upper-case the names: two names of one kind that
+    differ only in case would define one macro twice."""
+    prog = controller.program
+    for kind, names in (("output", prog.output_names), ("state", prog.state_names),
+                        ("parameter", prog.parameter_names)):
+        seen: dict[str, str] = {}
+        for n in names:
+            key = _ident(n).upper()
+            if key in seen:
+                raise DesignError(f"{controller.design.where}: design {controller.design.name}: the {kind}s "
+                                  f"{seen[key]!r} and {n!r} differ only in case, and the generated C names both "
+                                  f"{key}: rename one")
+            seen[key] = n
+
+
+def _range_text_c(controller) -> list[str]:
+    """What the demo says the parameters must be, for its message on a bad one."""
+    texts = ["c, wheel_radius, half_axle, sample_time finite and > 0", "wheel_speed_limit finite"]
+    for n in controller.program.parameter_names:
+        p = controller.design.parameters[n]
+        texts.append(f"{p.low:g} {'<=' if p.low_inclusive else '<'} {n} <= {p.high:g}")
+    return texts
 
 
 def write_follower(out: Path, controller, scenario: Scenario, step_name: str, header: str,
@@ -131,7 +192,10 @@ def write_follower(out: Path, controller, scenario: Scenario, step_name: str, he
     skipped) and prints the step's outputs (``%.17g``); ``name=value`` arguments (:func:`demo_parameter_names`)
     override the scenario's values, and ``theta_d0``/``theta0`` default to the first line's ``theta_f``.  Exit
     status: 0 at the end of the input, 1 on a malformed line or a failed step (after the lines already printed),
-    2 on a bad argument.
+    2 on a bad argument or a parameter outside its range (named, before any line is read).
+
+    Raises :class:`~toolkit.design.DesignError` where the C would be wrong: two names of one kind that differ only
+    in case (one C macro), or in single precision a value the float firmware would refuse or cannot hold.
     """
     real = "float" if precision == "single" else "double"
     lit = "f" if precision == "single" else ""
@@ -146,6 +210,8 @@ def write_follower(out: Path, controller, scenario: Scenario, step_name: str, he
     robot_values = (rob.c, rob.wheel_radius, rob.half_axle, scenario.controller.sample_time,
                     rob.wheel_speed_limit_rad_s or 0.0)
     design = controller.design
+    _check_c_names(controller)
+    _check_representable(controller, robot_values, precision)
     status_defs = "\n".join(f"#define {K}_{name} {i}" for i, name in enumerate(STATUS))
     out_defs = "\n".join(f"#define {K}_OUT_{_ident(n).upper()} {i}" for i, n in enumerate(prog.output_names))
     state_defs = "\n".join(f"#define {K}_STATE_{_ident(n).upper()} {i}" for i, n in enumerate(prog.state_names))
@@ -185,6 +251,9 @@ typedef struct {{ {k}_real out[{nout}]; }} {k}_command;
 void {k}_default_params({k}_params* p);
 /* 1 if every parameter is finite, c, wheel_radius, half_axle, sample_time > 0 and each par[i] in its range. */
 int {k}_params_valid(const {k}_params* p);
+/* -1 if all are valid, else the first invalid one: 0..4 c wheel_radius half_axle sample_time wheel_speed_limit,
+ * then 5 + i for par[i]. */
+int {k}_first_invalid_param(const {k}_params* p);
 /* The states' initial values (theta_d0, theta0: the follower's, as in the scenario). */
 void {k}_follower_init({k}_follower_state* s, {k}_real theta_d0, {k}_real theta0);
 /* One sample: the commands and reported values into cmd, the state advanced; {K}_OK (0) on success, else an
@@ -204,7 +273,7 @@ const char* {k}_status_text(int status);
     robot_tests = [f"isfinite(p->{n}) && p->{n} > {zero}" for n in ROBOT[:4]] + ["isfinite(p->wheel_speed_limit)"]
     par_tests = [_range_test(f"p->par[{i}]", design.parameters[n].low, design.parameters[n].high,
                              design.parameters[n].low_inclusive, lit) for i, n in enumerate(prog.parameter_names)]
-    valid = "\n".join(f"  if (!({t})) return 0;" for t in (*robot_tests, *par_tests))
+    valid = "\n".join(f"  if (!({t})) return {j};" for j, t in enumerate((*robot_tests, *par_tests)))
     meas_lines = "\n".join(f"  in[{j}] = m->{n};" for j, n in enumerate((*SIGNALS, *POSE)))
     texts = " ".join(f"case {i}: return \"{t}\";" for i, t in enumerate(_STATUS_TEXT))
     c = f"""/* {k}_follower.c: generated by toolkit.codegen.design_c; do not edit. */
@@ -225,10 +294,14 @@ void {k}_default_params({k}_params* p) {{
 {chr(10).join(par_lines) or f"  p->par[0] = {zero};"}
 }}
 
-int {k}_params_valid(const {k}_params* p) {{
+int {k}_first_invalid_param(const {k}_params* p) {{
   if (p == NULL) return 0;
 {valid}
-  return 1;
+  return -1;
+}}
+
+int {k}_params_valid(const {k}_params* p) {{
+  return p != NULL && {k}_first_invalid_param(p) < 0;
 }}
 
 void {k}_follower_init({k}_follower_state* s, {k}_real theta_d0, {k}_real theta0) {{
@@ -287,7 +360,7 @@ int {k}_follower_step(const {k}_params* p, const {k}_measurement* m, {k}_followe
  *   {' '.join(DEMO_INPUTS)}
  * stdout per line (%.17g): {' '.join(prog.output_names)}
  * Exit status: 0 at the end of input; 1 on a malformed line or a failed step (after the lines already printed);
- * 2 on a bad argument.
+ * 2 on a bad argument or a parameter outside its range.
  */
 #include <ctype.h>
 #include <stdio.h>
@@ -345,7 +418,7 @@ int main(int argc, char** argv) {{
   int given[DEMO_N_NAMES];
   char line[DEMO_LINE_CHARS];
   double v[DEMO_FIELDS];
-  int i, j, status, parsed, started = 0;
+  int i, j, status, parsed, bad, started = 0;
   unsigned long lineno = 0;
   {k}_default_params(&p);
 {target_lines}
@@ -370,6 +443,12 @@ int main(int argc, char** argv) {{
       usage(stderr, argv[0]);
       return 2;
     }}
+  }}
+  bad = {k}_first_invalid_param(&p);
+  if (bad >= 0) {{
+    fprintf(stderr, "%s: bad parameter %s = %g: {' / '.join(_range_text_c(controller))}\\n", argv[0], demo_names[bad],
+            (double) *targets[bad]);
+    return 2;
   }}
   while (fgets(line, (int) sizeof line, stdin) != NULL) {{
     size_t len = strlen(line);

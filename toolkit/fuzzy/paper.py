@@ -196,6 +196,12 @@ def suggest_fuzzy_ranges(first_sample: dict[str, float]) -> FabcFuzzyRanges:
     missing = [n for n in RULE_INPUTS if n not in first_sample]
     if missing:
         raise ToolkitValueError(f"suggest_fuzzy_ranges: the first sample needs {', '.join(missing)}")
+    for n in RULE_INPUTS:
+        x = first_sample[n]
+        if isinstance(x, bool) or not isinstance(x, numbers.Real) or not math.isfinite(float(x)):
+            raise ToolkitValueError(f"suggest_fuzzy_ranges: {n} must be a finite real number, got {x!r}")
+        if n in ("c", "k1", "k2", "k3") and not float(x) > 0:
+            raise ToolkitValueError(f"suggest_fuzzy_ranges: {n} must be > 0, got {x!r}")
     dyn = derive_error_dynamics()
     v = dyn.variables
     symbols = dict(zip(RULE_INPUTS, (v.e_x, v.e_y, v.e_theta, v.lam, v.gam, v.v_l, v.omega_l, v.l, v.ldot,
