@@ -198,3 +198,32 @@ def test_kanayamas_lyapunov_function_decreases_along_its_continuous_loop():
     V = simulate(sc, "kanayama", mode="continuous").followers[0]["V2"]
     assert V[0] > 0 and V[-1] < 0.2 * V[0]
     assert np.all(np.diff(V) <= 1e-9 * V[0]), float(np.max(np.diff(V)))
+
+
+# ---- Das et al. (2002), separation-bearing control --------------------------------------------------------------
+def test_das_claims_hold():
+    """Das' separation and bearing rates against Eq. (1), and the closed loop they give under the law, checked by
+    the kernel on the design file's own expressions."""
+    from toolkit.design import resolve_design
+    from toolkit.proof.loader import run_file
+
+    report = run_file(resolve_design("das"), write=False)
+    assert report.error is None and [r.status for r in report.results] == ["verified"] * 4
+
+
+def test_das_holds_the_formation_of_case_a_on_both_engines():
+    """On case A the separation and bearing errors decay (the follower's point reaches the desired point); both
+    engines agree to 1e-9.  (Case B's fast-varying l(t), about 2 m of swing at 3 rad/s, drives the follower's line
+    of sight near the singularity cos(gamma) = 0, where the held cos(gamma) makes the loop sensitive: not tested.)"""
+    from toolkit.fastsim import simulate_compiled
+
+    sc = load_scenario(builtin_scenario("case_a"))
+    fast, ref = simulate_compiled(sc, "das"), simulate(sc, "das")
+    f = ref.followers[0]
+    for col in ("e_x", "e_y", "wheel_left", "wheel_right", "l_actual"):
+        b = f[col]
+        np.testing.assert_allclose(fast.followers[0][col], b, rtol=0, atol=1e-9 * max(1.0, np.max(np.abs(b))),
+                                   err_msg=col)
+    pos = np.hypot(f["e_x"], f["e_y"])
+    assert pos[-1] < 0.01 * pos[0]
+    np.testing.assert_allclose(f["l_actual"][-100:], f["l"][-100:], rtol=1e-4)  # the separation is held

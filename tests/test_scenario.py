@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 import sympy as sp
 
+from toolkit.design import package_designs
 from toolkit.expressions import T, time_function
 from toolkit.scenario import (
     BUILTIN_SCENARIOS,
@@ -25,6 +26,9 @@ from toolkit.scenario import (
     load_scenario,
     parse_scenario,
 )
+
+#: The package designs, as the messages list them.
+_PACKAGE = ", ".join(package_designs())
 
 CASE_A_TEXT = builtin_scenario("case_a").read_text(encoding="utf-8")
 
@@ -199,7 +203,7 @@ def test_with_controller_switches_kind() -> None:
         without_fuzzy.with_controller("fabc")
     # any other name is a design (toolkit.design): a file, or one of the package's own
     with pytest.raises(ScenarioError, match=r"'pid': neither a design file \(\.py\) nor a package design "
-                                            r"\(bc, fabc, kanayama\)"):
+                                            + re.escape(f"({_PACKAGE})")):
         scenario.with_controller("pid")
 
 
@@ -335,7 +339,7 @@ BAD = [
     ),
     pytest.param(
         set_key(CASE_A_TEXT, "[controller]", "kind", '"pid"'),
-        'controller.kind = "pid": not a controller: give one of the package designs (bc, fabc, kanayama), or '
+        f'controller.kind = "pid": not a controller: give one of the package designs ({_PACKAGE}), or '
         'file = "design.py"',
         id="kind",
     ),

@@ -171,8 +171,8 @@ def step_program(design: Design, values: Mapping[str, float], *, rates: bool = F
 def numeric_step(program: StepProgram) -> Callable[..., tuple[tuple[float, ...], tuple[float, ...]]]:
     """``f(*inputs) -> (outputs, next_states)`` as floats: the program evaluated with ``sympy.lambdify``.
 
-    Consecutive plain assignments are one lambdified function (``cse=True``); a schedule calls the fuzzy engine's
-    CasADi function of its system.
+    Consecutive plain assignments are one lambdified function that computes them in order, each with its own
+    common subexpressions; a schedule calls the fuzzy engine's CasADi function of its system.
     """
     from toolkit.fuzzy import casadi_function
 
@@ -180,12 +180,24 @@ def numeric_step(program: StepProgram) -> Callable[..., tuple[tuple[float, ...],
     stages: list[tuple[str, Any, int]] = []  # (kind, callable, how many values it appends)
     pending: list[Assignment] = []
 
-    inline: dict[sp.Symbol, sp.Expr] = {}  # a stage's own earlier targets, inlined (cse shares them again)
+    def sequential(group: list[Assignment]):
+        """lambdify's ``cse``: the group's assignments in their order, each with its own common subexpressions, so
+        the generated code is as long as the program (inlining the group into one expression nests without bound:
+        a design of a dozen quantities exceeded Python's parser)."""
+        def cse(exprs):
+            assigned: list[tuple[sp.Symbol, sp.Expr]] = []
+            for a in group:
+                local, (reduced,) = sp.cse([a.expr], symbols=sp.numbered_symbols(f"_{a.target.name}_"))
+                assigned.extend(local)
+                assigned.append((a.target, reduced))
+            return assigned, list(exprs)
+        return cse
 
     def flush() -> None:
         if pending:
             try:
-                f = sp.lambdify(list(available), [inline[a.target] for a in pending], modules="math", cse=True)
+                f = sp.lambdify(list(available), [a.target for a in pending], modules="math",
+                                cse=sequential(list(pending)))
             except Exception as exc:  # SymPy's printer refuses a function the math module does not have
                 where = next((a.where for a in pending if a.where is not None), program.design.where)
                 raise DesignError(f"{where}: design {program.design.name}: its step cannot be evaluated numerically: "
@@ -193,13 +205,10 @@ def numeric_step(program: StepProgram) -> Callable[..., tuple[tuple[float, ...],
             stages.append(("plain", f, len(pending)))
             available.extend(a.target for a in pending)
             pending.clear()
-            inline.clear()
 
     for a in program.assignments:
         if a.system is None:
             assert a.expr is not None
-            with sp.evaluate(False):  # the inlined form is only printed: no simplification (Max's cost 0.5 s)
-                inline[a.target] = a.expr.xreplace(inline)
             pending.append(a)
             continue
         flush()
