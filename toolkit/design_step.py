@@ -180,24 +180,41 @@ def numeric_step(program: StepProgram) -> Callable[..., tuple[tuple[float, ...],
     stages: list[tuple[str, Any, int]] = []  # (kind, callable, how many values it appends)
     pending: list[Assignment] = []
 
-    def sequential(group: list[Assignment]):
+    # every symbol printed under a plain name of ours: SymPy 1.12's lambdify renames Dummy arguments but not their
+    # uses in the cse assignments, and the targets are Dummies
+    alias: dict[sp.Symbol, sp.Symbol] = {}
+
+    def aliased(sym: sp.Symbol) -> sp.Symbol:
+        if sym not in alias:
+            alias[sym] = sp.Symbol(f"_s{len(alias)}", real=True)
+        return alias[sym]
+
+    for sym in available:
+        aliased(sym)
+
+    def sequential(group: list[tuple[sp.Symbol, sp.Expr]]):
         """lambdify's ``cse``: the group's assignments in their order, each with its own common subexpressions, so
         the generated code is as long as the program (inlining the group into one expression nests without bound:
         a design of a dozen quantities exceeded Python's parser)."""
         def cse(exprs):
             assigned: list[tuple[sp.Symbol, sp.Expr]] = []
-            for a in group:
-                local, (reduced,) = sp.cse([a.expr], symbols=sp.numbered_symbols(f"_{a.target.name}_"))
+            for target, expr in group:
+                local, (reduced,) = sp.cse([expr], symbols=sp.numbered_symbols(f"{target.name}_c"))
                 assigned.extend(local)
-                assigned.append((a.target, reduced))
+                assigned.append((target, reduced))
             return assigned, list(exprs)
         return cse
 
     def flush() -> None:
         if pending:
+            group = []
+            for a in pending:
+                with sp.evaluate(False):  # a renaming: nothing to simplify (rebuilding Max(Abs...) costs 0.3 s)
+                    expr = a.expr.xreplace(alias)
+                group.append((aliased(a.target), expr))
             try:
-                f = sp.lambdify(list(available), [a.target for a in pending], modules="math",
-                                cse=sequential(list(pending)))
+                f = sp.lambdify([alias[s] for s in available], [t for t, _ in group], modules="math",
+                                cse=sequential(group))
             except Exception as exc:  # SymPy's printer refuses a function the math module does not have
                 where = next((a.where for a in pending if a.where is not None), program.design.where)
                 raise DesignError(f"{where}: design {program.design.name}: its step cannot be evaluated numerically: "
@@ -216,6 +233,7 @@ def numeric_step(program: StepProgram) -> Callable[..., tuple[tuple[float, ...],
         index = [available.index(o) for o in a.operands]
         stages.append(("fuzzy", (f, index), 1))
         available.append(a.target)
+        aliased(a.target)
     flush()
     out_index = [available.index(o) for o in program.outputs]
     next_index = [available.index(o) for o in program.next_states]
