@@ -49,14 +49,15 @@ ky = d.parameter("ky", unit="rad/length^2", low=0, high=1e6, default=1e-4)
 kth = d.parameter("kth", unit="rad/length", low=0, high=1e6, default=2e-2)
 theta_r = d.state("theta_d", initial="theta_d0")
 
-# the desired point's velocity in the follower's frame: Eq. (13) at v_f = omega_f = 0 and zero errors
+# the desired point's velocity in the follower's frame: Eq. (13) at v_f = omega_f = 0 and zero errors; these
+# expressions are both the law's quantities and what the claims below are about
 at_rest = {v.v_f: 0, v.omega_f: 0, v.omega_d: 0, v.e_x: 0, v.e_y: 0, v.e_theta: 0}
-f_x = d.let("f_x", dyn.rates[0].xreplace(at_rest))
-f_y = d.let("f_y", dyn.rates[1].xreplace(at_rest))
-v_r = d.let("v_r", f_x * sp.cos(e_theta) + f_y * sp.sin(e_theta))
-omega_r = d.let("omega_r", (-f_x * sp.sin(e_theta) + f_y * sp.cos(e_theta)) / c)
-a_x = d.let("a_x", e_x - c * (sp.cos(e_theta) - 1))  # the axle centres' errors
-a_y = d.let("a_y", e_y - c * sp.sin(e_theta))
+fx, fy = dyn.rates[0].xreplace(at_rest), dyn.rates[1].xreplace(at_rest)
+vr = fx * sp.cos(v.e_theta) + fy * sp.sin(v.e_theta)
+wr = (-fx * sp.sin(v.e_theta) + fy * sp.cos(v.e_theta)) / v.c
+ax, ay = v.e_x - v.c * (sp.cos(v.e_theta) - 1), v.e_y - v.c * sp.sin(v.e_theta)  # the axle centres' errors
+v_r, omega_r = d.let("v_r", vr), d.let("omega_r", wr)
+a_x, a_y = d.let("a_x", ax), d.let("a_y", ay)
 d.law(v_f=v_r * sp.cos(e_theta) + kx * a_x, omega_f=omega_r + v_r * (ky * a_y + kth * sp.sin(e_theta)))
 d.update(theta_d=theta_r + T * omega_r)
 d.rate(theta_d=omega_r)
@@ -69,11 +70,6 @@ pf.states(v.e_x, v.e_y, v.e_theta)
 pf.inputs(v.lam, v.gam, v.v_l, v.omega_l, v.l, v.ldot, v.alphadot, v.v_f, v.omega_f)
 pf.parameters(v.c)
 KX, KY, KTH = pf.parameters("K_x K_y K_theta")
-fx = dyn.rates[0].xreplace(at_rest)
-fy = dyn.rates[1].xreplace(at_rest)
-vr = fx * sp.cos(v.e_theta) + fy * sp.sin(v.e_theta)
-wr = (-fx * sp.sin(v.e_theta) + fy * sp.cos(v.e_theta)) / v.c
-ax, ay = v.e_x - v.c * (sp.cos(v.e_theta) - 1), v.e_y - v.c * sp.sin(v.e_theta)
 rates = dyn.rates.xreplace({v.omega_d: wr})  # Eq. (13) with theta_d moving as the reference's heading
 ax_dot = rates[0] + v.c * sp.sin(v.e_theta) * rates[2]
 ay_dot = rates[1] - v.c * sp.cos(v.e_theta) * rates[2]
