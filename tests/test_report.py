@@ -801,3 +801,32 @@ def test_each_time_figure_has_a_zoom_panel(inputs, monkeypatch):
     assert len(timed) >= 10
     for name, labels in timed:
         assert labels.count("zoom") == labels.count("full") >= 1, (name, labels)
+
+
+def test_each_scenario_plays_its_run_on_screen_and_shows_still_frames_in_print(chromium, html, tmp_path):
+    """The animation is SMIL in an inline SVG: seeking it moves a robot; print media (the PDF) hides it and shows
+    the still frames instead."""
+    path = tmp_path / "report.html"
+    path.write_text(html, encoding="utf-8")
+    session = chromium.open(path.as_uri())
+    assert chromium.problems(session) == []
+    moved = chromium.evaluate(
+        "Array.from(document.querySelectorAll('figure.animation .anim-screen svg')).map(svg => {"
+        " svg.pauseAnimations();"
+        " const robot = svg.querySelector('g.fabc-anim-robot');"
+        " svg.setCurrentTime(0.5); const a = robot.getBoundingClientRect();"
+        " svg.setCurrentTime(6.0); const b = robot.getBoundingClientRect();"
+        " return {shown: getComputedStyle(svg.parentElement).display !== 'none',"
+        "         dx: Math.abs(b.left - a.left) + Math.abs(b.top - a.top)}; })", session)
+    assert len(moved) >= 2  # case A and case B
+    assert all(m["shown"] and m["dx"] > 2 for m in moved), moved
+    stills_on_screen = chromium.evaluate(
+        "Array.from(document.querySelectorAll('figure.animation img.anim-print'))"
+        ".map(i => getComputedStyle(i).display)", session)
+    assert stills_on_screen and all(d == "none" for d in stills_on_screen)
+    chromium.call("Emulation.setEmulatedMedia", {"media": "print"}, session=session)
+    printed = chromium.evaluate(
+        "({stills: Array.from(document.querySelectorAll('figure.animation img.anim-print')).map(i => "
+        "getComputedStyle(i).display), svgs: Array.from(document.querySelectorAll('figure.animation .anim-screen'))"
+        ".map(d => getComputedStyle(d).display)})", session)
+    assert all(d != "none" for d in printed["stills"]) and all(d == "none" for d in printed["svgs"])

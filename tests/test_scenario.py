@@ -584,3 +584,31 @@ def test_kind_names_any_package_design(tmp_path, monkeypatch):
     with pytest.raises(ScenarioError, match=r"controller\.kind.*not a controller: give one of the package designs "
                                             r"\(bc, fabc, p_tracker\)"):
         load_scenario(path)
+
+
+# ---- obstacles, arena, safety and shaping (fabc benchmark; toolkit.validators, toolkit.obstacles) -----------------
+@pytest.mark.parametrize(("extra", "expected"), [
+    ("[[obstacles]]\nx = 0.0\ny = 0.0\nradius = 0.0\n", "obstacles[0].radius = 0.0: must be > 0"),
+    ("[[obstacles]]\nx = 0.0\nradius = 10.0\n", "obstacles[0].y: required key is missing"),
+    ("[arena]\nx = [5.0, 5.0]\ny = [0.0, 1.0]\n", "arena.x = [5.0, 5.0]: must be [low, high] with low < high"),
+    ("[safety]\nclearance = -1.0\n", "safety.clearance = -1.0: must be >= 0"),
+    ("[safety]\nrobot_radios = 1.0\n", "safety.robot_radios: unknown key (did you mean 'robot_radius'?)"),
+    ("[shaping]\nmax_bearing_shift_rad = 4.0\n", "shaping.max_bearing_shift_rad = 4.0: must be <= 3.14159"),
+])
+def test_the_benchmark_tables_name_a_bad_value(tmp_path: Path, extra: str, expected: str) -> None:
+    assert expected in load_error(tmp_path, CASE_A_TEXT + "\n" + extra)
+
+
+def test_the_benchmark_tables_are_kept(tmp_path: Path) -> None:
+    extra = ("[[obstacles]]\nname = \"rock\"\nx = 1.0\ny = 2.0\nradius = 3.0\n\n[arena]\nx = [-1.0, 1.0]\n"
+             "y = [-2.0, 2.0]\n\n[safety]\nrobot_radius = 4.0\nseparation = 9.0\nclearance = 0.5\n"
+             "wheel_speed_limit_rad_s = 7.0\n")
+    path = tmp_path / "s.toml"
+    path.write_text(CASE_A_TEXT + "\n" + extra, encoding="utf-8")
+    sc = load_scenario(path)
+    assert sc.obstacles[0].name == "rock" and (sc.obstacles[0].x, sc.obstacles[0].radius) == (1.0, 3.0)
+    assert sc.arena.x == (-1.0, 1.0) and sc.arena.y == (-2.0, 2.0)
+    assert (sc.safety.robot_radius, sc.safety.separation, sc.safety.clearance) == (4.0, 9.0, 0.5)
+    assert sc.safety.wheel_speed_limit_rad_s == 7.0
+    assert sc.robot.wheel_speed_limit_rad_s is None  # checked, not enforced
+    assert not sc.followers[0].avoid_obstacles and sc.followers[0].alpha_nominal is None

@@ -340,6 +340,45 @@ def _run_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run_benchmark(args: argparse.Namespace) -> int:
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    from toolkit.atomic import dumps_json, output_folder
+    from toolkit.benchmark import run_benchmark
+    from toolkit.report.benchmark import write_benchmark_reports
+    from toolkit.report.inputs import provenance
+
+    console = Console(stderr=True)
+    out = Path(args.out)
+    controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]
+    scenarios = [s.strip() for s in args.scenarios.split(",") if s.strip()]
+    try:
+        with output_folder(out) as (stage, outputs):
+            with Progress(TextColumn("benchmark"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+                          console=console, disable=not console.is_terminal) as bar:
+                task = bar.add_task("cells", total=len(controllers) * len(scenarios))
+                bench = run_benchmark(controllers, scenarios, workers=args.workers, dask_address=args.dask,
+                                      progress=lambda done, total: bar.update(task, completed=done))
+            document = {"benchmark": bench.document(), "ranks": bench.ranks, "mean_ranks": bench.mean_ranks(),
+                        "overall_mean_rank": bench.overall(), "seconds": bench.seconds}
+            (stage / "benchmark.json").write_text(dumps_json(document, "benchmark.json"), encoding="utf-8")
+            stage.mkdir(parents=True, exist_ok=True)
+            write_benchmark_reports(bench, stage / "benchmark.html", None if args.no_pdf else stage / "benchmark.pdf",
+                                    provenance=provenance())
+            outputs.commit()
+    except _expected_errors() as exc:
+        return _fail(console, exc)
+    if args.json:
+        print(dumps_json(document, "benchmark.json"))
+    failed = sum(1 for row in bench.cells.values() for cell in row.values() if cell.status != "ok")
+    overall = ", ".join(f"{c} {r:.2f}" for c, r in bench.overall().items())
+    console.print(f"{len(controllers)} controllers x {len(scenarios)} scenarios in {bench.seconds:.1f} s "
+                  f"({failed} failed runs); mean rank: {overall}; wrote {out / 'benchmark.json'}, "
+                  f"{out / 'benchmark.html'}" + ("" if args.no_pdf else f" and {out / 'benchmark.pdf'}"),
+                  soft_wrap=True)
+    return 0
+
+
 def _run_bench(args: argparse.Namespace) -> int:
     import json
 
@@ -712,6 +751,24 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--check", help="a fabc check --json output to include")
     rp.add_argument("--title", default="Controller comparison")
     rp.set_defaults(func=_run_report)
+
+    from toolkit.benchmark import BENCHMARK_SCENARIOS, DEFAULT_CONTROLLERS
+
+    bm = sub.add_parser("benchmark", help="every controller on every benchmark scenario (compiled path): metrics, "
+                                          "validators, ranks; benchmark.json, .html (animated) and .pdf")
+    bm.add_argument("--controllers", default=",".join(DEFAULT_CONTROLLERS), metavar="A,B,...",
+                    help=f"comma-separated: bc, fabc, package designs' names or design files (default "
+                         f"{','.join(DEFAULT_CONTROLLERS)})")
+    bm.add_argument("--scenarios", default=",".join(BENCHMARK_SCENARIOS), metavar="A,B,...",
+                    help=f"comma-separated benchmark scenarios or scenario files (default all: "
+                         f"{','.join(BENCHMARK_SCENARIOS)})")
+    bm.add_argument("--out", required=True, type=_path("--out"),
+                    help="output folder (benchmark.json, benchmark.html, benchmark.pdf)")
+    bm.add_argument("--json", action="store_true", help="also print benchmark.json's content")
+    bm.add_argument("--workers", type=_positive_int("--workers"), default=2, help="local worker processes (default 2)")
+    bm.add_argument("--dask", metavar="ADDRESS", help="send the runs to a Dask scheduler instead")
+    bm.add_argument("--no-pdf", action="store_true", help="write no PDF (WeasyPrint is the slowest step)")
+    bm.set_defaults(func=_run_benchmark)
 
     be = sub.add_parser("bench", help="measure the speed figures (C, CasADi, numpy, scikit-fuzzy; case B; sweeps)")
     be.add_argument("--json", action="store_true")

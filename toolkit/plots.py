@@ -1,7 +1,7 @@
 """Figures of simulated runs, one function per figure of the paper (Nourizadeh et al., Figs. 6-14).
 
-This is the only module of the toolkit that imports matplotlib.  It uses the object API only
-(:class:`matplotlib.figure.Figure`, no :mod:`matplotlib.pyplot` and no global state), so it works under any
+This module (with :mod:`toolkit.report.animation`, the still frames) is where the toolkit draws.  It uses the object
+API only (:class:`matplotlib.figure.Figure`, no :mod:`matplotlib.pyplot` and no global state), so it works under any
 backend and in parallel with other code; :func:`figure_to_svg_base64` renders with the SVG backend.
 
 Every plotting function takes *labelled runs*: a mapping ``{label: SimulationResult}`` such as
@@ -58,7 +58,7 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_svg import FigureCanvasSVG
 from matplotlib.colors import to_hex, to_rgb
 from matplotlib.figure import Figure
-from matplotlib.patches import Polygon
+from matplotlib.patches import Circle, Polygon, Rectangle
 
 from toolkit.errors import ToolkitValueError
 from toolkit.results import SimulationResult, Trace
@@ -70,6 +70,7 @@ __all__ = [
     "figure_to_svg_base64",
     "length_unit",
     "plot_angular_velocity",
+    "plot_benchmark_trajectories",
     "plot_desired_angular_velocity",
     "plot_gains",
     "plot_linear_velocity",
@@ -442,6 +443,53 @@ def plot_trajectories(runs: Runs, *, outlines: int = 8, paper_figure: str | None
     starts = np.array([[float(t["x"][0]), float(t["y"][0])] for t in robots])
     ax.plot(starts[:, 0], starts[:, 1], linestyle="none", marker="o", markersize=3, color="0.3", label="start")
     ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel(f"x ({unit})")
+    ax.set_ylabel(f"y ({unit})")
+    _figure_legend(fig, [ax])
+    return fig
+
+
+def plot_benchmark_trajectories(runs: Runs, *, obstacles: Sequence[tuple[float, float, float]] = (),
+                                keep_out: float = 0.0, robot_radius: float | None = None,
+                                arena: tuple[tuple[float, float], tuple[float, float]] | None = None,
+                                colours: Mapping[str, str] | None = None) -> Figure:
+    """Every controller's followers on one scenario, in the plane (``fabc benchmark``).
+
+    The leader's path (black, once: the runs share it), each run's followers in the run's colour (shaded per
+    follower, as :func:`plot_trajectories`), obstacles ``(x, y, radius)`` filled grey with their keep-out circle
+    (radius + ``keep_out``: where a robot's axle centre must not go) dashed, the robots' safety discs
+    (``robot_radius``, about the axle centre) at the start, and the ``arena`` rectangle ``((x0, x1), (y0, y1))``.
+    """
+    _check_runs(runs)
+    unit = length_unit(runs)
+    fig = Figure(figsize=(7.0, 5.0), layout="constrained")
+    ax = fig.subplots()
+    ax.grid(True, linewidth=0.5, alpha=0.5)
+    first = next(iter(runs.values()))
+    lx, ly = _decimate_path(first.leader["x"], first.leader["y"], MAX_POINTS)
+    ax.plot(lx, ly, color=_REFERENCE_COLOURS[0], linewidth=_LINEWIDTH, label="leader")
+    for s in _series(runs, colours):
+        xd, yd = _decimate_path(s.trace["x"], s.trace["y"], MAX_POINTS)
+        ax.plot(xd, yd, color=s.colour, linestyle=s.linestyle, linewidth=_LINEWIDTH,
+                label=s.name if s.index == 1 else None)
+    for k, (ox, oy, rad) in enumerate(obstacles):
+        ax.add_patch(Circle((ox, oy), rad, facecolor="0.75", edgecolor="0.4", label="obstacle" if k == 0 else None))
+        if keep_out > 0:
+            ax.add_patch(Circle((ox, oy), rad + keep_out, fill=False, edgecolor="0.4", linestyle="--",
+                                linewidth=0.8, label="keep-out (axle centre)" if k == 0 else None))
+    if robot_radius:
+        c = float(first.info.get("c", 0.0)) if isinstance(first.info.get("c"), int | float) else 0.0
+        for j, tr in enumerate((first.leader, *first.followers)):
+            x0, y0, th0 = float(tr["x"][0]), float(tr["y"][0]), float(tr["theta"][0])
+            ax.add_patch(Circle((x0 - c * math.cos(th0), y0 - c * math.sin(th0)), robot_radius, fill=False,
+                                edgecolor="0.3", linestyle=":", linewidth=0.8,
+                                label="robot disc (start)" if j == 0 else None))
+    if arena is not None:
+        (x0, x1), (y0, y1) = arena
+        ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, edgecolor="0.2", linewidth=1.0,
+                               label="arena"))
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.autoscale_view()
     ax.set_xlabel(f"x ({unit})")
     ax.set_ylabel(f"y ({unit})")
     _figure_legend(fig, [ax])

@@ -10,7 +10,8 @@ Schema (``[table]`` and ``key``; "expr" is a number or an expression string in `
     name = "..."            description = "..." (optional)      units = "m" | "mm"
     [robot]       c > 0, wheel_radius > 0, half_axle > 0, wheel_speed_limit_rad_s > 0 (optional)
     [leader]      x0, y0, theta0 (const), v, omega (expr)
-    [[followers]] x0, y0, theta0 (const), l, alpha (expr), theta_d0 (const, optional: = theta0)
+    [[followers]] x0, y0, theta0 (const), l, alpha (expr), theta_d0 (const, optional: = theta0),
+                  avoid_obstacles (bool, default false: alpha(t) shaped around the obstacles, :mod:`toolkit.obstacles`)
     [controller]  kind = "bc" | "fabc", k1, k2, k3 > 0, sample_time > 0 (<= simulation.duration)
                   or: file = "design.py" (a design file, :mod:`toolkit.design`; a relative path is taken from the
                   scenario's folder), or kind = the name of another package design (``toolkit/designs/``),
@@ -25,6 +26,16 @@ Schema (``[table]`` and ``key``; "expr" is a number or an expression string in `
     [realism]     (optional, all off by default) motor_loop (bool), motor_time_constant > 0
                   (required when motor_loop = true), pose_noise_std >= 0, heading_noise_std >= 0,
                   seed >= 0 (int, default 0)
+    [[obstacles]] (optional) x, y (const), radius > 0, name (optional): circles the robots must keep clear of
+    [arena]       (optional) x = [low, high], y = [low, high] with low < high: the region the robots must stay in
+    [safety]      (optional; what :mod:`toolkit.validators` checks a run against) robot_radius > 0 (default: the
+                  robot's half_axle), separation > 0 (default: 2 robot_radius; the distance between two robots'
+                  centres below which they collide), clearance >= 0 (default 0; the margin kept from an obstacle's
+                  edge beyond robot_radius), wheel_speed_limit_rad_s > 0 (default: robot.wheel_speed_limit_rad_s;
+                  checked, not enforced: the robot's own key saturates the wheels)
+    [shaping]     (optional) max_bearing_rate_rad_s > 0 (default 0.2), max_bearing_shift_rad in (0, pi]
+                  (default 1.5): bounds of the obstacle shaping of a follower's alpha(t)
+                  (``[[followers]] avoid_obstacles = true``, :mod:`toolkit.obstacles`)
 
 ``units`` documents the length unit used throughout the file (positions, ``c``, wheel sizes, ``l``,
 speeds, noise); angles are in radians and time in seconds.
@@ -80,17 +91,24 @@ from toolkit.errors import ToolkitError, ToolkitValueError
 from toolkit.expressions import ExpressionError, parse_constant, parse_number_or_expression, time_function
 from toolkit.fuzzy.paper import FabcFuzzyRanges
 
+if typing.TYPE_CHECKING:
+    from toolkit.obstacles import BearingBump
+
 __all__ = [
     "BUILTIN_SCENARIOS",
+    "Arena",
     "ControllerKind",
     "ControllerSpec",
     "FollowerSpec",
     "FuzzyRangesSpec",
     "LeaderSpec",
+    "Obstacle",
     "RealismSpec",
     "RobotParams",
+    "SafetySpec",
     "Scenario",
     "ScenarioError",
+    "ShapingSpec",
     "SimulationSpec",
     "SweepSpec",
     "Units",
@@ -150,6 +168,12 @@ class FollowerSpec:
     alpha: sp.Expr
     theta_d0: float
     """Initial desired heading (the file's ``theta_d0``, or ``theta0`` when absent)."""
+    avoid_obstacles: bool = False
+    """The file's ``avoid_obstacles``: ``alpha`` is the file's bearing shaped around the obstacles."""
+    alpha_nominal: sp.Expr | None = None
+    """The file's ``alpha`` before the obstacle shaping (``None``: not shaped; ``alpha`` is the file's)."""
+    shaping: tuple[BearingBump, ...] = ()
+    """The bumps the shaping added to ``alpha`` (:class:`toolkit.obstacles.BearingBump`)."""
 
 
 #: The fuzzy membership ranges of ``[controller.fuzzy]`` are the fuzzy engine's own definition.
@@ -206,6 +230,49 @@ class RealismSpec:
 
 
 @dataclass(frozen=True)
+class Obstacle:
+    """A circular obstacle: centre ``(x, y)`` and ``radius`` in the scenario's length unit."""
+
+    x: float
+    y: float
+    radius: float
+    name: str = ""
+
+
+@dataclass(frozen=True)
+class Arena:
+    """The rectangle ``x[0] <= x <= x[1]``, ``y[0] <= y <= y[1]`` (length unit) the robots must stay in."""
+
+    x: tuple[float, float]
+    y: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class SafetySpec:
+    """What the validators (:mod:`toolkit.validators`) check a run against; ``None``: the documented default."""
+
+    robot_radius: float | None = None
+    """Radius of the disc a robot occupies, centred on its axle centre (length unit); default ``half_axle``."""
+    separation: float | None = None
+    """Two robots' centres closer than this collide (length unit); default ``2 * robot_radius``."""
+    clearance: float = 0.0
+    """Margin to keep from an obstacle's edge beyond ``robot_radius`` (length unit)."""
+    wheel_speed_limit_rad_s: float | None = None
+    """The actuator limit a commanded wheel speed is checked against (rad/s); default the robot's
+    ``wheel_speed_limit_rad_s`` (``None`` with neither: not checked)."""
+
+
+@dataclass(frozen=True)
+class ShapingSpec:
+    """Bounds of the obstacle shaping of a bearing (:mod:`toolkit.obstacles`)."""
+
+    max_bearing_rate_rad_s: float = 0.2
+    """Each bump's largest added bearing rate |d alpha/dt| (rad/s)."""
+    max_bearing_shift_rad: float = 1.5
+    """The largest shift of the bearing one bump may add (rad)."""
+
+
+@dataclass(frozen=True)
 class SweepSpec:
     """Monte-Carlo ranges for ``fabc sweep``: uniform offsets added to each follower's initial pose, and
     optional absolute ranges of BC's gains (``None``: the controller's own gains)."""
@@ -235,6 +302,10 @@ class Scenario:
     simulation: SimulationSpec
     realism: RealismSpec = dataclasses.field(default_factory=RealismSpec)
     sweep: SweepSpec = dataclasses.field(default_factory=SweepSpec)
+    obstacles: tuple[Obstacle, ...] = ()
+    arena: Arena | None = None
+    safety: SafetySpec = dataclasses.field(default_factory=SafetySpec)
+    shaping: ShapingSpec = dataclasses.field(default_factory=ShapingSpec)
     source_path: Path | None = None
     """The file the scenario was loaded from (absolute), ``None`` when built from a dict."""
     source_sha256: str | None = None
@@ -387,6 +458,7 @@ class _FollowerModel(_Model):
     l: _Expression
     alpha: _Expression
     theta_d0: _Angle | None = None
+    avoid_obstacles: bool = False
 
 
 class _FuzzyModel(_Model):
@@ -477,6 +549,40 @@ class _SweepModel(_Model):
     success_band: _Size | None = None
 
 
+class _ObstacleModel(_Model):
+    x: _Position
+    y: _Position
+    radius: _Size
+    name: str = ""
+
+
+def _to_open_range(value: object) -> tuple[float, float]:
+    low, high = _to_range(value)
+    if not low < high:
+        raise ToolkitValueError("must be [low, high] with low < high")
+    return (low, high)
+
+
+_OpenRange = Annotated[tuple[float, float], PlainValidator(_to_open_range)]
+
+
+class _ArenaModel(_Model):
+    x: _OpenRange
+    y: _OpenRange
+
+
+class _SafetyModel(_Model):
+    robot_radius: _Size | None = None
+    separation: _Size | None = None
+    clearance: Annotated[float, Field(ge=0, le=1e9, allow_inf_nan=False)] = 0.0
+    wheel_speed_limit_rad_s: _Size | None = None
+
+
+class _ShapingModel(_Model):
+    max_bearing_rate_rad_s: _Size = 0.2
+    max_bearing_shift_rad: Annotated[float, Field(gt=0, le=math.pi, allow_inf_nan=False)] = 1.5
+
+
 class _ScenarioModel(_Model):
     name: Annotated[str, Field(min_length=1)]
     description: str = ""
@@ -488,6 +594,10 @@ class _ScenarioModel(_Model):
     simulation: _SimulationModel
     realism: _RealismModel = Field(default_factory=_RealismModel)
     sweep: _SweepModel = Field(default_factory=_SweepModel)
+    obstacles: list[_ObstacleModel] = Field(default_factory=list)
+    arena: _ArenaModel | None = None
+    safety: _SafetyModel = Field(default_factory=_SafetyModel)
+    shaping: _ShapingModel = Field(default_factory=_ShapingModel)
 
     @model_validator(mode="after")
     def _sample_time_within_duration(self, info: ValidationInfo) -> _ScenarioModel:
@@ -712,6 +822,7 @@ def _to_scenario(model: _ScenarioModel, source_path: Path | None, source_sha256:
                 l=f.l,
                 alpha=f.alpha,
                 theta_d0=f.theta0 if f.theta_d0 is None else f.theta_d0,
+                avoid_obstacles=f.avoid_obstacles,
             )
             for f in model.followers
         ),
@@ -728,6 +839,10 @@ def _to_scenario(model: _ScenarioModel, source_path: Path | None, source_sha256:
         simulation=SimulationSpec(**model.simulation.model_dump()),
         realism=RealismSpec(**model.realism.model_dump()),
         sweep=SweepSpec(**model.sweep.model_dump()),
+        obstacles=tuple(Obstacle(**o.model_dump()) for o in model.obstacles),
+        arena=Arena(**model.arena.model_dump()) if model.arena is not None else None,
+        safety=SafetySpec(**model.safety.model_dump()),
+        shaping=ShapingSpec(**model.shaping.model_dump()),
         source_path=source_path,
         source_sha256=source_sha256,
         source_text=source_text,
@@ -871,6 +986,13 @@ def parse_scenario(
         raise ScenarioError(f"{source}: the scenario is nested too deeply") from None
     scenario = _attach_design(_to_scenario(model, source_path, source_sha256, source_text), source)
     _check_horizon(scenario, source)
+    if any(f.avoid_obstacles for f in scenario.followers) and scenario.obstacles:
+        from toolkit.obstacles import ShapingError, shape_formation
+
+        try:
+            scenario = shape_formation(scenario)
+        except ShapingError as exc:
+            raise ScenarioError(f"{source}: {exc}") from None
     return scenario
 
 

@@ -32,7 +32,7 @@ from toolkit.errors import ToolkitError, ToolkitValueError
 from toolkit.expressions import time_function
 from toolkit.results import FOLLOWER_COLUMNS, LEADER_COLUMNS, SimulationResult, Trace
 from toolkit.scenario import Scenario
-from toolkit.symbolic.formation import DEFAULT_CONVENTION, Convention, distance_along_bearing
+from toolkit.symbolic.formation import DEFAULT_CONVENTION, Convention, desired_point, distance_along_bearing
 from toolkit.symbolic.kinematics import RobotTrajectory, exact_arc, point_velocity
 
 #: Errors beyond this multiple of the initial error scale mean the loop has diverged.
@@ -166,6 +166,15 @@ def actual_distance(modules: str = "math", convention: Convention = DEFAULT_CONV
     leader = RobotTrajectory("l", xl, yl, thl, sp.Symbol("v_l"), sp.Symbol("omega_l"))
     expr = distance_along_bearing(leader, xf, yf, al, c, convention)
     return sp.lambdify((xl, yl, thl, xf, yf, al, c), expr, modules=modules)
+
+
+@functools.lru_cache(maxsize=4)
+def desired_point_function(convention: Convention = DEFAULT_CONVENTION) -> Callable[..., tuple]:
+    """``(x_l, y_l, theta_l, l, alpha, c) -> (x^d, y^d)`` on numpy arrays: Eq. (2),
+    :func:`toolkit.symbolic.formation.desired_point` lambdified."""
+    xl, yl, thl, l, al, c = sp.symbols("x_l y_l theta_l l alpha c", real=True)
+    leader = RobotTrajectory("l", xl, yl, thl, sp.Symbol("v_l"), sp.Symbol("omega_l"))
+    return sp.lambdify((xl, yl, thl, l, al, c), desired_point(leader, l, al, c, convention), modules="numpy")
 
 
 def _constant(f: Callable) -> float | None:

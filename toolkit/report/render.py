@@ -414,6 +414,7 @@ def _scenario_context(name: str, runs: Mapping[str, RunEntry], texts: Mapping[st
                   "duration": _num(res.info.get("duration")), "samples": len(res.t),
                   "followers": len(res.followers)} for label, res in results.items()],
         "figures": _figures(name, runs),
+        "animation": _animation(name, runs),
         "table3": _table3(name, runs),
         "table3_rows": _table3_new(name, runs, texts, extra),
         "table3_paper": name in TABLE3_SCENARIOS,
@@ -422,6 +423,22 @@ def _scenario_context(name: str, runs: Mapping[str, RunEntry], texts: Mapping[st
         "metrics": _metrics_tables(runs, length),
         "assumptions": _assumptions(runs, texts),
     }
+
+
+def _animation(name: str, runs: Mapping[str, RunEntry]) -> dict[str, Any] | None:
+    """The last run of a scenario (FABC after BC in the paper's reports) played: an animated SVG for the screen and
+    still frames for print (the PDF); ``None`` if the run lacks the robot's size."""
+    from toolkit.plots import figure_to_svg_base64
+    from toolkit.report.animation import animate_run
+
+    label, (res, _) = list(runs.items())[-1]
+    c, half_axle = res.info.get("c"), res.info.get("half_axle")
+    if not all(isinstance(x, int | float) and x > 0 for x in (c, half_axle)):
+        return None
+    anim = animate_run(res, c=float(c), robot_size=2 * float(half_axle), title=f"{name}: {label}",
+                       safety_radius=float(half_axle))
+    return {"label": label, "svg": Markup(anim.svg), "stills": figure_to_svg_base64(anim.stills),
+            "times": ", ".join(f"{x:.3g}" for x in anim.times)}
 
 
 def _starts(runs: Mapping[str, RunEntry]) -> list[str]:
@@ -688,6 +705,8 @@ def _toc(scenarios: Sequence[Mapping[str, Any]], variants: Sequence[Mapping[str,
         children += [{"href": f"{sc['anchor']}-{f['key']}",
                       "title": (f"Paper {f['paper_figure']}: " if f["paper_figure"] else "") + f["caption"]}
                      for f in sc["figures"]]
+        if sc.get("animation"):
+            children.append({"href": f"{sc['anchor']}-animation", "title": "The run played (still frames in print)"})
         out.append({"href": sc["anchor"], "title": f"Scenario {sc['name']}", "children": children})
     for v in variants:
         out.append({"href": v["anchor"], "title": f"Variant {v['name']} (of {v['base']})", "children": []})
