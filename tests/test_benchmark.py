@@ -143,6 +143,9 @@ def test_ranks_share_ties_and_respect_each_metrics_sense():
     assert "min_inter_robot_distance" in HIGHER_IS_BETTER
     assert r["min_inter_robot_distance"] == {"a": 2, "b": 1, "c": 3}
     assert "iae_e_y" not in r  # no values: not ranked
+    never = {"a": _cell("a", settling_time_s=3.0), "b": _cell("b", settling_time_s=None),
+             "c": _cell("c", settling_time_s=1.0)}
+    assert rank(never)["settling_time_s"] == {"a": 2, "b": 3, "c": 1}  # never settling is the worst
 
 
 def test_a_diverging_controller_is_a_failed_cell_not_a_crash(tmp_path):
@@ -177,19 +180,22 @@ def test_fabc_benchmark_writes_json_html_and_pdf(tmp_path):
     assert proc.returncode == 0, proc.stderr
     doc = json.loads((out / "benchmark.json").read_text(encoding="utf-8"))
     assert json.loads(proc.stdout) == doc
-    assert set(doc["benchmark"]) == {"obstacle_passage", "stop_reverse"}
-    for row in doc["benchmark"].values():
+    assert set(doc) == {"obstacle_passage", "stop_reverse"}  # {scenario: {controller: {metric: value}}}
+    for row in doc.values():
         assert set(row) == {"bc", "kanayama", "bounded_bc"}
         for cell in row.values():
             assert cell["status"] == "ok"
             assert set(METRICS) <= set(cell)
     # the ranks in the file follow from the values in it
-    for scen_name, per_metric in doc["ranks"].items():
-        for m, by in per_metric.items():
-            vals = {c: doc["benchmark"][scen_name][c][m] for c in by}
+    for row in doc.values():
+        for m in {m for cell in row.values() for m in cell["ranks"]}:
+            vals = {c: cell[m] for c, cell in row.items() if m in cell["ranks"] and cell[m] is not None}
             best = (max if m in HIGHER_IS_BETTER else min)(vals.values())
-            assert {c for c, r in by.items() if r == 1} == {c for c, v in vals.items() if math.isclose(v, best,
-                                                                                                     rel_tol=1e-9)}
+            firsts = {c for c, cell in row.items() if cell["ranks"][m] == 1}
+            assert firsts == {c for c, v in vals.items() if math.isclose(v, best, rel_tol=1e-9)}
+    summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    assert set(summary["overall_mean_rank"]) == {"bc", "kanayama", "bounded_bc"}
+    assert all(1 <= r <= 3 for r in summary["overall_mean_rank"].values())
     html = (out / "benchmark.html").read_text(encoding="utf-8")
     assert "<animate" in html and "<script" not in html and 'src="http' not in html
     assert html.count('class="scenario"') == 2
@@ -206,7 +212,7 @@ def test_fabc_benchmark_names_a_bad_controller_and_writes_nothing(tmp_path):
                  "--out", str(out), "--no-pdf", cwd=tmp_path)
     assert proc.returncode == 0  # an unknown controller is a failed cell, named in the file
     doc = json.loads((out / "benchmark.json").read_text(encoding="utf-8"))
-    bad = doc["benchmark"]["circle"]["nonesuch"]
+    bad = doc["circle"]["nonesuch"]
     assert bad["status"] == "failed" and "nonesuch" in bad["reason"]
     proc = _fabc("benchmark", "--scenarios", "nonesuch", "--out", str(tmp_path / "b2"), cwd=tmp_path)
     assert proc.returncode == 2 and "nonesuch" in proc.stderr and "circle" in proc.stderr
@@ -218,3 +224,15 @@ def test_the_defaults_are_five_controllers_on_seven_scenarios():
     from toolkit.design import package_designs
 
     assert set(DEFAULT_CONTROLLERS) - {"bc", "fabc"} <= set(package_designs())
+
+
+@pytest.mark.parametrize("name", BENCHMARK_SCENARIOS)
+def test_every_value_of_a_benchmark_scenario_has_a_source_tag(name):
+    from toolkit.report.sources import SOURCES, value_sources
+
+    sources = value_sources(benchmark_scenario(name).read_text(encoding="utf-8"))
+    untagged = [k for k, v in sources.items()
+                if k.split(".")[0] in ("robot", "leader", "followers", "controller", "simulation", "obstacles",
+                                       "arena", "safety", "shaping")
+                and k != "controller.kind" and v.source not in SOURCES]
+    assert not untagged, f"{name}: no [paper] / [fitted] / [assumed] tag for {untagged}"

@@ -6,7 +6,8 @@
   ``compute()`` for the same two fuzzy systems (baselines: the numpy engine's step, and for FABC also the two
   scikit-fuzzy computes);
 * wall time of case B end to end on the compiled path against the numpy path;
-* Monte-Carlo throughput of case A on the compiled path (runs per second, the time for 10 000 runs extrapolated).
+* Monte-Carlo throughput of case A on the compiled path (runs per second, the time for 10 000 runs extrapolated);
+* with ``--benchmark``: ``fabc benchmark`` as whole processes, cold and warm compile cache (:func:`benchmark_figures`).
 
 Timings are medians of repeats; they are figures to read, not assertions (no test times anything).
 """
@@ -100,7 +101,37 @@ def _skfuzzy_pair(ranges):
     return sims
 
 
-def run(mc_runs: int = 2000, workers: int = 2, peers: bool = False, c_iterations: int = 2_000_000) -> dict[str, object]:
+def benchmark_figures(workers: int = 2) -> dict[str, object]:
+    """``fabc benchmark`` (5 controllers x 7 scenarios, its JSON, HTML and PDF) timed as whole processes: once with
+    an empty compile cache (every rollout compiled), once again warm; beside the issue's target of 90 s, and the
+    in-process time of the runs alone (``seconds`` of ``summary.json``) as the baseline of the same run."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    from toolkit.benchmark import BENCHMARK_SCENARIOS, DEFAULT_CONTROLLERS
+
+    out: dict[str, object] = {"controllers": len(DEFAULT_CONTROLLERS), "scenarios": len(BENCHMARK_SCENARIOS),
+                              "workers": workers, "target_s": 90.0}
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {**os.environ, "FABC_CACHE_DIR": str(Path(tmp) / "cache")}
+        for label in ("cold_cache", "warm_cache"):
+            folder = Path(tmp) / label
+            t0 = time.perf_counter()
+            proc = subprocess.run([sys.executable, "-m", "toolkit.cli", "benchmark", "--out", str(folder),
+                                   "--workers", str(workers)], env=env, capture_output=True, text=True)
+            seconds = time.perf_counter() - t0
+            if proc.returncode != 0:
+                raise ToolkitRuntimeError(f"fabc benchmark failed (exit {proc.returncode}): {proc.stderr.strip()}")
+            runs_s = json.loads((folder / "summary.json").read_text(encoding="utf-8"))["seconds"]
+            out[label] = {"process_s": seconds, "runs_s": runs_s, "process_over_runs": seconds / runs_s,
+                          "meets_target": seconds <= 90.0}
+    return out
+
+
+def run(mc_runs: int = 2000, workers: int = 2, peers: bool = False, c_iterations: int = 2_000_000,
+        benchmark: bool = False) -> dict[str, object]:
     """Measure every figure; return them (with ratios) as a JSON-serialisable dict.
 
     ``peers``: also time the toolkit against its peers (:func:`peer_figures`) and judge the speed targets
@@ -175,6 +206,8 @@ def run(mc_runs: int = 2000, workers: int = 2, peers: bool = False, c_iterations
     if peers:
         out["peers"] = peer_figures()
         out["speed_targets"] = speed_targets(out)
+    if benchmark:
+        out["benchmark"] = benchmark_figures(workers)
     return out
 
 

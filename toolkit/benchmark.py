@@ -25,9 +25,9 @@ which).  Its metrics, over all followers (units: ``L`` the scenario's length uni
 ==============================  ==============================================================================
 
 A cell that fails (the loop diverges, a value is not finite) is kept with ``status = "failed"`` and its reason;
-it is ranked last in nothing and first in nothing: its metrics are ``None``.  Ranks per scenario and metric: 1 for
-the best value among the cells that have one (ties share the rank); the summary is the mean rank over the
-scenarios where the metric was ranked.
+it is ranked neither first nor last: its metrics are ``None`` and it is left out of the ranks.  Ranks per scenario
+and metric: 1 for the best value among the cells that have one (ties share the rank; a run that never settles ranks
+after every run that does); the summary is the mean rank over the scenarios where the metric was ranked.
 """
 
 from __future__ import annotations
@@ -63,6 +63,8 @@ METRICS: Final = (*(f"{m}_{e}" for m in ("iae", "ise", "itae") for e in ("e_x", 
     "collisions", "obstacle_violations", "actuator_violations", "arena_exits", "step_time_ns")
 #: The metrics where a larger value is better; for every other one, smaller is better.
 HIGHER_IS_BETTER: Final = frozenset({"min_inter_robot_distance", "min_obstacle_clearance"})
+#: Metrics whose ``None`` in a run that did not fail means the worst value: a settling time of ``None`` never settled.
+NONE_IS_WORST: Final = frozenset({"settling_time_s"})
 #: Metrics not ranked: the compute time depends on the machine's load, not on the controller alone.
 NOT_RANKED: Final = frozenset({"step_time_ns"})
 
@@ -218,8 +220,10 @@ def rank(cells: Mapping[str, Cell]) -> dict[str, dict[str, int]]:
     for m in METRICS:
         if m in NOT_RANKED:
             continue
-        values = {c: cell.metrics[m] for c, cell in cells.items()
-                  if cell.status == "ok" and cell.metrics[m] is not None}
+        values = {c: (math.inf if cell.metrics[m] is None else cell.metrics[m]) for c, cell in cells.items()
+                  if cell.status == "ok" and (cell.metrics[m] is not None or m in NONE_IS_WORST)}
+        if all(v == math.inf for v in values.values()):
+            continue
         if len(values) < 2:
             continue
         sign = -1.0 if m in HIGHER_IS_BETTER else 1.0
@@ -229,7 +233,9 @@ def rank(cells: Mapping[str, Cell]) -> dict[str, dict[str, int]]:
 
 
 def _same(a: float, b: float) -> bool:
-    return abs(a - b) <= 1e-9 * max(1.0, abs(a), abs(b))
+    if a == b:
+        return True
+    return math.isfinite(a) and math.isfinite(b) and abs(a - b) <= 1e-9 * max(1.0, abs(a), abs(b))
 
 
 @dataclass(frozen=True)
@@ -242,8 +248,15 @@ class BenchmarkResult:
     seconds: float
 
     def document(self) -> dict[str, dict[str, dict[str, Any]]]:
-        """``{scenario: {controller: {metric: value}}}`` (with ``status``, ``reason``, ``engine``) for JSON."""
-        return {s: {c: cell.to_json() for c, cell in row.items()} for s, row in self.cells.items()}
+        """``benchmark.json``: ``{scenario: {controller: {metric: value}}}``, each controller's entry also holding
+        ``status``, ``reason``, ``engine`` and ``ranks`` (``{metric: rank}``, the ranked metrics only)."""
+        return {s: {c: {**cell.to_json(), "ranks": {m: by[c] for m, by in self.ranks[s].items() if c in by}}
+                    for c, cell in row.items()} for s, row in self.cells.items()}
+
+    def summary(self) -> dict[str, Any]:
+        """``summary.json``: the mean rank per metric and overall, the wall time, the scenarios' files."""
+        return {"mean_ranks": self.mean_ranks(), "overall_mean_rank": self.overall(), "seconds": self.seconds,
+                "scenarios": {n: str(sc.source_path) if sc.source_path else None for n, sc in self.scenarios.items()}}
 
     def mean_ranks(self) -> dict[str, dict[str, float]]:
         """Per metric, each controller's mean rank over the scenarios where that metric was ranked."""

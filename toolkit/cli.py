@@ -359,10 +359,9 @@ def _run_benchmark(args: argparse.Namespace) -> int:
                 task = bar.add_task("cells", total=len(controllers) * len(scenarios))
                 bench = run_benchmark(controllers, scenarios, workers=args.workers, dask_address=args.dask,
                                       progress=lambda done, total: bar.update(task, completed=done))
-            document = {"benchmark": bench.document(), "ranks": bench.ranks, "mean_ranks": bench.mean_ranks(),
-                        "overall_mean_rank": bench.overall(), "seconds": bench.seconds}
+            document = bench.document()
             (stage / "benchmark.json").write_text(dumps_json(document, "benchmark.json"), encoding="utf-8")
-            stage.mkdir(parents=True, exist_ok=True)
+            (stage / "summary.json").write_text(dumps_json(bench.summary(), "summary.json"), encoding="utf-8")
             write_benchmark_reports(bench, stage / "benchmark.html", None if args.no_pdf else stage / "benchmark.pdf",
                                     provenance=provenance())
             outputs.commit()
@@ -373,7 +372,7 @@ def _run_benchmark(args: argparse.Namespace) -> int:
     failed = sum(1 for row in bench.cells.values() for cell in row.values() if cell.status != "ok")
     overall = ", ".join(f"{c} {r:.2f}" for c, r in bench.overall().items())
     console.print(f"{len(controllers)} controllers x {len(scenarios)} scenarios in {bench.seconds:.1f} s "
-                  f"({failed} failed runs); mean rank: {overall}; wrote {out / 'benchmark.json'}, "
+                  f"({failed} failed runs); mean rank: {overall}; wrote {out / 'benchmark.json'}, summary.json, "
                   f"{out / 'benchmark.html'}" + ("" if args.no_pdf else f" and {out / 'benchmark.pdf'}"),
                   soft_wrap=True)
     return 0
@@ -384,7 +383,7 @@ def _run_bench(args: argparse.Namespace) -> int:
 
     from toolkit.bench import run
 
-    figures = run(mc_runs=args.runs, workers=args.workers, peers=args.peers)
+    figures = run(mc_runs=args.runs, workers=args.workers, peers=args.peers, benchmark=args.benchmark)
     if args.json:
         print(json.dumps(figures, indent=2))
         return 0
@@ -409,6 +408,14 @@ def _run_bench(args: argparse.Namespace) -> int:
                   f"= {mc['runs_per_second']:.0f} runs/s (10 000 runs: {mc['extrapolated_10000_runs_s']:.0f} s)")
     if args.peers:
         _print_peers(console, figures)
+    if args.benchmark:
+        bm = figures["benchmark"]
+        for label in ("cold_cache", "warm_cache"):
+            r = bm[label]
+            console.print(f"fabc benchmark, {bm['controllers']} controllers x {bm['scenarios']} scenarios, "
+                          f"{label.replace('_', ' ')}: {r['process_s']:.1f} s as a process ({r['runs_s']:.1f} s of "
+                          f"runs; {r['process_over_runs']:.1f}x), target {bm['target_s']:.0f} s: "
+                          f"{'met' if r['meets_target'] else 'NOT met'}")
     return 0
 
 
@@ -763,7 +770,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help=f"comma-separated benchmark scenarios or scenario files (default all: "
                          f"{','.join(BENCHMARK_SCENARIOS)})")
     bm.add_argument("--out", required=True, type=_path("--out"),
-                    help="output folder (benchmark.json, benchmark.html, benchmark.pdf)")
+                    help="output folder (benchmark.json, summary.json, benchmark.html, benchmark.pdf)")
     bm.add_argument("--json", action="store_true", help="also print benchmark.json's content")
     bm.add_argument("--workers", type=_positive_int("--workers"), default=2, help="local worker processes (default 2)")
     bm.add_argument("--dask", metavar="ADDRESS", help="send the runs to a Dask scheduler instead")
@@ -778,6 +785,9 @@ def build_parser() -> argparse.ArgumentParser:
     be.add_argument("--peers", action="store_true",
                     help="also time the same closed loop through peers (plain Python, python-control, scipy, numba if "
                          "installed), whole processes included, and judge the speed targets")
+    be.add_argument("--benchmark", action="store_true",
+                    help="also time fabc benchmark (5 controllers x 7 scenarios, its reports) as whole processes, "
+                         "with an empty and a warm compile cache")
     be.set_defaults(func=_run_bench)
 
     cmp_ = sub.add_parser("compare", help="run BC and FABC on a scenario; print Table 3 and the other metrics")

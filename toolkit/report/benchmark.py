@@ -92,7 +92,8 @@ def _scenario_section(name: str, bench: BenchmarkResult, order: Sequence[str], f
             cell = row[c]
             value = cell.metrics[m] if cell.status == "ok" else None
             r = ranks.get(m, {}).get(c)
-            cells.append({"text": _fmt(value), "rank": r, "best": r == 1})
+            text = "never" if value is None and r is not None else _fmt(value)  # a settling time that never came
+            cells.append({"text": text, "rank": r, "best": r == 1})
         metrics.append({"label": label, "unit": u.replace("L", unit), "cells": cells, "ranked": m in ranks,
                         "direction": "higher is better" if m in HIGHER_IS_BETTER else
                         ("not ranked" if m in NOT_RANKED else "lower is better")})
