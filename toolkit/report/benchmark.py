@@ -110,7 +110,8 @@ def _scenario_section(name: str, bench: BenchmarkResult, order: Sequence[str], f
     for i, f in enumerate(sc.followers):
         for b in f.shaping:
             o = sc.obstacles[b.obstacle]
-            shaping.append(f"follower {i + 1}: α(t) + {b.shift_rad:+.3g}·exp(−((t − {b.t_center_s:.4g})/"
+            sign = "−" if b.shift_rad < 0 else "+"
+            shaping.append(f"follower {i + 1}: α(t) {sign} {abs(b.shift_rad):.3g}·exp(−((t − {b.t_center_s:.4g})/"
                            f"{b.width_s:.4g})²) rad around obstacle {b.obstacle + 1}"
                            f"{' (' + o.name + ')' if o.name else ''} (peak rate {b.peak_rate_rad_s:.3g} rad/s)")
     failed = [(c, row[c].reason) for c in controllers if row[c].status != "ok"]
