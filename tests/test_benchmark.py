@@ -236,3 +236,29 @@ def test_every_value_of_a_benchmark_scenario_has_a_source_tag(name):
                                        "arena", "safety", "shaping")
                 and k != "controller.kind" and v.source not in SOURCES]
     assert not untagged, f"{name}: no [paper] / [fitted] / [assumed] tag for {untagged}"
+
+
+def test_local_workers_and_dask_give_the_same_cells(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    scen = [str(_short("circle", tmp_path, 1.0)), str(_short("s_curve", tmp_path, 1.0))]
+
+    def values(bench):
+        return {(s, c): {m: v for m, v in cell.metrics.items() if m != "step_time_ns"}
+                for s, row in bench.cells.items() for c, cell in row.items()}
+
+    serial = run_benchmark(["bc", "kanayama"], scen, workers=1)
+    local = run_benchmark(["bc", "kanayama"], scen, workers=2)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cl:
+        remote = run_benchmark(["bc", "kanayama"], scen, dask_address=cl.scheduler_address)
+    assert values(serial) == values(local) == values(remote)
+    assert serial.ranks == local.ranks == remote.ranks
+
+
+def test_a_scenario_with_realism_runs_on_the_numpy_engine(tmp_path):
+    text = _short("circle", tmp_path, 1.0).read_text(encoding="utf-8") + (
+        "\n[realism]\npose_noise_std = 1.0\nseed = 3\n")
+    path = tmp_path / "noisy.toml"
+    path.write_text(text.replace('name = "circle"', 'name = "noisy"'), encoding="utf-8")
+    cell = run_benchmark(["bc"], [str(path)], workers=1).cells["noisy"]["bc"]
+    assert cell.status == "ok" and cell.engine == "numpy"
+    assert cell.metrics["step_time_ns"] is None  # no compiled step was timed

@@ -2,8 +2,9 @@
 ranks (``fabc benchmark``; the report is :mod:`toolkit.report.benchmark`).
 
 A *cell* is one controller on one scenario: all of the scenario's followers simulated by
-:func:`toolkit.fastsim.simulate_compiled` (the numpy engine when no C compiler is found; ``info["engine"]`` says
-which).  Its metrics, over all followers (units: ``L`` the scenario's length unit):
+:func:`toolkit.fastsim.simulate_compiled` (the numpy engine when no C compiler is found or the scenario asks for
+what only it models, ``[realism]``; the cell's ``engine`` says which).  Its metrics, over all followers (units:
+``L`` the scenario's length unit):
 
 ==============================  ==============================================================================
 ``iae_e_x`` ... ``itae_e_theta``  ∫|e|, ∫e², ∫(t - t_0)|e| of each error, summed over the followers
@@ -182,7 +183,7 @@ def run_cell(scenario: Scenario, controller: str, *, compile_c: bool = True) -> 
     and measure it; a failure of the run is a failed cell, not an exception."""
     from toolkit.codegen.c_code import BuildError, CompilerNotFoundError
     from toolkit.design import DesignError
-    from toolkit.fastsim import simulate_compiled
+    from toolkit.fastsim import CompiledPathUnavailableError, simulate_compiled
     from toolkit.scenario import ScenarioError
     from toolkit.simulation import SimulationDivergedError, design_scenario, simulate
 
@@ -195,7 +196,7 @@ def run_cell(scenario: Scenario, controller: str, *, compile_c: bool = True) -> 
     try:
         try:
             result = simulate_compiled(sc, compile_c=compile_c)
-        except (CompilerNotFoundError, BuildError):
+        except (CompilerNotFoundError, BuildError, CompiledPathUnavailableError):  # no compiler, or [realism]
             result, engine = simulate(sc), "numpy"
     except (SimulationDivergedError, DesignError, ToolkitError, ArithmeticError) as exc:
         return Cell(scenario.name, label, "failed", str(exc), dict.fromkeys(METRICS), engine=engine)
