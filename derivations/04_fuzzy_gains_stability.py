@@ -88,3 +88,80 @@ pf.sign("with kappa_1 = kappa_min + delta_1(t), kappa = kappa_min + delta_2(t): 
         dV2s.value.xreplace(bounded) + kmin * (ex**2 + ey**2 + eth**2), "negative semidefinite")
 pf.identity("V2 = (e_x^2 + e_y^2)/2 + (c/2) e_theta^2: time-invariant quadratic bounds", V2s,
             (ex**2 + ey**2) / 2 + c / 2 * eth**2)
+
+pf.text("""
+**The exponential rate.** $V_2$ is squeezed by quadratics: $\\tfrac{\\min(1, c)}{2}\\lVert\\hat e\\rVert^2 \\le V_2 \\le
+\\tfrac{1 + c}{2}\\lVert\\hat e\\rVert^2$, so $\\dot V_2 \\le -\\kappa_{min}\\lVert\\hat e\\rVert^2 \\le
+-\\tfrac{2\\kappa_{min}}{1 + c}V_2$: $V_2(t) \\le V_2(0)\\,e^{-2\\kappa_{min}t/(1 + c)}$.
+""")
+pf.sign("V2 <= (1 + c)/2 |e|^2", (1 + c) / 2 * (ex**2 + ey**2 + eth**2) - V2s, "positive semidefinite",
+        id="fabc-v2-upper")
+pf.sign("dV2/dt <= -(2 kappa_min/(1 + c)) V2 when kappa_1, kappa >= kappa_min",
+        dV2s.value.xreplace(bounded) + 2 * kmin / (1 + c) * V2s, "negative semidefinite", id="fabc-rate")
+pf.text("""
+**Why $\\kappa_{min} > 0$ is needed.** With output universes that reach zero the bound is $\\kappa_1, \\kappa \\ge 0$,
+and $\\dot V_2$ is then *not* negative definite: the kernel must confirm a point with $\\kappa = 0$ where
+$\\dot V_2 = 0$ at a nonzero error (expected *refuted*).
+""")
+z1, z2 = pf.time_varying("zeta_1 zeta_2", positive=False)
+pf.assume(z1 >= 0, z2 >= 0)
+pf.sign("with kappa_1 = zeta_1 >= 0 and kappa = zeta_2 >= 0 (universes reaching 0), dV2/dt is negative definite",
+        dV2s.value.xreplace({K1: z1, K: z2}), "negative definite", expect="refuted", id="fabc-kappa-zero")
+
+# ---- the gains' bounds, from the fuzzy systems' own definition ---------------------------------------------------
+from toolkit.fuzzy import kappa1_system, kappa23_system  # noqa: E402
+from toolkit.fuzzy.inference import piece_sums  # noqa: E402
+from toolkit.scenario import builtin_scenario, load_scenario  # noqa: E402
+
+bounds = Proof("The fuzzy gains lie in their output universes", "Paper, Section III (Table 1); toolkit.fuzzy")
+bounds.text("""
+Both fuzzy systems are Mamdani systems whose crisp output is the centroid of the aggregated output membership
+$A(x) \\ge 0$ over the output universe $[a, b]$ (`toolkit/fuzzy/inference.py`). The engine integrates the
+piecewise-linear interpolant of $A$ through nodes $a = x_0 \\le x_1 \\le \\dots \\le x_n = b$ (the output grid and
+the cut crossings, each clipped to its grid interval and sorted), with values $y_i \\ge 0$ (minima and maxima of
+membership degrees), piece by piece with `piece_sums`, and returns
+$\\kappa = \\sum_i M_i / \\sum_i A_i$, or the system's `fallback` where $\\sum_i A_i = 0$ (no rule fires).
+`MamdaniSystem` refuses a fallback outside $[a, b]$. The claims below are about `piece_sums` itself, evaluated on
+symbols: each piece's moment about $a$ (and about $b$) has a sign, so the centroid lies in $[a, b]$.
+""")
+u, d, v_, y1, y2 = bounds.states("u d v y_1 y_2")
+a_, b_ = bounds.parameters("a b", positive=False)
+bounds.assume(b_ > a_)
+pieces = {u: (0, sp.oo), d: (0, sp.oo), v_: (0, sp.oo), y1: (0, sp.oo), y2: (0, sp.oo)}
+x = sp.Symbol("x", real=True)
+X1, X2 = a_ + u, a_ + u + d  # a piece [x1, x2] inside [a, ...]: x1 = a + u, x2 = x1 + d
+twice_area, six_moment = piece_sums(X1, X2, y1, y2)
+line = y1 + (y2 - y1) * (x - X1) / d  # the interpolant on the piece
+bounds.identity("piece_sums gives twice the area of the interpolant on [x1, x2]", twice_area,
+                2 * sp.integrate(line, (x, X1, X2)))
+bounds.identity("piece_sums gives six times its moment", six_moment, 6 * sp.integrate(x * line, (x, X1, X2)))
+region = [u >= 0, d >= 0, y1 >= 0, y2 >= 0]
+bounds.sign("a piece's moment about a is >= 0: M - a A >= 0 for x1 >= a, x2 >= x1, y1, y2 >= 0",
+            six_moment / 6 - a_ * twice_area / 2, "positive semidefinite", states=[u, d, y1, y2], region=region,
+            id="centroid-above-a")
+Y1, Y2 = b_ - v_ - d, b_ - v_  # a piece [x1, x2] inside [..., b]: x2 = b - v
+twice_area_b, six_moment_b = piece_sums(Y1, Y2, y1, y2)
+bounds.sign("a piece's moment about b is <= 0: b A - M >= 0 for x2 <= b, x1 <= x2, y1, y2 >= 0",
+            b_ * twice_area_b / 2 - six_moment_b / 6, "positive semidefinite", states=[v_, d, y1, y2],
+            region=[v_ >= 0, d >= 0, y1 >= 0, y2 >= 0], id="centroid-below-b")
+M1, M2 = bounds.parameters("M_1 M_2", positive=False)
+A1, A2 = bounds.parameters("A_1 A_2")
+bounds.identity("the centroid minus a is the sum of the pieces' moments about a over the total area",
+                (M1 + M2) / (A1 + A2) - a_, ((M1 - a_ * A1) + (M2 - a_ * A2)) / (A1 + A2))
+bounds.text("""
+So for every input, $a \\le \\kappa \\le b$: $\\kappa_1 \\in [k_{1,min}, k_{1,max}]$ and $\\kappa \\in
+[k_{23,min}, k_{23,max}]$, and $\\kappa_{min} = \\min(k_{1,min}, k_{23,min})$ in the claims above. The hypotheses
+that the claims take from the code (nodes inside the universe and sorted, values $\\ge 0$, the fallback inside) are
+checked on the engine's own values in `tests/test_fuzzy.py`. For case A's ranges (`toolkit/scenarios/case_a.toml`):
+""")
+ranges = load_scenario(builtin_scenario("case_a")).controller.fuzzy
+kmin_a = min(sp.Rational(str(ranges.k1_min)), sp.Rational(str(ranges.k23_min)))
+for name, system in (("kappa_1", kappa1_system(ranges)), ("kappa = kappa_2 = kappa_3", kappa23_system(ranges))):
+    out = system.output
+    lo, hi, fb = (sp.Rational(str(val)) for val in (out.universe_min, out.universe_max, system.fallback))
+    bounds.identity(f"{name}: the output universe [{out.universe_min:g}, {out.universe_max:g}] holds the fallback "
+                    f"{system.fallback:g}",
+                    sp.Min(sp.Max(fb, lo), hi), fb)
+pf.sign(f"case A: kappa_min = {kmin_a} (its output universes): dV2/dt <= -(2 kappa_min/(1 + c)) V2",
+        dV2s.value.xreplace({K1: kmin_a + d1, K: kmin_a + d2}) + 2 * kmin_a / (1 + c) * V2s, "negative semidefinite",
+        id="fabc-rate-case-a")

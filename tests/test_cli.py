@@ -27,6 +27,10 @@ def test_check_all_derivations_json(paper_check):
         assert c["statement"] and (c["certificate"] or c["status"] not in ("verified", "refuted", "erratum"))
     # the paper's Theorem 1 under the printed law, and Eq. (25) for arbitrary fuzzy gains: stated as asserted,
     # refuted as expected (a counterexample the kernel confirmed)
+    # the fuzzy gains' bounds from the defuzzifier's own formulas, and FABC's exponential rate from them (issue 10)
+    for cid in ("centroid-above-a", "centroid-below-b", "fabc-v2-upper", "fabc-rate", "fabc-rate-case-a"):
+        assert claims[cid]["status"] == "verified", cid
+    assert claims["fabc-kappa-zero"]["status"] == "refuted" and claims["fabc-kappa-zero"]["expected"] == "refuted"
     for cid in ("theorem-1-printed-law", "fabc-eq25-arbitrary-gains"):
         assert claims[cid]["status"] == "refuted" and claims[cid]["expected"] == "refuted"
         assert claims[cid]["counterexample_exact"] and claims[cid]["enclosure"]

@@ -571,3 +571,38 @@ def test_shoulders_at_or_beyond_the_boundary_are_accepted() -> None:
     v = Variable("x", 0, 10, (Term("l", Tri(0, 0, 5)), Term("r", Trap(5, 10, 12, 12)), Term("o", Tri(-3, -3, -1))))
     assert v.term_names == ("l", "r", "o")
     assert v.universe_min == 0.0 and isinstance(v.universe_min, float)
+
+
+# ----------------------------------------------------------------------------------------------------------
+# The hypotheses of the certified gain bounds (derivations/04_fuzzy_gains_stability.py, "The fuzzy gains lie in
+# their output universes"), checked on the engine's own values: every piece it integrates lies inside the output
+# universe, in order, with nonnegative memberships; the result then lies in the universe.
+_ranges = st.floats(0.1, 1e3, allow_nan=False)
+
+
+@settings(max_examples=60, deadline=None, database=None)
+@given(e_max=_ranges, edot_max=_ranges, k_lo=st.floats(1e-3, 10.0), width=st.floats(1e-3, 10.0),
+       e=st.floats(-1e4, 1e4), edot=st.floats(-1e4, 1e4))
+def test_the_defuzzifier_integrates_pieces_inside_the_universe(e_max, edot_max, k_lo, width, e, edot):
+    import toolkit.fuzzy.inference as inference
+
+    r = FabcFuzzyRanges(e_max, edot_max, e_max, edot_max, k_lo, k_lo + width, k_lo, k_lo + width)
+    system = kappa1_system(r)
+    lo, hi = system.output.universe_min, system.output.universe_max
+    seen = []
+    original = inference.piece_sums
+
+    def recording(x1, x2, y1, y2):
+        seen.append(tuple(np.asarray(v, float) for v in (x1, x2, y1, y2)))
+        return original(x1, x2, y1, y2)
+
+    with pytest.MonkeyPatch.context() as mp:  # one patch per example (a function-scoped fixture would be shared)
+        mp.setattr(inference, "piece_sums", recording)
+        kappa = float(evaluate(system, {"e_x": e, "e_theta_dot": edot}))
+    assert seen
+    slack = 1e-12 * max(1.0, hi)
+    for x1, x2, y1, y2 in seen:
+        assert np.all(x1 >= lo - slack) and np.all(x2 <= hi + slack) and np.all(x2 >= x1 - slack)
+        assert np.all(y1 >= 0) and np.all(y2 >= 0)
+    assert lo - slack <= kappa <= hi + slack
+    assert lo <= system.fallback <= hi

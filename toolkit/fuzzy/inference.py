@@ -40,6 +40,7 @@ __all__ = [
     "evaluate",
     "infer",
     "output_grid",
+    "piece_sums",
 ]
 
 
@@ -235,6 +236,17 @@ class _Plan:
     fallback: float
 
 
+def piece_sums(x1: Any, x2: Any, y1: Any, y2: Any) -> tuple[Any, Any]:
+    """``(2 A, 6 M)`` of one piece of the defuzzifier: the area :math:`A = \\int_{x_1}^{x_2} \\ell` and the moment
+    :math:`M = \\int_{x_1}^{x_2} x\\,\\ell` of the line :math:`\\ell` through :math:`(x_1, y_1)` and :math:`(x_2, y_2)`.
+
+    Written once with arithmetic only, so the same function runs on numpy, CasADi and SymPy values:
+    ``derivations/04_fuzzy_gains_stability.py`` proves with it that the centroid lies in the output universe.
+    """
+    dx = x2 - x1
+    return dx * (y1 + y2), dx * (x1 * (2 * y1 + y2) + x2 * (y1 + 2 * y2))  # integers: exact on SymPy values
+
+
 def output_grid(system: MamdaniSystem) -> np.ndarray:
     """The sorted grid on which the output membership is interpolated (before adding cut crossings).
 
@@ -415,10 +427,9 @@ def infer(system: MamdaniSystem, inputs: Mapping[str, Any], ops: Ops) -> Any:
     area = 0.0
     moment = 0.0
     for i in range(len(xs) - 1):
-        x1, x2, y1, y2 = xs[i], xs[i + 1], ys[i], ys[i + 1]
-        dx = x2 - x1
-        area = area + dx * (y1 + y2)
-        moment = moment + dx * (x1 * (2.0 * y1 + y2) + x2 * (y1 + 2.0 * y2))
+        twice_area, six_moment = piece_sums(xs[i], xs[i + 1], ys[i], ys[i + 1])
+        area = area + twice_area
+        moment = moment + six_moment
     area = ops.total(area) / 2.0
     moment = ops.total(moment) / 6.0
     empty = area <= 0.0
