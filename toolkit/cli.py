@@ -612,7 +612,9 @@ def _reproduce_into(args: argparse.Namespace, stage: Path, names: Sequence[str],
         end(2)
         begin(3)
         compiled = fast and next(iter(fast.values())).info.get("engine") == "compiled"
-        extra = [codegen_section(fast, numpy_runs)] if compiled else []
+        from toolkit.report.coverage import coverage_section
+
+        extra = [coverage_section(check)] + ([codegen_section(fast, numpy_runs)] if compiled else [])
         end(3)
         begin(4)
         inputs = load_inputs(run_dirs, check, "Reproduction of Nourizadeh, Yousefi-Koma and Ayati: BC and FABC "

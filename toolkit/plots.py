@@ -75,6 +75,7 @@ __all__ = [
     "plot_gains",
     "plot_linear_velocity",
     "plot_relative_distance",
+    "plot_spectral_radius",
     "plot_tracking_errors",
     "plot_trajectories",
     "plot_wheel_speeds",
@@ -492,6 +493,31 @@ def plot_benchmark_trajectories(runs: Runs, *, obstacles: Sequence[tuple[float, 
     ax.autoscale_view()
     ax.set_xlabel(f"x ({unit})")
     ax.set_ylabel(f"y ({unit})")
+    _figure_legend(fig, [ax])
+    return fig
+
+
+def plot_spectral_radius(curves: Mapping[str, tuple[np.ndarray, np.ndarray]],
+                         marks: Mapping[str, float] | None = None) -> Figure:
+    """The spectral radius of the linearised sampled loop against the sample time (:mod:`toolkit.sampled`).
+
+    ``curves``: ``{label: (T, rho)}``; a log-scaled ``T`` axis, the stability limit ``rho = 1`` dotted, and each of
+    ``marks`` (``{label: T}``, e.g. the paper's 100 Hz loop) as a vertical line.
+    """
+    if not curves:
+        raise ToolkitValueError("curves must hold at least one (T, rho) curve")
+    fig = Figure(figsize=(7.0, 3.8), layout="constrained")
+    ax = fig.subplots()
+    ax.grid(True, which="both", linewidth=0.5, alpha=0.5)
+    palette = run_colours(list(curves))
+    for label, (T, rho) in curves.items():
+        ax.plot(np.asarray(T, float), np.asarray(rho, float), color=palette[label], linewidth=_LINEWIDTH, label=label)
+    ax.axhline(1.0, color=_REFERENCE_COLOURS[0], linestyle=":", linewidth=_THIN, label="rho = 1 (stability limit)")
+    for k, (label, T) in enumerate((marks or {}).items()):
+        ax.axvline(T, color=_REFERENCE_COLOURS[1 + k % 2], linestyle="--", linewidth=_THIN, label=label)
+    ax.set_xscale("log")
+    ax.set_xlabel("sample time T (s)")
+    ax.set_ylabel("spectral radius of the sampled loop")
     _figure_legend(fig, [ax])
     return fig
 

@@ -1,0 +1,32 @@
+"""The report section on what the paper's proof covers (toolkit.report.coverage)."""
+
+from __future__ import annotations
+
+import base64
+
+from toolkit.report.coverage import COVERAGE_CLAIMS, coverage_section
+
+
+def test_the_section_reports_the_kernels_verdicts_and_the_sampled_limits(paper_check):
+    _, payload = paper_check  # fabc check --json of the repository's derivations (tests/conftest.py)
+    section = coverage_section(payload)
+    claims, sampled = section.tables
+    by_id = {row[1]: row for row in claims.rows}
+    assert set(by_id) == {cid for cid, _ in COVERAGE_CLAIMS}
+    for cid in ("centroid-above-a", "centroid-below-b", "fabc-rate", "fabc-rate-case-a", "fabc-nd"):
+        assert by_id[cid][2] == "verified" and by_id[cid][3] != "-"
+    for cid in ("fabc-eq25-arbitrary-gains", "fabc-kappa-zero"):
+        assert by_id[cid][2] == "refuted"
+    rows = {row[0]: row for row in sampled.rows}
+    # the paper's 100 Hz loop is inside every limit; the circle of case B needs a faster loop than the line
+    for label, row in rows.items():
+        assert float(row[1]) > 0.01 and float(row[3]) < 1, label
+    assert float(rows["case B circle, BC"][1]) < float(rows["case A line, BC"][1])
+    svg = base64.b64decode(section.figures[0].svg_base64)
+    assert svg.startswith(b"<?xml") and b"<svg" in svg
+    assert any("Not covered" in p for p in section.paragraphs)  # the region of attraction is said to be open
+
+
+def test_without_a_check_the_claims_say_so():
+    section = coverage_section(None)
+    assert all(row[2] == "not checked" for row in section.tables[0].rows)

@@ -1,0 +1,97 @@
+"""The report section "What the paper's proof covers, and what the toolkit proved instead" (issue 10).
+
+The paper argues stability in continuous time, with unbounded actuators and fuzzy gains taken as positive.  This
+section lists, beside each of those gaps, what the toolkit established and how: the kernel's claims about FABC's
+gains and rate (their ids and certificate types, from ``fabc check``'s payload), and the sampled loop's largest
+stable sample time (:mod:`toolkit.sampled`, a numerical linearisation, labelled as such), with the curve of the
+spectral radius against the sample time and the paper's 100 Hz loop marked.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from toolkit.report.inputs import ExtraSection, ReportFigure, ReportTable
+
+__all__ = ["COVERAGE_CLAIMS", "SAMPLED_CASES", "coverage_section"]
+
+#: The claims the section reports, by id (derivations/04_fuzzy_gains_stability.py), with what each stands for.
+COVERAGE_CLAIMS: tuple[tuple[str, str], ...] = (
+    ("fabc-eq25-arbitrary-gains", "The paper's Eq. (25) for time-varying gains (expected refuted)"),
+    ("fabc-nd", "dV2/dt < 0 with kappa_2 = kappa_3 = kappa(t) > 0"),
+    ("centroid-above-a", "The defuzzifier's centroid is >= the output universe's lower end"),
+    ("centroid-below-b", "... and <= its upper end: kappa in [k_min, k_max] for every input"),
+    ("fabc-kappa-zero", "Universes reaching 0: dV2/dt is not negative definite (expected refuted)"),
+    ("fabc-rate", "dV2/dt <= -(2 kappa_min/(1 + c)) V2: exponential convergence"),
+    ("fabc-rate-case-a", "The same for case A's universes, kappa_min = 3/10"),
+)
+#: The sampled-loop analyses: (label, scenario, controller); l and alpha frozen at t = 0 (toolkit.sampled).
+SAMPLED_CASES: tuple[tuple[str, str, str], ...] = (
+    ("case A line, BC", "case_a", "bc"), ("case A line, FABC", "case_a", "fabc"),
+    ("case B circle, BC", "case_b", "bc"), ("case B circle, FABC", "case_b", "fabc"),
+)
+
+
+def coverage_section(check: Mapping[str, Any] | None) -> ExtraSection:
+    """The section, from ``fabc check``'s payload (``None``: the claims' rows say "not checked")."""
+    from toolkit.errors import ToolkitValueError
+    from toolkit.plots import figure_to_svg_base64, plot_spectral_radius
+    from toolkit.sampled import frozen_formation, largest_stable_sample_time, linearise
+    from toolkit.scenario import builtin_scenario, load_scenario
+
+    claims = {c["id"]: c for c in (check or {}).get("claims", [])}
+    rows = []
+    for cid, meaning in COVERAGE_CLAIMS:
+        c = claims.get(cid)
+        rows.append((meaning, cid, c["status"] if c else "not checked", (c or {}).get("certificate") or "-"))
+    grid = np.geomspace(1e-4, 2.0, 60)
+    curves, sampled_rows = {}, []
+    for label, name, kind in SAMPLED_CASES:
+        sc = frozen_formation(load_scenario(builtin_scenario(name)))
+        rho = []
+        for T in grid:
+            try:
+                rho.append(linearise(sc, T, kind).rho)
+            except ToolkitValueError:  # no equilibrium near the formation: the curve ends there
+                break
+        rho = np.array(rho)
+        keep = rho < 3.0  # beyond, the curve only says "unstable"
+        curves[label] = (grid[:len(rho)][keep], rho[keep])
+        t_max = largest_stable_sample_time(sc, kind)
+        own = sc.controller.sample_time
+        sampled_rows.append((label, "-" if t_max is None else f"{t_max:.4g}", f"{own:g}",
+                             f"{linearise(sc, own, kind).rho:.6f}", f"{linearise(sc, 0.01, kind).rho:.6f}"))
+    fig = plot_spectral_radius(curves, {"100 Hz (case A's loop)": 0.01, "1 kHz (case B's loop)": 0.001})
+    return ExtraSection(
+        title="What the paper's proof covers, and what the toolkit proved instead",
+        paragraphs=(
+            "The paper proves Theorem 1 in continuous time, with unbounded actuators, and takes the fuzzy gains as "
+            "positive. The robot runs a sampled controller on speed-limited actuators, and the fuzzy gains are the "
+            "output of two Mamdani systems.",
+            "Fuzzy gains: the kernel verified, from the defuzzifier's own piece formulas (toolkit.fuzzy.inference."
+            "piece_sums, evaluated on symbols), that the centroid lies in the output universe, so kappa_1 and "
+            "kappa = kappa_2 = kappa_3 lie in [k_min, k_max] for every input, and that dV2/dt <= -(2 kappa_min/"
+            "(1 + c)) V2 then gives exponential convergence of the continuous loop. For case A (c = 30 mm, "
+            "kappa_min = 0.3) that rate is 0.019 1/s: a certified but conservative bound.",
+            "Sample time: the exact sampled loop (the law generated from its symbolic form, the exact arc of Eq. 1 "
+            "over each sample, FABC's backward differences) on each case's leader with l and alpha frozen at t = 0, "
+            "linearised about its equilibrium by automatic differentiation. T_max is the smallest T where the "
+            "spectral radius reaches 1. This is a numerical result (floating point), checked against simulations "
+            "at 0.9 and 1.1 T_max (tests/test_sampled.py), not a kernel certificate.",
+            "Not covered: a certified region of attraction under the wheel-speed limit (the actuator-limited "
+            "sublevel set of V2) is not established; the paper's 'global' claim holds only for unbounded actuators.",
+        ),
+        tables=(
+            ReportTable("Claims about FABC's gains and rate (fabc check, derivations/04_fuzzy_gains_stability.py)",
+                        ("what", "claim id", "verdict", "certificate"), tuple(rows)),
+            ReportTable("The sampled loop: largest stable sample time T_max and the spectral radius at the case's "
+                        "own sample time and at 100 Hz (numerical linearisation)",
+                        ("loop", "T_max (s)", "case's T (s)", "rho at the case's T", "rho at 100 Hz"),
+                        tuple(sampled_rows)),
+        ),
+        figures=(ReportFigure("Spectral radius of the linearised sampled loop against the sample time; rho < 1 is "
+                              "local exponential stability", figure_to_svg_base64(fig)),),
+    )
