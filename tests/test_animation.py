@@ -11,22 +11,18 @@ tests are skipped, unless the environment variable CI is set: there they fail.""
 from __future__ import annotations
 
 import base64
-import contextlib
 import io
-import json
 import os
 import re
-import select
 import shutil
-import signal
 import subprocess
-import tempfile
 import time
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
 import pytest
+from devtools import Chromium
 from matplotlib.figure import Figure
 from matplotlib.image import imread
 
@@ -443,112 +439,9 @@ def test_chromium_command_line_plays_the_animation_in_virtual_time(tmp_path):
 # --------------------------------------------------------------------------------------------------
 
 
-class _DevTools:
-    """Headless Chromium with a fresh profile, driven over ``--remote-debugging-pipe`` (fds 3 and 4; the minimal
-    client of tests/test_report.py)."""
-
-    def __init__(self, executable: str, timeout: float = 30.0) -> None:
-        self.timeout = timeout
-        self.profile = tempfile.TemporaryDirectory(prefix="chromium-profile-")
-        child_in, self._out = os.pipe()
-        self._in, child_out = os.pipe()
-        null = os.open(os.devnull, os.O_RDWR)
-        argv = [executable, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
-                "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                "--hide-scrollbars", f"--user-data-dir={self.profile.name}", "--remote-debugging-pipe", "about:blank"]
-        actions = [(os.POSIX_SPAWN_DUP2, null, 0), (os.POSIX_SPAWN_DUP2, null, 1), (os.POSIX_SPAWN_DUP2, null, 2),
-                   (os.POSIX_SPAWN_DUP2, child_in, 3), (os.POSIX_SPAWN_DUP2, child_out, 4)]
-        try:
-            self.pid = os.posix_spawn(executable, argv, dict(os.environ), file_actions=actions, setsid=True)
-        finally:
-            for fd in (child_in, child_out, null):
-                os.close(fd)
-        self._buffer = b""
-        self._next_id = 0
-        self.events: list[dict] = []
-
-    def _receive(self) -> dict:
-        deadline = time.monotonic() + self.timeout
-        while b"\0" not in self._buffer:
-            left = deadline - time.monotonic()
-            if left <= 0:
-                raise TimeoutError(f"Chromium did not answer within {self.timeout} s")
-            if select.select([self._in], [], [], left)[0]:
-                chunk = os.read(self._in, 1 << 20)
-                if not chunk:
-                    raise RuntimeError("Chromium closed the pipe")
-                self._buffer += chunk
-        message, self._buffer = self._buffer.split(b"\0", 1)
-        return json.loads(message)
-
-    def call(self, method: str, params: dict | None = None, session: str | None = None) -> dict:
-        self._next_id += 1
-        message: dict = {"id": self._next_id, "method": method, "params": params or {}}
-        if session:
-            message["sessionId"] = session
-        os.write(self._out, json.dumps(message).encode() + b"\0")
-        while True:
-            reply = self._receive()
-            if reply.get("id") == self._next_id:
-                if "error" in reply:
-                    raise RuntimeError(f"{method}: {reply['error']}")
-                return reply.get("result", {})
-            self.events.append(reply)
-
-    def open(self, url: str, width: int, height: int) -> str:
-        target = self.call("Target.createTarget", {"url": "about:blank"})["targetId"]
-        session = self.call("Target.attachToTarget", {"targetId": target, "flatten": True})["sessionId"]
-        for domain in ("Runtime", "Log", "Page"):
-            self.call(f"{domain}.enable", session=session)
-        self.call("Emulation.setDeviceMetricsOverride",
-                  {"width": width, "height": height, "deviceScaleFactor": 1, "mobile": False}, session=session)
-        self.call("Page.navigate", {"url": url}, session=session)
-        while not any(e.get("method") == "Page.loadEventFired" and e.get("sessionId") == session
-                      for e in self.events):
-            self.events.append(self._receive())
-        self.call("Runtime.evaluate", {"expression": "1"}, session=session)  # flush pending events
-        return session
-
-    def evaluate(self, expression: str, session: str):
-        result = self.call("Runtime.evaluate", {"expression": expression, "returnByValue": True,
-                                                "awaitPromise": True}, session=session)
-        if "exceptionDetails" in result:
-            raise RuntimeError(f"{expression[:80]}: {result['exceptionDetails']}")
-        return result["result"].get("value")
-
-    def problems(self, session: str) -> list[str]:
-        found = []
-        for e in self.events:
-            method, p = e.get("method"), e.get("params", {})
-            if e.get("sessionId") != session:
-                continue
-            if method == "Runtime.consoleAPICalled" and p.get("type") in ("error", "assert", "warning"):
-                found.append(f"console.{p['type']}")
-            elif method == "Runtime.exceptionThrown":
-                found.append(f"exception: {p.get('exceptionDetails', {}).get('text')}")
-            elif method == "Log.entryAdded" and p.get("entry", {}).get("level") in ("error", "warning"):
-                found.append(f"log: {p['entry'].get('text')}")
-        return found
-
-    def close(self) -> None:
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(self.pid, signal.SIGTERM)
-        deadline = time.monotonic() + 10
-        while time.monotonic() < deadline and not os.waitpid(self.pid, os.WNOHANG)[0]:
-            time.sleep(0.05)
-        with contextlib.suppress(ProcessLookupError, ChildProcessError):
-            os.killpg(self.pid, signal.SIGKILL)
-            os.waitpid(self.pid, 0)
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(self.pid, signal.SIGKILL)  # helpers that outlived the browser
-        for fd in (self._in, self._out):
-            os.close(fd)
-        self.profile.cleanup()
-
-
 @pytest.fixture(scope="module")
 def devtools():
-    browser = _DevTools(_require_chromium())
+    browser = Chromium(_require_chromium(), timeout=30.0)
     try:
         yield browser
     finally:
