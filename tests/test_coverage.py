@@ -10,7 +10,7 @@ from toolkit.report.coverage import COVERAGE_CLAIMS, coverage_section
 def test_the_section_reports_the_kernels_verdicts_and_the_sampled_limits(paper_check):
     _, payload = paper_check  # fabc check --json of the repository's derivations (tests/conftest.py)
     section = coverage_section(payload)
-    claims, sampled = section.tables
+    claims, sampled, _ = section.tables
     by_id = {row[1]: row for row in claims.rows}
     assert set(by_id) == {cid for cid, _ in COVERAGE_CLAIMS}
     for cid in ("centroid-above-a", "centroid-below-b", "fabc-rate", "fabc-rate-case-a", "fabc-nd"):
@@ -24,7 +24,10 @@ def test_the_section_reports_the_kernels_verdicts_and_the_sampled_limits(paper_c
     assert float(rows["case B circle, BC"][1]) < float(rows["case A line, BC"][1])
     svg = base64.b64decode(section.figures[0].svg_base64)
     assert svg.startswith(b"<?xml") and b"<svg" in svg
-    assert any("Not covered" in p for p in section.paragraphs)  # the region of attraction is said to be open
+    roa = {row[0]: row for row in section.tables[2].rows}
+    assert roa["case_a_saturated, BC"][3] == "no"  # the paper's start lies outside the certified region
+    assert roa["case_a_saturated, BC"][4].startswith("certified: ")
+    assert roa["case_b_saturated, BC"][1] == "none"
 
 
 def test_without_a_check_the_claims_say_so():

@@ -4,7 +4,8 @@ The paper argues stability in continuous time, with unbounded actuators and fuzz
 section lists, beside each of those gaps, what the toolkit established and how: the kernel's claims about FABC's
 gains and rate (their ids and certificate types, from ``fabc check``'s payload), and the sampled loop's largest
 stable sample time (:mod:`toolkit.sampled`, a numerical linearisation, labelled as such), with the curve of the
-spectral radius against the sample time and the paper's 100 Hz loop marked.
+spectral radius against the sample time and the paper's 100 Hz loop marked; and the region of attraction under the
+wheel-speed limit (:mod:`toolkit.roa`), certified by the claims of ``derivations/06_actuator_region.py``.
 """
 
 from __future__ import annotations
@@ -65,6 +66,20 @@ def coverage_section(check: Mapping[str, Any] | None) -> ExtraSection:
         sampled_rows.append((label, "-" if t_max is None else f"{t_max:.4g}", f"{own:g}",
                              f"{linearise(sc, own, kind).rho:.6f}", f"{linearise(sc, 0.01, kind).rho:.6f}"))
     fig = plot_spectral_radius(curves, {"100 Hz (case A's loop)": 0.01, "1 kHz (case B's loop)": 0.001})
+    from toolkit.roa import region_of_attraction
+
+    chain = [c for c in claims.values() if str(c.get("file", "")).endswith("toolkit/roa.py")]
+    verdict = ("not checked" if not chain else
+               f"certified: {len(chain)} claims verified" if all(c["status"] == "verified" for c in chain) else
+               "not certified: " + ", ".join(sorted({c["status"] for c in chain if c["status"] != "verified"})))
+    roa_rows = []
+    for name in ("case_a_saturated", "case_b_saturated"):
+        sc = load_scenario(builtin_scenario(name))
+        for kind in ("bc", "fabc"):
+            reg = region_of_attraction(sc, kind)
+            roa_rows.append((f"{name}, {kind.upper()}", f"{float(reg.rho):.6g}" if reg.rho > 0 else "none",
+                             f"{reg.initial_v2[0]:.6g}", "yes" if all(reg.starts_inside) else "no",
+                             verdict if reg.rho > 0 else "the leader's drift alone exceeds the limit"))
     return ExtraSection(
         title="What the paper's proof covers, and what the toolkit proved instead",
         paragraphs=(
@@ -81,8 +96,13 @@ def coverage_section(check: Mapping[str, Any] | None) -> ExtraSection:
             "linearised about its equilibrium by automatic differentiation. T_max is the smallest T where the "
             "spectral radius reaches 1. This is a numerical result (floating point), checked against simulations "
             "at 0.9 and 1.1 T_max (tests/test_sampled.py), not a kernel certificate.",
-            "Not covered: a certified region of attraction under the wheel-speed limit (the actuator-limited "
-            "sublevel set of V2) is not established; the paper's 'global' claim holds only for unbounded actuators.",
+            "Actuator limits: the paper's 'global' stability holds only for unbounded actuators. Under the MX-106 "
+            "limit (4.71 rad/s) the kernel certified, by a chain of claims (derivations/06_actuator_region.py, "
+            "toolkit/roa.py: the signals' bounds, the drift terms of Eq. 17, the sublevel set inside a box, the "
+            "wheels on that box), the largest sublevel set {V2 <= rho*} on which no commanded wheel speed exceeds the "
+            "limit; inside it the unsaturated proof applies. The paper's starts lie far outside it. The certificate "
+            "is conservative: simulations from V2(0) = rho* never exceed the limit, and along the error axes the "
+            "commands first exceed it at about 5 to 78 times rho* (BC).",
         ),
         tables=(
             ReportTable("Claims about FABC's gains and rate (fabc check, derivations/04_fuzzy_gains_stability.py)",
@@ -91,6 +111,9 @@ def coverage_section(check: Mapping[str, Any] | None) -> ExtraSection:
                         "own sample time and at 100 Hz (numerical linearisation)",
                         ("loop", "T_max (s)", "case's T (s)", "rho at the case's T", "rho at 100 Hz"),
                         tuple(sampled_rows)),
+            ReportTable("The certified region under the wheel-speed limit: {V2 <= rho*}, and the case's start",
+                        ("scenario, controller", "rho*", "V2 at the start", "start inside?", "certificate"),
+                        tuple(roa_rows)),
         ),
         figures=(ReportFigure("Spectral radius of the linearised sampled loop against the sample time; rho < 1 is "
                               "local exponential stability", figure_to_svg_base64(fig)),),
