@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import base64
+import re
+
+import pytest
 
 from toolkit.report.coverage import COVERAGE_CLAIMS, coverage_section
 
@@ -10,7 +13,7 @@ from toolkit.report.coverage import COVERAGE_CLAIMS, coverage_section
 def test_the_section_reports_the_kernels_verdicts_and_the_sampled_limits(paper_check):
     _, payload = paper_check  # fabc check --json of the repository's derivations (tests/conftest.py)
     section = coverage_section(payload)
-    claims, sampled, _ = section.tables
+    claims, sampled, gains, _ = section.tables
     by_id = {row[1]: row for row in claims.rows}
     assert set(by_id) == {cid for cid, _ in COVERAGE_CLAIMS}
     for cid in ("centroid-above-a", "centroid-below-b", "fabc-rate", "fabc-rate-case-a", "fabc-nd"):
@@ -24,10 +27,20 @@ def test_the_section_reports_the_kernels_verdicts_and_the_sampled_limits(paper_c
     assert float(rows["case B circle, BC"][1]) < float(rows["case A line, BC"][1])
     svg = base64.b64decode(section.figures[0].svg_base64)
     assert svg.startswith(b"<?xml") and b"<svg" in svg
-    roa = {row[0]: row for row in section.tables[2].rows}
+    sweep = dict(gains.rows)
+    assert float(sweep["3, 3, 4"]) == pytest.approx(float(rows_of(sampled)["case A line, BC"][1]), rel=1e-3)
+    assert float(sweep["30, 30, 30"]) < float(sweep["3, 3, 4"]) < float(sweep["1, 1, 1"])  # faster gains, faster loop
+    roa = {row[0]: row for row in section.tables[3].rows}
     assert roa["case_a_saturated, BC"][3] == "no"  # the paper's start lies outside the certified region
     assert roa["case_a_saturated, BC"][4].startswith("certified: ")
     assert roa["case_b_saturated, BC"][1] == "none"
+    basin = next(p for p in section.paragraphs if p.startswith("Against the empirical basin"))
+    assert re.search(r"no run of the \d+ starting inside the certified region asked for more than the limit", basin)
+    assert len(section.figures) == 2
+
+
+def rows_of(table):
+    return {row[0]: row for row in table.rows}
 
 
 def test_without_a_check_the_claims_say_so():

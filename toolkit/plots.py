@@ -70,6 +70,7 @@ __all__ = [
     "figure_to_svg_base64",
     "length_unit",
     "plot_angular_velocity",
+    "plot_basin",
     "plot_benchmark_trajectories",
     "plot_desired_angular_velocity",
     "plot_gains",
@@ -493,6 +494,36 @@ def plot_benchmark_trajectories(runs: Runs, *, obstacles: Sequence[tuple[float, 
     ax.autoscale_view()
     ax.set_xlabel(f"x ({unit})")
     ax.set_ylabel(f"y ({unit})")
+    _figure_legend(fig, [ax])
+    return fig
+
+
+def plot_basin(ratio: np.ndarray, exceeded: np.ndarray, converged: np.ndarray, *, bins: int = 12) -> Figure:
+    """Runs from random starts against their :math:`V_2(0)/\\rho^*` (log scale): the share in each bin that never
+    asked the wheels for more than the limit, and the share that converged, with the certified region's edge
+    (``ratio = 1``) marked (:func:`toolkit.roa.sample_basin`)."""
+    ratio = np.asarray(ratio, float)
+    if ratio.size == 0 or not (ratio > 0).all():
+        raise ToolkitValueError("ratio must hold at least one value, all > 0")
+    edges = np.geomspace(ratio.min(), ratio.max() * (1 + 1e-9), bins + 1)
+    idx = np.clip(np.searchsorted(edges, ratio, side="right") - 1, 0, bins - 1)
+    mids, free, conv = [], [], []
+    for k in range(bins):
+        sel = idx == k
+        if sel.any():
+            mids.append(math.sqrt(edges[k] * edges[k + 1]))
+            free.append(100 * float(np.mean(~np.asarray(exceeded, bool)[sel])))
+            conv.append(100 * float(np.mean(np.asarray(converged, bool)[sel])))
+    fig = Figure(figsize=(7.0, 3.6), layout="constrained")
+    ax = fig.subplots()
+    ax.grid(True, which="both", linewidth=0.5, alpha=0.5)
+    ax.plot(mids, free, marker="o", color=_COLOURS[0], linewidth=_LINEWIDTH, label="never over the wheel limit")
+    ax.plot(mids, conv, marker="s", color=_COLOURS[2], linewidth=_LINEWIDTH, label="converged (saturated loop)")
+    ax.axvline(1.0, color=_REFERENCE_COLOURS[0], linestyle="--", linewidth=_THIN, label="certified region's edge")
+    ax.set_xscale("log")
+    ax.set_ylim(-5, 105)
+    ax.set_xlabel("V2(0) / rho*")
+    ax.set_ylabel("% of runs")
     _figure_legend(fig, [ax])
     return fig
 

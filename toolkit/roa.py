@@ -42,7 +42,7 @@ import sympy as sp
 from toolkit.errors import ToolkitValueError
 from toolkit.scenario import Scenario
 
-__all__ = ["Region", "region_of_attraction", "region_proofs"]
+__all__ = ["BasinSample", "Region", "region_of_attraction", "region_proofs", "sample_basin"]
 
 
 @dataclass(frozen=True)
@@ -265,3 +265,61 @@ def region_proofs(scenario: Scenario, region: Region) -> list:
                    lim**2 - (vcmd + sign_ * b / c * cw) ** 2, "positive semidefinite")
     proofs.append(wheel)
     return proofs
+
+
+@dataclass(frozen=True)
+class BasinSample:
+    """Runs from random starts: each start's :math:`V_2(0)`, whether a commanded wheel speed exceeded the limit,
+    and whether the run converged (its final position error within 1 % of its first)."""
+
+    v2: np.ndarray
+    exceeded: np.ndarray
+    converged: np.ndarray
+
+
+def sample_basin(scenario: Scenario, kind: str, region: Region, runs: int = 200, seed: int = 0,
+                 spread: tuple[float, float] = (0.1, 1000.0), duration_s: float = 20.0) -> BasinSample:
+    """The empirical side of :func:`region_of_attraction`: ``runs`` starts of follower 1 with errors in random
+    directions and :math:`V_2(0)` log-uniform in ``spread`` times :math:`\\rho^*`, simulated with the saturation on
+    (the compiled path, or the numpy engine without a C compiler; the scenario's sample time)."""
+    import dataclasses
+
+    from toolkit.codegen.c_code import BuildError, CompilerNotFoundError
+    from toolkit.expressions import T as TIME
+    from toolkit.fastsim import simulate_compiled
+    from toolkit.simulation import desired_point_function, simulate
+
+    def run_of(sc: Scenario):
+        try:
+            return simulate_compiled(sc, kind)
+        except (CompilerNotFoundError, BuildError):
+            return simulate(sc, kind)
+
+    if region.rho <= 0:
+        raise ToolkitValueError(f"{scenario.name}: no certified region to compare with")
+    rng = np.random.default_rng(seed)
+    rho, k4 = float(region.rho), float(region.kappa4)
+    lead, f = scenario.leader, scenario.followers[0]
+    l0, a0 = float(sp.sympify(f.l).subs(TIME, 0)), float(sp.sympify(f.alpha).subs(TIME, 0))
+    xd, yd = desired_point_function()(lead.x0, lead.y0, lead.theta0, l0, a0, scenario.robot.c)
+    short = dataclasses.replace(scenario, simulation=dataclasses.replace(scenario.simulation, duration=duration_s))
+    b, r = scenario.robot.half_axle, scenario.robot.wheel_radius
+    limit = float(region.limit_rad_s)
+    v2s, over, conv = [], [], []
+    for _ in range(runs):
+        d = rng.normal(size=3)
+        target = rho * math.exp(rng.uniform(math.log(spread[0]), math.log(spread[1])))
+        s = math.sqrt(target / ((d[0] ** 2 + d[1] ** 2) / 2 + k4 * d[2] ** 2))
+        ex, ey, eth = s * d
+        eth = (eth + math.pi) % (2 * math.pi) - math.pi  # the toolkit's wrap, [-pi, pi)
+        th = f.theta_d0 - eth
+        x = float(xd) - (math.cos(th) * ex - math.sin(th) * ey)
+        y = float(yd) - (math.sin(th) * ex + math.cos(th) * ey)
+        sc = dataclasses.replace(short, followers=(dataclasses.replace(f, x0=x, y0=y, theta0=th),))
+        run = run_of(sc).followers[0]
+        cmd = np.maximum(np.abs(run["v"] - b * run["omega"]), np.abs(run["v"] + b * run["omega"])) / r
+        pos = np.hypot(run["e_x"], run["e_y"])
+        v2s.append((run["e_x"][0] ** 2 + run["e_y"][0] ** 2) / 2 + k4 * run["e_theta"][0] ** 2)
+        over.append(bool(np.max(cmd) > limit * (1 + 1e-9)))
+        conv.append(bool(pos[-1] <= 0.01 * max(pos[0], 1e-12)))
+    return BasinSample(np.array(v2s), np.array(over), np.array(conv))

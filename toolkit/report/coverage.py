@@ -17,7 +17,7 @@ import numpy as np
 
 from toolkit.report.inputs import ExtraSection, ReportFigure, ReportTable
 
-__all__ = ["COVERAGE_CLAIMS", "SAMPLED_CASES", "coverage_section"]
+__all__ = ["BASIN_RUNS", "COVERAGE_CLAIMS", "GAIN_SWEEP", "SAMPLED_CASES", "coverage_section"]
 
 #: The claims the section reports, by id (derivations/04_fuzzy_gains_stability.py), with what each stands for.
 COVERAGE_CLAIMS: tuple[tuple[str, str], ...] = (
@@ -29,6 +29,11 @@ COVERAGE_CLAIMS: tuple[tuple[str, str], ...] = (
     ("fabc-rate", "dV2/dt <= -(2 kappa_min/(1 + c)) V2: exponential convergence"),
     ("fabc-rate-case-a", "The same for case A's universes, kappa_min = 3/10"),
 )
+#: BC's gains (k1, k2, k3) of the sample-time sweep; (3, 3, 4) is the paper's.
+GAIN_SWEEP: tuple[tuple[float, float, float], ...] = ((1, 1, 1), (3, 3, 4), (10, 10, 10), (10, 3, 4), (3, 10, 4),
+                                                       (3, 3, 20), (30, 30, 30))
+#: Runs of the empirical basin beside the certified region (toolkit.roa.sample_basin).
+BASIN_RUNS = 100
 #: The sampled-loop analyses: (label, scenario, controller); l and alpha frozen at t = 0 (toolkit.sampled).
 SAMPLED_CASES: tuple[tuple[str, str, str], ...] = (
     ("case A line, BC", "case_a", "bc"), ("case A line, FABC", "case_a", "fabc"),
@@ -65,6 +70,14 @@ def coverage_section(check: Mapping[str, Any] | None) -> ExtraSection:
         own = sc.controller.sample_time
         sampled_rows.append((label, "-" if t_max is None else f"{t_max:.4g}", f"{own:g}",
                              f"{linearise(sc, own, kind).rho:.6f}", f"{linearise(sc, 0.01, kind).rho:.6f}"))
+    import dataclasses
+
+    line = frozen_formation(load_scenario(builtin_scenario("case_a")))
+    gain_rows = []
+    for k1, k2, k3 in GAIN_SWEEP:
+        sc = dataclasses.replace(line, controller=dataclasses.replace(line.controller, k1=k1, k2=k2, k3=k3))
+        t_max = largest_stable_sample_time(sc, "bc")
+        gain_rows.append((f"{k1:g}, {k2:g}, {k3:g}", "-" if t_max is None else f"{t_max:.4g}"))
     fig = plot_spectral_radius(curves, {"100 Hz (case A's loop)": 0.01, "1 kHz (case B's loop)": 0.001})
     from toolkit.roa import region_of_attraction
 
@@ -80,6 +93,26 @@ def coverage_section(check: Mapping[str, Any] | None) -> ExtraSection:
             roa_rows.append((f"{name}, {kind.upper()}", f"{float(reg.rho):.6g}" if reg.rho > 0 else "none",
                              f"{reg.initial_v2[0]:.6g}", "yes" if all(reg.starts_inside) else "no",
                              verdict if reg.rho > 0 else "the leader's drift alone exceeds the limit"))
+    from toolkit.plots import plot_basin
+    from toolkit.roa import sample_basin
+
+    sat_a = load_scenario(builtin_scenario("case_a_saturated"))
+    reg_a = region_of_attraction(sat_a, "bc")
+    basin = sample_basin(sat_a, "bc", reg_a, runs=BASIN_RUNS, seed=0)
+    ratio = basin.v2 / float(reg_a.rho)
+    first_over = float(ratio[basin.exceeded].min()) if basin.exceeded.any() else None
+    basin_fig = plot_basin(ratio, basin.exceeded, basin.converged)
+    inside = ratio <= 1
+    over_inside = int(np.sum(basin.exceeded & inside))
+    inside_text = (f"no run of the {int(np.sum(inside))} starting inside the certified region asked for more than "
+                   "the limit" if over_inside == 0 else
+                   f"{over_inside} of the {int(np.sum(inside))} runs starting inside the certified region asked for "
+                   "more than the limit: THE CERTIFICATE AND THE SIMULATION DISAGREE")
+    basin_text = (f"Against the empirical basin (case_a_saturated, BC, {BASIN_RUNS} runs from random directions with "
+                  f"V2(0) from 0.1 to 1000 rho*, 20 s each): {inside_text}; the first run over the limit started at "
+                  f"{'-' if first_over is None else f'{first_over:.3g}'} rho*; "
+                  f"{100 * float(np.mean(basin.converged)):.0f} % converged with the saturation on, "
+                  f"{100 * float(np.mean(~basin.exceeded)):.0f} % never reached the limit.")
     return ExtraSection(
         title="What the paper's proof covers, and what the toolkit proved instead",
         paragraphs=(
@@ -103,6 +136,7 @@ def coverage_section(check: Mapping[str, Any] | None) -> ExtraSection:
             "limit; inside it the unsaturated proof applies. The paper's starts lie far outside it. The certificate "
             "is conservative: simulations from V2(0) = rho* never exceed the limit, and along the error axes the "
             "commands first exceed it at about 5 to 78 times rho* (BC).",
+            basin_text,
         ),
         tables=(
             ReportTable("Claims about FABC's gains and rate (fabc check, derivations/04_fuzzy_gains_stability.py)",
@@ -111,10 +145,14 @@ def coverage_section(check: Mapping[str, Any] | None) -> ExtraSection:
                         "own sample time and at 100 Hz (numerical linearisation)",
                         ("loop", "T_max (s)", "case's T (s)", "rho at the case's T", "rho at 100 Hz"),
                         tuple(sampled_rows)),
+            ReportTable("BC's largest stable sample time on case A's line for a sweep of gains (numerical "
+                        "linearisation)", ("k1, k2, k3", "T_max (s)"), tuple(gain_rows)),
             ReportTable("The certified region under the wheel-speed limit: {V2 <= rho*}, and the case's start",
                         ("scenario, controller", "rho*", "V2 at the start", "start inside?", "certificate"),
                         tuple(roa_rows)),
         ),
         figures=(ReportFigure("Spectral radius of the linearised sampled loop against the sample time; rho < 1 is "
-                              "local exponential stability", figure_to_svg_base64(fig)),),
+                              "local exponential stability", figure_to_svg_base64(fig)),
+                 ReportFigure("The certified region against the empirical basin: runs from random starts, binned by "
+                              "V2(0)/rho*", figure_to_svg_base64(basin_fig))),
     )
