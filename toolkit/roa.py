@@ -270,7 +270,8 @@ def region_proofs(scenario: Scenario, region: Region) -> list:
 @dataclass(frozen=True)
 class BasinSample:
     """Runs from random starts: each start's :math:`V_2(0)`, whether a commanded wheel speed exceeded the limit,
-    and whether the run converged (its final position error within 1 % of its first)."""
+    and whether the run converged: its final position error within the scenario's ``[sweep] success_band`` (as
+    ``fabc sweep`` judges a run), or within 1 % of its first without one."""
 
     v2: np.ndarray
     exceeded: np.ndarray
@@ -305,6 +306,7 @@ def sample_basin(scenario: Scenario, kind: str, region: Region, runs: int = 200,
     short = dataclasses.replace(scenario, simulation=dataclasses.replace(scenario.simulation, duration=duration_s))
     b, r = scenario.robot.half_axle, scenario.robot.wheel_radius
     limit = float(region.limit_rad_s)
+    band = scenario.sweep.success_band  # as fabc sweep judges a run; without one, 1 % of the run's first error
     v2s, over, conv = [], [], []
     for _ in range(runs):
         d = rng.normal(size=3)
@@ -321,5 +323,5 @@ def sample_basin(scenario: Scenario, kind: str, region: Region, runs: int = 200,
         pos = np.hypot(run["e_x"], run["e_y"])
         v2s.append((run["e_x"][0] ** 2 + run["e_y"][0] ** 2) / 2 + k4 * run["e_theta"][0] ** 2)
         over.append(bool(np.max(cmd) > limit * (1 + 1e-9)))
-        conv.append(bool(pos[-1] <= 0.01 * max(pos[0], 1e-12)))
+        conv.append(bool(pos[-1] <= band if band is not None else pos[-1] <= 0.01 * max(pos[0], 1e-12)))
     return BasinSample(np.array(v2s), np.array(over), np.array(conv))
