@@ -70,6 +70,11 @@ NONE_IS_WORST: Final = frozenset({"settling_time_s"})
 NOT_RANKED: Final = frozenset({"step_time_ns"})
 
 
+def controller_label(controller: str) -> str:
+    """A controller's name in the benchmark: a design file's stem, or the name given."""
+    return Path(controller).stem if controller.endswith(".py") else controller
+
+
 def benchmark_scenario(name: str) -> Path:
     """The path of a shipped benchmark scenario (:data:`BENCHMARK_SCENARIOS`)."""
     from toolkit.scenario import ScenarioError
@@ -116,7 +121,7 @@ def _finite_or_none(x: float | None) -> float | None:
 def cell_metrics(result: SimulationResult, scenario: Scenario) -> dict[str, float | None]:
     """The metrics of one run (the module docstring), without the compute time."""
     from toolkit.evaluation import run_metrics
-    from toolkit.validators import validate_run, wheel_speed_limit
+    from toolkit.validators import commanded_wheel_speeds, validate_run, wheel_speed_limit
 
     per = run_metrics(result)
     t = np.asarray(result.t, float)
@@ -136,9 +141,8 @@ def cell_metrics(result: SimulationResult, scenario: Scenario) -> dict[str, floa
     validation = validate_run(result, scenario)
     limit = wheel_speed_limit(scenario)
     if validation.actuator is not None and limit is not None:
-        rob = scenario.robot
-        over = [np.maximum(np.abs(f["v"] - rob.half_axle * f["omega"]), np.abs(f["v"] + rob.half_axle * f["omega"]))
-                / rob.wheel_radius > limit * (1 + 1e-9) for f in result.followers]
+        over = [np.maximum(*np.abs(commanded_wheel_speeds(f, scenario.robot))) > limit * (1 + 1e-9)
+                for f in result.followers]
         out["time_over_limit_pct"] = float(100.0 * np.mean(np.concatenate(over)))
     else:
         out["time_over_limit_pct"] = None
@@ -185,9 +189,9 @@ def run_cell(scenario: Scenario, controller: str, *, compile_c: bool = True) -> 
     from toolkit.design import DesignError
     from toolkit.fastsim import CompiledPathUnavailableError, simulate_compiled
     from toolkit.scenario import ScenarioError
-    from toolkit.simulation import SimulationDivergedError, design_scenario, simulate
+    from toolkit.simulation import design_scenario, simulate
 
-    label = Path(controller).stem if controller.endswith(".py") else controller
+    label = controller_label(controller)
     try:
         sc = design_scenario(scenario.with_controller(controller))
     except (ScenarioError, DesignError) as exc:
@@ -198,7 +202,7 @@ def run_cell(scenario: Scenario, controller: str, *, compile_c: bool = True) -> 
             result = simulate_compiled(sc, compile_c=compile_c)
         except (CompilerNotFoundError, BuildError, CompiledPathUnavailableError):  # no compiler, or [realism]
             result, engine = simulate(sc), "numpy"
-    except (SimulationDivergedError, DesignError, ToolkitError, ArithmeticError) as exc:
+    except (ToolkitError, ArithmeticError) as exc:  # divergence, a design's non-finite value, ...
         return Cell(scenario.name, label, "failed", str(exc), dict.fromkeys(METRICS), engine=engine)
     try:
         metrics = cell_metrics(result, sc)
@@ -297,7 +301,7 @@ def run_benchmark(controllers: Sequence[str] = DEFAULT_CONTROLLERS, scenarios: S
         if sc.name in loaded:
             raise ToolkitValueError(f"--scenarios: two scenarios are named {sc.name!r}")
         loaded[sc.name] = sc
-    labels = [Path(c).stem if c.endswith(".py") else c for c in controllers]
+    labels = [controller_label(c) for c in controllers]
     if len(set(labels)) != len(labels):
         raise ToolkitValueError(f"--controllers: a controller is named twice ({', '.join(labels)})")
     jobs = [(name, c) for name in loaded for c in controllers]

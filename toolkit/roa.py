@@ -68,21 +68,22 @@ class Region:
         return tuple(v <= float(self.rho) for v in self.initial_v2)
 
 
-def _rational_up(x: float, digits: int = 6) -> sp.Rational:
-    """A rational >= x with ``digits`` significant digits."""
+def _rational(x: float, up: bool, digits: int = 6) -> sp.Rational:
+    """A rational with ``digits`` significant digits, >= x (``up``) or <= x; 0 for x <= 0.  (Every use is checked
+    exactly afterwards: the bounds by the kernel's claims, rho* by the box's exact fit.)"""
     if x <= 0:
         return sp.Integer(0)
     e = math.floor(math.log10(x)) - digits + 1
-    return sp.Rational(math.ceil(x / 10.0**e)) * sp.Rational(10) ** e if e < 0 else \
-        sp.Integer(math.ceil(x / 10.0**e)) * 10**e
+    mantissa = math.ceil(x / 10.0**e) if up else math.floor(x / 10.0**e)
+    return sp.Integer(mantissa) * sp.Rational(10) ** e
 
 
-def _rational_down(x: float, digits: int = 6) -> sp.Rational:
-    if x <= 0:
-        return sp.Integer(0)
-    e = math.floor(math.log10(x)) - digits + 1
-    return sp.Rational(math.floor(x / 10.0**e)) * sp.Rational(10) ** e if e < 0 else \
-        sp.Integer(math.floor(x / 10.0**e)) * 10**e
+def _rational_up(x: float) -> sp.Rational:
+    return _rational(x, up=True)
+
+
+def _rational_down(x: float) -> sp.Rational:
+    return _rational(x, up=False)
 
 
 def _exact(x: float) -> sp.Rational:
@@ -137,7 +138,7 @@ def _limit(scenario: Scenario) -> sp.Rational:
     return _exact(lim)
 
 
-def _initial_v2(scenario: Scenario, kind: str, kappa4: sp.Rational) -> tuple[float, ...]:
+def _initial_v2(scenario: Scenario, kappa4: sp.Rational) -> tuple[float, ...]:
     import dataclasses
 
     from toolkit.simulation import simulate
@@ -191,7 +192,7 @@ def region_of_attraction(scenario: Scenario, kind: str = "bc") -> Region:
             if _worst(P, K, E, Eth, boc) <= r * limit:
                 break
             rho = _rational_down(float(rho) * (1 - 1e-5))
-    return Region(scenario.name, kind, rho, kappa4, P, K, limit, _initial_v2(scenario, kind, kappa4))
+    return Region(scenario.name, kind, rho, kappa4, P, K, limit, _initial_v2(scenario, kappa4))
 
 
 def region_proofs(scenario: Scenario, region: Region) -> list:
@@ -289,6 +290,7 @@ def sample_basin(scenario: Scenario, kind: str, region: Region, runs: int = 200,
     from toolkit.expressions import T as TIME
     from toolkit.fastsim import simulate_compiled
     from toolkit.simulation import desired_point_function, simulate
+    from toolkit.validators import commanded_wheel_speeds
 
     def run_of(sc: Scenario):
         try:
@@ -304,7 +306,6 @@ def sample_basin(scenario: Scenario, kind: str, region: Region, runs: int = 200,
     l0, a0 = float(sp.sympify(f.l).subs(TIME, 0)), float(sp.sympify(f.alpha).subs(TIME, 0))
     xd, yd = desired_point_function()(lead.x0, lead.y0, lead.theta0, l0, a0, scenario.robot.c)
     short = dataclasses.replace(scenario, simulation=dataclasses.replace(scenario.simulation, duration=duration_s))
-    b, r = scenario.robot.half_axle, scenario.robot.wheel_radius
     limit = float(region.limit_rad_s)
     band = scenario.sweep.success_band  # as fabc sweep judges a run; without one, 1 % of the run's first error
     v2s, over, conv = [], [], []
@@ -319,7 +320,7 @@ def sample_basin(scenario: Scenario, kind: str, region: Region, runs: int = 200,
         y = float(yd) - (math.sin(th) * ex + math.cos(th) * ey)
         sc = dataclasses.replace(short, followers=(dataclasses.replace(f, x0=x, y0=y, theta0=th),))
         run = run_of(sc).followers[0]
-        cmd = np.maximum(np.abs(run["v"] - b * run["omega"]), np.abs(run["v"] + b * run["omega"])) / r
+        cmd = np.maximum(*np.abs(commanded_wheel_speeds(run, scenario.robot)))
         pos = np.hypot(run["e_x"], run["e_y"])
         v2s.append((run["e_x"][0] ** 2 + run["e_y"][0] ** 2) / 2 + k4 * run["e_theta"][0] ** 2)
         over.append(bool(np.max(cmd) > limit * (1 + 1e-9)))

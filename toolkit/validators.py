@@ -26,11 +26,11 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from toolkit.results import SimulationResult
-from toolkit.scenario import Scenario
+from toolkit.results import SimulationResult, Trace
+from toolkit.scenario import RobotParams, Scenario
 
-__all__ = ["Validation", "Violation", "axle_centres", "robot_radius", "separation", "validate_run",
-           "wheel_speed_limit"]
+__all__ = ["Validation", "Violation", "axle_centres", "commanded_wheel_speeds", "robot_radius", "separation",
+           "validate_run", "wheel_speed_limit"]
 
 
 def robot_radius(scenario: Scenario) -> float:
@@ -57,6 +57,13 @@ def _commanded_wheels() -> Callable[..., tuple]:
 
     v, w, r, b = sp.symbols("v omega r b", real=True)
     return sp.lambdify((v, w, r, b), wheel_speeds(v, w, r, b), modules="numpy")
+
+
+def commanded_wheel_speeds(follower: Trace, robot: RobotParams) -> tuple[np.ndarray, np.ndarray]:
+    """A follower's commanded wheel speeds (rad/s), :math:`(v \\mp b\\omega)/r` from its ``v``, ``omega`` columns
+    (the controller's, before any saturation; :func:`toolkit.symbolic.kinematics.wheel_speeds`)."""
+    left, right = _commanded_wheels()(follower["v"], follower["omega"], robot.wheel_radius, robot.half_axle)
+    return np.asarray(left, float), np.asarray(right, float)
 
 
 @dataclass(frozen=True)
@@ -129,9 +136,7 @@ def validate_run(result: SimulationResult, scenario: Scenario) -> Validation:
     actuator = None
     limit = wheel_speed_limit(scenario)
     if limit is not None:
-        rob = scenario.robot
-        wheels = [np.abs(np.asarray(w, float)) for f in result.followers
-                  for w in _commanded_wheels()(f["v"], f["omega"], rob.wheel_radius, rob.half_axle)]
+        wheels = [np.abs(w) for f in result.followers for w in commanded_wheel_speeds(f, scenario.robot)]
         # a relative tolerance: a command saturated exactly onto the limit is at it, not above it
         actuator = _violation(t, np.column_stack(wheels) > limit * (1 + 1e-9))
     arena = None
