@@ -203,6 +203,7 @@ def test_fabc_benchmark_writes_json_html_and_pdf(tmp_path):
     if shutil.which("pdftotext"):
         text = subprocess.run(["pdftotext", str(out / "benchmark.pdf"), "-"], capture_output=True, text=True).stdout
         assert "evenly spaced times" in text  # still frames in the PDF instead of the animation
+        assert "played in a loop" not in text  # print media hides the animation's caption (and the animation)
         assert "Who wins which metric" in text
 
 

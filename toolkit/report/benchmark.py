@@ -55,14 +55,16 @@ def _fmt(x: float | None) -> str:
     return f"{x:.4g}"
 
 
-def _svg_img(fig: Any, alt: str) -> Markup:
+def _svg_img(fig: Any, alt: str, cls: str = "figure") -> Markup:
     from toolkit.plots import figure_to_svg_base64
 
-    return Markup(f'<img class="figure" alt="{jinja2.filters.escape(alt)}" '
+    return Markup(f'<img class="{cls}" alt="{jinja2.filters.escape(alt)}" '
                   f'src="data:image/svg+xml;base64,{figure_to_svg_base64(fig)}">')
 
 
-def _animation(result: SimulationResult, scenario: Scenario, for_pdf: bool) -> Markup:
+def _animation(result: SimulationResult, scenario: Scenario) -> dict[str, Markup]:
+    """The run played (an inline SVG, shown on screen) and its still frames (shown in print: the PDF), rendered
+    once for both, as in the reproduction report (``report.css``: ``figure.animation``)."""
     from toolkit.report.animation import Circle, animate_run
     from toolkit.validators import robot_radius
 
@@ -70,12 +72,11 @@ def _animation(result: SimulationResult, scenario: Scenario, for_pdf: bool) -> M
                        obstacles=[Circle(o.x, o.y, o.radius, o.name) for o in scenario.obstacles],
                        safety_radius=robot_radius(scenario), title=f"{scenario.name}: {result.info.get('controller')}",
                        frames=ANIMATION_FRAMES, duration_s=ANIMATION_SECONDS, stills=STILL_FRAMES)
-    if for_pdf:
-        return _svg_img(anim.stills, f"{scenario.name}: the robots at {STILL_FRAMES} times")
-    return Markup(anim.svg)
+    stills = _svg_img(anim.stills, f"{scenario.name}: the robots at {STILL_FRAMES} times", "figure anim-print")
+    return {"svg": Markup(anim.svg), "stills": stills}
 
 
-def _scenario_section(name: str, bench: BenchmarkResult, order: Sequence[str], for_pdf: bool) -> dict[str, Any]:
+def _scenario_section(name: str, bench: BenchmarkResult, order: Sequence[str]) -> dict[str, Any]:
     from toolkit.plots import plot_benchmark_trajectories
     from toolkit.validators import robot_radius
 
@@ -119,7 +120,7 @@ def _scenario_section(name: str, bench: BenchmarkResult, order: Sequence[str], f
     return {"name": name, "anchor": f"sc-{name}", "description": sc.description, "followers": len(sc.followers),
             "controllers": controllers, "metrics": metrics, "figure": figure, "shaping": shaping, "failed": failed,
             "engines": engines, "animated": animated,
-            "animation": _animation(runs[animated], sc, for_pdf) if animated else None,
+            "animation": _animation(runs[animated], sc) if animated else None,
             "file": str(sc.source_path.name) if sc.source_path else name}
 
 
@@ -160,31 +161,33 @@ def _environment() -> jinja2.Environment:
                               keep_trailing_newline=True)
 
 
-def render_benchmark_html(bench: BenchmarkResult, *, for_pdf: bool = False,
-                          provenance: Mapping[str, Any] | None = None) -> str:
-    """The benchmark report as one self-contained HTML document; ``for_pdf``: still frames for the animations."""
+def render_benchmark_html(bench: BenchmarkResult, *, provenance: Mapping[str, Any] | None = None) -> str:
+    """The benchmark report as one self-contained HTML document: each animation on screen, its still frames in
+    print (the PDF is made from the same document)."""
     env = _environment()
     assert env.loader is not None
     css = env.loader.get_source(env, "report.css")[0]
     order = list(next(iter(bench.cells.values())).keys()) if bench.cells else []
-    sections = [_scenario_section(name, bench, order, for_pdf) for name in bench.cells]
+    sections = [_scenario_section(name, bench, order) for name in bench.cells]
     context = {"title": "Formation-control benchmark", "css": Markup(css), "order": order, "sections": sections,
-               "headline": _headline(bench, order), "seconds": f"{bench.seconds:.1f}", "for_pdf": for_pdf,
+               "headline": _headline(bench, order), "seconds": f"{bench.seconds:.1f}",
                "provenance": dict(provenance or {})}
     return env.get_template("benchmark.html.j2").render(context)
 
 
 def write_benchmark_reports(bench: BenchmarkResult, html_path: Path | None, pdf_path: Path | None,
                             provenance: Mapping[str, Any] | None = None) -> list[Path]:
-    """Render ``benchmark.html`` (animated) and ``benchmark.pdf`` (still frames) in memory, then write each whole."""
+    """Render the report once, ``benchmark.html`` (animated) and ``benchmark.pdf`` (print media: still frames) from
+    it in memory, then write each whole."""
     from toolkit.atomic import write_atomic
     from toolkit.report.render import html_to_pdf
 
+    html = render_benchmark_html(bench, provenance=provenance)
     blobs: list[tuple[Path, bytes]] = []
     if html_path is not None:
-        blobs.append((Path(html_path), render_benchmark_html(bench, provenance=provenance).encode("utf-8")))
+        blobs.append((Path(html_path), html.encode("utf-8")))
     if pdf_path is not None:
-        blobs.append((Path(pdf_path), html_to_pdf(render_benchmark_html(bench, for_pdf=True, provenance=provenance))))
+        blobs.append((Path(pdf_path), html_to_pdf(html)))
     for path, blob in blobs:
         write_atomic(path, blob)
     return [p for p, _ in blobs]
