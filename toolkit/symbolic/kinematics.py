@@ -65,16 +65,18 @@ def sinc(h: sp.Expr) -> sp.Expr:
 
 
 def exact_arc(x: sp.Expr, y: sp.Expr, theta: sp.Expr, v: sp.Expr, omega: sp.Expr, c: sp.Expr,
-              dt: sp.Expr) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
+              dt: sp.Expr, *, sinc_function=sinc) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
     """The pose after ``dt`` of Eq. (1) from :math:`(x, y, \\theta)` with constant :math:`(v, \\omega)`.
 
     The axle centre :math:`(x, y) - c(\\cos\\theta, \\sin\\theta)` moves on a circle (a line if
     :math:`\\omega = 0`): it advances by the chord :math:`v\\,dt\\,\\mathrm{sinc}(\\omega\\,dt/2)` along the
     mean heading :math:`\\theta + \\omega\\,dt/2`; the controlled point is then re-attached ``c`` ahead at the
     new heading :math:`\\theta + \\omega\\,dt`.  Heading not wrapped: a robot's heading is continuous.
+    ``sinc_function``: :func:`sinc` (finite in floating point, for the engines) or ``sympy.sinc`` (analytic, for
+    differentiating the arc symbolically, :mod:`toolkit.sampled_exact`).
     """
     half = omega * dt / 2
-    chord = v * dt * sinc(half)
+    chord = v * dt * sinc_function(half)
     mid, theta2 = theta + half, theta + omega * dt
     ax = x - c * sp.cos(theta) + chord * sp.cos(mid)
     ay = y - c * sp.sin(theta) + chord * sp.sin(mid)
