@@ -23,8 +23,14 @@ def test_the_section_reports_the_kernels_verdicts_and_the_sampled_limits(paper_c
     rows = {row[0]: row for row in sampled.rows}
     # the paper's 100 Hz loop is inside every limit; the circle of case B needs a faster loop than the line
     for label, row in rows.items():
-        assert float(row[1]) > 0.01 and float(row[3]) < 1, label
+        assert float(row[1]) > 0.01 and float(row[4]) < 1, label
     assert float(rows["case B circle, BC"][1]) < float(rows["case A line, BC"][1])
+    # the kernel-checked bracket (derivations/07) on the line holds the numerical T_max; the circle has none
+    for label in ("case A line, BC", "case A line, FABC"):
+        lo, hi = (float(v) for v in re.match(r"\[([\d.]+), ([\d.]+)\]: \d+ claims verified$", rows[label][2]).groups())
+        assert lo <= float(rows[label][1]) * (1 + 1e-3) and float(rows[label][1]) * (1 - 1e-3) <= hi, label
+    for label in ("case B circle, BC", "case B circle, FABC"):
+        assert rows[label][2].startswith("none: no exact equilibrium"), label
     svg = base64.b64decode(section.figures[0].svg_base64)
     assert svg.startswith(b"<?xml") and b"<svg" in svg
     sweep = dict(gains.rows)

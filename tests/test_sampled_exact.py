@@ -72,7 +72,7 @@ def test_a_bracket_above_t_star_is_refuted(case_a):
     loop = exact_sampled_loop(case_a, "bc")
     bracket = schur_bracket(loop)
     wrong = dataclasses.replace(bracket, lower=sp.Rational(57, 100))  # T* = 0.5634...
-    stable = [p for p in sampled_proofs(loop, wrong) if p.title.startswith("Stable")][0]
+    stable = next(p for p in sampled_proofs(loop, wrong) if p.title.startswith("Stable"))
     results = {r.id: r for r in stable.check()}
     assert results["sampled-case_a-bc-a_0-stable"].status is Status.REFUTED
     assert results["sampled-case_a-bc-a_0-stable"].counterexample is not None
@@ -89,7 +89,7 @@ def test_time_varying_leader_is_named(case_a):
     from toolkit.expressions import T as TIME
 
     moving = dataclasses.replace(case_a, leader=dataclasses.replace(case_a.leader, v=20 + sp.sin(TIME)))
-    with pytest.raises(ToolkitValueError, match="leader.v"):
+    with pytest.raises(ToolkitValueError, match=r"leader\.v"):
         exact_sampled_loop(moving, "bc")
 
 
@@ -137,5 +137,5 @@ def test_localise_resolves_near_the_point():
 
 @pytest.mark.parametrize("expr", [sp.floor(x), sp.Abs(x - y), sp.Max(x, y), sp.Piecewise((x, x > y), (y, True))])
 def test_localise_refuses_a_kink(expr):
-    with pytest.raises(Exception, match="boundary|jumps|tie|kink"):
+    with pytest.raises(Exception, match=r"boundary|jumps|tie|kink"):
         localise(expr, {x: sp.Integer(1), y: sp.Integer(1)}, T)

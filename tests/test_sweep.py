@@ -46,7 +46,26 @@ def test_per_run_metrics_equal_single_simulations(short_a):
         assert row["peak_wheel_left_rad_s"] == pytest.approx(ref.peak_wheel_left_rad_s, rel=1e-9)
         assert row["peak_wheel_right_rad_s"] == pytest.approx(ref.peak_wheel_right_rad_s, rel=1e-9)
         assert row["control_effort"] == pytest.approx(ref.control_effort, rel=1e-9)
+        # V2 at the start, as the numpy engine reports it, and as Eq. (19)/(24) gives it from the first errors
+        run = simulate(one, "fabc").followers[0]
+        assert row["initial_V2"] == pytest.approx(float(run["V2"][0]), rel=1e-9)
+        c, e = short_a.robot.c, (run["e_x"][0], run["e_y"][0], run["e_theta"][0])
+        assert row["initial_V2"] == pytest.approx((e[0] ** 2 + e[1] ** 2) / 2 + c / 2 * e[2] ** 2, rel=1e-9)
     assert res.summary["runs"] == 5 and 0 <= res.summary["success_rate"] <= 1
+    bins = res.summary["success_by_initial_V2"]
+    assert sum(b["runs"] for b in bins) == 5
+    assert [b["v2_low"] for b in bins] == sorted(r["initial_V2"] for r in res.rows)
+
+
+def test_success_by_initial_v2_bins_by_hand():
+    from toolkit.sweep import success_by_initial_v2
+
+    rows = [{"initial_V2": v, "success": ok} for v, ok in ((5.0, 1.0), (1.0, 1.0), (9.0, 0.0), (3.0, 1.0),
+                                                           (7.0, 0.0), (2.0, 1.0), (None, 0.0))]
+    bins = success_by_initial_v2(rows, bins=2)  # sorted: 1 2 3 | 5 7 9 (the run without V2 is left out)
+    assert bins == [{"v2_low": 1.0, "v2_high": 3.0, "runs": 3, "success_rate": 1.0},
+                    {"v2_low": 5.0, "v2_high": 9.0, "runs": 3, "success_rate": 1 / 3}]
+    assert success_by_initial_v2([{"initial_V2": None, "success": 1.0}]) is None
 
 
 def test_bc_gains_are_drawn_when_ranges_are_given(short_a):

@@ -337,6 +337,10 @@ def _run_sweep(args: argparse.Namespace) -> int:
     console.print(f"{s['runs']} runs, success rate {100 * s['success_rate']:.1f} % ({s['failed_runs']} failed, "
                   f"{s['not_finite_runs']} of them not finite), {s['seconds']:.1f} s "
                   f"({s['runs_per_second']:.0f} runs/s); wrote {out / 'runs.csv'} and {out / 'summary.json'}")
+    if s.get("success_by_initial_V2"):
+        console.print("success rate against V2 at the start: " + "; ".join(
+            f"{b['v2_low']:.4g} to {b['v2_high']:.4g}: {100 * b['success_rate']:.0f} % of {b['runs']}"
+            for b in s["success_by_initial_V2"]))
     return 0
 
 

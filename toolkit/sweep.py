@@ -110,6 +110,9 @@ def rollout_metrics(t: np.ndarray, outs: np.ndarray, band: float | None,
     """
     o = dict(zip(names, outs, strict=True))
     w = trapezoid_weights(t) if weights is None else weights
+    # the run's start on the design's Lyapunov function, for the success rate against V2(0) (the basin)
+    v2 = float(o["V2"][0]) if "V2" in o and math.isfinite(float(o["V2"][0])) else None
+    start = {"initial_V2": v2}
     with np.errstate(all="ignore"):
         # one pass: any value not finite makes the sum not finite (a sum that only overflows is looked at too)
         if not math.isfinite(float(np.sum(outs))):
@@ -117,7 +120,7 @@ def rollout_metrics(t: np.ndarray, outs: np.ndarray, band: float | None,
             if bad.any():
                 k = int(np.argmax(bad))
                 return {"success": 0.0, "failure_reason": f"diverged: outputs not finite from t = {t[k]:.6g} s",
-                        **{name: None for name in METRICS[1:]}}
+                        **{name: None for name in METRICS[1:]}, **start}
         pos = np.hypot(o["e_x"], o["e_y"])
         left, right = o["wheel_left"], o["wheel_right"]
         final = float(pos[-1])
@@ -134,10 +137,10 @@ def rollout_metrics(t: np.ndarray, outs: np.ndarray, band: float | None,
     for name, value in values.items():
         if not math.isfinite(value):
             return {"success": 0.0, "failure_reason": f"{name} is not finite ({value})",
-                    **{n: None for n in METRICS[1:]}}
+                    **{n: None for n in METRICS[1:]}, **start}
     return {"success": float(final <= tol),
             "failure_reason": "" if final <= tol else f"final error {final:.4g} above the success band {tol:.4g}",
-            **values}
+            **values, **start}
 
 
 def run_chunk(scenario: Scenario, kind: str, states: list[np.ndarray], params: list[np.ndarray],
@@ -214,6 +217,22 @@ def sweep(scenario: Scenario, kind: str, runs: int, seed: int, *, workers: int =
     return SweepResult(rows, summarise(rows, scenario, kind, seed, seconds))
 
 
+def success_by_initial_v2(rows: list[dict[str, object]], bins: int = 5) -> list[dict[str, object]] | None:
+    """The success rate against the start's :math:`V_2` (the design's Lyapunov function at the first sample): the
+    runs split into ``bins`` groups of (about) equal size by ``initial_V2``, each ``{"v2_low", "v2_high", "runs",
+    "success_rate"}``; ``None`` when the design reports no ``V2``.  Beside a certified region :math:`\\{V_2 \\le
+    \\rho^*\\}` (``derivations/06_actuator_region.py``) it shows how far the empirical basin reaches."""
+    pairs = sorted((float(r["initial_V2"]), r["success"] == 1.0) for r in rows if r.get("initial_V2") is not None)
+    if not pairs:
+        return None
+    out = []
+    for group in np.array_split(np.arange(len(pairs)), min(bins, len(pairs))):
+        chunk = [pairs[i] for i in group]
+        out.append({"v2_low": chunk[0][0], "v2_high": chunk[-1][0], "runs": len(chunk),
+                    "success_rate": sum(ok for _, ok in chunk) / len(chunk)})
+    return out
+
+
 def summarise(rows: list[dict[str, float]], scenario: Scenario, kind: str, seed: int,
               seconds: float) -> dict[str, object]:
     """Success rate and the 5th/50th/95th percentiles of each metric over the successful runs."""
@@ -230,6 +249,7 @@ def summarise(rows: list[dict[str, float]], scenario: Scenario, kind: str, seed:
         key = "final error above the success band" if key.startswith("final error") else key
         reasons[key] = reasons.get(key, 0) + 1
     return {"scenario": scenario.name, "controller": kind, "runs": len(rows), "seed": seed,
+            "success_by_initial_V2": success_by_initial_v2(rows),
             "success_rate": len(ok) / len(rows), "failed_runs": len(failed),
             "not_finite_runs": sum(1 for r in failed if r.get("final_error") is None),
             "failure_reasons": reasons, "percentiles_of_successful_runs": pct,

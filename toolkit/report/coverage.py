@@ -41,6 +41,24 @@ SAMPLED_CASES: tuple[tuple[str, str, str], ...] = (
 )
 
 
+def _certified_bracket(scenario, kind: str, claims: Mapping[str, Any]) -> str:
+    """The kernel-checked bracket of T_max (toolkit.sampled_exact), with the verdict of its claims in ``claims``."""
+    from toolkit.sampled_exact import exact_sampled_loop, schur_bracket
+
+    loop = exact_sampled_loop(scenario, kind)
+    if loop.jacobian is None:
+        return f"none: {loop.reason}"
+    bracket = schur_bracket(loop)
+    span = (f"[{float(bracket.lower):.7g}, {float(bracket.upper):.7g}]" if bracket.upper is not None else
+            f"stable up to {float(bracket.lower):g} s")
+    prefix = f"sampled-{scenario.name}-{loop.controller}-"
+    mine = [c for cid, c in claims.items() if cid.startswith(prefix)]
+    if not mine:
+        return f"{span}, not checked"
+    bad = sorted({c["status"] for c in mine if c["status"] != "verified"})
+    return f"{span}: {len(mine)} claims verified" if not bad else f"{span}: NOT CERTIFIED ({', '.join(bad)})"
+
+
 def coverage_section(check: Mapping[str, Any] | None) -> ExtraSection:
     """The section, from ``fabc check``'s payload (``None``: the claims' rows say "not checked")."""
     from toolkit.errors import ToolkitValueError
@@ -68,7 +86,8 @@ def coverage_section(check: Mapping[str, Any] | None) -> ExtraSection:
         curves[label] = (grid[:len(rho)][keep], rho[keep])
         t_max = largest_stable_sample_time(sc, kind)
         own = sc.controller.sample_time
-        sampled_rows.append((label, "-" if t_max is None else f"{t_max:.4g}", f"{own:g}",
+        sampled_rows.append((label, "-" if t_max is None else f"{t_max:.4g}",
+                             _certified_bracket(load_scenario(builtin_scenario(name)), kind, claims), f"{own:g}",
                              f"{linearise(sc, own, kind).rho:.6f}", f"{linearise(sc, 0.01, kind).rho:.6f}"))
     import dataclasses
 
@@ -127,8 +146,12 @@ def coverage_section(check: Mapping[str, Any] | None) -> ExtraSection:
             "Sample time: the exact sampled loop (the law generated from its symbolic form, the exact arc of Eq. 1 "
             "over each sample, FABC's backward differences) on each case's leader with l and alpha frozen at t = 0, "
             "linearised about its equilibrium by automatic differentiation. T_max is the smallest T where the "
-            "spectral radius reaches 1. This is a numerical result (floating point), checked against simulations "
-            "at 0.9 and 1.1 T_max (tests/test_sampled.py), not a kernel certificate.",
+            "spectral radius reaches 1: a numerical result (floating point), checked against simulations at 0.9 and "
+            "1.1 T_max (tests/test_sampled.py). On case A's line the same loop is also derived exactly in SymPy "
+            "(toolkit/sampled_exact.py, derivations/07_sampled_data.py): the kernel checks its characteristic "
+            "polynomial, the bilinear map to the half-plane and the Hurwitz conditions, stable for every T below "
+            "the bracket and locally unstable just above it. On case B's circle the sampled loop's fixed point "
+            "moves with T and is transcendental: numerical only.",
             "Actuator limits: the paper's 'global' stability holds only for unbounded actuators. Under the MX-106 "
             "limit (4.71 rad/s) the kernel certified, by a chain of claims (derivations/06_actuator_region.py, "
             "toolkit/roa.py: the signals' bounds, the drift terms of Eq. 17, the sublevel set inside a box, the "
@@ -143,7 +166,8 @@ def coverage_section(check: Mapping[str, Any] | None) -> ExtraSection:
                         ("what", "claim id", "verdict", "certificate"), tuple(rows)),
             ReportTable("The sampled loop: largest stable sample time T_max and the spectral radius at the case's "
                         "own sample time and at 100 Hz (numerical linearisation)",
-                        ("loop", "T_max (s)", "case's T (s)", "rho at the case's T", "rho at 100 Hz"),
+                        ("loop", "T_max (s), numerical", "T_max, certified (derivations/07)", "case's T (s)",
+                         "rho at the case's T", "rho at 100 Hz"),
                         tuple(sampled_rows)),
             ReportTable("BC's largest stable sample time on case A's line for a sweep of gains (numerical "
                         "linearisation)", ("k1, k2, k3", "T_max (s)"), tuple(gain_rows)),
