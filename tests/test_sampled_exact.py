@@ -139,3 +139,16 @@ def test_localise_resolves_near_the_point():
 def test_localise_refuses_a_kink(expr):
     with pytest.raises(Exception, match=r"boundary|jumps|tie|kink"):
         localise(expr, {x: sp.Integer(1), y: sp.Integer(1)}, T)
+
+
+def test_fabc_runs_inside_the_bracket_converge_and_beyond_it_grow(case_a):
+    """Against simulation (the numpy engine with the fuzzy engine in the loop, not the frozen gains): a small offset
+    from the fixed point decays at 0.9 T_lo and grows at 1.1 T_hi."""
+    from test_sampled import _run
+
+    bracket = schur_bracket(exact_sampled_loop(case_a, "fabc"))
+    line = frozen_formation(case_a)
+    below = _run(line, 0.9 * float(bracket.lower), 400, (0.01, 0.0, 0.0), "fabc")
+    above = _run(line, 1.1 * float(bracket.upper), 400, (0.01, 0.0, 0.0), "fabc")
+    assert below[-1] < 1e-3 * below[0]
+    assert above[-1] > 10 * above[0]
