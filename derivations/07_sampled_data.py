@@ -57,7 +57,7 @@ scenario = load_scenario(builtin_scenario("case_a"))
 for kind in ("bc", "fabc"):
     loop = exact_sampled_loop(scenario, kind)
     bracket = schur_bracket(loop)
-    names = ", ".join(n.replace("_", "\\_") for n in loop.state_names)
+    names = ", ".join("\\texttt{" + n.replace("_", "\\_") + "}" for n in loop.state_names)
     frozen = "".join(f", {name} held at {float(value)!r}" for _, value, name in loop.frozen)
     intro.text(f"""
 **Case A, {kind.upper()}{frozen}.** With $z = ({names})$
@@ -71,8 +71,8 @@ for kind in ("bc", "fabc"):
     intro.text(f"""
 The first condition to fail is ${critical}$, at {exact_form}
 $\\approx {float(crit):.9g}$ s. The certified bracket: $T_{{max}} \\in [{float(bracket.lower):.9g},
-{float(bracket.upper):.9g}]$ s, so case A's 100 Hz loop ($T = 0.01$ s) is {float(bracket.lower) / 0.01:.0f} times
-inside it.
+{float(bracket.upper):.9g}]$ s: case A's 100 Hz loop ($T = 0.01$ s) is {float(bracket.lower) / 0.01:.0f} times
+faster than the slowest stable loop.
 """)
     sampled_proofs(loop, bracket)
 
