@@ -508,7 +508,7 @@ def _sys(**kw: object) -> MamdaniSystem:
             r"Variable 'x': samples must be None or an integer >= 2, got 1",
         ),
         (lambda: Term("", Tri(0, 1, 1)), r"Term name must be a non-empty string"),
-        (lambda: Term("t", (0, 1, 2)), r"Term 't': mf must be Tri or Trap, got tuple"),
+        (lambda: Term("t", (0, 1, 2)), r"Term 't': mf must be Tri, Trap, PiecewiseLinear or Curve, got tuple"),
         (lambda: Rule((), "t"), r"Rule antecedent must contain at least one"),
         (lambda: Rule((("x",),), "t"), r"Rule antecedent must be a sequence of \(variable name, term name\)"),
         (lambda: Rule((("x", ""),), "t"), r"Rule antecedent entries must be pairs of non-empty strings"),

@@ -4,7 +4,10 @@ Definitions (:mod:`~toolkit.fuzzy.membership`, :mod:`~toolkit.fuzzy.system`) are
 evaluation (:mod:`~toolkit.fuzzy.inference`) is written once over a small ops object, so the same code
 gives a vectorised NumPy evaluation (:func:`evaluate`) and a CasADi function (:func:`casadi_function`).
 Results equal scikit-fuzzy's ``ControlSystemSimulation.compute()`` under the conditions documented in
-:func:`infer`; scikit-fuzzy is used only as a test oracle and is not imported here.
+:func:`infer`; a system built from scikit-fuzzy objects (:func:`~toolkit.fuzzy.from_skfuzzy.from_skfuzzy`, which
+imports scikit-fuzzy only when called) equals it whatever its universe arrays hold.  Membership functions: exact
+triangles and trapezoids, point lists, and scikit-fuzzy's curves sampled on the universe array
+(:mod:`~toolkit.fuzzy.membership`); rules with NOT and weights.
 """
 
 from toolkit.fuzzy.inference import (
@@ -18,7 +21,7 @@ from toolkit.fuzzy.inference import (
     infer,
     output_grid,
 )
-from toolkit.fuzzy.membership import MembershipFunction, Trap, Tri
+from toolkit.fuzzy.membership import Curve, MembershipFunction, PiecewiseLinear, Trap, Tri
 from toolkit.fuzzy.paper import FabcFuzzyRanges, kappa1_system, kappa23_system, suggest_fuzzy_ranges
 from toolkit.fuzzy.system import MamdaniSystem, Rule, Term, Variable
 
@@ -26,11 +29,13 @@ __all__ = [
     "CASADI_OPS",
     "NUMPY_OPS",
     "CasadiOps",
+    "Curve",
     "FabcFuzzyRanges",
     "MamdaniSystem",
     "MembershipFunction",
     "NumpyOps",
     "Ops",
+    "PiecewiseLinear",
     "Rule",
     "Term",
     "Trap",

@@ -4,8 +4,10 @@ Semantics (identical to scikit-fuzzy's ``ControlSystemSimulation.compute()`` und
 :func:`infer`):
 
 1. each crisp input is clipped to its variable's universe;
-2. fuzzification: exact triangular/trapezoidal memberships;
-3. rule firing strength = min over the antecedent memberships (AND);
+2. fuzzification: exact triangular/trapezoidal memberships, point lists interpolated linearly (scikit-fuzzy's
+   ``interp_membership``), curves sampled on the universe array and interpolated likewise;
+3. rule firing strength = min over the antecedent memberships (AND), ``1 - mu`` for a NOT, times the rule's
+   weight;
 4. implication = min (each output term is cut at its level), aggregation = max over rules and terms; the
    cut level of an output term is the max of the firing strengths of the rules that conclude it;
 5. centroid defuzzification of the aggregated membership, piecewise-linearly interpolated between the
@@ -27,7 +29,7 @@ import casadi as ca
 import numpy as np
 
 from toolkit.errors import ToolkitValueError
-from toolkit.fuzzy.membership import MembershipFunction, trapezoid_params
+from toolkit.fuzzy.membership import MembershipFunction, PiecewiseLinear, trapezoid_params
 from toolkit.fuzzy.system import MamdaniSystem
 
 __all__ = [
@@ -167,7 +169,28 @@ class _MembershipPlan:
     zero: bool
 
 
-def _membership_plan(mf: MembershipFunction, lo: float, hi: float) -> _MembershipPlan:
+@dataclass(frozen=True)
+class _PiecewisePlan:
+    r"""A :class:`~toolkit.fuzzy.membership.PiecewiseLinear` membership as hinges: :math:`\mu(x) = y_0 + \sum_i
+    d_i \max(0, x - x_i)`, :math:`d_i` the change of slope at :math:`x_i` (zero changes left out), so that the
+    same arithmetic runs on numpy and CasADi; equal to ``numpy.interp`` to rounding."""
+
+    y0: float
+    knots: tuple[float, ...]
+    changes: tuple[float, ...]
+
+
+def _piecewise_plan(mf: PiecewiseLinear) -> _PiecewisePlan:
+    xs, ys = np.asarray(mf.xs), np.asarray(mf.ys)
+    slopes = np.diff(ys) / np.diff(xs)
+    changes = np.diff(np.concatenate([[0.0], slopes, [0.0]]))
+    keep = changes != 0
+    return _PiecewisePlan(float(ys[0]), tuple(xs[keep].tolist()), tuple(changes[keep].tolist()))
+
+
+def _membership_plan(mf: MembershipFunction, lo: float, hi: float) -> _MembershipPlan | _PiecewisePlan:
+    if isinstance(mf, PiecewiseLinear):
+        return _piecewise_plan(mf)
     a, b, c, d = trapezoid_params(mf)
     if d <= lo or a >= hi:
         return _MembershipPlan(a, d, None, None, False, False, True)
@@ -187,8 +210,13 @@ def _membership_plan(mf: MembershipFunction, lo: float, hi: float) -> _Membershi
     return _MembershipPlan(a, d, rise, fall, cap, floor, False)
 
 
-def _membership(p: _MembershipPlan, x: Any, ops: Ops) -> Any:
+def _membership(p: _MembershipPlan | _PiecewisePlan, x: Any, ops: Ops) -> Any:
     """Evaluate a planned membership function at (already clipped) ``x``."""
+    if isinstance(p, _PiecewisePlan):
+        mu = 0.0 * x + p.y0
+        for knot, change in zip(p.knots, p.changes, strict=True):
+            mu = mu + change * ops.maximum(x - knot, 0.0)
+        return mu
     if p.zero:
         return 0.0 * x
     parts = []
@@ -227,8 +255,9 @@ class _Slot:
 @dataclass(frozen=True)
 class _Plan:
     inputs: tuple[tuple[str, float, float], ...]  # (name, lo, hi)
-    memberships: dict[tuple[int, int], _MembershipPlan]  # (input index, term index) -> plan
-    rules: tuple[tuple[tuple[tuple[int, int], ...], int], ...]  # (antecedent keys, output term index)
+    memberships: dict[tuple[int, int], _MembershipPlan | _PiecewisePlan]  # (input index, term index) -> plan
+    #: (antecedent keys, negated flags, output term index, weight)
+    rules: tuple[tuple[tuple[tuple[int, int], ...], tuple[bool, ...], int, float], ...]
     n_out_terms: int
     g0: np.ndarray
     g1: np.ndarray
@@ -267,7 +296,7 @@ def output_grid(system: MamdaniSystem) -> np.ndarray:
     lo, hi = out.universe_min, out.universe_max
     pts = [lo, hi]
     for term in out.terms:
-        pts.extend(v for v in term.mf.vertices if lo < v < hi)
+        pts.extend(v for v in out.effective(term).vertices if lo < v < hi)
     if out.samples is not None:
         pts.extend(np.linspace(lo, hi, out.samples).tolist())
     return np.unique(np.asarray(pts, dtype=float))
@@ -286,16 +315,18 @@ def _build_plan(system: MamdaniSystem) -> _Plan:
             var = system.inputs[i]
             k = var.term_names.index(term_name)
             if (i, k) not in memberships:
-                memberships[(i, k)] = _membership_plan(var.terms[k].mf, var.universe_min, var.universe_max)
+                memberships[(i, k)] = _membership_plan(var.effective(var.terms[k]), var.universe_min,
+                                                       var.universe_max)
             keys.append((i, k))
-        rules.append((tuple(keys), out_terms.index(rule.consequent)))
+        negated = rule.negated or (False,) * len(keys)
+        rules.append((tuple(keys), tuple(negated), out_terms.index(rule.consequent), rule.weight))
 
     out = system.output
     grid = output_grid(system)
     values = np.stack(
         [
-            np.asarray(_membership(_membership_plan(t.mf, out.universe_min, out.universe_max), grid, NUMPY_OPS))
-            * np.ones_like(grid)
+            np.asarray(_membership(_membership_plan(out.effective(t), out.universe_min, out.universe_max), grid,
+                                   NUMPY_OPS)) * np.ones_like(grid)
             for t in out.terms
         ]
     )  # (terms, grid points), exact pointwise memberships
@@ -382,10 +413,13 @@ def infer(system: MamdaniSystem, inputs: Mapping[str, Any], ops: Ops) -> Any:
 
     # Rule firing (AND = min) and accumulation of the cut level per output term (max).
     cuts: list[Any] = [None] * plan.n_out_terms
-    for keys, k in plan.rules:
-        w = mu[keys[0]]
-        for key in keys[1:]:
-            w = ops.minimum(w, mu[key])
+    for keys, negated, k, weight in plan.rules:
+        lits = [1.0 - mu[key] if neg else mu[key] for key, neg in zip(keys, negated, strict=True)]  # NOT: 1 - mu
+        w = lits[0]
+        for lit in lits[1:]:
+            w = ops.minimum(w, lit)
+        if weight != 1.0:
+            w = w * weight
         cuts[k] = w if cuts[k] is None else ops.maximum(cuts[k], w)
     cuts = [0.0 if c is None else c for c in cuts]
 

@@ -1,6 +1,7 @@
-"""Membership-function definitions (triangular and trapezoidal).
+"""Membership-function definitions: triangles and trapezoids (exact), piecewise-linear point lists, and the rest of
+scikit-fuzzy's vocabulary as sampled curves.
 
-These are pure, immutable *definitions*; evaluation lives in :mod:`toolkit.fuzzy.inference`.  Both shapes
+These are pure, immutable *definitions*; evaluation lives in :mod:`toolkit.fuzzy.inference`.  The two exact shapes
 are the pointwise functions of scikit-fuzzy's ``trimf`` / ``trapmf``:
 
 * ``Tri(a, b, c)``: 0 outside ``[a, c]``, rising linearly on ``[a, b]``, 1 at ``b``, falling on ``[b, c]``.
@@ -10,17 +11,31 @@ A degenerate edge (``a == b`` or ``b == c`` for ``Tri``; ``a == b`` or ``c == d`
 edge: a "shoulder".  The ordering ``a <= b <= c (<= d)`` and the position of vertical edges relative to the
 universe are checked when the term is placed in a :class:`~toolkit.fuzzy.system.Variable`, so that the
 error message can name the term and the variable (see :func:`check_shape`).
+
+* ``PiecewiseLinear(xs, ys)``: the line through the points, constant beyond the ends (``numpy.interp``).  It is
+  what scikit-fuzzy evaluates for a term sampled on its universe array (``interp_membership``), so a system
+  converted from scikit-fuzzy objects with their arrays (:mod:`toolkit.fuzzy.from_skfuzzy`) computes what
+  scikit-fuzzy computes, whether the array holds the term's vertices or not.
+* ``Curve(kind, params)``: ``gaussmf``, ``gauss2mf``, ``gbellmf``, ``sigmf``, ``dsigmf``, ``psigmf``, ``pimf``,
+  ``smf``, ``zmf`` with scikit-fuzzy's parameter order.  A curve has no closed-form centroid of its cut, so it is
+  used as scikit-fuzzy and MATLAB use it: sampled on its variable's universe array (``Variable(samples=n)``,
+  required) and interpolated linearly between the samples (:meth:`Curve.sample`).
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 import numbers
 from dataclasses import dataclass, fields
+from typing import Any
+
+import numpy as np
 
 from toolkit.errors import ToolkitValueError
 
-__all__ = ["MembershipFunction", "Trap", "Tri", "check_shape", "trapezoid_params"]
+__all__ = ["CURVES", "Curve", "MembershipFunction", "PiecewiseLinear", "Trap", "Tri", "check_shape",
+           "trapezoid_params"]
 
 
 def _fmt(x: float) -> str:
@@ -92,7 +107,160 @@ class Trap:
         return (self.a, self.b, self.c, self.d)
 
 
-MembershipFunction = Tri | Trap
+@dataclass(frozen=True)
+class PiecewiseLinear:
+    """Membership through the points ``(xs[i], ys[i])``, linear between them and constant beyond the ends.
+
+    ``xs`` strictly increasing (at least two points), ``ys`` in ``[0, 1]``; both finite.
+    """
+
+    xs: tuple[float, ...]
+    ys: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        try:
+            xs, ys = tuple(float(v) for v in self.xs), tuple(float(v) for v in self.ys)
+        except (TypeError, ValueError):
+            raise ToolkitValueError("PiecewiseLinear: xs and ys must be sequences of real numbers") from None
+        if len(xs) < 2 or len(xs) != len(ys):
+            raise ToolkitValueError(f"PiecewiseLinear: need xs and ys of the same length >= 2, got {len(xs)} and "
+                                    f"{len(ys)}")
+        if not all(math.isfinite(v) for v in xs + ys):
+            raise ToolkitValueError("PiecewiseLinear: xs and ys must be finite")
+        if any(b <= a for a, b in itertools.pairwise(xs)):
+            raise ToolkitValueError("PiecewiseLinear: xs must be strictly increasing")
+        if any(not 0.0 <= v <= 1.0 for v in ys):
+            raise ToolkitValueError(f"PiecewiseLinear: ys must lie in [0, 1], got min {min(ys):g}, max {max(ys):g}")
+        object.__setattr__(self, "xs", xs)
+        object.__setattr__(self, "ys", ys)
+
+    @property
+    def vertices(self) -> tuple[float, ...]:
+        """The breakpoints: ``xs``."""
+        return self.xs
+
+
+def _smf(x, a, b):
+    y = np.ones_like(x)
+    y[x <= a] = 0.0
+    m = (a + b) / 2.0
+    left, right = (a <= x) & (x <= m), (m <= x) & (x <= b)
+    y[left] = 2.0 * ((x[left] - a) / (b - a)) ** 2
+    y[right] = 1.0 - 2.0 * ((x[right] - b) / (b - a)) ** 2
+    return y
+
+
+def _zmf(x, a, b):
+    y = np.ones_like(x)
+    m = (a + b) / 2.0
+    left, right = (a <= x) & (x < m), (m <= x) & (x <= b)
+    y[left] = 1.0 - 2.0 * ((x[left] - a) / (b - a)) ** 2
+    y[right] = 2.0 * ((x[right] - b) / (b - a)) ** 2
+    y[x >= b] = 0.0
+    return y
+
+
+def _gauss(x, mean, sigma):
+    return np.exp(-((x - mean) ** 2) / (2.0 * sigma**2))
+
+
+def _gauss2(x, m1, s1, m2, s2):
+    y = np.ones_like(x)
+    y[x <= m1] = _gauss(x[x <= m1], m1, s1)
+    y[x > m2] = _gauss(x[x > m2], m2, s2)
+    return y
+
+
+def _sig(x, b, c):
+    return 1.0 / (1.0 + np.exp(-c * (x - b)))
+
+
+def _pimf(x, a, b, c, d):
+    y = np.ones_like(x)
+    y[x <= a] = 0.0
+    for lo, hi, f in ((a, (a + b) / 2.0, lambda u: 2.0 * ((u - a) / (b - a)) ** 2),
+                      ((a + b) / 2.0, b, lambda u: 1.0 - 2.0 * ((u - b) / (b - a)) ** 2)):
+        idx = ((lo <= x) if lo == a else (lo < x)) & (x <= hi)
+        y[idx] = f(x[idx])
+    idx = (c <= x) & (x < (c + d) / 2.0)
+    y[idx] = 1.0 - 2.0 * ((x[idx] - c) / (d - c)) ** 2
+    idx = ((c + d) / 2.0 <= x) & (x <= d)
+    y[idx] = 2.0 * ((x[idx] - d) / (d - c)) ** 2
+    y[x >= d] = 0.0
+    return y
+
+
+#: name -> (parameter names, constraint text, check, function of (x, *params)); scikit-fuzzy's parameter order.
+CURVES: dict[str, tuple[tuple[str, ...], str, Any, Any]] = {
+    "gaussmf": (("mean", "sigma"), "sigma != 0", lambda m, s: s != 0, _gauss),
+    "gauss2mf": (("mean1", "sigma1", "mean2", "sigma2"), "mean1 <= mean2, sigma1, sigma2 != 0",
+                 lambda m1, s1, m2, s2: m1 <= m2 and s1 != 0 and s2 != 0, _gauss2),
+    "gbellmf": (("a", "b", "c"), "a != 0, b > 0", lambda a, b, c: a != 0 and b > 0,
+                lambda x, a, b, c: 1.0 / (1.0 + np.abs((x - c) / a) ** (2 * b))),
+    "sigmf": (("b", "c"), "any", lambda b, c: True, _sig),
+    "dsigmf": (("b1", "c1", "b2", "c2"), "any", lambda *p: True,
+               lambda x, b1, c1, b2, c2: _sig(x, b1, c1) - _sig(x, b2, c2)),
+    "psigmf": (("b1", "c1", "b2", "c2"), "any", lambda *p: True,
+               lambda x, b1, c1, b2, c2: _sig(x, b1, c1) * _sig(x, b2, c2)),
+    "pimf": (("a", "b", "c", "d"), "a < b <= c < d", lambda a, b, c, d: a < b <= c < d, _pimf),
+    "smf": (("a", "b"), "a < b", lambda a, b: a < b, _smf),
+    "zmf": (("a", "b"), "a < b", lambda a, b: a < b, _zmf),
+}
+
+
+@dataclass(frozen=True)
+class Curve:
+    """One of scikit-fuzzy's curved membership functions (:data:`CURVES`), e.g. ``Curve("gaussmf", (0, 2))`` for
+    ``skfuzzy.gaussmf(x, 0, 2)``; sampled on its variable's universe array (the module docstring)."""
+
+    kind: str
+    params: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        if self.kind not in CURVES:
+            raise ToolkitValueError(f"Curve: unknown membership function '{self.kind}'; allowed: "
+                                    f"{', '.join(CURVES)}, and Tri (trimf), Trap (trapmf)")
+        names, rule, ok, _ = CURVES[self.kind]
+        try:
+            params = tuple(self.params)
+        except TypeError:
+            raise ToolkitValueError(f"Curve {self.kind}: params must be a sequence of {len(names)} numbers "
+                                    f"({', '.join(names)})") from None
+        if len(params) != len(names):
+            raise ToolkitValueError(f"Curve {self.kind}: needs {len(names)} parameters ({', '.join(names)}), got "
+                                    f"{len(params)}")
+        out = []
+        for name, value in zip(names, params, strict=True):
+            if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(float(value)):
+                raise ToolkitValueError(f"Curve {self.kind}: parameter {name} must be a finite real number, got "
+                                        f"{value!r}")
+            out.append(float(value))
+        if not ok(*out):
+            given = ", ".join(f"{n}={_fmt(v)}" for n, v in zip(names, out, strict=True))
+            raise ToolkitValueError(f"Curve {self.kind}: parameters ({given}) must satisfy {rule}")
+        object.__setattr__(self, "params", tuple(out))
+
+    def sample(self, xs: np.ndarray) -> np.ndarray:
+        """The membership at the points ``xs`` (scikit-fuzzy's formula, tested against it)."""
+        x = np.asarray(xs, dtype=float)
+        return CURVES[self.kind][3](x.copy(), *self.params)
+
+    def on(self, lo: float, hi: float, samples: int) -> PiecewiseLinear:
+        """The curve sampled on ``numpy.linspace(lo, hi, samples)``: what the engine evaluates."""
+        xs = np.linspace(lo, hi, samples)
+        ys = self.sample(xs)
+        if ys.min() < -1e-12 or ys.max() > 1 + 1e-12:
+            raise ToolkitValueError(f"Curve {self.kind}{self.params}: takes values outside [0, 1] on [{_fmt(lo)}, "
+                                    f"{_fmt(hi)}] (from {ys.min():.6g} to {ys.max():.6g}): not a membership function")
+        return PiecewiseLinear(tuple(xs.tolist()), tuple(np.clip(ys, 0.0, 1.0).tolist()))  # rounding only
+
+    @property
+    def vertices(self) -> tuple[float, ...]:
+        """None of its own: a curve's breakpoints are its variable's samples."""
+        return ()
+
+
+MembershipFunction = Tri | Trap | PiecewiseLinear | Curve
 """Type of a membership-function definition."""
 
 
@@ -130,8 +298,11 @@ def check_shape(mf: MembershipFunction, where: str, universe_min: float, univers
             raise ToolkitValueError(
                 f"{where}: need a <= b <= c <= d, got ({_fmt(mf.a)}, {_fmt(mf.b)}, {_fmt(mf.c)}, {_fmt(mf.d)})"
             )
+    elif isinstance(mf, PiecewiseLinear | Curve):
+        return  # validated on construction; a curve's samples are checked by its variable
     else:
-        raise ToolkitValueError(f"{where}: membership function must be Tri or Trap, got {type(mf).__name__}")
+        raise ToolkitValueError(f"{where}: membership function must be Tri, Trap, PiecewiseLinear or Curve, got "
+                                f"{type(mf).__name__}")
     a, b, c, d = trapezoid_params(mf)
     lo, hi = universe_min, universe_max
     universe = f"[{_fmt(lo)}, {_fmt(hi)}]"

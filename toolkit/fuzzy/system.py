@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from toolkit.errors import ToolkitValueError
-from toolkit.fuzzy.membership import MembershipFunction, Trap, Tri, _fmt, check_shape
+from toolkit.fuzzy.membership import Curve, MembershipFunction, PiecewiseLinear, Trap, Tri, _fmt, check_shape
 
 __all__ = ["MamdaniSystem", "Rule", "Term", "Variable"]
 
@@ -54,8 +54,9 @@ class Term:
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
             raise ToolkitValueError(f"Term name must be a non-empty string, got {self.name!r}")
-        if not isinstance(self.mf, Tri | Trap):
-            raise ToolkitValueError(f"Term '{self.name}': mf must be Tri or Trap, got {type(self.mf).__name__}")
+        if not isinstance(self.mf, Tri | Trap | PiecewiseLinear | Curve):
+            raise ToolkitValueError(f"Term '{self.name}': mf must be Tri, Trap, PiecewiseLinear or Curve, got "
+                                    f"{type(self.mf).__name__}")
 
 
 @dataclass(frozen=True)
@@ -123,6 +124,20 @@ class Variable:
                                     f"{self.samples!r}")
         if self.samples is not None:
             object.__setattr__(self, "samples", int(self.samples))
+        for term in terms:
+            if isinstance(term.mf, Curve):
+                if self.samples is None:
+                    raise ToolkitValueError(f"Variable '{self.name}': term '{term.name}' is a {term.mf.kind} curve, "
+                                            "sampled on the universe array: give samples= (its number of points, "
+                                            "as scikit-fuzzy's np.linspace universe or MATLAB's 101)")
+                term.mf.on(lo, hi, self.samples)  # values outside [0, 1] are named here
+
+    def effective(self, term: Term) -> MembershipFunction:
+        """What the engine evaluates for ``term``: its membership function, or a curve sampled on the universe
+        array ``np.linspace(universe_min, universe_max, samples)`` (:meth:`~toolkit.fuzzy.membership.Curve.on`)."""
+        if isinstance(term.mf, Curve):
+            return term.mf.on(self.universe_min, self.universe_max, self.samples)
+        return term.mf
 
     @property
     def term_names(self) -> tuple[str, ...]:
@@ -148,10 +163,17 @@ class Rule:
         two rules ``A -> C`` and ``B -> C`` (identical under max aggregation).
     consequent : str
         Name of a term of the system's output variable.
+    negated : tuple of bool, optional
+        Per antecedent entry, ``True`` for NOT (membership ``1 - mu``, scikit-fuzzy's ``~term``); empty: none.
+    weight : float, optional
+        In ``[0, 1]``: the firing strength is multiplied by it (scikit-fuzzy's ``term % w``, MATLAB's rule
+        weight).
     """
 
     antecedent: tuple[tuple[str, str], ...]
     consequent: str
+    negated: tuple[bool, ...] = ()
+    weight: float = 1.0
 
     def __post_init__(self) -> None:
         try:
@@ -168,6 +190,15 @@ class Rule:
         if not isinstance(self.consequent, str) or not self.consequent:
             raise ToolkitValueError(f"Rule consequent must be a non-empty term name, got {self.consequent!r}")
         object.__setattr__(self, "antecedent", antecedent)
+        negated = tuple(self.negated)
+        if negated and (len(negated) != len(antecedent) or not all(isinstance(n, bool) for n in negated)):
+            raise ToolkitValueError(f"Rule negated must be empty or one bool per antecedent entry ({len(antecedent)}),"
+                                    f" got {self.negated!r}")
+        object.__setattr__(self, "negated", negated if any(negated) else ())
+        w = _finite_real(self.weight, "Rule weight")
+        if not 0.0 <= w <= 1.0:
+            raise ToolkitValueError(f"Rule weight must lie in [0, 1], got {_fmt(w)}")
+        object.__setattr__(self, "weight", w)
 
 
 @dataclass(frozen=True)
