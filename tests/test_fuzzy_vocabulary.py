@@ -17,7 +17,7 @@ from skfuzzy import control as ctrl
 from toolkit.errors import ToolkitValueError
 from toolkit.fuzzy import MamdaniSystem, Rule, Term, Tri, Variable, casadi_function, evaluate
 from toolkit.fuzzy.from_skfuzzy import from_skfuzzy
-from toolkit.fuzzy.membership import CURVES, Curve
+from toolkit.fuzzy.membership import CURVES, Curve, PiecewiseLinear
 
 # the curve's parameters, drawn inside the constraints scikit-fuzzy states (or needs to stay in [0, 1])
 _P = st.floats(-5, 5)
@@ -221,6 +221,8 @@ def test_a_converted_system_compiles_to_c(tmp_path):
     (lambda: Variable("x", 0, 1, (Term("d", Curve("dsigmf", (0.7, 5, 0.2, 5))),), samples=11),
      r"takes values outside \[0, 1\]"),
     (lambda: Rule((("x", "a"),), "b", weight=1.5), r"Rule weight must lie in \[0, 1\], got 1.5"),
+    (lambda: PiecewiseLinear((0.0, 5e-324), (0.0, 1.0)), r"from x = 0.0 to 5e-324 is too steep"),
+    (lambda: PiecewiseLinear((0.0, 1.0, 0.5), (0.0, 1.0, 0.0)), r"xs must be strictly increasing"),
     (lambda: Rule((("x", "a"),), "b", negated=(True, False)), r"one bool per antecedent entry"),
 ])
 def test_bad_vocabulary_is_named(make, message):

@@ -171,21 +171,28 @@ class _MembershipPlan:
 
 @dataclass(frozen=True)
 class _PiecewisePlan:
-    r"""A :class:`~toolkit.fuzzy.membership.PiecewiseLinear` membership as hinges: :math:`\mu(x) = y_0 + \sum_i
-    d_i \max(0, x - x_i)`, :math:`d_i` the change of slope at :math:`x_i` (zero changes left out), so that the
-    same arithmetic runs on numpy and CasADi; equal to ``numpy.interp`` to rounding."""
+    r"""A :class:`~toolkit.fuzzy.membership.PiecewiseLinear` membership as the sum of its segments' rises,
+    :math:`\mu(x) = y_0 + \sum_i s_i (\mathrm{clip}(x, x_i, x_{i+1}) - x_i)`: arithmetic and clips only, so the
+    same code runs on numpy and CasADi, and every term is bounded by its segment's :math:`|y_{i+1} - y_i|` (a hinge
+    sum :math:`\sum d_i \max(0, x - x_i)` loses the digits of a steep segment); equal to ``numpy.interp`` to
+    rounding.  Segments that continue their neighbour's line (to 1e-15) are merged."""
 
-    y0: float
-    knots: tuple[float, ...]
-    changes: tuple[float, ...]
+    xs: tuple[float, ...]
+    ys: tuple[float, ...]
+    slopes: tuple[float, ...]
 
 
 def _piecewise_plan(mf: PiecewiseLinear) -> _PiecewisePlan:
-    xs, ys = np.asarray(mf.xs), np.asarray(mf.ys)
-    slopes = np.diff(ys) / np.diff(xs)
-    changes = np.diff(np.concatenate([[0.0], slopes, [0.0]]))
-    keep = changes != 0
-    return _PiecewisePlan(float(ys[0]), tuple(xs[keep].tolist()), tuple(changes[keep].tolist()))
+    xs, ys = [mf.xs[0]], [mf.ys[0]]
+    for i in range(1, len(mf.xs) - 1):
+        x0, y0, x1, y1, x2, y2 = xs[-1], ys[-1], mf.xs[i], mf.ys[i], mf.xs[i + 1], mf.ys[i + 1]
+        if abs(y0 + (y2 - y0) * (x1 - x0) / (x2 - x0) - y1) > 1e-15:  # a real breakpoint
+            xs.append(x1)
+            ys.append(y1)
+    xs.append(mf.xs[-1])
+    ys.append(mf.ys[-1])
+    slopes = tuple((ys[i + 1] - ys[i]) / (xs[i + 1] - xs[i]) for i in range(len(xs) - 1))
+    return _PiecewisePlan(tuple(xs), tuple(ys), slopes)
 
 
 def _membership_plan(mf: MembershipFunction, lo: float, hi: float) -> _MembershipPlan | _PiecewisePlan:
@@ -213,9 +220,9 @@ def _membership_plan(mf: MembershipFunction, lo: float, hi: float) -> _Membershi
 def _membership(p: _MembershipPlan | _PiecewisePlan, x: Any, ops: Ops) -> Any:
     """Evaluate a planned membership function at (already clipped) ``x``."""
     if isinstance(p, _PiecewisePlan):
-        mu = 0.0 * x + p.y0
-        for knot, change in zip(p.knots, p.changes, strict=True):
-            mu = mu + change * ops.maximum(x - knot, 0.0)
+        mu = 0.0 * x + p.ys[0]
+        for i, slope in enumerate(p.slopes):  # each segment's rise up to x, at most |y_{i+1} - y_i|
+            mu = mu + slope * (ops.clip(x, p.xs[i], p.xs[i + 1]) - p.xs[i])
         return mu
     if p.zero:
         return 0.0 * x

@@ -129,6 +129,12 @@ class PiecewiseLinear:
             raise ToolkitValueError("PiecewiseLinear: xs and ys must be finite")
         if any(b <= a for a, b in itertools.pairwise(xs)):
             raise ToolkitValueError("PiecewiseLinear: xs must be strictly increasing")
+        with np.errstate(over="ignore", divide="ignore"):
+            slopes = np.diff(ys) / np.diff(xs)
+        if not np.all(np.isfinite(slopes)):
+            k = int(np.argmax(~np.isfinite(slopes)))
+            raise ToolkitValueError(f"PiecewiseLinear: the segment from x = {xs[k]!r} to {xs[k + 1]!r} is too steep "
+                                    "to represent (its slope is not a finite float)")
         if any(not 0.0 <= v <= 1.0 for v in ys):
             raise ToolkitValueError(f"PiecewiseLinear: ys must lie in [0, 1], got min {min(ys):g}, max {max(ys):g}")
         object.__setattr__(self, "xs", xs)
