@@ -149,3 +149,17 @@ def test_point_lists_evaluate_as_numpy_interp(xs, data):
     pts = np.linspace(-1, 11, 241)
     got = rule_firing(system, {"x": pts})[0]
     assert got == pytest.approx(np.interp(np.clip(pts, 0, 10), xs, ys), abs=1e-12)
+
+
+def test_product_and_coverage():
+    import dataclasses
+
+    prod = dataclasses.replace(_holey(), and_method="prod")
+    gaps = coverage_gaps(prod)  # the supports do not depend on the AND: the same hole
+    assert len(gaps) == 1 and gaps[0].lower == pytest.approx((4.0, 5.0))
+    with pytest.raises(ToolkitValueError, match="is not a box"):
+        coverage_gaps(prod, 0.3)
+    pts = {"x": np.array([5.5]), "y": np.array([4.2])}
+    m, lo = 1 - 0.5 / 2, 1 - 0.2  # Tri(3, 5, 7) at 5.5, Trap(0, 0, 4, 5) at 4.2
+    assert rule_firing(prod, pts)[2, 0] == pytest.approx(m * lo)
+    assert rule_firing(_holey(), pts)[2, 0] == pytest.approx(min(m, lo))

@@ -234,9 +234,44 @@ def test_unsupported_skfuzzy_settings_are_named():
     cs = _tipping()
     rules = list(cs.rules)
     rules[0].and_func = np.multiply
-    with pytest.raises(ToolkitValueError, match=r"rule 0 .*and_func multiply is not supported \(fmin only\)"):
+    with pytest.raises(ToolkitValueError, match=r"the rules' and_func are fmin, multiply: one of fmin or multiply"):
+        from_skfuzzy(cs)
+    cs = _tipping()
+    next(iter(cs.rules)).or_func = np.add
+    with pytest.raises(ToolkitValueError, match=r"rule 0 .*or_func add is not supported \(fmax only\)"):
         from_skfuzzy(cs)
     cs = _tipping()
     next(iter(cs.consequents)).defuzzify_method = "mom"
     with pytest.raises(ToolkitValueError, match=r"defuzzify_method 'mom' is not supported"):
         from_skfuzzy(cs)
+
+
+def test_product_and_is_skfuzzys_multiply():
+    x = ctrl.Antecedent(np.linspace(0, 10, 23), "x")
+    y = ctrl.Antecedent(np.linspace(0, 5, 14), "y")
+    out = ctrl.Consequent(np.linspace(0, 1, 17), "out")
+    x["a"], x["b"] = fuzz.gaussmf(x.universe, 3, 2), fuzz.trimf(x.universe, [4, 8, 10])
+    y["a"], y["b"] = fuzz.trapmf(y.universe, [0, 0, 1.7, 3.3]), fuzz.smf(y.universe, 1, 4)
+    out["lo"], out["hi"] = fuzz.trimf(out.universe, [0, 0, 0.6]), fuzz.trimf(out.universe, [0.3, 1, 1])
+    rules = [ctrl.Rule(x["a"] & y["a"], out["lo"], and_func=np.multiply),
+             ctrl.Rule(x["b"] & ~y["a"], out["hi"], and_func=np.multiply),
+             ctrl.Rule(x["a"] & y["b"], out["hi"] % 0.4, and_func=np.multiply)]
+    cs = ctrl.ControlSystem(rules)
+    mine = from_skfuzzy(cs)
+    assert mine.and_method == "prod"
+    compared = 0
+    for a, b in np.random.default_rng(3).uniform([0, 0], [10, 5], size=(40, 2)):
+        sim = ctrl.ControlSystemSimulation(cs)
+        sim.input["x"], sim.input["y"] = a, b
+        try:
+            sim.compute()
+        except ValueError:
+            continue
+        got = float(evaluate(mine, {"x": np.array([a]), "y": np.array([b])})[0])
+        assert got == pytest.approx(sim.output["out"], abs=1e-9)
+        assert float(casadi_function(mine)(a, b)) == pytest.approx(got, abs=1e-12)
+        compared += 1
+    assert compared >= 30
+    bad = [ctrl.Rule(x["a"] | y["a"], out["lo"], and_func=np.multiply)]
+    with pytest.raises(ToolkitValueError, match=r"with and_func multiply only conjunctions"):
+        from_skfuzzy(ctrl.ControlSystem(bad))

@@ -43,7 +43,7 @@ def rule_firing(system: MamdaniSystem, inputs: Mapping[str, Any]) -> np.ndarray:
     rows = []
     for keys, negated, _k, weight in plan.rules:
         lits = [1.0 - mu[key] if neg else mu[key] for key, neg in zip(keys, negated, strict=True)]
-        rows.append(np.minimum.reduce(lits) * weight)
+        rows.append((np.multiply.reduce(lits) if plan.and_prod else np.minimum.reduce(lits)) * weight)
     return np.stack(rows)
 
 
@@ -107,6 +107,9 @@ def coverage_gaps(system: MamdaniSystem, threshold: float = 0.0) -> list[Box]:
     all), exact up to the boxes' faces (the module docstring); ``[]`` when the rules cover the universe."""
     if not (isinstance(threshold, int | float) and 0.0 <= threshold <= 1.0):
         raise ToolkitValueError(f"threshold must be a number in [0, 1], got {threshold!r}")
+    if system.and_method == "prod" and threshold > 0:
+        raise ToolkitValueError(f"{system.name}: with and_method 'prod' the set where a rule fires at least a "
+                                "threshold is not a box; only threshold 0 (where no rule fires) is exact")
     names = system.input_names
     universes = [(v.universe_min, v.universe_max) for v in system.inputs]
     by_name = {v.name: v for v in system.inputs}

@@ -11,8 +11,9 @@ an exact :class:`~toolkit.fuzzy.membership.Tri` would differ from scikit-fuzzy b
 Rules: the antecedent tree of ``&``, ``|`` and ``~`` is put in disjunctive normal form (De Morgan for ``~`` of an
 aggregate: ``1 - min(a, b) = max(1 - a, 1 - b)``), one toolkit rule per conjunction, which max aggregation makes
 equal to the tree; a consequent weight (``term % w``) multiplies the firing strength, as scikit-fuzzy does.  The
-engine's AND is ``min``, its OR and accumulation ``max``, its defuzzifier the centroid: a rule or variable that sets
-other functions, or another defuzzifier, is refused with its name.
+engine's AND is ``min`` or the product (``and_func=np.multiply`` on every rule; then only conjunctions, since an OR
+does not distribute over a product), its OR and accumulation ``max``, its defuzzifier the centroid: a rule or
+variable that sets other functions, or another defuzzifier, is refused with its name.
 
 Where no rule fires scikit-fuzzy raises; the converted system returns ``fallback`` (by default the middle of the
 output universe), on every path (numpy, CasADi, C).
@@ -98,12 +99,18 @@ def from_skfuzzy(control_system: Any, output: str | None = None, *, name: str = 
                                 "is not supported (the maximum only)")
     inputs: dict[str, Any] = {}
     converted = []
+    ands = {getattr(r.and_func, "__name__", repr(r.and_func)) for r in rules}
+    if not ands <= {"fmin", "multiply"} or len(ands) > 1:
+        raise ToolkitValueError(f"the rules' and_func are {', '.join(sorted(ands))}: one of fmin or multiply, the "
+                                "same for every rule, is supported")
+    and_method = "prod" if ands == {"multiply"} else "min"
     for i, rule in enumerate(rules):
-        for attr, expected in (("and_func", np.fmin), ("or_func", np.fmax)):
-            func = getattr(rule, attr)
-            if func is not expected:
-                raise ToolkitValueError(f"rule {i} ({rule.label}): {attr} {getattr(func, '__name__', func)} is not "
-                                        f"supported ({expected.__name__} only)")
+        if rule.or_func is not np.fmax:
+            raise ToolkitValueError(f"rule {i} ({rule.label}): or_func {getattr(rule.or_func, '__name__', '?')} is "
+                                    "not supported (fmax only)")
+        if and_method == "prod" and _has_or_or_not(rule.antecedent):
+            raise ToolkitValueError(f"rule {i} ({rule.label}): with and_func multiply only conjunctions of terms are "
+                                    "supported (no | or ~ of an aggregate: they do not distribute over a product)")
         weights = [w.weight for w in rule.consequent if str(w.term.parent.label) == output]
         terms = [str(w.term.label) for w in rule.consequent if str(w.term.parent.label) == output]
         if not terms:
@@ -121,7 +128,17 @@ def from_skfuzzy(control_system: Any, output: str | None = None, *, name: str = 
     out = _variable(out_var)
     middle = 0.5 * (out.universe_min + out.universe_max)
     return MamdaniSystem(name, tuple(_variable(v) for v in inputs.values()), out, tuple(converted),
-                         middle if fallback is None else fallback)
+                         middle if fallback is None else fallback, and_method)
+
+
+def _has_or_or_not(node: Any) -> bool:
+    from skfuzzy.control.term import TermAggregate
+
+    if not isinstance(node, TermAggregate):
+        return False
+    if node.kind == "or" or (node.kind == "not" and isinstance(node.term1, TermAggregate)):
+        return True
+    return _has_or_or_not(node.term1) or (node.term2 is not None and _has_or_or_not(node.term2))
 
 
 def _antecedent_terms(node: Any) -> list[Any]:

@@ -6,8 +6,8 @@ Semantics (identical to scikit-fuzzy's ``ControlSystemSimulation.compute()`` und
 1. each crisp input is clipped to its variable's universe;
 2. fuzzification: exact triangular/trapezoidal memberships, point lists interpolated linearly (scikit-fuzzy's
    ``interp_membership``), curves sampled on the universe array and interpolated likewise;
-3. rule firing strength = min over the antecedent memberships (AND), ``1 - mu`` for a NOT, times the rule's
-   weight;
+3. rule firing strength = min (or, with ``and_method="prod"``, the product) over the antecedent memberships
+   (AND), ``1 - mu`` for a NOT, times the rule's weight;
 4. implication = min (each output term is cut at its level), aggregation = max over rules and terms; the
    cut level of an output term is the max of the firing strengths of the rules that conclude it;
 5. centroid defuzzification of the aggregated membership, piecewise-linearly interpolated between the
@@ -266,6 +266,7 @@ class _Plan:
     #: (antecedent keys, negated flags, output term index, weight)
     rules: tuple[tuple[tuple[tuple[int, int], ...], tuple[bool, ...], int, float], ...]
     n_out_terms: int
+    and_prod: bool
     g0: np.ndarray
     g1: np.ndarray
     slots: tuple[_Slot, ...]
@@ -353,7 +354,8 @@ def _build_plan(system: MamdaniSystem) -> _Plan:
     with np.errstate(divide="ignore"):
         inv_slope = np.where(dm != 0, (g1 - g0) / np.where(dm != 0, dm, 1.0), 0.0)
     slots = tuple(_Slot(term[r], s_m0[r], s_m1[r], slope[r], inv_slope[r]) for r in range(n_slots))
-    return _Plan(inputs, memberships, tuple(rules), len(out_terms), g0, g1, slots, system.fallback)
+    return _Plan(inputs, memberships, tuple(rules), len(out_terms), system.and_method == "prod", g0, g1, slots,
+                 system.fallback)
 
 
 def _plan(system: MamdaniSystem) -> _Plan:
@@ -424,7 +426,7 @@ def infer(system: MamdaniSystem, inputs: Mapping[str, Any], ops: Ops) -> Any:
         lits = [1.0 - mu[key] if neg else mu[key] for key, neg in zip(keys, negated, strict=True)]  # NOT: 1 - mu
         w = lits[0]
         for lit in lits[1:]:
-            w = ops.minimum(w, lit)
+            w = w * lit if plan.and_prod else ops.minimum(w, lit)
         if weight != 1.0:
             w = w * weight
         cuts[k] = w if cuts[k] is None else ops.maximum(cuts[k], w)

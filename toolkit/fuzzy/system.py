@@ -219,6 +219,9 @@ class MamdaniSystem:
     fallback : float
         Value returned where no rule fires (aggregated output membership identically zero).  Must lie in
         ``[output.universe_min, output.universe_max]``.
+    and_method : {"min", "prod"}
+        The AND of a rule's antecedent: the minimum (default; scikit-fuzzy's ``np.fmin``, MATLAB's ``min``) or the
+        product (``np.multiply``, MATLAB's ``prod``).
     """
 
     name: str
@@ -226,6 +229,7 @@ class MamdaniSystem:
     output: Variable
     rules: tuple[Rule, ...]
     fallback: float
+    and_method: str = "min"
 
     def __post_init__(self) -> None:
         _check_identifier(self.name, "MamdaniSystem name")
@@ -279,6 +283,8 @@ class MamdaniSystem:
                 f"of '{self.output.name}'"
             )
         object.__setattr__(self, "fallback", fallback)
+        if self.and_method not in ("min", "prod"):
+            raise ToolkitValueError(f"{sys_}: and_method must be 'min' or 'prod', got {self.and_method!r}")
 
     @property
     def input_names(self) -> tuple[str, ...]:
