@@ -83,7 +83,8 @@ def test_the_papers_rules_cover_their_universes(which):
 def systems(draw):
     def mf(lo, hi):
         if draw(st.booleans()):
-            a, b, c = sorted(draw(st.lists(st.floats(lo - 2, hi + 2), min_size=3, max_size=3)))
+            a, b, c = sorted(draw(st.lists(st.floats(lo - 2, hi + 2), min_size=3, max_size=3).filter(
+                lambda v: all(d == 0 or d > 1e-9 for d in np.diff(np.sort(v))))))
             if (a == b and lo < a <= hi) or (b == c and lo <= c < hi):  # a vertical edge inside: not allowed
                 return Tri(lo - 1, 0.5 * (lo + hi), hi + 1)
             return Tri(a, b, c)

@@ -59,6 +59,10 @@ def test_curves_are_skfuzzys_functions(curve):
     assert Curve(kind, params).sample(x) == pytest.approx(_skfuzzy_mf(kind, params, x), abs=1e-12)
 
 
+#: Every scikit-fuzzy system and simulation made by the random test, kept alive (see there).
+_KEEP: list = []
+
+
 @st.composite
 def skfuzzy_systems(draw):
     """A random scikit-fuzzy system: 1-2 inputs on universe arrays that rarely hold the vertices, terms of every
@@ -117,8 +121,10 @@ def test_converted_systems_compute_what_skfuzzy_computes(case):
     used = {str(a.label) for a in cs.antecedents}  # an input no rule reads is not an input of either system
     assert set(order) == used
     compared = 0
+    _KEEP.append(cs)  # scikit-fuzzy keys its state by id(control system): no later system may reuse this address
     for point in points:
         sim = ctrl.ControlSystemSimulation(cs)
+        _KEEP.append(sim)
         for name, value in zip(names, point, strict=True):
             if name in used:
                 sim.input[name] = value
@@ -130,13 +136,13 @@ def test_converted_systems_compute_what_skfuzzy_computes(case):
         from skfuzzy.control.controlsystem import CrispValueCalculator
 
         xs, agg, _ = CrispValueCalculator(next(iter(cs.consequents)), sim).find_memberships()
-        if np.trapezoid(agg, xs) < 1e-9:  # scikit-fuzzy divides by max(area, eps): its value is noise there
+        if np.trapezoid(agg, xs) < 1e-9 or not np.isfinite(ref):  # it divides by max(area, eps): noise there
             continue
         given_ = dict(zip(names, point, strict=True))
         got = float(evaluate(mine, {n: np.array([given_[n]]) for n in order})[0])
-        if not np.isfinite(ref):
-            continue
-        assert got == pytest.approx(ref, abs=1e-9 * max(1.0, abs(ref)))
+        # the centroid is moment/area: where the aggregate is low its rounding grows as 1/(its peak)
+        span = float(xs[-1] - xs[0])
+        assert got == pytest.approx(ref, abs=1e-9 * max(1.0, abs(ref)) + 1e-14 * span / float(agg.max()))
         assert float(f(*(given_[n] for n in order))) == pytest.approx(got, abs=1e-12 * max(1.0, abs(got)))
         compared += 1
     assume(compared > 0)
