@@ -40,10 +40,11 @@ def certified(request, case_a):
 def test_bracket_holds_the_numerical_t_max(certified, case_a):
     kind, loop, bracket = certified
     assert loop.jacobian is not None, loop.reason
-    numeric = largest_stable_sample_time(frozen_formation(case_a), kind, rel_tol=1e-9)
-    assert bracket.lower <= numeric <= bracket.upper
-    assert float(bracket.upper / bracket.lower) - 1 < 3e-6
-    assert bracket.lower < float(bracket.t_star) < bracket.upper
+    numeric = float(largest_stable_sample_time(frozen_formation(case_a), kind, rel_tol=1e-9))
+    lower, upper = float(bracket.lower), float(bracket.upper)
+    assert lower <= numeric <= upper
+    assert upper / lower - 1 < 3e-6
+    assert lower < float(bracket.t_star) < upper
 
 
 def test_bc_t_star_is_the_root_of_a0(case_a):
