@@ -230,6 +230,7 @@ def test_a_converted_system_compiles_to_c(tmp_path):
     (lambda: PiecewiseLinear((0.0, 5e-324), (0.0, 1.0)), r"from x = 0.0 to 5e-324 is too steep"),
     (lambda: PiecewiseLinear((0.0, 1.0, 0.5), (0.0, 1.0, 0.0)), r"xs must be strictly increasing"),
     (lambda: Rule((("x", "a"),), "b", negated=(True, False)), r"one bool per antecedent entry"),
+    (lambda: Rule((("x", "a"),), "b", negated=True), r"Rule negated must be a sequence of bool, got True"),
 ])
 def test_bad_vocabulary_is_named(make, message):
     with pytest.raises(ToolkitValueError, match=message):

@@ -190,7 +190,10 @@ class Rule:
         if not isinstance(self.consequent, str) or not self.consequent:
             raise ToolkitValueError(f"Rule consequent must be a non-empty term name, got {self.consequent!r}")
         object.__setattr__(self, "antecedent", antecedent)
-        negated = tuple(self.negated)
+        try:
+            negated = tuple(self.negated)
+        except TypeError:
+            raise ToolkitValueError(f"Rule negated must be a sequence of bool, got {self.negated!r}") from None
         if negated and (len(negated) != len(antecedent) or not all(isinstance(n, bool) for n in negated)):
             raise ToolkitValueError(f"Rule negated must be empty or one bool per antecedent entry ({len(antecedent)}),"
                                     f" got {self.negated!r}")
