@@ -170,6 +170,9 @@ def test_reproduce_writes_html_and_pdf_with_table3(tmp_path, monkeypatch):
     assert main(["reproduce", "--out-dir", str(out)]) == 0
     html, pdf = out / "paper-reproduction.html", out / "paper-reproduction.pdf"
     assert html.stat().st_size > 100_000 and pdf.read_bytes().startswith(b"%PDF")
+    page = html.read_text()
+    assert "FABC&#39;s fuzzy systems: membership functions, control surfaces and rule coverage" in page
+    assert "Boxes of the input universe where every rule fires below the threshold" in page
     metrics = json.loads((out / "runs" / "case_a" / "bc" / "metrics.json").read_text())
     peak = metrics["followers"]["follower_1"]["peak_wheel_left_rad_s"]
     assert f"{peak:.2f}" in html.read_text()

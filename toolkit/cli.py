@@ -617,8 +617,10 @@ def _reproduce_into(args: argparse.Namespace, stage: Path, names: Sequence[str],
         begin(3)
         compiled = fast and next(iter(fast.values())).info.get("engine") == "compiled"
         from toolkit.report.coverage import coverage_section
+        from toolkit.report.fuzzy import fuzzy_section
 
-        extra = [coverage_section(check)] + ([codegen_section(fast, numpy_runs)] if compiled else [])
+        extra = ([coverage_section(check), fuzzy_section("case_a")]
+                 + ([codegen_section(fast, numpy_runs)] if compiled else []))
         end(3)
         begin(4)
         inputs = load_inputs(run_dirs, check, "Reproduction of Nourizadeh, Yousefi-Koma and Ayati: BC and FABC "

@@ -51,6 +51,7 @@ import io
 import math
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import matplotlib as mpl
 import numpy as np
@@ -551,6 +552,45 @@ def plot_spectral_radius(curves: Mapping[str, tuple[np.ndarray, np.ndarray]],
     ax.set_ylabel("spectral radius of the sampled loop")
     _figure_legend(fig, [ax])
     return fig
+
+
+def plot_fuzzy_system(system: Any, *, points: int = 401) -> Figure:
+    """Each variable's membership functions over its universe (as the engine evaluates them: a curve sampled on its
+    universe array), inputs then the output, and the control surface of a two-input system
+    (:func:`toolkit.fuzzy.diagnostics.control_surface`) as a colour map with contour lines."""
+    from toolkit.fuzzy.diagnostics import control_surface
+
+    variables = (*system.inputs, system.output)
+    two = len(system.inputs) == 2
+    fig = Figure(figsize=(7.0, 2.0 * len(variables) + (3.2 if two else 0.0)), layout="constrained")
+    grid = fig.add_gridspec(len(variables) + (2 if two else 0), 1)
+    for i, var in enumerate(variables):
+        ax = fig.add_subplot(grid[i, 0])
+        x = np.linspace(var.universe_min, var.universe_max, points)
+        for k, term in enumerate(var.terms):
+            mu = _membership_values(var, term, x)
+            ax.plot(x, mu, color=_COLOURS[k % len(_COLOURS)], linewidth=_LINEWIDTH, label=term.name)
+        ax.set_ylim(-0.05, 1.05)
+        ax.set_ylabel(var.name)
+        ax.grid(True, linewidth=0.5, alpha=0.5)
+        ax.legend(loc="upper right", fontsize="small", ncol=min(len(var.terms), 5))
+    if two:
+        ax = fig.add_subplot(grid[len(variables):, 0])
+        X, Y, Z = control_surface(system, 61)
+        mesh = ax.pcolormesh(X, Y, Z, shading="auto", cmap="viridis", rasterized=True)  # an image: small SVG
+        ax.contour(X, Y, Z, levels=8, colors="white", linewidths=_THIN)
+        fig.colorbar(mesh, ax=ax, label=system.output.name)
+        ax.set_xlabel(system.inputs[0].name)
+        ax.set_ylabel(system.inputs[1].name)
+    return fig
+
+
+def _membership_values(var: Any, term: Any, x: np.ndarray) -> np.ndarray:
+    """The membership of ``term`` at ``x``, evaluated by the engine's own code."""
+    from toolkit.fuzzy.inference import NUMPY_OPS, _membership, _membership_plan
+
+    plan = _membership_plan(var.effective(term), var.universe_min, var.universe_max)
+    return np.broadcast_to(np.asarray(_membership(plan, x, NUMPY_OPS), float), x.shape)
 
 
 # --------------------------------------------------------------------------------------------------

@@ -1,0 +1,53 @@
+"""The report section on FABC's two fuzzy systems: their membership functions (the paper's lost Figures 2-3, with the
+toolkit's ranges), their control surfaces and the exact rule coverage (:mod:`toolkit.fuzzy.diagnostics`)."""
+
+from __future__ import annotations
+
+from toolkit.report.inputs import ExtraSection, ReportFigure, ReportTable
+
+__all__ = ["COVERAGE_THRESHOLDS", "fuzzy_section"]
+
+#: The firing levels below which the section looks for uncovered boxes (0: where no rule fires at all).
+COVERAGE_THRESHOLDS: tuple[float, ...] = (0.0, 0.25, 0.5)
+
+
+def _boxes_text(boxes) -> str:
+    if not boxes:
+        return "none"
+    shown = "; ".join("[" + ", ".join(f"{lo:.4g}..{hi:.4g}" for lo, hi in zip(b.lower, b.upper, strict=True)) + "]"
+                      for b in boxes[:4])
+    return f"{len(boxes)} box{'es' if len(boxes) > 1 else ''}: {shown}{' ...' if len(boxes) > 4 else ''}"
+
+
+def fuzzy_section(scenario_name: str = "case_a") -> ExtraSection:
+    """The section for the FABC systems built from ``scenario_name``'s ``[controller.fuzzy]`` ranges."""
+    from toolkit.fuzzy import kappa1_system, kappa23_system
+    from toolkit.fuzzy.diagnostics import coverage_gaps
+    from toolkit.plots import figure_to_svg_base64, plot_fuzzy_system
+    from toolkit.scenario import builtin_scenario, load_scenario
+
+    ranges = load_scenario(builtin_scenario(scenario_name)).controller.fuzzy
+    systems = (("kappa_1 (inputs e_x, d/dt e_theta)", kappa1_system(ranges)),
+               ("kappa = kappa_2 = kappa_3 (inputs e~, d/dt e~)", kappa23_system(ranges)))
+    rows = []
+    for label, system in systems:
+        rows.append((label, *(_boxes_text(coverage_gaps(system, t)) for t in COVERAGE_THRESHOLDS)))
+    figures = tuple(ReportFigure(f"{label}: membership functions ({scenario_name}'s ranges) and the control surface",
+                                 figure_to_svg_base64(plot_fuzzy_system(system))) for label, system in systems)
+    return ExtraSection(
+        title="FABC's fuzzy systems: membership functions, control surfaces and rule coverage",
+        paragraphs=(
+            "The paper's Figures 2 and 3 (the membership functions) are lost from the recovered text; these are the "
+            f"toolkit's, with {scenario_name}'s ranges ([controller.fuzzy], chosen by the stated rule) and Table 1's "
+            "rules, as the engine evaluates them. The control surface is the crisp gain over the two inputs' "
+            "universes (inputs are clipped to them).",
+            "Rule coverage is exact, not sampled (toolkit.fuzzy.diagnostics.coverage_gaps): a rule fires at least t "
+            "exactly on a product of intervals computed from the memberships' shapes, so the boxes where every rule "
+            "fires below t are found from the finitely many faces of those products. 'none' means every input "
+            "fires some rule at least that strongly.",
+        ),
+        tables=(ReportTable("Boxes of the input universe where every rule fires below the threshold",
+                            ("system", *(("no rule fires" if t == 0 else f"firing < {t:g}")
+                                         for t in COVERAGE_THRESHOLDS)), tuple(rows)),),
+        figures=figures,
+    )
