@@ -559,6 +559,7 @@ def plot_fuzzy_system(system: Any, *, points: int = 401) -> Figure:
     universe array), inputs then the output, and the control surface of a two-input system
     (:func:`toolkit.fuzzy.diagnostics.control_surface`) as a colour map with contour lines."""
     from toolkit.fuzzy.diagnostics import control_surface
+    from toolkit.fuzzy.inference import membership_values
 
     variables = (*system.inputs, system.output)
     two = len(system.inputs) == 2
@@ -568,7 +569,7 @@ def plot_fuzzy_system(system: Any, *, points: int = 401) -> Figure:
         ax = fig.add_subplot(grid[i, 0])
         x = np.linspace(var.universe_min, var.universe_max, points)
         for k, term in enumerate(var.terms):
-            mu = _membership_values(var, term, x)
+            mu = membership_values(var, term, x)
             ax.plot(x, mu, color=_COLOURS[k % len(_COLOURS)], linewidth=_LINEWIDTH, label=term.name)
         ax.set_ylim(-0.05, 1.05)
         ax.set_ylabel(var.name)
@@ -583,14 +584,6 @@ def plot_fuzzy_system(system: Any, *, points: int = 401) -> Figure:
         ax.set_xlabel(system.inputs[0].name)
         ax.set_ylabel(system.inputs[1].name)
     return fig
-
-
-def _membership_values(var: Any, term: Any, x: np.ndarray) -> np.ndarray:
-    """The membership of ``term`` at ``x``, evaluated by the engine's own code."""
-    from toolkit.fuzzy.inference import NUMPY_OPS, _membership, _membership_plan
-
-    plan = _membership_plan(var.effective(term), var.universe_min, var.universe_max)
-    return np.broadcast_to(np.asarray(_membership(plan, x, NUMPY_OPS), float), x.shape)
 
 
 # --------------------------------------------------------------------------------------------------

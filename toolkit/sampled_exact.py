@@ -129,10 +129,7 @@ def exact_sampled_loop(scenario: Scenario, kind: str | None = None) -> ExactSamp
     from toolkit.symbolic.kinematics import exact_arc
 
     lead, f = scenario.leader, scenario.followers[0]
-    for key, expr in (("leader.v", lead.v), ("leader.omega", lead.omega)):
-        if sp.sympify(expr).has(TIME):
-            raise ToolkitValueError(f"{scenario.name}: {key} = {expr} varies in time; the sampled-loop analysis "
-                                    "needs constant leader commands (a straight line or a circle)")
+    numeric_sc = frozen_formation(scenario)  # refuses a leader whose commands vary in time, naming them
     sc = design_scenario(scenario, kind)
     controller = make_controller(sc)
     program = controller.program
@@ -178,7 +175,6 @@ def exact_sampled_loop(scenario: Scenario, kind: str | None = None) -> ExactSamp
     def result(eq, frozen, J, reason, local=None):
         return ExactSampledLoop(scenario.name, label, T, names, z, F, eq, tuple(frozen), J, reason, local)
 
-    numeric_sc = frozen_formation(scenario)
     T0 = float(sc.controller.sample_time)
     lin = linearise(numeric_sc, T0, kind)
     guess = [sp.Rational(Fraction(v).limit_denominator(10**6)) if abs(v) < 1e12 else None for v in lin.equilibrium]
@@ -302,16 +298,16 @@ def hurwitz_conditions(a: tuple[sp.Expr, ...], T: sp.Symbol) -> list[tuple[str, 
     n = len(a) - 1
     raw = [("a_0", a[0])] + [(f"Delta_{k}", _hurwitz_matrix(a, k).det(method="berkowitz")) for k in range(1, n)]
     raw.append((f"a_{n}", a[n]))
-    out = []
-    for name, expr in raw:
-        poly = sp.Poly(sp.expand(expr), T)
-        if poly.is_zero:
-            out.append((name, sp.Integer(0), 0, sp.Integer(0)))
-            continue
-        m = min(mon[0] for mon in poly.monoms())
-        g = sp.expand(sp.cancel(poly.as_expr() / T**m))
-        out.append((name, sp.expand(expr), m, g))
-    return out
+    return [(name, sp.expand(expr), *_split_power(expr, T)) for name, expr in raw]
+
+
+def _split_power(expr: sp.Expr, T: sp.Symbol) -> tuple[int, sp.Expr]:
+    """``(m, g)`` with ``expr = T^m g(T)`` and :math:`g(0) \ne 0` (``(0, 0)`` for the zero polynomial)."""
+    poly = sp.Poly(sp.expand(expr), T)
+    if poly.is_zero:
+        return 0, sp.Integer(0)
+    m = min(mon[0] for mon in poly.monoms())
+    return m, sp.expand(sp.cancel(poly.as_expr() / T**m))
 
 
 def _positive_roots(g: sp.Expr, T: sp.Symbol) -> list[sp.Expr]:
@@ -355,7 +351,7 @@ def schur_bracket(loop: ExactSampledLoop) -> SchurBracket:
     a = tuple(sp.expand(q.coeff_monomial(s ** (n - j))) for j in range(n + 1))
     if sp.Poly(a[0], T).is_zero:
         raise ToolkitValueError(f"{loop.scenario}: q(s) loses its degree identically (an eigenvalue at -1 for every T)")
-    q_sign = -1 if float(hurwitz_conditions(a, T)[0][3].subs(T, 0)) < 0 else 1
+    q_sign = -1 if float(_split_power(a[0], T)[1].subs(T, 0)) < 0 else 1
     a = tuple(q_sign * x for x in a)
     conds = hurwitz_conditions(a, T)
     for name, _, _, g in conds:

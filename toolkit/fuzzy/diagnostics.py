@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from toolkit.errors import ToolkitValueError
-from toolkit.fuzzy.inference import NUMPY_OPS, _membership, _plan, evaluate
+from toolkit.fuzzy.inference import NUMPY_OPS, _membership, _plan, evaluate, membership_values
 from toolkit.fuzzy.membership import PiecewiseLinear, trapezoid_params
 from toolkit.fuzzy.system import MamdaniSystem
 
@@ -58,11 +58,11 @@ class Box:
         return all(lo + margin <= x <= hi - margin for lo, x, hi in zip(self.lower, point, self.upper, strict=True))
 
 
-def _level_set(mf: Any, lo: float, hi: float, level: float, op: str) -> list[tuple[float, float]]:
-    """The closure of ``{x in [lo, hi]: mu(x) op level}`` (``op`` one of ``>= > <= <``) as closed intervals, points
-    of measure zero aside.  ``mu`` is piecewise linear between its breakpoints and its crossings of ``level``, so
+def _level_set(var: Any, term: Any, level: float, op: str) -> list[tuple[float, float]]:
+    """The closure of ``{x in var's universe: mu(x) op level}`` (``op`` one of ``>= > <= <``) as closed intervals,
+    points of measure zero aside.  ``mu`` is piecewise linear between its breakpoints and its crossings of ``level``, so
     on each open piece between them ``mu - level`` has one sign: the piece's midpoint decides."""
-    xs, ys = _breakpoints(mf, lo, hi)
+    xs, ys = _breakpoints(var, term)
     pts = [float(xs[0])]
     for (x0, y0), (x1, y1) in itertools.pairwise(zip(xs, ys, strict=True)):
         if (y0 - level) * (y1 - level) < 0:
@@ -80,22 +80,13 @@ def _level_set(mf: Any, lo: float, hi: float, level: float, op: str) -> list[tup
     return out
 
 
-def _breakpoints(mf: Any, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray]:
-    """The membership's breakpoints in ``[lo, hi]`` (its ends included) and its values there."""
-    if isinstance(mf, PiecewiseLinear):
-        xs = np.unique(np.concatenate([[lo, hi], [x for x in mf.xs if lo < x < hi]]))
-        return xs, np.interp(xs, mf.xs, mf.ys)
-    a, b, c, d = trapezoid_params(mf)
-    xs = np.unique(np.clip([lo, a, b, c, d, hi], lo, hi))
-    return xs, np.array([_trap(float(x), a, b, c, d) for x in xs])
-
-
-def _trap(x: float, a: float, b: float, c: float, d: float) -> float:
-    if b <= x <= c:
-        return 1.0
-    if x < b:
-        return 0.0 if x <= a else (x - a) / (b - a)
-    return 0.0 if x >= d else (d - x) / (d - c)
+def _breakpoints(var: Any, term: Any) -> tuple[np.ndarray, np.ndarray]:
+    """The membership's breakpoints in its universe (the ends included) and its values there, the engine's own."""
+    lo, hi = var.universe_min, var.universe_max
+    mf = var.effective(term)
+    inner = mf.xs if isinstance(mf, PiecewiseLinear) else trapezoid_params(mf)
+    xs = np.unique(np.concatenate([[lo, hi], [x for x in inner if lo < x < hi]]))
+    return xs, membership_values(var, term, xs)
 
 
 def _support_level(threshold: float, weight: float) -> tuple[float, bool]:
@@ -123,12 +114,11 @@ def coverage_gaps(system: MamdaniSystem, threshold: float = 0.0) -> list[Box]:
         for (var_name, term_name), neg in zip(rule.antecedent, negated, strict=True):
             var = by_name[var_name]
             i = names.index(var_name)
-            mf = var.effective(var.term(term_name))
-            lo, hi = universes[i]
+            term = var.term(term_name)
             if not neg:  # mu >= level, or with t = 0 mu > 0
-                ivs = _level_set(mf, lo, hi, level, ">=" if closed else ">")
+                ivs = _level_set(var, term, level, ">=" if closed else ">")
             else:  # 1 - mu >= level  <=>  mu <= 1 - level, or with t = 0 mu < 1
-                ivs = _level_set(mf, lo, hi, 1.0 - level, "<=" if closed else "<")
+                ivs = _level_set(var, term, 1.0 - level, "<=" if closed else "<")
             allowed[i] = _intersect(allowed[i], ivs)
         if all(allowed):
             rule_boxes.append(allowed)

@@ -41,6 +41,7 @@ __all__ = [
     "casadi_function",
     "evaluate",
     "infer",
+    "membership_values",
     "output_grid",
     "piece_sums",
 ]
@@ -243,6 +244,14 @@ def _membership(p: _MembershipPlan | _PiecewisePlan, x: Any, ops: Ops) -> Any:
     return mu
 
 
+def membership_values(var: Any, term: Any, x: np.ndarray) -> np.ndarray:
+    """The membership of ``term`` (of variable ``var``) at the points ``x`` inside its universe, as the engine
+    evaluates it (a curve sampled on the universe array), on numpy."""
+    x = np.asarray(x, dtype=float)
+    plan = _membership_plan(var.effective(term), var.universe_min, var.universe_max)
+    return np.asarray(_membership(plan, x, NUMPY_OPS), dtype=float) * np.ones_like(x)
+
+
 @dataclass(frozen=True)
 class _Slot:
     """Per-interval data of the ``r``-th output term with nonzero membership on the interval.
@@ -333,8 +342,7 @@ def _build_plan(system: MamdaniSystem) -> _Plan:
     grid = output_grid(system)
     values = np.stack(
         [
-            np.asarray(_membership(_membership_plan(out.effective(t), out.universe_min, out.universe_max), grid,
-                                   NUMPY_OPS)) * np.ones_like(grid)
+            membership_values(out, t, grid)
             for t in out.terms
         ]
     )  # (terms, grid points), exact pointwise memberships
