@@ -571,3 +571,46 @@ def test_inline_min_and_max_keep_libm_meaning(tmp_path):
                 wants = (np.fmin(a, b), np.fmax(a, b), abs(a) * np.fmin(b, 2.0))
             for got, want in zip((lo, hi, other), wants, strict=True):
                 assert (math.isnan(got) and math.isnan(want)) or got == want, (a, b, got, want)
+
+
+def test_trusted_pointers_drops_the_null_tests_of_one_flat_function_only(tmp_path):
+    """c_code.trusted_pointers: the null tests of the named function's own body go, it becomes static and computes
+    the same bits (called here through a loop of ours, with real arrays); a function that calls another generated
+    function (which CasADi may hand null pointers) and C of another shape are left as they are."""
+    from toolkit.codegen.c_code import trusted_pointers
+
+    x, y = ca.SX.sym("x", 2), ca.SX.sym("y")
+    flat = ca.Function("flat", [x, y], [ca.sin(x[0] - y) * ca.cos(x[0] - y) + x[1], ca.fmax(x[1], y)])
+    source = generate_c([flat], tmp_path, "tp").source
+    text = source.read_text()
+    assert "arg[0]? arg[0][0] : 0" in text and "if (res[0]!=0)" in text  # CasADi's shape, as the rewrite expects
+    trusted = trusted_pointers(text, "flat")
+    body = trusted[trusted.index("static int casadi_f0("):trusted.index("static int flat(")]
+    assert "? arg[" not in body and "!=0) res[" not in body and "CASADI_SYMBOL_EXPORT int flat(" not in trusted
+    loop = """
+CASADI_SYMBOL_EXPORT int calls_flat(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w,
+                                    int mem) {
+  return flat(arg, res, iw, w, mem);
+}
+"""
+    source.write_text(trusted + loop)
+    lib = build_shared(tmp_path, "tp")
+    import ctypes
+
+    c = ctypes.CDLL(str(lib))
+    dp = ctypes.POINTER(ctypes.c_double)
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        xv, yv = rng.normal(size=2), rng.normal(size=1)
+        o = np.zeros(2)
+        arg = (dp * 2)(xv.ctypes.data_as(dp), yv.ctypes.data_as(dp))
+        res = (dp * 2)(o[:1].ctypes.data_as(dp), o[1:].ctypes.data_as(dp))
+        assert c.calls_flat(arg, res, None, None, 0) == 0
+        want = [float(v) for v in flat(xv, yv[0])]
+        assert o.tolist() == want
+    z = ca.MX.sym("z", 2)
+    calling = ca.Function("calling", [z, ca.MX.sym("u")], [flat(z, z[0])[0] * 2])
+    text2 = generate_c([calling, flat], tmp_path / "b", "tp2").source.read_text()
+    assert "= flat(" in text2 and "casadi_f1(arg1, res1" in text2  # calling calls flat, with a NULL output
+    assert trusted_pointers(text2, "calling") == text2
+    assert trusted_pointers("int main(void) { return 0; }\n", "calling") == "int main(void) { return 0; }\n"

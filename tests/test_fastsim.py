@@ -104,3 +104,79 @@ def test_the_rollout_loop_equals_mapaccum_bit_for_bit(kind, with_states, batch, 
         for a, b, c in zip(got, ref, slow, strict=True):
             np.testing.assert_array_equal(np.array(a), np.array(b))
             np.testing.assert_allclose(np.array(a), np.array(c), rtol=1e-12, atol=1e-12)
+
+
+def test_a_rollout_computes_only_the_outputs_asked_for():
+    """``outputs=`` gives those rows of the full rollout, in the order asked, from a step that computes nothing else
+    (the same arithmetic, so the same bits); a name the design does not output is named with the allowed ones."""
+    from toolkit.errors import ToolkitValueError
+    from toolkit.fastsim import (
+        call_buffered,
+        design_closed_loop_step,
+        design_rollout,
+        exogenous_problem,
+        initial_state,
+        step_parameters,
+    )
+
+    sc = _short("case_a", 2.0)
+    ctl = make_controller(sc, "fabc")
+    prob = exogenous_problem(sc)
+    n = len(prob.t)
+    args = [initial_state(prob, ctl, sc, 0), prob.signals[0], step_parameters(prob, ctl)]
+    names = ctl.program.output_names
+    states, outs = call_buffered(design_rollout(ctl, n), args)
+    pick = ("V2", "wheel_left")
+    states2, outs2 = call_buffered(design_rollout(ctl, n, outputs=pick), args)
+    np.testing.assert_array_equal(states2, states)
+    np.testing.assert_array_equal(outs2, outs[[names.index(p) for p in pick]])
+    full, small = design_closed_loop_step(ctl), design_closed_loop_step(ctl, pick)
+    assert small.size1_out(1) == 2
+    assert small.n_instructions() < full.n_instructions()  # V2 and the wheel need less than all twelve
+    with pytest.raises(ToolkitValueError, match=r"outputs must be some of wheel_left, wheel_right.*got speed"):
+        design_rollout(ctl, n, outputs=("speed",))
+
+
+def test_the_compiled_step_is_called_with_real_arrays_only(tmp_path):
+    """The rollout's C: the step's null tests are gone and the step is no longer exported (only the loops call it);
+    a null input to the rollout is CasADi's zero, here through ctypes with a null initial state against zeros."""
+    import ctypes
+    import re
+
+    from toolkit.codegen.c_code import shared_library_path
+    from toolkit.fastsim import (
+        cache_dir,
+        call_buffered,
+        design_closed_loop_step,
+        design_rollout,
+        exogenous_problem,
+        step_parameters,
+        step_rollout_key,
+    )
+
+    sc = _short("case_a", 1.0)
+    ctl = make_controller(sc, "bc")
+    prob = exogenous_problem(sc)
+    n = len(prob.t)
+    roll = design_rollout(ctl, n)
+    name = f"rollout_bc_{step_rollout_key(design_closed_loop_step(ctl), n, 1, True)}"
+    source = (cache_dir() / name / f"{name}.c").read_text()
+    step_body = source[source.index("static int casadi_f0("):source.index(f"static int {name}_step(")]
+    assert "? arg[" not in step_body and "!=0) res[" not in step_body
+    assert re.search(r"a\d+=arg\[1\]\[7\];", step_body)  # the reads are still there, unguarded
+    assert f"CASADI_SYMBOL_EXPORT int {name}_step(" not in source
+    lib = ctypes.CDLL(str(shared_library_path(cache_dir() / name, name)))
+    sizes = [ctypes.c_longlong() for _ in range(4)]
+    getattr(lib, f"{name}_work")(*(ctypes.byref(s) for s in sizes))
+    params = step_parameters(prob, ctl)
+    signals = np.ascontiguousarray(prob.signals[0].T)
+    states, outs = np.zeros((n, 4)), np.zeros((n, len(ctl.program.output_names)))
+    dp = ctypes.POINTER(ctypes.c_double)
+    arg = (dp * 3)(dp(), signals.ctypes.data_as(dp), params.ctypes.data_as(dp))  # state0: null
+    res = (dp * 2)(states.ctypes.data_as(dp), outs.ctypes.data_as(dp))
+    iw = (ctypes.c_longlong * max(sizes[2].value, 1))()
+    w = (ctypes.c_double * sizes[3].value)()
+    assert getattr(lib, name)(arg, res, iw, w, 0) == 0
+    ref_states, ref_outs = call_buffered(roll, [np.zeros(4), prob.signals[0], params])
+    np.testing.assert_array_equal(states.T, ref_states)
+    np.testing.assert_array_equal(outs.T, ref_outs)

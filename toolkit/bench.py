@@ -338,7 +338,8 @@ def peer_figures(scenarios: tuple[str, ...] = ("case_a", "case_b"), *, whole_pro
     """The toolkit against its peers (:mod:`toolkit.peers`) on BC, in one run.
 
     For each scenario: each peer's agreement with the toolkit's compiled run (largest difference relative to each
-    column's magnitude, checked before any time counts), the time of the compiled rollout in process and of each
+    column's magnitude, checked before any time counts), the time of the compiled rollout in process (computing
+    what the peers return: the states and the two wheels, ``outputs=``) and of each
     peer (the best of ``repeats``; python-control and scipy on the first :data:`SLOW_PEER_SAMPLES` samples,
     extrapolated to the whole run), and with ``whole_process`` the wall time of ``fabc simulate`` as a process
     (warm caches; the best of 3, or of 1 when ``repeats`` is 1) against a plain Python script of the same loop.
@@ -357,7 +358,8 @@ def peer_figures(scenarios: tuple[str, ...] = ("case_a", "case_b"), *, whole_pro
         res = simulate_compiled(sc, "bc")
         reference = np.column_stack([res.followers[0][c] for c in peers.COLUMNS])
         bc = make_controller(sc, "bc")
-        roll = design_rollout(bc, n)
+        # the columns the peers return: the states and the two wheels (peers.COLUMNS)
+        roll = design_rollout(bc, n, outputs=("wheel_left", "wheel_right"))
         args = [initial_state(prob, bc, sc, 0), prob.signals[0], step_parameters(prob, bc)]
         rollout_s = _best(lambda roll=roll, args=args: call_buffered(roll, args), repeats)
         in_process_s = _best(lambda sc=sc: simulate_compiled(sc, "bc"), max(1, repeats // 2))

@@ -37,10 +37,18 @@ import numpy as np
 
 from toolkit import symbolic_cache
 from toolkit.atomic import write_atomic
-from toolkit.codegen.c_code import BuildError, build_shared, compiler_timeout, generate_c, load, shared_library_path
+from toolkit.codegen.c_code import (
+    BuildError,
+    build_shared,
+    compiler_timeout,
+    generate_c,
+    load,
+    shared_library_path,
+    trusted_pointers,
+)
 from toolkit.codegen.closed_loop import rollout_driver_source
 from toolkit.design import DesignError
-from toolkit.errors import ToolkitError
+from toolkit.errors import ToolkitError, ToolkitValueError
 from toolkit.results import SimulationResult, Trace
 from toolkit.scenario import Scenario
 from toolkit.simulation import (
@@ -130,11 +138,19 @@ def _cached_problem(out: Path, lib: Path) -> str | None:
     return None if actual == recorded else f"has SHA-256 {actual[:12]}..., not the recorded {recorded[:12]}..."
 
 
-def _build_and_load(build: Callable[[], tuple[list[ca.Function], str]], out: Path, name: str) -> ca.Function:
+#: What a library's ``build`` returns: the CasADi functions to generate, extra C (the loops), and the functions
+#: that only the extra C calls, with real arrays (:func:`~toolkit.codegen.c_code.trusted_pointers`).
+_Build = Callable[[], tuple[list[ca.Function], str, tuple[str, ...]]]
+
+
+def _build_and_load(build: _Build, out: Path, name: str) -> ca.Function:
     lib = shared_library_path(out, name)
-    functions, extra_c = build()
+    functions, extra_c, trusted = build()
     source = generate_c(functions, out, name).source
-    write_atomic(source, source.read_text() + extra_c, keep_unchanged=True)
+    text = source.read_text()
+    for function in trusted:  # called only by extra_c, with real arrays
+        text = trusted_pointers(text, function)
+    write_atomic(source, text + extra_c, keep_unchanged=True)
     built = build_shared(out, name)
     write_atomic(out / LIBRARY_HASH_FILE, _sha256(built) + "\n")
     try:
@@ -144,7 +160,7 @@ def _build_and_load(build: Callable[[], tuple[list[ca.Function], str]], out: Pat
         raise
 
 
-def _cached_library(build: Callable[[], tuple[list[ca.Function], str]], out: Path, name: str) -> ca.Function:
+def _cached_library(build: _Build, out: Path, name: str) -> ca.Function:
     """Load the cached library ``name`` from ``out``, building it (``build``: the functions and the extra C) if
     absent and rebuilding it once if broken."""
     lib = shared_library_path(out, name)
@@ -173,10 +189,11 @@ def _compiled_step_rollout(step: ca.Function, label: str, n_steps: int, batch: i
     root = cache_dir()
     out = root / name
 
-    def build() -> tuple[list[ca.Function], str]:  # the step's C and the loops around it
+    def build() -> tuple[list[ca.Function], str, tuple[str, ...]]:  # the step's C and the loops around it
         sx = step.sx_in()
         named = ca.Function(f"{name}_step", sx, step.call(sx), step.name_in(), step.name_out())
-        return [named], rollout_driver_source(name, named.name(), named, n_steps, with_states, batch)
+        return ([named], rollout_driver_source(name, named.name(), named, n_steps, with_states, batch),
+                (named.name(),))
 
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -269,7 +286,8 @@ def exogenous_problem(scenario: Scenario) -> ExogenousProblem:
     for i in range(len(scenario.followers)):
         cols = [leader[:, 0], leader[:, 1], leader[:, 2], sig.v(t), sig.omega(t), sig.l[i](t), sig.ldot[i](t),
                 sig.alpha[i](t), sig.alphadot[i](t)]
-        signals.append(np.vstack([np.broadcast_to(np.asarray(c, float), t.shape) for c in cols]))
+        # column-major (each sample's 9 values adjacent), the layout the rollout reads: no copy per call
+        signals.append(np.asfortranarray(np.vstack([np.broadcast_to(np.asarray(c, float), t.shape) for c in cols])))
     rob, ctl = scenario.robot, scenario.controller
     params = [rob.c, rob.wheel_radius, rob.half_axle, ctl.sample_time, rob.wheel_speed_limit_rad_s or 0.0]
     poses0 = [np.array([f.x0, f.y0, f.theta0]) for f in scenario.followers]
@@ -335,7 +353,7 @@ def simulate_compiled(scenario: Scenario, kind: str | None = None, *, compile_c:
 
 def batch_outputs(scenario: Scenario, kind: str | None, state0s: Sequence[np.ndarray],
                   params: Sequence[np.ndarray] | None, batch: int = 64,
-                  compile_c: bool = True) -> Iterator[np.ndarray]:
+                  compile_c: bool = True, outputs: tuple[str, ...] | None = None) -> Iterator[np.ndarray]:
     """Roll out follower 1 of ``scenario`` from many initial states (and parameter vectors), ``batch`` at a time.
 
     Parameters
@@ -354,9 +372,11 @@ def batch_outputs(scenario: Scenario, kind: str | None, state0s: Sequence[np.nda
         Runs per call of the mapped rollout.
     compile_c : bool
         ``False``: CasADi's virtual machine instead of C.
+    outputs : tuple of str, optional
+        The outputs to compute (:func:`design_rollout`); default all of ``program.output_names``.
 
-    Yields the controller outputs of each run, an array ``(len(program.output_names), n)`` over the samples, in
-    the order of ``state0s``; one mapped call of the compiled rollout per batch.
+    Yields the controller outputs of each run, an array ``(len(outputs), n)`` over the samples, in the order of
+    ``state0s``; one mapped call of the compiled rollout per batch.
 
     Raises
     ------
@@ -380,8 +400,8 @@ def batch_outputs(scenario: Scenario, kind: str | None, state0s: Sequence[np.nda
     prob = exogenous_problem(scenario)
     n = len(prob.t)
     controller = make_controller(scenario)
-    f = design_rollout(controller, n, batch, compile_c, with_states=False)
-    n_out = len(controller.program.output_names)
+    f = design_rollout(controller, n, batch, compile_c, with_states=False, outputs=outputs)
+    n_out = len(controller.program.output_names if outputs is None else outputs)
     runs = len(state0s)
     params = [step_parameters(prob, controller)] * runs if params is None else list(params)
     for start in range(0, runs, batch):
@@ -397,12 +417,13 @@ def batch_outputs(scenario: Scenario, kind: str | None, state0s: Sequence[np.nda
 
 # ---- design files (toolkit.design) -------------------------------------------------------------------------------
 @functools.lru_cache(maxsize=16)
-def design_closed_loop_step(controller: DesignController) -> ca.Function:
+def design_closed_loop_step(controller: DesignController, outputs: tuple[str, ...] | None = None) -> ca.Function:
     """``(state, signals[9], params) -> (state_next, out)`` of a design: its step
     (:func:`toolkit.design_step.casadi_step`), then the follower's exact arc over one sample with the wheels held.
 
     ``state`` = ``(x_f, y_f, theta_f, *states)``; ``params`` = the robot's (:data:`~toolkit.design_step.ROBOT`)
-    and the runtime parameters; ``out`` = the program's ``output_names``.
+    and the runtime parameters; ``out`` = the program's ``output_names``, or only ``outputs`` (in that order), so a
+    caller that needs the wheels alone does not compute the rest (V2, the reported quantities).
     """
     from toolkit.codegen.closed_loop import advance
     from toolkit.design_step import POSE, ROBOT, SIGNALS, casadi_step
@@ -419,17 +440,23 @@ def design_closed_loop_step(controller: DesignController) -> ca.Function:
     signals = ca.vertcat(*(sx[n] for n in SIGNALS))
     params = ca.vertcat(*(sx[n] for n in (*ROBOT, *(f"par_{p}" for p in prog.parameter_names))))
     nxt = ca.vertcat(x2, y2, th2, *(res[f"{n}_next"] for n in prog.state_names))
-    out = ca.vertcat(*(res[n] for n in prog.output_names))
+    if outputs is not None:
+        unknown = [n for n in outputs if n not in prog.output_names]
+        if unknown or not outputs:
+            raise ToolkitValueError(f"design {controller.kind}: outputs must be some of {', '.join(prog.output_names)}"
+                                    f", got {', '.join(unknown) or 'none'}")
+    out = ca.vertcat(*(res[n] for n in (prog.output_names if outputs is None else outputs)))
     return ca.Function(f"{controller.kind}_closed_loop_step", [state, signals, params], [nxt, out],
                        ["state", "signals", "params"], ["state_next", "out"], {"cse": True})
 
 
 @functools.lru_cache(maxsize=16)
 def design_rollout(controller: DesignController, n_steps: int, batch: int = 1, compile_c: bool = True,
-                   with_states: bool = True) -> ca.Function:
+                   with_states: bool = True, outputs: tuple[str, ...] | None = None) -> ca.Function:
     """The rollout of ``n_steps`` samples of a design's closed loop, mapped over ``batch`` runs: C loops over its
     closed-loop step (:func:`design_closed_loop_step`) from the compile cache, or CasADi's ``mapaccum`` on its
-    virtual machine if not ``compile_c``.
+    virtual machine if not ``compile_c``.  ``outputs``: the rows of ``outs`` (default: the program's
+    ``output_names``); only they are computed.
 
     Compiled: the library comes from the compile cache (:func:`cache_dir`; built, verified by its recorded SHA-256
     and rebuilt once if broken, see the module docstring).
@@ -442,7 +469,7 @@ def design_rollout(controller: DesignController, n_steps: int, batch: int = 1, c
         The compiler failed, hung (``$FABC_CC_TIMEOUT`` s, default 120) or wrote a library that does not load,
         also after one rebuild; the cache folder is not writable; or ``$FABC_CC_TIMEOUT`` is invalid.
     """
-    step = design_closed_loop_step(controller)
+    step = design_closed_loop_step(controller, outputs)
     if not compile_c:
         acc = step.mapaccum("rollout", n_steps, [0], [0])
         s0, sig = ca.MX.sym("state0", step.size1_in(0)), ca.MX.sym("signals", step.size1_in(1), n_steps)

@@ -101,7 +101,7 @@ def trapezoid_weights(t: np.ndarray) -> np.ndarray:
 
 def rollout_metrics(t: np.ndarray, outs: np.ndarray, band: float | None,
                     names: tuple[str, ...], weights: np.ndarray | None = None) -> dict[str, object]:
-    """Metrics of one rolled-out run from its output rows (``names``: the design's ``program.output_names``).
+    """Metrics of one rolled-out run from its output rows (``names``: the rows' outputs, :func:`metric_outputs`).
 
     ``weights``: :func:`trapezoid_weights` of ``t`` (computed if not given; a sweep computes them once).
     A run whose outputs or metrics are not all finite is failed: ``success`` 0, ``failure_reason`` says why (the
@@ -143,16 +143,27 @@ def rollout_metrics(t: np.ndarray, outs: np.ndarray, band: float | None,
             **values, **start}
 
 
+#: The outputs :func:`rollout_metrics` reads (and ``V2`` where the design has one): a sweep's rollout computes
+#: only these.
+METRIC_OUTPUTS = ("wheel_left", "wheel_right", "v", "omega", "e_x", "e_y")
+
+
+def metric_outputs(program_outputs: tuple[str, ...]) -> tuple[str, ...]:
+    """The outputs of a design (``program.output_names``) that :func:`rollout_metrics` needs."""
+    return METRIC_OUTPUTS + (("V2",) if "V2" in program_outputs else ())
+
+
 def run_chunk(scenario: Scenario, kind: str, states: list[np.ndarray], params: list[np.ndarray],
               batch: int) -> list[dict[str, float]]:
     """Roll out one chunk on the compiled path and return its metrics rows (runs in a worker)."""
     from toolkit.simulation import make_controller
 
     t = exogenous_problem(scenario).t
-    names = make_controller(scenario).program.output_names  # the design file, loaded again in this worker
+    # the design file, loaded again in this worker
+    names = metric_outputs(make_controller(scenario).program.output_names)
     weights = trapezoid_weights(t)
     return [rollout_metrics(t, o, scenario.sweep.success_band, names, weights)
-            for o in batch_outputs(scenario, kind, states, params, batch=batch)]
+            for o in batch_outputs(scenario, kind, states, params, batch=batch, outputs=names)]
 
 
 def sweep(scenario: Scenario, kind: str, runs: int, seed: int, *, workers: int = 2, chunk: int = 250,
@@ -173,7 +184,9 @@ def sweep(scenario: Scenario, kind: str, runs: int, seed: int, *, workers: int =
                                 "simulate --engine numpy")
     start = time.perf_counter()
     n = len(exogenous_problem(scenario).t)
-    design_rollout(make_controller(scenario), n, batch, with_states=False)  # compile once, here
+    controller = make_controller(scenario)
+    design_rollout(controller, n, batch, with_states=False,  # compile once, here
+                   outputs=metric_outputs(controller.program.output_names))
     states, params, drawn = draw(scenario, kind, runs, seed)
     pieces = [(states[i:i + chunk], params[i:i + chunk]) for i in range(0, runs, chunk)]
     results: list[list[dict[str, float]]] = []

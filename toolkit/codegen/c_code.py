@@ -247,10 +247,12 @@ def _mark_unused_parameters(source: str) -> str:
 #: which the compiler does not inline either (their NaN rule is not the ``minsd`` instruction's); a FABC step
 #: makes 264 such calls, most of its time.  The helpers are made ``static`` and min/max are written inline with
 #: libm's meaning: the non-NaN operand if exactly one is NaN, else the smaller (larger) one (for ``fmin(+0, -0)``
-#: C leaves the choice open, and so does this).
+#: C leaves the choice open, and so does this).  Written as a test of ``y`` for NaN, then ``x < y ? x : y``: GCC
+#: compiles that to a branch that is never taken on numbers and one ``minsd``, where ``(x < y || y != y) ? x : y``
+#: (the same function) branched on ``x < y`` itself (FABC's Monte-Carlo about 20 % slower).
 _INLINE_HELPERS = {
-    "return fmin(x, y);": "return (x < y || y != y) ? x : y;  /* fmin(x, y), inline */",
-    "return fmax(x, y);": "return (x > y || y != y) ? x : y;  /* fmax(x, y), inline */",
+    "return fmin(x, y);": "return y != y ? x : (x < y ? x : y);  /* fmin(x, y), inline */",
+    "return fmax(x, y);": "return y != y ? x : (x > y ? x : y);  /* fmax(x, y), inline */",
 }
 _STATIC_HELPERS = ("fmin", "fmax", "fabs", "sq")
 
@@ -268,6 +270,39 @@ def _inline_min_max(source: str) -> str:
         if source.count(definition) == 1 and source.count(f"casadi_{helper}(") > 1:
             source = source.replace(definition, f"\nstatic casadi_real casadi_{helper}(")
     return source
+
+
+_NULL_TESTED_READ = re.compile(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0")
+_NULL_TESTED_WRITE = re.compile(r"if \(res\[(\d+)\]!=0\) (res\[\1\]\[\d+\]=)")
+
+
+def trusted_pointers(source: str, function: str) -> str:
+    """``source`` with the exported CasADi function ``function`` made ``static`` and the null tests of its element
+    reads and writes dropped, for a caller in the same file that never passes a null input or output (the rollout
+    loops of :func:`toolkit.codegen.closed_loop.rollout_driver_source`).
+
+    CasADi's C reads every input element as ``arg[i]? arg[i][j] : 0`` and writes ``if (res[i]!=0) res[i][j]=``.
+    Those branches keep GCC from pairing ``sin`` and ``cos`` of one angle into one ``sincos`` call (a BC step made
+    14 trig calls instead of 8) and, exported, the step is called through the PLT.  Only the body of the one
+    function that ``function`` calls is changed, and only if it calls no other generated function (whose arguments
+    CasADi may leave null); C that does not have CasADi's shape is returned unchanged, which is still correct.
+    """
+    wrapper = re.search(r"\nCASADI_SYMBOL_EXPORT int " + re.escape(function)
+                        + r"\(const casadi_real\*\* arg, casadi_real\*\* res, casadi_int\* iw, casadi_real\* w, "
+                        r"int mem\)\{\n  return (casadi_f\d+)\(arg, res, iw, w, mem\);\n\}\n", source)
+    if wrapper is None:
+        return source
+    head = re.search(r"\nstatic int " + wrapper.group(1) + r"\(const casadi_real\*\* arg, casadi_real\*\* res, "
+                     r"casadi_int\* iw, casadi_real\* w, int mem\) \{", source)
+    if head is None:
+        return source
+    end = source.find("\n}\n", head.end())
+    body = source[head.end():end]
+    if end < 0 or re.search(r"casadi_f\d+\(", body):
+        return source
+    body = _NULL_TESTED_WRITE.sub(r"\2", _NULL_TESTED_READ.sub(r"arg[\1][\2]", body))
+    source = source[:head.end()] + body + source[end:]
+    return source.replace(wrapper.group(0), wrapper.group(0).replace("\nCASADI_SYMBOL_EXPORT int ", "\nstatic int ", 1))
 
 
 #: The precisions :func:`generate_c` writes.

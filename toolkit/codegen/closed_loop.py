@@ -40,11 +40,14 @@ def rollout_driver_source(name: str, step: str, step_fn: ca.Function, n_steps: i
     (:func:`toolkit.fastsim.design_rollout` without C), so
     ``casadi.external(name, lib)`` stands in for it: run ``r`` of a batch reads column ``r`` of the initial states
     and of the parameters and writes the ``r``-th block of ``n`` columns of each output; the signals are shared.
-    A missing input is zero (CasADi's convention, passed on to the step); a missing output is not written.
+    A missing input is zero (CasADi's convention) and a missing output is not written, but the step itself is
+    always handed real arrays (zeros, or spare columns in the work vector): so its element reads and writes need
+    no null tests, which :func:`toolkit.codegen.c_code.trusted_pointers` drops from its C.
     """
     ns, nsig, nout, npar = step_fn.nnz_in(0), step_fn.nnz_in(1), step_fn.nnz_out(1), step_fn.nnz_in(2)
     sz_arg, sz_res = max(step_fn.sz_arg(), 3), max(step_fn.sz_res(), 2)
     sz_iw, sz_w = step_fn.sz_iw(), step_fn.sz_w()
+    nzero = max(ns, nsig, npar, 1)
     inputs = [("state0", ns, batch), ("signals", nsig, n_steps), ("params", npar, batch)]
     outputs = ([("states", ns, n_steps * batch)] if with_states else []) + [("outs", nout, n_steps * batch)]
     sparsity = "\n".join(f"static const casadi_int {name}_sp_{io}{i}[3] = {{{r}, {c}, 1}};"
@@ -73,7 +76,7 @@ CASADI_SYMBOL_EXPORT int {name}_work(casadi_int *sz_arg, casadi_int* sz_res, cas
   if (sz_arg) *sz_arg = 3;
   if (sz_res) *sz_res = {len(outputs)};
   if (sz_iw) *sz_iw = {max(sz_iw, 1)};
-  if (sz_w) *sz_w = {sz_w + 2 * ns + nout};
+  if (sz_w) *sz_w = {sz_w + 2 * ns + nout + nzero};
   return 0;
 }}
 CASADI_SYMBOL_EXPORT int {name}(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w,
@@ -81,19 +84,21 @@ CASADI_SYMBOL_EXPORT int {name}(const casadi_real** arg, casadi_real** res, casa
   const casadi_real* sa[{sz_arg}];
   casadi_real* sr[{sz_res}];
   casadi_real* spare = w + {sz_w};  /* two states (ping-pong) and one output column, when not written */
+  casadi_real* zeros = w + {sz_w + 2 * ns + nout};  /* a missing input */
   {states_line}
   casadi_real* outs = res[{out_index}];
   const casadi_real* prev;
   casadi_int r, k, j;
   (void)mem;
-  for (j = 0; j < {sz_arg}; ++j) sa[j] = 0;
-  for (j = 0; j < {sz_res}; ++j) sr[j] = 0;
+  for (j = 0; j < {nzero}; ++j) zeros[j] = 0;
+  for (j = 0; j < {sz_arg}; ++j) sa[j] = zeros;
+  for (j = 0; j < {sz_res}; ++j) sr[j] = spare + {2 * ns};
   for (r = 0; r < {batch}; ++r) {{
-    prev = arg[0] ? arg[0] + {ns} * r : 0;
-    sa[2] = arg[2] ? arg[2] + {npar} * r : 0;
+    prev = arg[0] ? arg[0] + {ns} * r : zeros;
+    sa[2] = arg[2] ? arg[2] + {npar} * r : zeros;
     for (k = 0; k < {n_steps}; ++k) {{
       sa[0] = prev;
-      sa[1] = arg[1] ? arg[1] + {nsig} * k : 0;
+      sa[1] = arg[1] ? arg[1] + {nsig} * k : zeros;
       sr[0] = states ? states + {ns} * ({n_steps} * r + k) : spare + {ns} * (k % 2);
       sr[1] = outs ? outs + {nout} * ({n_steps} * r + k) : spare + {2 * ns};
       if ({step}(sa, sr, iw, w, 0)) return 1;
