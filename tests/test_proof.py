@@ -4,6 +4,7 @@ old checker could be talked into a false "verified" now fails to verify."""
 
 from __future__ import annotations
 
+import json
 import math
 import textwrap
 from pathlib import Path
@@ -439,3 +440,29 @@ def test_interrupting_fabc_check_ends_every_worker_and_writes_nothing(tmp_path, 
         time.sleep(0.2)
     assert workers() == []
     assert sorted(p.name for p in tmp_path.iterdir()) == ["loop.py", "slow.py"]
+
+
+def test_the_files_processes_inherit_one_fresh_derivation(tmp_path):
+    """run_files derives the error dynamics once, in its own process with the disk cache off, before it forks the
+    files' processes: each file finds it in its process's memo, under the fresh key (never a result from disk)."""
+    body = """\
+        import json, pathlib
+        from toolkit.proof import Proof
+        from toolkit.symbolic.error_dynamics import DEFAULT_CONVENTION, _derive_error_dynamics
+        from toolkit.symbolic_cache import enabled
+        info = _derive_error_dynamics.cache_info()
+        _derive_error_dynamics(DEFAULT_CONVENTION, None, False)
+        after = _derive_error_dynamics.cache_info()
+        pathlib.Path(__file__).with_suffix(".json").write_text(json.dumps(
+            {"held": info.currsize, "hits": after.hits - info.hits, "misses": after.misses - info.misses,
+             "cache_on": enabled()}))
+        pf = Proof("inherits")
+        (x,) = pf.states("x")
+        pf.sign("x^2 >= 0", x**2, "positive semidefinite")
+        """
+    files = [_write(tmp_path, body, f"f{i}.py") for i in range(2)]
+    reports = run_files(files, write=False, jobs=2, timeout=120)
+    assert all(not r.failed for r in reports)
+    for f in files:
+        seen = json.loads(f.with_suffix(".json").read_text())
+        assert seen == {"held": seen["held"], "hits": 1, "misses": 0, "cache_on": False} and seen["held"] >= 1

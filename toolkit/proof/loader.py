@@ -168,11 +168,25 @@ def _died(path: str, proc, seconds: float) -> FileReport:
     return FileReport(path, error=f"{path}: {why}", seconds=seconds)
 
 
+def _derive_shared() -> None:
+    """Derive here, fresh, what the symbolic core's designs all start from (the error dynamics, Eq. 13), so that the
+    files' processes, forked from this one, inherit it instead of each deriving it again (about 5 s each for five
+    of the paper's eight files).  It is derived in this process from the sources, never loaded from the disk
+    cache, as :func:`run_file` requires; a failure here is left for the files to meet and report."""
+    from toolkit.symbolic.error_dynamics import derive_error_dynamics
+
+    with fresh(), contextlib.suppress(Exception):
+        derive_error_dynamics()
+
+
 def run_files(files: list[Path], *, write: bool = True, jobs: int = 2,
               timeout: float = DEFAULT_TIMEOUT_S) -> list[FileReport]:
     """Check each file in its own worker process (up to ``jobs`` at once, each limited to ``timeout`` seconds);
-    reports in the files' order.  Markdown is written here, atomically, from the workers' reports."""
+    reports in the files' order.  Markdown is written here, atomically, from the workers' reports.  With more than
+    one file, the shared derivation is made first, here (:func:`_derive_shared`)."""
     ctx = mp.get_context("fork")
+    if len(files) > 1:
+        _derive_shared()
     pending = list(enumerate(files))
     running: dict = {}
     reports: dict[int, FileReport] = {}
