@@ -51,4 +51,4 @@ def test_peers_agree_before_they_are_timed_and_the_compiled_path_imports_little(
     rows = speed_targets({"peers": pe, "monte_carlo_case_a_fabc": {"extrapolated_10000_runs_s": 25.0}})
     by = {r["target"]: r for r in rows}
     assert by["10 000 case-A FABC Monte-Carlo runs"]["met"] is False  # 25 s > 20 s
-    assert by["modules of NOT_ON_THE_COMPILED_PATH imported by fabc simulate"]["met"] is True
+    assert by["modules of NOT_ON_THE_COMPILED_PATH or NOT_ON_A_WARM_RUN imported by a repeated fabc simulate"]["met"]

@@ -146,7 +146,7 @@ def test_a_damaged_entry_is_derived_again(folder, damage, caplog):
                                       lambda: _derive_error_dynamics(Convention.LEADER_AXLE_CENTRE, None, False))
     assert "removing it and deriving again" in caplog.text
     assert value.rates == _derive_error_dynamics(Convention.LEADER_AXLE_CENTRE, None, False).rates
-    found, again = symbolic_cache._load(path)  # the entry was rewritten whole
+    found, again = symbolic_cache.read_entry(path)  # the entry was rewritten whole
     assert found and again.rates == value.rates
 
 

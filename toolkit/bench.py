@@ -234,7 +234,7 @@ def speed_targets(figures: dict[str, object]) -> list[dict[str, object]]:
                if nb.get("available") else None, 1.0, "x")
     target("10 000 case-A FABC Monte-Carlo runs", mc["extrapolated_10000_runs_s"], 20.0, "s")
     if "imports" in pe:
-        target("modules of NOT_ON_THE_COMPILED_PATH imported by fabc simulate",
+        target("modules of NOT_ON_THE_COMPILED_PATH or NOT_ON_A_WARM_RUN imported by a repeated fabc simulate",
                len(pe["imports"]["forbidden_imported"]), 0, "modules")
     return rows
 
@@ -271,6 +271,8 @@ def codegen_section(compiled: dict[str, SimulationResult], numpy_runs: dict[str,
 #: Modules the compiled path of ``fabc simulate`` must not import (issue: import only what a command uses).
 NOT_ON_THE_COMPILED_PATH = ("scipy.integrate", "matplotlib", "toolkit.report", "toolkit.plots", "weasyprint",
                             "jinja2", "skfuzzy", "control")
+#: Nor does a repeated ``fabc simulate`` (from its run plan, :mod:`toolkit.runplan`) import these.
+NOT_ON_A_WARM_RUN = ("sympy", "casadi", "scipy")
 #: Samples the slow peers (python-control, scipy) are timed on; their time for the whole run is extrapolated.
 SLOW_PEER_SAMPLES = 2000
 
@@ -309,16 +311,21 @@ def _run_process(cmd: list[str], env: dict[str, str], cwd: Path) -> float:
 
 
 def import_profile(scenario: str = "case_a") -> dict[str, object]:
-    """``python -X importtime`` of ``fabc simulate SCENARIO --controller bc``: total import time (ms, the sum of the
-    top-level imports) and which of :data:`NOT_ON_THE_COMPILED_PATH` were imported."""
+    """``python -X importtime`` of ``fabc simulate SCENARIO --controller bc`` run a second time (from its run plan,
+    :mod:`toolkit.runplan`): total import time (ms, the sum of the top-level imports) and which of
+    :data:`NOT_ON_THE_COMPILED_PATH` and :data:`NOT_ON_A_WARM_RUN` were imported."""
     import os
     import subprocess
     import sys
 
     with tempfile.TemporaryDirectory() as tmp:
-        proc = subprocess.run([sys.executable, "-X", "importtime", "-m", "toolkit.cli", "simulate", scenario,
-                               "--controller", "bc", "--out", str(Path(tmp) / "run")], capture_output=True,
-                              text=True, env=dict(os.environ), timeout=600)
+        cmd = [sys.executable, "-X", "importtime", "-m", "toolkit.cli", "simulate", scenario, "--controller", "bc",
+               "--out"]
+        for run in ("cold", "warm"):
+            proc = subprocess.run([*cmd, str(Path(tmp) / run)], capture_output=True, text=True,
+                                  env=dict(os.environ), timeout=600)
+            if proc.returncode != 0:
+                break
     if proc.returncode != 0:
         raise ToolkitRuntimeError(f"fabc simulate {scenario} failed: {proc.stderr.strip()[-500:]}")
     total_us, modules = 0, set()
@@ -329,7 +336,7 @@ def import_profile(scenario: str = "case_a") -> dict[str, object]:
         if cumulative.strip().isdigit() and not name.startswith("  "):  # a top-level import
             total_us += int(cumulative)
         modules.add(name.strip())
-    bad = sorted(m for m in NOT_ON_THE_COMPILED_PATH if m in modules)
+    bad = sorted(m for m in (*NOT_ON_THE_COMPILED_PATH, *NOT_ON_A_WARM_RUN) if m in modules)
     return {"scenario": scenario, "import_ms": total_us / 1000, "modules": len(modules), "forbidden_imported": bad}
 
 

@@ -18,6 +18,7 @@ Exit codes (the same for every command; the README has this table):
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import shutil
 import signal
@@ -102,13 +103,20 @@ def _run_check(args: argparse.Namespace) -> int:
 
 def _scenario(arg: str):
     """A scenario file, or the name of a built-in one (``case_a``, ``case_b``)."""
-    from toolkit.scenario import BUILTIN_SCENARIOS, builtin_scenario, load_scenario
+    from toolkit.scenario import load_scenario
+    from toolkit.scenarios import scenario_argument
 
-    path = builtin_scenario(arg) if arg in BUILTIN_SCENARIOS and not Path(arg).exists() else Path(arg)
-    return load_scenario(path)
+    return load_scenario(scenario_argument(arg))
 
 
-def _simulate_with_progress(scenario, kind: str, mode: str, console: Console, engine: str = "numpy"):
+def _keep_plan(key: str, plan) -> None:
+    from toolkit import runplan
+
+    runplan.store(key, plan, runplan.source_files([Path(str(plan.info["design_file"]))]))
+
+
+def _simulate_with_progress(scenario, kind: str, mode: str, console: Console, engine: str = "numpy",
+                            on_plan=None):
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
     from toolkit.simulation import simulate
@@ -122,7 +130,7 @@ def _simulate_with_progress(scenario, kind: str, mode: str, console: Console, en
                 raise ToolkitValueError("--engine compiled runs the sampled-data loop only; use --engine numpy")
         else:
             try:
-                return simulate_compiled(scenario, kind)
+                return simulate_compiled(scenario, kind, on_plan=on_plan)
             except (CompilerNotFoundError, CompiledPathUnavailableError, BuildError) as exc:
                 if engine == "compiled" or isinstance(exc, CompilerTimeoutSettingError):
                     raise  # a bad FABC_CC_TIMEOUT is the user's setting, not a missing tool
@@ -183,6 +191,32 @@ def _expected_errors() -> tuple[type[BaseException], ...]:
     return (ToolkitError, OSError)
 
 
+def _warm_run(args: argparse.Namespace):
+    """``(key, result, scenario text)``: the run from its stored plan (:mod:`toolkit.runplan`), without SymPy or
+    CasADi, or ``result`` None where there is none that still holds (``key`` None: plans do not apply)."""
+    from toolkit import runplan
+    from toolkit.inputfile import InputFileError, read_regular_file
+    from toolkit.scenarios import MAX_SCENARIO_BYTES, scenario_argument
+    from toolkit.symbolic_cache import enabled
+
+    if args.engine == "numpy" or args.mode != "sampled" or not enabled():
+        return None, None, None
+    path = scenario_argument(args.scenario)
+    try:  # as the parser reads it (a FIFO or a device is refused, not read)
+        raw = read_regular_file(path, MAX_SCENARIO_BYTES)
+    except (InputFileError, OSError):  # the parser says what is wrong with it
+        return None, None, None
+    key = runplan.command_key(path, raw, args.controller, args.mode, args.engine)
+    plan = runplan.lookup(key)
+    if plan is None or not plan.library_path:
+        return key, None, None
+    try:
+        return key, runplan.run(plan, runplan.ctypes_rollout(Path(plan.library_path), plan.library_name)), \
+            plan.scenario_text
+    except runplan.PlanNotApplicable:  # the cold run below reports what happened, or rebuilds what is gone
+        return key, None, None
+
+
 def _run_simulate(args: argparse.Namespace) -> int:
     from toolkit.atomic import output_folder
     from toolkit.evaluation import metrics_document
@@ -191,12 +225,16 @@ def _run_simulate(args: argparse.Namespace) -> int:
     console = Console(stderr=True)
     out = Path(args.out)
     try:
-        scenario = _scenario(args.scenario)
-        scenario = scenario.with_controller(args.controller or scenario.controller.kind)
-        kind = scenario.controller.kind
+        key, result, text = _warm_run(args)
         with output_folder(out) as (stage, outputs):
-            result = _simulate_with_progress(scenario, kind, args.mode, console, args.engine)
-            write_run_files(stage, result, metrics_document(result), scenario.source_text)
+            if result is None:
+                scenario = _scenario(args.scenario)
+                scenario = scenario.with_controller(args.controller or scenario.controller.kind)
+                on_plan = None if key is None else functools.partial(_keep_plan, key)
+                result = _simulate_with_progress(scenario, scenario.controller.kind, args.mode, console,
+                                                 args.engine, on_plan)
+                text = scenario.source_text
+            write_run_files(stage, result, metrics_document(result), text)
             outputs.commit()
     except _expected_errors() as exc:
         return _fail(console, exc)

@@ -49,12 +49,12 @@ from toolkit.codegen.c_code import (
 from toolkit.codegen.closed_loop import rollout_driver_source
 from toolkit.design import DesignError
 from toolkit.errors import ToolkitError, ToolkitValueError
-from toolkit.results import SimulationResult, Trace
+from toolkit.results import SimulationResult
+from toolkit.runplan import DIVERGENCE_FACTOR, LIBRARY_HASH_FILE, RunPlan, assemble, follower_columns
 from toolkit.scenario import Scenario
 from toolkit.simulation import (
     WATCHED,
     DesignController,
-    actual_distance,
     check_divergence,
     design_columns,
     design_scenario,
@@ -73,8 +73,6 @@ except ImportError:  # not POSIX: no inter-process lock (the atomic renames stil
 
 _log = logging.getLogger(__name__)
 
-#: The file beside each cached library holding the library's SHA-256 (hex), written when it is built.
-LIBRARY_HASH_FILE = "lib.sha256"
 #: How long a process waits for another one building the same cache entry, beyond the compiler time limit [s].
 LOCK_WAIT_MARGIN_S = 120.0
 
@@ -306,7 +304,8 @@ def initial_state(prob: ExogenousProblem, controller: DesignController, scenario
     return np.concatenate([prob.poses0[i], initial_states(controller.program, scenario.followers[i])])
 
 
-def simulate_compiled(scenario: Scenario, kind: str | None = None, *, compile_c: bool = True) -> SimulationResult:
+def simulate_compiled(scenario: Scenario, kind: str | None = None, *, compile_c: bool = True,
+                      on_plan: Callable[[RunPlan], None] | None = None) -> SimulationResult:
     """Run ``scenario`` on the compiled path: the closed-loop step as generated C, rolled over the horizon.
 
     Parameters
@@ -318,6 +317,9 @@ def simulate_compiled(scenario: Scenario, kind: str | None = None, *, compile_c:
         The controller, overriding the scenario's: ``"bc"``, ``"fabc"``, a package design's name or a design file.
     compile_c : bool
         ``False``: CasADi's virtual machine instead of C (no compiler needed, slower).
+    on_plan : callable, optional
+        Called with the run's :class:`~toolkit.runplan.RunPlan` after a compiled run that succeeded (``fabc
+        simulate`` keeps it for its next run with the same inputs).
 
     Returns
     -------
@@ -348,7 +350,7 @@ def simulate_compiled(scenario: Scenario, kind: str | None = None, *, compile_c:
     """
     _check_supported(scenario)
     scenario = design_scenario(scenario, kind)  # BC and FABC through their design files, like every controller
-    return _simulate_design_compiled(scenario, make_controller(scenario), compile_c)
+    return _simulate_design_compiled(scenario, make_controller(scenario), compile_c, on_plan)
 
 
 def batch_outputs(scenario: Scenario, kind: str | None, state0s: Sequence[np.ndarray],
@@ -483,42 +485,52 @@ def design_rollout(controller: DesignController, n_steps: int, batch: int = 1, c
     return _compiled_step_rollout(step, controller.kind, n_steps, batch, with_states)
 
 
-def _simulate_design_compiled(scenario: Scenario, controller: DesignController, compile_c: bool) -> SimulationResult:
+def compiled_plan(scenario: Scenario, controller: DesignController, roll: ca.Function | None) -> RunPlan:
+    """The :class:`~toolkit.runplan.RunPlan` of ``scenario`` under ``controller`` with the compiled rollout ``roll``
+    (:func:`design_rollout`, batch 1; ``None``: CasADi's virtual machine, no library): everything
+    :func:`toolkit.runplan.run` needs but the rollout's output, as plain data."""
+    from toolkit.simulation import _scale, actual_distance_source
+
     prob = exogenous_problem(scenario)
     prog = controller.program
-    n = len(prob.t)
-    roll = design_rollout(controller, n, 1, compile_c)
-    params = step_parameters(prob, controller)
-    columns = design_columns(prog)
+    name = "" if roll is None else roll.name()
+    return RunPlan(
+        t=prob.t, leader=prob.leader, signals=tuple(prob.signals),
+        initial_states=tuple(initial_state(prob, controller, scenario, i) for i in range(len(scenario.followers))),
+        params=step_parameters(prob, controller), output_names=tuple(prog.output_names),
+        state_names=tuple(prog.state_names), columns=design_columns(prog), c=float(scenario.robot.c),
+        l_actual_source=actual_distance_source(controller.convention),
+        divergence_bound=DIVERGENCE_FACTOR * _scale(scenario), info=run_info(scenario, controller, "sampled"),
+        library_path=str(shared_library_path(cache_dir() / name, name)) if name else "", library_name=name,
+        scenario_text=scenario.source_text)
+
+
+def _simulate_design_compiled(scenario: Scenario, controller: DesignController, compile_c: bool,
+                              on_plan: Callable[[RunPlan], None] | None = None) -> SimulationResult:
+    prob = exogenous_problem(scenario)
+    prog = controller.program
+    roll = design_rollout(controller, len(prob.t), 1, compile_c)
+    plan = compiled_plan(scenario, controller, roll if compile_c else None)
     followers = []
-    for i in range(len(scenario.followers)):
-        s0 = initial_state(prob, controller, scenario, i)
+    for i, s0 in enumerate(plan.initial_states):
         # the Python step is built only where the C gives a value that is not finite: it names the file and line
-        states, outs = call_buffered(roll, [s0, prob.signals[i], params])
-        before = np.column_stack([s0, states[:, :-1]])  # the state at each sample
+        states, outs = call_buffered(roll, [s0, prob.signals[i], plan.params])
         bad = ~(np.isfinite(outs).all(axis=0) & np.isfinite(states).all(axis=0))
         if bad.any():  # the first sample where a value is not finite, named by the Python step at that sample
             k = int(np.argmax(bad))
+            before = np.column_stack([s0, states[:, :-1]])  # the state at each sample
             # a loop that diverged before (beyond the numpy engine's divergence bound) is said so, as there
             named = dict(zip(prog.output_names, outs, strict=True))
             check_divergence(scenario, prob.t[:k], i, {w: named[w][:k] for w in WATCHED})
-            args = tuple(float(a) for a in (*prob.signals[i][:, k], *before[:, k], *params))
+            args = tuple(float(a) for a in (*prob.signals[i][:, k], *before[:, k], *plan.params))
             design_step_at(controller, controller.step, args, float(prob.t[k]), i)
             raise DesignError(f"{controller.design.where}: design {controller.kind}: the compiled step gave a value "
                               f"that is not finite at t = {float(prob.t[k]):.6g} s, follower {i + 1}, where the "
                               "Python step gives finite values; no output was written")
-        cols = dict(zip(prog.output_names, outs, strict=True))
-        x, y, th = before[0], before[1], before[2]
-        sig = prob.signals[i]
-        cols.update({"x": x, "y": y, "theta": th, "l": sig[5], "alpha": sig[7],
-                     "l_actual": actual_distance("numpy", controller.convention)(sig[0], sig[1], sig[2], x, y, sig[7],
-                                                                          scenario.robot.c)})
-        if "theta_d" in prog.state_names:
-            cols["theta_d"] = before[3 + prog.state_names.index("theta_d")]
+        cols = follower_columns(plan, i, states, outs)  # the warm path's columns too (toolkit.runplan.run)
         check_divergence(scenario, prob.t, i, cols)
-        followers.append(Trace({c: np.asarray(cols[c], float) for c in columns}))
-    lead = Trace({"x": prob.leader[:, 0], "y": prob.leader[:, 1], "theta": prob.leader[:, 2],
-                  "v": prob.signals[0][3], "omega": prob.signals[0][4]})
-    info = run_info(scenario, controller, "sampled")
-    info["engine"] = "compiled" if compile_c else "casadi"
-    return SimulationResult(prob.t, lead, tuple(followers), info)
+        followers.append(cols)
+    result = assemble(plan, followers, "compiled" if compile_c else "casadi")
+    if compile_c and on_plan is not None:
+        on_plan(plan)
+    return result

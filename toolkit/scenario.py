@@ -90,6 +90,7 @@ from pydantic_core import ErrorDetails, PydanticCustomError
 from toolkit.errors import ToolkitError, ToolkitValueError
 from toolkit.expressions import ExpressionError, parse_constant, parse_number_or_expression, time_function
 from toolkit.fuzzy.paper import FabcFuzzyRanges
+from toolkit.scenarios import BUILTIN_SCENARIOS, MAX_SCENARIO_BYTES
 
 if typing.TYPE_CHECKING:
     from toolkit.obstacles import BearingBump
@@ -119,8 +120,6 @@ __all__ = [
 
 ControllerKind = Literal["bc", "fabc"]
 Units = Literal["m", "mm"]
-BUILTIN_SCENARIOS: Final[tuple[str, ...]] = ("case_a", "case_b", "case_a_table3_fit", "case_a_saturated",
-                                              "case_b_saturated")
 _CONTROLLER_KINDS: Final[tuple[str, ...]] = typing.get_args(ControllerKind)
 
 
@@ -399,8 +398,6 @@ MAX_MAGNITUDE: Final = 1e9
 MAX_ANGLE_RAD: Final = 1e6
 MIN_SAMPLE_TIME_S: Final = 1e-6
 MAX_RUN_VALUES: Final = 50_000_000
-#: The largest scenario file read (bytes); the paper's are 3 kB.
-MAX_SCENARIO_BYTES: Final = 4 * 2**20
 #: The most turns of the leader (``∫|omega| dt / 2π``) a run may have: its trajectory is integrated by DOP853.
 MAX_LEADER_TURNS: Final = 100_000
 

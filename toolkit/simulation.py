@@ -31,12 +31,11 @@ from toolkit.design_step import StepProgram, initial_states, numeric_step, step_
 from toolkit.errors import ToolkitError, ToolkitValueError
 from toolkit.expressions import time_function
 from toolkit.results import FOLLOWER_COLUMNS, LEADER_COLUMNS, SimulationResult, Trace
+from toolkit.runplan import DIVERGENCE_FACTOR, WATCHED
 from toolkit.scenario import Scenario
 from toolkit.symbolic.formation import DEFAULT_CONVENTION, Convention, desired_point, distance_along_bearing
 from toolkit.symbolic.kinematics import RobotTrajectory, exact_arc, point_velocity
 
-#: Errors beyond this multiple of the initial error scale mean the loop has diverged.
-DIVERGENCE_FACTOR = 1e6
 #: Motor-loop substeps per controller sample.
 MOTOR_SUBSTEPS = 10
 
@@ -169,6 +168,18 @@ def actual_distance(modules: str = "math", convention: Convention = DEFAULT_CONV
 
 
 @functools.lru_cache(maxsize=4)
+def actual_distance_source(convention: Convention = DEFAULT_CONVENTION) -> str:
+    """:func:`actual_distance` as NumPy source (``numpy.`` functions of ``x_l, y_l, theta_l, x_f, y_f, alpha,
+    c``), for a run plan (:mod:`toolkit.runplan`), which evaluates it without SymPy."""
+    from sympy.printing.numpy import NumPyPrinter
+
+    xl, yl, thl, xf, yf, al, c = sp.symbols("x_l y_l theta_l x_f y_f alpha c", real=True)
+    leader = RobotTrajectory("l", xl, yl, thl, sp.Symbol("v_l"), sp.Symbol("omega_l"))
+    return NumPyPrinter({"fully_qualified_modules": True}).doprint(
+        distance_along_bearing(leader, xf, yf, al, c, convention))
+
+
+@functools.lru_cache(maxsize=4)
 def desired_point_function(convention: Convention = DEFAULT_CONVENTION) -> Callable[..., tuple]:
     """``(x_l, y_l, theta_l, l, alpha, c) -> (x^d, y^d)`` on numpy arrays: Eq. (2),
     :func:`toolkit.symbolic.formation.desired_point` lambdified."""
@@ -222,10 +233,6 @@ def _diverged(scenario: Scenario, t: float, i: int, name: str, val: float, scale
     return SimulationDivergedError(
         f"{scenario.name}: follower {i + 1} diverged at t = {t:.6g} s: {name} = {val:.6g} "
         f"(beyond {DIVERGENCE_FACTOR:g} x the scenario's scale {scale:.3g}); no output was written")
-
-
-#: The quantities watched for divergence.
-WATCHED = ("v", "omega", "e_x", "e_y")
 
 
 def _check(scenario: Scenario, t: float, i: int, values: dict[str, float], scale: float) -> None:

@@ -139,7 +139,9 @@ def entry_path(name: str, args: tuple[object, ...], sources: Sequence[str] = SYM
     return cache_folder() / f"{name}-{key(name, args, sources)[:32]}.pickle"
 
 
-def _load(path: Path) -> tuple[bool, object]:
+def read_entry(path: Path) -> tuple[bool, object]:
+    """``(True, value)`` from a cache entry written by :func:`write_entry`, or ``(False, None)`` if it is absent
+    or damaged (then removed, with a warning)."""
     try:
         raw = path.read_bytes()
     except FileNotFoundError:
@@ -164,7 +166,8 @@ def _load(path: Path) -> tuple[bool, object]:
     return False, None
 
 
-def _store(path: Path, value: object) -> None:
+def write_entry(path: Path, value: object) -> None:
+    """Write ``value`` pickled, behind its SHA-256, atomically; a failure is a warning, never an error."""
     from toolkit.atomic import WriteError, write_atomic
 
     try:
@@ -188,9 +191,9 @@ def cached(name: str, args: tuple[object, ...], build: Callable[[], T],
     if not enabled():
         return build()
     path = entry_path(name, args, sources)
-    found, value = _load(path)
+    found, value = read_entry(path)
     if found:
         return value  # type: ignore[return-value]
     value = build()
-    _store(path, value)
+    write_entry(path, value)
     return value

@@ -1,0 +1,260 @@
+"""Run plans: what a compiled ``fabc simulate`` needs besides the rollout's own output, as plain data, so that a run
+whose inputs are unchanged imports neither SymPy nor CasADi and does no symbolic work.
+
+A :class:`RunPlan` holds the exogenous signals of every sample (numpy arrays, as
+:class:`toolkit.fastsim.ExogenousProblem`), each follower's initial closed-loop state, the step's parameters, the
+compiled rollout's library (its path and name in the compile cache), the names of the design's outputs and states,
+the columns of the result, the NumPy source of ``l_actual`` (:func:`toolkit.simulation.actual_distance_source`), the
+divergence bound and the run's info.  :func:`run` turns the rollout's output into the
+:class:`~toolkit.results.SimulationResult` with :func:`follower_columns` and :func:`assemble`, and the first (cold)
+run goes through the same two, so a warm run writes the same bytes (``tests/test_runplan.py``).
+
+Kept on disk beside the symbolic cache (``plans/`` in ``$FABC_CACHE_DIR``), one file per command: the key is a
+SHA-256 of the command's inputs (the scenario file's path and bytes, ``--controller``, ``--mode``, ``--engine``) and
+of the toolkit's version.  A plan is used only while it is still true:
+
+* every Python file the cold run executed outside the standard library and the installed packages (the toolkit's
+  own modules, the design file) still has the SHA-256 recorded with the plan, so an edited law, design file or
+  scenario is derived and compiled again;
+* the versions of Python, NumPy, SymPy, SciPy and CasADi are those recorded;
+* the library has the SHA-256 the compile cache recorded when it built it;
+* the entry is whole (its own SHA-256) and unpickles.
+
+A warm run only ever runs to success: a run that diverges or gives a value that is not finite is run again the cold
+way, which says where and why.  ``FABC_SYMBOLIC_CACHE=off`` turns plans off too.  Not tracked: data files that a
+design file reads itself while it loads (turn the caches off for such a design).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import hashlib
+import os
+import sys
+import sysconfig
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from toolkit.errors import ToolkitError
+from toolkit.results import SimulationResult, Trace
+
+#: The format of a plan file; another is not read.
+PLAN_FORMAT = "fabc-plan/1"
+#: The packages whose versions a plan records (what the cold run's numbers depend on).
+PACKAGES = ("numpy", "sympy", "scipy", "casadi")
+#: The compile cache's record of a library's SHA-256, in the library's folder (:mod:`toolkit.fastsim`).
+LIBRARY_HASH_FILE = "lib.sha256"
+#: The quantities watched for divergence (:func:`toolkit.simulation.check_divergence`, and the numpy engine's
+#: test at every sample).
+WATCHED = ("v", "omega", "e_x", "e_y")
+#: Values beyond this multiple of the initial error scale mean the loop has diverged.
+DIVERGENCE_FACTOR = 1e6
+
+
+class PlanNotApplicable(ToolkitError, RuntimeError):
+    """A warm run left the plan's success path (a value not finite, a divergence): run it the cold way."""
+
+
+@dataclass(frozen=True)
+class RunPlan:
+    """Plain data for :func:`results` (see the module docstring); arrays as :mod:`toolkit.fastsim` makes them."""
+
+    t: np.ndarray
+    leader: np.ndarray
+    signals: tuple[np.ndarray, ...]
+    initial_states: tuple[np.ndarray, ...]
+    params: np.ndarray
+    output_names: tuple[str, ...]
+    state_names: tuple[str, ...]
+    columns: tuple[str, ...]
+    c: float
+    l_actual_source: str
+    divergence_bound: float
+    info: Mapping[str, object]
+    library_path: str
+    library_name: str
+    scenario_text: str | None = None
+
+
+@functools.lru_cache(maxsize=8)
+def _compiled(source: str):
+    return compile(source, "<l_actual>", "eval")
+
+
+def follower_columns(plan: RunPlan, i: int, states: np.ndarray, outs: np.ndarray) -> dict[str, np.ndarray]:
+    """Follower ``i``'s result columns from its rollout: ``states`` ``(n_state, n)`` after each sample and ``outs``
+    ``(len(output_names), n)``; the pose before each sample, the signals' ``l`` and ``alpha`` and ``l_actual``."""
+    s0, sig = plan.initial_states[i], plan.signals[i]
+    before = np.column_stack([s0, states[:, :-1]])
+    cols = dict(zip(plan.output_names, outs, strict=True))
+    x, y = before[0], before[1]
+    names = {"x_l": sig[0], "y_l": sig[1], "theta_l": sig[2], "x_f": x, "y_f": y, "alpha": sig[7], "c": plan.c}
+    # l_actual's source was printed by SymPy in the cold run (toolkit.simulation.actual_distance_source)
+    cols.update({"x": x, "y": y, "theta": before[2], "l": sig[5], "alpha": sig[7],
+                 "l_actual": eval(_compiled(plan.l_actual_source), {"numpy": np}, names)})
+    if "theta_d" in plan.state_names:
+        cols["theta_d"] = before[3 + plan.state_names.index("theta_d")]
+    return cols
+
+
+def diverges(plan: RunPlan, cols: Mapping[str, np.ndarray]) -> bool:
+    """Whether a watched column leaves the divergence bound or is not finite (the cold path then names it)."""
+    return any(not np.all(np.abs(cols[w]) <= plan.divergence_bound) for w in WATCHED)
+
+
+def assemble(plan: RunPlan, followers: Sequence[Mapping[str, np.ndarray]], engine: str) -> SimulationResult:
+    """The :class:`~toolkit.results.SimulationResult` of the followers' columns."""
+    traces = tuple(Trace({c: np.asarray(cols[c], float) for c in plan.columns}) for cols in followers)
+    lead = Trace({"x": plan.leader[:, 0], "y": plan.leader[:, 1], "theta": plan.leader[:, 2],
+                  "v": plan.signals[0][3], "omega": plan.signals[0][4]})
+    return SimulationResult(plan.t, lead, traces, {**plan.info, "engine": engine})
+
+
+# ------------------------------------------------------------------------------------------------- the warm run
+
+
+def run(plan: RunPlan, rollout) -> SimulationResult:
+    """The run of ``plan`` with ``rollout(s0, signals, params) -> (states, outs)``; :class:`PlanNotApplicable` where
+    it leaves the success path."""
+    followers = []
+    for i, s0 in enumerate(plan.initial_states):
+        states, outs = rollout(s0, plan.signals[i], plan.params)
+        if not (np.isfinite(states).all() and np.isfinite(outs).all()):
+            raise PlanNotApplicable("a value is not finite")
+        cols = follower_columns(plan, i, states, outs)
+        if diverges(plan, cols):
+            raise PlanNotApplicable("the run diverges")
+        followers.append(cols)
+    return assemble(plan, followers, "compiled")
+
+
+def ctypes_rollout(lib_path: Path, name: str):
+    """``(s0, signals, params) -> (states, outs)`` calling the compiled rollout ``name`` (the C of
+    :func:`toolkit.codegen.closed_loop.rollout_driver_source`) in the library ``lib_path`` through ctypes, without
+    CasADi; the library must have the SHA-256 recorded beside it (:data:`LIBRARY_HASH_FILE`), or
+    :class:`PlanNotApplicable`."""
+    try:
+        recorded = (lib_path.parent / LIBRARY_HASH_FILE).read_text().split()[0]
+        actual = hashlib.sha256(lib_path.read_bytes()).hexdigest()
+    except (OSError, IndexError):
+        raise PlanNotApplicable(f"the library {lib_path} or its recorded hash is missing") from None
+    if recorded != actual:
+        raise PlanNotApplicable(f"the library {lib_path} does not match its recorded SHA-256")
+    lib = ctypes.CDLL(str(lib_path))
+    int_size = getattr(lib, f"{name}_casadi_int_size", None)
+    if int_size is None or int_size() != ctypes.sizeof(ctypes.c_longlong):
+        raise PlanNotApplicable(f"the library {lib_path} does not have the expected integer type")
+    sizes = [ctypes.c_longlong() for _ in range(4)]
+    getattr(lib, f"{name}_work")(*(ctypes.byref(s) for s in sizes))
+    sparsity = getattr(lib, f"{name}_sparsity_out")
+    sparsity.restype = ctypes.POINTER(ctypes.c_longlong)
+    shapes = [(sparsity(j)[0], sparsity(j)[1]) for j in range(2)]
+    fn = getattr(lib, name)
+    dp = ctypes.POINTER(ctypes.c_double)
+    iw = (ctypes.c_longlong * max(sizes[2].value, 1))()
+    w = (ctypes.c_double * max(sizes[3].value, 1))()
+
+    def rollout(s0: np.ndarray, signals: np.ndarray, params: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        ins = [np.ascontiguousarray(s0, float), np.ascontiguousarray(np.asarray(signals, float).T),
+               np.ascontiguousarray(params, float)]
+        outs = [np.empty((cols, rows)) for rows, cols in shapes]
+        arg = (dp * 3)(*(a.ctypes.data_as(dp) for a in ins))
+        res = (dp * 2)(*(o.ctypes.data_as(dp) for o in outs))
+        if fn(arg, res, iw, w, 0) != 0:
+            raise PlanNotApplicable(f"the rollout {name} failed")
+        return outs[0].T, outs[1].T
+
+    return rollout
+
+
+# ---------------------------------------------------------------------------------------- keys and dependencies
+
+
+def plan_folder() -> Path:
+    """``plans/`` inside ``$FABC_CACHE_DIR`` (default ``~/.cache/fabc-toolkit``)."""
+    return Path(os.environ.get("FABC_CACHE_DIR") or Path.home() / ".cache" / "fabc-toolkit") / "plans"
+
+
+def command_key(scenario_path: Path, scenario_bytes: bytes, controller: str | None, mode: str, engine: str) -> str:
+    """The hex SHA-256 that names the plan of one ``fabc simulate`` command (see the module docstring)."""
+    import toolkit
+
+    h = hashlib.sha256()
+    for part in (PLAN_FORMAT, toolkit.__version__, str(scenario_path.resolve()), repr(controller), mode, engine):
+        h.update(part.encode() + b"\0")
+    h.update(hashlib.sha256(scenario_bytes).digest())
+    return h.hexdigest()
+
+
+def _installed_roots() -> tuple[str, ...]:
+    paths = sysconfig.get_paths()
+    roots = {paths[k] for k in ("stdlib", "platstdlib", "purelib", "platlib") if k in paths}
+    return tuple(str(Path(r).resolve()) + os.sep for r in roots)
+
+
+def source_files(extra: Sequence[Path] = ()) -> list[str]:
+    """The Python files this process has imported from outside the standard library and the installed packages
+    (the toolkit's modules in a source checkout or an editable install, a user's modules), and ``extra``."""
+    import toolkit
+
+    roots = _installed_roots()
+    own = str(Path(toolkit.__file__).resolve().parent) + os.sep
+    found = set()
+    for module in list(sys.modules.values()):
+        f = getattr(module, "__file__", None)
+        if not f or not f.endswith(".py"):
+            continue
+        p = str(Path(f).resolve())
+        if p.startswith(own) or not p.startswith(roots):
+            found.add(p)
+    found.update(str(Path(p).resolve()) for p in extra)
+    return sorted(found)
+
+
+def _digest(path: str) -> str | None:
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError:
+        return None
+
+
+def versions() -> dict[str, str]:
+    """Python's version and those of :data:`PACKAGES` (``absent`` for one not installed)."""
+    from importlib import metadata
+
+    out = {"python": sys.version.split()[0]}
+    for name in PACKAGES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = "absent"
+    return out
+
+
+def store(key: str, plan: RunPlan, dependencies: Sequence[str]) -> None:
+    """Write the plan of command ``key`` with the SHA-256 of each of ``dependencies`` and :func:`versions`; a plan
+    that cannot be written costs the next run its speed, never this one its result."""
+    from toolkit.symbolic_cache import write_entry
+
+    deps = [(p, _digest(p)) for p in dependencies]
+    write_entry(plan_folder() / f"{key[:32]}.plan", {"format": PLAN_FORMAT, "key": key, "plan": plan,
+                                                     "dependencies": deps, "versions": versions()})
+
+
+def lookup(key: str) -> RunPlan | None:
+    """The stored plan of command ``key`` if it is still true (see the module docstring), else ``None``."""
+    from toolkit.symbolic_cache import read_entry
+
+    found, entry = read_entry(plan_folder() / f"{key[:32]}.plan")
+    if not found or not isinstance(entry, dict) or entry.get("format") != PLAN_FORMAT or entry.get("key") != key:
+        return None
+    if any(_digest(path) != digest for path, digest in entry["dependencies"]):
+        return None
+    if entry["versions"] != versions():
+        return None
+    plan = entry["plan"]
+    return plan if isinstance(plan, RunPlan) else None
