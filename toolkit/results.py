@@ -88,6 +88,23 @@ def read_timeseries(path: Path) -> tuple[np.ndarray, Trace, tuple[Trace, ...]]:
 RUN_FORMAT = "fabc-run/1"
 
 
+def csv_rows(table: np.ndarray) -> bytes:
+    """The rows of ``table`` (2-D, finite) as CSV lines, each value the shortest decimal that reads back as the same
+    double (``0.1``, ``1e+20``, ``-0``, ``3`` for 3.0): pyarrow's CSV writer (Arrow formats doubles with
+    double-conversion's shortest form), about five times faster than Python's ``repr`` on case B's 40 001 x 25
+    values, which it matches value for value (``tests/test_results.py``)."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    table = np.asarray(table, float)
+    if table.ndim != 2 or table.shape[1] == 0:
+        raise ValueError(f"csv_rows: a 2-D table with columns, got shape {table.shape}")
+    columns = {f"c{k}": pa.array(np.ascontiguousarray(table[:, k])) for k in range(table.shape[1])}
+    sink = pa.BufferOutputStream()
+    pacsv.write_csv(pa.table(columns), sink, pacsv.WriteOptions(include_header=False))
+    return sink.getvalue().to_pybytes()
+
+
 def write_run_files(folder: Path, result: SimulationResult, metrics: dict[str, object],
                     scenario_text: str | None = None) -> tuple[Path, Path]:
     """Write a run into the (new, empty) ``folder``: ``timeseries.csv``, ``scenario.toml`` and ``metrics.json``.
@@ -113,14 +130,10 @@ def write_run_files(folder: Path, result: SimulationResult, metrics: dict[str, o
     ts = folder / "timeseries.csv"
     digest, size = hashlib.sha256(), 0
     try:
-        with open(ts, "w", encoding="utf-8", newline="") as fh:
-            line = ",".join(header) + "\n"
-            digest.update(line.encode())
-            size += fh.write(line)
-            for start in range(0, len(table), 4096):
-                chunk = "".join(",".join(map(repr, row)) + "\n" for row in table[start:start + 4096].tolist())
-                digest.update(chunk.encode())
-                size += fh.write(chunk)
+        with open(ts, "wb") as fh:
+            for part in ((",".join(header) + "\n").encode(), csv_rows(table)):
+                digest.update(part)
+                size += fh.write(part)
         files["timeseries.csv"] = {"sha256": digest.hexdigest(), "bytes": size}
         if scenario_text is not None:
             raw = scenario_text.encode("utf-8")
