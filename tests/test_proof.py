@@ -443,8 +443,8 @@ def test_interrupting_fabc_check_ends_every_worker_and_writes_nothing(tmp_path, 
 
 
 def test_the_files_processes_inherit_one_fresh_derivation(tmp_path):
-    """run_files derives the error dynamics once, in its own process with the disk cache off, before it forks the
-    files' processes: each file finds it in its process's memo, under the fresh key (never a result from disk)."""
+    """run_files derives the error dynamics once, in its own process with the disk cache off, while the first files
+    run: each file started after finds it in its process's memo, under the fresh key (never a result from disk)."""
     body = """\
         import json, pathlib
         from toolkit.proof import Proof
@@ -460,9 +460,9 @@ def test_the_files_processes_inherit_one_fresh_derivation(tmp_path):
         (x,) = pf.states("x")
         pf.sign("x^2 >= 0", x**2, "positive semidefinite")
         """
-    files = [_write(tmp_path, body, f"f{i}.py") for i in range(2)]
-    reports = run_files(files, write=False, jobs=2, timeout=120)
+    files = [_write(tmp_path, body, f"f{i}.py") for i in range(3)]
+    reports = run_files(files, write=False, jobs=1, timeout=120)
     assert all(not r.failed for r in reports)
-    for f in files:
-        seen = json.loads(f.with_suffix(".json").read_text())
-        assert seen == {"held": seen["held"], "hits": 1, "misses": 0, "cache_on": False} and seen["held"] >= 1
+    seen = [json.loads(f.with_suffix(".json").read_text()) for f in files]
+    for s in seen[1:]:  # the first file started before the derivation: it derived on its own
+        assert s == {"held": s["held"], "hits": 1, "misses": 0, "cache_on": False} and s["held"] >= 1

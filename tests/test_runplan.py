@@ -24,13 +24,19 @@ print(json.dumps({"rc": rc, "sympy": "sympy" in sys.modules, "casadi": "casadi" 
 """
 
 
-def _simulate(tmp_path: Path, out: str, *args: str, cache: Path) -> dict:
+def _simulate(tmp_path: Path, out: str, *args: str, cache: Path, cwd: Path | None = None) -> dict:
     env = {**os.environ, "FABC_CACHE_DIR": str(cache), "MPLBACKEND": "Agg"}
     env.pop("FABC_SYMBOLIC_CACHE_DIR", None)
     proc = subprocess.run([sys.executable, "-c", PROBE, "simulate", *args, "--out", str(tmp_path / out)],
-                          capture_output=True, text=True, env=env, cwd=tmp_path, timeout=600)
+                          capture_output=True, text=True, env=env, cwd=cwd or tmp_path, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory) -> Path:
+    """One compile and symbolic cache for the module (the commands differ by their folders, so do their plans)."""
+    return tmp_path_factory.mktemp("plans-cache")
 
 
 def _short_scenario(tmp_path: Path, duration: float = 3.0, name: str = "short.toml") -> Path:
@@ -48,8 +54,7 @@ def _files(folder: Path) -> dict[str, bytes]:
     return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if not p.name.startswith(".")}
 
 
-def test_a_repeated_run_needs_neither_sympy_nor_casadi_and_writes_the_same_bytes(tmp_path):
-    cache = tmp_path / "cache"
+def test_a_repeated_run_needs_neither_sympy_nor_casadi_and_writes_the_same_bytes(tmp_path, cache):
     scenario = _short_scenario(tmp_path)
     first = _simulate(tmp_path, "a", str(scenario), "--controller", "fabc", cache=cache)
     second = _simulate(tmp_path, "b", str(scenario), "--controller", "fabc", cache=cache)
@@ -58,7 +63,7 @@ def test_a_repeated_run_needs_neither_sympy_nor_casadi_and_writes_the_same_bytes
     assert _files(tmp_path / "a") == _files(tmp_path / "b")
     # another controller is another command: a cold run, and a plan of its own
     other = _simulate(tmp_path, "c", str(scenario), "--controller", "bc", cache=cache)
-    assert other["sympy"] is True and len(list((cache / "plans").glob("*.plan"))) == 2
+    assert other["sympy"] is True
     # the scenario edited: cold again, and its outputs are its own
     scenario.write_text(scenario.read_text().replace("duration = 3.0", "duration = 2.0"))
     edited = _simulate(tmp_path, "d", str(scenario), "--controller", "fabc", cache=cache)
@@ -67,10 +72,9 @@ def test_a_repeated_run_needs_neither_sympy_nor_casadi_and_writes_the_same_bytes
         len((tmp_path / "a" / "timeseries.csv").read_text().splitlines())
 
 
-def test_an_edited_design_file_or_a_damaged_library_runs_cold_with_the_right_result(tmp_path):
+def test_an_edited_design_file_or_a_damaged_library_runs_cold_with_the_right_result(tmp_path, cache):
     from toolkit.design import resolve_design
 
-    cache = tmp_path / "cache"
     scenario = _short_scenario(tmp_path)
     design = tmp_path / "my_bc.py"
     text = resolve_design("bc").read_text()
@@ -82,7 +86,7 @@ def test_an_edited_design_file_or_a_damaged_library_runs_cold_with_the_right_res
     design.write_text(design.read_text() + "\n# an edit\n")
     assert _simulate(tmp_path, "c", *args, cache=cache)["sympy"] is True  # the design file is a dependency
     assert _simulate(tmp_path, "d", *args, cache=cache)["sympy"] is False
-    (lib,) = cache.glob("rollout_*/lib*.so")
+    (lib,) = cache.glob("rollout_my_bc_*/lib*.so")  # this design's (the module's other tests run bc and fabc)
     data = bytearray(lib.read_bytes())
     data[-1] ^= 0xFF  # no longer the library the compile cache recorded (its trailing bytes: it still loads)
     lib.write_bytes(bytes(data))
@@ -91,13 +95,28 @@ def test_an_edited_design_file_or_a_damaged_library_runs_cold_with_the_right_res
     assert len(set(csv.values())) == 1  # the design's edit was a comment: the same run, every way
 
 
-def test_switched_off_with_the_symbolic_cache(tmp_path, monkeypatch):
-    cache = tmp_path / "cache"
+def test_a_relative_design_file_in_another_folder_is_another_command(tmp_path, cache):
+    from toolkit.design import resolve_design
+
     scenario = _short_scenario(tmp_path)
+    text = resolve_design("bc").read_text().replace('Design("bc", ', 'Design("my_bc", ')
+    for folder, extra in (("one", ""), ("two", "\n# another file of the same name\n")):
+        (tmp_path / folder).mkdir()
+        (tmp_path / folder / "my_bc.py").write_text(text + extra)
+    args = (str(scenario), "--controller", "my_bc.py")
+    assert _simulate(tmp_path, "a", *args, cache=cache, cwd=tmp_path / "one")["sympy"] is True
+    assert _simulate(tmp_path, "b", *args, cache=cache, cwd=tmp_path / "two")["sympy"] is True
+    assert _simulate(tmp_path, "c", *args, cache=cache, cwd=tmp_path / "one")["sympy"] is False
+    assert (tmp_path / "a" / "timeseries.csv").read_bytes() == (tmp_path / "c" / "timeseries.csv").read_bytes()
+
+
+def test_switched_off_with_the_symbolic_cache(tmp_path, monkeypatch, cache):
+    scenario = _short_scenario(tmp_path)
+    _simulate(tmp_path, "a", str(scenario), "--controller", "bc", cache=cache)  # keeps a plan
+    plans = set((cache / "plans").glob("*.plan"))
     monkeypatch.setenv("FABC_SYMBOLIC_CACHE", "off")
-    for out in ("a", "b"):
-        assert _simulate(tmp_path, out, str(scenario), "--controller", "bc", cache=cache)["sympy"] is True
-    assert not (cache / "plans").exists()
+    assert _simulate(tmp_path, "b", str(scenario), "--controller", "bc", cache=cache)["sympy"] is True  # not used
+    assert set((cache / "plans").glob("*.plan")) == plans  # and none written
 
 
 def _plan(tmp_path: Path) -> runplan.RunPlan:

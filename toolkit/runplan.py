@@ -10,8 +10,8 @@ divergence bound and the run's info.  :func:`run` turns the rollout's output int
 run goes through the same two, so a warm run writes the same bytes (``tests/test_runplan.py``).
 
 Kept on disk beside the symbolic cache (``plans/`` in ``$FABC_CACHE_DIR``), one file per command: the key is a
-SHA-256 of the command's inputs (the scenario file's path and bytes, ``--controller``, ``--mode``, ``--engine``) and
-of the toolkit's version.  A plan is used only while it is still true:
+SHA-256 of the command's inputs (the working folder, the scenario file's path and bytes, ``--controller``,
+``--mode``, ``--engine``) and of the toolkit's version.  A plan is used only while it is still true:
 
 * every Python file the cold run executed outside the standard library and the installed packages (the toolkit's
   own modules, the design file) still has the SHA-256 recorded with the plan, so an edited law, design file or
@@ -184,7 +184,10 @@ def command_key(scenario_path: Path, scenario_bytes: bytes, controller: str | No
     import toolkit
 
     h = hashlib.sha256()
-    for part in (PLAN_FORMAT, toolkit.__version__, str(scenario_path.resolve()), repr(controller), mode, engine):
+    # the working folder too: a relative --controller (or a file a scenario names relative to it) means another
+    # file elsewhere
+    for part in (PLAN_FORMAT, toolkit.__version__, os.getcwd(), str(scenario_path.resolve()), repr(controller), mode,
+                 engine):
         h.update(part.encode() + b"\0")
     h.update(hashlib.sha256(scenario_bytes).digest())
     return h.hexdigest()

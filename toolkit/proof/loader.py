@@ -170,8 +170,8 @@ def _died(path: str, proc, seconds: float) -> FileReport:
 
 def _derive_shared() -> None:
     """Derive here, fresh, what the symbolic core's designs all start from (the error dynamics, Eq. 13), so that the
-    files' processes, forked from this one, inherit it instead of each deriving it again (about 5 s each for five
-    of the paper's eight files).  It is derived in this process from the sources, never loaded from the disk
+    files' processes forked from this one afterwards inherit it instead of each deriving it again (about 5 s each
+    for five of the paper's eight files).  It is derived in this process from the sources, never loaded from the disk
     cache, as :func:`run_file` requires; a failure here is left for the files to meet and report."""
     from toolkit.symbolic.error_dynamics import derive_error_dynamics
 
@@ -182,11 +182,11 @@ def _derive_shared() -> None:
 def run_files(files: list[Path], *, write: bool = True, jobs: int = 2,
               timeout: float = DEFAULT_TIMEOUT_S) -> list[FileReport]:
     """Check each file in its own worker process (up to ``jobs`` at once, each limited to ``timeout`` seconds);
-    reports in the files' order.  Markdown is written here, atomically, from the workers' reports.  With more than
-    one file, the shared derivation is made first, here (:func:`_derive_shared`)."""
+    reports in the files' order.  Markdown is written here, atomically, from the workers' reports.  When files are
+    still waiting once the first ``jobs`` have started, the shared derivation is made here while those run
+    (:func:`_derive_shared`), and the files started after it inherit it."""
     ctx = mp.get_context("fork")
-    if len(files) > 1:
-        _derive_shared()
+    shared = False
     pending = list(enumerate(files))
     running: dict = {}
     reports: dict[int, FileReport] = {}
@@ -200,6 +200,9 @@ def run_files(files: list[Path], *, write: bool = True, jobs: int = 2,
                 proc.start()
                 send.close()
                 running[recv] = (i, path, proc, time.monotonic())
+            if pending and not shared:  # the running files' time limits are looked at again right after
+                _derive_shared()
+                shared = True
             ready = wait(list(running), timeout=0.2)
             for conn in ready:
                 i, path, proc, started = running.pop(conn)
