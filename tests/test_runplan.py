@@ -55,15 +55,20 @@ def _files(folder: Path) -> dict[str, bytes]:
 
 
 def test_a_repeated_run_needs_neither_sympy_nor_casadi_and_writes_the_same_bytes(tmp_path, cache):
-    scenario = _short_scenario(tmp_path)
+    scenario = _short_scenario(tmp_path, 1.0)
     first = _simulate(tmp_path, "a", str(scenario), "--controller", "fabc", cache=cache)
     second = _simulate(tmp_path, "b", str(scenario), "--controller", "fabc", cache=cache)
     assert first == {"rc": 0, "sympy": True, "casadi": True}
     assert second == {"rc": 0, "sympy": False, "casadi": False}
     assert _files(tmp_path / "a") == _files(tmp_path / "b")
+
+
+def test_another_controller_or_an_edited_scenario_is_another_command(tmp_path, cache):
+    scenario = _short_scenario(tmp_path)
+    assert _simulate(tmp_path, "a", str(scenario), "--controller", "fabc", cache=cache)["sympy"] is True
     # another controller is another command: a cold run, and a plan of its own
-    other = _simulate(tmp_path, "c", str(scenario), "--controller", "bc", cache=cache)
-    assert other["sympy"] is True
+    assert _simulate(tmp_path, "c", str(scenario), "--controller", "bc", cache=cache)["sympy"] is True
+    assert _simulate(tmp_path, "e", str(scenario), "--controller", "bc", cache=cache)["sympy"] is False
     # the scenario edited: cold again, and its outputs are its own
     scenario.write_text(scenario.read_text().replace("duration = 3.0", "duration = 2.0"))
     edited = _simulate(tmp_path, "d", str(scenario), "--controller", "fabc", cache=cache)

@@ -145,8 +145,15 @@ def ctypes_rollout(lib_path: Path, name: str):
     if recorded != actual:
         raise PlanNotApplicable(f"the library {lib_path} does not match its recorded SHA-256")
     lib = ctypes.CDLL(str(lib_path))
-    int_size = getattr(lib, f"{name}_casadi_int_size", None)
-    if int_size is None or int_size() != ctypes.sizeof(ctypes.c_longlong):
+    int_size = getattr(lib, f"{name}_casadi_int_size", None)  # CasADi >= 3.7.1 writes it; 3.7.0 does not
+    if int_size is not None:
+        ints_ok = int_size() == ctypes.sizeof(ctypes.c_longlong)
+    else:  # the generated source beside the library says which integer type it was compiled with
+        try:
+            ints_ok = "\n#define casadi_int long long int\n" in (lib_path.parent / f"{name}.c").read_text()
+        except OSError:
+            ints_ok = False
+    if not ints_ok:
         raise PlanNotApplicable(f"the library {lib_path} does not have the expected integer type")
     sizes = [ctypes.c_longlong() for _ in range(4)]
     getattr(lib, f"{name}_work")(*(ctypes.byref(s) for s in sizes))
