@@ -7,7 +7,20 @@ import dataclasses
 import numpy as np
 import pytest
 
-from toolkit.fastsim import CompiledPathUnavailableError, batch_outputs, simulate_compiled
+from toolkit.errors import ToolkitValueError
+from toolkit.fastsim import (
+    CompiledPathUnavailableError,
+    batch_outputs,
+    cache_dir,
+    call_buffered,
+    design_closed_loop_step,
+    design_rollout,
+    exogenous_problem,
+    initial_state,
+    simulate_compiled,
+    step_parameters,
+    step_rollout_key,
+)
 from toolkit.scenario import builtin_scenario, load_scenario, parse_scenario
 from toolkit.simulation import make_controller, simulate
 
@@ -82,7 +95,6 @@ def test_the_rollout_loop_equals_mapaccum_bit_for_bit(kind, with_states, batch, 
     import casadi as ca
 
     from toolkit.codegen.c_code import build_shared, generate_c, load
-    from toolkit.fastsim import design_rollout
     from toolkit.simulation import make_controller
 
     ctl = make_controller(_short("case_a", 2.0), kind)
@@ -109,16 +121,6 @@ def test_the_rollout_loop_equals_mapaccum_bit_for_bit(kind, with_states, batch, 
 def test_a_rollout_computes_only_the_outputs_asked_for():
     """``outputs=`` gives those rows of the full rollout, in the order asked, from a step that computes nothing else
     (the same arithmetic, so the same bits); a name the design does not output is named with the allowed ones."""
-    from toolkit.errors import ToolkitValueError
-    from toolkit.fastsim import (
-        call_buffered,
-        design_closed_loop_step,
-        design_rollout,
-        exogenous_problem,
-        initial_state,
-        step_parameters,
-    )
-
     sc = _short("case_a", 2.0)
     ctl = make_controller(sc, "fabc")
     prob = exogenous_problem(sc)
@@ -144,15 +146,6 @@ def test_the_compiled_step_is_called_with_real_arrays_only(tmp_path):
     import re
 
     from toolkit.codegen.c_code import shared_library_path
-    from toolkit.fastsim import (
-        cache_dir,
-        call_buffered,
-        design_closed_loop_step,
-        design_rollout,
-        exogenous_problem,
-        step_parameters,
-        step_rollout_key,
-    )
 
     sc = _short("case_a", 1.0)
     ctl = make_controller(sc, "bc")

@@ -50,7 +50,15 @@ from toolkit.codegen.closed_loop import rollout_driver_source
 from toolkit.design import DesignError
 from toolkit.errors import ToolkitError, ToolkitValueError
 from toolkit.results import SimulationResult
-from toolkit.runplan import DIVERGENCE_FACTOR, LIBRARY_HASH_FILE, RunPlan, assemble, follower_columns
+from toolkit.runplan import (
+    DIVERGENCE_FACTOR,
+    LIBRARY_HASH_FILE,
+    RunPlan,
+    assemble,
+    file_sha256,
+    follower_columns,
+    library_problem,
+)
 from toolkit.scenario import Scenario
 from toolkit.simulation import (
     WATCHED,
@@ -82,16 +90,9 @@ class CompiledPathUnavailableError(ToolkitError, ValueError):
 
 
 def cache_dir() -> Path:
-    """The compile cache: ``$FABC_CACHE_DIR``, or ``~/.cache/fabc-toolkit`` if that is unset or empty."""
-    return Path(os.environ.get("FABC_CACHE_DIR") or Path.home() / ".cache" / "fabc-toolkit")
-
-
-def _sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with path.open("rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
+    """The compile cache: ``$FABC_CACHE_DIR``, or ``~/.cache/fabc-toolkit`` if that is unset or empty
+    (:func:`toolkit.symbolic_cache.cache_root`)."""
+    return symbolic_cache.cache_root()
 
 
 @contextlib.contextmanager
@@ -124,18 +125,6 @@ def _discard(out: Path, lib: Path) -> None:
         p.unlink(missing_ok=True)
 
 
-def _cached_problem(out: Path, lib: Path) -> str | None:
-    """Why the cached library cannot be reused as it is (``None``: its recorded SHA-256 matches)."""
-    hash_file = out / LIBRARY_HASH_FILE
-    if not hash_file.is_file():
-        return f"has no recorded hash ({hash_file.name})"
-    if not lib.is_file():
-        return "is missing"
-    recorded = hash_file.read_text().strip()
-    actual = _sha256(lib)
-    return None if actual == recorded else f"has SHA-256 {actual[:12]}..., not the recorded {recorded[:12]}..."
-
-
 #: What a library's ``build`` returns: the CasADi functions to generate, extra C (the loops), and the functions
 #: that only the extra C calls, with real arrays (:func:`~toolkit.codegen.c_code.trusted_pointers`).
 _Build = Callable[[], tuple[list[ca.Function], str, tuple[str, ...]]]
@@ -150,7 +139,7 @@ def _build_and_load(build: _Build, out: Path, name: str) -> ca.Function:
         text = trusted_pointers(text, function)
     write_atomic(source, text + extra_c, keep_unchanged=True)
     built = build_shared(out, name)
-    write_atomic(out / LIBRARY_HASH_FILE, _sha256(built) + "\n")
+    write_atomic(out / LIBRARY_HASH_FILE, file_sha256(built) + "\n")
     try:
         return load(built, name)
     except BuildError:
@@ -164,7 +153,7 @@ def _cached_library(build: _Build, out: Path, name: str) -> ca.Function:
     lib = shared_library_path(out, name)
     if not (lib.exists() or (out / LIBRARY_HASH_FILE).exists()):
         return _build_and_load(build, out, name)
-    problem = _cached_problem(out, lib)
+    problem = library_problem(lib)
     if problem is None:
         try:
             return load(lib, name)

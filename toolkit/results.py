@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
+from toolkit.errors import ToolkitValueError
+
 LEADER_COLUMNS = ("x", "y", "theta", "v", "omega")
 #: Per follower: pose, commands, wheel speeds (rad/s), errors, gains, desired formation (``l``, ``alpha``), the
 #: actual distance along the desired bearing (``l_actual``), desired angular velocity and heading, and V2.
@@ -98,7 +100,7 @@ def csv_rows(table: np.ndarray) -> bytes:
 
     table = np.asarray(table, float)
     if table.ndim != 2 or table.shape[1] == 0:
-        raise ValueError(f"csv_rows: a 2-D table with columns, got shape {table.shape}")
+        raise ToolkitValueError(f"csv_rows: a 2-D table with columns, got shape {table.shape}")
     columns = {f"c{k}": pa.array(np.ascontiguousarray(table[:, k])) for k in range(table.shape[1])}
     sink = pa.BufferOutputStream()
     pacsv.write_csv(pa.table(columns), sink, pacsv.WriteOptions(include_header=False))

@@ -117,6 +117,28 @@ def assemble(plan: RunPlan, followers: Sequence[Mapping[str, np.ndarray]], engin
 # ------------------------------------------------------------------------------------------------- the warm run
 
 
+def file_sha256(path: Path) -> str:
+    """The hex SHA-256 of the file ``path``, read in 1 MiB blocks."""
+    digest = hashlib.sha256()
+    with path.open("rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def library_problem(lib: Path) -> str | None:
+    """Why the compiled library ``lib`` is not the one the compile cache recorded beside it
+    (:data:`LIBRARY_HASH_FILE`); ``None`` if it is."""
+    hash_file = lib.parent / LIBRARY_HASH_FILE
+    if not hash_file.is_file():
+        return f"has no recorded hash ({hash_file.name})"
+    if not lib.is_file():
+        return "is missing"
+    recorded = hash_file.read_text().strip()
+    actual = file_sha256(lib)
+    return None if actual == recorded else f"has SHA-256 {actual[:12]}..., not the recorded {recorded[:12]}..."
+
+
 def run(plan: RunPlan, rollout) -> SimulationResult:
     """The run of ``plan`` with ``rollout(s0, signals, params) -> (states, outs)``; :class:`PlanNotApplicable` where
     it leaves the success path."""
@@ -138,12 +160,11 @@ def ctypes_rollout(lib_path: Path, name: str):
     CasADi; the library must have the SHA-256 recorded beside it (:data:`LIBRARY_HASH_FILE`), or
     :class:`PlanNotApplicable`."""
     try:
-        recorded = (lib_path.parent / LIBRARY_HASH_FILE).read_text().split()[0]
-        actual = hashlib.sha256(lib_path.read_bytes()).hexdigest()
-    except (OSError, IndexError):
-        raise PlanNotApplicable(f"the library {lib_path} or its recorded hash is missing") from None
-    if recorded != actual:
-        raise PlanNotApplicable(f"the library {lib_path} does not match its recorded SHA-256")
+        problem = library_problem(lib_path)
+    except OSError as exc:
+        problem = f"cannot be read ({exc})"
+    if problem is not None:
+        raise PlanNotApplicable(f"the library {lib_path} {problem}")
     lib = ctypes.CDLL(str(lib_path))
     int_size = getattr(lib, f"{name}_casadi_int_size", None)  # CasADi >= 3.7.1 writes it; 3.7.0 does not
     if int_size is not None:
@@ -182,8 +203,10 @@ def ctypes_rollout(lib_path: Path, name: str):
 
 
 def plan_folder() -> Path:
-    """``plans/`` inside ``$FABC_CACHE_DIR`` (default ``~/.cache/fabc-toolkit``)."""
-    return Path(os.environ.get("FABC_CACHE_DIR") or Path.home() / ".cache" / "fabc-toolkit") / "plans"
+    """``plans/`` in :func:`toolkit.symbolic_cache.cache_root` (``$FABC_CACHE_DIR``)."""
+    from toolkit.symbolic_cache import cache_root
+
+    return cache_root() / "plans"
 
 
 def command_key(scenario_path: Path, scenario_bytes: bytes, controller: str | None, mode: str, engine: str) -> str:

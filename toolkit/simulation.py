@@ -161,10 +161,16 @@ def advance_point(pose: np.ndarray, v: float, w: float, c: float, dt: float) -> 
 def actual_distance(modules: str = "math", convention: Convention = DEFAULT_CONVENTION) -> Callable[..., float]:
     """``(x_l, y_l, theta_l, x_f, y_f, alpha, c) -> l_actual``:
     :func:`toolkit.symbolic.formation.distance_along_bearing` lambdified (``"numpy"``: on arrays)."""
+    args, expr = _actual_distance_expr(convention)
+    return sp.lambdify(args, expr, modules=modules)
+
+
+def _actual_distance_expr(convention: Convention) -> tuple[tuple[sp.Symbol, ...], sp.Expr]:
+    """``((x_l, y_l, theta_l, x_f, y_f, alpha, c), l_actual)``: the distance along the bearing (Eq. 2 read back,
+    :func:`toolkit.symbolic.formation.distance_along_bearing`)."""
     xl, yl, thl, xf, yf, al, c = sp.symbols("x_l y_l theta_l x_f y_f alpha c", real=True)
     leader = RobotTrajectory("l", xl, yl, thl, sp.Symbol("v_l"), sp.Symbol("omega_l"))
-    expr = distance_along_bearing(leader, xf, yf, al, c, convention)
-    return sp.lambdify((xl, yl, thl, xf, yf, al, c), expr, modules=modules)
+    return (xl, yl, thl, xf, yf, al, c), distance_along_bearing(leader, xf, yf, al, c, convention)
 
 
 @functools.lru_cache(maxsize=4)
@@ -173,10 +179,7 @@ def actual_distance_source(convention: Convention = DEFAULT_CONVENTION) -> str:
     c``), for a run plan (:mod:`toolkit.runplan`), which evaluates it without SymPy."""
     from sympy.printing.numpy import NumPyPrinter
 
-    xl, yl, thl, xf, yf, al, c = sp.symbols("x_l y_l theta_l x_f y_f alpha c", real=True)
-    leader = RobotTrajectory("l", xl, yl, thl, sp.Symbol("v_l"), sp.Symbol("omega_l"))
-    return NumPyPrinter({"fully_qualified_modules": True}).doprint(
-        distance_along_bearing(leader, xf, yf, al, c, convention))
+    return NumPyPrinter({"fully_qualified_modules": True}).doprint(_actual_distance_expr(convention)[1])
 
 
 @functools.lru_cache(maxsize=4)

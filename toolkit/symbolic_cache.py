@@ -91,13 +91,18 @@ def fresh() -> Iterator[None]:
             os.environ[SWITCH] = before
 
 
+def cache_root() -> Path:
+    """``$FABC_CACHE_DIR``, or ``~/.cache/fabc-toolkit`` if that is unset or empty: the folder of every cache (the
+    compiled libraries, ``symbolic/``, the run plans' ``plans/``)."""
+    return Path(os.environ.get("FABC_CACHE_DIR") or Path.home() / ".cache" / "fabc-toolkit")
+
+
 def cache_folder() -> Path:
-    """``$FABC_SYMBOLIC_CACHE_DIR``, or ``symbolic/`` in ``$FABC_CACHE_DIR`` (unset or empty:
-    ``~/.cache/fabc-toolkit``)."""
+    """``$FABC_SYMBOLIC_CACHE_DIR``, or ``symbolic/`` in :func:`cache_root`."""
     own = os.environ.get("FABC_SYMBOLIC_CACHE_DIR")
     if own:
         return Path(own)
-    return Path(os.environ.get("FABC_CACHE_DIR") or Path.home() / ".cache" / "fabc-toolkit") / "symbolic"
+    return cache_root() / "symbolic"
 
 
 @functools.lru_cache(maxsize=64)

@@ -297,9 +297,9 @@ def trusted_pointers(source: str, function: str) -> str:
     if head is None:
         return source
     end = source.find("\n}\n", head.end())
-    body = source[head.end():end]
-    if end < 0 or re.search(r"casadi_f\d+\(", body):
+    if end < 0 or re.search(r"casadi_f\d+\(", source[head.end():end]):
         return source
+    body = source[head.end():end]
     body = _NULL_TESTED_WRITE.sub(r"\2", _NULL_TESTED_READ.sub(r"arg[\1][\2]", body))
     source = source[:head.end()] + body + source[end:]
     return source.replace(wrapper.group(0), wrapper.group(0).replace("\nCASADI_SYMBOL_EXPORT int ", "\nstatic int ", 1))
