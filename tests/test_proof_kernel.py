@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import pytest
 import sympy as sp
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from toolkit.proof import certificates as cert
 from toolkit.proof import kernel
@@ -74,6 +76,52 @@ def test_floor_and_ceiling_are_not_evaluated_exactly_at_irrational_points():
     # review H2: SymPy guesses ceiling(HIDDEN_ZERO + pi 10^-200) = 0; the identity ceiling(x) = 1 holds on (0, 1)
     goal = kernel.Goal("identity", (var(x, lo=sp.Integer(0), hi=ONE),), sp.ceiling(x) - 1)
     assert verdict(goal, cert.Counterexample(((x, HIDDEN_ZERO + sp.pi / 10**200),))) == "rejected"
+
+
+RADICAND = x**2 + y + 1  # not a rational number: its roots are generators of the sparse ring
+
+
+def _ring_says_zero(e: sp.Expr) -> bool:
+    num, _den, bases = kernel._fraction(kernel._rewrite(sp.sympify(e)))
+    return kernel._ring_zero(num, bases)
+
+
+@pytest.mark.parametrize("expr", [
+    sp.sqrt(RADICAND) * (x + 1) * sp.sqrt(RADICAND + 0 * x) - RADICAND * (x + 1),
+    sp.sqrt(sp.sqrt(RADICAND) + 2) ** 4 - RADICAND - 4 * sp.sqrt(RADICAND) - 4,  # a root inside a radicand
+    sp.cbrt(RADICAND) ** 3 * sp.cos(x) ** 2 + RADICAND * sp.sin(x) ** 2 - RADICAND,
+    (x + y) ** 5 - sp.expand((x + y) ** 5),
+])
+def test_the_sparse_ring_proves_identities_through_roots(expr):
+    assert _ring_says_zero(expr) and kernel.is_zero(expr)
+
+
+@pytest.mark.parametrize("expr", [
+    RADICAND ** sp.Rational(-1, 2) * RADICAND ** sp.Rational(-1, 2) * RADICAND ** 2 - RADICAND**2,  # 1/R R^2 = R
+    sp.sqrt(RADICAND) - RADICAND,
+    sp.sqrt(sp.sqrt(RADICAND) + 2) ** 2 - sp.sqrt(RADICAND),
+    sp.cos(x) ** 2 - 1,
+])
+def test_the_sparse_ring_never_proves_a_false_identity(expr):
+    assert not _ring_says_zero(expr) and not kernel.is_zero(expr)
+
+
+_ATOMS = [x, y, sp.sqrt(RADICAND), sp.sin(x), sp.cos(x), (y**2 + 2) ** sp.Rational(3, 2), sp.exp(y), sp.Rational(3, 7)]
+_trees = st.recursive(st.sampled_from(_ATOMS), lambda sub: st.one_of(
+    st.tuples(sub, sub).map(lambda ab: ab[0] + ab[1]), st.tuples(sub, sub).map(lambda ab: ab[0] * ab[1]),
+    sub.map(lambda a: a**2), sub.map(lambda a: a - 2)), max_leaves=12)
+
+
+@settings(max_examples=60, deadline=None)
+@given(tree=_trees, atom=st.sampled_from(_ATOMS[:-1]), num=st.integers(-9, 9).filter(bool), den=st.integers(1, 9))
+def test_the_sparse_ring_agrees_with_sympys_expansion_and_sees_any_perturbation(tree, atom, num, den):
+    # tree - expand(tree) is 0 (SymPy's own algebra is the reference); adding (num/den) atom, nonzero at x = 7/5,
+    # y = 2/3 (checked with 30 digits), must never be proved 0
+    diff = tree - sp.expand(tree)
+    assert _ring_says_zero(diff) and kernel.is_zero(diff)
+    wrong = diff + sp.Rational(num, den) * atom
+    assert abs(sp.N(wrong.xreplace({x: sp.Rational(7, 5), y: sp.Rational(2, 3)}), 30)) > 1e-3
+    assert not _ring_says_zero(wrong) and not kernel.is_zero(wrong)
 
 
 # ---------------------------------------------------------------------------------------------------- sign claims

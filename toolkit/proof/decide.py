@@ -773,10 +773,20 @@ def _semidefinite_instances(f, states, env, others) -> Iterator[cert.Semidefinit
                        for c in getattr(env, "constraints", ()) if c.expr.free_symbols & set(states))
         for kind in ("positive semidefinite", "negative semidefinite"):
             inner = kernel.Goal("sign", tuple(state_env.values()), fp, kind, tuple(states), constraints=region)
-            for c in sign_candidates(inner):
-                if isinstance(c, (cert.Terms, cert.Sylvester)):
-                    yield cert.SemidefiniteAt(tuple(sorted(p.items(), key=lambda kv: str(kv[0]))), kind, c)
-                    break
+            c = _semidefinite_form(inner)
+            if c is not None:
+                yield cert.SemidefiniteAt(tuple(sorted(p.items(), key=lambda kv: str(kv[0]))), kind, c)
+
+
+def _semidefinite_form(goal: kernel.Goal) -> cert.Sylvester | cert.Terms | None:
+    """The first of the two certificates that :class:`~toolkit.proof.certificates.SemidefiniteAt` carries which
+    :func:`sign_candidates` finds for a semidefinite goal: Sylvester's minors, else a signed form.  (Only these two
+    are built: the sampling, the SDP and the z3 search that ``sign_candidates`` runs around them give nothing that
+    the instance could carry.)"""
+    env = _space(goal)
+    raw = (-1 if goal.sign.startswith("negative") else 1) * goal.expr
+    syl = _sylvester(sp.expand(raw), tuple(goal.states), env, False)
+    return syl if syl is not None else signed_form(raw, env, strict=False)
 
 
 def identity_candidates(goal: kernel.Goal) -> Iterator[cert.Certificate]:

@@ -55,7 +55,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from fractions import Fraction
 
@@ -427,14 +427,15 @@ def _expand_transcendental(e: sp.Expr, bases: _Bases) -> sp.Expr:
     return e.xreplace(replace)
 
 
-def _reduce(poly: sp.Poly, bases: _Bases) -> dict[tuple[int, ...], sp.Rational]:
-    """The polynomial's terms reduced by cos(B)^2 -> 1 - sin(B)^2 and r^(1/q) to the q-th power -> r."""
-    index = {g: i for i, g in enumerate(poly.gens)}
+def _reduce(gens: Sequence[sp.Expr], poly_terms: Iterable[tuple[tuple[int, ...], sp.Rational]],
+            bases: _Bases) -> dict[tuple[int, ...], sp.Rational]:
+    """A polynomial's terms over ``gens`` reduced by cos(B)^2 -> 1 - sin(B)^2 and r^(1/q) to the q-th power -> r."""
+    index = {g: i for i, g in enumerate(gens)}
     pairs = [(index[c], index[s]) for c, s in bases.pairs() if c in index and s in index]
-    radicals = [(index[g], int(g.exp.q), g.base) for g in poly.gens
+    radicals = [(index[g], int(g.exp.q), g.base) for g in gens
                 if g.is_Pow and g.base.is_Rational and g.base > 0 and g.exp.is_Rational and g.exp.p == 1]
     terms: dict[tuple[int, ...], sp.Rational] = {}
-    for mon, coeff in poly.terms():
+    for mon, coeff in poly_terms:
         work = {tuple(mon): sp.Rational(coeff)}
         for ic, i_s in pairs:
             nxt: dict[tuple[int, ...], sp.Rational] = {}
@@ -471,7 +472,89 @@ def _reduced(num: sp.Expr, bases: _Bases) -> tuple[tuple, dict]:
     if not gens:
         value = sp.Rational(num)
         return (), ({(): value} if value != 0 else {})
-    return gens, _reduce(sp.Poly(num, *gens, domain=sp.QQ), bases)
+    poly = sp.Poly(num, *gens, domain=sp.QQ)
+    return gens, _reduce(poly.gens, poly.terms(), bases)
+
+
+def _root_of(e: sp.Expr) -> tuple[sp.Expr, int, int] | None:
+    """``e = b**(p/q)`` with b not a rational number, q > 1 and p > 0, as (b**(1/q), p // q, p % q); else None."""
+    if e.is_Pow and e.exp.is_Rational and not e.exp.is_Integer and e.exp > 0 and not e.base.is_Rational:
+        p, q = int(e.exp.p), int(e.exp.q)
+        return sp.Pow(e.base, sp.Rational(1, q)), p // q, p % q
+    return None
+
+
+def _ring_leaves(e: sp.Expr, out: dict) -> None:
+    """The generators of :func:`_ring_zero` in ``e`` (keys of ``out``, in order of discovery): below Add, Mul and
+    positive integer powers; a power ``b**(p/q)`` gives its root ``b**(1/q)`` and the leaves of ``b``."""
+    if e.is_Add or e.is_Mul:
+        for a in e.args:
+            _ring_leaves(a, out)
+    elif e.is_Pow and e.exp.is_Integer and e.exp > 0:
+        _ring_leaves(e.base, out)
+    elif (root := _root_of(e)) is not None:
+        out.setdefault(root[0], None)
+        _ring_leaves(e.base, out)
+    elif not e.is_Rational:
+        out.setdefault(e, None)
+
+
+def _ring_zero(num: sp.Expr, bases: _Bases) -> bool:
+    """Whether ``num`` is 0 by exact polynomial arithmetic over QQ in its leaves (a sparse ring, without expanding
+    the expression tree in SymPy): the tree is multiplied out as a polynomial in the leaves of
+    :func:`_ring_leaves`, then reduced by (b^(1/q))^q -> b for every root of a non-rational b, and by the rules of
+    :func:`_reduce`.  Each step is an identity (a root's q-th power is its radicand wherever it is defined), so True
+    proves ``num`` = 0; False only means 'not shown here' (:func:`is_zero` then runs the full normal form)."""
+    from sympy.polys.rings import ring
+
+    found: dict = {}
+    _ring_leaves(num, found)
+    for pair in bases.pairs():
+        for d in pair:
+            found.setdefault(d, None)
+    gens = tuple(found)
+    if not gens:
+        return num == 0
+    R, *generator = ring(gens, sp.QQ)
+    of = dict(zip(gens, generator, strict=True))
+
+    def poly(e: sp.Expr):
+        if e.is_Add:
+            return sum((poly(a) for a in e.args), R.zero)
+        if e.is_Mul:
+            out = R.one
+            for a in e.args:
+                out *= poly(a)
+            return out
+        if e.is_Pow and e.exp.is_Integer and e.exp > 0:
+            return poly(e.base) ** int(e.exp)
+        if (root := _root_of(e)) is not None:
+            return poly(e.base) ** root[1] * of[root[0]] ** root[2]
+        if e.is_Rational:
+            return R(sp.QQ(int(e.p), int(e.q)))
+        return of[e]
+
+    P = poly(num)
+    # exactly the roots that _root_of makes (b**(-1/2) is a plain leaf: its square is 1/b, not b)
+    roots = [(gens.index(g), int(g.exp.q), poly(g.base)) for g in gens
+             if g.is_Pow and g.exp.is_Rational and g.exp.p == 1 and g.exp.q > 1 and not g.base.is_Rational]
+    # a radicand holds only leaves of its own subtree, never its root: each pass ends, and len(roots) + 1 passes
+    # leave every root's power below q
+    for _ in range(len(roots) + 1):
+        changed = False
+        for i, q, radicand in roots:
+            by_power: dict[int, dict] = {}
+            for mon, c in P.terms():
+                k, r = divmod(mon[i], q)
+                by_power.setdefault(k, {})[(*mon[:i], r, *mon[i + 1:])] = c
+            if set(by_power) - {0}:
+                changed = True
+                P = sum((R.from_dict(part) * radicand**k for k, part in by_power.items()), R.zero)
+        if not changed:
+            break
+    else:  # pragma: no cover - the passes above always end
+        return False
+    return not _reduce(gens, ((m, R.domain.to_sympy(c)) for m, c in P.terms()), bases)
 
 
 def _canon_leaves(e: sp.Expr) -> sp.Expr:
@@ -483,10 +566,16 @@ def _canon_leaves(e: sp.Expr) -> sp.Expr:
     return e.func(*(canonical(a) for a in e.args))
 
 
-def _numerator_terms(e: sp.Expr) -> tuple[tuple, dict, tuple, dict, _Bases]:
+def _fraction(e: sp.Expr) -> tuple[sp.Expr, sp.Expr, _Bases]:
+    """Numerator and denominator of ``e`` with function arguments canonical and sin/cos/exp over base angles."""
     bases = _Bases()
     e = _expand_transcendental(_canon_leaves(e), bases)
     num, den = sp.fraction(sp.together(e))
+    return num, den, bases
+
+
+def _numerator_terms(e: sp.Expr) -> tuple[tuple, dict, tuple, dict, _Bases]:
+    num, den, bases = _fraction(e)
     return (*_reduced(num, bases), *_reduced(den, bases), bases)
 
 
@@ -514,8 +603,12 @@ def is_zero(e: sp.Expr) -> bool:
     e = _rewrite(e)
     if e.is_Atom:
         return e == 0
-    _gn, n, _gd, _d, _bases = _numerator_terms(e)
-    return not n
+    num, _den, bases = _fraction(e)
+    # the sparse ring first: the same algebra without SymPy's expansion of the tree (minutes for a numerator of a
+    # few thousand terms); when it does not show 0, the full normal form decides as before
+    if _ring_zero(num, bases):
+        return True
+    return not _reduced(num, bases)[1]
 
 
 # ------------------------------------------------------------------------------------------------------ sign rules
