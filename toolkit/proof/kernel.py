@@ -9,9 +9,9 @@ differentiation and determinants, or a rigorous ball enclosure (arb, python-flin
 check, the kernel raises :class:`Rejected` and the claim stays undecided; decision procedures may be as clever as
 they like because only this module decides what is reported.
 
-Trusted base: this file; SymPy's exact arithmetic on expressions and ``Poly`` over QQ (expansion, ``together``,
-``diff``, ``det``, and its automatic evaluation of closed real numbers built from the functions the sign rules
-accept, e.g. cos(2*pi) = 1); arb's ball arithmetic.  The kernel guards against wrong heuristics and honest
+Trusted base: this file; SymPy's exact arithmetic on expressions, ``Poly`` and sparse rings over QQ (expansion,
+``together``, ``diff``, ``det``, and its automatic evaluation of closed real numbers built from the functions the
+sign rules accept, e.g. cos(2*pi) = 1); arb's ball arithmetic.  The kernel guards against wrong heuristics and honest
 mistakes in proof files, not against a file that deliberately patches the checker: a proof file is code you run.
 
 Every goal is first checked for its own invariants (:func:`_well_formed`): plain symbols declared once, SymPy
@@ -26,6 +26,8 @@ Normal form (identities)
     rewritten through sin, cos, exp.  The result is a rational function of atoms; its numerator, as a polynomial
     over QQ, is reduced by cos(B)^2 -> 1 - sin(B)^2 and by r^(1/q) powers of rational radicals.  Every rewrite is
     an identity of real analysis, so a zero numerator proves the identity wherever both sides are defined.
+    (The numerator is first multiplied out in a sparse ring over QQ, with (b^(1/q))^q -> b for the roots of
+    non-rational radicands; when that does not give 0, SymPy's expansion and ``Poly`` decide.)
 Sign rules (:func:`sign_of`)
     Signs are sets of {-1, 0, +1}.  Leaves: rationals exactly, closed numbers (pi, sqrt 2, exp 1, ...) by an arb
     enclosure, symbols by their declared sign and open bounds.  Add/Mul/Pow combine signs; an even power of a real
