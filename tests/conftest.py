@@ -11,6 +11,7 @@
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import io
 import json
 import os
@@ -41,10 +42,7 @@ def pytest_unconfigure(config) -> None:
         shutil.rmtree(folder, ignore_errors=True)
 
 
-@pytest.fixture(scope="session")
-def paper_check() -> tuple[int, dict]:
-    """``fabc check --json --no-write`` on the paper's derivations (run from the repository root), once per session:
-    its exit code and JSON document (the tests that read it do not change it)."""
+def _run_paper_check() -> tuple[int, dict]:
     from toolkit.cli import main
 
     out, before = io.StringIO(), Path.cwd()
@@ -55,3 +53,23 @@ def paper_check() -> tuple[int, dict]:
     finally:
         os.chdir(before)
     return code, json.loads(out.getvalue())
+
+
+@pytest.fixture(scope="session")
+def paper_check(tmp_path_factory, worker_id) -> tuple[int, dict]:
+    """``fabc check --json --no-write`` on the paper's derivations (run from the repository root), once per test
+    run: its exit code and JSON document (the tests that read it do not change it).  Under pytest-xdist the first
+    worker that asks runs it and leaves the result in the run's shared temporary folder for the others (under a
+    file lock), so the check runs once, not once per worker."""
+    if worker_id == "master":
+        return _run_paper_check()
+    shared = tmp_path_factory.getbasetemp().parent
+    result = shared / "paper_check.json"
+    with open(shared / "paper_check.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if result.is_file():
+            code, document = json.loads(result.read_text())
+            return code, document
+        code, document = _run_paper_check()
+        result.write_text(json.dumps([code, document]))
+    return code, document

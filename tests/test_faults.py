@@ -650,6 +650,14 @@ def test_a_scenario_or_check_file_that_is_not_a_regular_file_is_refused_at_once(
     no_traceback(rep)
 
 
+@pytest.fixture(scope="module")
+def case_a_run(tmp_path_factory) -> Path:
+    """One numpy run of case A, shared by the tests that only read it."""
+    where = tmp_path_factory.mktemp("case_a_run")
+    assert run(["simulate", "case_a", "--engine", "numpy", "--out", str(where / "r")], where).returncode == 0
+    return where / "r"
+
+
 @pytest.mark.parametrize("doc, needle", [
     ('{"ok": true, "claims": {"a": 1}, "errata": []}', "claims must be a list"),
     ('{"ok": true, "claims": [1], "errata": []}', "claims[0] must be an object"),
@@ -657,9 +665,8 @@ def test_a_scenario_or_check_file_that_is_not_a_regular_file_is_refused_at_once(
     ('{"ok": "yes", "claims": [], "errata": []}', "ok must be true or false"),
     ('{"ok": true, "claims": [], "errata": null}', "errata must be a list"),
 ])
-def test_a_check_json_of_the_wrong_shape_is_named(tmp_path, doc, needle):
-    run_dir = tmp_path / "r"
-    assert run(["simulate", "case_a", "--engine", "numpy", "--out", str(run_dir)], tmp_path).returncode == 0
+def test_a_check_json_of_the_wrong_shape_is_named(tmp_path, doc, needle, case_a_run):
+    run_dir = case_a_run
     check = tmp_path / "c.json"
     check.write_text(doc)
     proc = run(["report", str(run_dir), "--check", str(check), "--out", str(tmp_path / "x.html")], tmp_path)
