@@ -181,6 +181,19 @@ def test_reproduce_writes_html_and_pdf_with_table3(tmp_path, monkeypatch):
         assert f"{peak:.2f}" in text and "-14.4" in text and "13.8" in text
 
 
+def test_reproduces_check_process_names_a_check_that_gave_no_document(tmp_path):
+    """fabc reproduce runs the check in a child process; one that ends without its JSON document (here: no such
+    folder, exit code 2) is an error that says so, with the child's own message."""
+    import pytest
+
+    from toolkit.cli import _check_process
+    from toolkit.errors import ToolkitRuntimeError
+
+    with _check_process(tmp_path / "no-such-folder") as result, \
+            pytest.raises(ToolkitRuntimeError, match=r"exit code 2 and gave no JSON document.*no-such-folder"):
+        result()
+
+
 def test_report_from_runs(tmp_path, capsys):
     for kind in ("bc", "fabc"):
         assert main(["simulate", "case_a", "--controller", kind, "--engine", "numpy", "--out",

@@ -18,12 +18,13 @@ Exit codes (the same for every command; the README has this table):
 from __future__ import annotations
 
 import argparse
+import contextlib
 import functools
 import json
 import shutil
 import signal
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
 from rich.console import Console
@@ -608,19 +609,63 @@ def _run_reproduce(args: argparse.Namespace) -> int:
 
 def _reproduce_into(args: argparse.Namespace, stage: Path, names: Sequence[str], console: Console) -> dict:
     """The work of ``fabc reproduce``, written into the staging folder ``stage``; returns the check's payload."""
+    steps = ["proof check (in its own processes, beside the rest)",
+             "simulate case A, case B, case A with ranges fitted to Table 3, both saturated",
+             "numpy reference (case A)", "code generation figures", "write HTML and PDF"]
+    # the check runs in a process of its own from the start, beside the simulations and the report's sections,
+    # which need its verdicts only at the end (started before the progress bar's thread exists)
+    with _check_process(default_derivations()) as check_result:
+        return _reproduce_steps(args, stage, names, console, steps, check_result)
+
+
+@contextlib.contextmanager
+def _check_process(folder: Path) -> Iterator[Callable[[], dict]]:
+    """``fabc check --json --no-write FOLDER`` in a child process (it dies with this one, and is killed when the
+    block ends early); yields the function that waits for its JSON document, the same as
+    :func:`toolkit.proof.loader.payload` of the files' reports."""
+    import subprocess
+    import tempfile
+
+    from toolkit.workers import child_dies_with_us
+
+    # files, not pipes: the document is large and is read only once the check has ended
+    with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
+        proc = subprocess.Popen([sys.executable, "-m", "toolkit.cli", "check", "--json", "--no-write", str(folder)],
+                                stdout=out, stderr=err, stdin=subprocess.DEVNULL, preexec_fn=child_dies_with_us())
+
+        def result() -> dict:
+            code = proc.wait()
+            out.seek(0)
+            err.seek(0)
+            try:
+                document = json.loads(out.read().decode("utf-8"))
+            except ValueError:
+                tail = err.read().decode("utf-8", "replace")[-2000:]
+                raise ToolkitRuntimeError(f"the proof check (fabc check --json) ended with exit code {code} and "
+                                          f"gave no JSON document: {tail}") from None
+            if not isinstance(document, dict) or not isinstance(document.get("claims"), list):
+                raise ToolkitRuntimeError("the proof check's JSON document has no list of claims")
+            return document
+
+        try:
+            yield result
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+            proc.wait()
+
+
+def _reproduce_steps(args: argparse.Namespace, stage: Path, names: Sequence[str], console: Console,
+                     steps: Sequence[str], check_result: Callable[[], dict]) -> dict:
     from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
     from toolkit.bench import codegen_section
     from toolkit.evaluation import metrics_document
-    from toolkit.proof.loader import discover, payload, run_files
     from toolkit.report import load_inputs, write_reports
     from toolkit.results import write_run_files
     from toolkit.scenario import builtin_scenario, load_scenario
     from toolkit.simulation import simulate
 
-    steps = ["proof check", "simulate case A, case B, case A with ranges fitted to Table 3, both saturated",
-             "numpy reference (case A)", "code generation figures",
-             "write HTML and PDF"]
     with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=console) as bar:
         tasks = [bar.add_task(s, total=1, start=False) for s in steps]
 
@@ -631,10 +676,6 @@ def _reproduce_into(args: argparse.Namespace, stage: Path, names: Sequence[str],
             bar.update(tasks[k], completed=1)
 
         begin(0)
-        # the Markdown documents are fabc check's outputs; reproduce writes only below --out-dir
-        reports = run_files(discover([default_derivations()]), write=False, jobs=2)
-        check = payload(reports)
-        end(0)
         begin(1)
         run_dirs, fast = [], {}
         for name in ("case_a", "case_b", "case_a_table3_fit", "case_a_saturated", "case_b_saturated"):
@@ -657,8 +698,11 @@ def _reproduce_into(args: argparse.Namespace, stage: Path, names: Sequence[str],
         from toolkit.report.coverage import coverage_section
         from toolkit.report.fuzzy import fuzzy_section
 
-        extra = ([coverage_section(check), fuzzy_section("case_a")]
-                 + ([codegen_section(fast, numpy_runs)] if compiled else []))
+        fuzzy = fuzzy_section("case_a")
+        codegen = [codegen_section(fast, numpy_runs)] if compiled else []
+        check = check_result()
+        end(0)
+        extra = [coverage_section(check), fuzzy, *codegen]
         end(3)
         begin(4)
         inputs = load_inputs(run_dirs, check, "Reproduction of Nourizadeh, Yousefi-Koma and Ayati: BC and FABC "
