@@ -497,6 +497,8 @@ def _ring_leaves(e: sp.Expr, out: dict) -> None:
     elif (root := _root_of(e)) is not None:
         out.setdefault(root[0], None)
         _ring_leaves(e.base, out)
+        if root[0].is_Pow and root[0].base != e.base:  # SymPy may have rewritten the root: its own radicand too
+            _ring_leaves(root[0].base, out)
     elif not e.is_Rational:
         out.setdefault(e, None)
 
@@ -536,10 +538,13 @@ def _ring_zero(num: sp.Expr, bases: _Bases) -> bool:
             return R(sp.QQ(int(e.p), int(e.q)))
         return of[e]
 
-    P = poly(num)
-    # exactly the roots that _root_of makes (b**(-1/2) is a plain leaf: its square is 1/b, not b)
-    roots = [(gens.index(g), int(g.exp.q), poly(g.base)) for g in gens
-             if g.is_Pow and g.exp.is_Rational and g.exp.p == 1 and g.exp.q > 1 and not g.base.is_Rational]
+    try:
+        P = poly(num)
+        # exactly the roots that _root_of makes (b**(-1/2) is a plain leaf: its square is 1/b, not b)
+        roots = [(gens.index(g), int(g.exp.q), poly(g.base)) for g in gens
+                 if g.is_Pow and g.exp.is_Rational and g.exp.p == 1 and g.exp.q > 1 and not g.base.is_Rational]
+    except KeyError:  # pragma: no cover - a leaf the walk above did not collect: not shown here
+        return False
     # a radicand holds only leaves of its own subtree, never its root: each pass ends, and len(roots) + 1 passes
     # leave every root's power below q
     for _ in range(len(roots) + 1):
