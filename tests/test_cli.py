@@ -190,7 +190,7 @@ def test_reproduces_check_process_names_a_check_that_gave_no_document(tmp_path):
     from toolkit.errors import ToolkitRuntimeError
 
     with _check_process(tmp_path / "no-such-folder") as result, \
-            pytest.raises(ToolkitRuntimeError, match=r"exit code 2 and gave no JSON document.*no-such-folder"):
+            pytest.raises(ToolkitRuntimeError, match=r"(?s)exit code 2 and gave no JSON document.*no-such-folder"):
         result()
 
 

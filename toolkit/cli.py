@@ -623,6 +623,7 @@ def _check_process(folder: Path) -> Iterator[Callable[[], dict]]:
     """``fabc check --json --no-write FOLDER`` in a child process (it dies with this one, and is killed when the
     block ends early); yields the function that waits for its JSON document, the same as
     :func:`toolkit.proof.loader.payload` of the files' reports."""
+    import os
     import subprocess
     import tempfile
 
@@ -631,7 +632,8 @@ def _check_process(folder: Path) -> Iterator[Callable[[], dict]]:
     # files, not pipes: the document is large and is read only once the check has ended
     with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
         proc = subprocess.Popen([sys.executable, "-m", "toolkit.cli", "check", "--json", "--no-write", str(folder)],
-                                stdout=out, stderr=err, stdin=subprocess.DEVNULL, preexec_fn=child_dies_with_us())
+                                stdout=out, stderr=err, stdin=subprocess.DEVNULL, preexec_fn=child_dies_with_us(),
+                                env={**os.environ, "COLUMNS": "1000"})  # its messages unwrapped
 
         def result() -> dict:
             code = proc.wait()
@@ -640,7 +642,7 @@ def _check_process(folder: Path) -> Iterator[Callable[[], dict]]:
             try:
                 document = json.loads(out.read().decode("utf-8"))
             except ValueError:
-                tail = err.read().decode("utf-8", "replace")[-2000:]
+                tail = " ".join(err.read().decode("utf-8", "replace")[-2000:].split())  # one line, unwrapped
                 raise ToolkitRuntimeError(f"the proof check (fabc check --json) ended with exit code {code} and "
                                           f"gave no JSON document: {tail}") from None
             if not isinstance(document, dict) or not isinstance(document.get("claims"), list):
