@@ -194,6 +194,33 @@ def test_reproduces_check_process_names_a_check_that_gave_no_document(tmp_path):
         result()
 
 
+def test_an_interrupt_inside_an_extensions_import_is_an_interruption(tmp_path, capsys, monkeypatch):
+    """Ctrl-C while a C extension initialises surfaces as its ImportError raised from the KeyboardInterrupt (seen
+    with matplotlib's _image during fabc reproduce): the command ends as interrupted, in one line, not a traceback."""
+    import toolkit.cli as cli
+
+    def interrupted_import(args):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as exc:
+            raise ImportError("initialization failed") from exc
+
+    monkeypatch.setattr(cli, "_run_reproduce", interrupted_import)
+    assert main(["reproduce", "--out-dir", str(tmp_path / "out")]) == cli.EXIT_SIGINT
+    err = capsys.readouterr().err
+    assert "interrupted; nothing was written to" in err and "Traceback" not in err
+    assert not (tmp_path / "out").exists()
+
+    def plain_error(args):
+        raise ImportError("no such module")
+
+    monkeypatch.setattr(cli, "_run_reproduce", plain_error)
+    import pytest
+
+    with pytest.raises(ImportError, match="no such module"):
+        main(["reproduce", "--out-dir", str(tmp_path / "out")])
+
+
 def test_report_from_runs(tmp_path, capsys):
     for kind in ("bc", "fabc"):
         assert main(["simulate", "case_a", "--controller", kind, "--engine", "numpy", "--out",

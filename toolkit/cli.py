@@ -957,6 +957,25 @@ def _declared_outputs(args: argparse.Namespace) -> list[str]:
     return [str(out)] if out else []
 
 
+def _signal_behind(exc: BaseException) -> BaseException | None:
+    """The KeyboardInterrupt or termination that ``exc`` was raised from (its cause or context chain), if any."""
+    seen: set[int] = set()
+    link = exc.__cause__ or exc.__context__
+    while link is not None and id(link) not in seen:
+        if isinstance(link, KeyboardInterrupt | _Terminated):
+            return link
+        seen.add(id(link))
+        link = link.__cause__ or link.__context__
+    return None
+
+
+def _stopped(args: argparse.Namespace | None, exc: BaseException) -> int:
+    if args is None:
+        print("interrupted" if isinstance(exc, KeyboardInterrupt) else "terminated", file=sys.stderr)
+        return EXIT_SIGINT if isinstance(exc, KeyboardInterrupt) else 128 + int(exc.signum)
+    return _interrupted(args, exc)
+
+
 def _interrupted(args: argparse.Namespace, exc: BaseException) -> int:
     from toolkit.atomic import InterruptedAfterWrite
 
@@ -999,10 +1018,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             return EXIT_BAD_INPUT
         return int(args.func(args))
     except (KeyboardInterrupt, _Terminated) as exc:
-        if args is None:
-            print("interrupted" if isinstance(exc, KeyboardInterrupt) else "terminated", file=sys.stderr)
-            return EXIT_SIGINT if isinstance(exc, KeyboardInterrupt) else 128 + int(exc.signum)
-        return _interrupted(args, exc)
+        return _stopped(args, exc)
+    except Exception as exc:
+        # a signal that arrives while a C extension initialises comes out as its ImportError (or another error)
+        # raised from the KeyboardInterrupt: it is the same interruption
+        signalled = _signal_behind(exc)
+        if signalled is None:
+            raise
+        return _stopped(args, signalled)
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)
