@@ -124,6 +124,16 @@ def test_the_key_names_every_ingredient(monkeypatch):
     assert symbolic_cache.key("error_dynamics", ("LEADER_AXLE_CENTRE", None)) != base
 
 
+def test_every_module_of_the_symbolic_core_is_a_source_of_the_key():
+    """A module added to toolkit/symbolic/ that the key did not hash would let an edit of it reuse stale entries."""
+    import pkgutil
+
+    import toolkit.symbolic
+
+    core = {f"toolkit.symbolic.{m.name}" for m in pkgutil.iter_modules(toolkit.symbolic.__path__)}
+    assert core and core <= set(symbolic_cache.SYMBOLIC_SOURCES), core - set(symbolic_cache.SYMBOLIC_SOURCES)
+
+
 @pytest.mark.parametrize("damage", ["flip a byte of the pickle", "truncate", "not an entry", "valid hash, bad pickle"])
 def test_a_damaged_entry_is_derived_again(folder, damage, caplog):
     args = ("LEADER_AXLE_CENTRE", None)

@@ -54,6 +54,7 @@ SYMBOLIC_SOURCES: tuple[str, ...] = (
     "toolkit.symbolic.kinematics",
     "toolkit.symbolic.formation",
     "toolkit.symbolic.error_dynamics",
+    "toolkit.symbolic.trig",
     "toolkit.symbolic.laws",
     "toolkit.symbolic_cache",
 )

@@ -37,6 +37,7 @@ from toolkit.proof import decide, kernel
 from toolkit.proof.claims import ClaimResult, Erratum, SignKind, Status
 from toolkit.proof.domain import Declared, Role, exact, exact_bound
 from toolkit.proof.semantics import statement
+from toolkit.symbolic.trig import trig_normal_form
 from toolkit.symbolic.variables import t
 
 #: Every Proof made while a proof file runs is registered here (set by the loader), whatever name it is bound to.
@@ -955,13 +956,13 @@ def _value(expr: sp.Basic, point: Mapping) -> str | list[str]:
 
 
 def _shortest(expr: sp.Expr) -> sp.Expr:
-    """The shortest of ``expr`` simplified, factored, trig-simplified and expanded (by operation count, then
-    length): all are equal to ``expr``, only their form differs."""
+    """The shortest of ``expr`` simplified, factored, trig-simplified, in the trigonometric normal form and expanded
+    (by operation count, then length): all are equal to ``expr``, only their form differs."""
     forms = [expr]
     # simplify and trigsimp cost seconds on the large entries of the error dynamics: they are tried on small
     # residuals only (display only: any of these forms is equal to ``expr``)
     small = sp.count_ops(expr) <= 40
-    transforms = [sp.expand, lambda e: sp.factor(sp.expand(e))]
+    transforms = [sp.expand, lambda e: sp.factor(sp.expand(e)), trig_normal_form]
     if small:
         transforms += [sp.simplify, lambda e: sp.trigsimp(sp.expand(e)), lambda e: sp.factor(sp.simplify(e))]
     for transform in transforms:

@@ -17,6 +17,7 @@ import sympy as sp
 from toolkit import symbolic_cache as cache
 from toolkit.symbolic.formation import DEFAULT_CONVENTION, Convention, body_frame_errors, desired_point
 from toolkit.symbolic.kinematics import RobotTrajectory, kinematics_substitution, robot_trajectory
+from toolkit.symbolic.trig import trig_normal_form
 from toolkit.symbolic.variables import FollowerVariables, follower_variables, t
 
 
@@ -89,7 +90,18 @@ class ErrorDynamics:
 
 
 def _simplify_trig(expr: sp.Expr) -> sp.Expr:
+    """SymPy's general simplification (``trigsimp`` after ``simplify``): the slow fallback of
+    :func:`toolkit.symbolic.trig.trig_normal_form`."""
     return sp.trigsimp(sp.simplify(sp.expand_trig(sp.expand(expr))))
+
+
+def _solve_linear(lhs: sp.Expr, x: sp.Expr) -> sp.Expr:
+    """The root of ``lhs = 0`` in ``x``: :math:`x - \\mathrm{lhs}/a` when ``lhs`` is affine in ``x`` with a nonzero
+    slope :math:`a` free of ``x`` (Eq. 7 inverted for the leader's position is), else SymPy's ``solve``."""
+    slope = sp.expand(sp.diff(lhs, x))
+    if slope != 0 and not slope.has(x):
+        return sp.expand(x - lhs / slope)
+    return sp.solve(sp.Eq(lhs, 0), x)[0]  # pragma: no cover - no convention of the toolkit reaches it
 
 
 #: Placeholders for the follower's absolute pose during the elimination.
@@ -110,11 +122,15 @@ def in_paper_variables(dyn: ErrorDynamics, expr: sp.Expr, *, keep_heading: bool 
             dyn.leader.theta: v.lam + thf, dyn.alpha_of_t: v.gam - v.lam}
     xd, yd = (q.subs(pose).subs(dyn.l_of_t, v.l) for q in dyn.desired)
     inverse = {
-        dyn.leader.x: sp.solve(sp.Eq(xd - xf, sp.cos(thf) * v.e_x - sp.sin(thf) * v.e_y), dyn.leader.x)[0],
-        dyn.leader.y: sp.solve(sp.Eq(yd - yf, sp.sin(thf) * v.e_x + sp.cos(thf) * v.e_y), dyn.leader.y)[0],
+        dyn.leader.x: _solve_linear(xd - xf - (sp.cos(thf) * v.e_x - sp.sin(thf) * v.e_y), dyn.leader.x),
+        dyn.leader.y: _solve_linear(yd - yf - (sp.sin(thf) * v.e_x + sp.cos(thf) * v.e_y), dyn.leader.y),
     }
     r = sp.sympify(expr).subs(dyn.to_paper_variables()).subs(pose).subs(dyn.l_of_t, v.l).subs(inverse)
-    r = _simplify_trig(r)
+    # the normal form is exact and fast, but an expression that keeps the heading reads better after SymPy's
+    # heuristics (they fold sin(theta_l) cos(theta_f) - ... into sin(lambda)), and angles that are not independent
+    # (say u and u/2) can leave the normal form with a pose symbol that cancels: both have the heuristics' turn
+    normal = None if keep_heading else trig_normal_form(r)
+    r = normal if normal is not None and not normal.free_symbols & {xf, yf, thf} else _simplify_trig(r)
     leftover = r.free_symbols & {xf, yf, thf}
     if leftover and not keep_heading:  # pragma: no cover - would mean the elimination is wrong, not a user error
         raise ArithmeticError(f"expression still depends on the follower's pose through {leftover}: {r}")
