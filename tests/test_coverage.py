@@ -7,12 +7,17 @@ import re
 
 import pytest
 
-from toolkit.report.coverage import COVERAGE_CLAIMS, coverage_section
+from toolkit.report.coverage import COVERAGE_CLAIMS, coverage_data, coverage_section
 
 
-def test_the_section_reports_the_kernels_verdicts_and_the_sampled_limits(paper_check):
+@pytest.fixture(scope="module")
+def data():
+    return coverage_data()
+
+
+def test_the_section_reports_the_kernels_verdicts_and_the_sampled_limits(paper_check, data):
     _, payload = paper_check  # fabc check --json of the repository's derivations (tests/conftest.py)
-    section = coverage_section(payload)
+    section = coverage_section(payload, data)
     claims, sampled, gains, _ = section.tables
     by_id = {row[1]: row for row in claims.rows}
     assert set(by_id) == {cid for cid, _ in COVERAGE_CLAIMS}
@@ -49,6 +54,20 @@ def rows_of(table):
     return {row[0]: row for row in table.rows}
 
 
-def test_without_a_check_the_claims_say_so():
-    section = coverage_section(None)
+def test_without_a_check_the_claims_say_so(data):
+    section = coverage_section(None, data)
     assert all(row[2] == "not checked" for row in section.tables[0].rows)
+    assert all(row[2].endswith(", not checked") or row[2].startswith("none: ") for row in section.tables[1].rows)
+    assert [row[4] for row in section.tables[3].rows if row[1] != "none"] == ["not checked"] * 2
+
+
+def test_a_failed_claim_is_shown_against_its_bracket_and_region(paper_check, data):
+    """The verdicts come from the check handed in, not from the computations: the same data, another check."""
+    _, payload = paper_check
+    failed = {**payload, "claims": [{**c, "status": "inconclusive"} if c["id"].startswith("sampled-case_a-bc-")
+                                    or str(c.get("file", "")).endswith("toolkit/roa.py") else c
+                                    for c in payload["claims"]]}
+    section = coverage_section(failed, data)
+    assert "NOT CERTIFIED (inconclusive)" in rows_of(section.tables[1])["case A line, BC"][2]
+    assert "claims verified" in rows_of(section.tables[1])["case A line, FABC"][2]
+    assert rows_of(section.tables[3])["case_a_saturated, BC"][4] == "not certified: inconclusive"

@@ -32,7 +32,16 @@ from devtools import Chromium
 
 from toolkit.evaluation import metrics_document
 from toolkit.proof.claims import ClaimResult, Erratum, Status
-from toolkit.report import ExtraSection, ReportFigure, ReportTable, load_inputs, provenance, render_html, write_report
+from toolkit.report import (
+    ExtraSection,
+    ReportFigure,
+    ReportTable,
+    load_inputs,
+    provenance,
+    render_html,
+    run_sections,
+    write_report,
+)
 from toolkit.report.mathsvg import render_latex
 from toolkit.results import write_run
 from toolkit.rundir import RunDirError
@@ -89,6 +98,8 @@ def run_dirs(tmp_path_factory) -> list[Path]:
 
 
 BROKEN_LATEX = r"\frac{x_{f}}{"
+#: A word longer than any column of an A4 page: it must wrap inside its cell, in the HTML and in the PDF.
+LONG_TOKEN = "sha256:" + "0123456789abcdef" * 12
 AS_PRINTED = r"\dot{x} = l \sin\gamma + \dot\theta_f"
 
 
@@ -119,9 +130,12 @@ def check() -> dict:
                 {"c": 0.5, "gamma": 1.25}, as_printed_latex=AS_PRINTED, derived_paper_latex=sp.latex(derived),
                 residual=str(sp.simplify(printed - derived)), residual_latex=sp.latex(sp.simplify(printed - derived))),
         Erratum("(99)", "broken", "broken", BROKEN_LATEX, sp.latex(sp.Symbol("e_x") ** 2),
-                "an erratum whose printed LaTeX cannot be parsed", "/x/derivations/09.py"),
+                f"an erratum whose printed LaTeX cannot be parsed, with a token no line can hold: {LONG_TOKEN}",
+                "/x/derivations/09.py"),
     ]
-    return {"ok": True, "files": [{"path": "/x/derivations/01_kinematics.py", "error": None, "seconds": 0.25}],
+    return {"ok": True, "files": [{"path": "/x/derivations/01_kinematics.py", "error": None, "seconds": 0.25},
+                                  {"path": f"/x/{LONG_TOKEN}/02.py", "error": f"ImportError: {LONG_TOKEN}",
+                                   "seconds": 0.5}],
             "claims": [c.to_json() for c in claims], "errata": [e.to_json() for e in errata]}
 
 
@@ -470,6 +484,22 @@ def test_write_report_html_is_the_rendered_page(inputs, html, tmp_path):
     assert not (tmp_path / "report.txt").exists()
 
 
+def test_sections_drawn_before_the_check_give_the_same_report(inputs, html, run_dirs, check, monkeypatch):
+    """``fabc reproduce`` draws the runs' sections while the check runs, then adds the check: the same page."""
+    runs_only = load_inputs(run_dirs, None, "Test report")
+    sections = run_sections(dataclasses.replace(inputs, check=None))
+    assert sections.runs is inputs.runs
+    from toolkit import plots
+
+    def not_again(*args, **kwargs):
+        raise AssertionError("a figure was drawn again")
+
+    monkeypatch.setattr(plots, "figure_to_svg_base64", not_again)
+    assert render_html(inputs, sections) == html
+    with pytest.raises(ValueError, match="drawn from other runs"):
+        render_html(inputs, dataclasses.replace(sections, runs=runs_only.runs))
+
+
 # --------------------------------------------------------------------------------------------------
 # Atomicity
 # --------------------------------------------------------------------------------------------------
@@ -603,6 +633,15 @@ def test_pdf_renders_and_holds_the_table3_numbers(inputs, run_dirs, tmp_path, ca
     assert text.lstrip().splitlines()[0].strip() == "Test report" and "Summary" in text.split("Contents")[0]
     for printed in ("-14.4", "28.0", "-8.0", "13.8"):
         assert printed in text
+    # nothing runs past the right margin (14 mm = 39.7 pt), long tokens included: they wrap inside their cells
+    boxes = subprocess.run(["pdftotext", "-bbox", str(path), "-"], capture_output=True, text=True, check=True,
+                           timeout=60).stdout
+    past = []
+    for number, (width, body) in enumerate(re.findall(r'<page width="([\d.]+)"[^>]*>(.*?)</page>', boxes, re.S), 1):
+        words = re.findall(r'<word [^>]*xMax="([\d.]+)"[^>]*>([^<]*)<', body)
+        past += [(number, word, float(x_max)) for x_max, word in words if float(x_max) > float(width) - 39.7 + 1.0]
+    assert past == [], past[:10]
+    assert LONG_TOKEN[:20] in text.replace("\n", "")
 
 
 @pytest.mark.parametrize("width", [390, 1400])

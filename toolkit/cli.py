@@ -611,7 +611,8 @@ def _reproduce_into(args: argparse.Namespace, stage: Path, names: Sequence[str],
     """The work of ``fabc reproduce``, written into the staging folder ``stage``; returns the check's payload."""
     steps = ["proof check (in its own processes, beside the rest)",
              "simulate case A, case B, case A with ranges fitted to Table 3, both saturated",
-             "numpy reference (case A)", "code generation figures", "write HTML and PDF"]
+             "numpy reference (case A)", "code generation figures, fuzzy systems, sampled loops and regions",
+             "figures, then (with the check's verdicts) HTML and PDF"]
     # the check runs in a process of its own from the start, beside the simulations and the report's sections,
     # which need its verdicts only at the end (started before the progress bar's thread exists)
     with _check_process(default_derivations()) as check_result:
@@ -659,11 +660,13 @@ def _check_process(folder: Path) -> Iterator[Callable[[], dict]]:
 
 def _reproduce_steps(args: argparse.Namespace, stage: Path, names: Sequence[str], console: Console,
                      steps: Sequence[str], check_result: Callable[[], dict]) -> dict:
+    import dataclasses
+
     from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
     from toolkit.bench import codegen_section
     from toolkit.evaluation import metrics_document
-    from toolkit.report import load_inputs, write_reports
+    from toolkit.report import load_inputs, run_sections, write_reports
     from toolkit.results import write_run_files
     from toolkit.scenario import builtin_scenario, load_scenario
     from toolkit.simulation import simulate
@@ -697,19 +700,23 @@ def _reproduce_steps(args: argparse.Namespace, stage: Path, names: Sequence[str]
         end(2)
         begin(3)
         compiled = fast and next(iter(fast.values())).info.get("engine") == "compiled"
-        from toolkit.report.coverage import coverage_section
+        from toolkit.report.coverage import coverage_data, coverage_section
         from toolkit.report.fuzzy import fuzzy_section
 
         fuzzy = fuzzy_section("case_a")
         codegen = [codegen_section(fast, numpy_runs)] if compiled else []
-        check = check_result()
-        end(0)
-        extra = [coverage_section(check), fuzzy, *codegen]
+        coverage = coverage_data()
         end(3)
         begin(4)
-        inputs = load_inputs(run_dirs, check, "Reproduction of Nourizadeh, Yousefi-Koma and Ayati: BC and FABC "
-                             "for time-varying leader-follower formations", extra_sections=extra)
-        write_reports(inputs, [stage / n for n in names])
+        # what depends on the runs alone (their sections, figures drawn) is done while the check still runs
+        runs_only = load_inputs(run_dirs, None, "Reproduction of Nourizadeh, Yousefi-Koma and Ayati: BC and FABC "
+                                "for time-varying leader-follower formations")
+        sections = run_sections(runs_only)
+        check = check_result()
+        end(0)
+        inputs = dataclasses.replace(runs_only, check=check,
+                                     extra_sections=(coverage_section(check, coverage), fuzzy, *codegen))
+        write_reports(inputs, [stage / n for n in names], sections)
         end(4)
     return check
 

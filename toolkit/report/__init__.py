@@ -22,9 +22,11 @@ from toolkit.report.inputs import (
 from toolkit.report.render import (
     PAPER_FIGURES,
     FigureSpec,
+    RunSections,
     figure_specs,
     html_to_pdf,
     render_html,
+    run_sections,
     write_report,
     write_reports,
 )
@@ -37,11 +39,13 @@ __all__ = [
     "ReportInputs",
     "ReportTable",
     "RunEntry",
+    "RunSections",
     "figure_specs",
     "html_to_pdf",
     "load_inputs",
     "provenance",
     "render_html",
+    "run_sections",
     "write_report",
     "write_reports",
 ]

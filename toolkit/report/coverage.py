@@ -11,13 +11,15 @@ wheel-speed limit (:mod:`toolkit.roa`), certified by the claims of ``derivations
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from toolkit.report.inputs import ExtraSection, ReportFigure, ReportTable
 
-__all__ = ["BASIN_RUNS", "COVERAGE_CLAIMS", "GAIN_SWEEP", "SAMPLED_CASES", "coverage_section"]
+__all__ = ["BASIN_RUNS", "COVERAGE_CLAIMS", "GAIN_SWEEP", "SAMPLED_CASES", "CoverageData", "coverage_data",
+           "coverage_section"]
 
 #: The claims the section reports, by id (derivations/04_fuzzy_gains_stability.py), with what each stands for.
 COVERAGE_CLAIMS: tuple[tuple[str, str], ...] = (
@@ -41,17 +43,24 @@ SAMPLED_CASES: tuple[tuple[str, str, str], ...] = (
 )
 
 
-def _certified_bracket(scenario, kind: str, claims: Mapping[str, Any]) -> str:
-    """The kernel-checked bracket of T_max (toolkit.sampled_exact), with the verdict of its claims in ``claims``."""
+def _bracket(scenario, kind: str) -> tuple[str, str | None]:
+    """The kernel-checked bracket of T_max (toolkit.sampled_exact) as text, and the id prefix of its claims
+    (``None`` when the loop has no exact form)."""
     from toolkit.sampled_exact import exact_sampled_loop, schur_bracket
 
     loop = exact_sampled_loop(scenario, kind)
     if loop.jacobian is None:
-        return f"none: {loop.reason}"
+        return f"none: {loop.reason}", None
     bracket = schur_bracket(loop)
     span = (f"[{float(bracket.lower):.7g}, {float(bracket.upper):.7g}]" if bracket.upper is not None else
             f"stable up to {float(bracket.lower):g} s")
-    prefix = f"sampled-{scenario.name}-{loop.controller}-"
+    return span, f"sampled-{scenario.name}-{loop.controller}-"
+
+
+def _bracket_verdict(span: str, prefix: str | None, claims: Mapping[str, Any]) -> str:
+    """``span`` with the verdict of its claims (those whose id starts with ``prefix``) in ``claims``."""
+    if prefix is None:
+        return span
     mine = [c for cid, c in claims.items() if cid.startswith(prefix)]
     if not mine:
         return f"{span}, not checked"
@@ -59,18 +68,31 @@ def _certified_bracket(scenario, kind: str, claims: Mapping[str, Any]) -> str:
     return f"{span}: {len(mine)} claims verified" if not bad else f"{span}: NOT CERTIFIED ({', '.join(bad)})"
 
 
-def coverage_section(check: Mapping[str, Any] | None) -> ExtraSection:
-    """The section, from ``fabc check``'s payload (``None``: the claims' rows say "not checked")."""
+@dataclass(frozen=True)
+class CoverageData:
+    """What the section computes, none of which depends on the check (so it can be computed while the check runs):
+    the sampled loops' rows (loop, T_max, the certified bracket and its claims' id prefix, the case's T, rho at it
+    and at 100 Hz), the gain sweep's rows, the certified regions' rows (what, rho*, V2 at the start, start inside?,
+    whether there is a region), the empirical basin's paragraph, and the two figures (base64 SVG)."""
+
+    sampled: tuple[tuple[str, str, tuple[str, str | None], str, str, str], ...]
+    gains: tuple[tuple[str, str], ...]
+    regions: tuple[tuple[str, str, str, str, bool], ...]
+    basin_text: str
+    spectral_svg: str
+    basin_svg: str
+
+
+def coverage_data() -> CoverageData:
+    """The section's computations: the sampled loops, the gain sweep, the certified regions and the basin."""
+    import dataclasses
+
     from toolkit.errors import ToolkitValueError
-    from toolkit.plots import figure_to_svg_base64, plot_spectral_radius
+    from toolkit.plots import figure_to_svg_base64, plot_basin, plot_spectral_radius
+    from toolkit.roa import region_of_attraction, sample_basin
     from toolkit.sampled import frozen_formation, largest_stable_sample_time, linearise
     from toolkit.scenario import builtin_scenario, load_scenario
 
-    claims = {c["id"]: c for c in (check or {}).get("claims", [])}
-    rows = []
-    for cid, meaning in COVERAGE_CLAIMS:
-        c = claims.get(cid)
-        rows.append((meaning, cid, c["status"] if c else "not checked", (c or {}).get("certificate") or "-"))
     grid = np.geomspace(1e-4, 2.0, 60)
     curves, sampled_rows = {}, []
     for label, name, kind in SAMPLED_CASES:
@@ -87,10 +109,8 @@ def coverage_section(check: Mapping[str, Any] | None) -> ExtraSection:
         t_max = largest_stable_sample_time(sc, kind)
         own = sc.controller.sample_time
         sampled_rows.append((label, "-" if t_max is None else f"{t_max:.4g}",
-                             _certified_bracket(load_scenario(builtin_scenario(name)), kind, claims), f"{own:g}",
+                             _bracket(load_scenario(builtin_scenario(name)), kind), f"{own:g}",
                              f"{linearise(sc, own, kind).rho:.6f}", f"{linearise(sc, 0.01, kind).rho:.6f}"))
-    import dataclasses
-
     line = frozen_formation(load_scenario(builtin_scenario("case_a")))
     gain_rows = []
     for k1, k2, k3 in GAIN_SWEEP:
@@ -98,23 +118,13 @@ def coverage_section(check: Mapping[str, Any] | None) -> ExtraSection:
         t_max = largest_stable_sample_time(sc, "bc")
         gain_rows.append((f"{k1:g}, {k2:g}, {k3:g}", "-" if t_max is None else f"{t_max:.4g}"))
     fig = plot_spectral_radius(curves, {"100 Hz (case A's loop)": 0.01, "1 kHz (case B's loop)": 0.001})
-    from toolkit.roa import region_of_attraction
-
-    chain = [c for c in claims.values() if str(c.get("file", "")).endswith("toolkit/roa.py")]
-    verdict = ("not checked" if not chain else
-               f"certified: {len(chain)} claims verified" if all(c["status"] == "verified" for c in chain) else
-               "not certified: " + ", ".join(sorted({c["status"] for c in chain if c["status"] != "verified"})))
-    roa_rows = []
+    regions = []
     for name in ("case_a_saturated", "case_b_saturated"):
         sc = load_scenario(builtin_scenario(name))
         for kind in ("bc", "fabc"):
             reg = region_of_attraction(sc, kind)
-            roa_rows.append((f"{name}, {kind.upper()}", f"{float(reg.rho):.6g}" if reg.rho > 0 else "none",
-                             f"{reg.initial_v2[0]:.6g}", "yes" if all(reg.starts_inside) else "no",
-                             verdict if reg.rho > 0 else "the leader's drift alone exceeds the limit"))
-    from toolkit.plots import plot_basin
-    from toolkit.roa import sample_basin
-
+            regions.append((f"{name}, {kind.upper()}", f"{float(reg.rho):.6g}" if reg.rho > 0 else "none",
+                            f"{reg.initial_v2[0]:.6g}", "yes" if all(reg.starts_inside) else "no", bool(reg.rho > 0)))
     sat_a = load_scenario(builtin_scenario("case_a_saturated"))
     reg_a = region_of_attraction(sat_a, "bc")
     basin = sample_basin(sat_a, "bc", reg_a, runs=BASIN_RUNS, seed=0)
@@ -132,6 +142,29 @@ def coverage_section(check: Mapping[str, Any] | None) -> ExtraSection:
                   f"{'-' if first_over is None else f'{first_over:.3g}'} rho*; "
                   f"{100 * float(np.mean(basin.converged)):.0f} % converged with the saturation on, "
                   f"{100 * float(np.mean(~basin.exceeded)):.0f} % never reached the limit.")
+    return CoverageData(tuple(sampled_rows), tuple(gain_rows), tuple(regions), basin_text,
+                        figure_to_svg_base64(fig), figure_to_svg_base64(basin_fig))
+
+
+def coverage_section(check: Mapping[str, Any] | None, data: CoverageData | None = None) -> ExtraSection:
+    """The section, from ``fabc check``'s payload (``None``: the claims' rows say "not checked") and the
+    computations ``data`` (:func:`coverage_data`, computed here when left out)."""
+    if data is None:
+        data = coverage_data()
+    claims = {c["id"]: c for c in (check or {}).get("claims", [])}
+    rows = []
+    for cid, meaning in COVERAGE_CLAIMS:
+        c = claims.get(cid)
+        rows.append((meaning, cid, c["status"] if c else "not checked", (c or {}).get("certificate") or "-"))
+    sampled_rows = [(label, t_max, _bracket_verdict(span, prefix, claims), own, rho_own, rho_100)
+                    for label, t_max, (span, prefix), own, rho_own, rho_100 in data.sampled]
+    chain = [c for c in claims.values() if str(c.get("file", "")).endswith("toolkit/roa.py")]
+    verdict = ("not checked" if not chain else
+               f"certified: {len(chain)} claims verified" if all(c["status"] == "verified" for c in chain) else
+               "not certified: " + ", ".join(sorted({c["status"] for c in chain if c["status"] != "verified"})))
+    roa_rows = [(what, rho, v2, inside, verdict if has_region else "the leader's drift alone exceeds the limit")
+                for what, rho, v2, inside, has_region in data.regions]
+    gain_rows, basin_text = data.gains, data.basin_text
     return ExtraSection(
         title="What the paper's proof covers, and what the toolkit proved instead",
         paragraphs=(
@@ -176,7 +209,7 @@ def coverage_section(check: Mapping[str, Any] | None) -> ExtraSection:
                         tuple(roa_rows)),
         ),
         figures=(ReportFigure("Spectral radius of the linearised sampled loop against the sample time; rho < 1 is "
-                              "local exponential stability", figure_to_svg_base64(fig)),
+                              "local exponential stability", data.spectral_svg),
                  ReportFigure("The certified region against the empirical basin: runs from random starts, binned by "
-                              "V2(0)/rho*", figure_to_svg_base64(basin_fig))),
+                              "V2(0)/rho*", data.basin_svg)),
     )

@@ -29,7 +29,8 @@ from toolkit.report.mathsvg import RenderedMath, render_latex, render_many
 from toolkit.report.sources import value_sources
 from toolkit.results import SimulationResult
 
-__all__ = ["PAPER_FIGURES", "FigureSpec", "figure_specs", "html_to_pdf", "render_html", "write_report"]
+__all__ = ["PAPER_FIGURES", "FigureSpec", "RunSections", "figure_specs", "html_to_pdf", "render_html", "run_sections",
+           "write_report", "write_reports"]
 
 
 
@@ -811,17 +812,20 @@ def _environment() -> jinja2.Environment:
     return env
 
 
-def render_html(inputs: ReportInputs) -> str:
-    """The report as one self-contained HTML document (UTF-8 text; no script, no external resource).
+@dataclass(frozen=True)
+class RunSections:
+    """A report's sections of its runs, figures drawn: one per scenario, with its variants beside it, and the
+    variants' overlays.  They depend on the runs only, not on the check, so a caller can draw them while the check
+    still runs (:func:`run_sections`) and hand them to :func:`render_html`; ``runs`` is the mapping they were drawn
+    from (:attr:`ReportInputs.runs`, the same object)."""
 
-    Order: the summary (the paper's claims against our results, when the report holds the paper's scenarios or a
-    check; then the trade-offs), the contents, one section per scenario (variants of a scenario, such as the fitted
-    or the saturated one, compactly beside it), realism, the proof check in brief, the method; then the appendices:
-    every claim, the errata in full, all metrics, extra sections, assumptions, provenance.
-    """
-    env = _environment()
-    assert env.loader is not None
-    css = env.loader.get_source(env, "report.css")[0]
+    runs: Mapping[str, Mapping[str, RunEntry]]
+    scenarios: tuple[dict[str, Any], ...]
+    variants: tuple[dict[str, Any], ...]
+
+
+def run_sections(inputs: ReportInputs) -> RunSections:
+    """The sections of ``inputs.runs`` (figures included), as :func:`render_html` shows them."""
     present = {name: runs for name, runs in inputs.runs.items() if runs}
     texts = inputs.scenario_texts
     variant_of = {v: b for v, b in VARIANTS.items() if v in present and b in present}
@@ -829,6 +833,31 @@ def render_html(inputs: ReportInputs) -> str:
                                    [(v, present[v], texts.get(v, {})) for v, b in variant_of.items() if b == name])
                  for name, runs in present.items() if name not in variant_of]
     variants = [_variant_context(v, b, present[v], present[b], texts.get(v, {})) for v, b in variant_of.items()]
+    return RunSections(inputs.runs, tuple(scenarios), tuple(variants))
+
+
+def render_html(inputs: ReportInputs, sections: RunSections | None = None) -> str:
+    """The report as one self-contained HTML document (UTF-8 text; no script, no external resource).
+
+    Order: the summary (the paper's claims against our results, when the report holds the paper's scenarios or a
+    check; then the trade-offs), the contents, one section per scenario (variants of a scenario, such as the fitted
+    or the saturated one, compactly beside it), realism, the proof check in brief, the method; then the appendices:
+    every claim, the errata in full, all metrics, extra sections, assumptions, provenance.
+
+    ``sections``: the runs' sections drawn beforehand by :func:`run_sections` from these very runs (ValueError for
+    sections of other runs); drawn here when left out.
+    """
+    if sections is None:
+        sections = run_sections(inputs)
+    elif sections.runs is not inputs.runs:
+        raise ToolkitValueError("sections: drawn from other runs than the report's (run_sections(inputs) of these "
+                                "inputs, or an inputs object derived from them by dataclasses.replace)")
+    env = _environment()
+    assert env.loader is not None
+    css = env.loader.get_source(env, "report.css")[0]
+    present = {name: runs for name, runs in inputs.runs.items() if runs}
+    texts = inputs.scenario_texts
+    scenarios, variants = list(sections.scenarios), list(sections.variants)
     check = _check_context(inputs.check) if inputs.check is not None else None
     findings = summary.paper_findings(present, inputs.check, texts)
     context = {
@@ -888,8 +917,9 @@ def write_report(inputs: ReportInputs, path: Path) -> Path:
     return path
 
 
-def write_reports(inputs: ReportInputs, paths: Sequence[Path]) -> list[Path]:
-    """Write the same report to several files (``.html`` and/or ``.pdf``), rendering the HTML once.
+def write_reports(inputs: ReportInputs, paths: Sequence[Path], sections: RunSections | None = None) -> list[Path]:
+    """Write the same report to several files (``.html`` and/or ``.pdf``), rendering the HTML once (with the runs'
+    ``sections`` drawn beforehand, as :func:`render_html` takes them).
 
     Every file is rendered in memory before any is written; each is then written whole (atomic rename).
     """
@@ -899,7 +929,7 @@ def write_reports(inputs: ReportInputs, paths: Sequence[Path]) -> list[Path]:
     for path in paths:
         if path.suffix.lower() not in (".html", ".htm", ".pdf"):
             raise ToolkitValueError(f"{path}: the report's file name must end in .html or .pdf")
-    html = render_html(inputs)
+    html = render_html(inputs, sections)
     data = [html_to_pdf(html) if p.suffix.lower() == ".pdf" else html.encode("utf-8") for p in paths]
     for path, blob in zip(paths, data, strict=True):
         write_atomic(path, blob)
