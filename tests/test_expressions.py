@@ -568,6 +568,7 @@ def test_random_function_trees_equal_python_evaluation(tree: tuple, t: float) ->
 _VALID_FUNCTIONS = [(parse(text), *time_function(parse(text))) for text, _ in VALID]
 
 
+@settings(deadline=None)  # every example evaluates all VALID expressions at 30 digits: 0.3 s on a loaded machine
 @given(st.floats(min_value=-9.5, max_value=9.5, allow_nan=False))
 def test_lambdified_values_match_symbolic_values(t: float) -> None:
     for expr, f, fdot in _VALID_FUNCTIONS:
