@@ -96,7 +96,8 @@ def coverage_data() -> CoverageData:
     grid = np.geomspace(1e-4, 2.0, 60)
     curves, sampled_rows = {}, []
     for label, name, kind in SAMPLED_CASES:
-        sc = frozen_formation(load_scenario(builtin_scenario(name)))
+        scenario = load_scenario(builtin_scenario(name))
+        sc = frozen_formation(scenario)
         rho = []
         for T in grid:
             try:
@@ -109,7 +110,7 @@ def coverage_data() -> CoverageData:
         t_max = largest_stable_sample_time(sc, kind)
         own = sc.controller.sample_time
         sampled_rows.append((label, "-" if t_max is None else f"{t_max:.4g}",
-                             _bracket(load_scenario(builtin_scenario(name)), kind), f"{own:g}",
+                             _bracket(scenario, kind), f"{own:g}",
                              f"{linearise(sc, own, kind).rho:.6f}", f"{linearise(sc, 0.01, kind).rho:.6f}"))
     line = frozen_formation(load_scenario(builtin_scenario("case_a")))
     gain_rows = []
@@ -118,15 +119,14 @@ def coverage_data() -> CoverageData:
         t_max = largest_stable_sample_time(sc, "bc")
         gain_rows.append((f"{k1:g}, {k2:g}, {k3:g}", "-" if t_max is None else f"{t_max:.4g}"))
     fig = plot_spectral_radius(curves, {"100 Hz (case A's loop)": 0.01, "1 kHz (case B's loop)": 0.001})
-    regions = []
+    regions, saturated, region_of = [], {}, {}
     for name in ("case_a_saturated", "case_b_saturated"):
-        sc = load_scenario(builtin_scenario(name))
+        saturated[name] = sc = load_scenario(builtin_scenario(name))
         for kind in ("bc", "fabc"):
-            reg = region_of_attraction(sc, kind)
+            reg = region_of[name, kind] = region_of_attraction(sc, kind)
             regions.append((f"{name}, {kind.upper()}", f"{float(reg.rho):.6g}" if reg.rho > 0 else "none",
                             f"{reg.initial_v2[0]:.6g}", "yes" if all(reg.starts_inside) else "no", bool(reg.rho > 0)))
-    sat_a = load_scenario(builtin_scenario("case_a_saturated"))
-    reg_a = region_of_attraction(sat_a, "bc")
+    sat_a, reg_a = saturated["case_a_saturated"], region_of["case_a_saturated", "bc"]  # the table's row
     basin = sample_basin(sat_a, "bc", reg_a, runs=BASIN_RUNS, seed=0)
     ratio = basin.v2 / float(reg_a.rho)
     first_over = float(ratio[basin.exceeded].min()) if basin.exceeded.any() else None
@@ -164,7 +164,6 @@ def coverage_section(check: Mapping[str, Any] | None, data: CoverageData | None 
                "not certified: " + ", ".join(sorted({c["status"] for c in chain if c["status"] != "verified"})))
     roa_rows = [(what, rho, v2, inside, verdict if has_region else "the leader's drift alone exceeds the limit")
                 for what, rho, v2, inside, has_region in data.regions]
-    gain_rows, basin_text = data.gains, data.basin_text
     return ExtraSection(
         title="What the paper's proof covers, and what the toolkit proved instead",
         paragraphs=(
@@ -192,7 +191,7 @@ def coverage_section(check: Mapping[str, Any] | None, data: CoverageData | None 
             "limit; inside it the unsaturated proof applies. The paper's starts lie far outside it. The certificate "
             "is conservative: simulations from V2(0) = rho* never exceed the limit, and along the error axes the "
             "commands first exceed it at about 5 to 78 times rho* (BC).",
-            basin_text,
+            data.basin_text,
         ),
         tables=(
             ReportTable("Claims about FABC's gains and rate (fabc check, derivations/04_fuzzy_gains_stability.py)",
@@ -203,7 +202,7 @@ def coverage_section(check: Mapping[str, Any] | None, data: CoverageData | None 
                          "rho at the case's T", "rho at 100 Hz"),
                         tuple(sampled_rows)),
             ReportTable("BC's largest stable sample time on case A's line for a sweep of gains (numerical "
-                        "linearisation)", ("k1, k2, k3", "T_max (s)"), tuple(gain_rows)),
+                        "linearisation)", ("k1, k2, k3", "T_max (s)"), data.gains),
             ReportTable("The certified region under the wheel-speed limit: {V2 <= rho*}, and the case's start",
                         ("scenario, controller", "rho*", "V2 at the start", "start inside?", "certificate"),
                         tuple(roa_rows)),
