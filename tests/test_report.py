@@ -484,7 +484,7 @@ def test_write_report_html_is_the_rendered_page(inputs, html, tmp_path):
     assert not (tmp_path / "report.txt").exists()
 
 
-def test_sections_drawn_before_the_check_give_the_same_report(inputs, html, run_dirs, check, monkeypatch):
+def test_sections_drawn_before_the_check_give_the_same_report(inputs, html, run_dirs, monkeypatch):
     """``fabc reproduce`` draws the runs' sections while the check runs, then adds the check: the same page."""
     runs_only = load_inputs(run_dirs, None, "Test report")
     sections = run_sections(dataclasses.replace(inputs, check=None))
