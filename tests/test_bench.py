@@ -52,3 +52,16 @@ def test_peers_agree_before_they_are_timed_and_the_compiled_path_imports_little(
     by = {r["target"]: r for r in rows}
     assert by["10 000 case-A FABC Monte-Carlo runs"]["met"] is False  # 25 s > 20 s
     assert by["modules of NOT_ON_THE_COMPILED_PATH or NOT_ON_A_WARM_RUN imported by a repeated fabc simulate"]["met"]
+
+
+def test_the_reproduce_target_is_judged_on_the_empty_cache_run():
+    from toolkit.bench import REPRODUCE_TARGET_S, speed_targets
+
+    name = "fabc reproduce (process, empty cache)"
+    for cold, met in ((REPRODUCE_TARGET_S - 0.5, True), (REPRODUCE_TARGET_S + 0.5, False)):
+        figures = {"peers": {}, "monte_carlo_case_a_fabc": {"extrapolated_10000_runs_s": 1.0},
+                   "reproduce": {"cold_cache": {"process_s": cold}, "warm_cache": {"process_s": 1.0}}}
+        row = {r["target"]: r for r in speed_targets(figures)}[name]
+        assert (row["value"], row["limit"], row["met"]) == (cold, 60.0, met)
+    assert name not in {r["target"] for r in speed_targets({"peers": {}, "monte_carlo_case_a_fabc":
+                                                             {"extrapolated_10000_runs_s": 1.0}})}

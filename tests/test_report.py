@@ -31,6 +31,7 @@ import sympy as sp
 from devtools import Chromium
 
 from toolkit.evaluation import metrics_document
+from toolkit.pdf import find_chromium
 from toolkit.proof.claims import ClaimResult, Erratum, Status
 from toolkit.report import (
     ExtraSection,
@@ -600,19 +601,28 @@ def test_report_loads_in_chromium_without_errors_and_shows_its_figures(chromium,
 # --------------------------------------------------------------------------------------------------
 
 
-def test_pdf_renders_and_holds_the_table3_numbers(inputs, run_dirs, tmp_path, caplog):
+@pytest.mark.parametrize("engine", ["weasyprint", "chromium"])
+def test_pdf_renders_and_holds_the_table3_numbers(inputs, run_dirs, tmp_path, caplog, engine):
     from PIL import Image
 
-    _require(_weasyprint_available(), "weasyprint (pip)")
+    if engine == "weasyprint":
+        _require(_weasyprint_available(), "weasyprint (pip)")
+    else:
+        _require(find_chromium(), "chromium (apt-get install chromium)")
     _require(POPPLER, "poppler-utils (apt-get install poppler-utils)")
     caplog.set_level(logging.WARNING, logger="weasyprint")
-    path = write_report(inputs, tmp_path / "report.pdf")
+    used = []
+    path = write_report(inputs, tmp_path / "report.pdf", pdf_engine=engine, on_pdf=used.append)
+    assert [(r.engine, r.fallback) for r in used] == [(engine, None)]
     assert path.read_bytes().startswith(b"%PDF-")
     assert [r.getMessage() for r in caplog.records if r.name.startswith("weasyprint")] == []
+    producer = "WeasyPrint" if engine == "weasyprint" else "Skia/PDF"
 
     info = subprocess.run(["pdfinfo", str(path)], capture_output=True, text=True, check=True, timeout=60).stdout
     pages = int(re.search(r"^Pages:\s+(\d+)", info, re.MULTILINE).group(1))
     assert pages >= 5
+    assert re.search(rf"^Producer:\s+{re.escape(producer)}", info, re.MULTILINE), info
+    assert re.search(r"^Page size:.*\(A4\)$", info, re.MULTILINE), info
     subprocess.run(["pdftoppm", "-png", "-r", "30", str(path), str(tmp_path / "page")], check=True, timeout=120)
     pngs = sorted(tmp_path.glob("page-*.png"))
     assert len(pngs) == pages

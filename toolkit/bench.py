@@ -7,7 +7,9 @@
   scikit-fuzzy computes);
 * wall time of case B end to end on the compiled path against the numpy path;
 * Monte-Carlo throughput of case A on the compiled path (runs per second, the time for 10 000 runs extrapolated);
-* with ``--benchmark``: ``fabc benchmark`` as whole processes, cold and warm compile cache (:func:`benchmark_figures`).
+* with ``--benchmark``: ``fabc benchmark`` as whole processes, cold and warm compile cache (:func:`benchmark_figures`);
+* with ``--reproduce``: ``fabc reproduce`` as whole processes, empty and warm cache, and its PDF step by each
+  engine (:func:`reproduce_figures`).
 
 Timings are medians of repeats; they are figures to read, not assertions (no test times anything).
 """
@@ -130,8 +132,48 @@ def benchmark_figures(workers: int = 2) -> dict[str, object]:
     return out
 
 
+REPRODUCE_TARGET_S = 60.0
+
+
+def reproduce_figures() -> dict[str, object]:
+    """``fabc reproduce`` timed as whole processes: first with an empty cache (``FABC_CACHE_DIR``: no derivation,
+    plan or compiled rollout kept, as on a fresh clone after the install), then again warm; beside the issue's target
+    of 60 s for the first.  The baseline of the same run is its PDF step alone: the report's HTML it wrote, printed
+    in this process by each engine that is installed (:mod:`toolkit.pdf`), and which engine ``auto`` chose."""
+    import os
+    import subprocess
+    import sys
+
+    from toolkit.pdf import find_chromium, render_pdf
+
+    out: dict[str, object] = {"target_s": REPRODUCE_TARGET_S}
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {**os.environ, "FABC_CACHE_DIR": str(Path(tmp) / "cache")}
+        for label in ("cold_cache", "warm_cache"):
+            folder = Path(tmp) / label
+            t0 = time.perf_counter()
+            proc = subprocess.run([sys.executable, "-m", "toolkit.cli", "reproduce", "--out-dir", str(folder)],
+                                  env=env, capture_output=True, text=True, stdin=subprocess.DEVNULL)
+            seconds = time.perf_counter() - t0
+            if proc.returncode != 0:
+                raise ToolkitRuntimeError(f"fabc reproduce failed (exit {proc.returncode}): "
+                                          f"{' '.join(proc.stderr.split()[-60:])}")
+            out[label] = {"process_s": seconds, "meets_target": seconds <= REPRODUCE_TARGET_S}
+        html = (Path(tmp) / "cold_cache" / "paper-reproduction.html").read_text(encoding="utf-8")
+        pdf: dict[str, object] = {"auto_uses": "chromium" if find_chromium() else "weasyprint"}
+        for engine in ("chromium", "weasyprint"):
+            if engine == "chromium" and not find_chromium():
+                pdf[engine] = None
+                continue
+            t0 = time.perf_counter()
+            render_pdf(html, engine)
+            pdf[f"{engine}_s"] = time.perf_counter() - t0
+        out["pdf_step"] = pdf
+    return out
+
+
 def run(mc_runs: int = 2000, workers: int = 2, peers: bool = False, c_iterations: int = 2_000_000,
-        benchmark: bool = False) -> dict[str, object]:
+        benchmark: bool = False, reproduce: bool = False) -> dict[str, object]:
     """Measure every figure; return them (with ratios) as a JSON-serialisable dict.
 
     ``peers``: also time the toolkit against its peers (:func:`peer_figures`) and judge the speed targets
@@ -205,9 +247,12 @@ def run(mc_runs: int = 2000, workers: int = 2, peers: bool = False, c_iterations
                       "case_b_compiled_s": 0.5, "case_b_speedup": 50, "monte_carlo_10000_s": 60}
     if peers:
         out["peers"] = peer_figures()
-        out["speed_targets"] = speed_targets(out)
     if benchmark:
         out["benchmark"] = benchmark_figures(workers)
+    if reproduce:
+        out["reproduce"] = reproduce_figures()
+    if peers:
+        out["speed_targets"] = speed_targets(out)
     return out
 
 
@@ -236,6 +281,9 @@ def speed_targets(figures: dict[str, object]) -> list[dict[str, object]]:
     if "imports" in pe:
         target("modules of NOT_ON_THE_COMPILED_PATH or NOT_ON_A_WARM_RUN imported by a repeated fabc simulate",
                len(pe["imports"]["forbidden_imported"]), 0, "modules")
+    if "reproduce" in figures:
+        target("fabc reproduce (process, empty cache)", figures["reproduce"]["cold_cache"]["process_s"],
+               REPRODUCE_TARGET_S, "s")
     return rows
 
 

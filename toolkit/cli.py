@@ -406,6 +406,7 @@ def _run_benchmark(args: argparse.Namespace) -> int:
             (stage / "benchmark.json").write_text(dumps_json(document, "benchmark.json"), encoding="utf-8")
             (stage / "summary.json").write_text(dumps_json(bench.summary(), "summary.json"), encoding="utf-8")
             write_benchmark_reports(bench, stage / "benchmark.html", None if args.no_pdf else stage / "benchmark.pdf",
+                                    pdf_engine=args.pdf_engine, on_pdf=_pdf_note(console),
                                     provenance=provenance())
             outputs.commit()
     except _expected_errors() as exc:
@@ -426,7 +427,8 @@ def _run_bench(args: argparse.Namespace) -> int:
 
     from toolkit.bench import run
 
-    figures = run(mc_runs=args.runs, workers=args.workers, peers=args.peers, benchmark=args.benchmark)
+    figures = run(mc_runs=args.runs, workers=args.workers, peers=args.peers, benchmark=args.benchmark,
+                  reproduce=args.reproduce)
     if args.json:
         print(json.dumps(figures, indent=2))
         return 0
@@ -459,6 +461,15 @@ def _run_bench(args: argparse.Namespace) -> int:
                           f"{label.replace('_', ' ')}: {r['process_s']:.1f} s as a process ({r['runs_s']:.1f} s of "
                           f"runs; {r['process_over_runs']:.1f}x), target {bm['target_s']:.0f} s: "
                           f"{'met' if r['meets_target'] else 'NOT met'}")
+    if args.reproduce:
+        rp = figures["reproduce"]
+        pdf = rp["pdf_step"]
+        for label in ("cold_cache", "warm_cache"):
+            r = rp[label]
+            console.print(f"fabc reproduce, {label.replace('_', ' ')}: {r['process_s']:.1f} s as a process, target "
+                          f"{rp['target_s']:.0f} s: {'met' if r['meets_target'] else 'NOT met'}")
+        engines = ", ".join(f"{e} {pdf[e + '_s']:.1f} s" for e in ("chromium", "weasyprint") if e + "_s" in pdf)
+        console.print(f"its PDF step alone (the report it wrote, in process): {engines}; auto uses {pdf['auto_uses']}")
     return 0
 
 
@@ -716,9 +727,27 @@ def _reproduce_steps(args: argparse.Namespace, stage: Path, names: Sequence[str]
         end(0)
         inputs = dataclasses.replace(runs_only, check=check,
                                      extra_sections=(coverage_section(check, coverage), fuzzy, *codegen))
-        write_reports(inputs, [stage / n for n in names], sections)
+        write_reports(inputs, [stage / n for n in names], sections, pdf_engine=args.pdf_engine,
+                      on_pdf=_pdf_note(console))
         end(4)
     return check
+
+
+def _pdf_engine_option(parser: argparse.ArgumentParser) -> None:
+    from toolkit.pdf import PDF_ENGINES
+
+    parser.add_argument("--pdf-engine", choices=PDF_ENGINES, default="auto",
+                        help="who prints the PDF: chromium (fast; its contents list has no page numbers), weasyprint "
+                             "(pure Python, slow on figures), or auto (default): Chromium when installed, else "
+                             "WeasyPrint")
+
+
+def _pdf_note(console: Console) -> Callable:
+    """The ``on_pdf`` callback of the report writers: says when ``auto`` fell back from Chromium to WeasyPrint."""
+    def note(result) -> None:
+        if result.fallback:
+            console.print(f"[yellow]note:[/yellow] {escape(result.fallback)}")
+    return note
 
 
 def _run_report(args: argparse.Namespace) -> int:
@@ -750,7 +779,7 @@ def _run_report(args: argparse.Namespace) -> int:
             _validate_check(args.check, check)
         inputs = load_inputs([Path(d) for d in args.runs], check, args.title)
         with outputs as stage:
-            write_report(inputs, stage / out.name)
+            write_report(inputs, stage / out.name, pdf_engine=args.pdf_engine, on_pdf=_pdf_note(console))
             outputs.commit()
     except _expected_errors() as exc:
         return _fail(console, exc)
@@ -849,6 +878,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--out-dir", default="reports", type=_path("--out-dir"),
                      help="where to write the runs and reports (default reports/)")
     rep.add_argument("--engine", choices=("auto", "numpy", "compiled"), default="auto")
+    _pdf_engine_option(rep)
     rep.set_defaults(func=_run_reproduce)
 
     rp = sub.add_parser("report", help="an HTML or PDF report from runs of fabc simulate")
@@ -856,6 +886,7 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--out", required=True, type=_path("--out"), help="FILE.html or FILE.pdf")
     rp.add_argument("--check", help="a fabc check --json output to include")
     rp.add_argument("--title", default="Controller comparison")
+    _pdf_engine_option(rp)
     rp.set_defaults(func=_run_report)
 
     from toolkit.benchmark import BENCHMARK_SCENARIOS, DEFAULT_CONTROLLERS
@@ -873,7 +904,8 @@ def build_parser() -> argparse.ArgumentParser:
     bm.add_argument("--json", action="store_true", help="also print benchmark.json's content")
     bm.add_argument("--workers", type=_positive_int("--workers"), default=2, help="local worker processes (default 2)")
     bm.add_argument("--dask", metavar="ADDRESS", help="send the runs to a Dask scheduler instead")
-    bm.add_argument("--no-pdf", action="store_true", help="write no PDF (WeasyPrint is the slowest step)")
+    bm.add_argument("--no-pdf", action="store_true", help="write no PDF")
+    _pdf_engine_option(bm)
     bm.set_defaults(func=_run_benchmark)
 
     be = sub.add_parser("bench", help="measure the speed figures (C, CasADi, numpy, scikit-fuzzy; case B; sweeps)")
@@ -887,6 +919,9 @@ def build_parser() -> argparse.ArgumentParser:
     be.add_argument("--benchmark", action="store_true",
                     help="also time fabc benchmark (5 controllers x 7 scenarios, its reports) as whole processes, "
                          "with an empty and a warm compile cache")
+    be.add_argument("--reproduce", action="store_true",
+                    help="also time fabc reproduce as whole processes (empty and warm cache) and its PDF step by each "
+                         "engine (about 3 minutes)")
     be.set_defaults(func=_run_bench)
 
     cmp_ = sub.add_parser("compare", help="run BC and FABC on a scenario; print Table 3 and the other metrics")

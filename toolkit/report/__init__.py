@@ -5,7 +5,7 @@ Typical use::
 
     from toolkit.report import load_inputs, write_report
     inputs = load_inputs([Path("runs/case_a/bc"), Path("runs/case_a/fabc")], check=json.load(fh), title="FABC")
-    write_report(inputs, Path("report.html"))   # or report.pdf (WeasyPrint)
+    write_report(inputs, Path("report.html"))   # or report.pdf (Chromium or WeasyPrint: toolkit.pdf)
 
 Figures come from :mod:`toolkit.plots`; mathematics is rendered offline by :mod:`toolkit.report.mathsvg`.
 """

@@ -11,9 +11,9 @@ every figure is an inline SVG or a ``data:`` image, and no script runs.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import jinja2
 from markupsafe import Markup
@@ -21,6 +21,9 @@ from markupsafe import Markup
 from toolkit.benchmark import HIGHER_IS_BETTER, METRICS, NOT_RANKED, BenchmarkResult
 from toolkit.results import SimulationResult
 from toolkit.scenario import Scenario
+
+if TYPE_CHECKING:
+    from toolkit.pdf import PdfResult
 
 __all__ = ["METRIC_LABELS", "render_benchmark_html", "write_benchmark_reports"]
 
@@ -176,18 +179,25 @@ def render_benchmark_html(bench: BenchmarkResult, *, provenance: Mapping[str, An
 
 
 def write_benchmark_reports(bench: BenchmarkResult, html_path: Path | None, pdf_path: Path | None,
-                            provenance: Mapping[str, Any] | None = None) -> list[Path]:
+                            provenance: Mapping[str, Any] | None = None, *, pdf_engine: str = "auto",
+                            on_pdf: Callable[[PdfResult], None] | None = None) -> list[Path]:
     """Render the report once, ``benchmark.html`` (animated) and ``benchmark.pdf`` (print media: still frames) from
-    it in memory, then write each whole."""
+    it in memory, then write each whole.  The PDF is printed by ``pdf_engine`` (:mod:`toolkit.pdf`);
+    ``on_pdf`` is called with its :class:`~toolkit.pdf.PdfResult`."""
     from toolkit.atomic import write_atomic
-    from toolkit.report.render import html_to_pdf
+    from toolkit.pdf import check_engine, render_pdf
+
+    check_engine(pdf_engine)
 
     html = render_benchmark_html(bench, provenance=provenance)
     blobs: list[tuple[Path, bytes]] = []
     if html_path is not None:
         blobs.append((Path(html_path), html.encode("utf-8")))
     if pdf_path is not None:
-        blobs.append((Path(pdf_path), html_to_pdf(html)))
+        result = render_pdf(html, pdf_engine)
+        if on_pdf is not None:
+            on_pdf(result)
+        blobs.append((Path(pdf_path), result.data))
     for path, blob in blobs:
         write_atomic(path, blob)
     return [p for p, _ in blobs]

@@ -2,9 +2,8 @@
 
 The HTML embeds everything: figures and mathematics are SVG documents in ``data:image/svg+xml;base64`` URLs of
 ``<img>`` elements (the form both Chromium and WeasyPrint display without warnings), the stylesheet is inline, and
-there is no script and no external URL.  The PDF is WeasyPrint's rendering of the same HTML with its print
-stylesheet (A4, page breaks between chapters, the errata on landscape pages); WeasyPrint is given a URL fetcher that
-only accepts ``data:`` URLs, so nothing is fetched from the network or the disk.
+there is no script and no external URL.  The PDF is the same HTML printed with its print stylesheet (A4, page
+breaks between chapters, the errata on landscape pages), by Chromium or WeasyPrint (:mod:`toolkit.pdf`).
 """
 
 from __future__ import annotations
@@ -21,8 +20,9 @@ import jinja2
 import numpy as np
 from markupsafe import Markup
 
-from toolkit.errors import ToolkitRuntimeError, ToolkitValueError
+from toolkit.errors import ToolkitValueError
 from toolkit.metrics import PAPER_TABLE3, STARTUP_WINDOW_S, TABLE3_SCENARIOS, extremes, percentage_decrease
+from toolkit.pdf import PdfResult, check_engine, html_to_pdf, render_pdf
 from toolkit.report import summary
 from toolkit.report.inputs import ReportInputs, RunEntry
 from toolkit.report.mathsvg import RenderedMath, render_latex, render_many
@@ -885,20 +885,18 @@ def render_html(inputs: ReportInputs, sections: RunSections | None = None) -> st
 # --------------------------------------------------------------------------------------------------
 
 
-def html_to_pdf(html: str) -> bytes:
-    """The PDF of a report's HTML, by WeasyPrint (only ``data:`` URLs are fetched)."""
-    import weasyprint
-    from weasyprint.urls import URLFetcher
-
-    document = weasyprint.HTML(string=html, base_url=None, url_fetcher=URLFetcher(allowed_protocols=("data",)))
-    pdf = document.write_pdf()
-    if not pdf:
-        raise ToolkitRuntimeError("WeasyPrint produced no PDF")
-    return bytes(pdf)
+def _pdf(html: str, engine: str, on_pdf: Callable[[PdfResult], None] | None) -> bytes:
+    result = render_pdf(html, engine)
+    if on_pdf is not None:
+        on_pdf(result)
+    return result.data
 
 
-def write_report(inputs: ReportInputs, path: Path) -> Path:
-    """Write the report to ``path``: HTML for ``.html``/``.htm``, PDF for ``.pdf``; returns the path.
+def write_report(inputs: ReportInputs, path: Path, *, pdf_engine: str = "auto",
+                 on_pdf: Callable[[PdfResult], None] | None = None) -> Path:
+    """Write the report to ``path``: HTML for ``.html``/``.htm``, PDF for ``.pdf`` (by ``pdf_engine``, see
+    :mod:`toolkit.pdf`; ``on_pdf`` is called with the :class:`~toolkit.pdf.PdfResult`, which says
+    which engine made it); returns the path.
 
     The file is written whole or not at all: everything is rendered in memory first, then written to a temporary
     file in the target folder and renamed over ``path`` (:func:`toolkit.atomic.write_atomic`).  If anything fails
@@ -911,15 +909,18 @@ def write_report(inputs: ReportInputs, path: Path) -> Path:
     suffix = path.suffix.lower()
     if suffix not in (".html", ".htm", ".pdf"):
         raise ToolkitValueError(f"{path}: the report's file name must end in .html or .pdf")
+    check_engine(pdf_engine)
     html = render_html(inputs)
-    data = html_to_pdf(html) if suffix == ".pdf" else html.encode("utf-8")
+    data = _pdf(html, pdf_engine, on_pdf) if suffix == ".pdf" else html.encode("utf-8")
     write_atomic(path, data)
     return path
 
 
-def write_reports(inputs: ReportInputs, paths: Sequence[Path], sections: RunSections | None = None) -> list[Path]:
+def write_reports(inputs: ReportInputs, paths: Sequence[Path], sections: RunSections | None = None, *,
+                  pdf_engine: str = "auto", on_pdf: Callable[[PdfResult], None] | None = None) -> list[Path]:
     """Write the same report to several files (``.html`` and/or ``.pdf``), rendering the HTML once (with the runs'
-    ``sections`` drawn beforehand, as :func:`render_html` takes them).
+    ``sections`` drawn beforehand, as :func:`render_html` takes them; ``pdf_engine`` and ``on_pdf`` as for
+    :func:`write_report`).
 
     Every file is rendered in memory before any is written; each is then written whole (atomic rename).
     """
@@ -929,8 +930,9 @@ def write_reports(inputs: ReportInputs, paths: Sequence[Path], sections: RunSect
     for path in paths:
         if path.suffix.lower() not in (".html", ".htm", ".pdf"):
             raise ToolkitValueError(f"{path}: the report's file name must end in .html or .pdf")
+    check_engine(pdf_engine)
     html = render_html(inputs, sections)
-    data = [html_to_pdf(html) if p.suffix.lower() == ".pdf" else html.encode("utf-8") for p in paths]
+    data = [_pdf(html, pdf_engine, on_pdf) if p.suffix.lower() == ".pdf" else html.encode("utf-8") for p in paths]
     for path, blob in zip(paths, data, strict=True):
         write_atomic(path, blob)
     return paths
