@@ -230,3 +230,25 @@ def test_report_from_runs(tmp_path, capsys):
     assert "FABC" in out.read_text() and "data:image/svg+xml;base64" in out.read_text()
     assert main(["report", str(tmp_path / "bc"), "--out", str(tmp_path / "cmp.docx")]) == 2
     assert not (tmp_path / "cmp.docx").exists()
+
+
+def test_report_pdf_engine_is_chosen_and_named(tmp_path, capsys, monkeypatch):
+    import pytest
+
+    pytest.importorskip("weasyprint")
+    run = tmp_path / "bc"
+    assert main(["simulate", "case_a", "--controller", "bc", "--engine", "numpy", "--out", str(run)]) == 0
+    capsys.readouterr()
+    out = tmp_path / "cmp.pdf"
+    assert main(["report", str(run), "--out", str(out), "--pdf-engine", "weasyprint"]) == 0
+    assert out.read_bytes().startswith(b"%PDF-")
+    assert f"wrote {out} (PDF by weasyprint)" in " ".join(capsys.readouterr().err.split())
+    # asked for Chromium where there is none: a clear error, and no file written
+    monkeypatch.setenv("PATH", str(tmp_path / "empty"))
+    missing = tmp_path / "none.pdf"
+    assert main(["report", str(run), "--out", str(missing), "--pdf-engine", "chromium"]) == 2
+    err = " ".join(capsys.readouterr().err.split())
+    assert "pdf engine 'chromium': no Chromium found on PATH" in err and not missing.exists()
+    with pytest.raises(SystemExit):
+        main(["report", str(run), "--out", str(missing), "--pdf-engine", "prince"])
+    assert "invalid choice: 'prince'" in capsys.readouterr().err

@@ -163,7 +163,7 @@ def reproduce_figures() -> dict[str, object]:
         pdf: dict[str, object] = {"auto_uses": "chromium" if find_chromium() else "weasyprint"}
         for engine in ("chromium", "weasyprint"):
             if engine == "chromium" and not find_chromium():
-                pdf[engine] = None
+                pdf[f"{engine}_s"] = None
                 continue
             t0 = time.perf_counter()
             render_pdf(html, engine)

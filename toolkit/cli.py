@@ -393,6 +393,7 @@ def _run_benchmark(args: argparse.Namespace) -> int:
 
     console = Console(stderr=True)
     out = Path(args.out)
+    engines: list[str] = []  # who printed the PDF
     controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]
     scenarios = [s.strip() for s in args.scenarios.split(",") if s.strip()]
     try:
@@ -406,7 +407,7 @@ def _run_benchmark(args: argparse.Namespace) -> int:
             (stage / "benchmark.json").write_text(dumps_json(document, "benchmark.json"), encoding="utf-8")
             (stage / "summary.json").write_text(dumps_json(bench.summary(), "summary.json"), encoding="utf-8")
             write_benchmark_reports(bench, stage / "benchmark.html", None if args.no_pdf else stage / "benchmark.pdf",
-                                    pdf_engine=args.pdf_engine, on_pdf=_pdf_note(console),
+                                    pdf_engine=args.pdf_engine, on_pdf=_pdf_note(console, engines),
                                     provenance=provenance())
             outputs.commit()
     except _expected_errors() as exc:
@@ -417,7 +418,8 @@ def _run_benchmark(args: argparse.Namespace) -> int:
     overall = ", ".join(f"{c} {r:.2f}" for c, r in bench.overall().items())
     console.print(f"{len(controllers)} controllers x {len(scenarios)} scenarios in {bench.seconds:.1f} s "
                   f"({failed} failed runs); mean rank: {overall}; wrote {out / 'benchmark.json'}, summary.json, "
-                  f"{out / 'benchmark.html'}" + ("" if args.no_pdf else f" and {out / 'benchmark.pdf'}"),
+                  f"{out / 'benchmark.html'}" + ("" if args.no_pdf else f" and {out / 'benchmark.pdf'} (PDF by "
+                                                          f"{', '.join(engines)})"),
                   soft_wrap=True)
     return 0
 
@@ -468,7 +470,8 @@ def _run_bench(args: argparse.Namespace) -> int:
             r = rp[label]
             console.print(f"fabc reproduce, {label.replace('_', ' ')}: {r['process_s']:.1f} s as a process, target "
                           f"{rp['target_s']:.0f} s: {'met' if r['meets_target'] else 'NOT met'}")
-        engines = ", ".join(f"{e} {pdf[e + '_s']:.1f} s" for e in ("chromium", "weasyprint") if e + "_s" in pdf)
+        engines = ", ".join(f"{e} {pdf[e + '_s']:.1f} s" for e in ("chromium", "weasyprint")
+                            if pdf.get(e + "_s") is not None)
         console.print(f"its PDF step alone (the report it wrote, in process): {engines}; auto uses {pdf['auto_uses']}")
     return 0
 
@@ -602,10 +605,11 @@ def _run_reproduce(args: argparse.Namespace) -> int:
     console = Console(stderr=True)
     out = Path(args.out_dir)
     names = ("paper-reproduction.html", "paper-reproduction.pdf")
+    engines: list[str] = []  # who printed the PDF
     try:
         outputs = Outputs(out, ["runs/", *names], option="--out-dir")
         with outputs as stage:
-            check = _reproduce_into(args, stage, names, console)
+            check = _reproduce_into(args, stage, names, console, engines)
             outputs.commit()
     except _expected_errors() as exc:
         return _fail(console, exc)
@@ -614,11 +618,13 @@ def _run_reproduce(args: argparse.Namespace) -> int:
     console.print(f"proof check: {len(check['claims'])} claims, {n_ok} verified, {n_ref} refuted as expected "
                   f"(claims of the paper shown to fail), {len(check['errata'])} errata of "
                   f"the paper{'' if check['ok'] else ', SOME CLAIMS FAILED'}")
-    console.print(f"wrote {out / names[0]} and {out / names[1]} (runs in {out / 'runs'})")
+    console.print(f"wrote {out / names[0]} and {out / names[1]} (PDF by {', '.join(engines) or '?'}; runs in "
+                  f"{out / 'runs'})")
     return 0 if check["ok"] else 1
 
 
-def _reproduce_into(args: argparse.Namespace, stage: Path, names: Sequence[str], console: Console) -> dict:
+def _reproduce_into(args: argparse.Namespace, stage: Path, names: Sequence[str], console: Console,
+                    engines: list[str]) -> dict:
     """The work of ``fabc reproduce``, written into the staging folder ``stage``; returns the check's payload."""
     steps = ["proof check (in its own processes, beside the rest)",
              "simulate case A, case B, case A with ranges fitted to Table 3, both saturated",
@@ -627,7 +633,7 @@ def _reproduce_into(args: argparse.Namespace, stage: Path, names: Sequence[str],
     # the check runs in a process of its own from the start, beside the simulations and the report's sections,
     # which need its verdicts only at the end (started before the progress bar's thread exists)
     with _check_process(default_derivations()) as check_result:
-        return _reproduce_steps(args, stage, names, console, steps, check_result)
+        return _reproduce_steps(args, stage, names, console, steps, check_result, engines)
 
 
 @contextlib.contextmanager
@@ -670,7 +676,7 @@ def _check_process(folder: Path) -> Iterator[Callable[[], dict]]:
 
 
 def _reproduce_steps(args: argparse.Namespace, stage: Path, names: Sequence[str], console: Console,
-                     steps: Sequence[str], check_result: Callable[[], dict]) -> dict:
+                     steps: Sequence[str], check_result: Callable[[], dict], engines: list[str]) -> dict:
     import dataclasses
 
     from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
@@ -728,7 +734,7 @@ def _reproduce_steps(args: argparse.Namespace, stage: Path, names: Sequence[str]
         inputs = dataclasses.replace(runs_only, check=check,
                                      extra_sections=(coverage_section(check, coverage), fuzzy, *codegen))
         write_reports(inputs, [stage / n for n in names], sections, pdf_engine=args.pdf_engine,
-                      on_pdf=_pdf_note(console))
+                      on_pdf=_pdf_note(console, engines))
         end(4)
     return check
 
@@ -742,9 +748,12 @@ def _pdf_engine_option(parser: argparse.ArgumentParser) -> None:
                              "WeasyPrint")
 
 
-def _pdf_note(console: Console) -> Callable:
-    """The ``on_pdf`` callback of the report writers: says when ``auto`` fell back from Chromium to WeasyPrint."""
+def _pdf_note(console: Console, engines: list[str] | None = None) -> Callable:
+    """The ``on_pdf`` callback of the report writers: says when ``auto`` fell back from Chromium to WeasyPrint, and
+    appends the engine that printed the PDF to ``engines``."""
     def note(result) -> None:
+        if engines is not None:
+            engines.append(result.engine)
         if result.fallback:
             console.print(f"[yellow]note:[/yellow] {escape(result.fallback)}")
     return note
@@ -758,6 +767,7 @@ def _run_report(args: argparse.Namespace) -> int:
 
     console = Console(stderr=True)
     out = Path(args.out)
+    engines: list[str] = []  # who printed the PDF
     try:
         if out.suffix.lower() not in (".html", ".htm", ".pdf"):
             raise ToolkitValueError(f"--out {out}: the report's file name must end in .html or .pdf")
@@ -779,11 +789,11 @@ def _run_report(args: argparse.Namespace) -> int:
             _validate_check(args.check, check)
         inputs = load_inputs([Path(d) for d in args.runs], check, args.title)
         with outputs as stage:
-            write_report(inputs, stage / out.name, pdf_engine=args.pdf_engine, on_pdf=_pdf_note(console))
+            write_report(inputs, stage / out.name, pdf_engine=args.pdf_engine, on_pdf=_pdf_note(console, engines))
             outputs.commit()
     except _expected_errors() as exc:
         return _fail(console, exc)
-    console.print(f"wrote {out}")
+    console.print(f"wrote {out}" + (f" (PDF by {engines[0]})" if engines else ""))
     return 0
 
 
