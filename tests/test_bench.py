@@ -65,3 +65,14 @@ def test_the_reproduce_target_is_judged_on_the_empty_cache_run():
         assert (row["value"], row["limit"], row["met"]) == (cold, 60.0, met)
     assert name not in {r["target"] for r in speed_targets({"peers": {}, "monte_carlo_case_a_fabc":
                                                              {"extrapolated_10000_runs_s": 1.0}})}
+
+
+def test_the_monte_carlo_target_takes_the_timed_10000_runs_when_there_are():
+    from toolkit.bench import speed_targets
+
+    name = "10 000 case-A FABC Monte-Carlo runs"
+    for mc, value, met in (({"extrapolated_10000_runs_s": 22.0}, 22.0, False),
+                           ({"extrapolated_10000_runs_s": 22.0, "timed_10000_runs_s": 19.0}, 19.0, True),
+                           ({"extrapolated_10000_runs_s": 18.0, "timed_10000_runs_s": 21.0}, 21.0, False)):
+        row = {r["target"]: r for r in speed_targets({"peers": {}, "monte_carlo_case_a_fabc": mc})}[name]
+        assert (row["value"], row["met"]) == (value, met)

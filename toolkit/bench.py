@@ -243,6 +243,13 @@ def run(mc_runs: int = 2000, workers: int = 2, peers: bool = False, c_iterations
     out["monte_carlo_case_a_fabc"] = {"runs": mc_runs, "workers": workers, "seconds": res.summary["seconds"],
                                       "runs_per_second": rps, "extrapolated_10000_runs_s": 10_000 / rps,
                                       "success_rate": res.summary["success_rate"]}
+    if peers and mc_runs < 10_000:
+        # the target is about 10 000 runs: time them, since an extrapolation from fewer also multiplies the pool's
+        # fixed cost (its start, each worker's first load of the design and library: about 0.5 s)
+        timed = sweep(sc_a, "fabc", 10_000, 0, workers=workers)
+        out["monte_carlo_case_a_fabc"]["timed_10000_runs_s"] = timed.summary["seconds"]
+    elif mc_runs == 10_000:
+        out["monte_carlo_case_a_fabc"]["timed_10000_runs_s"] = res.summary["seconds"]
     out["targets"] = {"bc_step_c_ns": 100, "fabc_step_c_ns": 10_000, "fabc_c_vs_skfuzzy": 1000,
                       "case_b_compiled_s": 0.5, "case_b_speedup": 50, "monte_carlo_10000_s": 60}
     if peers:
@@ -277,7 +284,9 @@ def speed_targets(figures: dict[str, object]) -> list[dict[str, object]]:
         nb = entry["peers"]["numba"]
         target(f"compiled rollout {name} / numba", entry["toolkit_rollout_s"] / nb["seconds"]
                if nb.get("available") else None, 1.0, "x")
-    target("10 000 case-A FABC Monte-Carlo runs", mc["extrapolated_10000_runs_s"], 20.0, "s")
+    # timed when there is a timing of 10 000 runs, else extrapolated from the runs timed
+    target("10 000 case-A FABC Monte-Carlo runs", mc.get("timed_10000_runs_s", mc["extrapolated_10000_runs_s"]),
+           20.0, "s")
     if "imports" in pe:
         target("modules of NOT_ON_THE_COMPILED_PATH or NOT_ON_A_WARM_RUN imported by a repeated fabc simulate",
                len(pe["imports"]["forbidden_imported"]), 0, "modules")

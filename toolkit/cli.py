@@ -452,7 +452,9 @@ def _run_bench(args: argparse.Namespace) -> int:
                   f"({b['speedup']:.0f}x)")
     mc = figures["monte_carlo_case_a_fabc"]
     console.print(f"Monte-Carlo, case A, FABC: {mc['runs']} runs on {mc['workers']} workers in {mc['seconds']:.1f} s "
-                  f"= {mc['runs_per_second']:.0f} runs/s (10 000 runs: {mc['extrapolated_10000_runs_s']:.0f} s)")
+                  f"= {mc['runs_per_second']:.0f} runs/s (10 000 runs: {mc['extrapolated_10000_runs_s']:.0f} s "
+                  f"extrapolated" + (f", {mc['timed_10000_runs_s']:.1f} s timed)" if "timed_10000_runs_s" in mc
+                                     else ")"))
     if args.peers:
         _print_peers(console, figures)
     if args.benchmark:
