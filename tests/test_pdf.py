@@ -164,3 +164,26 @@ def test_both_engines_print_the_same_page(tmp_path):
         assert re.search(r"^Title:\s+A small page$", info, re.MULTILINE), (engine, info)
         assert re.search(r"^Page size:.*\(A4\)$", info, re.MULTILINE), (engine, info)
     assert html_to_pdf(PAGE, "weasyprint").startswith(b"%PDF-")
+
+
+def test_an_interrupt_while_chromium_prints_kills_it_and_its_children(tmp_path, monkeypatch):
+    marker = tmp_path / "child.pid"
+    fake = _fake(tmp_path, f"sleep 600 & echo $! > {marker}; sleep 600")
+    real_communicate = subprocess.Popen.communicate
+
+    def interrupted(self, *args, **kwargs):
+        if kwargs.get("timeout") is None:  # the reaping call after the kill
+            return real_communicate(self, *args, **kwargs)
+        deadline = time.monotonic() + 10
+        while not marker.exists() and time.monotonic() < deadline:
+            time.sleep(0.02)
+        raise KeyboardInterrupt  # as Ctrl-C would, while waiting for the browser
+
+    monkeypatch.setattr(subprocess.Popen, "communicate", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        render_pdf(PAGE, "auto", chromium=fake)  # no fallback on an interrupt either
+    child = int(marker.read_text())
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and _alive(child):
+        time.sleep(0.05)
+    assert not _alive(child), "the helper process outlived the interrupt"
