@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import base64
 import io
-import os
 import re
 import shutil
 import subprocess
@@ -25,6 +24,7 @@ import pytest
 from devtools import Chromium
 from matplotlib.figure import Figure
 from matplotlib.image import imread
+from needs import require
 
 from toolkit.report.animation import (
     PATH_TOLERANCE,
@@ -36,16 +36,12 @@ from toolkit.report.animation import (
 )
 
 SVG_NS = "{http://www.w3.org/2000/svg}"
-IN_CI = bool(os.environ.get("CI"))
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 
 
 def _require_chromium() -> str:
-    if CHROMIUM:
-        return CHROMIUM
-    if IN_CI:
-        pytest.fail("chromium is required in CI but is not installed")
-    pytest.skip("chromium is not installed (and CI is not set)")
+    require(CHROMIUM, "chromium")
+    return CHROMIUM
 
 
 # --------------------------------------------------------------------------------------------------

@@ -16,25 +16,17 @@ import time
 from pathlib import Path
 
 import pytest
+from needs import require as _require
 
 from toolkit import pdf
 from toolkit.errors import ToolkitRuntimeError, ToolkitValueError
 from toolkit.pdf import PDF_ENGINES, check_engine, find_chromium, html_to_pdf, render_pdf
 
-IN_CI = bool(os.environ.get("CI"))
 POPPLER = shutil.which("pdftotext") and shutil.which("pdfinfo")
 PAGE = ("<!doctype html><html><head><meta charset='utf-8'><title>A small page</title>"
         "<style>@page { size: A4; margin: 20mm; } h2 { break-before: page; }</style></head><body>"
         "<h1>First heading</h1><p>Peak wheel speed 14.4 rad/s.</p><h2>Second chapter</h2><p>e_x settles.</p>"
         "</body></html>")
-
-
-def _require(available: object, what: str) -> None:
-    if available:
-        return
-    if IN_CI:
-        pytest.fail(f"{what} is required in CI but is not installed")
-    pytest.skip(f"{what} is not installed (and CI is not set)")
 
 
 def _fake(tmp_path: Path, body: str) -> str:

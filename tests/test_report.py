@@ -29,6 +29,7 @@ import numpy as np
 import pytest
 import sympy as sp
 from devtools import Chromium
+from needs import require as _require
 
 from toolkit.evaluation import metrics_document
 from toolkit.pdf import find_chromium
@@ -49,7 +50,6 @@ from toolkit.rundir import RunDirError
 from toolkit.scenario import builtin_scenario, load_scenario
 from toolkit.simulation import simulate
 
-IN_CI = bool(os.environ.get("CI"))
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 POPPLER = shutil.which("pdftoppm") and shutil.which("pdftotext") and shutil.which("pdfinfo")
 
@@ -60,15 +60,6 @@ def _weasyprint_available() -> bool:
     except (ImportError, OSError):
         return False
     return True
-
-
-def _require(available: object, what: str) -> None:
-    """Skip without ``what`` outside CI; fail in CI, where it must be installed."""
-    if available:
-        return
-    if IN_CI:
-        pytest.fail(f"{what} is required in CI but is not installed")
-    pytest.skip(f"{what} is not installed (and CI is not set)")
 
 
 # Paper values of Table 3 (Nourizadeh et al., case A), as printed.
