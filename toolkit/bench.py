@@ -160,9 +160,10 @@ def reproduce_figures() -> dict[str, object]:
                                           f"{' '.join(proc.stderr.split()[-60:])}")
             out[label] = {"process_s": seconds, "meets_target": seconds <= REPRODUCE_TARGET_S}
         html = (Path(tmp) / "cold_cache" / "paper-reproduction.html").read_text(encoding="utf-8")
-        pdf: dict[str, object] = {"auto_uses": "chromium" if find_chromium() else "weasyprint"}
+        chromium = find_chromium()
+        pdf: dict[str, object] = {"auto_uses": "chromium" if chromium else "weasyprint"}
         for engine in ("chromium", "weasyprint"):
-            if engine == "chromium" and not find_chromium():
+            if engine == "chromium" and not chromium:
                 pdf[f"{engine}_s"] = None
                 continue
             t0 = time.perf_counter()

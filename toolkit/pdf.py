@@ -27,6 +27,7 @@ import shutil
 import signal
 import subprocess
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -156,6 +157,10 @@ def render_pdf(html: str, engine: str = "auto", *, chromium: str | None = None,
         return PdfResult(_weasyprint(html), "weasyprint", fallback=f"Chromium failed ({exc}); PDF by WeasyPrint")
 
 
-def html_to_pdf(html: str, engine: str = "auto") -> bytes:
-    """The PDF of a report's HTML, as bytes (:func:`render_pdf`'s ``data``)."""
-    return render_pdf(html, engine).data
+def html_to_pdf(html: str, engine: str = "auto", on_pdf: Callable[[PdfResult], None] | None = None) -> bytes:
+    """The PDF of a report's HTML, as bytes (:func:`render_pdf`'s ``data``); ``on_pdf``, if given, is called with the
+    whole :class:`PdfResult` first (which engine printed it, and any fallback)."""
+    result = render_pdf(html, engine)
+    if on_pdf is not None:
+        on_pdf(result)
+    return result.data

@@ -185,7 +185,7 @@ def write_benchmark_reports(bench: BenchmarkResult, html_path: Path | None, pdf_
     it in memory, then write each whole.  The PDF is printed by ``pdf_engine`` (:mod:`toolkit.pdf`);
     ``on_pdf`` is called with its :class:`~toolkit.pdf.PdfResult`."""
     from toolkit.atomic import write_atomic
-    from toolkit.pdf import check_engine, render_pdf
+    from toolkit.pdf import check_engine, html_to_pdf
 
     check_engine(pdf_engine)
 
@@ -194,10 +194,7 @@ def write_benchmark_reports(bench: BenchmarkResult, html_path: Path | None, pdf_
     if html_path is not None:
         blobs.append((Path(html_path), html.encode("utf-8")))
     if pdf_path is not None:
-        result = render_pdf(html, pdf_engine)
-        if on_pdf is not None:
-            on_pdf(result)
-        blobs.append((Path(pdf_path), result.data))
+        blobs.append((Path(pdf_path), html_to_pdf(html, pdf_engine, on_pdf)))
     for path, blob in blobs:
         write_atomic(path, blob)
     return [p for p, _ in blobs]

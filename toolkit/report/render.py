@@ -22,7 +22,7 @@ from markupsafe import Markup
 
 from toolkit.errors import ToolkitValueError
 from toolkit.metrics import PAPER_TABLE3, STARTUP_WINDOW_S, TABLE3_SCENARIOS, extremes, percentage_decrease
-from toolkit.pdf import PdfResult, check_engine, html_to_pdf, render_pdf
+from toolkit.pdf import PdfResult, check_engine, html_to_pdf
 from toolkit.report import summary
 from toolkit.report.inputs import ReportInputs, RunEntry
 from toolkit.report.mathsvg import RenderedMath, render_latex, render_many
@@ -885,13 +885,6 @@ def render_html(inputs: ReportInputs, sections: RunSections | None = None) -> st
 # --------------------------------------------------------------------------------------------------
 
 
-def _pdf(html: str, engine: str, on_pdf: Callable[[PdfResult], None] | None) -> bytes:
-    result = render_pdf(html, engine)
-    if on_pdf is not None:
-        on_pdf(result)
-    return result.data
-
-
 def write_report(inputs: ReportInputs, path: Path, *, pdf_engine: str = "auto",
                  on_pdf: Callable[[PdfResult], None] | None = None) -> Path:
     """Write the report to ``path``: HTML for ``.html``/``.htm``, PDF for ``.pdf`` (by ``pdf_engine``, see
@@ -911,7 +904,7 @@ def write_report(inputs: ReportInputs, path: Path, *, pdf_engine: str = "auto",
         raise ToolkitValueError(f"{path}: the report's file name must end in .html or .pdf")
     check_engine(pdf_engine)
     html = render_html(inputs)
-    data = _pdf(html, pdf_engine, on_pdf) if suffix == ".pdf" else html.encode("utf-8")
+    data = html_to_pdf(html, pdf_engine, on_pdf) if suffix == ".pdf" else html.encode("utf-8")
     write_atomic(path, data)
     return path
 
@@ -932,7 +925,8 @@ def write_reports(inputs: ReportInputs, paths: Sequence[Path], sections: RunSect
             raise ToolkitValueError(f"{path}: the report's file name must end in .html or .pdf")
     check_engine(pdf_engine)
     html = render_html(inputs, sections)
-    data = [_pdf(html, pdf_engine, on_pdf) if p.suffix.lower() == ".pdf" else html.encode("utf-8") for p in paths]
+    data = [html_to_pdf(html, pdf_engine, on_pdf) if p.suffix.lower() == ".pdf" else html.encode("utf-8")
+            for p in paths]
     for path, blob in zip(paths, data, strict=True):
         write_atomic(path, blob)
     return paths
