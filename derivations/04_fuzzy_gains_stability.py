@@ -110,43 +110,55 @@ pf.sign("with kappa_1 = zeta_1 >= 0 and kappa = zeta_2 >= 0 (universes reaching 
 
 # ---- the gains' bounds, from the fuzzy systems' own definition ---------------------------------------------------
 from toolkit.fuzzy import kappa1_system, kappa23_system  # noqa: E402
-from toolkit.fuzzy.inference import piece_sums  # noqa: E402
+from toolkit.fuzzy.inference import node_sums  # noqa: E402
 from toolkit.scenario import builtin_scenario, load_scenario  # noqa: E402
 
 bounds = Proof("The fuzzy gains lie in their output universes", "Paper, Section III (Table 1); toolkit.fuzzy")
 bounds.text("""
 Both fuzzy systems are Mamdani systems whose crisp output is the centroid of the aggregated output membership
 $A(x) \\ge 0$ over the output universe $[a, b]$ (`toolkit/fuzzy/inference.py`). The engine integrates the
-piecewise-linear interpolant of $A$ through nodes $a = x_0 \\le x_1 \\le \\dots \\le x_n = b$ (the output grid and
-the cut crossings, each clipped to its grid interval and sorted), with values $y_i \\ge 0$ (minima and maxima of
-membership degrees), piece by piece with `piece_sums`, and returns
-$\\kappa = \\sum_i M_i / \\sum_i A_i$, or the system's `fallback` where $\\sum_i A_i = 0$ (no rule fires).
-`MamdaniSystem` refuses a fallback outside $[a, b]$. The claims below are about `piece_sums` itself, evaluated on
-symbols: each piece's moment about $a$ (and about $b$) has a sign, so the centroid lies in $[a, b]$.
+piecewise-linear interpolant of $A$ through nodes: on each interval $[g_0, g_0 + h]$ of the output grid
+($a \\le g_0$, $g_0 + h \\le b$), the nodes $0 = t_0 \\le t_1 \\le \\dots \\le t_n = h$ in the local coordinate
+$t = x - g_0$ are the interval's ends and its cut crossings (each clipped to $[0, h]$ and sorted), with values
+$y_i \\ge 0$ (minima and maxima of membership degrees). `node_sums` gives each node's share of twice the area,
+$2A_i = y_i (t_{i+1} - t_{i-1})$, and of six times the local moment, $6M_i = 2A_i (t_{i-1} + t_i + t_{i+1})$ (with
+$t_{-1} = t_0$, $t_{n+1} = t_n$), and the engine returns
+$\\kappa = \\sum (M_i + g_0 A_i) / \\sum A_i$, or the system's `fallback` where $\\sum A_i = 0$ (no rule fires).
+`MamdaniSystem` refuses a fallback outside $[a, b]$. The claims below are about `node_sums` itself, evaluated on
+symbols: the node sums are the interpolant's area and moment, and each node's moment about $a$ (and about $b$) has
+a sign, so the centroid lies in $[a, b]$.
 """)
-u, d, v_, y1, y2 = bounds.states("u d v y_1 y_2")
+y0, y1, y2, y3 = bounds.states("y_0 y_1 y_2 y_3")
+p1, p2, p3 = bounds.states("p_1 p_2 p_3")
+t = sp.Symbol("t", real=True)
+T = [sp.S.Zero, p1, p1 + p2, p1 + p2 + p3]  # an interval with two crossings: 0 <= t_1 <= t_2 <= t_3 = h
+Y = [y0, y1, y2, y3]
+twice_area = six_moment = sp.S.Zero
+for i in range(4):
+    a2, m6 = node_sums(T[max(i - 1, 0)], T[i], T[min(i + 1, 3)], Y[i])
+    twice_area, six_moment = twice_area + a2, six_moment + m6
+lines = [Y[i] + (Y[i + 1] - Y[i]) * (t - T[i]) / (T[i + 1] - T[i]) for i in range(3)]  # the interpolant's pieces
+bounds.identity("node_sums, summed over an interval's nodes (its ends and two crossings), give twice the "
+                "interpolant's area", twice_area, 2 * sum(sp.integrate(ln, (t, T[i], T[i + 1]))
+                                                        for i, ln in enumerate(lines)))
+bounds.identity("... and six times its moment about the interval's start", six_moment,
+                6 * sum(sp.integrate(t * ln, (t, T[i], T[i + 1])) for i, ln in enumerate(lines)))
+w, u, p, q, y = bounds.states("w u p q y")
 a_, b_ = bounds.parameters("a b", positive=False)
 bounds.assume(b_ > a_)
-pieces = {u: (0, sp.oo), d: (0, sp.oo), v_: (0, sp.oo), y1: (0, sp.oo), y2: (0, sp.oo)}
-x = sp.Symbol("x", real=True)
-X1, X2 = a_ + u, a_ + u + d  # a piece [x1, x2] inside [a, ...]: x1 = a + u, x2 = x1 + d
-twice_area, six_moment = piece_sums(X1, X2, y1, y2)
-line = y1 + (y2 - y1) * (x - X1) / d  # the interpolant on the piece
-bounds.identity("piece_sums gives twice the area of the interpolant on [x1, x2]", twice_area,
-                2 * sp.integrate(line, (x, X1, X2)))
-bounds.identity("piece_sums gives six times its moment", six_moment, 6 * sp.integrate(x * line, (x, X1, X2)))
-region = [u >= 0, d >= 0, y1 >= 0, y2 >= 0]
-bounds.sign("a piece's moment about a is >= 0: M - a A >= 0 for x1 >= a, x2 >= x1, y1, y2 >= 0",
-            six_moment / 6 - a_ * twice_area / 2, "positive semidefinite", states=[u, d, y1, y2], region=region,
-            id="centroid-above-a")
-Y1, Y2 = b_ - v_ - d, b_ - v_  # a piece [x1, x2] inside [..., b]: x2 = b - v
-twice_area_b, six_moment_b = piece_sums(Y1, Y2, y1, y2)
-bounds.sign("a piece's moment about b is <= 0: b A - M >= 0 for x2 <= b, x1 <= x2, y1, y2 >= 0",
-            b_ * twice_area_b / 2 - six_moment_b / 6, "positive semidefinite", states=[v_, d, y1, y2],
-            region=[v_ >= 0, d >= 0, y1 >= 0, y2 >= 0], id="centroid-below-b")
+region = [w >= 0, u >= 0, p >= 0, q >= 0, y >= 0]
+# a node t_prev = u <= t = u + p <= t_next = u + p + q on an interval starting at g0 = a + w
+a2, m6 = node_sums(u, u + p, u + p + q, y)
+bounds.sign("a node's moment about a is >= 0: 6 M_i + 3 (g0 - a) 2 A_i >= 0 for nodes t_prev <= t <= t_next, "
+            "g0 + t_prev >= a, y >= 0", m6 + 3 * w * a2, "positive semidefinite", states=[w, u, p, q, y],
+            region=region, id="centroid-above-a")
+# a node t_prev = u <= t = u + p <= t_next = u + p + q on an interval starting at g0 = b - w - t_next
+bounds.sign("a node's moment about b is <= 0: 3 (b - g0) 2 A_i - 6 M_i >= 0 for nodes t_prev <= t <= t_next, "
+            "g0 + t_next <= b, y >= 0", 3 * (w + u + p + q) * a2 - m6, "positive semidefinite",
+            states=[w, u, p, q, y], region=region, id="centroid-below-b")
 M1, M2 = bounds.parameters("M_1 M_2", positive=False)
 A1, A2 = bounds.parameters("A_1 A_2")
-bounds.identity("the centroid minus a is the sum of the pieces' moments about a over the total area",
+bounds.identity("the centroid minus a is the sum of the nodes' moments about a over the total area",
                 (M1 + M2) / (A1 + A2) - a_, ((M1 - a_ * A1) + (M2 - a_ * A2)) / (A1 + A2))
 bounds.text("""
 So for every input, $a \\le \\kappa \\le b$: $\\kappa_1 \\in [k_{1,min}, k_{1,max}]$ and $\\kappa \\in

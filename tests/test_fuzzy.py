@@ -575,34 +575,38 @@ def test_shoulders_at_or_beyond_the_boundary_are_accepted() -> None:
 
 # ----------------------------------------------------------------------------------------------------------
 # The hypotheses of the certified gain bounds (derivations/04_fuzzy_gains_stability.py, "The fuzzy gains lie in
-# their output universes"), checked on the engine's own values: every piece it integrates lies inside the output
-# universe, in order, with nonnegative memberships; the result then lies in the universe.
+# their output universes"), checked on the engine's own values: every node it sums lies in its grid interval, in
+# order, with a nonnegative value, and the intervals lie in the output universe; the result then lies in it too.
 _ranges = st.floats(0.1, 1e3, allow_nan=False)
 
 
 @settings(max_examples=60, deadline=None, database=None)
 @given(e_max=_ranges, edot_max=_ranges, k_lo=st.floats(1e-3, 10.0), width=st.floats(1e-3, 10.0),
        e=st.floats(-1e4, 1e4), edot=st.floats(-1e4, 1e4))
-def test_the_defuzzifier_integrates_pieces_inside_the_universe(e_max, edot_max, k_lo, width, e, edot):
+def test_the_defuzzifier_sums_nodes_inside_the_universe(e_max, edot_max, k_lo, width, e, edot):
     import toolkit.fuzzy.inference as inference
 
     r = FabcFuzzyRanges(e_max, edot_max, e_max, edot_max, k_lo, k_lo + width, k_lo, k_lo + width)
     system = kappa1_system(r)
     lo, hi = system.output.universe_min, system.output.universe_max
     seen = []
-    original = inference.piece_sums
+    original = inference.node_sums
 
-    def recording(x1, x2, y1, y2):
-        seen.append(tuple(np.asarray(v, float) for v in (x1, x2, y1, y2)))
-        return original(x1, x2, y1, y2)
+    def recording(t_prev, t, t_next, y):
+        seen.append(tuple(np.asarray(v, float) for v in (t_prev, t, t_next, y)))
+        return original(t_prev, t, t_next, y)
 
     with pytest.MonkeyPatch.context() as mp:  # one patch per example (a function-scoped fixture would be shared)
-        mp.setattr(inference, "piece_sums", recording)
+        mp.setattr(inference, "node_sums", recording)
         kappa = float(evaluate(system, {"e_x": e, "e_theta_dot": edot}))
-    assert seen
+    plan = inference._plan(system)
+    g0, h = plan.g0, plan.width
+    assert len(seen) >= 2
     slack = 1e-12 * max(1.0, hi)
-    for x1, x2, y1, y2 in seen:
-        assert np.all(x1 >= lo - slack) and np.all(x2 <= hi + slack) and np.all(x2 >= x1 - slack)
-        assert np.all(y1 >= 0) and np.all(y2 >= 0)
+    assert np.all(g0 >= lo) and np.all(g0 + h <= hi + slack) and np.all(h > 0)
+    for t_prev, t, t_next, y in seen:
+        assert np.all(t_prev >= 0) and np.all(t_next <= h + slack)
+        assert np.all(t >= t_prev) and np.all(t_next >= t)
+        assert np.all(y >= 0)
     assert lo - slack <= kappa <= hi + slack
     assert lo <= system.fallback <= hi

@@ -42,8 +42,8 @@ __all__ = [
     "evaluate",
     "infer",
     "membership_values",
+    "node_sums",
     "output_grid",
-    "piece_sums",
 ]
 
 
@@ -256,16 +256,33 @@ def membership_values(var: Any, term: Any, x: np.ndarray) -> np.ndarray:
 class _Slot:
     """Per-interval data of the ``r``-th output term with nonzero membership on the interval.
 
-    On interval ``j`` the term ``term[j]`` is linear: ``m0[j]`` at ``g0[j]``, ``m1[j]`` at ``g1[j]``, slope
-    ``slope[j]``.  ``inv_slope`` is ``1/slope`` (0 where the slope is 0; such a slot then contributes the
-    dummy crossing ``g0``).  Padding slots have ``m0 = m1 = slope = 0``.
+    On interval ``j`` (local coordinate ``t = x - g0[j]`` in ``[0, h[j]]``) the term ``term[j]`` is linear:
+    ``m0[j]`` at ``t = 0``, slope ``slope[j]``.  Padding slots have ``m0 = slope = 0``.
     """
 
     term: np.ndarray
     m0: np.ndarray
-    m1: np.ndarray
     slope: np.ndarray
+
+
+@dataclass(frozen=True)
+class _Crossing:
+    """Per-interval data of the ``r``-th sloped output term on the interval: its cut level ``c`` is crossed at
+    ``t = clip((c - m0[j]) * inv_slope[j], 0, h[j])``.  Padding entries (intervals with fewer sloped terms) have
+    ``inv_slope = 0``: a dummy node at ``t = 0``, which adds nothing to the sums."""
+
+    term: np.ndarray
+    m0: np.ndarray
     inv_slope: np.ndarray
+
+
+@dataclass(frozen=True)
+class _GridSlot:
+    """Per-grid-point data of the ``r``-th output term with nonzero membership ``m[p]`` at grid point ``p``
+    (padding: ``m = 0``)."""
+
+    term: np.ndarray
+    m: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -276,21 +293,29 @@ class _Plan:
     rules: tuple[tuple[tuple[tuple[int, int], ...], tuple[bool, ...], int, float], ...]
     n_out_terms: int
     and_prod: bool
-    g0: np.ndarray
-    g1: np.ndarray
+    g0: np.ndarray  # interval starts
+    width: np.ndarray  # interval widths h = g1 - g0
+    grid: tuple[_GridSlot, ...]
     slots: tuple[_Slot, ...]
+    crossings: tuple[_Crossing, ...]
     fallback: float
 
 
-def piece_sums(x1: Any, x2: Any, y1: Any, y2: Any) -> tuple[Any, Any]:
-    """``(2 A, 6 M)`` of one piece of the defuzzifier: the area :math:`A = \\int_{x_1}^{x_2} \\ell` and the moment
-    :math:`M = \\int_{x_1}^{x_2} x\\,\\ell` of the line :math:`\\ell` through :math:`(x_1, y_1)` and :math:`(x_2, y_2)`.
+def node_sums(t_prev: Any, t: Any, t_next: Any, y: Any) -> tuple[Any, Any]:
+    r"""``(2 A_i, 6 M_i)``: one node's share of the area and of the moment of a piecewise-linear interpolant.
+
+    For nodes :math:`t_0 \le t_1 \le \dots \le t_n` with values :math:`y_i` (and :math:`t_{-1} = t_0`,
+    :math:`t_{n+1} = t_n`), the line pieces between consecutive nodes have
+    :math:`2 \int \ell = \sum_i y_i (t_{i+1} - t_{i-1})` and
+    :math:`6 \int t\,\ell = \sum_i y_i (t_{i+1} - t_{i-1}) (t_{i-1} + t_i + t_{i+1})`: each piece's trapezoid
+    sums, regrouped by node, so every node value is used once instead of twice.
 
     Written once with arithmetic only, so the same function runs on numpy, CasADi and SymPy values:
     ``derivations/04_fuzzy_gains_stability.py`` proves with it that the centroid lies in the output universe.
     """
-    dx = x2 - x1
-    return dx * (y1 + y2), dx * (x1 * (2 * y1 + y2) + x2 * (y1 + 2 * y2))  # integers: exact on SymPy values
+    d = t_next - t_prev
+    twice_area = y * d
+    return twice_area, twice_area * (t_prev + t + t_next)
 
 
 def output_grid(system: MamdaniSystem) -> np.ndarray:
@@ -340,30 +365,33 @@ def _build_plan(system: MamdaniSystem) -> _Plan:
 
     out = system.output
     grid = output_grid(system)
-    values = np.stack(
-        [
-            membership_values(out, t, grid)
-            for t in out.terms
-        ]
-    )  # (terms, grid points), exact pointwise memberships
+    values = np.stack([membership_values(out, t, grid) for t in out.terms])  # (terms, grid points), exact
     g0, g1 = grid[:-1], grid[1:]
     m0, m1 = values[:, :-1], values[:, 1:]
     active = (m0 > 0) | (m1 > 0)  # linear on each interval, so zero at both ends means zero throughout
-    n_slots = max(1, int(active.sum(axis=0).max()))
-    n_int = g0.size
-    term = np.zeros((n_slots, n_int), dtype=int)
-    s_m0 = np.zeros((n_slots, n_int))
-    s_m1 = np.zeros((n_slots, n_int))
-    for j in range(n_int):
-        for r, k in enumerate(np.flatnonzero(active[:, j])):
-            term[r, j], s_m0[r, j], s_m1[r, j] = k, m0[k, j], m1[k, j]
-    dm = s_m1 - s_m0
-    slope = dm / (g1 - g0)
+    sloped = m0 != m1
+
+    def padded(mask: np.ndarray) -> list[np.ndarray]:
+        """Per slot ``r``, the index of the ``r``-th term where ``mask`` (terms x points) holds, else -1."""
+        n = max(1, int(mask.sum(axis=0).max()))
+        idx = np.full((n, mask.shape[1]), -1)
+        for j in range(mask.shape[1]):
+            hits = np.flatnonzero(mask[:, j])
+            idx[: hits.size, j] = hits
+        return list(idx)
+
+    def pick(table: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        return np.where(idx >= 0, table[np.maximum(idx, 0), np.arange(idx.size)], 0.0)
+
+    width = g1 - g0
+    slope = (m1 - m0) / width
     with np.errstate(divide="ignore"):
-        inv_slope = np.where(dm != 0, (g1 - g0) / np.where(dm != 0, dm, 1.0), 0.0)
-    slots = tuple(_Slot(term[r], s_m0[r], s_m1[r], slope[r], inv_slope[r]) for r in range(n_slots))
-    return _Plan(inputs, memberships, tuple(rules), len(out_terms), system.and_method == "prod", g0, g1, slots,
-                 system.fallback)
+        inv_slope = np.where(sloped, width / np.where(sloped, m1 - m0, 1.0), 0.0)
+    grid_slots = tuple(_GridSlot(np.maximum(i, 0), pick(values, i)) for i in padded(values > 0))
+    slots = tuple(_Slot(np.maximum(i, 0), pick(m0, i), pick(slope, i)) for i in padded(active))
+    crossings = tuple(_Crossing(np.maximum(i, 0), pick(m0, i), pick(inv_slope, i)) for i in padded(active & sloped))
+    return _Plan(inputs, memberships, tuple(rules), len(out_terms), system.and_method == "prod", g0, width,
+                 grid_slots, slots, crossings, system.fallback)
 
 
 def _plan(system: MamdaniSystem) -> _Plan:
@@ -440,49 +468,46 @@ def infer(system: MamdaniSystem, inputs: Mapping[str, Any], ops: Ops) -> Any:
         cuts[k] = w if cuts[k] is None else ops.maximum(cuts[k], w)
     cuts = [0.0 if c is None else c for c in cuts]
 
-    # Defuzzification, one grid interval per entry of the interval vectors.
+    # Defuzzification.  The aggregate at the grid points (one entry per point) ...
     stacked = ops.stack(cuts)
-    g0, g1 = ops.const(plan.g0), ops.const(plan.g1)
-    slot_cut, slot_m0, slot_slope = [], [], []
-    crossings = []
-    y_lo, y_hi = None, None
-    for s in plan.slots:
-        c = ops.take(stacked, s.term)
-        m0 = ops.const(s.m0)
-        slot_cut.append(c)
-        slot_m0.append(m0)
-        slot_slope.append(ops.const(s.slope))
-        # Where this term's linear piece crosses its cut level (a dummy g0 if the piece is flat).
-        crossings.append(ops.clip(g0 + (c - m0) * ops.const(s.inv_slope), g0, g1))
-        lo_val = ops.minimum(c, m0)
-        hi_val = ops.minimum(c, ops.const(s.m1))
-        y_lo = lo_val if y_lo is None else ops.maximum(y_lo, lo_val)
-        y_hi = hi_val if y_hi is None else ops.maximum(y_hi, hi_val)
+    at_grid = None
+    for gs in plan.grid:
+        v = ops.minimum(ops.take(stacked, gs.term), ops.const(gs.m))
+        at_grid = v if at_grid is None else ops.maximum(at_grid, v)
+    n_int = plan.g0.size
+    y_lo = ops.take(at_grid, np.arange(n_int))
+    y_hi = ops.take(at_grid, np.arange(1, n_int + 1))
 
-    # Fixed sorting network (bubble sort) on the crossing points of each interval.
-    n = len(crossings)
+    # ... and, one grid interval per entry of the interval vectors, at each cut crossing, in local coordinates
+    # t = x - g0 in [0, h].
+    h = ops.const(plan.width)
+    pieces = [(ops.take(stacked, s.term), ops.const(s.m0), ops.const(s.slope)) for s in plan.slots]
+    ts = [ops.clip((ops.take(stacked, c.term) - ops.const(c.m0)) * ops.const(c.inv_slope), 0.0, h)
+          for c in plan.crossings]
+
+    # Fixed sorting network (bubble sort) on the crossings of each interval.
+    n = len(ts)
     for i in range(n - 1):
         for j in range(n - 1 - i):
-            a, b = crossings[j], crossings[j + 1]
-            crossings[j], crossings[j + 1] = ops.minimum(a, b), ops.maximum(a, b)
+            a, b = ts[j], ts[j + 1]
+            ts[j], ts[j + 1] = ops.minimum(a, b), ops.maximum(a, b)
 
-    def aggregated(x: Any) -> Any:
+    def aggregated(t: Any) -> Any:
         val = None
-        for c, m0, slope in zip(slot_cut, slot_m0, slot_slope, strict=True):
-            v = ops.minimum(c, m0 + slope * (x - g0))
+        for c, m0, slope in pieces:
+            v = ops.minimum(c, m0 + slope * t)
             val = v if val is None else ops.maximum(val, v)
         return val
 
-    xs = [g0, *crossings, g1]
-    ys = [y_lo, *(aggregated(x) for x in crossings), y_hi]
-    area = 0.0
-    moment = 0.0
-    for i in range(len(xs) - 1):
-        twice_area, six_moment = piece_sums(xs[i], xs[i + 1], ys[i], ys[i + 1])
-        area = area + twice_area
-        moment = moment + six_moment
-    area = ops.total(area) / 2.0
-    moment = ops.total(moment) / 6.0
+    nodes = [0.0, *ts, h]
+    ys = [y_lo, *(aggregated(t) for t in ts), y_hi]
+    twice_area, six_moment = 0.0, 0.0
+    for i, (t, y) in enumerate(zip(nodes, ys, strict=True)):
+        a2, m6 = node_sums(nodes[max(i - 1, 0)], t, nodes[min(i + 1, len(nodes) - 1)], y)
+        twice_area, six_moment = twice_area + a2, six_moment + m6
+    # the moment about 0 is the local moment plus g0 times the area: 6 M = 6 M_local + 3 g0 (2 A)
+    area = ops.total(twice_area) / 2.0
+    moment = ops.total(six_moment + 3.0 * ops.const(plan.g0) * twice_area) / 6.0
     empty = area <= 0.0
     return ops.where(empty, plan.fallback, moment / ops.where(empty, 1.0, area))
 

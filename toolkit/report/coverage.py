@@ -170,8 +170,8 @@ def coverage_section(check: Mapping[str, Any] | None, data: CoverageData | None 
             "The paper proves Theorem 1 in continuous time, with unbounded actuators, and takes the fuzzy gains as "
             "positive. The robot runs a sampled controller on speed-limited actuators, and the fuzzy gains are the "
             "output of two Mamdani systems.",
-            "Fuzzy gains: the kernel verified, from the defuzzifier's own piece formulas (toolkit.fuzzy.inference."
-            "piece_sums, evaluated on symbols), that the centroid lies in the output universe, so kappa_1 and "
+            "Fuzzy gains: the kernel verified, from the defuzzifier's own node formulas (toolkit.fuzzy.inference."
+            "node_sums, evaluated on symbols), that the centroid lies in the output universe, so kappa_1 and "
             "kappa = kappa_2 = kappa_3 lie in [k_min, k_max] for every input, and that dV2/dt <= -(2 kappa_min/"
             "(1 + c)) V2 then gives exponential convergence of the continuous loop. For case A (c = 30 mm, "
             "kappa_min = 0.3) that rate is 0.019 1/s: a certified but conservative bound.",
