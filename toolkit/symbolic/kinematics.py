@@ -77,10 +77,15 @@ def exact_arc(x: sp.Expr, y: sp.Expr, theta: sp.Expr, v: sp.Expr, omega: sp.Expr
     """
     half = omega * dt / 2
     chord = v * dt * sinc_function(half)
-    mid, theta2 = theta + half, theta + omega * dt
-    ax = x - c * sp.cos(theta) + chord * sp.cos(mid)
-    ay = y - c * sp.sin(theta) + chord * sp.sin(mid)
-    return ax + c * sp.cos(theta2), ay + c * sp.sin(theta2), theta2
+    # cos/sin of the mean and of the new heading by rotating (cos theta, sin theta) by the half angle, twice: one
+    # sin/cos pair of the half angle instead of three pairs of headings, and the (cos theta, sin theta) a law has
+    # already computed are shared (the compiled step's trigonometry is most of its time)
+    ch, sh, ct, st = sp.cos(half), sp.sin(half), sp.cos(theta), sp.sin(theta)
+    cm, sm = ct * ch - st * sh, st * ch + ct * sh  # theta + half
+    c2, s2 = cm * ch - sm * sh, sm * ch + cm * sh  # theta + 2 half = theta + omega dt
+    ax = x - c * ct + chord * cm
+    ay = y - c * st + chord * sm
+    return ax + c * c2, ay + c * s2, theta + omega * dt
 
 
 def kinematics_substitution(robot: RobotTrajectory, c: sp.Expr) -> dict[sp.Expr, sp.Expr]:
