@@ -101,8 +101,11 @@ def systems(draw):
         ante = tuple((v.name, draw(st.sampled_from(v.term_names))) for v in inputs if draw(st.booleans()))
         ante = ante or ((inputs[0].name, inputs[0].term_names[0]),)
         neg = tuple(draw(st.booleans()) for _ in ante)
-        rules.append(Rule(ante, draw(st.sampled_from(["a", "b"])), neg, draw(st.sampled_from([1.0, 0.7]))))
-    return MamdaniSystem("random", inputs, out, tuple(rules), 0.5), draw(st.sampled_from([0.0, 0.2, 0.6]))
+        rules.append(Rule(ante, draw(st.sampled_from(["a", "b"])), neg, draw(st.sampled_from([1.0, 0.7])),
+                          connective=draw(st.sampled_from(["and", "or"]))))
+    threshold = draw(st.sampled_from([0.0, 0.2, 0.6]))
+    or_method = draw(st.sampled_from(["max", "probor"])) if threshold == 0 else "max"  # probor: exact at 0 only
+    return MamdaniSystem("random", inputs, out, tuple(rules), 0.5, or_method=or_method), threshold
 
 
 @settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -22,8 +22,8 @@ from typing import Any
 import numpy as np
 
 from toolkit.errors import ToolkitValueError
-from toolkit.fuzzy.inference import NUMPY_OPS, _membership, _plan, evaluate, membership_values
-from toolkit.fuzzy.membership import PiecewiseLinear, trapezoid_params
+from toolkit.fuzzy.inference import NUMPY_OPS, _plan, _strengths, evaluate, membership_values
+from toolkit.fuzzy.membership import Curve, PiecewiseLinear, trapezoid_params
 from toolkit.fuzzy.system import MamdaniSystem
 
 __all__ = ["Box", "control_surface", "coverage_gaps", "rule_firing"]
@@ -36,15 +36,9 @@ def rule_firing(system: MamdaniSystem, inputs: Mapping[str, Any]) -> np.ndarray:
     missing = [name for name, _, _ in plan.inputs if name not in inputs]
     if missing:
         raise ToolkitValueError(f"{system.name}: no value for the input(s) {', '.join(missing)}")
-    clipped = [np.clip(np.asarray(inputs[name], float), lo, hi) for name, lo, hi in plan.inputs]
-    shape = np.broadcast_shapes(*(c.shape for c in clipped))
-    mu = {key: np.broadcast_to(np.asarray(_membership(p, clipped[key[0]], NUMPY_OPS), float), shape)
-          for key, p in plan.memberships.items()}
-    rows = []
-    for keys, negated, _k, weight in plan.rules:
-        lits = [1.0 - mu[key] if neg else mu[key] for key, neg in zip(keys, negated, strict=True)]
-        rows.append((np.multiply.reduce(lits) if plan.and_prod else np.minimum.reduce(lits)) * weight)
-    return np.stack(rows)
+    arrays = {name: np.asarray(inputs[name], float) for name, _, _ in plan.inputs}
+    shape = np.broadcast_shapes(*(a.shape for a in arrays.values()))
+    return np.stack([np.broadcast_to(np.asarray(w, float), shape) for w in _strengths(plan, arrays, NUMPY_OPS)])
 
 
 @dataclass(frozen=True)
@@ -101,17 +95,30 @@ def coverage_gaps(system: MamdaniSystem, threshold: float = 0.0) -> list[Box]:
     if system.and_method == "prod" and threshold > 0:
         raise ToolkitValueError(f"{system.name}: with and_method 'prod' the set where a rule fires at least a "
                                 "threshold is not a box; only threshold 0 (where no rule fires) is exact")
+    if system.or_method == "probor" and threshold > 0 and any(r.connective == "or" for r in system.rules):
+        raise ToolkitValueError(f"{system.name}: with or_method 'probor' the set where an OR rule fires at least a "
+                                "threshold is not a union of boxes; only threshold 0 (where no rule fires) is exact")
+    if system.evaluation != "interpolant":
+        curved = [f"{v.name}.{t.name}" for v in system.inputs for t in v.terms if isinstance(t.mf, Curve)]
+        if curved:
+            raise ToolkitValueError(f"{system.name}: coverage is exact for piecewise-linear memberships; under the "
+                                    f"'{system.evaluation}' evaluation the curve terms {', '.join(curved)} are exact "
+                                    "curves")
     names = system.input_names
     universes = [(v.universe_min, v.universe_max) for v in system.inputs]
     by_name = {v.name: v for v in system.inputs}
     rule_boxes: list[list[list[tuple[float, float]]]] = []  # per rule, per input: allowed intervals
+    conjunctions = []  # an OR rule fires >= t where one of its literals does (max; and > 0 for probor): one each
     for rule in system.rules:
+        negated = rule.negated or (False,) * len(rule.antecedent)
+        literals = list(zip(rule.antecedent, negated, strict=True))
+        conjunctions.extend([(rule, [lit]) for lit in literals] if rule.connective == "or" else [(rule, literals)])
+    for rule, literals in conjunctions:
         level, closed = _support_level(threshold, rule.weight)
         if rule.weight == 0 or level > 1:
             continue  # this rule never reaches the threshold
         allowed = [[u] for u in universes]
-        negated = rule.negated or (False,) * len(rule.antecedent)
-        for (var_name, term_name), neg in zip(rule.antecedent, negated, strict=True):
+        for (var_name, term_name), neg in literals:
             var = by_name[var_name]
             i = names.index(var_name)
             term = var.term(term_name)

@@ -29,8 +29,8 @@ import casadi as ca
 import numpy as np
 
 from toolkit.errors import ToolkitValueError
-from toolkit.fuzzy.membership import MembershipFunction, PiecewiseLinear, trapezoid_params
-from toolkit.fuzzy.system import MamdaniSystem
+from toolkit.fuzzy.membership import Curve, MembershipFunction, PiecewiseLinear, curve_value, trapezoid_params
+from toolkit.fuzzy.system import DEFAULT_POINTS, MamdaniSystem
 
 __all__ = [
     "CASADI_OPS",
@@ -78,6 +78,12 @@ class Ops(Protocol):
     def total(self, v: Any) -> Any:
         """Sum of an interval vector."""
 
+    def exp(self, x: Any) -> Any:
+        """Elementwise exponential (curves)."""
+
+    def fabs(self, x: Any) -> Any:
+        """Elementwise absolute value (curves)."""
+
 
 class NumpyOps:
     """NumPy backend: arrays of any broadcastable shape; the interval axis is appended last.
@@ -88,6 +94,8 @@ class NumpyOps:
     minimum = staticmethod(np.minimum)
     maximum = staticmethod(np.maximum)
     where = staticmethod(np.where)
+    exp = staticmethod(np.exp)
+    fabs = staticmethod(np.abs)
 
     @staticmethod
     def clip(x: Any, lo: Any, hi: Any) -> Any:
@@ -119,6 +127,8 @@ class CasadiOps:
     minimum = staticmethod(ca.fmin)
     maximum = staticmethod(ca.fmax)
     where = staticmethod(ca.if_else)
+    exp = staticmethod(ca.exp)
+    fabs = staticmethod(ca.fabs)
 
     @staticmethod
     def clip(x: Any, lo: Any, hi: Any) -> Any:
@@ -196,7 +206,21 @@ def _piecewise_plan(mf: PiecewiseLinear) -> _PiecewisePlan:
     return _PiecewisePlan(tuple(xs), tuple(ys), slopes)
 
 
-def _membership_plan(mf: MembershipFunction, lo: float, hi: float) -> _MembershipPlan | _PiecewisePlan:
+@dataclass(frozen=True)
+class _CurvePlan:
+    """A curve evaluated by its exact formula (:func:`~toolkit.fuzzy.membership.curve_value`): the sampled
+    evaluations' inputs."""
+
+    kind: str
+    params: tuple[float, ...]
+
+
+_AnyPlan = _MembershipPlan | _PiecewisePlan | _CurvePlan
+
+
+def _membership_plan(mf: MembershipFunction, lo: float, hi: float) -> _AnyPlan:
+    if isinstance(mf, Curve):
+        return _CurvePlan(mf.kind, mf.params)
     if isinstance(mf, PiecewiseLinear):
         return _piecewise_plan(mf)
     a, b, c, d = trapezoid_params(mf)
@@ -218,8 +242,10 @@ def _membership_plan(mf: MembershipFunction, lo: float, hi: float) -> _Membershi
     return _MembershipPlan(a, d, rise, fall, cap, floor, False)
 
 
-def _membership(p: _MembershipPlan | _PiecewisePlan, x: Any, ops: Ops) -> Any:
+def _membership(p: _AnyPlan, x: Any, ops: Ops) -> Any:
     """Evaluate a planned membership function at (already clipped) ``x``."""
+    if isinstance(p, _CurvePlan):
+        return curve_value(p.kind, p.params, x, ops)
     if isinstance(p, _PiecewisePlan):
         mu = 0.0 * x + p.ys[0]
         for i, slope in enumerate(p.slopes):  # each segment's rise up to x, at most |y_{i+1} - y_i|
@@ -286,6 +312,33 @@ class _GridSlot:
 
 
 @dataclass(frozen=True)
+class _Sampled:
+    """A sampled evaluation: the output points ``xs`` and each output term's exact membership there, ``m[k, i]``."""
+
+    xs: np.ndarray
+    m: np.ndarray
+    implication: str
+    aggregation: str
+    defuzzifier: str
+    lo: float
+    hi: float
+
+
+def output_points(system: MamdaniSystem) -> np.ndarray:
+    """The points where a sampled evaluation evaluates the output membership: MATLAB's
+    ``linspace(lo, hi, n)`` (``evalfis``'s ``NumSamplePoints``, default 101), or fuzzylite's midpoints
+    ``lo + (i + 1/2)(hi - lo)/n`` (its integral defuzzifiers' resolution, default 100); ``n`` is the output's
+    ``samples`` when given."""
+    out = system.output
+    lo, hi = out.universe_min, out.universe_max
+    n = out.samples or DEFAULT_POINTS.get(system.evaluation, 101)
+    if system.evaluation == "fuzzylite":
+        dx = (hi - lo) / n
+        return lo + (np.arange(n) + 0.5) * dx
+    return np.linspace(lo, hi, n)
+
+
+@dataclass(frozen=True)
 class _Plan:
     inputs: tuple[tuple[str, float, float], ...]  # (name, lo, hi)
     memberships: dict[tuple[int, int], _MembershipPlan | _PiecewisePlan]  # (input index, term index) -> plan
@@ -299,6 +352,9 @@ class _Plan:
     slots: tuple[_Slot, ...]
     crossings: tuple[_Crossing, ...]
     fallback: float
+    or_rules: tuple[bool, ...] = ()  # per rule: its literals joined by OR
+    or_prob: bool = False  # OR is the probabilistic sum (else the maximum)
+    sampled: _Sampled | None = None  # the sampled evaluations' data (MATLAB, fuzzylite)
 
 
 def node_sums(t_prev: Any, t: Any, t_next: Any, y: Any) -> tuple[Any, Any]:
@@ -347,7 +403,12 @@ def output_grid(system: MamdaniSystem) -> np.ndarray:
 def _build_plan(system: MamdaniSystem) -> _Plan:
     inputs = tuple((v.name, v.universe_min, v.universe_max) for v in system.inputs)
     var_index = {v.name: i for i, v in enumerate(system.inputs)}
-    memberships: dict[tuple[int, int], _MembershipPlan] = {}
+    memberships: dict[tuple[int, int], _AnyPlan] = {}
+    sampled = system.evaluation != "interpolant"
+
+    def mf_of(var: Any, term: Any) -> MembershipFunction:
+        return term.mf if sampled else var.effective(term)  # a sampled evaluation takes curves exactly
+
     rules = []
     out_terms = system.output.term_names
     for rule in system.rules:
@@ -357,12 +418,28 @@ def _build_plan(system: MamdaniSystem) -> _Plan:
             var = system.inputs[i]
             k = var.term_names.index(term_name)
             if (i, k) not in memberships:
-                memberships[(i, k)] = _membership_plan(var.effective(var.terms[k]), var.universe_min,
-                                                       var.universe_max)
+                memberships[(i, k)] = _membership_plan(mf_of(var, var.terms[k]), var.universe_min, var.universe_max)
             keys.append((i, k))
         negated = rule.negated or (False,) * len(keys)
         rules.append((tuple(keys), tuple(negated), out_terms.index(rule.consequent), rule.weight))
 
+    out = system.output
+    common = (inputs, memberships, tuple(rules), len(out_terms), system.and_method == "prod")
+    extra = (system.fallback, tuple(r.connective == "or" for r in system.rules), system.or_method == "probor")
+    if sampled:
+        xs = output_points(system)
+        m = np.stack([np.clip(t.mf.sample(xs), 0.0, 1.0) if isinstance(t.mf, Curve) else membership_values(out, t, xs)
+                      for t in out.terms])
+        data = _Sampled(xs, m, system.implication, system.aggregation, system.defuzzifier, out.universe_min,
+                        out.universe_max)
+        return _Plan(*common, np.zeros(0), np.zeros(0), (), (), (), *extra, data)
+    return _Plan(*common, *_interpolant_plan(system), *extra)
+
+
+def _interpolant_plan(system: MamdaniSystem) -> tuple[np.ndarray, np.ndarray, tuple[_GridSlot, ...],
+                                                      tuple[_Slot, ...], tuple[_Crossing, ...]]:
+    """The interpolant evaluation's output data: the grid intervals, and per interval the active terms and the
+    sloped ones' crossings (:func:`infer`)."""
     out = system.output
     grid = output_grid(system)
     values = np.stack([membership_values(out, t, grid) for t in out.terms])  # (terms, grid points), exact
@@ -390,8 +467,7 @@ def _build_plan(system: MamdaniSystem) -> _Plan:
     grid_slots = tuple(_GridSlot(np.maximum(i, 0), pick(values, i)) for i in padded(values > 0))
     slots = tuple(_Slot(np.maximum(i, 0), pick(m0, i), pick(slope, i)) for i in padded(active))
     crossings = tuple(_Crossing(np.maximum(i, 0), pick(m0, i), pick(inv_slope, i)) for i in padded(active & sloped))
-    return _Plan(inputs, memberships, tuple(rules), len(out_terms), system.and_method == "prod", g0, width,
-                 grid_slots, slots, crossings, system.fallback)
+    return g0, width, grid_slots, slots, crossings
 
 
 def _plan(system: MamdaniSystem) -> _Plan:
@@ -405,6 +481,114 @@ def _plan(system: MamdaniSystem) -> _Plan:
 
 # ----------------------------------------------------------------------------------------------------------
 # Generic inference
+
+
+def _strengths(plan: _Plan, inputs: Mapping[str, Any], ops: Ops) -> list[Any]:
+    """Each rule's firing strength: its literals' memberships at the clipped inputs (NOT: ``1 - mu``), joined by
+    the AND (min or product) or, for an OR rule, the OR (max or probabilistic sum), times the rule's weight."""
+    clipped = [ops.clip(inputs[name], lo, hi) for name, lo, hi in plan.inputs]
+    mu = {key: _membership(p, clipped[key[0]], ops) for key, p in plan.memberships.items()}
+    out = []
+    for i, (keys, negated, _k, weight) in enumerate(plan.rules):
+        lits = [1.0 - mu[key] if neg else mu[key] for key, neg in zip(keys, negated, strict=True)]
+        w = lits[0]
+        is_or = bool(plan.or_rules) and plan.or_rules[i]
+        for lit in lits[1:]:
+            if is_or:
+                w = w + lit - w * lit if plan.or_prob else ops.maximum(w, lit)
+            else:
+                w = w * lit if plan.and_prod else ops.minimum(w, lit)
+        if weight != 1.0:
+            w = w * weight
+        out.append(w)
+    return out
+
+
+def _infer_sampled(plan: _Plan, strengths: list[Any], ops: Ops) -> Any:
+    """A sampled evaluation (MATLAB's ``evalfis``, fuzzylite): the aggregated output membership ``A_i`` at each
+    output point ``x_i`` (:func:`output_points`), then a discrete defuzzifier of ``(x_i, A_i)``.
+
+    ``A_i`` aggregates, over the rules, the implication of the rule's strength ``w_r`` and its output term's exact
+    membership ``m_{k_r}(x_i)``: ``min(w, m)`` or ``w m``; aggregation max, sum or probabilistic sum.  Under max
+    aggregation the rules concluding one term combine first (``max_r imp(w_r, m) = imp(max_r w_r, m)``, as the
+    implications are nondecreasing in ``w``), and a point where a term's membership is 0 gets nothing from it (the
+    strengths are >= 0).  The defuzzifiers, with ``S = sum_i A_i`` (where ``S <= 0`` the result is the fallback):
+
+    * centroid: ``sum_i x_i A_i / S``;
+    * bisector: the first ``x_k`` whose running sum ``A_1 + ... + A_k`` reaches ``S / 2`` (MATLAB's ``defuzz``);
+    * mom, som, lom: the mean, smallest and largest of the ``x_i`` where ``A_i`` equals its maximum (MATLAB's
+      documentation; releases up to about 2017 took the smallest and largest *absolute* value for som and lom).
+
+    Each point is its own expression (no vectors), so numpy and CasADi run the same arithmetic, point by point.
+    """
+    sm = plan.sampled
+    assert sm is not None
+    xs, m = sm.xs, sm.m
+
+    def implied(w: Any, mk: float) -> Any:
+        return ops.minimum(w, mk) if sm.implication == "min" else w * mk
+
+    if sm.aggregation == "max":
+        cuts: list[Any] = [None] * plan.n_out_terms
+        for (_keys, _negated, k, _weight), w in zip(plan.rules, strengths, strict=True):
+            cuts[k] = w if cuts[k] is None else ops.maximum(cuts[k], w)
+        contributions = [(k, c) for k, c in enumerate(cuts) if c is not None]
+    else:
+        contributions = [(k, w) for (_keys, _negated, k, _weight), w in zip(plan.rules, strengths, strict=True)]
+    agg = []
+    for i in range(xs.size):
+        a = None
+        for k, w in contributions:
+            if m[k, i] == 0.0:  # imp(w, 0) = 0: nothing to a maximum, a sum or a probabilistic sum
+                continue
+            v = implied(w, float(m[k, i]))
+            if a is None:
+                a = v
+            elif sm.aggregation == "max":
+                a = ops.maximum(a, v)
+            elif sm.aggregation == "sum":
+                a = a + v
+            else:
+                a = a + v - a * v
+        agg.append(0.0 if a is None else a)
+
+    total = agg[0]
+    for a in agg[1:]:
+        total = total + a
+    if all(type(a) is float for a in agg):  # no output point in a concluded term's support: nothing ever fires
+        return 0.0 * strengths[0] + plan.fallback
+    xf = [float(x) for x in xs]
+    d = sm.defuzzifier
+    if d == "centroid":
+        moment = xf[0] * agg[0]
+        for x, a in zip(xf[1:], agg[1:], strict=True):
+            moment = moment + x * a
+        value = moment / ops.where(total <= 0.0, 1.0, total)
+    elif d == "bisector":
+        half = total / 2.0
+        running, value = 0.0, 0.0
+        for x, a in zip(xf, agg, strict=True):
+            before = running
+            running = running + a
+            value = value + ops.where(before < half, ops.where(running >= half, x, 0.0), 0.0)
+    else:
+        top = agg[0]
+        for a in agg[1:]:
+            top = ops.maximum(top, a)
+        if d == "mom":
+            hits, where_sum = 0.0, 0.0
+            for x, a in zip(xf, agg, strict=True):
+                at_top = a == top
+                hits = hits + ops.where(at_top, 1.0, 0.0)
+                where_sum = where_sum + ops.where(at_top, x, 0.0)
+            value = where_sum / ops.where(hits <= 0.0, 1.0, hits)
+        else:
+            smallest = d == "som"
+            value = None
+            for x, a in zip(xf, agg, strict=True):
+                cand = ops.where(a == top, x, sm.hi if smallest else sm.lo)
+                value = cand if value is None else (ops.minimum(value, cand) if smallest else ops.maximum(value, cand))
+    return ops.where(total <= 0.0, plan.fallback, value)
 
 
 def infer(system: MamdaniSystem, inputs: Mapping[str, Any], ops: Ops) -> Any:
@@ -451,20 +635,13 @@ def infer(system: MamdaniSystem, inputs: Mapping[str, Any], ops: Ops) -> Any:
         scalar expression).
     """
     plan = _plan(system)
-    clipped = [ops.clip(inputs[name], lo, hi) for name, lo, hi in plan.inputs]
+    strengths = _strengths(plan, inputs, ops)
+    if plan.sampled is not None:
+        return _infer_sampled(plan, strengths, ops)
 
-    # Fuzzification of the terms used by some rule.
-    mu = {key: _membership(p, clipped[key[0]], ops) for key, p in plan.memberships.items()}
-
-    # Rule firing (AND = min) and accumulation of the cut level per output term (max).
+    # Accumulation of the cut level per output term (max).
     cuts: list[Any] = [None] * plan.n_out_terms
-    for keys, negated, k, weight in plan.rules:
-        lits = [1.0 - mu[key] if neg else mu[key] for key, neg in zip(keys, negated, strict=True)]  # NOT: 1 - mu
-        w = lits[0]
-        for lit in lits[1:]:
-            w = w * lit if plan.and_prod else ops.minimum(w, lit)
-        if weight != 1.0:
-            w = w * weight
+    for (_keys, _negated, k, _weight), w in zip(plan.rules, strengths, strict=True):
         cuts[k] = w if cuts[k] is None else ops.maximum(cuts[k], w)
     cuts = [0.0 if c is None else c for c in cuts]
 

@@ -17,9 +17,10 @@ error message can name the term and the variable (see :func:`check_shape`).
   converted from scikit-fuzzy objects with their arrays (:mod:`toolkit.fuzzy.from_skfuzzy`) computes what
   scikit-fuzzy computes, whether the array holds the term's vertices or not.
 * ``Curve(kind, params)``: ``gaussmf``, ``gauss2mf``, ``gbellmf``, ``sigmf``, ``dsigmf``, ``psigmf``, ``pimf``,
-  ``smf``, ``zmf`` with scikit-fuzzy's parameter order.  A curve has no closed-form centroid of its cut, so it is
-  used as scikit-fuzzy and MATLAB use it: sampled on its variable's universe array (``Variable(samples=n)``,
-  required) and interpolated linearly between the samples (:meth:`Curve.sample`).
+  ``smf``, ``zmf`` with scikit-fuzzy's parameter order.  A curve has no closed-form centroid of its cut, so under
+  the default (interpolant) evaluation it is used as scikit-fuzzy uses it: sampled on its variable's universe array
+  (``Variable(samples=n)``, required) and interpolated linearly between the samples (:meth:`Curve.on`).  Under a
+  sampled evaluation (MATLAB's, fuzzylite's) it is its exact formula (:func:`curve_value`).
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ import numpy as np
 
 from toolkit.errors import ToolkitValueError
 
-__all__ = ["CURVES", "Curve", "MembershipFunction", "PiecewiseLinear", "Trap", "Tri", "check_shape",
+__all__ = ["CURVES", "Curve", "MembershipFunction", "PiecewiseLinear", "Trap", "Tri", "check_shape", "curve_value",
            "trapezoid_params"]
 
 
@@ -146,71 +147,72 @@ class PiecewiseLinear:
         return self.xs
 
 
-def _smf(x, a, b):
-    y = np.ones_like(x)
-    y[x <= a] = 0.0
+class _NumpyCurveOps:
+    """What :func:`curve_value` needs of a backend, on numpy (the engine's ops objects have the same methods)."""
+
+    where = staticmethod(np.where)
+    exp = staticmethod(np.exp)
+    fabs = staticmethod(np.abs)
+
+
+def _gauss(x, mean, sigma, ops):
+    return ops.exp(-((x - mean) ** 2) / (2.0 * sigma**2))
+
+
+def _sig(x, b, c, ops):
+    return 1.0 / (1.0 + ops.exp(-c * (x - b)))
+
+
+def _smf(x, a, b, ops):
     m = (a + b) / 2.0
-    left, right = (a <= x) & (x <= m), (m <= x) & (x <= b)
-    y[left] = 2.0 * ((x[left] - a) / (b - a)) ** 2
-    y[right] = 1.0 - 2.0 * ((x[right] - b) / (b - a)) ** 2
-    return y
+    return ops.where(x <= a, 0.0, ops.where(x <= m, 2.0 * ((x - a) / (b - a)) ** 2,
+                                            ops.where(x <= b, 1.0 - 2.0 * ((x - b) / (b - a)) ** 2, 1.0)))
 
 
-def _zmf(x, a, b):
-    y = np.ones_like(x)
+def _zmf(x, a, b, ops):
     m = (a + b) / 2.0
-    left, right = (a <= x) & (x < m), (m <= x) & (x <= b)
-    y[left] = 1.0 - 2.0 * ((x[left] - a) / (b - a)) ** 2
-    y[right] = 2.0 * ((x[right] - b) / (b - a)) ** 2
-    y[x >= b] = 0.0
-    return y
+    return ops.where(x <= a, 1.0, ops.where(x < m, 1.0 - 2.0 * ((x - a) / (b - a)) ** 2,
+                                            ops.where(x < b, 2.0 * ((x - b) / (b - a)) ** 2, 0.0)))
 
 
-def _gauss(x, mean, sigma):
-    return np.exp(-((x - mean) ** 2) / (2.0 * sigma**2))
+def curve_value(kind: str, params: tuple[float, ...], x: Any, ops: Any = _NumpyCurveOps) -> Any:
+    """The curve ``kind`` with ``params`` (scikit-fuzzy's order, :data:`CURVES`) at ``x``: its formula, written once
+    over ``ops`` (``where``, ``exp``, ``fabs``), so numpy, CasADi and C evaluate the same arithmetic.  MATLAB's and
+    fuzzylite's formulas are the same functions (their parameter orders differ; :mod:`toolkit.fuzzy.fis`)."""
+    p = params
+    if kind == "gaussmf":
+        return _gauss(x, p[0], p[1], ops)
+    if kind == "gauss2mf":
+        return ops.where(x <= p[0], _gauss(x, p[0], p[1], ops), ops.where(x > p[2], _gauss(x, p[2], p[3], ops), 1.0))
+    if kind == "gbellmf":
+        return 1.0 / (1.0 + ops.fabs((x - p[2]) / p[0]) ** (2.0 * p[1]))
+    if kind == "sigmf":
+        return _sig(x, p[0], p[1], ops)
+    if kind == "dsigmf":
+        return _sig(x, p[0], p[1], ops) - _sig(x, p[2], p[3], ops)
+    if kind == "psigmf":
+        return _sig(x, p[0], p[1], ops) * _sig(x, p[2], p[3], ops)
+    if kind == "pimf":  # scikit-fuzzy's pimf is smf(a, b) up to b and zmf(c, d) from c (b <= c; 1 between)
+        return ops.where(x <= p[1], _smf(x, p[0], p[1], ops), _zmf(x, p[2], p[3], ops))
+    if kind == "smf":
+        return _smf(x, p[0], p[1], ops)
+    if kind == "zmf":
+        return _zmf(x, p[0], p[1], ops)
+    raise ToolkitValueError(f"Curve: unknown membership function '{kind}'")
 
 
-def _gauss2(x, m1, s1, m2, s2):
-    y = np.ones_like(x)
-    y[x <= m1] = _gauss(x[x <= m1], m1, s1)
-    y[x > m2] = _gauss(x[x > m2], m2, s2)
-    return y
-
-
-def _sig(x, b, c):
-    return 1.0 / (1.0 + np.exp(-c * (x - b)))
-
-
-def _pimf(x, a, b, c, d):
-    y = np.ones_like(x)
-    y[x <= a] = 0.0
-    for lo, hi, f in ((a, (a + b) / 2.0, lambda u: 2.0 * ((u - a) / (b - a)) ** 2),
-                      ((a + b) / 2.0, b, lambda u: 1.0 - 2.0 * ((u - b) / (b - a)) ** 2)):
-        idx = ((lo <= x) if lo == a else (lo < x)) & (x <= hi)
-        y[idx] = f(x[idx])
-    idx = (c <= x) & (x < (c + d) / 2.0)
-    y[idx] = 1.0 - 2.0 * ((x[idx] - c) / (d - c)) ** 2
-    idx = ((c + d) / 2.0 <= x) & (x <= d)
-    y[idx] = 2.0 * ((x[idx] - d) / (d - c)) ** 2
-    y[x >= d] = 0.0
-    return y
-
-
-#: name -> (parameter names, constraint text, check, function of (x, *params)); scikit-fuzzy's parameter order.
-CURVES: dict[str, tuple[tuple[str, ...], str, Any, Any]] = {
-    "gaussmf": (("mean", "sigma"), "sigma != 0", lambda m, s: s != 0, _gauss),
+#: name -> (parameter names, constraint text, check); scikit-fuzzy's parameter order (formulas: :func:`curve_value`).
+CURVES: dict[str, tuple[tuple[str, ...], str, Any]] = {
+    "gaussmf": (("mean", "sigma"), "sigma != 0", lambda m, s: s != 0),
     "gauss2mf": (("mean1", "sigma1", "mean2", "sigma2"), "mean1 <= mean2, sigma1, sigma2 != 0",
-                 lambda m1, s1, m2, s2: m1 <= m2 and s1 != 0 and s2 != 0, _gauss2),
-    "gbellmf": (("a", "b", "c"), "a != 0, b > 0", lambda a, b, c: a != 0 and b > 0,
-                lambda x, a, b, c: 1.0 / (1.0 + np.abs((x - c) / a) ** (2 * b))),
-    "sigmf": (("b", "c"), "any", lambda b, c: True, _sig),
-    "dsigmf": (("b1", "c1", "b2", "c2"), "any", lambda *p: True,
-               lambda x, b1, c1, b2, c2: _sig(x, b1, c1) - _sig(x, b2, c2)),
-    "psigmf": (("b1", "c1", "b2", "c2"), "any", lambda *p: True,
-               lambda x, b1, c1, b2, c2: _sig(x, b1, c1) * _sig(x, b2, c2)),
-    "pimf": (("a", "b", "c", "d"), "a < b <= c < d", lambda a, b, c, d: a < b <= c < d, _pimf),
-    "smf": (("a", "b"), "a < b", lambda a, b: a < b, _smf),
-    "zmf": (("a", "b"), "a < b", lambda a, b: a < b, _zmf),
+                 lambda m1, s1, m2, s2: m1 <= m2 and s1 != 0 and s2 != 0),
+    "gbellmf": (("a", "b", "c"), "a != 0, b > 0", lambda a, b, c: a != 0 and b > 0),
+    "sigmf": (("b", "c"), "any", lambda b, c: True),
+    "dsigmf": (("b1", "c1", "b2", "c2"), "any", lambda *p: True),
+    "psigmf": (("b1", "c1", "b2", "c2"), "any", lambda *p: True),
+    "pimf": (("a", "b", "c", "d"), "a < b <= c < d", lambda a, b, c, d: a < b <= c < d),
+    "smf": (("a", "b"), "a < b", lambda a, b: a < b),
+    "zmf": (("a", "b"), "a < b", lambda a, b: a < b),
 }
 
 
@@ -226,7 +228,7 @@ class Curve:
         if self.kind not in CURVES:
             raise ToolkitValueError(f"Curve: unknown membership function '{self.kind}'; allowed: "
                                     f"{', '.join(CURVES)}, and Tri (trimf), Trap (trapmf)")
-        names, rule, ok, _ = CURVES[self.kind]
+        names, rule, ok = CURVES[self.kind]
         try:
             params = tuple(self.params)
         except TypeError:
@@ -249,7 +251,16 @@ class Curve:
     def sample(self, xs: np.ndarray) -> np.ndarray:
         """The membership at the points ``xs`` (scikit-fuzzy's formula, tested against it)."""
         x = np.asarray(xs, dtype=float)
-        return CURVES[self.kind][3](x.copy(), *self.params)
+        with np.errstate(over="ignore"):  # exp(large) is inf, and 1 / (1 + inf) the right 0
+            return np.asarray(curve_value(self.kind, self.params, x), dtype=float) * np.ones_like(x)
+
+    def check_range(self, lo: float, hi: float) -> None:
+        """Refuse a curve that leaves ``[0, 1]`` on ``[lo, hi]`` (sampled densely; rounding allowed)."""
+        xs = np.linspace(lo, hi, 4097)
+        ys = self.sample(xs)
+        if ys.min() < -1e-12 or ys.max() > 1 + 1e-12:
+            raise ToolkitValueError(f"Curve {self.kind}{self.params}: takes values outside [0, 1] on [{_fmt(lo)}, "
+                                    f"{_fmt(hi)}] (from {ys.min():.6g} to {ys.max():.6g}): not a membership function")
 
     def on(self, lo: float, hi: float, samples: int) -> PiecewiseLinear:
         """The curve sampled on ``numpy.linspace(lo, hi, samples)``: what the engine evaluates."""

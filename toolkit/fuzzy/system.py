@@ -16,7 +16,19 @@ from dataclasses import dataclass
 from toolkit.errors import ToolkitValueError
 from toolkit.fuzzy.membership import Curve, MembershipFunction, PiecewiseLinear, Trap, Tri, _fmt, check_shape
 
-__all__ = ["MamdaniSystem", "Rule", "Term", "Variable"]
+__all__ = [
+    "AGGREGATIONS",
+    "AND_METHODS",
+    "DEFAULT_POINTS",
+    "DEFUZZIFIERS",
+    "EVALUATIONS",
+    "IMPLICATIONS",
+    "OR_METHODS",
+    "MamdaniSystem",
+    "Rule",
+    "Term",
+    "Variable",
+]
 
 _NAME_RE = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
 
@@ -82,7 +94,9 @@ class Variable:
         and every term vertex inside the universe; ``samples=n`` adds ``np.linspace(universe_min,
         universe_max, n)`` (scikit-fuzzy's ``Consequent(np.linspace(lo, hi, n))``).  ``None`` (default)
         means vertices and ends only.  See :func:`~toolkit.fuzzy.inference.infer` for why the grid matters.
-        For an input variable it has no effect (memberships of inputs are evaluated exactly).
+        For an input variable it has no effect (memberships of inputs are evaluated exactly), except that a curve
+        term is sampled on its universe array.  Under a sampled evaluation (``MamdaniSystem(evaluation="matlab")``
+        or ``"fuzzylite"``) the output's ``samples`` is the number of output points and curves are exact.
     """
 
     name: str
@@ -126,11 +140,7 @@ class Variable:
             object.__setattr__(self, "samples", int(self.samples))
         for term in terms:
             if isinstance(term.mf, Curve):
-                if self.samples is None:
-                    raise ToolkitValueError(f"Variable '{self.name}': term '{term.name}' is a {term.mf.kind} curve, "
-                                            "sampled on the universe array: give samples= (its number of points, "
-                                            "as scikit-fuzzy's np.linspace universe or MATLAB's 101)")
-                term.mf.on(lo, hi, self.samples)  # values outside [0, 1] are named here
+                term.mf.check_range(lo, hi)  # values outside [0, 1] are named here
 
     def effective(self, term: Term) -> MembershipFunction:
         """What the engine evaluates for ``term``: its membership function, or a curve sampled on the universe
@@ -168,12 +178,16 @@ class Rule:
     weight : float, optional
         In ``[0, 1]``: the firing strength is multiplied by it (scikit-fuzzy's ``term % w``, MATLAB's rule
         weight).
+    connective : {"and", "or"}, optional
+        How the antecedent's literals combine: ``"and"`` (default; the system's ``and_method``) or ``"or"`` (its
+        ``or_method``), as a MATLAB ``.fis`` rule's connection ``1`` or ``2``.
     """
 
     antecedent: tuple[tuple[str, str], ...]
     consequent: str
     negated: tuple[bool, ...] = ()
     weight: float = 1.0
+    connective: str = "and"
 
     def __post_init__(self) -> None:
         try:
@@ -202,6 +216,22 @@ class Rule:
         if not 0.0 <= w <= 1.0:
             raise ToolkitValueError(f"Rule weight must lie in [0, 1], got {_fmt(w)}")
         object.__setattr__(self, "weight", w)
+        if self.connective not in ("and", "or"):
+            raise ToolkitValueError(f"Rule connective must be 'and' or 'or', got {self.connective!r}")
+
+
+#: The operators a :class:`MamdaniSystem` may name, per field (MATLAB's names; fuzzylite's in
+#: :mod:`toolkit.fuzzy.fll`).
+AND_METHODS = ("min", "prod")
+OR_METHODS = ("max", "probor")
+IMPLICATIONS = ("min", "prod")
+AGGREGATIONS = ("max", "sum", "probor")
+DEFUZZIFIERS = ("centroid", "bisector", "mom", "som", "lom")
+#: How the output membership is defuzzified (see :class:`MamdaniSystem`).
+EVALUATIONS = ("interpolant", "matlab", "fuzzylite")
+#: The default number of output points of the sampled evaluations: MATLAB's ``NumSamplePoints`` and fuzzylite's
+#: integral defuzzifier resolution.
+DEFAULT_POINTS = {"matlab": 101, "fuzzylite": 100}
 
 
 @dataclass(frozen=True)
@@ -225,6 +255,24 @@ class MamdaniSystem:
     and_method : {"min", "prod"}
         The AND of a rule's antecedent: the minimum (default; scikit-fuzzy's ``np.fmin``, MATLAB's ``min``) or the
         product (``np.multiply``, MATLAB's ``prod``).
+    or_method : {"max", "probor"}
+        The OR of an ``"or"`` rule's antecedent: the maximum (default) or the probabilistic sum ``a + b - a b``.
+    implication : {"min", "prod"}
+        How a rule's firing strength shapes its output term: cut (default) or scaled.
+    aggregation : {"max", "sum", "probor"}
+        How the rules' shaped output terms combine.
+    defuzzifier : {"centroid", "bisector", "mom", "som", "lom"}
+        Centroid (default); bisector of the area; mean, smallest or largest of the maximizing points.
+    evaluation : {"interpolant", "matlab", "fuzzylite"}
+        ``"interpolant"`` (default): the output membership is the piecewise-linear interpolant through the output
+        grid and the cut crossings, integrated exactly: scikit-fuzzy's centroid (:func:`~toolkit.fuzzy.inference.
+        infer`); it takes only min implication, max aggregation and the centroid, and curves are sampled on their
+        variable's universe array.  ``"matlab"``: the output membership at ``np.linspace(lo, hi, n)``, ``n`` the
+        output's ``samples`` or 101, and MATLAB's discrete defuzzifiers (``evalfis``); ``"fuzzylite"``: at the
+        midpoints ``lo + (i + 1/2)(hi - lo)/n``, ``n`` the output's ``samples`` or 100 (fuzzylite's resolution),
+        and fuzzylite's defuzzifiers.  In both, every membership is its exact formula (curves included).
+        In every evaluation the crisp inputs are clipped to their universes (MATLAB and fuzzylite evaluate an input
+        outside its range as it is; MATLAB warns).
     """
 
     name: str
@@ -233,6 +281,11 @@ class MamdaniSystem:
     rules: tuple[Rule, ...]
     fallback: float
     and_method: str = "min"
+    or_method: str = "max"
+    implication: str = "min"
+    aggregation: str = "max"
+    defuzzifier: str = "centroid"
+    evaluation: str = "interpolant"
 
     def __post_init__(self) -> None:
         _check_identifier(self.name, "MamdaniSystem name")
@@ -286,8 +339,28 @@ class MamdaniSystem:
                 f"of '{self.output.name}'"
             )
         object.__setattr__(self, "fallback", fallback)
-        if self.and_method not in ("min", "prod"):
-            raise ToolkitValueError(f"{sys_}: and_method must be 'min' or 'prod', got {self.and_method!r}")
+        for field, allowed in (("and_method", AND_METHODS), ("or_method", OR_METHODS), ("implication", IMPLICATIONS),
+                               ("aggregation", AGGREGATIONS), ("defuzzifier", DEFUZZIFIERS),
+                               ("evaluation", EVALUATIONS)):
+            value = getattr(self, field)
+            if value not in allowed:
+                raise ToolkitValueError(f"{sys_}: {field} must be one of {', '.join(map(repr, allowed))}, got "
+                                        f"{value!r}")
+        if self.evaluation == "interpolant":
+            for field, only in (("implication", "min"), ("aggregation", "max"), ("defuzzifier", "centroid")):
+                if getattr(self, field) != only:
+                    raise ToolkitValueError(
+                        f"{sys_}: {field} {getattr(self, field)!r} needs a sampled evaluation ('matlab' or "
+                        f"'fuzzylite'); the 'interpolant' evaluation (scikit-fuzzy's centroid) takes only "
+                        f"{field} {only!r}")
+            for var in (*inputs, self.output):
+                for term in var.terms:
+                    if isinstance(term.mf, Curve) and var.samples is None:
+                        raise ToolkitValueError(
+                            f"Variable '{var.name}': term '{term.name}' is a {term.mf.kind} curve, sampled on the "
+                            "universe array: give samples= (its number of points, as scikit-fuzzy's np.linspace "
+                            "universe or MATLAB's 101), or use a sampled evaluation ('matlab' or 'fuzzylite'), where "
+                            "curves are exact")
 
     @property
     def input_names(self) -> tuple[str, ...]:
