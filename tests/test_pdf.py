@@ -92,8 +92,9 @@ def test_a_chromium_that_cannot_start_is_an_error(tmp_path):
 
 def test_a_hanging_chromium_is_killed_with_its_children_at_the_time_limit(tmp_path):
     marker = tmp_path / "child.pid"
-    # the fake leaves a child of its own running, as Chromium's helper processes are
-    fake = _fake(tmp_path, f"sleep 600 & echo $! > {marker}; sleep 600")
+    # the fake leaves a child of its own running, as Chromium's helper processes are; the PID appears whole (a
+    # rename), since the redirection creates the file before echo writes to it
+    fake = _fake(tmp_path, f"sleep 600 & echo $! > {marker}.part; mv {marker}.part {marker}; sleep 600")
     began = time.monotonic()
     with pytest.raises(ToolkitRuntimeError, match=r"took longer than 1 s"):
         render_pdf(PAGE, "chromium", chromium=fake, timeout_s=1)
@@ -160,7 +161,7 @@ def test_both_engines_print_the_same_page(tmp_path):
 
 def test_an_interrupt_while_chromium_prints_kills_it_and_its_children(tmp_path, monkeypatch):
     marker = tmp_path / "child.pid"
-    fake = _fake(tmp_path, f"sleep 600 & echo $! > {marker}; sleep 600")
+    fake = _fake(tmp_path, f"sleep 600 & echo $! > {marker}.part; mv {marker}.part {marker}; sleep 600")
     real_communicate = subprocess.Popen.communicate
 
     def interrupted(self, *args, **kwargs):
