@@ -21,6 +21,7 @@ import argparse
 import contextlib
 import functools
 import json
+import math
 import shutil
 import signal
 import sys
@@ -943,7 +944,86 @@ def build_parser() -> argparse.ArgumentParser:
                            "files (default bc,fabc; Table 3 is printed when both bc and fabc are among them)")
     cmp_.add_argument("--out", type=_path("--out"), help="also write every run (DIR/<controller>)")
     cmp_.set_defaults(func=_run_compare)
+
+    fz = sub.add_parser("fuzzy", help="fuzzy systems as files: convert between .toml (the toolkit's form), .fis "
+                                      "(MATLAB) and .fll (fuzzylite); evaluate one")
+    fzsub = fz.add_subparsers(dest="fuzzy_command", required=True)
+    conv = fzsub.add_parser("convert", help="read IN and write OUT, each in the format of its suffix "
+                                            "(.toml, .fis, .fll); OUT is written whole or not at all")
+    conv.add_argument("input", type=_path("IN"), metavar="IN")
+    conv.add_argument("output", type=_path("OUT"), metavar="OUT")
+    conv.set_defaults(func=_run_fuzzy_convert)
+    ev = fzsub.add_parser("eval", help="evaluate a fuzzy-system file at one input point and print the output")
+    ev.add_argument("file", type=_path("FILE"), metavar="FILE")
+    ev.add_argument("--input", action="append", default=[], metavar="NAME=VALUE",
+                    help="one per input variable")
+    ev.add_argument("--json", action="store_true", help="print {output name: value} as JSON")
+    ev.set_defaults(func=_run_fuzzy_eval)
     return parser
+
+
+def _run_fuzzy_convert(args: argparse.Namespace) -> int:
+    from toolkit.fuzzy.files import load_system, save_system
+
+    console = Console()
+    try:
+        system = load_system(args.input)
+        save_system(system, args.output)
+    except _expected_errors() as exc:
+        return _fail(Console(stderr=True), exc)
+    console.print(f"wrote {escape(args.output)} (the system {system.name}: {len(system.inputs)} inputs, "
+                  f"{len(system.rules)} rules, evaluation {system.evaluation})", soft_wrap=True)
+    return EXIT_OK
+
+
+def _fuzzy_point(system, pairs: list[str]) -> dict[str, float]:
+    names = system.input_names
+    values: dict[str, float] = {}
+    for pair in pairs:
+        name, eq, text = pair.partition("=")
+        name = name.strip()
+        if not eq:
+            raise ToolkitValueError(f"--input {pair!r}: must be NAME=VALUE (inputs: {', '.join(names)})")
+        if name not in names:
+            raise ToolkitValueError(f"--input {name}: the system {system.name} has no such input (inputs: "
+                                    f"{', '.join(names)})")
+        if name in values:
+            raise ToolkitValueError(f"--input {name}: given twice")
+        try:
+            value = float(text)
+        except ValueError:
+            raise ToolkitValueError(f"--input {name}: {text!r} is not a number") from None
+        if not math.isfinite(value):
+            raise ToolkitValueError(f"--input {name}: must be a finite number, got {text}")
+        values[name] = value
+    missing = [n for n in names if n not in values]
+    if missing:
+        raise ToolkitValueError(f"--input: no value for {', '.join(missing)} (give NAME=VALUE for each of "
+                                f"{', '.join(names)})")
+    return values
+
+
+def _run_fuzzy_eval(args: argparse.Namespace) -> int:
+    from toolkit.fuzzy import evaluate
+    from toolkit.fuzzy.files import load_system
+
+    console, err = Console(), Console(stderr=True)
+    try:
+        system = load_system(args.file)
+        values = _fuzzy_point(system, args.input)
+    except _expected_errors() as exc:
+        return _fail(err, exc)
+    for var in system.inputs:
+        if not var.universe_min <= values[var.name] <= var.universe_max:
+            err.print(f"note: input {var.name} = {values[var.name]:g} is outside its range [{var.universe_min:g}, "
+                      f"{var.universe_max:g}]; it is clipped to it (MATLAB and fuzzylite evaluate it as it is)",
+                      soft_wrap=True, highlight=False)
+    out = float(evaluate(system, values))
+    if args.json:
+        print(json.dumps({system.output.name: out}))
+    else:
+        console.print(f"{system.output.name} = {out!r}", highlight=False)
+    return EXIT_OK
 
 
 def _int_at_least(option: str, low: int):
