@@ -72,7 +72,11 @@ def reference(system: MamdaniSystem, values: dict[str, float]) -> tuple[float, b
     d = system.defuzzifier
     if d == "centroid":
         return float((xs * agg).sum() / total), False
-    if d == "bisector":
+    if d == "bisector" and system.evaluation == "fuzzylite":  # pyfuzzylite 8's Bisector
+        dist = np.abs(np.cumsum(agg) / total - 0.5)
+        near = np.sort(dist)
+        return float(xs[dist == dist.min()].mean()), bool(near.size > 1 and 0 < near[1] - near[0] <= 1e-9)
+    if d == "bisector":  # MATLAB's defuzz
         running = np.cumsum(agg)
         k = int(np.argmax(running >= total / 2))
         return float(xs[k]), bool(np.any(np.abs(running - total / 2) <= 1e-9 * total))
@@ -105,7 +109,7 @@ def systems(draw) -> MamdaniSystem:
     n_in = draw(st.integers(1, 2))
     inputs = [variable(f"x{i}", "t", draw(st.lists(_terms_1d, min_size=1, max_size=3))) for i in range(n_in)]
     out_mfs = draw(st.lists(_terms_1d, min_size=1, max_size=3))
-    output = variable("y", "o", out_mfs, draw(st.sampled_from([None, 11, 51])))
+    output = variable("y", "o", out_mfs, draw(st.sampled_from([11, 51, 101])))  # None: 101 or 1000, tested below
     rules = []
     for _ in range(draw(st.integers(1, 5))):
         lits = draw(st.lists(st.tuples(st.integers(0, n_in - 1), st.integers(0, 2), st.booleans()), min_size=1,
@@ -140,8 +144,9 @@ def test_output_points_are_matlabs_linspace_and_fuzzylites_midpoints():
     base = MamdaniSystem("s", (Variable("x", 0, 1, (Term("t", Tri(0, 0.5, 1)),)),), out,
                          (Rule((("x", "t"),), "a"),), 15.0, evaluation="matlab")
     np.testing.assert_array_equal(output_points(base), np.linspace(0.0, 30.0, 101))
-    mid = output_points(replace(base, evaluation="fuzzylite"))
-    assert mid.size == 100 and mid[0] == pytest.approx(0.15, abs=1e-15) and mid[-1] == pytest.approx(29.85, abs=1e-13)
+    mid = output_points(replace(base, evaluation="fuzzylite"))  # pyfuzzylite 8's default resolution, 1000
+    assert mid.size == 1000 and mid[0] == pytest.approx(0.015, abs=1e-15)
+    assert mid[-1] == pytest.approx(29.985, abs=1e-13)
     fine = replace(base, output=replace(out, samples=7))
     np.testing.assert_array_equal(output_points(fine), np.linspace(0.0, 30.0, 7))
 

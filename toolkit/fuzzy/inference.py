@@ -178,6 +178,9 @@ class _MembershipPlan:
     cap: bool
     floor: bool
     zero: bool
+    #: ``rise``/``fall`` hold the edges' widths ``b - a``/``d - c`` and the edges divide by them, as MATLAB's
+    #: ``trimf`` and fuzzylite's ``Triangle`` do (the sampled evaluations: their ties are bit-exact)
+    divide: bool = False
 
 
 @dataclass(frozen=True)
@@ -218,7 +221,7 @@ class _CurvePlan:
 _AnyPlan = _MembershipPlan | _PiecewisePlan | _CurvePlan
 
 
-def _membership_plan(mf: MembershipFunction, lo: float, hi: float) -> _AnyPlan:
+def _membership_plan(mf: MembershipFunction, lo: float, hi: float, divide: bool = False) -> _AnyPlan:
     if isinstance(mf, Curve):
         return _CurvePlan(mf.kind, mf.params)
     if isinstance(mf, PiecewiseLinear):
@@ -239,12 +242,17 @@ def _membership_plan(mf: MembershipFunction, lo: float, hi: float) -> _AnyPlan:
     else:
         cap = False
     floor = (rise is not None and a > lo) or (fall is not None and d < hi)
-    return _MembershipPlan(a, d, rise, fall, cap, floor, False)
+    if divide:
+        rise, fall = (None if rise is None else b - a), (None if fall is None else d - c)
+    return _MembershipPlan(a, d, rise, fall, cap, floor, False, divide)
 
 
 def _membership(p: _AnyPlan, x: Any, ops: Ops) -> Any:
     """Evaluate a planned membership function at (already clipped) ``x``."""
     if isinstance(p, _CurvePlan):
+        if isinstance(ops, NumpyOps):  # np.where computes both branches; a discarded one may overflow (exp, 1/width)
+            with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+                return curve_value(p.kind, p.params, x, ops)
         return curve_value(p.kind, p.params, x, ops)
     if isinstance(p, _PiecewisePlan):
         mu = 0.0 * x + p.ys[0]
@@ -255,9 +263,9 @@ def _membership(p: _AnyPlan, x: Any, ops: Ops) -> Any:
         return 0.0 * x
     parts = []
     if p.rise is not None:
-        parts.append((x - p.a) * p.rise)
+        parts.append((x - p.a) / p.rise if p.divide else (x - p.a) * p.rise)
     if p.fall is not None:
-        parts.append((p.d - x) * p.fall)
+        parts.append((p.d - x) / p.fall if p.divide else (p.d - x) * p.fall)
     if not parts:
         return 0.0 * x + 1.0
     mu = parts[0]
@@ -322,12 +330,13 @@ class _Sampled:
     defuzzifier: str
     lo: float
     hi: float
+    fuzzylite: bool  # fuzzylite's bisector (else MATLAB's)
 
 
 def output_points(system: MamdaniSystem) -> np.ndarray:
     """The points where a sampled evaluation evaluates the output membership: MATLAB's
     ``linspace(lo, hi, n)`` (``evalfis``'s ``NumSamplePoints``, default 101), or fuzzylite's midpoints
-    ``lo + (i + 1/2)(hi - lo)/n`` (its integral defuzzifiers' resolution, default 100); ``n`` is the output's
+    ``lo + (i + 1/2)(hi - lo)/n`` (its integral defuzzifiers' resolution, default 1000); ``n`` is the output's
     ``samples`` when given."""
     out = system.output
     lo, hi = out.universe_min, out.universe_max
@@ -418,7 +427,8 @@ def _build_plan(system: MamdaniSystem) -> _Plan:
             var = system.inputs[i]
             k = var.term_names.index(term_name)
             if (i, k) not in memberships:
-                memberships[(i, k)] = _membership_plan(mf_of(var, var.terms[k]), var.universe_min, var.universe_max)
+                memberships[(i, k)] = _membership_plan(mf_of(var, var.terms[k]), var.universe_min, var.universe_max,
+                                                       sampled)
             keys.append((i, k))
         negated = rule.negated or (False,) * len(keys)
         rules.append((tuple(keys), tuple(negated), out_terms.index(rule.consequent), rule.weight))
@@ -428,10 +438,11 @@ def _build_plan(system: MamdaniSystem) -> _Plan:
     extra = (system.fallback, tuple(r.connective == "or" for r in system.rules), system.or_method == "probor")
     if sampled:
         xs = output_points(system)
-        m = np.stack([np.clip(t.mf.sample(xs), 0.0, 1.0) if isinstance(t.mf, Curve) else membership_values(out, t, xs)
-                      for t in out.terms])
+        m = np.stack([np.asarray(_membership(_membership_plan(t.mf, out.universe_min, out.universe_max, True), xs,
+                                             NUMPY_OPS), dtype=float) * np.ones_like(xs) for t in out.terms])
+        m = np.clip(m, 0.0, 1.0)  # a curve's rounding only (Variable refuses one leaving [0, 1])
         data = _Sampled(xs, m, system.implication, system.aggregation, system.defuzzifier, out.universe_min,
-                        out.universe_max)
+                        out.universe_max, system.evaluation == "fuzzylite")
         return _Plan(*common, np.zeros(0), np.zeros(0), (), (), (), *extra, data)
     return _Plan(*common, *_interpolant_plan(system), *extra)
 
@@ -515,7 +526,8 @@ def _infer_sampled(plan: _Plan, strengths: list[Any], ops: Ops) -> Any:
     strengths are >= 0).  The defuzzifiers, with ``S = sum_i A_i`` (where ``S <= 0`` the result is the fallback):
 
     * centroid: ``sum_i x_i A_i / S``;
-    * bisector: the first ``x_k`` whose running sum ``A_1 + ... + A_k`` reaches ``S / 2`` (MATLAB's ``defuzz``);
+    * bisector: MATLAB's (``defuzz``): the first ``x_k`` whose running sum ``A_1 + ... + A_k`` reaches ``S / 2``;
+      fuzzylite's: the mean of the ``x_k`` where ``|(A_1 + ... + A_k) / S - 1/2|`` is smallest;
     * mom, som, lom: the mean, smallest and largest of the ``x_i`` where ``A_i`` equals its maximum (MATLAB's
       documentation; releases up to about 2017 took the smallest and largest *absolute* value for som and lom).
 
@@ -564,6 +576,20 @@ def _infer_sampled(plan: _Plan, strengths: list[Any], ops: Ops) -> Any:
         for x, a in zip(xf[1:], agg[1:], strict=True):
             moment = moment + x * a
         value = moment / ops.where(total <= 0.0, 1.0, total)
+    elif d == "bisector" and sm.fuzzylite:
+        # fuzzylite's Bisector: the mean of the points where |running sum / S - 1/2| is smallest
+        dist, running = [], 0.0
+        for a in agg:
+            running = running + a
+            dist.append(ops.fabs(running / ops.where(total <= 0.0, 1.0, total) - 0.5))
+        low = dist[0]
+        for r in dist[1:]:
+            low = ops.minimum(low, r)
+        hits, where_sum = 0.0, 0.0
+        for x, r in zip(xf, dist, strict=True):
+            hits = hits + ops.where(r == low, 1.0, 0.0)
+            where_sum = where_sum + ops.where(r == low, x, 0.0)
+        value = where_sum / ops.where(hits <= 0.0, 1.0, hits)
     elif d == "bisector":
         half = total / 2.0
         running, value = 0.0, 0.0

@@ -251,7 +251,8 @@ class Curve:
     def sample(self, xs: np.ndarray) -> np.ndarray:
         """The membership at the points ``xs`` (scikit-fuzzy's formula, tested against it)."""
         x = np.asarray(xs, dtype=float)
-        with np.errstate(over="ignore"):  # exp(large) is inf, and 1 / (1 + inf) the right 0
+        # exp(large) is inf and 1 / (1 + inf) the right 0; np.where computes both branches (one may overflow)
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
             return np.asarray(curve_value(self.kind, self.params, x), dtype=float) * np.ones_like(x)
 
     def check_range(self, lo: float, hi: float) -> None:

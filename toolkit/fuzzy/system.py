@@ -230,8 +230,8 @@ DEFUZZIFIERS = ("centroid", "bisector", "mom", "som", "lom")
 #: How the output membership is defuzzified (see :class:`MamdaniSystem`).
 EVALUATIONS = ("interpolant", "matlab", "fuzzylite")
 #: The default number of output points of the sampled evaluations: MATLAB's ``NumSamplePoints`` and fuzzylite's
-#: integral defuzzifier resolution.
-DEFAULT_POINTS = {"matlab": 101, "fuzzylite": 100}
+#: integral defuzzifier resolution (1000 since fuzzylite 7 and in pyfuzzylite 8; fuzzylite 6 had 100).
+DEFAULT_POINTS = {"matlab": 101, "fuzzylite": 1000}
 
 
 @dataclass(frozen=True)
@@ -269,7 +269,7 @@ class MamdaniSystem:
         infer`); it takes only min implication, max aggregation and the centroid, and curves are sampled on their
         variable's universe array.  ``"matlab"``: the output membership at ``np.linspace(lo, hi, n)``, ``n`` the
         output's ``samples`` or 101, and MATLAB's discrete defuzzifiers (``evalfis``); ``"fuzzylite"``: at the
-        midpoints ``lo + (i + 1/2)(hi - lo)/n``, ``n`` the output's ``samples`` or 100 (fuzzylite's resolution),
+        midpoints ``lo + (i + 1/2)(hi - lo)/n``, ``n`` the output's ``samples`` or 1000 (fuzzylite's resolution),
         and fuzzylite's defuzzifiers.  In both, every membership is its exact formula (curves included).
         In every evaluation the crisp inputs are clipped to their universes (MATLAB and fuzzylite evaluate an input
         outside its range as it is; MATLAB warns).
