@@ -72,10 +72,11 @@ def reference(system: MamdaniSystem, values: dict[str, float]) -> tuple[float, b
     d = system.defuzzifier
     if d == "centroid":
         return float((xs * agg).sum() / total), False
-    if d == "bisector" and system.evaluation == "fuzzylite":  # pyfuzzylite 8's Bisector
-        dist = np.abs(np.cumsum(agg) / total - 0.5)
-        near = np.sort(dist)
-        return float(xs[dist == dist.min()].mean()), bool(near.size > 1 and 0 < near[1] - near[0] <= 1e-9)
+    if d == "bisector" and system.evaluation == "fuzzylite":  # pyfuzzylite 8's Bisector (divides by cumsum[-1])
+        running = np.cumsum(agg)
+        dist = np.abs(running / running[-1] - 0.5)
+        low = dist == dist.min()
+        return float(xs[low].mean()), bool(np.any((dist <= dist.min() + 1e-9) != low))
     if d == "bisector":  # MATLAB's defuzz
         running = np.cumsum(agg)
         k = int(np.argmax(running >= total / 2))

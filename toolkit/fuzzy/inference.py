@@ -194,6 +194,15 @@ class _PiecewisePlan:
     xs: tuple[float, ...]
     ys: tuple[float, ...]
     slopes: tuple[float, ...]
+    #: ``numpy.interp``'s own arithmetic, ``s_j (x - x_j) + y_j`` on the segment holding ``x`` and no merged
+    #: segments, as fuzzylite's ``Discrete`` computes it (the sampled evaluations: their ties are bit-exact)
+    interp: bool = False
+
+
+def _interp_plan(mf: PiecewiseLinear) -> _PiecewisePlan:
+    xs, ys = mf.xs, mf.ys
+    slopes = tuple((ys[i + 1] - ys[i]) / (xs[i + 1] - xs[i]) for i in range(len(xs) - 1))
+    return _PiecewisePlan(xs, ys, slopes, True)
 
 
 def _piecewise_plan(mf: PiecewiseLinear) -> _PiecewisePlan:
@@ -225,7 +234,7 @@ def _membership_plan(mf: MembershipFunction, lo: float, hi: float, divide: bool 
     if isinstance(mf, Curve):
         return _CurvePlan(mf.kind, mf.params)
     if isinstance(mf, PiecewiseLinear):
-        return _piecewise_plan(mf)
+        return _interp_plan(mf) if divide else _piecewise_plan(mf)
     a, b, c, d = trapezoid_params(mf)
     if d <= lo or a >= hi:
         return _MembershipPlan(a, d, None, None, False, False, True)
@@ -254,6 +263,12 @@ def _membership(p: _AnyPlan, x: Any, ops: Ops) -> Any:
             with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
                 return curve_value(p.kind, p.params, x, ops)
         return curve_value(p.kind, p.params, x, ops)
+    if isinstance(p, _PiecewisePlan) and p.interp:
+        # from the last segment down: x beyond the last point is its value; below the first, the first's
+        mu = 0.0 * x + p.ys[-1]
+        for j in reversed(range(len(p.slopes))):
+            mu = ops.where(x < p.xs[j + 1], p.slopes[j] * (x - p.xs[j]) + p.ys[j], mu)
+        return ops.where(x < p.xs[0], p.ys[0], mu)
     if isinstance(p, _PiecewisePlan):
         mu = 0.0 * x + p.ys[0]
         for i, slope in enumerate(p.slopes):  # each segment's rise up to x, at most |y_{i+1} - y_i|
