@@ -96,6 +96,19 @@ def test_fabc_fuzzy_refuses_bad_input_with_exit_2(tmp_path, args, message):
     assert not (tmp_path / "out.xlsx").exists() and not (tmp_path / "out.toml").exists()
 
 
+def test_fis_to_fll_and_back_needs_the_evaluation_said(tmp_path):
+    (tmp_path / "tipper.fis").write_text(TIPPER)
+    done = _fabc("fuzzy", "convert", "tipper.fis", "tipper.fll", cwd=tmp_path)
+    assert done.returncode == 2 and "evaluation" in done.stderr and not (tmp_path / "tipper.fll").exists()
+    done = _fabc("fuzzy", "convert", "tipper.fis", "tipper.fll", "--as", "fuzzylite", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    fll = load_system(tmp_path / "tipper.fll")
+    assert fll.evaluation == "fuzzylite" and fll.rules == read_fis(TIPPER).rules
+    done = _fabc("fuzzy", "convert", "tipper.fll", "back.fis", "--as", "matlab", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "back.fis").read_text() == TIPPER
+
+
 def test_a_conversion_the_target_cannot_hold_writes_nothing(tmp_path):
     system = replace(read_fis(TIPPER), fallback=3.0)
     save_system(system, tmp_path / "odd.toml")

@@ -952,6 +952,10 @@ def build_parser() -> argparse.ArgumentParser:
                                             "(.toml, .fis, .fll); OUT is written whole or not at all")
     conv.add_argument("input", type=_path("IN"), metavar="IN")
     conv.add_argument("output", type=_path("OUT"), metavar="OUT")
+    conv.add_argument("--as", dest="evaluation", choices=("interpolant", "matlab", "fuzzylite"),
+                      help="evaluate the written system this way: MATLAB samples the output at 101 points, fuzzylite "
+                           "at its resolution's midpoints, the toolkit's default integrates the interpolant; a .fis "
+                           "holds only 'matlab', a .fll only 'fuzzylite' (default: as read)")
     conv.set_defaults(func=_run_fuzzy_convert)
     ev = fzsub.add_parser("eval", help="evaluate a fuzzy-system file at one input point and print the output")
     ev.add_argument("file", type=_path("FILE"), metavar="FILE")
@@ -968,6 +972,10 @@ def _run_fuzzy_convert(args: argparse.Namespace) -> int:
     console = Console()
     try:
         system = load_system(args.input)
+        if args.evaluation is not None and args.evaluation != system.evaluation:
+            import dataclasses
+
+            system = dataclasses.replace(system, evaluation=args.evaluation)
         save_system(system, args.output)
     except _expected_errors() as exc:
         return _fail(Console(stderr=True), exc)
