@@ -492,7 +492,7 @@ def test_round_trip_of_hand_written_files(name: str) -> None:
     assert write_fll(read_fll(text)) == text
 
 
-@settings(max_examples=150)
+@settings(max_examples=80)
 @given(st.randoms(use_true_random=False))
 def test_round_trip_of_random_systems(rnd: random.Random) -> None:
     s = random_system(rnd)

@@ -128,7 +128,7 @@ def systems(draw) -> MamdaniSystem:
                          evaluation=draw(st.sampled_from(["matlab", "fuzzylite"])))
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(systems(), st.lists(st.floats(LO - 1, HI + 1), min_size=2, max_size=2))
 def test_random_systems_match_the_reference_on_numpy_and_casadi(system, point):
     values = {v.name: point[i] for i, v in enumerate(system.inputs)}

@@ -14,6 +14,11 @@ Semantics (identical to scikit-fuzzy's ``ControlSystemSimulation.compute()`` und
    output grid points and the cut-crossing points (closed form, no sampling loop);
 6. where the aggregated membership is identically zero (no rule fires), the system's ``fallback``.
 
+That is the default evaluation (``MamdaniSystem.evaluation == "interpolant"``).  The sampled evaluations
+(``"matlab"``, ``"fuzzylite"``) take OR rules, min or product implication, max, sum or probabilistic-sum
+aggregation and five defuzzifiers over the aggregate at fixed output points, with every membership its exact formula,
+as MATLAB's ``evalfis`` and fuzzylite compute them (``_infer_sampled``); rule strengths are the same in both.
+
 The code is generic over an *ops* object (:class:`NumpyOps` or :class:`CasadiOps`).  It uses only
 arithmetic operators, comparisons and the ops methods, and has no data-dependent Python branching, so the
 same function builds a vectorised NumPy evaluation and a CasADi expression graph (for C code generation).
@@ -635,7 +640,9 @@ def _infer_sampled(plan: _Plan, strengths: list[Any], ops: Ops) -> Any:
 def infer(system: MamdaniSystem, inputs: Mapping[str, Any], ops: Ops) -> Any:
     """Mamdani inference of ``system`` on backend values (generic over NumPy and CasADi).
 
-    Computes ``y = centroid_x A(x)`` of the aggregated output membership
+    Under a sampled evaluation (``system.evaluation`` ``"matlab"`` or ``"fuzzylite"``) see :func:`_infer_sampled`;
+    under the default ``"interpolant"`` evaluation it computes ``y = centroid_x A(x)`` of the aggregated output
+    membership
     ``A(x) = max_k min(cut_k, mu_k(x))`` over the output universe, where ``cut_k`` is the max over the rules
     concluding output term ``k`` of ``min`` over the rule's antecedent memberships of the clipped inputs.
     The centroid is taken of the piecewise-linear interpolant of ``A`` through the output grid points
