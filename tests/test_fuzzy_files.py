@@ -86,7 +86,8 @@ def test_fabc_fuzzy_convert_and_eval(tmp_path):
     (("eval", "tipper.fis", "--input", "service=nan", "--input", "food=1"), r"--input service: must be a finite"),
     (("eval", "tipper.fis", "--input", "service", "--input", "food=1"), r"must be NAME=VALUE"),
     (("convert", "tipper.fis", "out.xlsx"), r"unknown fuzzy-system format '.xlsx'"),
-    (("convert", "missing.fis", "out.toml"), r"missing.fis: cannot be read"),
+    (("convert", "missing.fis", "out.toml"), r"missing.fis: no such file"),
+    (("convert", ".", "out.toml"), r"unknown fuzzy-system format"),
 ])
 def test_fabc_fuzzy_refuses_bad_input_with_exit_2(tmp_path, args, message):
     (tmp_path / "tipper.fis").write_text(TIPPER)

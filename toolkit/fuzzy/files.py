@@ -55,6 +55,8 @@ __all__ = ["FORMATS", "load_system", "read_toml", "save_system", "write_toml"]
 
 #: The file formats by suffix.
 FORMATS = (".toml", ".fis", ".fll")
+#: The largest fuzzy-system file read (bytes): a system of thousands of rules is far smaller.
+MAX_BYTES = 4 << 20
 _OPTIONAL = ("evaluation", "and_method", "or_method", "implication", "aggregation", "defuzzifier")
 
 
@@ -202,12 +204,15 @@ def _format(path: Path) -> str:
 
 def load_system(path: str | Path) -> MamdaniSystem:
     """The fuzzy system in ``path``, read by its suffix (:data:`FORMATS`)."""
+    from toolkit.inputfile import read_regular_file
+
     p = Path(path)
     suffix = _format(p)
+    raw = read_regular_file(p, MAX_BYTES)  # a regular file of bounded size, or an error naming the path
     try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ToolkitValueError(f"{p}: cannot be read: {exc}") from None
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ToolkitValueError(f"{p}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     if suffix == ".fis":
         from toolkit.fuzzy.fis import read_fis
 

@@ -344,12 +344,11 @@ def export_evaluation(system: MamdaniSystem) -> MamdaniSystem:
 
 def load_fis(path: str | Path) -> MamdaniSystem:
     """:func:`read_fis` of a file (errors name the file and line)."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ToolkitValueError(f"{p}: cannot be read: {exc}") from None
-    return read_fis(text, source=str(p))
+    from toolkit.fuzzy.files import load_system
+
+    if Path(path).suffix.lower() != ".fis":
+        raise ToolkitValueError(f"{path}: a .fis file must end in .fis")
+    return load_system(path)
 
 
 def save_fis(system: MamdaniSystem, path: str | Path) -> None:
