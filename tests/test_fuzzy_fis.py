@@ -185,13 +185,19 @@ def test_what_a_fis_cannot_hold_is_refused_when_writing():
         write_fis(replace(base, fallback=3.0))
     with pytest.raises(ToolkitValueError, match=r"51 output points: a .fis holds no number of points"):
         write_fis(replace(base, output=replace(base.output, samples=51)))
-    with pytest.raises(ToolkitValueError, match=r"evaluation 'fuzzylite'"):
+    with pytest.raises(ToolkitValueError, match=r"evaluation 'fuzzylite' is not MATLAB's.*--as matlab"):
         write_fis(replace(base, evaluation="fuzzylite"))
+    tri = MamdaniSystem("t", (Variable("x", 0, 1, (Term("t", Tri(0, 0.5, 1)),)),),
+                        Variable("y", 0, 1, (Term("a", Tri(0, 0.5, 1)),)), (Rule((("x", "t"),), "a"),), 0.5)
+    with pytest.raises(ToolkitValueError, match=r"evaluation 'interpolant' is not MATLAB's.*--as matlab"):
+        write_fis(tri)
+    assert read_fis(write_fis(replace(tri, evaluation="matlab"))) == replace(tri, evaluation="matlab")
     twice = replace(base, rules=(Rule((("food", "rancid"), ("food", "delicious")), "cheap"),))
     with pytest.raises(ToolkitValueError, match=r"rule 0 names input 'food' twice"):
         write_fis(twice)
     points = MamdaniSystem("p", (Variable("x", 0, 1, (Term("t", PiecewiseLinear((0, 1), (0, 1))),)),),
-                           Variable("y", 0, 1, (Term("a", Tri(0, 0.5, 1)),)), (Rule((("x", "t"),), "a"),), 0.5)
+                           Variable("y", 0, 1, (Term("a", Tri(0, 0.5, 1)),)), (Rule((("x", "t"),), "a"),), 0.5,
+                           evaluation="matlab")
     with pytest.raises(ToolkitValueError, match=r"term 't' of 'x' is a point list"):
         write_fis(points)
 

@@ -18,14 +18,16 @@ Anything the engine cannot hold exactly is a :class:`~toolkit.errors.ToolkitValu
 Sugeno or type-2 system, several outputs, another method or membership type, a NOT on the output, a name that is not
 an identifier.  :func:`write_fis` refuses likewise what a ``.fis`` cannot hold (a point-list term, a fallback other
 than the middle of the output range, a number of output points other than evalfis's, a rule naming an input
-twice); a system with the default (scikit-fuzzy interpolant) evaluation is written as it is, and MATLAB then
-evaluates it with its sampled centroid (``export_evaluation`` says which).  Round trips are exact:
+twice, an evaluation other than ``"matlab"``: a system with the default scikit-fuzzy interpolant is written with
+``dataclasses.replace(system, evaluation="matlab")``, which says that MATLAB evaluates it with its sampled centroid).
+Round trips are exact:
 ``read_fis(write_fis(s)) == s`` for every system :func:`read_fis` can return.
 """
 
 from __future__ import annotations
 
 import re
+from dataclasses import replace
 from pathlib import Path
 
 from toolkit.errors import ToolkitValueError
@@ -42,7 +44,7 @@ from toolkit.fuzzy.system import (
     Variable,
 )
 
-__all__ = ["FIS_TYPES", "export_evaluation", "load_fis", "read_fis", "save_fis", "write_fis"]
+__all__ = ["FIS_TYPES", "load_fis", "paper_fis", "read_fis", "save_fis", "write_fis"]
 
 #: MATLAB membership type -> (the engine's curve kind or "trimf"/"trapmf", MATLAB's parameter names, the order of
 #: scikit-fuzzy's parameters as indices into MATLAB's)
@@ -281,9 +283,10 @@ def write_fis(system: MamdaniSystem) -> str:
     if system.evaluation == "matlab" and out.samples not in (None, _MATLAB_POINTS):
         raise ToolkitValueError(f"{where}: {out.samples} output points: a .fis holds no number of points (evalfis "
                                 f"samples {_MATLAB_POINTS}); set the output's samples to None")
-    if system.evaluation == "fuzzylite":
-        raise ToolkitValueError(f"{where}: evaluation 'fuzzylite' (midpoint sampling) is not MATLAB's; write it as "
-                                ".fll, or replace(system, evaluation='matlab') first")
+    if system.evaluation != "matlab":
+        raise ToolkitValueError(f"{where}: evaluation {system.evaluation!r} is not MATLAB's (evalfis samples the "
+                                "output at 101 points): say so with dataclasses.replace(system, evaluation='matlab') "
+                                "(fabc fuzzy convert --as matlab)")
     lines = ["[System]", f"Name='{system.name}'", "Type='mamdani'", "Version=2.0",
              f"NumInputs={len(system.inputs)}", "NumOutputs=1", f"NumRules={len(system.rules)}",
              f"AndMethod='{system.and_method}'", f"OrMethod='{system.or_method}'",
@@ -337,11 +340,6 @@ def _mf_text(term: Term, var: Variable, where: str) -> str:
     return f"'{kind}',[{' '.join(_g(p) for p in params)}]"
 
 
-def export_evaluation(system: MamdaniSystem) -> MamdaniSystem:
-    """What MATLAB evaluates when it opens :func:`write_fis` of ``system``: the same system, evaluated as evalfis."""
-    return read_fis(write_fis(system))
-
-
 def load_fis(path: str | Path) -> MamdaniSystem:
     """:func:`read_fis` of a file (errors name the file and line)."""
     from toolkit.fuzzy.files import load_system
@@ -366,7 +364,7 @@ def paper_fis() -> dict[str, str]:
     from toolkit.scenario import builtin_scenario, load_scenario
 
     ranges = load_scenario(builtin_scenario("case_a")).controller.fuzzy
-    return {s.name: write_fis(s) for s in (kappa1_system(ranges), kappa23_system(ranges))}
+    return {s.name: write_fis(replace(s, evaluation="matlab")) for s in (kappa1_system(ranges), kappa23_system(ranges))}
 
 
 if __name__ == "__main__":
