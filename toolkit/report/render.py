@@ -896,17 +896,7 @@ def write_report(inputs: ReportInputs, path: Path, *, pdf_engine: str = "auto",
     (a figure, the mathematics, WeasyPrint, the disk) the exception propagates and no report or temporary file is
     left (an existing report at ``path`` is kept as it was).  ValueError for another suffix.
     """
-    from toolkit.atomic import write_atomic
-
-    path = Path(path)
-    suffix = path.suffix.lower()
-    if suffix not in (".html", ".htm", ".pdf"):
-        raise ToolkitValueError(f"{path}: the report's file name must end in .html or .pdf")
-    check_engine(pdf_engine)
-    html = render_html(inputs)
-    data = html_to_pdf(html, pdf_engine, on_pdf) if suffix == ".pdf" else html.encode("utf-8")
-    write_atomic(path, data)
-    return path
+    return write_reports(inputs, [path], pdf_engine=pdf_engine, on_pdf=on_pdf)[0]
 
 
 def write_reports(inputs: ReportInputs, paths: Sequence[Path], sections: RunSections | None = None, *,
@@ -915,7 +905,8 @@ def write_reports(inputs: ReportInputs, paths: Sequence[Path], sections: RunSect
     ``sections`` drawn beforehand, as :func:`render_html` takes them; ``pdf_engine`` and ``on_pdf`` as for
     :func:`write_report`).
 
-    Every file is rendered in memory before any is written; each is then written whole (atomic rename).
+    Every file is rendered in memory before any is written (the PDF once, whatever the number of ``.pdf`` paths);
+    each is then written whole (atomic rename).
     """
     from toolkit.atomic import write_atomic
 
@@ -925,8 +916,9 @@ def write_reports(inputs: ReportInputs, paths: Sequence[Path], sections: RunSect
             raise ToolkitValueError(f"{path}: the report's file name must end in .html or .pdf")
     check_engine(pdf_engine)
     html = render_html(inputs, sections)
-    data = [html_to_pdf(html, pdf_engine, on_pdf) if p.suffix.lower() == ".pdf" else html.encode("utf-8")
-            for p in paths]
-    for path, blob in zip(paths, data, strict=True):
-        write_atomic(path, blob)
+    blobs = {".html": html.encode("utf-8")}
+    if any(p.suffix.lower() == ".pdf" for p in paths):
+        blobs[".pdf"] = html_to_pdf(html, pdf_engine, on_pdf)
+    for path in paths:
+        write_atomic(path, blobs[".pdf" if path.suffix.lower() == ".pdf" else ".html"])
     return paths
