@@ -600,7 +600,7 @@ def test_the_defuzzifier_sums_nodes_inside_the_universe(e_max, edot_max, k_lo, w
         mp.setattr(inference, "node_sums", recording)
         kappa = float(evaluate(system, {"e_x": e, "e_theta_dot": edot}))
     plan = inference._plan(system)
-    g0, h = plan.g0, plan.width
+    g0, h = plan.interpolant.g0, plan.interpolant.width
     assert len(seen) >= 2
     slack = 1e-12 * max(1.0, hi)
     assert np.all(g0 >= lo) and np.all(g0 + h <= hi + slack) and np.all(h > 0)

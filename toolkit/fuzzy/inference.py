@@ -228,18 +228,19 @@ class _CurvePlan:
     """A curve evaluated by its exact formula (:func:`~toolkit.fuzzy.membership.curve_value`): the sampled
     evaluations' inputs."""
 
-    kind: str
-    params: tuple[float, ...]
+    curve: Curve
 
 
 _AnyPlan = _MembershipPlan | _PiecewisePlan | _CurvePlan
 
 
-def _membership_plan(mf: MembershipFunction, lo: float, hi: float, divide: bool = False) -> _AnyPlan:
+def _membership_plan(mf: MembershipFunction, lo: float, hi: float, sampled: bool = False) -> _AnyPlan:
+    """The plan of ``mf`` on the universe ``[lo, hi]``; ``sampled``: with MATLAB's and fuzzylite's arithmetic (edges
+    divided by their widths, point lists as ``numpy.interp``, curves by their formulas)."""
     if isinstance(mf, Curve):
-        return _CurvePlan(mf.kind, mf.params)
+        return _CurvePlan(mf)
     if isinstance(mf, PiecewiseLinear):
-        return _interp_plan(mf) if divide else _piecewise_plan(mf)
+        return _interp_plan(mf) if sampled else _piecewise_plan(mf)
     a, b, c, d = trapezoid_params(mf)
     if d <= lo or a >= hi:
         return _MembershipPlan(a, d, None, None, False, False, True)
@@ -256,18 +257,17 @@ def _membership_plan(mf: MembershipFunction, lo: float, hi: float, divide: bool 
     else:
         cap = False
     floor = (rise is not None and a > lo) or (fall is not None and d < hi)
-    if divide:
+    if sampled:
         rise, fall = (None if rise is None else b - a), (None if fall is None else d - c)
-    return _MembershipPlan(a, d, rise, fall, cap, floor, False, divide)
+    return _MembershipPlan(a, d, rise, fall, cap, floor, False, sampled)
 
 
 def _membership(p: _AnyPlan, x: Any, ops: Ops) -> Any:
     """Evaluate a planned membership function at (already clipped) ``x``."""
     if isinstance(p, _CurvePlan):
-        if isinstance(ops, NumpyOps):  # np.where computes both branches; a discarded one may overflow (exp, 1/width)
-            with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-                return curve_value(p.kind, p.params, x, ops)
-        return curve_value(p.kind, p.params, x, ops)
+        if isinstance(ops, NumpyOps):
+            return p.curve.sample(x)  # the same formula, with its discarded branches' overflows quiet
+        return curve_value(p.curve.kind, p.curve.params, x, ops)
     if isinstance(p, _PiecewisePlan) and p.interp:
         # from the last segment down: x beyond the last point is its value; below the first, the first's
         mu = 0.0 * x + p.ys[-1]
@@ -298,12 +298,18 @@ def _membership(p: _AnyPlan, x: Any, ops: Ops) -> Any:
     return mu
 
 
-def membership_values(var: Any, term: Any, x: np.ndarray) -> np.ndarray:
+def _term_plan(var: Any, term: Any, sampled: bool) -> _AnyPlan:
+    """What the engine evaluates for ``term`` of ``var``: under the interpolant evaluation a curve sampled on the
+    universe array (:meth:`~toolkit.fuzzy.system.Variable.effective`), under a sampled one the exact formula."""
+    mf = term.mf if sampled else var.effective(term)
+    return _membership_plan(mf, var.universe_min, var.universe_max, sampled)
+
+
+def membership_values(var: Any, term: Any, x: np.ndarray, sampled: bool = False) -> np.ndarray:
     """The membership of ``term`` (of variable ``var``) at the points ``x`` inside its universe, as the engine
-    evaluates it (a curve sampled on the universe array), on numpy."""
+    evaluates it (``sampled``: under a sampled evaluation, see :func:`_term_plan`), on numpy."""
     x = np.asarray(x, dtype=float)
-    plan = _membership_plan(var.effective(term), var.universe_min, var.universe_max)
-    return np.asarray(_membership(plan, x, NUMPY_OPS), dtype=float) * np.ones_like(x)
+    return np.asarray(_membership(_term_plan(var, term, sampled), x, NUMPY_OPS), dtype=float) * np.ones_like(x)
 
 
 @dataclass(frozen=True)
@@ -368,6 +374,18 @@ def output_points(system: MamdaniSystem) -> np.ndarray:
 
 
 @dataclass(frozen=True)
+class _Interpolant:
+    """The interpolant evaluation's output data: the grid intervals, and per interval the active terms and the
+    sloped ones' crossings (:func:`infer`)."""
+
+    g0: np.ndarray  # interval starts
+    width: np.ndarray  # interval widths h = g1 - g0
+    grid: tuple[_GridSlot, ...]
+    slots: tuple[_Slot, ...]
+    crossings: tuple[_Crossing, ...]
+
+
+@dataclass(frozen=True)
 class _Plan:
     inputs: tuple[tuple[str, float, float], ...]  # (name, lo, hi)
     memberships: dict[tuple[int, int], _MembershipPlan | _PiecewisePlan]  # (input index, term index) -> plan
@@ -375,15 +393,11 @@ class _Plan:
     rules: tuple[tuple[tuple[tuple[int, int], ...], tuple[bool, ...], int, float], ...]
     n_out_terms: int
     and_prod: bool
-    g0: np.ndarray  # interval starts
-    width: np.ndarray  # interval widths h = g1 - g0
-    grid: tuple[_GridSlot, ...]
-    slots: tuple[_Slot, ...]
-    crossings: tuple[_Crossing, ...]
     fallback: float
-    or_rules: tuple[bool, ...] = ()  # per rule: its literals joined by OR
-    or_prob: bool = False  # OR is the probabilistic sum (else the maximum)
-    sampled: _Sampled | None = None  # the sampled evaluations' data (MATLAB, fuzzylite)
+    or_rules: tuple[bool, ...]  # per rule: its literals joined by OR
+    or_prob: bool  # OR is the probabilistic sum (else the maximum)
+    interpolant: _Interpolant | None  # the interpolant evaluation's data, or
+    sampled: _Sampled | None  # the sampled evaluations' (MATLAB, fuzzylite)
 
 
 def node_sums(t_prev: Any, t: Any, t_next: Any, y: Any) -> tuple[Any, Any]:
@@ -434,10 +448,6 @@ def _build_plan(system: MamdaniSystem) -> _Plan:
     var_index = {v.name: i for i, v in enumerate(system.inputs)}
     memberships: dict[tuple[int, int], _AnyPlan] = {}
     sampled = system.evaluation != "interpolant"
-
-    def mf_of(var: Any, term: Any) -> MembershipFunction:
-        return term.mf if sampled else var.effective(term)  # a sampled evaluation takes curves exactly
-
     rules = []
     out_terms = system.output.term_names
     for rule in system.rules:
@@ -447,8 +457,7 @@ def _build_plan(system: MamdaniSystem) -> _Plan:
             var = system.inputs[i]
             k = var.term_names.index(term_name)
             if (i, k) not in memberships:
-                memberships[(i, k)] = _membership_plan(mf_of(var, var.terms[k]), var.universe_min, var.universe_max,
-                                                       sampled)
+                memberships[(i, k)] = _term_plan(var, var.terms[k], sampled)
             keys.append((i, k))
         negated = rule.negated or (False,) * len(keys)
         rules.append((tuple(keys), tuple(negated), out_terms.index(rule.consequent), rule.weight))
@@ -458,19 +467,15 @@ def _build_plan(system: MamdaniSystem) -> _Plan:
     extra = (system.fallback, tuple(r.connective == "or" for r in system.rules), system.or_method == "probor")
     if sampled:
         xs = output_points(system)
-        m = np.stack([np.asarray(_membership(_membership_plan(t.mf, out.universe_min, out.universe_max, True), xs,
-                                             NUMPY_OPS), dtype=float) * np.ones_like(xs) for t in out.terms])
+        m = np.stack([membership_values(out, t, xs, sampled=True) for t in out.terms])
         m = np.clip(m, 0.0, 1.0)  # a curve's rounding only (Variable refuses one leaving [0, 1])
         data = _Sampled(xs, m, system.implication, system.aggregation, system.defuzzifier, out.universe_min,
                         out.universe_max, system.evaluation == "fuzzylite")
-        return _Plan(*common, np.zeros(0), np.zeros(0), (), (), (), *extra, data)
-    return _Plan(*common, *_interpolant_plan(system), *extra)
+        return _Plan(*common, *extra, None, data)
+    return _Plan(*common, *extra, _interpolant_plan(system), None)
 
 
-def _interpolant_plan(system: MamdaniSystem) -> tuple[np.ndarray, np.ndarray, tuple[_GridSlot, ...],
-                                                      tuple[_Slot, ...], tuple[_Crossing, ...]]:
-    """The interpolant evaluation's output data: the grid intervals, and per interval the active terms and the
-    sloped ones' crossings (:func:`infer`)."""
+def _interpolant_plan(system: MamdaniSystem) -> _Interpolant:
     out = system.output
     grid = output_grid(system)
     values = np.stack([membership_values(out, t, grid) for t in out.terms])  # (terms, grid points), exact
@@ -498,7 +503,7 @@ def _interpolant_plan(system: MamdaniSystem) -> tuple[np.ndarray, np.ndarray, tu
     grid_slots = tuple(_GridSlot(np.maximum(i, 0), pick(values, i)) for i in padded(values > 0))
     slots = tuple(_Slot(np.maximum(i, 0), pick(m0, i), pick(slope, i)) for i in padded(active))
     crossings = tuple(_Crossing(np.maximum(i, 0), pick(m0, i), pick(inv_slope, i)) for i in padded(active & sloped))
-    return g0, width, grid_slots, slots, crossings
+    return _Interpolant(g0, width, grid_slots, slots, crossings)
 
 
 def _plan(system: MamdaniSystem) -> _Plan:
@@ -523,9 +528,8 @@ def _strengths(plan: _Plan, inputs: Mapping[str, Any], ops: Ops) -> list[Any]:
     for i, (keys, negated, _k, weight) in enumerate(plan.rules):
         lits = [1.0 - mu[key] if neg else mu[key] for key, neg in zip(keys, negated, strict=True)]
         w = lits[0]
-        is_or = bool(plan.or_rules) and plan.or_rules[i]
         for lit in lits[1:]:
-            if is_or:
+            if plan.or_rules[i]:
                 w = w + lit - w * lit if plan.or_prob else ops.maximum(w, lit)
             else:
                 w = w * lit if plan.and_prod else ops.minimum(w, lit)
@@ -533,6 +537,14 @@ def _strengths(plan: _Plan, inputs: Mapping[str, Any], ops: Ops) -> list[Any]:
             w = w * weight
         out.append(w)
     return out
+
+
+def _cuts(plan: _Plan, strengths: list[Any], ops: Ops) -> list[Any]:
+    """Per output term, the max of the strengths of the rules concluding it (``None``: no rule does)."""
+    cuts: list[Any] = [None] * plan.n_out_terms
+    for (_keys, _negated, k, _weight), w in zip(plan.rules, strengths, strict=True):
+        cuts[k] = w if cuts[k] is None else ops.maximum(cuts[k], w)
+    return cuts
 
 
 def _infer_sampled(plan: _Plan, strengths: list[Any], ops: Ops) -> Any:
@@ -561,10 +573,7 @@ def _infer_sampled(plan: _Plan, strengths: list[Any], ops: Ops) -> Any:
         return ops.minimum(w, mk) if sm.implication == "min" else w * mk
 
     if sm.aggregation == "max":
-        cuts: list[Any] = [None] * plan.n_out_terms
-        for (_keys, _negated, k, _weight), w in zip(plan.rules, strengths, strict=True):
-            cuts[k] = w if cuts[k] is None else ops.maximum(cuts[k], w)
-        contributions = [(k, c) for k, c in enumerate(cuts) if c is not None]
+        contributions = [(k, c) for k, c in enumerate(_cuts(plan, strengths, ops)) if c is not None]
     else:
         contributions = [(k, w) for (_keys, _negated, k, _weight), w in zip(plan.rules, strengths, strict=True)]
     agg = []
@@ -590,6 +599,15 @@ def _infer_sampled(plan: _Plan, strengths: list[Any], ops: Ops) -> Any:
     if all(type(a) is float for a in agg):  # no output point in a concluded term's support: nothing ever fires
         return 0.0 * strengths[0] + plan.fallback
     xf = [float(x) for x in xs]
+
+    def mean_where(hits: list[Any]) -> Any:
+        """The mean of the points ``x_i`` where ``hits[i]`` holds (one holds at least)."""
+        count, where_sum = 0.0, 0.0
+        for x, hit in zip(xf, hits, strict=True):
+            count = count + ops.where(hit, 1.0, 0.0)
+            where_sum = where_sum + ops.where(hit, x, 0.0)
+        return where_sum / ops.where(count <= 0.0, 1.0, count)
+
     d = sm.defuzzifier
     if d == "centroid":
         moment = xf[0] * agg[0]
@@ -605,11 +623,7 @@ def _infer_sampled(plan: _Plan, strengths: list[Any], ops: Ops) -> Any:
         low = dist[0]
         for r in dist[1:]:
             low = ops.minimum(low, r)
-        hits, where_sum = 0.0, 0.0
-        for x, r in zip(xf, dist, strict=True):
-            hits = hits + ops.where(r == low, 1.0, 0.0)
-            where_sum = where_sum + ops.where(r == low, x, 0.0)
-        value = where_sum / ops.where(hits <= 0.0, 1.0, hits)
+        value = mean_where([r == low for r in dist])
     elif d == "bisector":
         half = total / 2.0
         running, value = 0.0, 0.0
@@ -622,12 +636,7 @@ def _infer_sampled(plan: _Plan, strengths: list[Any], ops: Ops) -> Any:
         for a in agg[1:]:
             top = ops.maximum(top, a)
         if d == "mom":
-            hits, where_sum = 0.0, 0.0
-            for x, a in zip(xf, agg, strict=True):
-                at_top = a == top
-                hits = hits + ops.where(at_top, 1.0, 0.0)
-                where_sum = where_sum + ops.where(at_top, x, 0.0)
-            value = where_sum / ops.where(hits <= 0.0, 1.0, hits)
+            value = mean_where([a == top for a in agg])
         else:
             smallest = d == "som"
             value = None
@@ -686,29 +695,28 @@ def infer(system: MamdaniSystem, inputs: Mapping[str, Any], ops: Ops) -> Any:
     strengths = _strengths(plan, inputs, ops)
     if plan.sampled is not None:
         return _infer_sampled(plan, strengths, ops)
+    ip = plan.interpolant
+    assert ip is not None
 
     # Accumulation of the cut level per output term (max).
-    cuts: list[Any] = [None] * plan.n_out_terms
-    for (_keys, _negated, k, _weight), w in zip(plan.rules, strengths, strict=True):
-        cuts[k] = w if cuts[k] is None else ops.maximum(cuts[k], w)
-    cuts = [0.0 if c is None else c for c in cuts]
+    cuts = [0.0 if c is None else c for c in _cuts(plan, strengths, ops)]
 
     # Defuzzification.  The aggregate at the grid points (one entry per point) ...
     stacked = ops.stack(cuts)
     at_grid = None
-    for gs in plan.grid:
+    for gs in ip.grid:
         v = ops.minimum(ops.take(stacked, gs.term), ops.const(gs.m))
         at_grid = v if at_grid is None else ops.maximum(at_grid, v)
-    n_int = plan.g0.size
+    n_int = ip.g0.size
     y_lo = ops.take(at_grid, np.arange(n_int))
     y_hi = ops.take(at_grid, np.arange(1, n_int + 1))
 
     # ... and, one grid interval per entry of the interval vectors, at each cut crossing, in local coordinates
     # t = x - g0 in [0, h].
-    h = ops.const(plan.width)
-    pieces = [(ops.take(stacked, s.term), ops.const(s.m0), ops.const(s.slope)) for s in plan.slots]
+    h = ops.const(ip.width)
+    pieces = [(ops.take(stacked, s.term), ops.const(s.m0), ops.const(s.slope)) for s in ip.slots]
     ts = [ops.clip((ops.take(stacked, c.term) - ops.const(c.m0)) * ops.const(c.inv_slope), 0.0, h)
-          for c in plan.crossings]
+          for c in ip.crossings]
 
     # Fixed sorting network (bubble sort) on the crossings of each interval.
     n = len(ts)
@@ -732,7 +740,7 @@ def infer(system: MamdaniSystem, inputs: Mapping[str, Any], ops: Ops) -> Any:
         twice_area, six_moment = twice_area + a2, six_moment + m6
     # the moment about 0 is the local moment plus g0 times the area: 6 M = 6 M_local + 3 g0 (2 A)
     area = ops.total(twice_area) / 2.0
-    moment = ops.total(six_moment + 3.0 * ops.const(plan.g0) * twice_area) / 6.0
+    moment = ops.total(six_moment + 3.0 * ops.const(ip.g0) * twice_area) / 6.0
     empty = area <= 0.0
     return ops.where(empty, plan.fallback, moment / ops.where(empty, 1.0, area))
 
