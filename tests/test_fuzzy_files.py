@@ -18,9 +18,8 @@ from toolkit.fuzzy import evaluate
 from toolkit.fuzzy.files import load_system, read_toml, save_system, write_toml
 from toolkit.fuzzy.fis import read_fis
 from toolkit.fuzzy.membership import PiecewiseLinear
-from toolkit.fuzzy.paper import kappa1_system
+from toolkit.fuzzy.paper import case_a_systems
 from toolkit.fuzzy.system import Term, Variable
-from toolkit.scenario import builtin_scenario, load_scenario
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -30,7 +29,7 @@ def test_random_systems_round_trip_through_toml_exactly(system):
 
 
 def test_the_papers_system_and_a_point_list_round_trip(tmp_path):
-    system = kappa1_system(load_scenario(builtin_scenario("case_a")).controller.fuzzy)
+    system = case_a_systems()[0]
     assert read_toml(write_toml(system)) == system
     x = Variable("x", 0, 1, (Term("p", PiecewiseLinear((0.0, 0.3, 1.0), (0.0, 1.0, 0.2))),))
     with_points = replace(system, inputs=(x, system.inputs[1]),
@@ -95,6 +94,17 @@ def test_fabc_fuzzy_refuses_bad_input_with_exit_2(tmp_path, args, message):
     assert done.returncode == 2, (done.stdout, done.stderr)
     assert __import__("re").search(message, done.stderr), done.stderr
     assert not (tmp_path / "out.xlsx").exists() and not (tmp_path / "out.toml").exists()
+
+
+def test_the_cli_offers_every_evaluation():
+    from toolkit.cli import build_parser
+    from toolkit.fuzzy.system import EVALUATIONS
+
+    args = build_parser().parse_args(["fuzzy", "convert", "a.fis", "b.fll", "--as", "fuzzylite"])
+    assert args.evaluation == "fuzzylite"
+    fuzzy = next(a for a in build_parser()._subparsers._group_actions[0].choices["fuzzy"]._subparsers._group_actions)
+    convert = fuzzy.choices["convert"]
+    assert next(a for a in convert._actions if a.dest == "evaluation").choices == EVALUATIONS
 
 
 def test_fis_to_fll_and_back_needs_the_evaluation_said(tmp_path):

@@ -952,6 +952,7 @@ def build_parser() -> argparse.ArgumentParser:
                                             "(.toml, .fis, .fll); OUT is written whole or not at all")
     conv.add_argument("input", type=_path("IN"), metavar="IN")
     conv.add_argument("output", type=_path("OUT"), metavar="OUT")
+    # toolkit.fuzzy.system.EVALUATIONS, written out: importing it here would import CasADi into every command's start
     conv.add_argument("--as", dest="evaluation", choices=("interpolant", "matlab", "fuzzylite"),
                       help="evaluate the written system this way: MATLAB samples the output at 101 points, fuzzylite "
                            "at its resolution's midpoints, the toolkit's default integrates the interpolant; a .fis "

@@ -51,7 +51,7 @@ from toolkit.errors import ToolkitValueError
 from toolkit.fuzzy.membership import CURVES, Curve, PiecewiseLinear, Trap, Tri
 from toolkit.fuzzy.system import MamdaniSystem, Rule, Term, Variable
 
-__all__ = ["FORMATS", "load_system", "read_toml", "save_system", "write_toml"]
+__all__ = ["FORMATS", "MAX_BYTES", "dumps", "load_system", "read_text", "read_toml", "save_system", "write_toml"]
 
 #: The file formats by suffix.
 FORMATS = (".toml", ".fis", ".fll")
@@ -202,17 +202,23 @@ def _format(path: Path) -> str:
     return suffix
 
 
-def load_system(path: str | Path) -> MamdaniSystem:
-    """The fuzzy system in ``path``, read by its suffix (:data:`FORMATS`)."""
+def read_text(path: str | Path) -> str:
+    """The UTF-8 text of a fuzzy-system file: a regular file of at most :data:`MAX_BYTES` bytes, or an error naming
+    the path (:func:`toolkit.inputfile.read_regular_file`)."""
     from toolkit.inputfile import read_regular_file
 
+    raw = read_regular_file(path, MAX_BYTES)
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ToolkitValueError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+
+
+def load_system(path: str | Path) -> MamdaniSystem:
+    """The fuzzy system in ``path``, read by its suffix (:data:`FORMATS`)."""
     p = Path(path)
     suffix = _format(p)
-    raw = read_regular_file(p, MAX_BYTES)  # a regular file of bounded size, or an error naming the path
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ToolkitValueError(f"{p}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    text = read_text(p)
     if suffix == ".fis":
         from toolkit.fuzzy.fis import read_fis
 

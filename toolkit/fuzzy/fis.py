@@ -360,15 +360,13 @@ def save_fis(system: MamdaniSystem, path: str | Path) -> None:
 def paper_fis() -> dict[str, str]:
     """The paper's two systems with case A's ranges (``toolkit/scenarios/case_a.toml``) as ``.fis`` text, by file
     stem: ``toolkit/fuzzy/data/kappa1.fis`` and ``kappa23.fis`` (``python -m toolkit.fuzzy.fis`` writes them)."""
-    from toolkit.fuzzy.paper import kappa1_system, kappa23_system
-    from toolkit.scenario import builtin_scenario, load_scenario
+    from toolkit.fuzzy.paper import case_a_systems
 
-    ranges = load_scenario(builtin_scenario("case_a")).controller.fuzzy
-    return {s.name: write_fis(replace(s, evaluation="matlab")) for s in (kappa1_system(ranges), kappa23_system(ranges))}
+    return {s.name: write_fis(replace(s, evaluation="matlab")) for s in case_a_systems()}
 
 
 if __name__ == "__main__":
     from toolkit.atomic import write_atomic
 
     for stem, text in paper_fis().items():
-        write_atomic(Path(__file__).parent / "data" / f"{stem}.fis", text)
+        write_atomic(Path(__file__).parent / "data" / f"{stem}.fis", text, keep_unchanged=True)

@@ -255,21 +255,23 @@ class Curve:
         with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
             return np.asarray(curve_value(self.kind, self.params, x), dtype=float) * np.ones_like(x)
 
-    def check_range(self, lo: float, hi: float) -> None:
-        """Refuse a curve that leaves ``[0, 1]`` on ``[lo, hi]`` (sampled densely; rounding allowed)."""
-        xs = np.linspace(lo, hi, 4097)
-        ys = self.sample(xs)
-        if ys.min() < -1e-12 or ys.max() > 1 + 1e-12:
-            raise ToolkitValueError(f"Curve {self.kind}{self.params}: takes values outside [0, 1] on [{_fmt(lo)}, "
-                                    f"{_fmt(hi)}] (from {ys.min():.6g} to {ys.max():.6g}): not a membership function")
-
-    def on(self, lo: float, hi: float, samples: int) -> PiecewiseLinear:
-        """The curve sampled on ``numpy.linspace(lo, hi, samples)``: what the engine evaluates."""
+    def _sampled_in_unit(self, lo: float, hi: float, samples: int) -> tuple[np.ndarray, np.ndarray]:
+        """The curve on ``numpy.linspace(lo, hi, samples)``, refused if it leaves ``[0, 1]`` there (rounding
+        allowed)."""
         xs = np.linspace(lo, hi, samples)
         ys = self.sample(xs)
         if ys.min() < -1e-12 or ys.max() > 1 + 1e-12:
             raise ToolkitValueError(f"Curve {self.kind}{self.params}: takes values outside [0, 1] on [{_fmt(lo)}, "
                                     f"{_fmt(hi)}] (from {ys.min():.6g} to {ys.max():.6g}): not a membership function")
+        return xs, ys
+
+    def check_range(self, lo: float, hi: float) -> None:
+        """Refuse a curve that leaves ``[0, 1]`` on ``[lo, hi]`` (sampled densely; rounding allowed)."""
+        self._sampled_in_unit(lo, hi, 4097)
+
+    def on(self, lo: float, hi: float, samples: int) -> PiecewiseLinear:
+        """The curve sampled on ``numpy.linspace(lo, hi, samples)``: what the engine evaluates."""
+        xs, ys = self._sampled_in_unit(lo, hi, samples)
         return PiecewiseLinear(tuple(xs.tolist()), tuple(np.clip(ys, 0.0, 1.0).tolist()))  # rounding only
 
     @property
