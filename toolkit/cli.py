@@ -20,8 +20,10 @@ from __future__ import annotations
 import argparse
 import contextlib
 import functools
+import io
 import json
 import math
+import shlex
 import shutil
 import signal
 import sys
@@ -945,6 +947,43 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--out", type=_path("--out"), help="also write every run (DIR/<controller>)")
     cmp_.set_defaults(func=_run_compare)
 
+    tn = sub.add_parser("tune", help="tune a controller's parameters (FABC's membership ranges, BC's gains, a "
+                                     "design's run-time parameters) to an objective and constraints over a robust "
+                                     "set of starts, on the compiled batch path; tuned.toml and tune.json")
+    tn.add_argument("scenario", help="a scenario TOML file, or case_a / case_b")
+    tn.add_argument("--objective", required=True, metavar="METRIC",
+                    help="the metric to minimise (toolkit.tune.METRICS: peak_wheel_rad_s, settling_time_s, "
+                         "settling_e_x_s, iae_position, control_effort, ...)")
+    tn.add_argument("--constraint", action="append", default=[], metavar="METRIC<=VALUE",
+                    help="a constraint on the same aggregate, e.g. settling_e_x_s<=3; repeat for several")
+    tn.add_argument("--robust", type=_nonnegative_int("--robust"), default=0, metavar="N",
+                    help="starts drawn from the scenario's [sweep] table besides the nominal one (default 0)")
+    tn.add_argument("--aggregate", choices=("mean", "worst"), default="mean",
+                    help="the objective and constraints over the starts: their mean or worst case (default mean)")
+    tn.add_argument("--free", default="ranges", metavar="ranges|gains|both|NAME,...",
+                    help="what to search: FABC's membership ranges, BC's gains k1..k3, both, or a comma-separated "
+                         "list of the design's run-time parameters (default ranges)")
+    tn.add_argument("--bound", action="append", default=[], metavar="NAME=LOW:HIGH",
+                    help="a free parameter's search box (default: a decade either side of the scenario's value)")
+    tn.add_argument("--controller", metavar="NAME|FILE", help="the controller to tune (default: the scenario's)")
+    tn.add_argument("--optimiser", choices=("de", "nelder-mead"), default="de",
+                    help="de: scipy's differential evolution (default); nelder-mead: scipy's, from the scenario's "
+                         "values")
+    tn.add_argument("--budget", type=_positive_int("--budget"), default=600,
+                    help="the most candidates to evaluate (default 600)")
+    tn.add_argument("--popsize", type=_int_at_least("--popsize", 2), default=6,
+                    help="differential evolution's population per free parameter (default 6)")
+    tn.add_argument("--horizon", type=_positive_float("--horizon"), metavar="SECONDS",
+                    help="simulate only the first SECONDS of the scenario in the search (default its duration)")
+    tn.add_argument("--seed", type=_nonnegative_int("--seed"), default=0, help="random seed, a whole number >= 0")
+    tn.add_argument("--workers", type=_positive_int("--workers"), default=2, help="local worker processes (default 2)")
+    tn.add_argument("--mark", action="append", default=[], metavar="SCENARIO",
+                    help="another scenario to mark on the Pareto plot, measured on the same starts (e.g. "
+                         "case_a_table3_fit); repeat for several")
+    tn.add_argument("--out", required=True, type=_path("--out"),
+                    help="output folder (tuned.toml, tune.json, pareto.png, pareto.html)")
+    tn.set_defaults(func=_run_tune)
+
     fz = sub.add_parser("fuzzy", help="fuzzy systems as files: convert between .toml (the toolkit's form), .fis "
                                       "(MATLAB) and .fll (fuzzylite); evaluate one")
     fzsub = fz.add_subparsers(dest="fuzzy_command", required=True)
@@ -965,6 +1004,65 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--json", action="store_true", help="print {output name: value} as JSON")
     ev.set_defaults(func=_run_fuzzy_eval)
     return parser
+
+
+def _run_tune(args: argparse.Namespace) -> int:
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from toolkit.atomic import dumps_json, output_folder
+    from toolkit.tune import (
+        TuneSpec,
+        markers,
+        pareto_figure,
+        pareto_page,
+        parse_bound,
+        parse_constraint,
+        result_json,
+        tune,
+        tuned_toml,
+    )
+
+    console = Console(stderr=True)
+    out = Path(args.out)
+    try:
+        spec = TuneSpec(objective=args.objective, constraints=tuple(map(parse_constraint, args.constraint)),
+                        free=tuple(x.strip() for x in args.free.split(",") if x.strip()),
+                        bounds=tuple(map(parse_bound, args.bound)), robust=args.robust, aggregate=args.aggregate,
+                        optimiser=args.optimiser, seed=args.seed, budget=args.budget, popsize=args.popsize,
+                        horizon_s=args.horizon)
+        scenario = _scenario(args.scenario)
+        others = [(Path(m).stem if m.endswith(".toml") else m, _scenario(m)) for m in args.mark]
+        kind = args.controller or scenario.controller.kind
+        with output_folder(out) as (stage, outputs):
+            with Progress(TextColumn(f"tune {scenario.name} {kind}"), BarColumn(), MofNCompleteColumn(),
+                          TextColumn("best {task.fields[best]}"), TimeElapsedColumn(), console=console,
+                          disable=not console.is_terminal) as bar:
+                task = bar.add_task("candidates", total=spec.budget, best="-")
+                res = tune(scenario, kind, spec, workers=args.workers,
+                           progress=lambda done, total, best: bar.update(task, completed=done, best=f"{best:.6g}"))
+            command = "fabc tune " + " ".join(shlex.quote(a) for a in sys.argv[2:]) if sys.argv[1:2] == ["tune"] \
+                else "fabc tune"
+            (stage / "tuned.toml").write_text(tuned_toml(scenario, res, command), encoding="utf-8")
+            (stage / "tune.json").write_text(dumps_json(result_json(res, scenario), "tune.json"), encoding="utf-8")
+            marks = markers(scenario, res, others)
+            fig, front = pareto_figure(res, marks)
+            buf = io.BytesIO()
+            fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})
+            (stage / "pareto.png").write_bytes(buf.getvalue())
+            (stage / "pareto.html").write_text(pareto_page(res, scenario, marks, buf.getvalue(), front),
+                                               encoding="utf-8")
+            outputs.commit()
+    except _expected_errors() as exc:
+        return _fail(console, exc)
+    s = res.spec
+    console.print(f"{s.aggregate} {s.objective} over {res.starts} starts: {res.metrics_before[s.objective]:.6g} "
+                  f"-> {res.metrics_after[s.objective]:.6g}; constraints met: {res.feasible_after} "
+                  f"({res.evaluations} candidates, {res.iterations} iterations, {res.seconds:.1f} s)")
+    for c in s.constraints:
+        console.print(f"  {c.metric} = {res.metrics_after[c.metric]:.6g} (limit {c.limit:g})")
+    console.print(f"wrote {out / 'tuned.toml'}, {out / 'tune.json'}, {out / 'pareto.png'} and "
+                  f"{out / 'pareto.html'}")
+    return 0
 
 
 def _run_fuzzy_convert(args: argparse.Namespace) -> int:

@@ -1,0 +1,265 @@
+"""fabc tune (toolkit.tune) and the search design toolkit/designs/fabc_scaled.py.
+
+References: the numpy engine (toolkit.simulation.simulate) for the compiled batch path; toolkit.metrics for the
+metrics; a brute-force dominance check for the Pareto front; the tuned file re-simulated on the numpy engine for
+the stated target.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import tomllib
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from toolkit import tune as tn
+from toolkit.cli import main
+from toolkit.metrics import default_bands, settling_time
+from toolkit.scenario import builtin_scenario, load_scenario
+from toolkit.simulation import simulate
+from toolkit.sweep import trapezoid_weights
+
+
+def _case_a(duration: float) -> object:
+    sc = load_scenario(builtin_scenario("case_a"))
+    return dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, duration=duration))
+
+
+def _moved(sc, x0: float, y0: float, th0: float):
+    f = sc.followers[0]
+    g = dataclasses.replace(f, x0=x0, y0=y0, theta0=th0, theta_d0=th0 + (f.theta_d0 - f.theta0))
+    return dataclasses.replace(sc, followers=(g, *sc.followers[1:]))
+
+
+def _reference_metrics(run, t) -> dict[str, float]:
+    """A run's tune metrics from toolkit.metrics and numpy, written out here."""
+    band = default_bands(float(run["e_x"][0]), float(run["e_y"][0]), 1000.0)["e_x"]
+    sx, sy = settling_time(t, run["e_x"], band), settling_time(t, run["e_y"], band)
+    pos = np.hypot(run["e_x"], run["e_y"])
+    return {"peak_wheel_rad_s": float(max(np.max(np.abs(run["wheel_left"])), np.max(np.abs(run["wheel_right"])))),
+            "settling_e_x_s": math.inf if sx is None else sx, "settling_e_y_s": math.inf if sy is None else sy,
+            "iae_position": float(np.trapezoid(pos, t)),
+            "control_effort": float(np.trapezoid(run["wheel_left"] ** 2 + run["wheel_right"] ** 2, t)),
+            "final_error": float(pos[-1])}
+
+
+RANGES = dict(e_x_max=150.0, e_theta_dot_max=15.0, e_tilde_max=150.0, e_tilde_dot_max=2635.0, k1_min=0.3,
+              k1_max=3.0, k23_min=0.4, k23_max=4.0)
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.floats(-1.0, 1.0), min_size=8, max_size=8), st.floats(-80, 80), st.floats(-0.4, 0.4))
+def test_fabc_scaled_equals_fabc(logs, dx, dth):
+    """The search design equals fabc (ranges baked) at random ranges and starts, on the numpy engine: to 1e-9.
+    (The gains' upper ends are drawn as a factor 1.01 to 100 above their lower ends.)"""
+    vals = {k: v * 10 ** e for (k, v), e in zip(RANGES.items(), logs, strict=True)}
+    for (lo, hi), e in zip((("k1_min", "k1_max"), ("k23_min", "k23_max")), logs[5::2], strict=True):
+        vals[hi] = vals[lo] * 10 ** (1.0 + e) * 1.01
+    sc = _case_a(1.0)
+    f = sc.followers[0]
+    sc = _moved(tn.set_values(sc, vals), f.x0 + dx, f.y0, f.theta0 + dth)
+    a = simulate(sc, "fabc").followers[0]
+    b = simulate(sc, "fabc_scaled").followers[0]
+    for col in ("wheel_left", "wheel_right", "k1", "k2", "e_x", "e_y", "e_theta"):
+        np.testing.assert_allclose(b[col], a[col], rtol=1e-9, atol=1e-9, err_msg=col)
+
+
+def test_run_metrics_and_compiled_batch_match_numpy_references():
+    """measure() (compiled batch path, tune's metrics) equals the numpy engine's runs measured by toolkit.metrics,
+    start by start; the mean and the worst aggregate are those of the per-start figures."""
+    sc = _case_a(8.0)
+    f = sc.followers[0]
+    starts = [(f.x0, f.y0, f.theta0), (f.x0 + 60.0, f.y0 - 40.0, f.theta0 + 0.3), (f.x0 - 90.0, f.y0, f.theta0)]
+    per = []
+    for x0, y0, th0 in starts:
+        res = simulate(_moved(sc, x0, y0, th0), "fabc")
+        per.append(_reference_metrics(res.followers[0], res.t))
+    for how, agg in (("mean", np.mean), ("worst", np.max)):
+        got = tn.measure(sc, starts, how, 1000.0)
+        for name in per[0]:
+            want = float(agg([p[name] for p in per]))
+            assert got[name] == pytest.approx(want, rel=1e-9, abs=1e-9), (how, name)
+    # one run through run_metrics directly: its settling and peaks are toolkit.metrics'
+    res = simulate(sc, "fabc")
+    run = res.followers[0]
+    outs = np.array([run[c] for c in tn.OUTPUTS])
+    got = tn.run_metrics(res.t, outs, trapezoid_weights(res.t), 1000.0)
+    for name, want in _reference_metrics(run, res.t).items():
+        assert got[name] == pytest.approx(want, rel=1e-12, abs=1e-12), name
+    assert got["settling_time_s"] == max(got["settling_e_x_s"], got["settling_e_y_s"])
+
+
+def test_run_metrics_of_a_run_that_is_not_finite_are_infinite_and_score_invalid():
+    t = np.linspace(0, 1, 11)
+    outs = np.ones((len(tn.OUTPUTS), 11))
+    outs[0, 5] = np.nan
+    m = tn.run_metrics(t, outs, trapezoid_weights(t), 1000.0)
+    assert all(math.isinf(v) for v in m.values())
+    spec = tn.TuneSpec(objective="iae_position")
+    assert tn.score(tn.aggregate([m], "mean"), spec) == tn.INVALID
+
+
+@given(st.lists(st.tuples(st.floats(0, 10), st.floats(0, 10)) | st.tuples(st.just(math.inf), st.floats(0, 10)),
+                max_size=40))
+def test_pareto_front_is_the_set_of_non_dominated_points(points):
+    front = tn.pareto_front(points)
+
+    def dominates(a, b):
+        return a[0] <= b[0] and a[1] <= b[1] and a != b
+
+    finite = [i for i, p in enumerate(points) if all(map(math.isfinite, p))]
+    for i in front:  # nothing dominates a front point
+        assert not any(dominates(points[j], points[i]) for j in finite)
+    for i in finite:  # every other finite point is dominated by, or equal to, a front point
+        if i not in front:
+            assert any(dominates(points[j], points[i]) or points[j] == points[i] for j in front)
+    assert len({points[i] for i in front}) == len(front)
+
+
+def test_score_orders_feasible_before_infeasible_and_less_violation_first():
+    spec = tn.TuneSpec(objective="iae_position", constraints=(tn.Constraint("peak_wheel_rad_s", 10.0),))
+    base = dict.fromkeys(tn.METRICS, 1.0)
+    ok = {**base, "iae_position": 5e8, "peak_wheel_rad_s": 9.0}
+    bad = {**base, "iae_position": 1.0, "peak_wheel_rad_s": 11.0}
+    worse = {**base, "iae_position": 1.0, "peak_wheel_rad_s": 15.0}
+    assert tn.score(ok, spec) < tn.score(bad, spec) < tn.score(worse, spec) < tn.INVALID
+    assert tn.feasible(ok, spec) and not tn.feasible(bad, spec)
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("peak_wheel_rad_s>=3", "METRIC<=VALUE"),
+    ("peak_wheel<=3", "not a tune metric"),
+    ("settling_e_x_s<=three", "is not a number"),
+    ("settling_e_x_s<=inf", "finite"),
+])
+def test_parse_constraint_names_what_is_wrong(text, message):
+    with pytest.raises(tn.TuneError, match=message):
+        tn.parse_constraint(text)
+
+
+@pytest.mark.parametrize(("text", "message"), [("k1_max", "NAME=LOW:HIGH"), ("k1_max=a:2", "numbers"),
+                                               ("k1_max=3:2", "LOW < HIGH"), ("k1_max=1:nan", "LOW < HIGH")])
+def test_parse_bound_names_what_is_wrong(text, message):
+    with pytest.raises(tn.TuneError, match=message):
+        tn.parse_bound(text)
+
+
+def test_parsed_constraint_and_bound():
+    assert tn.parse_constraint(" settling_e_x_s <= 3 ") == tn.Constraint("settling_e_x_s", 3.0)
+    assert tn.parse_bound("k1_max=0.5:5") == ("k1_max", 0.5, 5.0)
+
+
+@pytest.mark.parametrize(("changes", "message"), [
+    ({"objective": "speed"}, "--objective"), ({"aggregate": "median"}, "--aggregate"),
+    ({"optimiser": "bfgs"}, "--optimiser"), ({"robust": -1}, "--robust"), ({"budget": 0}, "--budget"),
+    ({"popsize": 1}, "--popsize"), ({"horizon_s": 0.0}, "--horizon"), ({"horizon_s": math.nan}, "--horizon"),
+])
+def test_spec_refuses_bad_values(changes, message):
+    with pytest.raises(tn.TuneError, match=message):
+        tn.TuneSpec(**{"objective": "iae_position", **changes})
+
+
+@pytest.mark.parametrize(("kind", "changes", "message"), [
+    ("fabc", {"free": ("gains",)}, "has no parameter k1"),
+    ("bc", {"free": ("ranges",)}, "has no parameter e_x_max .*--free ranges"),
+    ("fabc", {"bounds": (("k1_max", -1.0, 2.0),)}, "outside the range the design"),
+    ("fabc", {"bounds": (("k1_max", 5.0, 6.0),)}, "value 3 lies outside"),
+    ("fabc", {"bounds": (("k1", 1.0, 2.0),)}, "not a free parameter"),
+    ("fabc", {"horizon_s": 100.0}, "longer than the scenario's duration"),
+])
+def test_setup_refuses_what_it_cannot_search(kind, changes, message):
+    spec = tn.TuneSpec(**{"objective": "iae_position", **changes})
+    with pytest.raises(tn.TuneError, match=message):
+        tn.setup(load_scenario(builtin_scenario("case_a")), kind, spec)
+
+
+def test_a_baked_parameter_is_refused_with_the_way_out(monkeypatch):
+    monkeypatch.setattr(tn, "SEARCH_DESIGNS", {})
+    with pytest.raises(tn.TuneError, match=r"bakes it into the generated code.*fabc_scaled"):
+        tn.setup(load_scenario(builtin_scenario("case_a")), "fabc", tn.TuneSpec(objective="iae_position"))
+
+
+def test_realism_is_refused():
+    sc = load_scenario(builtin_scenario("case_a"))
+    sc = dataclasses.replace(sc, realism=dataclasses.replace(sc.realism, pose_noise_std=1.0))
+    with pytest.raises(tn.TuneError, match=r"\[realism\]"):
+        tn.setup(sc, None, tn.TuneSpec(objective="iae_position"))
+
+
+def test_fabc_tune_reaches_a_stated_target_on_case_a(tmp_path):
+    """Peak wheel speed <= 10 rad/s (the rule's ranges: above it) with e_x settled in <= 3 s, as the mean over the
+    nominal start and 4 drawn from [sweep]; checked again on the numpy engine from the written tuned.toml."""
+    out = tmp_path / "tuned"
+    code = main(["tune", "case_a", "--objective", "iae_position", "--constraint", "peak_wheel_rad_s<=10",
+                 "--constraint", "settling_e_x_s<=3", "--robust", "4", "--horizon", "10", "--budget", "250",
+                 "--workers", "1", "--mark", "case_a_table3_fit", "--out", str(out)])
+    assert code == 0
+    assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == [
+        "pareto.html", "pareto.png", "tune.json", "tuned.toml"]
+    doc = json.loads((out / "tune.json").read_text())
+    assert doc["feasible_before"] is False and doc["feasible_after"] is True
+    assert doc["starts"] == 5 and doc["search_design"] == "fabc_scaled" and doc["controller"] == "fabc"
+    assert doc["gain_bound"]["kappa_min_lowest_admitted"] > 0
+    assert doc["evaluations"] <= 250
+    # the file runs as it is, with the tuned values
+    tuned = load_scenario(out / "tuned.toml")
+    assert tuned.controller.kind == "fabc"
+    for name, v in doc["values"].items():
+        assert getattr(tuned.controller.fuzzy, name) == v["after"]
+    assert "# objective: mean iae_position" in (out / "tuned.toml").read_text()
+    # independent check: the numpy engine from each start of the robust set, measured by toolkit.metrics
+    sc = dataclasses.replace(tuned, simulation=dataclasses.replace(tuned.simulation, duration=10.0))
+    starts = _starts(doc, sc)
+    per = []
+    for x0, y0, th0 in starts:
+        res = simulate(_moved(sc, x0, y0, th0))
+        per.append(_reference_metrics(res.followers[0], res.t))
+    mean = {k: float(np.mean([p[k] for p in per])) for k in per[0]}
+    assert mean["peak_wheel_rad_s"] <= 10.0
+    assert mean["settling_e_x_s"] <= 3.0
+    assert mean["iae_position"] == pytest.approx(doc["objective"]["after"], rel=1e-9)
+    assert doc["objective"]["after"] < math.inf
+    page = (out / "pareto.html").read_text()
+    assert "case_a_table3_fit" in page and "BC (k = 3, 3, 4)" in page and "Pareto front" in page
+
+
+def _starts(doc, sc):
+    """The robust set's poses: the nominal start and the draws of fabc sweep's rule (toolkit.sweep.draw)."""
+    from toolkit.sweep import draw
+
+    f = sc.followers[0]
+    states, _, _ = draw(sc, "fabc", doc["robust_samples"], doc["seed"])
+    return [(f.x0, f.y0, f.theta0)] + [(float(s[0]), float(s[1]), float(s[2])) for s in states]
+
+
+def test_bc_gains_by_nelder_mead_and_the_tuned_file_keeps_the_rest(tmp_path):
+    out = tmp_path / "bc"
+    code = main(["tune", "case_a", "--controller", "bc", "--free", "gains", "--objective", "peak_wheel_rad_s",
+                 "--constraint", "settling_time_s<=4", "--optimiser", "nelder-mead", "--horizon", "8",
+                 "--budget", "40", "--workers", "1", "--out", str(out)])
+    assert code == 0
+    doc = json.loads((out / "tune.json").read_text())
+    assert set(doc["values"]) == {"k1", "k2", "k3"} and doc["gain_bound"] is None
+    assert doc["objective"]["after"] <= doc["objective"]["before"]
+    data = tomllib.loads((out / "tuned.toml").read_text())
+    source = tomllib.loads(builtin_scenario("case_a").read_text())
+    assert data["controller"]["kind"] == "bc"
+    assert [data["controller"][k] for k in ("k1", "k2", "k3")] == [doc["values"][k]["after"]
+                                                                   for k in ("k1", "k2", "k3")]
+    assert data["controller"]["fuzzy"] == source["controller"]["fuzzy"]
+    assert data["leader"] == source["leader"] and data["sweep"] == source["sweep"]
+
+
+def test_bad_input_exits_2_and_writes_nothing(tmp_path, capsys):
+    out = tmp_path / "never"
+    assert main(["tune", "case_a", "--objective", "peak", "--out", str(out)]) == 2
+    assert "not a tune metric" in capsys.readouterr().err
+    assert not out.exists()
+    assert main(["tune", "case_a", "--objective", "iae_position", "--free", "k9", "--out", str(out)]) == 2
+    assert "no parameter k9" in capsys.readouterr().err
+    assert not out.exists()

@@ -1,0 +1,791 @@
+"""Tuning a controller's parameters to stated targets on the compiled batch path (``fabc tune``).
+
+The problem: choose the free parameters :math:`p` of a design, within a box, to minimise an objective metric
+over a robust set of starts (the scenario's initial pose and ``N`` poses drawn from its ``[sweep]`` table, as
+``fabc sweep`` draws them), as the mean or the worst case over the set, subject to constraints
+``metric <= limit`` on the same aggregate.  Every candidate is a batch of rollouts of one compiled program: the
+free parameters are the design's **run-time** parameters, entries of the rollout's parameter vector, so no
+candidate compiles anything.
+
+A parameter baked into the generated code (it shapes a fuzzy system) cannot be searched that way.  A design whose
+baked parameters can be applied at run time names an equivalent design in :data:`SEARCH_DESIGNS`: FABC's eight
+membership ranges are searched with :mod:`toolkit.designs.fabc_scaled` (equal to ``fabc`` in exact arithmetic),
+and the result is written as a ``fabc`` scenario, whose ranges are baked again.  The tuned values' metrics are
+then measured again with the written scenario's own controller, so the figures in ``tune.json`` are those of the
+file a user runs, not of the search design.
+
+Constraint handling is the feasibility rule of Deb (2000) folded into one score: a feasible candidate scores its
+objective; an infeasible one scores :data:`INFEASIBLE` plus its summed relative violations, so every feasible
+candidate beats every infeasible one and, among infeasible ones, the less violating wins.  A candidate whose
+values the target design refuses (e.g. ``k1_min >= k1_max``), or whose runs do not stay finite, scores
+:data:`INVALID`.
+
+The search box of a parameter is, by default, a decade either side of the scenario's value (within the range its
+design declares), searched on a log scale when its lower end is positive; ``--bound NAME=LOW:HIGH`` replaces it.
+For FABC the gains' lower ends ``k1_min``, ``k23_min`` stay positive in every box, so each candidate keeps the
+gain-bound condition of the stability proof: :math:`\\kappa \\ge \\kappa_{min} > 0` (the output universe bounded
+away from 0; ``tune.json`` records the smallest :math:`\\kappa_{min}` the box admits).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Final
+
+import numpy as np
+
+from toolkit.errors import ToolkitValueError
+from toolkit.scenario import Scenario
+
+#: The metrics a tune can minimise or constrain (all: lower is better), with their units and meaning.
+METRICS: Final[dict[str, str]] = {
+    "peak_wheel_rad_s": "largest |wheel speed| of either wheel over the run (rad/s)",
+    "peak_wheel_left_rad_s": "largest |left wheel speed| (rad/s)",
+    "peak_wheel_right_rad_s": "largest |right wheel speed| (rad/s)",
+    "peak_abs_v": "largest |v_f| (length/s)",
+    "peak_abs_omega": "largest |omega_f| (rad/s)",
+    "settling_time_s": "the later settling time of e_x and e_y into the default bands (s; infinite if never)",
+    "settling_e_x_s": "settling time of e_x into its default band (s; infinite if never)",
+    "settling_e_y_s": "settling time of e_y into its default band (s; infinite if never)",
+    "iae_position": "integral of |(e_x, e_y)| over the run (length s)",
+    "control_effort": "integral of left^2 + right^2 over the run (rad^2/s)",
+    "final_error": "|(e_x, e_y)| at the last sample (length)",
+}
+
+#: Outputs of the rollout the metrics read.
+OUTPUTS: Final = ("wheel_left", "wheel_right", "v", "omega", "e_x", "e_y")
+
+#: Aggregates over the robust set.
+AGGREGATES: Final = ("mean", "worst")
+
+#: Optimisers: ``de`` scipy's differential evolution (global, population-based; the default), ``nelder-mead``
+#: scipy's Nelder-Mead from the scenario's values (local).
+OPTIMISERS: Final = ("de", "nelder-mead")
+
+#: A design whose baked parameters are searched through an equivalent design with them at run time.
+SEARCH_DESIGNS: Final[dict[str, str]] = {"fabc": "fabc_scaled"}
+
+#: The parameter groups of ``--free``: FABC's membership ranges, BC's gains.
+GROUPS: Final[dict[str, tuple[str, ...]]] = {
+    "ranges": ("e_x_max", "e_theta_dot_max", "e_tilde_max", "e_tilde_dot_max", "k1_min", "k1_max", "k23_min",
+               "k23_max"),
+    "gains": ("k1", "k2", "k3"),
+}
+GROUPS["both"] = GROUPS["ranges"] + GROUPS["gains"]
+
+#: Score of an infeasible candidate, before its violations are added: above any objective value a tune meets.
+INFEASIBLE: Final = 1e9
+#: Score of a candidate the design refuses, or whose runs are not finite.
+INVALID: Final = 1e12
+
+#: The most robust samples and the largest evaluation budget (each evaluation rolls out every sample).
+MAX_ROBUST: Final = 10_000
+MAX_BUDGET: Final = 1_000_000
+
+
+class TuneError(ToolkitValueError):
+    """A tune that cannot be set up as asked (a bound, a metric, a parameter); the message names it."""
+
+
+@dataclass(frozen=True)
+class Constraint:
+    """``metric <= limit`` on the aggregate over the robust set."""
+
+    metric: str
+    limit: float
+
+    def __str__(self) -> str:
+        return f"{self.metric}<={self.limit:g}"
+
+
+@dataclass(frozen=True)
+class Bound:
+    """The search box of one free parameter, ``low <= value <= high``; ``log``: searched on a log scale."""
+
+    name: str
+    low: float
+    high: float
+    log: bool
+
+
+@dataclass(frozen=True)
+class TuneSpec:
+    """What ``fabc tune`` is asked.
+
+    ``free``: parameter names (or the groups of :data:`GROUPS`); ``bounds``: explicit boxes by name
+    (``(low, high)``), the others by the default rule; ``robust``: samples drawn from ``[sweep]`` besides the
+    nominal start; ``budget``: the most objective evaluations (candidates); ``horizon_s``: the simulated length
+    (default the scenario's duration); ``popsize``: differential evolution's population per free parameter.
+    """
+
+    objective: str
+    constraints: tuple[Constraint, ...] = ()
+    free: tuple[str, ...] = ("ranges",)
+    bounds: tuple[tuple[str, float, float], ...] = ()
+    robust: int = 0
+    aggregate: str = "mean"
+    optimiser: str = "de"
+    seed: int = 0
+    budget: int = 600
+    popsize: int = 6
+    horizon_s: float | None = None
+
+    def __post_init__(self) -> None:
+        check_metric("--objective", self.objective)
+        for c in self.constraints:
+            check_metric("--constraint", c.metric)
+            if not math.isfinite(c.limit):
+                raise TuneError(f"--constraint {c.metric}: the limit must be a finite number, got {c.limit}")
+        if self.aggregate not in AGGREGATES:
+            raise TuneError(f"--aggregate: one of {', '.join(AGGREGATES)}, got {self.aggregate!r}")
+        if self.optimiser not in OPTIMISERS:
+            raise TuneError(f"--optimiser: one of {', '.join(OPTIMISERS)}, got {self.optimiser!r}")
+        if not 0 <= self.robust <= MAX_ROBUST:
+            raise TuneError(f"--robust: between 0 and {MAX_ROBUST} samples, got {self.robust}")
+        if not 1 <= self.budget <= MAX_BUDGET:
+            raise TuneError(f"--budget: between 1 and {MAX_BUDGET} evaluations, got {self.budget}")
+        if not 2 <= self.popsize <= 100:
+            raise TuneError(f"--popsize: between 2 and 100 per free parameter, got {self.popsize}")
+        if self.horizon_s is not None and not (math.isfinite(self.horizon_s) and self.horizon_s > 0):
+            raise TuneError(f"--horizon: a finite number of seconds > 0, got {self.horizon_s}")
+
+
+@dataclass(frozen=True)
+class TuneResult:
+    """A finished tune: the values and aggregates before (the scenario's) and after, and what it cost."""
+
+    kind: str
+    search_kind: str
+    spec: TuneSpec
+    bounds: tuple[Bound, ...]
+    before: dict[str, float]
+    after: dict[str, float]
+    metrics_before: dict[str, float]
+    metrics_after: dict[str, float]
+    feasible_before: bool
+    feasible_after: bool
+    evaluations: int
+    iterations: int
+    seconds: float
+    starts: int
+    history: tuple[float, ...]
+    """The best score after each iteration."""
+    candidates: tuple[tuple[dict[str, float], dict[str, float]], ...] = ()
+    """Every candidate evaluated, ``(values, aggregate metrics)``, the metrics of the search design."""
+    poses: tuple[tuple[float, float, float], ...] = ()
+    """The robust set's starting poses (the nominal one first)."""
+    length_scale: float = 1000.0
+    """The scenario's length scale for the settling bands (1000 in mm, 1 in m)."""
+
+
+def check_metric(option: str, name: str) -> None:
+    """A :class:`TuneError` unless ``name`` is one of :data:`METRICS`."""
+    if name not in METRICS:
+        raise TuneError(f"{option}: {name!r} is not a tune metric; the metrics are: {', '.join(METRICS)}")
+
+
+def parse_constraint(text: str) -> Constraint:
+    """``"METRIC<=VALUE"`` as a :class:`Constraint` (all metrics are lower-is-better, so only ``<=``)."""
+    m = re.fullmatch(r"\s*([A-Za-z_][A-Za-z0-9_]*)\s*<=\s*(\S+)\s*", text)
+    if m is None:
+        raise TuneError(f"--constraint {text!r}: write METRIC<=VALUE, e.g. peak_wheel_rad_s<=12 (the metrics: "
+                        f"{', '.join(METRICS)}; all are lower-is-better, so only <= is offered)")
+    check_metric("--constraint", m.group(1))
+    try:
+        limit = float(m.group(2))
+    except ValueError:
+        raise TuneError(f"--constraint {text!r}: {m.group(2)!r} is not a number") from None
+    if not math.isfinite(limit):
+        raise TuneError(f"--constraint {text!r}: the limit must be finite")
+    return Constraint(m.group(1), limit)
+
+
+def parse_bound(text: str) -> tuple[str, float, float]:
+    """``"NAME=LOW:HIGH"`` as ``(name, low, high)``."""
+    m = re.fullmatch(r"\s*([A-Za-z_][A-Za-z0-9_]*)\s*=\s*([^:]+):(.+)", text)
+    if m is None:
+        raise TuneError(f"--bound {text!r}: write NAME=LOW:HIGH, e.g. k1_max=1:5")
+    try:
+        low, high = float(m.group(2)), float(m.group(3))
+    except ValueError:
+        raise TuneError(f"--bound {text!r}: LOW and HIGH must be numbers") from None
+    if not (math.isfinite(low) and math.isfinite(high) and low < high):
+        raise TuneError(f"--bound {text!r}: need finite LOW < HIGH, got {low:g} and {high:g}")
+    return m.group(1), low, high
+
+
+def expand_free(free: Sequence[str]) -> tuple[str, ...]:
+    """The parameter names of ``free`` with the groups of :data:`GROUPS` expanded, in order, without repeats."""
+    out: list[str] = []
+    for item in free:
+        for name in GROUPS.get(item, (item,)):
+            if name not in out:
+                out.append(name)
+    return tuple(out)
+
+
+# ---- one run's metrics ------------------------------------------------------------------------------------------
+def run_metrics(t: np.ndarray, outs: np.ndarray, weights: np.ndarray, length_scale: float) -> dict[str, float]:
+    """The :data:`METRICS` of one run from its output rows (:data:`OUTPUTS`, in that order).
+
+    A run that never settles has an infinite settling time; a run whose outputs are not all finite has every
+    metric infinite (it is then :data:`INVALID` in a score, never a NaN).
+    """
+    from toolkit.metrics import default_bands, settling_time
+
+    with np.errstate(all="ignore"):
+        if not np.isfinite(outs).all():
+            return dict.fromkeys(METRICS, math.inf)
+        left, right, v, omega, e_x, e_y = outs
+        pos = np.hypot(e_x, e_y)
+        band = default_bands(float(e_x[0]), float(e_y[0]), length_scale)["e_x"]
+        settle = {}
+        for name, e in (("e_x", e_x), ("e_y", e_y)):
+            s = settling_time(t, e, band)
+            settle[name] = math.inf if s is None else float(s)
+        peak_l, peak_r = float(np.max(np.abs(left))), float(np.max(np.abs(right)))
+        return {
+            "peak_wheel_rad_s": max(peak_l, peak_r),
+            "peak_wheel_left_rad_s": peak_l,
+            "peak_wheel_right_rad_s": peak_r,
+            "peak_abs_v": float(np.max(np.abs(v))),
+            "peak_abs_omega": float(np.max(np.abs(omega))),
+            "settling_time_s": max(settle.values()),
+            "settling_e_x_s": settle["e_x"],
+            "settling_e_y_s": settle["e_y"],
+            "iae_position": float(pos @ weights),
+            "control_effort": float((left * left + right * right) @ weights),
+            "final_error": float(pos[-1]),
+        }
+
+
+def aggregate(rows: Sequence[Mapping[str, float]], how: str) -> dict[str, float]:
+    """Each metric's mean (``"mean"``) or largest value (``"worst"``) over the robust set's runs."""
+    out = {}
+    for name in METRICS:
+        values = [r[name] for r in rows]
+        out[name] = max(values) if how == "worst" else (math.inf if any(map(math.isinf, values))
+                                                        else float(np.mean(values)))
+    return out
+
+
+def score(agg: Mapping[str, float], spec: TuneSpec) -> float:
+    """One candidate's score (lower is better; Deb's feasibility rule, see the module docstring)."""
+    if not all(math.isfinite(agg[n]) for n in (spec.objective, *(c.metric for c in spec.constraints))):
+        return INVALID
+    violation = sum(max(0.0, agg[c.metric] - c.limit) / max(abs(c.limit), 1e-12) for c in spec.constraints)
+    return INFEASIBLE + violation if violation > 0 else float(agg[spec.objective])
+
+
+def feasible(agg: Mapping[str, float], spec: TuneSpec) -> bool:
+    """Whether ``agg`` meets every constraint of ``spec`` (and its objective is finite)."""
+    return score(agg, spec) < INFEASIBLE
+
+
+# ---- the problem ----------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Problem:
+    """A tune set up on the compiled path: the search scenario, the robust set's starts and parameter vectors, and
+    where the free parameters sit in those vectors."""
+
+    kind: str
+    search: Scenario
+    target: Scenario
+    states: tuple[np.ndarray, ...]
+    params: tuple[np.ndarray, ...]
+    slots: tuple[int, ...]
+    bounds: tuple[Bound, ...]
+    start: tuple[float, ...]
+    length_scale: float
+
+    def decode(self, z: np.ndarray) -> np.ndarray:
+        """Search coordinates (log where the bound says so) to parameter values."""
+        return np.array([math.exp(zi) if b.log else float(zi) for zi, b in zip(z, self.bounds, strict=True)])
+
+    def encode(self, x: Sequence[float]) -> np.ndarray:
+        """Parameter values to search coordinates."""
+        return np.array([math.log(xi) if b.log else float(xi) for xi, b in zip(x, self.bounds, strict=True)])
+
+    def values(self, x: Sequence[float]) -> dict[str, float]:
+        """The free parameters' values by name."""
+        return {b.name: float(xi) for b, xi in zip(self.bounds, x, strict=True)}
+
+
+def _with_horizon(scenario: Scenario, horizon_s: float | None) -> Scenario:
+    if horizon_s is None:
+        return scenario
+    if horizon_s > scenario.simulation.duration:
+        raise TuneError(f"--horizon {horizon_s:g}: longer than the scenario's duration "
+                        f"{scenario.simulation.duration:g} s")
+    return dataclasses.replace(scenario, simulation=dataclasses.replace(scenario.simulation, duration=horizon_s))
+
+
+def set_values(scenario: Scenario, values: Mapping[str, float]) -> Scenario:
+    """``scenario`` with its controller's values ``values`` by name: a fuzzy range into ``[controller.fuzzy]``, a
+    gain into ``k1``..``k3``, anything else into the design's parameters."""
+    ctl = scenario.controller
+    fuzzy = ctl.fuzzy
+    ranges, gains = {}, {}
+    params = dict(ctl.parameters)
+    for name, value in values.items():
+        if fuzzy is not None and name in {f.name for f in dataclasses.fields(fuzzy)}:
+            ranges[name] = value
+        elif name in ("k1", "k2", "k3") and getattr(ctl, name) is not None:
+            gains[name] = value
+        else:
+            params[name] = value
+    if ranges:  # at once: the ranges are checked together (k_min < k_max)
+        fuzzy = dataclasses.replace(fuzzy, **ranges)
+    return dataclasses.replace(scenario, controller=dataclasses.replace(
+        ctl, fuzzy=fuzzy, parameters=tuple(sorted(params.items())), **gains))
+
+
+def setup(scenario: Scenario, kind: str | None, spec: TuneSpec) -> Problem:
+    """The :class:`Problem` of tuning ``kind`` (default the scenario's controller) in ``scenario`` as ``spec`` asks.
+
+    Raises :class:`TuneError` for a free parameter the search design lacks or bakes, a bound outside the declared
+    range, or a scenario the compiled path cannot run.
+    """
+    from toolkit.design_step import ROBOT
+    from toolkit.simulation import design_scenario, make_controller
+    from toolkit.sweep import draw
+
+    where = str(scenario.source_path or scenario.name)
+    kind = kind or scenario.controller.kind
+    real = scenario.realism
+    if real.motor_loop or real.pose_noise_std or real.heading_noise_std:
+        raise TuneError(f"{where}: fabc tune runs the compiled path only, which does not model [realism] "
+                        "(motor_loop, pose_noise_std, heading_noise_std); remove them for the tune")
+    target = design_scenario(_with_horizon(scenario, spec.horizon_s), kind)
+    search_kind = SEARCH_DESIGNS.get(kind, kind)
+    search = design_scenario(target, search_kind) if search_kind != kind else target
+    ctl = make_controller(search)
+    prog = ctl.program
+    free = expand_free(spec.free)
+    if not free:
+        raise TuneError("--free: no parameter named")
+    explicit = {name: (lo, hi) for name, lo, hi in spec.bounds}
+    for name in explicit:
+        if name not in free:
+            raise TuneError(f"--bound {name}: not a free parameter (free: {', '.join(free)})")
+    values = dict(ctl.values)
+    bounds, slots, start = [], [], []
+    for name in free:
+        p = ctl.design.parameters.get(name)
+        if p is None:
+            group = [g for g, names in GROUPS.items() if name in names and g != "both"]
+            hint = f" (--free {group[0]} names it)" if group else ""
+            raise TuneError(f"--free: the design {ctl.kind} has no parameter {name}{hint}; its parameters: "
+                            f"{', '.join(ctl.design.parameters) or 'none'}")
+        if p.baked or name not in prog.parameter_names:
+            raise TuneError(f"--free {name}: the design {ctl.kind} bakes it into the generated code (it shapes a "
+                            "fuzzy system), so each candidate would compile a program; fabc tune searches run-time "
+                            "parameters only: write an equivalent design with it at run time (as "
+                            "toolkit/designs/fabc_scaled.py is for fabc)")
+        value = float(values[name])
+        if name in explicit:
+            lo, hi = explicit[name]
+        else:  # a decade either side, within the declared range
+            lo, hi = (value / 10, value * 10) if value > 0 else (value - 1.0, value + 1.0)
+            lo, hi = max(lo, p.low), min(hi, p.high)
+        for end in (lo, hi):
+            if not (p.low < end or (p.low_inclusive and p.low == end)) or end > p.high:
+                raise TuneError(f"--bound {name}: {end:g} is outside the range the design {ctl.kind} declares "
+                                f"({p.low:g}, {p.high:g}] ({p.unit})")
+        if not lo <= value <= hi:
+            raise TuneError(f"--bound {name}={lo:g}:{hi:g}: the scenario's value {value:g} lies outside it; the "
+                            "search starts there, so the box must hold it")
+        bounds.append(Bound(name, float(lo), float(hi), log=lo > 0))
+        slots.append(len(ROBOT) + prog.parameter_names.index(name))
+        start.append(value)
+    states, params, _ = draw(search, search.controller.kind, max(spec.robust, 1), spec.seed)
+    if spec.robust == 0:
+        states, params = [], []
+    nominal_states, nominal_params, _ = _nominal(search)
+    states, params = [nominal_states, *states], [nominal_params, *params]
+    scale = 1.0 if scenario.units == "m" else 1000.0
+    return Problem(kind, search, target, tuple(states), tuple(params), tuple(slots), tuple(bounds), tuple(start),
+                   scale)
+
+
+def _nominal(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, dict]:
+    from toolkit.fastsim import exogenous_problem, initial_state, step_parameters
+    from toolkit.simulation import make_controller
+
+    ctl = make_controller(scenario)
+    return initial_state(exogenous_problem(scenario), ctl, scenario, 0), step_parameters(
+        exogenous_problem(scenario), ctl), {}
+
+
+def evaluate_values(scenario: Scenario, states: Sequence[np.ndarray], params: Sequence[np.ndarray],
+                    length_scale: float, batch: int = 64) -> list[dict[str, float]]:
+    """Each run's :data:`METRICS`: follower 1 of ``scenario`` from each start with each parameter vector, on the
+    compiled path (:func:`toolkit.fastsim.batch_outputs`)."""
+    from toolkit.fastsim import batch_outputs, exogenous_problem
+    from toolkit.sweep import trapezoid_weights
+
+    t = exogenous_problem(scenario).t
+    w = trapezoid_weights(t)
+    return [run_metrics(t, o, w, length_scale)
+            for o in batch_outputs(scenario, None, list(states), list(params), batch=min(batch, len(states)),
+                                   outputs=OUTPUTS)]
+
+
+def _candidates_rows(problem: Problem, xs: np.ndarray) -> list[list[dict[str, float]]]:
+    """Each candidate's runs' metrics (candidates in the rows of ``xs``, parameter values)."""
+    states, params = [], []
+    for x in xs:
+        for s, p in zip(problem.states, problem.params, strict=True):
+            q = p.copy()
+            q[list(problem.slots)] = x
+            states.append(s)
+            params.append(q)
+    flat = evaluate_values(problem.search, states, params, problem.length_scale)
+    n = len(problem.states)
+    return [flat[k * n:(k + 1) * n] for k in range(len(xs))]
+
+
+def _valid(problem: Problem, x: Sequence[float]) -> bool:
+    """Whether the target design accepts the values (e.g. FABC's ``0 < k_min < k_max``): its parameter ranges and
+    its schedules' systems built at the values, without building its program."""
+    from toolkit.design import load_design
+    from toolkit.errors import ToolkitError
+
+    try:
+        target = set_values(problem.target, problem.values(x))
+        design = load_design(target.controller.file)
+        design.systems(design.values(target.controller.named_values(), "fabc tune"))
+    except ToolkitError:
+        return False
+    return True
+
+
+def _chunk_scores(problem: Problem, xs: np.ndarray, spec: TuneSpec) -> list[tuple[float, dict[str, float]]]:
+    ok = [_valid(problem, x) for x in xs]
+    rows = _candidates_rows(problem, xs[np.array(ok, bool)]) if any(ok) else []
+    out, it = [], iter(rows)
+    for good in ok:
+        if not good:
+            out.append((INVALID, dict.fromkeys(METRICS, math.inf)))
+            continue
+        agg = aggregate(next(it), spec.aggregate)
+        out.append((score(agg, spec), agg))
+    return out
+
+
+class _Evaluator:
+    """Scores candidates, in chunks over worker processes, and remembers the best one and the count."""
+
+    def __init__(self, problem: Problem, spec: TuneSpec, pool, workers: int) -> None:
+        self.problem, self.spec, self.pool, self.workers = problem, spec, pool, workers
+        self.evaluations = 0
+        self.best: tuple[float, np.ndarray, dict[str, float]] | None = None
+        self.archive: list[tuple[np.ndarray, dict[str, float]]] = []
+
+    def __call__(self, zs: np.ndarray) -> np.ndarray:
+        """Scores of the candidates in the columns of ``zs`` (search coordinates; scipy's vectorized layout)."""
+        zs = np.atleast_2d(zs.T) if zs.ndim == 2 else zs[None, :]
+        xs = np.array([self.problem.decode(z) for z in zs])
+        if self.pool is not None and len(xs) > 1:
+            parts = np.array_split(xs, min(self.workers, len(xs)))
+            futures = [self.pool.submit(_chunk_scores, self.problem, part, self.spec) for part in parts]
+            results = [r for f in futures for r in f.result()]
+        else:
+            results = _chunk_scores(self.problem, xs, self.spec)
+        self.evaluations += len(xs)
+        for x, (s, agg) in zip(xs, results, strict=True):
+            self.archive.append((x, agg))
+            if self.best is None or s < self.best[0]:
+                self.best = (s, x, agg)
+        return np.array([s for s, _ in results])
+
+
+def tune(scenario: Scenario, kind: str | None, spec: TuneSpec, *, workers: int = 2,
+         progress: Callable[[int, int, float], None] | None = None) -> TuneResult:
+    """Tune ``kind`` (default the scenario's controller) in ``scenario`` as ``spec`` asks.
+
+    ``progress(evaluations, budget, best_score)`` is called after each iteration.  The result's metrics are those of
+    the target design (for FABC: ``fabc`` with the tuned ranges baked), measured on the same robust set.
+    """
+    from scipy.optimize import differential_evolution, minimize
+
+    from toolkit.workers import process_pool
+
+    started = time.perf_counter()
+    problem = setup(scenario, kind, spec)
+    # compile the search program once, here, before the workers fork
+    evaluate_values(problem.search, problem.states[:1], problem.params[:1], problem.length_scale)
+    z0 = problem.encode(problem.start)
+    zb = [(math.log(b.low), math.log(b.high)) if b.log else (b.low, b.high) for b in problem.bounds]
+    history: list[float] = []
+    iterations = 0
+
+    def run(ev: _Evaluator) -> None:
+        nonlocal iterations
+        ev(z0)  # the scenario's own values: the 'before', and a member of every search
+
+        def tick(*_args, **_kw) -> None:
+            nonlocal iterations
+            iterations += 1
+            assert ev.best is not None
+            history.append(ev.best[0])
+            if progress:
+                progress(ev.evaluations, spec.budget, ev.best[0])
+            return None
+
+        if spec.optimiser == "de":
+            pop = spec.popsize * len(zb)
+            maxiter = max(1, (spec.budget - 1) // pop - 1)
+            differential_evolution(ev, zb, popsize=spec.popsize, maxiter=maxiter, seed=spec.seed, polish=False,
+                                   x0=z0, init="latinhypercube", vectorized=True, updating="deferred", tol=0,
+                                   callback=tick)
+        else:
+            minimize(lambda z: float(ev(z)[0]), z0, method="Nelder-Mead", bounds=zb, callback=tick,
+                     options={"maxfev": max(1, spec.budget - 1), "xatol": 1e-4, "fatol": 1e-6})
+
+    if workers > 1:
+        with process_pool(workers) as pool:
+            ev = _Evaluator(problem, spec, pool, workers)
+            run(ev)
+    else:
+        ev = _Evaluator(problem, spec, None, 1)
+        run(ev)
+    assert ev.best is not None
+    x_after = ev.best[1]
+    # the figures of the file a user runs: the target design with the values, on the same starts
+    before = measure(set_values(problem.target, problem.values(problem.start)), poses(problem), spec.aggregate,
+                     problem.length_scale)
+    after = measure(set_values(problem.target, problem.values(x_after)), poses(problem), spec.aggregate,
+                    problem.length_scale)
+    return TuneResult(
+        kind=problem.kind, search_kind=problem.search.controller.kind, spec=spec, bounds=problem.bounds,
+        before=problem.values(problem.start), after=problem.values(x_after), metrics_before=before,
+        metrics_after=after, feasible_before=feasible(before, spec), feasible_after=feasible(after, spec),
+        evaluations=ev.evaluations, iterations=iterations, seconds=time.perf_counter() - started,
+        starts=len(problem.states), history=tuple(history),
+        candidates=tuple((problem.values(x), agg) for x, agg in ev.archive), poses=tuple(poses(problem)),
+        length_scale=problem.length_scale)
+
+
+def poses(problem: Problem) -> list[tuple[float, float, float]]:
+    """The robust set's starting poses of follower 1, ``(x0, y0, theta0)``."""
+    return [(float(s[0]), float(s[1]), float(s[2])) for s in problem.states]
+
+
+def measure(scenario: Scenario, starts: Sequence[tuple[float, float, float]], how: str,
+            length_scale: float) -> dict[str, float]:
+    """The aggregate :data:`METRICS` of ``scenario``'s controller (its own design, values baked where it bakes
+    them) from each start pose of follower 1, on the compiled path.
+
+    Each run starts as ``fabc sweep`` moves one: the pose replaced, the desired heading moved with the heading.
+    """
+    from toolkit.design_step import initial_states
+    from toolkit.fastsim import exogenous_problem, step_parameters
+    from toolkit.simulation import design_scenario, make_controller
+
+    scenario = design_scenario(scenario)
+    ctl = make_controller(scenario)
+    f = scenario.followers[0]
+    states = []
+    for x0, y0, th0 in starts:
+        moved = dataclasses.replace(f, x0=x0, y0=y0, theta0=th0, theta_d0=th0 + (f.theta_d0 - f.theta0))
+        states.append(np.array([x0, y0, th0, *initial_states(ctl.program, moved)]))
+    params = [step_parameters(exogenous_problem(scenario), ctl)] * len(states)
+    return aggregate(evaluate_values(scenario, states, params, length_scale), how)
+
+
+def pareto_front(points: Sequence[tuple[float, float]]) -> list[int]:
+    """Indices of the non-dominated points (both coordinates lower-is-better; finite points only), by the first
+    coordinate; of equal points, the first."""
+    order = sorted((i for i, (a, b) in enumerate(points) if math.isfinite(a) and math.isfinite(b)),
+                   key=lambda i: (points[i][0], points[i][1], i))
+    front, best = [], math.inf
+    for i in order:
+        if points[i][1] < best:
+            front.append(i)
+            best = points[i][1]
+    return front
+
+
+# ---- outputs --------------------------------------------------------------------------------------------------
+def tuned_toml(scenario: Scenario, result: TuneResult, command: str) -> str:
+    """The scenario file of the tuned design: the scenario's own TOML with the tuned values set, under a comment
+    block recording the objective, constraints, seed and optimiser (``fabc simulate`` runs it as it is)."""
+    import tomllib
+
+    import tomli_w
+
+    if scenario.source_text is None:
+        raise TuneError("fabc tune writes tuned.toml from the scenario's file; this scenario was built in code")
+    data = tomllib.loads(scenario.source_text)
+    ctl = data.setdefault("controller", {})
+    ctl["kind"] = result.kind if scenario.controller.file is None else ctl.get("kind", result.kind)
+    for name, value in result.after.items():
+        if isinstance(ctl.get("fuzzy"), dict) and name in ctl["fuzzy"]:
+            ctl["fuzzy"][name] = value
+        elif name in ("k1", "k2", "k3") and name in ctl:
+            ctl[name] = value
+        elif isinstance(ctl.get("parameters"), dict):
+            ctl["parameters"][name] = value
+        else:
+            ctl[name] = value
+    data["name"] = f"{data.get('name', scenario.name)}_tuned"
+    s = result.spec
+    head = [
+        f"# Tuned by fabc tune from {scenario.source_path or scenario.name} ({command}).",
+        f"# objective: {s.aggregate} {s.objective} over {result.starts} starts (the nominal one and {s.robust} drawn "
+        f"from [sweep], seed {s.seed}), {s.horizon_s or scenario.simulation.duration:g} s simulated",
+        f"# constraints: {', '.join(map(str, s.constraints)) or 'none'}",
+        f"# optimiser: {s.optimiser} (budget {s.budget} evaluations, {result.evaluations} made, "
+        f"{result.iterations} iterations, {result.seconds:.1f} s), search design {result.search_kind}",
+        f"# free: {', '.join(f'{b.name} in [{b.low:g}, {b.high:g}]' for b in result.bounds)}",
+        f"# {s.objective}: {result.metrics_before[s.objective]:.6g} before, {result.metrics_after[s.objective]:.6g} "
+        f"after; constraints met: {result.feasible_before} before, {result.feasible_after} after",
+        "# The scenario's comments are not carried over; its values are, with the tuned ones replaced.",
+        "",
+    ]
+    return "\n".join(head) + tomli_w.dumps(data)
+
+
+def result_json(result: TuneResult, scenario: Scenario) -> dict[str, object]:
+    """``tune.json``: the objective and constraints before and after, the values, iterations and time."""
+    s = result.spec
+
+    def finite(x: float) -> float | None:
+        return x if math.isfinite(x) else None
+
+    gain_lows = [b.low for b in result.bounds if b.name in ("k1_min", "k23_min")]
+    return {
+        "scenario": scenario.name, "scenario_file": str(scenario.source_path) if scenario.source_path else None,
+        "controller": result.kind, "search_design": result.search_kind, "optimiser": s.optimiser,
+        "seed": s.seed, "robust_samples": s.robust, "starts": result.starts, "aggregate": s.aggregate,
+        "horizon_s": s.horizon_s or scenario.simulation.duration,
+        "objective": {"metric": s.objective, "before": finite(result.metrics_before[s.objective]),
+                      "after": finite(result.metrics_after[s.objective])},
+        "constraints": [{"metric": c.metric, "limit": c.limit, "before": finite(result.metrics_before[c.metric]),
+                         "after": finite(result.metrics_after[c.metric]),
+                         "met_after": result.metrics_after[c.metric] <= c.limit} for c in s.constraints],
+        "feasible_before": result.feasible_before, "feasible_after": result.feasible_after,
+        "values": {b.name: {"before": result.before[b.name], "after": result.after[b.name], "low": b.low,
+                            "high": b.high, "scale": "log" if b.log else "linear"} for b in result.bounds},
+        "metrics_before": {k: finite(v) for k, v in result.metrics_before.items()},
+        "metrics_after": {k: finite(v) for k, v in result.metrics_after.items()},
+        "gain_bound": ({"kappa_min_lowest_admitted": min(gain_lows),
+                        "note": "every candidate had k1_min, k23_min >= this > 0: kappa >= kappa_min > 0"}
+                       if gain_lows else None),
+        "evaluations": result.evaluations, "iterations": result.iterations, "seconds": result.seconds,
+        "best_score_by_iteration": [finite(h) for h in result.history],
+    }
+
+
+#: The axes of the Pareto front: peak wheel speed against settling time.
+PARETO_AXES: Final = ("settling_time_s", "peak_wheel_rad_s")
+
+
+@dataclass(frozen=True)
+class Marker:
+    """A reference design on the Pareto plane: its label and aggregate metrics on the tune's starts."""
+
+    label: str
+    metrics: dict[str, float]
+
+
+def markers(scenario: Scenario, result: TuneResult, others: Sequence[tuple[str, Scenario]] = ()) -> list[Marker]:
+    """The references of the Pareto plot, measured on the tune's starts with their own controllers: the scenario's
+    values (the start of the search), the tuned values, BC at the scenario's gains (where it gives them) and each
+    of ``others`` (label, scenario)."""
+    target = set_values(_with_horizon(scenario, result.spec.horizon_s).with_controller(result.kind), {})
+    how, scale = result.spec.aggregate, result.length_scale
+    out = [Marker("start (the scenario's values)", result.metrics_before),
+           Marker("tuned", result.metrics_after)]
+    ctl = target.controller
+    if None not in (ctl.k1, ctl.k2, ctl.k3) and result.kind != "bc":
+        out.append(Marker(f"BC (k = {ctl.k1:g}, {ctl.k2:g}, {ctl.k3:g})",
+                          measure(target.with_controller("bc"), result.poses, how, scale)))
+    for label, other in others:
+        out.append(Marker(label, measure(_with_horizon(other, result.spec.horizon_s), result.poses, how, scale)))
+    return out
+
+
+def pareto_figure(result: TuneResult, marks: Sequence[Marker]):
+    """The Pareto front of :data:`PARETO_AXES` among the candidates the search evaluated, with the markers."""
+    from matplotlib.figure import Figure
+
+    xn, yn = PARETO_AXES
+    pts = [(agg[xn], agg[yn]) for _, agg in result.candidates]
+    front = pareto_front(pts)
+    fig = Figure(figsize=(7.5, 5.0), layout="constrained")
+    ax = fig.add_subplot()
+    finite = [p for p in pts if all(map(math.isfinite, p))]
+    if finite:
+        ax.scatter(*zip(*finite, strict=True), s=6, color="0.75", label=f"candidates evaluated ({len(finite)})")
+    if front:
+        fx, fy = zip(*(pts[i] for i in front), strict=True)
+        ax.plot(fx, fy, "-o", ms=4, color="tab:blue", label=f"Pareto front ({len(front)} non-dominated)")
+    symbols = iter(("*", "s", "D", "^", "v", "P", "X"))
+    for m in marks:
+        x, y = m.metrics[xn], m.metrics[yn]
+        if math.isfinite(x) and math.isfinite(y):
+            ax.plot([x], [y], next(symbols, "o"), ms=11, label=m.label)
+    for c in result.spec.constraints:
+        if c.metric == xn:
+            ax.axvline(c.limit, color="tab:red", ls="--", lw=1, label=f"{c}")
+        elif c.metric == yn:
+            ax.axhline(c.limit, color="tab:red", ls="--", lw=1, label=f"{c}")
+    ax.set_xlabel(f"{result.spec.aggregate} settling time of e_x and e_y (s)")
+    ax.set_ylabel(f"{result.spec.aggregate} peak |wheel speed| (rad/s)")
+    ax.set_title(f"{result.kind}: peak wheel speed against settling time, {result.starts} starts")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig, front
+
+
+def pareto_page(result: TuneResult, scenario: Scenario, marks: Sequence[Marker], png: bytes,
+                front: Sequence[int]) -> str:
+    """``pareto.html``: the figure (embedded) and a table of the front's designs and the markers."""
+    import base64
+
+    import jinja2
+
+    xn, yn = PARETO_AXES
+    env = jinja2.Environment(autoescape=True, undefined=jinja2.StrictUndefined)
+    page = env.from_string(_PARETO_TEMPLATE)
+    names = [b.name for b in result.bounds]
+    rows = [{"values": [f"{result.candidates[i][0][n]:.4g}" for n in names],
+             "x": f"{result.candidates[i][1][xn]:.4g}", "y": f"{result.candidates[i][1][yn]:.4g}"} for i in front]
+
+    def show(v: float) -> str:
+        return f"{v:.4g}" if math.isfinite(v) else "never" if v > 0 else "-"
+
+    return page.render(title=f"fabc tune: {scenario.name}, {result.kind}", png=base64.b64encode(png).decode(),
+                       names=names, rows=rows, xn=xn, yn=yn, candidates=len(result.candidates),
+                       marks=[{"label": m.label, "x": show(m.metrics[xn]), "y": show(m.metrics[yn])}
+                              for m in marks],
+                       spec=result.spec, starts=result.starts)
+
+
+_PARETO_TEMPLATE = """<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>{{ title }}</title>
+<style>body{font-family:sans-serif;max-width:60em;margin:2em auto}table{border-collapse:collapse}
+td,th{border:1px solid #ccc;padding:2px 6px;text-align:right}</style></head><body>
+<h1>{{ title }}</h1>
+<p>Peak wheel speed against settling time ({{ spec.aggregate }} over {{ starts }} starts): the non-dominated designs
+among the {{ candidates }} candidates the search evaluated ({{ spec.optimiser }}, objective {{ spec.objective }},
+seed {{ spec.seed }}). A candidate's figures are those of the search design; the markers are measured with their
+own controllers on the same starts.</p>
+<img alt="Pareto front" src="data:image/png;base64,{{ png }}">
+<h2>References</h2>
+<table><tr><th>design</th><th>{{ xn }}</th><th>{{ yn }}</th></tr>
+{% for m in marks %}<tr><td style="text-align:left">{{ m.label }}</td><td>{{ m.x }}</td><td>{{ m.y }}</td></tr>
+{% endfor %}</table>
+<h2>The front</h2>
+<table><tr>{% for n in names %}<th>{{ n }}</th>{% endfor %}<th>{{ xn }}</th><th>{{ yn }}</th></tr>
+{% for r in rows %}<tr>{% for v in r["values"] %}<td>{{ v }}</td>{% endfor %}<td>{{ r.x }}</td><td>{{ r.y }}</td></tr>
+{% endfor %}</table>
+</body></html>
+"""
