@@ -173,8 +173,38 @@ def reproduce_figures() -> dict[str, object]:
     return out
 
 
+TUNE_TARGET_S = 180.0
+
+
+def tune_figures(workers: int = 2, robust: int = 32, budget: int = 600) -> dict[str, object]:
+    """A tune of case A's FABC ranges (``fabc tune case_a --objective peak_wheel_rad_s --constraint
+    settling_e_x_s<=3 --robust 32``, the default budget) timed in process, beside the issue's target of 3 minutes on
+    2 cores.  The baseline of the same run: one candidate's rollouts (the ``robust + 1`` starts, compiled batch
+    path) timed alone, from which ``evaluations x candidate / workers`` is the time of the evaluations alone."""
+    from toolkit.scenario import builtin_scenario, load_scenario
+    from toolkit.tune import Constraint, TuneSpec, evaluate_values, setup, tune
+
+    sc = load_scenario(builtin_scenario("case_a"))
+    spec = TuneSpec(objective="peak_wheel_rad_s", constraints=(Constraint("settling_e_x_s", 3.0),), robust=robust,
+                    budget=budget)
+    problem = setup(sc, "fabc", spec)
+    evaluate_values(problem.search, problem.states, problem.params, problem.length_scale)  # compiled, loaded
+    candidate_s = _best(lambda: evaluate_values(problem.search, problem.states, problem.params,
+                                                problem.length_scale), 3)
+    res = tune(sc, "fabc", spec, workers=workers)
+    evaluations_s = res.evaluations * candidate_s / workers
+    return {"scenario": "case_a", "robust_samples": robust, "starts": res.starts, "budget": budget,
+            "workers": workers, "evaluations": res.evaluations, "iterations": res.iterations,
+            "seconds": res.seconds, "candidate_s": candidate_s, "evaluations_alone_s": evaluations_s,
+            "seconds_over_evaluations": res.seconds / evaluations_s,
+            "objective_before": res.metrics_before["peak_wheel_rad_s"],
+            "objective_after": res.metrics_after["peak_wheel_rad_s"],
+            "settling_e_x_s_after": res.metrics_after["settling_e_x_s"], "feasible_after": res.feasible_after,
+            "target_s": TUNE_TARGET_S, "meets_target": res.seconds <= TUNE_TARGET_S}
+
+
 def run(mc_runs: int = 2000, workers: int = 2, peers: bool = False, c_iterations: int = 2_000_000,
-        benchmark: bool = False, reproduce: bool = False) -> dict[str, object]:
+        benchmark: bool = False, reproduce: bool = False, tune: bool = False) -> dict[str, object]:
     """Measure every figure; return them (with ratios) as a JSON-serialisable dict.
 
     ``peers``: also time the toolkit against its peers (:func:`peer_figures`) and judge the speed targets
@@ -259,6 +289,8 @@ def run(mc_runs: int = 2000, workers: int = 2, peers: bool = False, c_iterations
         out["benchmark"] = benchmark_figures(workers)
     if reproduce:
         out["reproduce"] = reproduce_figures()
+    if tune:
+        out["tune"] = tune_figures(workers)
     if peers:
         out["speed_targets"] = speed_targets(out)
     return out
@@ -291,6 +323,8 @@ def speed_targets(figures: dict[str, object]) -> list[dict[str, object]]:
     if "imports" in pe:
         target("modules of NOT_ON_THE_COMPILED_PATH or NOT_ON_A_WARM_RUN imported by a repeated fabc simulate",
                len(pe["imports"]["forbidden_imported"]), 0, "modules")
+    if "tune" in figures:
+        target("fabc tune case A, 32 robust samples, 2 cores", figures["tune"]["seconds"], TUNE_TARGET_S, "s")
     if "reproduce" in figures:
         target("fabc reproduce (process, empty cache)", figures["reproduce"]["cold_cache"]["process_s"],
                REPRODUCE_TARGET_S, "s")

@@ -433,7 +433,7 @@ def _run_bench(args: argparse.Namespace) -> int:
     from toolkit.bench import run
 
     figures = run(mc_runs=args.runs, workers=args.workers, peers=args.peers, benchmark=args.benchmark,
-                  reproduce=args.reproduce)
+                  reproduce=args.reproduce, tune=args.tune)
     if args.json:
         print(json.dumps(figures, indent=2))
         return 0
@@ -478,6 +478,15 @@ def _run_bench(args: argparse.Namespace) -> int:
         engines = ", ".join(f"{e} {pdf[e + '_s']:.1f} s" for e in ("chromium", "weasyprint")
                             if pdf.get(e + "_s") is not None)
         console.print(f"its PDF step alone (the report it wrote, in process): {engines}; auto uses {pdf['auto_uses']}")
+    if args.tune:
+        tu = figures["tune"]
+        console.print(f"fabc tune case A (FABC ranges, {tu['robust_samples']} robust samples, "
+                      f"{tu['workers']} workers): "
+                      f"{tu['seconds']:.1f} s for {tu['evaluations']} candidates ({tu['evaluations_alone_s']:.1f} s of "
+                      f"rollouts alone, {tu['candidate_s'] * 1e3:.0f} ms a candidate; "
+                      f"{tu['seconds_over_evaluations']:.2f}x), peak {tu['objective_before']:.3f} -> "
+                      f"{tu['objective_after']:.3f} rad/s, target {tu['target_s']:.0f} s: "
+                      f"{'met' if tu['meets_target'] else 'NOT met'}")
     return 0
 
 
@@ -937,6 +946,8 @@ def build_parser() -> argparse.ArgumentParser:
     be.add_argument("--reproduce", action="store_true",
                     help="also time fabc reproduce as whole processes (empty and warm cache) and its PDF step by each "
                          "engine (about 3 minutes)")
+    be.add_argument("--tune", action="store_true",
+                    help="also time fabc tune of case A's FABC ranges with 32 robust samples (about a minute)")
     be.set_defaults(func=_run_bench)
 
     cmp_ = sub.add_parser("compare", help="run BC and FABC on a scenario; print Table 3 and the other metrics")
