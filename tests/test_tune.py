@@ -263,3 +263,75 @@ def test_bad_input_exits_2_and_writes_nothing(tmp_path, capsys):
     assert main(["tune", "case_a", "--objective", "iae_position", "--free", "k9", "--out", str(out)]) == 2
     assert "no parameter k9" in capsys.readouterr().err
     assert not out.exists()
+
+
+# ---- the gradient-based optimiser (toolkit.tune_gradient) -------------------------------------------------------
+def _rows(n, e_x, e_y=None, left=None):
+    o = np.zeros((6, n))
+    o[4] = e_x
+    o[5] = 0.0 if e_y is None else e_y
+    if left is not None:
+        o[0] = left
+    return o
+
+
+@given(st.lists(st.floats(-50, 50), min_size=2, max_size=60))
+def test_the_peak_surrogate_bounds_the_peak_from_above_within_log_n_over_beta(values):
+    import casadi as ca
+
+    from toolkit import tune_gradient as tg
+
+    y = np.array(values)
+    n = len(y)
+    t = np.arange(n) * 0.1
+    peak = float(np.max(np.abs(y)))
+    scale = max(peak, 1e-9)
+    got = float(tg._metric(ca, "peak_wheel_left_rad_s", ca.DM(_rows(n, 0.0, left=y)), t, trapezoid_weights(t), 0.1,
+                           {"peak_wheel_left_rad_s": scale}, 1.0))
+    beta = tg.SHARPNESS / scale
+    assert peak - 1e-9 <= got <= peak + math.log(n) / beta + tg.EPSILON * scale + 1e-9
+
+
+@given(st.lists(st.floats(-3, 3), min_size=3, max_size=60), st.floats(0.0, 6.0))
+def test_the_settling_surrogate_met_implies_the_settling_time_is_met(values, limit):
+    """Surrogate <= 1 (IPOPT's constraint) implies toolkit.metrics' settling time <= the limit: never optimistic."""
+    import casadi as ca
+
+    from toolkit import tune_gradient as tg
+
+    e = np.array(values)
+    n = len(e)
+    T = 0.1
+    t = np.arange(n) * T
+    band = 1.0
+    got = float(tg._metric(ca, "settling_e_x_s", ca.DM(_rows(n, e)), t, trapezoid_weights(t), T,
+                           {"settling_e_x_s": limit}, band))
+    if got <= 1.0:
+        s = settling_time(t, e, band)
+        assert s is not None and s <= limit + 1e-12
+
+
+def test_ipopt_refuses_a_settling_objective():
+    with pytest.raises(tn.TuneError, match="no useful gradient"):
+        tn.TuneSpec(objective="settling_time_s", optimiser="ipopt")
+
+
+def test_ipopt_tune_improves_the_objective_and_keeps_the_constraint(tmp_path):
+    out = tmp_path / "ipopt"
+    code = main(["tune", "case_a", "--objective", "peak_wheel_rad_s", "--constraint", "settling_e_x_s<=3",
+                 "--robust", "2", "--horizon", "5", "--optimiser", "ipopt", "--budget", "12", "--workers", "1",
+                 "--out", str(out)])
+    assert code == 0
+    doc = json.loads((out / "tune.json").read_text())
+    assert doc["optimiser"] == "ipopt" and doc["optimiser_info"]["iterations"] <= 12
+    assert doc["objective"]["after"] < doc["objective"]["before"]
+    assert doc["feasible_after"] is True
+    # the reported figures are the metrics themselves: the numpy engine from the nominal start agrees
+    tuned = load_scenario(out / "tuned.toml")
+    sc = dataclasses.replace(tuned, simulation=dataclasses.replace(tuned.simulation, duration=5.0))
+    per = []
+    for x0, y0, th0 in _starts(doc, sc):
+        res = simulate(_moved(sc, x0, y0, th0))
+        per.append(_reference_metrics(res.followers[0], res.t))
+    assert float(np.mean([p["peak_wheel_rad_s"] for p in per])) == pytest.approx(doc["objective"]["after"],
+                                                                                    rel=1e-9)

@@ -977,9 +977,10 @@ def build_parser() -> argparse.ArgumentParser:
     tn.add_argument("--bound", action="append", default=[], metavar="NAME=LOW:HIGH",
                     help="a free parameter's search box (default: a decade either side of the scenario's value)")
     tn.add_argument("--controller", metavar="NAME|FILE", help="the controller to tune (default: the scenario's)")
-    tn.add_argument("--optimiser", choices=("de", "nelder-mead"), default="de",
+    tn.add_argument("--optimiser", choices=("de", "nelder-mead", "ipopt"), default="de",
                     help="de: scipy's differential evolution (default); nelder-mead: scipy's, from the scenario's "
-                         "values")
+                         "values; ipopt: IPOPT (CasADi's) from the scenario's values, with gradients of a smooth "
+                         "surrogate (log-sum-exp peaks) by automatic differentiation of the rollout")
     tn.add_argument("--budget", type=_positive_int("--budget"), default=600,
                     help="the most candidates to evaluate (default 600)")
     tn.add_argument("--popsize", type=_int_at_least("--popsize", 2), default=6,

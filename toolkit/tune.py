@@ -64,8 +64,9 @@ OUTPUTS: Final = ("wheel_left", "wheel_right", "v", "omega", "e_x", "e_y")
 AGGREGATES: Final = ("mean", "worst")
 
 #: Optimisers: ``de`` scipy's differential evolution (global, population-based; the default), ``nelder-mead``
-#: scipy's Nelder-Mead from the scenario's values (local).
-OPTIMISERS: Final = ("de", "nelder-mead")
+#: scipy's Nelder-Mead from the scenario's values (local), ``ipopt`` IPOPT on a smooth surrogate with gradients by
+#: CasADi's automatic differentiation of the rollout (local; :mod:`toolkit.tune_gradient`).
+OPTIMISERS: Final = ("de", "nelder-mead", "ipopt")
 
 #: A design whose baked parameters are searched through an equivalent design with them at run time.
 SEARCH_DESIGNS: Final[dict[str, str]] = {"fabc": "fabc_scaled"}
@@ -145,6 +146,10 @@ class TuneSpec:
             raise TuneError(f"--aggregate: one of {', '.join(AGGREGATES)}, got {self.aggregate!r}")
         if self.optimiser not in OPTIMISERS:
             raise TuneError(f"--optimiser: one of {', '.join(OPTIMISERS)}, got {self.optimiser!r}")
+        if self.optimiser == "ipopt":
+            from toolkit.tune_gradient import check_spec
+
+            check_spec(self)
         if not 0 <= self.robust <= MAX_ROBUST:
             raise TuneError(f"--robust: between 0 and {MAX_ROBUST} samples, got {self.robust}")
         if not 1 <= self.budget <= MAX_BUDGET:
@@ -181,6 +186,8 @@ class TuneResult:
     """The robust set's starting poses (the nominal one first)."""
     length_scale: float = 1000.0
     """The scenario's length scale for the settling bands (1000 in mm, 1 in m)."""
+    optimiser_info: dict[str, object] = dataclasses.field(default_factory=dict)
+    """What the optimiser reports of itself (IPOPT: its return status, iterations, evaluations, the surrogate)."""
 
 
 def check_metric(option: str, name: str) -> None:
@@ -524,6 +531,7 @@ def tune(scenario: Scenario, kind: str | None, spec: TuneSpec, *, workers: int =
     zb = [(math.log(b.low), math.log(b.high)) if b.log else (b.low, b.high) for b in problem.bounds]
     history: list[float] = []
     iterations = 0
+    gradient_info: dict[str, object] = {}
 
     def run(ev: _Evaluator) -> None:
         nonlocal iterations
@@ -538,7 +546,17 @@ def tune(scenario: Scenario, kind: str | None, spec: TuneSpec, *, workers: int =
                 progress(ev.evaluations, spec.budget, ev.best[0])
             return None
 
-        if spec.optimiser == "de":
+        if spec.optimiser == "ipopt":
+            from toolkit.tune_gradient import solve
+
+            start_rows = _candidates_rows(problem, problem.decode(z0)[None, :])[0]
+            z_opt, iterates, info = solve(problem, spec, zb, z0, start_rows, progress)
+            gradient_info.update(info)
+            iterations = int(info["iterations"])
+            points = [np.clip(zi, [lo for lo, _ in zb], [hi for _, hi in zb]) for zi in (*iterates, z_opt)]
+            ev(np.array(points).T)  # every iterate measured exactly (one batch), the solution last
+            history.extend(score(agg, spec) for _, agg in ev.archive[1:])
+        elif spec.optimiser == "de":
             pop = spec.popsize * len(zb)
             maxiter = max(1, (spec.budget - 1) // pop - 1)
             differential_evolution(ev, zb, popsize=spec.popsize, maxiter=maxiter, seed=spec.seed, polish=False,
@@ -569,7 +587,7 @@ def tune(scenario: Scenario, kind: str | None, spec: TuneSpec, *, workers: int =
         evaluations=ev.evaluations, iterations=iterations, seconds=time.perf_counter() - started,
         starts=len(problem.states), history=tuple(history),
         candidates=tuple((problem.values(x), agg) for x, agg in ev.archive), poses=tuple(poses(problem)),
-        length_scale=problem.length_scale)
+        length_scale=problem.length_scale, optimiser_info=gradient_info)
 
 
 def poses(problem: Problem) -> list[tuple[float, float, float]]:
@@ -679,6 +697,7 @@ def result_json(result: TuneResult, scenario: Scenario) -> dict[str, object]:
                         "note": "every candidate had k1_min, k23_min >= this > 0: kappa >= kappa_min > 0"}
                        if gain_lows else None),
         "evaluations": result.evaluations, "iterations": result.iterations, "seconds": result.seconds,
+        "optimiser_info": result.optimiser_info or None,
         "best_score_by_iteration": [finite(h) for h in result.history],
     }
 
