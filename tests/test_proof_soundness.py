@@ -220,14 +220,33 @@ def _mp_eval(expr: sp.Expr, values: dict[sp.Symbol, sp.Expr], dps: int):
         return mpmath.mpmathify(fn(*[_mp(values[s]) for s in syms]))
 
 
+def _subterm_digits(expr: sp.Expr, values) -> int:
+    """Decimal digits of the largest magnitude among ``expr``'s subexpressions at the point (0 if none exceeds 1)."""
+    digits = 0
+    for sub in sp.preorder_traversal(expr):
+        if sub.is_Atom:
+            continue
+        try:
+            v = _mp_eval(sub, values, 30)
+            size = abs(v)
+        except Exception:  # a subterm that mpmath cannot evaluate alone: the whole is checked below as before
+            continue
+        if mpmath.isfinite(size) and size > 1:
+            digits = max(digits, int(mpmath.ceil(mpmath.log10(size))))
+    return digits
+
+
 def _value_and_error(expr: sp.Expr, values) -> tuple[mpmath.mpf, mpmath.mpf]:
     """expr at the exact point and an error bound.  At a rational value (SymPy's exact evaluation) the error is 0;
     otherwise the precision doubles from 50 digits until two values agree to half the digits, and the bound is
     1000 x their distance plus 10^-digits.  An expression that is not real at the point fails, even when complex
     intermediates cancel to a real number (mpmath keeps the type mpc then, e.g. sqrt(-1) * sqrt(-1))."""
     # terms that cancel (cosh(u)^2 - sinh(u)^2 at u = 100, even inside a product) lose digits: double the precision
-    # until two evaluations agree to a margin, and take their distance as the error
-    dps, lo = 50, _mp_eval(expr, values, 50)
+    # until two evaluations agree to a margin, and take their distance as the error.  Two evaluations that agree
+    # prove nothing while the terms are larger than the precision can resolve (exp(950) - exp(950) - 92.76 is 0 at
+    # 50 and at 100 digits alike): start with the largest subterm's digits on top of the 50.
+    dps = 50 + _subterm_digits(expr, values)
+    lo = _mp_eval(expr, values, dps)
     # the expression is a real number at the point, computed without complex intermediates
     assert not isinstance(lo, mpmath.mpc), f"{expr} is not real at {values} (complex arithmetic gives {lo})"
     exact = expr.xreplace(values)

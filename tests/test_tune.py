@@ -335,3 +335,21 @@ def test_ipopt_tune_improves_the_objective_and_keeps_the_constraint(tmp_path):
         per.append(_reference_metrics(res.followers[0], res.t))
     assert float(np.mean([p["peak_wheel_rad_s"] for p in per])) == pytest.approx(doc["objective"]["after"],
                                                                                     rel=1e-9)
+
+
+def test_the_shipped_tuned_scenario_meets_its_stated_target():
+    """toolkit/scenarios/case_a_tuned.toml (written from a fabc tune, the command at its head): over the nominal start
+    and the 32 of seed 0, the worst e_x settling time is within 3 s and the worst peak wheel speed is the header's
+    7.201 rad/s, a third of the rule's ranges' worst (case_a.toml) on the same starts; the nominal start again on
+    the numpy engine, measured by toolkit.metrics."""
+    tuned = load_scenario(builtin_scenario("case_a_tuned"))
+    rule = load_scenario(builtin_scenario("case_a"))
+    starts = _starts({"robust_samples": 32, "seed": 0}, tuned)
+    worst = tn.measure(tuned, starts, "worst", 1000.0)
+    assert worst["settling_e_x_s"] <= 3.0
+    assert worst["peak_wheel_rad_s"] == pytest.approx(7.201, abs=5e-4)
+    assert worst["peak_wheel_rad_s"] < tn.measure(rule, starts, "worst", 1000.0)["peak_wheel_rad_s"] / 3
+    res = simulate(tuned)
+    ref = _reference_metrics(res.followers[0], res.t)
+    assert ref["settling_e_x_s"] <= 3.0 and ref["peak_wheel_rad_s"] <= 7.201
+    assert tuned.controller.fuzzy.k1_min > 0 and tuned.controller.fuzzy.k23_min > 0

@@ -176,11 +176,15 @@ def reproduce_figures() -> dict[str, object]:
 TUNE_TARGET_S = 180.0
 
 
-def tune_figures(workers: int = 2, robust: int = 32, budget: int = 600) -> dict[str, object]:
+def tune_figures(workers: int = 2, robust: int = 32, budget: int = 600, ipopt_iterations: int = 40
+                 ) -> dict[str, object]:
     """A tune of case A's FABC ranges (``fabc tune case_a --objective peak_wheel_rad_s --constraint
     settling_e_x_s<=3 --robust 32``, the default budget) timed in process, beside the issue's target of 3 minutes on
     2 cores.  The baseline of the same run: one candidate's rollouts (the ``robust + 1`` starts, compiled batch
-    path) timed alone, from which ``evaluations x candidate / workers`` is the time of the evaluations alone."""
+    path) timed alone, from which ``evaluations x candidate / workers`` is the time of the evaluations alone.
+
+    The same tune by IPOPT (``--optimiser ipopt --budget ipopt_iterations``) beside it: wall time and final
+    objective of both optimisers, measured alike (the target design's metrics)."""
     from toolkit.scenario import builtin_scenario, load_scenario
     from toolkit.tune import Constraint, TuneSpec, evaluate_values, setup, tune
 
@@ -193,14 +197,23 @@ def tune_figures(workers: int = 2, robust: int = 32, budget: int = 600) -> dict[
                                                 problem.length_scale), 3)
     res = tune(sc, "fabc", spec, workers=workers)
     evaluations_s = res.evaluations * candidate_s / workers
-    return {"scenario": "case_a", "robust_samples": robust, "starts": res.starts, "budget": budget,
-            "workers": workers, "evaluations": res.evaluations, "iterations": res.iterations,
-            "seconds": res.seconds, "candidate_s": candidate_s, "evaluations_alone_s": evaluations_s,
-            "seconds_over_evaluations": res.seconds / evaluations_s,
-            "objective_before": res.metrics_before["peak_wheel_rad_s"],
-            "objective_after": res.metrics_after["peak_wheel_rad_s"],
-            "settling_e_x_s_after": res.metrics_after["settling_e_x_s"], "feasible_after": res.feasible_after,
-            "target_s": TUNE_TARGET_S, "meets_target": res.seconds <= TUNE_TARGET_S}
+    out: dict[str, object] = {
+        "scenario": "case_a", "robust_samples": robust, "starts": res.starts, "budget": budget,
+        "workers": workers, "evaluations": res.evaluations, "iterations": res.iterations,
+        "seconds": res.seconds, "candidate_s": candidate_s, "evaluations_alone_s": evaluations_s,
+        "seconds_over_evaluations": res.seconds / evaluations_s,
+        "objective_before": res.metrics_before["peak_wheel_rad_s"],
+        "objective_after": res.metrics_after["peak_wheel_rad_s"],
+        "settling_e_x_s_after": res.metrics_after["settling_e_x_s"], "feasible_after": res.feasible_after,
+        "target_s": TUNE_TARGET_S, "meets_target": res.seconds <= TUNE_TARGET_S}
+    if ipopt_iterations:
+        ip = tune(sc, "fabc", dataclasses.replace(spec, optimiser="ipopt", budget=ipopt_iterations),
+                  workers=workers)
+        out["ipopt"] = {"iterations": ip.iterations, "seconds": ip.seconds,
+                        "objective_after": ip.metrics_after["peak_wheel_rad_s"],
+                        "settling_e_x_s_after": ip.metrics_after["settling_e_x_s"],
+                        "feasible_after": ip.feasible_after, **ip.optimiser_info}
+    return out
 
 
 def run(mc_runs: int = 2000, workers: int = 2, peers: bool = False, c_iterations: int = 2_000_000,

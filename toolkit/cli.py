@@ -229,21 +229,29 @@ def _run_simulate(args: argparse.Namespace) -> int:
     console = Console(stderr=True)
     out = Path(args.out)
     try:
-        key, result, text = _warm_run(args)
+        key, result, text = _warm_run(args) if not args.firing else (None, None, None)
         with output_folder(out) as (stage, outputs):
+            firing = None
             if result is None:
                 scenario = _scenario(args.scenario)
                 scenario = scenario.with_controller(args.controller or scenario.controller.kind)
+                if args.firing and args.mode != "sampled":
+                    raise ToolkitValueError("--firing: the rule-firing traces are of the sampled-data loop; "
+                                            "drop --mode continuous")
+                if args.firing:  # before the run: a controller without schedules is an error before any work
+                    from toolkit.firing import firing_csv, firing_traces
+
+                    firing = firing_csv(firing_traces(scenario))
                 on_plan = None if key is None else functools.partial(_keep_plan, key)
                 result = _simulate_with_progress(scenario, scenario.controller.kind, args.mode, console,
                                                  args.engine, on_plan)
                 text = scenario.source_text
-            write_run_files(stage, result, metrics_document(result), text)
+            write_run_files(stage, result, metrics_document(result), text, firing)
             outputs.commit()
     except _expected_errors() as exc:
         return _fail(console, exc)
-    console.print(f"wrote {out / 'timeseries.csv'} and {out / 'metrics.json'} "
-                  f"({result.info.get('engine', 'numpy')} engine)")
+    console.print(f"wrote {out / 'timeseries.csv'}{', ' + str(out / 'firing.csv') if args.firing else ''} and "
+                  f"{out / 'metrics.json'} ({result.info.get('engine', 'numpy')} engine)")
     return 0
 
 
@@ -487,6 +495,11 @@ def _run_bench(args: argparse.Namespace) -> int:
                       f"{tu['seconds_over_evaluations']:.2f}x), peak {tu['objective_before']:.3f} -> "
                       f"{tu['objective_after']:.3f} rad/s, target {tu['target_s']:.0f} s: "
                       f"{'met' if tu['meets_target'] else 'NOT met'}")
+        if "ipopt" in tu:
+            ip = tu["ipopt"]
+            console.print(f"the same tune by IPOPT ({ip['iterations']} iterations, {ip['return_status']}): "
+                          f"{ip['seconds']:.1f} s, peak {ip['objective_after']:.3f} rad/s, constraints met: "
+                          f"{ip['feasible_after']}")
     return 0
 
 
@@ -714,9 +727,11 @@ def _reproduce_steps(args: argparse.Namespace, stage: Path, names: Sequence[str]
         begin(0)
         begin(1)
         run_dirs, fast = [], {}
-        for name in ("case_a", "case_b", "case_a_table3_fit", "case_a_saturated", "case_b_saturated"):
+        for name in ("case_a", "case_b", "case_a_table3_fit", "case_a_tuned", "case_a_saturated",
+                     "case_b_saturated"):
             scenario = load_scenario(builtin_scenario(name))
-            for kind in ("bc", "fabc"):
+            # the tuned variant changes FABC's ranges only: its BC is case_a's, run once
+            for kind in ("fabc",) if name == "case_a_tuned" else ("bc", "fabc"):
                 res = _simulate_with_progress(scenario.with_controller(kind), kind, "sampled", console, args.engine)
                 d = stage / "runs" / name / kind
                 d.mkdir(parents=True)
@@ -872,6 +887,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--out", required=True, type=_path("--out"), help="output folder")
     sim.add_argument("--engine", choices=("auto", "numpy", "compiled"), default="auto",
                      help="compiled C closed loop (auto: when a C compiler is there and the scenario allows it)")
+    sim.add_argument("--firing", action="store_true",
+                     help="also write firing.csv: each gain schedule's rule-firing strengths at every sample "
+                          "(columns <schedule>.r<k>_<follower>; from the numpy engine's loop)")
     sim.set_defaults(func=_run_simulate)
 
     cg = sub.add_parser("codegen", help="generate C for a controller, compile it, load it back")

@@ -108,8 +108,9 @@ def csv_rows(table: np.ndarray) -> bytes:
 
 
 def write_run_files(folder: Path, result: SimulationResult, metrics: dict[str, object],
-                    scenario_text: str | None = None) -> tuple[Path, Path]:
-    """Write a run into the (new, empty) ``folder``: ``timeseries.csv``, ``scenario.toml`` and ``metrics.json``.
+                    scenario_text: str | None = None, firing_csv: str | None = None) -> tuple[Path, Path]:
+    """Write a run into the (new, empty) ``folder``: ``timeseries.csv``, ``scenario.toml`` and ``metrics.json``
+    (and ``firing.csv``, the rule-firing traces of :func:`toolkit.firing.firing_csv`, when given).
 
     ``metrics.json`` holds ``format`` (:data:`RUN_FORMAT`), ``files`` (SHA-256 and size in bytes of the other
     files, so a reader can tell that they are the ones written here), ``info`` and the metrics.  Every number is
@@ -141,6 +142,10 @@ def write_run_files(folder: Path, result: SimulationResult, metrics: dict[str, o
             raw = scenario_text.encode("utf-8")
             (folder / "scenario.toml").write_bytes(raw)
             files["scenario.toml"] = {"sha256": hashlib.sha256(raw).hexdigest(), "bytes": len(raw)}
+        if firing_csv is not None:
+            raw = firing_csv.encode("utf-8")
+            (folder / "firing.csv").write_bytes(raw)
+            files["firing.csv"] = {"sha256": hashlib.sha256(raw).hexdigest(), "bytes": len(raw)}
         from toolkit import __version__
         from toolkit.atomic import MARKER
 

@@ -43,6 +43,8 @@ __all__ = ["MARKER", "RUN_FORMAT", "RunDir", "RunDirError", "read_run_dir"]
 METRICS: Final = "metrics.json"
 TIMESERIES: Final = "timeseries.csv"
 SCENARIO: Final = "scenario.toml"
+#: The optional rule-firing traces (``fabc simulate --firing``, :mod:`toolkit.firing`).
+FIRING: Final = "firing.csv"
 
 _MAX_PROBLEMS = 20
 
@@ -91,6 +93,7 @@ class _FileEntry(_Model):
 class _Files(_Model):
     timeseries: _FileEntry = Field(alias=TIMESERIES)
     scenario: _FileEntry | None = Field(default=None, alias=SCENARIO)
+    firing: _FileEntry | None = Field(default=None, alias=FIRING)
 
 
 class _Info(_Model):
@@ -476,6 +479,8 @@ def read_run_dir(path: str | Path) -> RunDir:
     _check_marker(folder / MARKER)
     files = doc["files"]
     raw_csv = _check_file(folder, TIMESERIES, files[TIMESERIES])
+    if files.get(FIRING) is not None:  # listed: it must be as written, though no report reads it yet
+        _check_file(folder, FIRING, files[FIRING])
     scenario_text = None
     if files.get(SCENARIO) is not None:
         scenario_text = _decode(folder / SCENARIO, _check_file(folder, SCENARIO, files[SCENARIO]))

@@ -1024,7 +1024,8 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
 
 def builtin_scenario(name: str) -> Path:
     """Path of a scenario shipped with the toolkit: ``"case_a"``, ``"case_b"`` (paper, Eqs. 32-35), or
-    ``"case_a_table3_fit"`` (case A with membership ranges fitted to Table 3's FABC peaks)."""
+    ``"case_a_table3_fit"`` (case A with membership ranges fitted to Table 3's FABC peaks), ``"case_a_tuned"``
+    (ranges tuned by ``fabc tune``), and the saturated variants (:data:`toolkit.scenarios.BUILTIN_SCENARIOS`)."""
     if name not in BUILTIN_SCENARIOS:
         raise ScenarioError(f"unknown built-in scenario {name!r}; available: {', '.join(BUILTIN_SCENARIOS)}")
     return Path(str(resources.files("toolkit.scenarios").joinpath(f"{name}.toml")))

@@ -655,7 +655,8 @@ def tuned_toml(scenario: Scenario, result: TuneResult, command: str) -> str:
     data["name"] = f"{data.get('name', scenario.name)}_tuned"
     s = result.spec
     head = [
-        f"# Tuned by fabc tune from {scenario.source_path or scenario.name} ({command}).",
+        f"# Tuned by fabc tune from {scenario.source_path.name if scenario.source_path else scenario.name} "
+        f"({command}).",
         f"# objective: {s.aggregate} {s.objective} over {result.starts} starts (the nominal one and {s.robust} drawn "
         f"from [sweep], seed {s.seed}), {s.horizon_s or scenario.simulation.duration:g} s simulated",
         f"# constraints: {', '.join(map(str, s.constraints)) or 'none'}",
@@ -756,6 +757,7 @@ def pareto_figure(result: TuneResult, marks: Sequence[Marker]):
             ax.axvline(c.limit, color="tab:red", ls="--", lw=1, label=f"{c}")
         elif c.metric == yn:
             ax.axhline(c.limit, color="tab:red", ls="--", lw=1, label=f"{c}")
+    ax.set_yscale("log")  # the front spans decades; a candidate far off it would flatten a linear axis
     ax.set_xlabel(f"{result.spec.aggregate} settling time of e_x and e_y (s)")
     ax.set_ylabel(f"{result.spec.aggregate} peak |wheel speed| (rad/s)")
     ax.set_title(f"{result.kind}: peak wheel speed against settling time, {result.starts} starts")

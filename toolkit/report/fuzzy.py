@@ -1,7 +1,10 @@
 """The report section on FABC's two fuzzy systems: their membership functions (the paper's lost Figures 2-3, with the
-toolkit's ranges), their control surfaces and the exact rule coverage (:mod:`toolkit.fuzzy.diagnostics`)."""
+toolkit's ranges), their control surfaces, the exact rule coverage (:mod:`toolkit.fuzzy.diagnostics`) and the
+rule-firing traces of the scenario's FABC run as heat maps (:mod:`toolkit.firing`)."""
 
 from __future__ import annotations
+
+import numpy as np
 
 from toolkit.report.inputs import ExtraSection, ReportFigure, ReportTable
 
@@ -9,6 +12,9 @@ __all__ = ["COVERAGE_THRESHOLDS", "fuzzy_section"]
 
 #: The firing levels below which the section looks for uncovered boxes (0: where no rule fires at all).
 COVERAGE_THRESHOLDS: tuple[float, ...] = (0.0, 0.25, 0.5)
+
+#: The seconds of the run the firing heat map shows (the start-up, where the rules change).
+FIRING_WINDOW_S: float = 5.0
 
 
 def _boxes_text(boxes) -> str:
@@ -21,12 +27,14 @@ def _boxes_text(boxes) -> str:
 
 def fuzzy_section(scenario_name: str = "case_a") -> ExtraSection:
     """The section for the FABC systems built from ``scenario_name``'s ``[controller.fuzzy]`` ranges."""
+    from toolkit.firing import firing_traces, plot_heatmap
     from toolkit.fuzzy import kappa1_system, kappa23_system
     from toolkit.fuzzy.diagnostics import coverage_gaps
     from toolkit.plots import figure_to_svg_base64, plot_fuzzy_system
     from toolkit.scenario import builtin_scenario, load_scenario
 
-    ranges = load_scenario(builtin_scenario(scenario_name)).controller.fuzzy
+    scenario = load_scenario(builtin_scenario(scenario_name))
+    ranges = scenario.controller.fuzzy
     systems = (("kappa_1 (inputs e_x, d/dt e_theta)", kappa1_system(ranges)),
                ("kappa = kappa_2 = kappa_3 (inputs e~, d/dt e~)", kappa23_system(ranges)))
     rows = []
@@ -34,6 +42,18 @@ def fuzzy_section(scenario_name: str = "case_a") -> ExtraSection:
         rows.append((label, *(_boxes_text(coverage_gaps(system, t)) for t in COVERAGE_THRESHOLDS)))
     figures = tuple(ReportFigure(f"{label}: membership functions ({scenario_name}'s ranges) and the control surface",
                                  figure_to_svg_base64(plot_fuzzy_system(system))) for label, system in systems)
+    (traces,) = firing_traces(scenario, "fabc")[:1]
+    figures += (ReportFigure(f"Rule firing over {scenario_name}'s FABC run, first {FIRING_WINDOW_S:g} s: rule k of "
+                             "Table 1 (row-major: d/dt input's term, then the input's) against time, darker = "
+                             "stronger (fabc simulate --firing writes these traces as firing.csv)",
+                             figure_to_svg_base64(plot_heatmap(traces, until_s=FIRING_WINDOW_S))),)
+    activity = []
+    for tr in traces.schedules:
+        fired = (tr.strengths > 0).any(axis=1)
+        dominant = np.bincount(np.argmax(tr.strengths, axis=0), minlength=len(tr.labels))
+        top = int(np.argmax(dominant))
+        activity.append((tr.schedule, f"{int(fired.sum())} of {len(tr.labels)}",
+                         f"r{top + 1}: {tr.labels[top]} ({100 * dominant[top] / tr.strengths.shape[1]:.0f} %)"))
     return ExtraSection(
         title="FABC's fuzzy systems: membership functions, control surfaces and rule coverage",
         paragraphs=(
@@ -48,6 +68,9 @@ def fuzzy_section(scenario_name: str = "case_a") -> ExtraSection:
         ),
         tables=(ReportTable("Boxes of the input universe where every rule fires below the threshold",
                             ("system", *(("no rule fires" if t == 0 else f"firing < {t:g}")
-                                         for t in COVERAGE_THRESHOLDS)), tuple(rows)),),
+                                         for t in COVERAGE_THRESHOLDS)), tuple(rows)),
+                ReportTable(f"Rules over {scenario_name}'s FABC run (every sample)",
+                            ("schedule", "rules that ever fire", "the rule firing strongest most often (share of "
+                                                                 "samples)"), tuple(activity))),
         figures=figures,
     )

@@ -515,7 +515,7 @@ def _check_context(check: Mapping[str, Any]) -> dict[str, Any]:
 # The argument: summary, peaks that compare like with like, trade-offs, variants, realism
 # --------------------------------------------------------------------------------------------------
 
-VARIANTS: Mapping[str, str] = {"case_a_table3_fit": "case_a", "case_a_saturated": "case_a",
+VARIANTS: Mapping[str, str] = {"case_a_table3_fit": "case_a", "case_a_tuned": "case_a", "case_a_saturated": "case_a",
                                "case_b_saturated": "case_b"}
 """Scenarios shown compactly beside the one they vary (an overlay figure and table rows, not a full section)."""
 
@@ -780,7 +780,9 @@ def _method(inputs: ReportInputs) -> list[tuple[str, str]]:
                     ".venv/bin/fabc reproduce); one run: fabc simulate SCENARIO --controller bc|fabc --out DIR"),
         ("fitted values", "r, b, c: fitted in closed form to BC's Table 3 peaks (case_a.toml's [robot] comment). "
                           "case_a_table3_fit's ranges: scripts/fit_table3.py, Nelder-Mead on k1_max, k23_max, "
-                          "e_tilde_max, e_tilde_dot_max from case_a.toml's values, minima at a tenth of the maxima"),
+                          "e_tilde_max, e_tilde_dot_max from case_a.toml's values, minima at a tenth of the maxima. "
+                          "case_a_tuned's ranges: fabc tune (differential evolution), the worst-case peak wheel "
+                          "speed minimised with e_x settled within 3 s over 33 starts (the command heads the file)"),
         ("fuzzy systems", "two Mamdani systems (min for AND and implication, max aggregation, centroid "
                           "defuzzification), triangular and trapezoidal terms spanning the ranges of the scenario, "
                           "the rules of the paper's Table 1; the rates d/dt e_θ and d/dt ẽ by backward difference "

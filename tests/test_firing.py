@@ -1,0 +1,108 @@
+"""Rule-firing traces (toolkit.firing, fabc simulate --firing).
+
+Reference: the firing strengths of Table 1's rules recomputed here from the run's own timeseries (the FABC inputs
+e_x, e~ = e_theta - e_y and their backward differences, as toolkit/designs/fabc.py defines them), with
+scikit-fuzzy's trimf for the memberships and min for AND.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+import skfuzzy as fuzz
+
+from toolkit.cli import main
+from toolkit.firing import firing_csv, firing_traces, rule_labels
+from toolkit.fuzzy import MamdaniSystem, Rule, Term, Tri, Variable
+from toolkit.fuzzy.paper import INPUT_TERMS, TABLE1
+from toolkit.rundir import RunDirError, read_run_dir
+from toolkit.scenario import builtin_scenario, load_scenario
+from toolkit.simulation import simulate
+
+
+def _short(name: str, duration: float):
+    sc = load_scenario(builtin_scenario(name))
+    return dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, duration=duration))
+
+
+def _mu(x: np.ndarray, e_max: float) -> dict[str, np.ndarray]:
+    e, h = e_max, e_max / 2
+    x = np.clip(x, -e, e)
+    feet = {"nb": (-e, -e, -h), "ns": (-e, -h, 0.0), "z": (-h, 0.0, h), "ps": (0.0, h, e), "pb": (h, e, e)}
+    return {term: fuzz.trimf(x, list(abc)) for term, abc in feet.items()}
+
+
+def _wrap(a: np.ndarray) -> np.ndarray:
+    return (a + np.pi) % (2 * np.pi) - np.pi
+
+
+def test_fabc_traces_equal_table1_recomputed_with_scikit_fuzzy():
+    sc = _short("case_a", 3.0)
+    (tr,) = firing_traces(sc, "fabc")
+    run = simulate(sc, "fabc").followers[0]
+    T = sc.controller.sample_time
+    r = sc.controller.fuzzy
+    e_tilde = run["e_theta"] - run["e_y"]
+    d_theta = np.concatenate([[0.0], _wrap(np.diff(run["e_theta"])) / T])
+    d_tilde = np.concatenate([[0.0], np.diff(e_tilde) / T])
+    pairs = {"kappa1": (_mu(run["e_x"], r.e_x_max), _mu(d_theta, r.e_theta_dot_max)),
+             "kappa23": (_mu(e_tilde, r.e_tilde_max), _mu(d_tilde, r.e_tilde_dot_max))}
+    assert [s.schedule for s in tr.schedules] == ["kappa1", "kappa23"]
+    for s in tr.schedules:
+        mu_e, mu_d = pairs[s.schedule]
+        want = np.array([np.minimum(mu_e[INPUT_TERMS[j]], mu_d[INPUT_TERMS[i]]) for i in range(5) for j in range(5)])
+        np.testing.assert_allclose(s.strengths, want, rtol=0, atol=1e-9, err_msg=s.schedule)
+        assert s.labels[0] == f"IF {s.system.input_names[0]} IS nb AND {s.system.input_names[1]} IS nb THEN " \
+                              f"{s.system.output.name} IS {TABLE1[0][0]}"
+    np.testing.assert_array_equal(tr.t, simulate(sc, "fabc").t)
+
+
+def test_every_follower_gets_its_own_traces():
+    sc = _short("case_a", 1.0)
+    f = sc.followers[0]
+    sc = dataclasses.replace(sc, followers=(f, dataclasses.replace(f, x0=f.x0 + 60.0, y0=f.y0 - 30.0)))
+    traces = firing_traces(sc, "fabc")
+    assert [t.follower for t in traces] == [0, 1]
+    assert not np.array_equal(traces[0].schedules[0].strengths, traces[1].schedules[0].strengths)
+    (alone,) = firing_traces(dataclasses.replace(sc, followers=sc.followers[1:]), "fabc")
+    np.testing.assert_array_equal(traces[1].schedules[1].strengths, alone.schedules[1].strengths)
+    cols = firing_csv(traces).splitlines()[0].split(",")
+    assert cols[0] == "t" and len(cols) == 1 + 50 * len(traces)
+    assert cols[1] == "kappa1.r1_1" and cols[-1] == f"kappa23.r25_{len(traces)}"
+
+
+def test_rule_labels_show_not_or_and_weights():
+    v = Variable("a", -1.0, 1.0, (Term("lo", Tri(-1.0, -1.0, 1.0)), Term("hi", Tri(-1.0, 1.0, 1.0))))
+    w = Variable("b", -1.0, 1.0, (Term("lo", Tri(-1.0, -1.0, 1.0)), Term("hi", Tri(-1.0, 1.0, 1.0))))
+    out = Variable("y", 0.0, 1.0, (Term("s", Tri(0.0, 0.0, 1.0)), Term("l", Tri(0.0, 1.0, 1.0))))
+    system = MamdaniSystem("m", (v, w), out, (
+        Rule((("a", "lo"), ("b", "hi")), "s", negated=(False, True), weight=0.5, connective="or"),
+        Rule((("a", "hi"),), "l")), 0.5)
+    assert rule_labels(system) == ("IF a IS lo OR b IS NOT hi THEN y IS s (weight 0.5)", "IF a IS hi THEN y IS l")
+
+
+def test_simulate_firing_writes_a_checked_file(tmp_path):
+    sc_path = tmp_path / "short.toml"
+    text = builtin_scenario("case_a").read_text().replace("duration = 60.0", "duration = 2.0")
+    sc_path.write_text(text)
+    out = tmp_path / "run"
+    assert main(["simulate", str(sc_path), "--firing", "--out", str(out)]) == 0
+    doc = json.loads((out / "metrics.json").read_text())
+    assert "firing.csv" in doc["files"]
+    rows = np.loadtxt(out / "firing.csv", delimiter=",", skiprows=1)
+    assert rows.shape == (201, 51) and np.all((rows[:, 1:] >= 0) & (rows[:, 1:] <= 1))
+    read_run_dir(out)  # the listed file is as written
+    raw = (out / "firing.csv").read_bytes()
+    (out / "firing.csv").write_bytes(raw.replace(b"0.", b"1.", 1))
+    with pytest.raises(RunDirError, match=r"firing\.csv was modified"):
+        read_run_dir(out)
+
+
+def test_simulate_firing_of_a_controller_without_schedules_is_refused(tmp_path, capsys):
+    out = tmp_path / "bc"
+    assert main(["simulate", "case_a", "--controller", "bc", "--firing", "--out", str(out)]) == 2
+    assert "no gain schedule" in capsys.readouterr().err
+    assert not out.exists()
