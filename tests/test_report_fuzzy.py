@@ -34,8 +34,16 @@ def test_the_figure_draws_the_memberships_and_the_surface():
 
 def test_the_section_reports_full_coverage_and_svg_figures():
     section = fuzzy_section("case_a")
-    (table,) = section.tables
+    table, activity = section.tables
     assert len(table.rows) == 2 and all(cell == "none" for row in table.rows for cell in row[1:])
+    # the firing table: computed here from the traces (toolkit.firing, itself checked against scikit-fuzzy)
+    from toolkit.firing import firing_traces
+
+    (traces,) = firing_traces(load_scenario(builtin_scenario("case_a")), "fabc")
+    for row, tr in zip(activity.rows, traces.schedules, strict=True):
+        assert row[0] == tr.schedule
+        assert row[1] == f"{int((tr.strengths > 0).any(axis=1).sum())} of 25"
+    assert len(section.figures) == 3 and "Rule firing" in section.figures[2].caption
     for fig in section.figures:
         svg = base64.b64decode(fig.svg_base64)
         assert svg.startswith(b"<?xml") and len(svg) < 400_000  # the surface is an embedded image

@@ -7,6 +7,7 @@ the stated target.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import math
@@ -19,6 +20,7 @@ from hypothesis import strategies as st
 
 from toolkit import tune as tn
 from toolkit.cli import main
+from toolkit.errors import ToolkitError
 from toolkit.metrics import default_bands, settling_time
 from toolkit.scenario import builtin_scenario, load_scenario
 from toolkit.simulation import simulate
@@ -55,18 +57,29 @@ RANGES = dict(e_x_max=150.0, e_theta_dot_max=15.0, e_tilde_max=150.0, e_tilde_do
 @settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(st.floats(-1.0, 1.0), min_size=8, max_size=8), st.floats(-80, 80), st.floats(-0.4, 0.4))
 def test_fabc_scaled_equals_fabc(logs, dx, dth):
-    """The search design equals fabc (ranges baked) at random ranges and starts, on the numpy engine: to 1e-9.
-    (The gains' upper ends are drawn as a factor 1.01 to 100 above their lower ends.)"""
+    """The search design's step equals fabc's (ranges baked) at random ranges, on every input vector a fabc run from
+    a random start reaches (numpy engine): to 1e-9 of each output's scale.  Steps, not whole runs: at large gains
+    the sampled loop is unstable, and a run amplifies rounding without bound.  (The gains' upper ends are drawn
+    as a factor 1.01 to 100 above their lower ends.)"""
+    from toolkit.simulation import _simulate_design, make_controller
+
     vals = {k: v * 10 ** e for (k, v), e in zip(RANGES.items(), logs, strict=True)}
     for (lo, hi), e in zip((("k1_min", "k1_max"), ("k23_min", "k23_max")), logs[5::2], strict=True):
         vals[hi] = vals[lo] * 10 ** (1.0 + e) * 1.01
-    sc = _case_a(1.0)
+    sc = _case_a(0.5)
     f = sc.followers[0]
     sc = _moved(tn.set_values(sc, vals), f.x0 + dx, f.y0, f.theta0 + dth)
-    a = simulate(sc, "fabc").followers[0]
-    b = simulate(sc, "fabc_scaled").followers[0]
-    for col in ("wheel_left", "wheel_right", "k1", "k2", "e_x", "e_y", "e_theta"):
-        np.testing.assert_allclose(b[col], a[col], rtol=1e-9, atol=1e-9, err_msg=col)
+    fabc = make_controller(sc.with_controller("fabc"))
+    scaled = make_controller(sc.with_controller("fabc_scaled"))
+    assert scaled.program.parameter_names == tuple(RANGES)
+    record: list[tuple[float, ...]] = []
+    with np.errstate(all="ignore"), contextlib.suppress(ToolkitError):  # a diverging run: its samples so far
+        _simulate_design(sc.with_controller("fabc"), fabc, None, record=record)
+    extra = tuple(vals[n] for n in RANGES)
+    for args in record:
+        (oa, na), (ob, nb) = fabc.step(*args), scaled.step(*args, *extra)
+        np.testing.assert_allclose(ob, oa, rtol=1e-9, atol=1e-9 * (1 + max(map(abs, oa))))
+        np.testing.assert_allclose(nb, na, rtol=1e-9, atol=1e-9 * (1 + max(map(abs, na))))
 
 
 def test_run_metrics_and_compiled_batch_match_numpy_references():
@@ -80,7 +93,7 @@ def test_run_metrics_and_compiled_batch_match_numpy_references():
         res = simulate(_moved(sc, x0, y0, th0), "fabc")
         per.append(_reference_metrics(res.followers[0], res.t))
     for how, agg in (("mean", np.mean), ("worst", np.max)):
-        got = tn.measure(sc, starts, how, 1000.0)
+        got = tn.measure(sc, [tn.Start(p) for p in starts], how, 1000.0)
         for name in per[0]:
             want = float(agg([p[name] for p in per]))
             assert got[name] == pytest.approx(want, rel=1e-9, abs=1e-9), (how, name)
@@ -158,6 +171,7 @@ def test_parsed_constraint_and_bound():
     ({"objective": "speed"}, "--objective"), ({"aggregate": "median"}, "--aggregate"),
     ({"optimiser": "bfgs"}, "--optimiser"), ({"robust": -1}, "--robust"), ({"budget": 0}, "--budget"),
     ({"popsize": 1}, "--popsize"), ({"horizon_s": 0.0}, "--horizon"), ({"horizon_s": math.nan}, "--horizon"),
+    ({"seed": 2**32}, "--seed"),
 ])
 def test_spec_refuses_bad_values(changes, message):
     with pytest.raises(tn.TuneError, match=message):
@@ -170,7 +184,8 @@ def test_spec_refuses_bad_values(changes, message):
     ("fabc", {"bounds": (("k1_max", -1.0, 2.0),)}, "outside the range the design"),
     ("fabc", {"bounds": (("k1_max", 5.0, 6.0),)}, "value 3 lies outside"),
     ("fabc", {"bounds": (("k1", 1.0, 2.0),)}, "not a free parameter"),
-    ("fabc", {"horizon_s": 100.0}, "longer than the scenario's duration"),
+    ("fabc", {"horizon_s": 100.0}, "--horizon: the tune's horizon 100 s is longer than case_a.toml's duration"),
+    ("fabc", {"horizon_s": 0.004}, "--horizon: the horizon 0.004 s is shorter than one sample time"),
 ])
 def test_setup_refuses_what_it_cannot_search(kind, changes, message):
     spec = tn.TuneSpec(**{"objective": "iae_position", **changes})
@@ -216,7 +231,7 @@ def test_fabc_tune_reaches_a_stated_target_on_case_a(tmp_path):
     sc = dataclasses.replace(tuned, simulation=dataclasses.replace(tuned.simulation, duration=10.0))
     starts = _starts(doc, sc)
     per = []
-    for x0, y0, th0 in starts:
+    for x0, y0, th0 in (st_.pose for st_ in starts):
         res = simulate(_moved(sc, x0, y0, th0))
         per.append(_reference_metrics(res.followers[0], res.t))
     mean = {k: float(np.mean([p[k] for p in per])) for k in per[0]}
@@ -234,7 +249,7 @@ def _starts(doc, sc):
 
     f = sc.followers[0]
     states, _, _ = draw(sc, "fabc", doc["robust_samples"], doc["seed"])
-    return [(f.x0, f.y0, f.theta0)] + [(float(s[0]), float(s[1]), float(s[2])) for s in states]
+    return [tn.Start((f.x0, f.y0, f.theta0))] + [tn.Start((float(s[0]), float(s[1]), float(s[2]))) for s in states]
 
 
 def test_bc_gains_by_nelder_mead_and_the_tuned_file_keeps_the_rest(tmp_path):
@@ -330,7 +345,7 @@ def test_ipopt_tune_improves_the_objective_and_keeps_the_constraint(tmp_path):
     tuned = load_scenario(out / "tuned.toml")
     sc = dataclasses.replace(tuned, simulation=dataclasses.replace(tuned.simulation, duration=5.0))
     per = []
-    for x0, y0, th0 in _starts(doc, sc):
+    for x0, y0, th0 in (st_.pose for st_ in _starts(doc, sc)):
         res = simulate(_moved(sc, x0, y0, th0))
         per.append(_reference_metrics(res.followers[0], res.t))
     assert float(np.mean([p["peak_wheel_rad_s"] for p in per])) == pytest.approx(doc["objective"]["after"],
@@ -353,3 +368,75 @@ def test_the_shipped_tuned_scenario_meets_its_stated_target():
     ref = _reference_metrics(res.followers[0], res.t)
     assert ref["settling_e_x_s"] <= 3.0 and ref["peak_wheel_rad_s"] <= 7.201
     assert tuned.controller.fuzzy.k1_min > 0 and tuned.controller.fuzzy.k23_min > 0
+
+
+def test_an_infeasible_score_stays_below_a_refused_one_however_large_the_violation():
+    spec = tn.TuneSpec(objective="iae_position", constraints=(tn.Constraint("peak_abs_v", 0.0),))
+    agg = {**dict.fromkeys(tn.METRICS, 1.0), "peak_abs_v": 1e6}
+    assert tn.INFEASIBLE < tn.score(agg, spec) < tn.INVALID
+
+
+def test_robust_starts_need_a_sweep_that_draws_something():
+    sc = load_scenario(builtin_scenario("case_a"))
+    flat = dataclasses.replace(sc, sweep=dataclasses.replace(sc.sweep, x0=(0.0, 0.0), y0=(0.0, 0.0),
+                                                             theta0=(0.0, 0.0)))
+    with pytest.raises(tn.TuneError, match=r"--robust 3: .*draws nothing"):
+        tn.setup(flat, "fabc", tn.TuneSpec(objective="iae_position", robust=3))
+    assert len(tn.setup(flat, "fabc", tn.TuneSpec(objective="iae_position")).states) == 1
+
+
+def test_the_budget_is_a_ceiling(tmp_path):
+    sc = _case_a(2.0)
+    spec = tn.TuneSpec(objective="iae_position", free=("k1_max", "k23_max"), budget=1 + 2 * 4, popsize=4)
+    with pytest.raises(tn.TuneError, match=r"--budget 8: .*give --budget >= 9"):
+        tn.tune(sc, "fabc", dataclasses.replace(spec, budget=8), workers=1)
+    for optimiser, budget in (("de", 20), ("nelder-mead", 7), ("nelder-mead", 1)):
+        res = tn.tune(sc, "fabc", dataclasses.replace(spec, optimiser=optimiser, budget=budget), workers=1)
+        assert res.evaluations <= budget, (optimiser, budget)
+        assert list(res.history) == sorted(res.history, reverse=True)  # the running best never rises
+
+
+def test_drawn_gains_are_measured_as_they_were_searched():
+    """A [sweep] k2 range draws BC's k2 per start: the 'before' measured on the target is the search's own score."""
+    sc = _case_a(3.0)
+    sc = dataclasses.replace(sc, sweep=dataclasses.replace(sc.sweep, k2=(1.0, 6.0)))
+    spec = tn.TuneSpec(objective="peak_wheel_rad_s", free=("k1",), robust=3, budget=4, optimiser="nelder-mead")
+    res = tn.tune(sc, "bc", spec, workers=1)
+    values, start = res.candidates[0]  # the first candidate evaluated is the scenario's own values
+    assert values["k1"] == pytest.approx(res.before["k1"], rel=1e-14)
+    assert res.metrics_before["peak_wheel_rad_s"] == pytest.approx(start["peak_wheel_rad_s"], rel=1e-12)
+    assert {round(s.values["k2"], 12) for s in res.starts_used[1:]} != {3.0}
+
+
+def test_a_design_file_is_written_back_by_its_path(tmp_path):
+    design = tmp_path / "tracker.py"
+    design.write_text(
+        "import sympy\nfrom toolkit.design import Design\n"
+        "d = Design('tracker', 'proportional tracking')\n"
+        "e_x, e_y, lam, v_l = d.inputs('e_x', 'e_y', 'lambda', 'v_l')\n"
+        "kx = d.parameter('kx', unit='1/s', low=0, high=100, default=1.0)\n"
+        "ky = d.parameter('ky', unit='rad/(s length)', low=0, high=100, default=0.01)\n"
+        "d.law(v_f=v_l * sympy.cos(lam) + kx * e_x, omega_f=ky * e_y)\n")
+    out = tmp_path / "t"
+    assert main(["tune", "case_a", "--controller", str(design), "--free", "kx,ky", "--objective", "iae_position",
+                 "--optimiser", "nelder-mead", "--horizon", "2", "--budget", "6", "--workers", "1",
+                 "--out", str(out)]) == 0
+    data = tomllib.loads((out / "tuned.toml").read_text())
+    assert data["controller"]["file"] == str(design.resolve()) and "kind" not in data["controller"]
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (elsewhere / "tuned.toml").write_text((out / "tuned.toml").read_text())
+    tuned = load_scenario(elsewhere / "tuned.toml")  # runs from wherever it is copied
+    assert dict(tuned.controller.parameters)["kx"] == json.loads((out / "tune.json").read_text())["values"]["kx"][
+        "after"]
+
+
+def test_a_bad_mark_is_refused_before_the_tune(tmp_path, capsys):
+    short = tmp_path / "short.toml"
+    short.write_text(builtin_scenario("case_a").read_text().replace("duration = 60.0", "duration = 0.5"))
+    out = tmp_path / "never"
+    assert main(["tune", "case_a", "--objective", "iae_position", "--horizon", "1", "--mark", str(short),
+                 "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "--mark short" in err and "longer than short.toml's duration" in err
+    assert not out.exists()

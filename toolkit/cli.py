@@ -241,7 +241,10 @@ def _run_simulate(args: argparse.Namespace) -> int:
                 if args.firing:  # before the run: a controller without schedules is an error before any work
                     from toolkit.firing import firing_csv, firing_traces
 
-                    firing = firing_csv(firing_traces(scenario))
+                    try:
+                        firing = firing_csv(firing_traces(scenario))
+                    except ToolkitValueError as exc:
+                        raise ToolkitValueError(f"--firing: {exc}") from None
                 on_plan = None if key is None else functools.partial(_keep_plan, key)
                 result = _simulate_with_progress(scenario, scenario.controller.kind, args.mode, console,
                                                  args.engine, on_plan)
@@ -990,8 +993,9 @@ def build_parser() -> argparse.ArgumentParser:
     tn.add_argument("--aggregate", choices=("mean", "worst"), default="mean",
                     help="the objective and constraints over the starts: their mean or worst case (default mean)")
     tn.add_argument("--free", default="ranges", metavar="ranges|gains|both|NAME,...",
-                    help="what to search: FABC's membership ranges, BC's gains k1..k3, both, or a comma-separated "
-                         "list of the design's run-time parameters (default ranges)")
+                    help="what to search: FABC's membership ranges, BC's gains k1..k3, both (for a design file that "
+                         "has both; none of the package's designs does), or a comma-separated list of the design's "
+                         "run-time parameters (default ranges)")
     tn.add_argument("--bound", action="append", default=[], metavar="NAME=LOW:HIGH",
                     help="a free parameter's search box (default: a decade either side of the scenario's value)")
     tn.add_argument("--controller", metavar="NAME|FILE", help="the controller to tune (default: the scenario's)")
@@ -1000,7 +1004,7 @@ def build_parser() -> argparse.ArgumentParser:
                          "values; ipopt: IPOPT (CasADi's) from the scenario's values, with gradients of a smooth "
                          "surrogate (log-sum-exp peaks) by automatic differentiation of the rollout")
     tn.add_argument("--budget", type=_positive_int("--budget"), default=600,
-                    help="the most candidates to evaluate (default 600)")
+                    help="the most candidates to evaluate (default 600); for ipopt, its iteration limit")
     tn.add_argument("--popsize", type=_int_at_least("--popsize", 2), default=6,
                     help="differential evolution's population per free parameter (default 6)")
     tn.add_argument("--horizon", type=_positive_float("--horizon"), metavar="SECONDS",
@@ -1047,6 +1051,7 @@ def _run_tune(args: argparse.Namespace) -> int:
         pareto_page,
         parse_bound,
         parse_constraint,
+        prepare_marks,
         result_json,
         tune,
         tuned_toml,
@@ -1061,7 +1066,9 @@ def _run_tune(args: argparse.Namespace) -> int:
                         optimiser=args.optimiser, seed=args.seed, budget=args.budget, popsize=args.popsize,
                         horizon_s=args.horizon)
         scenario = _scenario(args.scenario)
-        others = [(Path(m).stem if m.endswith(".toml") else m, _scenario(m)) for m in args.mark]
+        # the marks are read and checked before the tune runs, so a bad one costs nothing
+        others = prepare_marks(scenario, spec, [(Path(m).stem if m.endswith(".toml") else m, _scenario(m))
+                                                for m in args.mark])
         kind = args.controller or scenario.controller.kind
         with output_folder(out) as (stage, outputs):
             with Progress(TextColumn(f"tune {scenario.name} {kind}"), BarColumn(), MofNCompleteColumn(),

@@ -29,12 +29,14 @@ away from 0; ``tune.json`` records the smallest :math:`\\kappa_{min}` the box ad
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import re
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Final
 
 import numpy as np
@@ -79,7 +81,8 @@ GROUPS: Final[dict[str, tuple[str, ...]]] = {
 }
 GROUPS["both"] = GROUPS["ranges"] + GROUPS["gains"]
 
-#: Score of an infeasible candidate, before its violations are added: above any objective value a tune meets.
+#: The least score of an infeasible candidate (its violation brings it up to twice this): above any objective value a
+#: tune meets.
 INFEASIBLE: Final = 1e9
 #: Score of a candidate the design refuses, or whose runs are not finite.
 INVALID: Final = 1e12
@@ -120,7 +123,8 @@ class TuneSpec:
 
     ``free``: parameter names (or the groups of :data:`GROUPS`); ``bounds``: explicit boxes by name
     (``(low, high)``), the others by the default rule; ``robust``: samples drawn from ``[sweep]`` besides the
-    nominal start; ``budget``: the most objective evaluations (candidates); ``horizon_s``: the simulated length
+    nominal start; ``budget``: the most objective evaluations (candidates; for ``ipopt``, its iteration limit, each
+    iterate then measured exactly); ``horizon_s``: the simulated length
     (default the scenario's duration); ``popsize``: differential evolution's population per free parameter.
     """
 
@@ -154,6 +158,8 @@ class TuneSpec:
             raise TuneError(f"--robust: between 0 and {MAX_ROBUST} samples, got {self.robust}")
         if not 1 <= self.budget <= MAX_BUDGET:
             raise TuneError(f"--budget: between 1 and {MAX_BUDGET} evaluations, got {self.budget}")
+        if not 0 <= self.seed < 2**32:
+            raise TuneError(f"--seed: a whole number from 0 to {2**32 - 1}, got {self.seed}")
         if not 2 <= self.popsize <= 100:
             raise TuneError(f"--popsize: between 2 and 100 per free parameter, got {self.popsize}")
         if self.horizon_s is not None and not (math.isfinite(self.horizon_s) and self.horizon_s > 0):
@@ -182,10 +188,14 @@ class TuneResult:
     """The best score after each iteration."""
     candidates: tuple[tuple[dict[str, float], dict[str, float]], ...] = ()
     """Every candidate evaluated, ``(values, aggregate metrics)``, the metrics of the search design."""
-    poses: tuple[tuple[float, float, float], ...] = ()
-    """The robust set's starting poses (the nominal one first)."""
+    starts_used: tuple[Start, ...] = ()
+    """The robust set (the nominal start first): poses and run-time values."""
     length_scale: float = 1000.0
     """The scenario's length scale for the settling bands (1000 in mm, 1 in m)."""
+    controller_file: str | None = None
+    """The design file tuned (absolute), or None for bc, fabc and the package's designs (named by ``kind``)."""
+    horizon_s: float = 0.0
+    """The length simulated (s): ``--horizon`` rounded to whole samples, or the scenario's duration."""
     optimiser_info: dict[str, object] = dataclasses.field(default_factory=dict)
     """What the optimiser reports of itself (IPOPT: its return status, iterations, evaluations, the surrogate)."""
 
@@ -286,7 +296,8 @@ def score(agg: Mapping[str, float], spec: TuneSpec) -> float:
     if not all(math.isfinite(agg[n]) for n in (spec.objective, *(c.metric for c in spec.constraints))):
         return INVALID
     violation = sum(max(0.0, agg[c.metric] - c.limit) / max(abs(c.limit), 1e-12) for c in spec.constraints)
-    return INFEASIBLE + violation if violation > 0 else float(agg[spec.objective])
+    # increasing in the violation and below INVALID however large it is (a limit of 0 divides by 1e-12)
+    return INFEASIBLE * (1.0 + violation / (1.0 + violation)) if violation > 0 else float(agg[spec.objective])
 
 
 def feasible(agg: Mapping[str, float], spec: TuneSpec) -> bool:
@@ -295,6 +306,15 @@ def feasible(agg: Mapping[str, float], spec: TuneSpec) -> bool:
 
 
 # ---- the problem ----------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Start:
+    """One start of the robust set: follower 1's pose ``(x0, y0, theta0)`` and the run-time parameter values it
+    runs with (by name; those the measured design lacks are ignored)."""
+
+    pose: tuple[float, float, float]
+    values: dict[str, float] = dataclasses.field(default_factory=dict)
+
+
 @dataclass(frozen=True)
 class Problem:
     """A tune set up on the compiled path: the search scenario, the robust set's starts and parameter vectors, and
@@ -322,13 +342,30 @@ class Problem:
         """The free parameters' values by name."""
         return {b.name: float(xi) for b, xi in zip(self.bounds, x, strict=True)}
 
+    def runs(self) -> list[Start]:
+        """Each start's pose and the run-time values it was given (drawn from ``[sweep]`` or the scenario's), the
+        free parameters left out (the candidate's), for :func:`measure`."""
+        from toolkit.design_step import ROBOT
+        from toolkit.simulation import make_controller
 
-def _with_horizon(scenario: Scenario, horizon_s: float | None) -> Scenario:
+        names = make_controller(self.search).program.parameter_names
+        free = {b.name for b in self.bounds}
+        return [Start((float(s[0]), float(s[1]), float(s[2])),
+                      {n: float(p[len(ROBOT) + j]) for j, n in enumerate(names) if n not in free})
+                for s, p in zip(self.states, self.params, strict=True)]
+
+
+def _with_horizon(scenario: Scenario, horizon_s: float | None, option: str = "--horizon") -> Scenario:
+    """``scenario`` simulated for ``horizon_s`` (None: as it is); ``option`` names what is checked in an error."""
     if horizon_s is None:
         return scenario
+    where = scenario.source_path.name if scenario.source_path else scenario.name
     if horizon_s > scenario.simulation.duration:
-        raise TuneError(f"--horizon {horizon_s:g}: longer than the scenario's duration "
+        raise TuneError(f"{option}: the tune's horizon {horizon_s:g} s is longer than {where}'s duration "
                         f"{scenario.simulation.duration:g} s")
+    T = scenario.controller.sample_time
+    if round(horizon_s / T) < 1:
+        raise TuneError(f"{option}: the horizon {horizon_s:g} s is shorter than one sample time ({T:g} s of {where})")
     return dataclasses.replace(scenario, simulation=dataclasses.replace(scenario.simulation, duration=horizon_s))
 
 
@@ -410,9 +447,14 @@ def setup(scenario: Scenario, kind: str | None, spec: TuneSpec) -> Problem:
         bounds.append(Bound(name, float(lo), float(hi), log=lo > 0))
         slots.append(len(ROBOT) + prog.parameter_names.index(name))
         start.append(value)
-    states, params, _ = draw(search, search.controller.kind, max(spec.robust, 1), spec.seed)
-    if spec.robust == 0:
-        states, params = [], []
+    states, params = [], []
+    if spec.robust:
+        sw = search.sweep
+        if not any(hi > lo for lo, hi in (sw.x0, sw.y0, sw.theta0, *(r for r in (sw.k1, sw.k2, sw.k3) if r))):
+            raise TuneError(f"--robust {spec.robust}: {where}'s [sweep] table draws nothing (no x0, y0, theta0 or "
+                            "gain range wider than a point), so every start would be the nominal one; give the "
+                            "table ranges, or --robust 0")
+        states, params, _ = draw(search, search.controller.kind, spec.robust, spec.seed)
     nominal_states, nominal_params, _ = _nominal(search)
     states, params = [nominal_states, *states], [nominal_params, *params]
     scale = 1.0 if scenario.units == "m" else 1000.0
@@ -485,11 +527,16 @@ def _chunk_scores(problem: Problem, xs: np.ndarray, spec: TuneSpec) -> list[tupl
     return out
 
 
-class _Evaluator:
-    """Scores candidates, in chunks over worker processes, and remembers the best one and the count."""
+class _BudgetSpent(Exception):
+    """The next candidates would take the evaluations past ``--budget``: the search stops with its best so far."""
 
-    def __init__(self, problem: Problem, spec: TuneSpec, pool, workers: int) -> None:
-        self.problem, self.spec, self.pool, self.workers = problem, spec, pool, workers
+
+class _Evaluator:
+    """Scores candidates, in chunks over worker processes, and remembers the best one and the count; ``budget``
+    (None: none) is a ceiling on the evaluations (:class:`_BudgetSpent` rather than pass it)."""
+
+    def __init__(self, problem: Problem, spec: TuneSpec, pool, workers: int, budget: int | None) -> None:
+        self.problem, self.spec, self.pool, self.workers, self.budget = problem, spec, pool, workers, budget
         self.evaluations = 0
         self.best: tuple[float, np.ndarray, dict[str, float]] | None = None
         self.archive: list[tuple[np.ndarray, dict[str, float]]] = []
@@ -498,6 +545,8 @@ class _Evaluator:
         """Scores of the candidates in the columns of ``zs`` (search coordinates; scipy's vectorized layout)."""
         zs = np.atleast_2d(zs.T) if zs.ndim == 2 else zs[None, :]
         xs = np.array([self.problem.decode(z) for z in zs])
+        if self.budget is not None and self.evaluations + len(xs) > self.budget:
+            raise _BudgetSpent
         if self.pool is not None and len(xs) > 1:
             parts = np.array_split(xs, min(self.workers, len(xs)))
             futures = [self.pool.submit(_chunk_scores, self.problem, part, self.spec) for part in parts]
@@ -521,10 +570,16 @@ def tune(scenario: Scenario, kind: str | None, spec: TuneSpec, *, workers: int =
     """
     from scipy.optimize import differential_evolution, minimize
 
+    from toolkit.fastsim import exogenous_problem
     from toolkit.workers import process_pool
 
     started = time.perf_counter()
     problem = setup(scenario, kind, spec)
+    dim = len(problem.bounds)
+    if spec.optimiser == "de" and spec.budget < 1 + spec.popsize * dim:
+        raise TuneError(f"--budget {spec.budget}: differential evolution evaluates the start and then a population of "
+                        f"--popsize x free parameters = {spec.popsize} x {dim} at once; give --budget >= "
+                        f"{1 + spec.popsize * dim}, or a smaller --popsize")
     # compile the search program once, here, before the workers fork
     evaluate_values(problem.search, problem.states[:1], problem.params[:1], problem.length_scale)
     z0 = problem.encode(problem.start)
@@ -555,10 +610,13 @@ def tune(scenario: Scenario, kind: str | None, spec: TuneSpec, *, workers: int =
             iterations = int(info["iterations"])
             points = [np.clip(zi, [lo for lo, _ in zb], [hi for _, hi in zb]) for zi in (*iterates, z_opt)]
             ev(np.array(points).T)  # every iterate measured exactly (one batch), the solution last
-            history.extend(score(agg, spec) for _, agg in ev.archive[1:])
+            best = score(ev.archive[0][1], spec)
+            for _, agg in ev.archive[1:]:  # the running best, as the other optimisers' history
+                best = min(best, score(agg, spec))
+                history.append(best)
         elif spec.optimiser == "de":
             pop = spec.popsize * len(zb)
-            maxiter = max(1, (spec.budget - 1) // pop - 1)
+            maxiter = max(0, (spec.budget - 1 - pop) // pop)  # generations after the first population
             differential_evolution(ev, zb, popsize=spec.popsize, maxiter=maxiter, seed=spec.seed, polish=False,
                                    x0=z0, init="latinhypercube", vectorized=True, updating="deferred", tol=0,
                                    callback=tick)
@@ -566,54 +624,67 @@ def tune(scenario: Scenario, kind: str | None, spec: TuneSpec, *, workers: int =
             minimize(lambda z: float(ev(z)[0]), z0, method="Nelder-Mead", bounds=zb, callback=tick,
                      options={"maxfev": max(1, spec.budget - 1), "xatol": 1e-4, "fatol": 1e-6})
 
-    if workers > 1:
-        with process_pool(workers) as pool:
-            ev = _Evaluator(problem, spec, pool, workers)
+    ceiling = None if spec.optimiser == "ipopt" else spec.budget  # ipopt: --budget is its iteration limit
+    with contextlib.ExitStack() as stack:
+        pool = stack.enter_context(process_pool(workers)) if workers > 1 else None
+        ev = _Evaluator(problem, spec, pool, workers, ceiling)
+        with contextlib.suppress(_BudgetSpent):
             run(ev)
-    else:
-        ev = _Evaluator(problem, spec, None, 1)
-        run(ev)
     assert ev.best is not None
     x_after = ev.best[1]
     # the figures of the file a user runs: the target design with the values, on the same starts
-    before = measure(set_values(problem.target, problem.values(problem.start)), poses(problem), spec.aggregate,
+    runs = problem.runs()
+    before = measure(set_values(problem.target, problem.values(problem.start)), runs, spec.aggregate,
                      problem.length_scale)
-    after = measure(set_values(problem.target, problem.values(x_after)), poses(problem), spec.aggregate,
-                    problem.length_scale)
+    after = measure(set_values(problem.target, problem.values(x_after)), runs, spec.aggregate, problem.length_scale)
     return TuneResult(
         kind=problem.kind, search_kind=problem.search.controller.kind, spec=spec, bounds=problem.bounds,
         before=problem.values(problem.start), after=problem.values(x_after), metrics_before=before,
         metrics_after=after, feasible_before=feasible(before, spec), feasible_after=feasible(after, spec),
         evaluations=ev.evaluations, iterations=iterations, seconds=time.perf_counter() - started,
         starts=len(problem.states), history=tuple(history),
-        candidates=tuple((problem.values(x), agg) for x, agg in ev.archive), poses=tuple(poses(problem)),
-        length_scale=problem.length_scale, optimiser_info=gradient_info)
+        candidates=tuple((problem.values(x), agg) for x, agg in ev.archive), starts_used=tuple(runs),
+        length_scale=problem.length_scale, optimiser_info=gradient_info,
+        controller_file=_user_design(problem.target), horizon_s=float(exogenous_problem(problem.search).t[-1]))
 
 
-def poses(problem: Problem) -> list[tuple[float, float, float]]:
-    """The robust set's starting poses of follower 1, ``(x0, y0, theta0)``."""
-    return [(float(s[0]), float(s[1]), float(s[2])) for s in problem.states]
+def _user_design(scenario: Scenario) -> str | None:
+    """The absolute path of ``scenario``'s controller file when it is a user's design, else None (a package
+    design, bc and fabc included, named by its kind)."""
+    from toolkit.design import package_designs
+
+    file = scenario.controller.file
+    if file is None or Path(file).resolve() in {p.resolve() for p in package_designs().values()}:
+        return None
+    return str(Path(file).resolve())
 
 
-def measure(scenario: Scenario, starts: Sequence[tuple[float, float, float]], how: str,
-            length_scale: float) -> dict[str, float]:
+def measure(scenario: Scenario, starts: Sequence[Start], how: str, length_scale: float) -> dict[str, float]:
     """The aggregate :data:`METRICS` of ``scenario``'s controller (its own design, values baked where it bakes
-    them) from each start pose of follower 1, on the compiled path.
+    them) from each start of follower 1, on the compiled path.
 
-    Each run starts as ``fabc sweep`` moves one: the pose replaced, the desired heading moved with the heading.
+    Each run starts as ``fabc sweep`` moves one: the pose replaced, the desired heading moved with the heading; a
+    start's run-time values replace the scenario's where the design has a run-time parameter of that name.
     """
-    from toolkit.design_step import initial_states
+    from toolkit.design_step import ROBOT, initial_states
     from toolkit.fastsim import exogenous_problem, step_parameters
     from toolkit.simulation import design_scenario, make_controller
 
     scenario = design_scenario(scenario)
     ctl = make_controller(scenario)
+    names = ctl.program.parameter_names
+    base = step_parameters(exogenous_problem(scenario), ctl)
     f = scenario.followers[0]
-    states = []
-    for x0, y0, th0 in starts:
+    states, params = [], []
+    for start in starts:
+        x0, y0, th0 = start.pose
         moved = dataclasses.replace(f, x0=x0, y0=y0, theta0=th0, theta_d0=th0 + (f.theta_d0 - f.theta0))
         states.append(np.array([x0, y0, th0, *initial_states(ctl.program, moved)]))
-    params = [step_parameters(exogenous_problem(scenario), ctl)] * len(states)
+        p = base.copy()
+        for name, value in start.values.items():
+            if name in names:
+                p[len(ROBOT) + names.index(name)] = value
+        params.append(p)
     return aggregate(evaluate_values(scenario, states, params, length_scale), how)
 
 
@@ -642,7 +713,12 @@ def tuned_toml(scenario: Scenario, result: TuneResult, command: str) -> str:
         raise TuneError("fabc tune writes tuned.toml from the scenario's file; this scenario was built in code")
     data = tomllib.loads(scenario.source_text)
     ctl = data.setdefault("controller", {})
-    ctl["kind"] = result.kind if scenario.controller.file is None else ctl.get("kind", result.kind)
+    if result.controller_file is None:  # bc, fabc or a package design: by name
+        ctl.pop("file", None)
+        ctl["kind"] = result.kind
+    else:  # a design file: by its absolute path, so the tuned file runs from wherever it is written
+        ctl.pop("kind", None)
+        ctl["file"] = result.controller_file
     for name, value in result.after.items():
         if isinstance(ctl.get("fuzzy"), dict) and name in ctl["fuzzy"]:
             ctl["fuzzy"][name] = value
@@ -658,7 +734,7 @@ def tuned_toml(scenario: Scenario, result: TuneResult, command: str) -> str:
         f"# Tuned by fabc tune from {scenario.source_path.name if scenario.source_path else scenario.name} "
         f"({command}).",
         f"# objective: {s.aggregate} {s.objective} over {result.starts} starts (the nominal one and {s.robust} drawn "
-        f"from [sweep], seed {s.seed}), {s.horizon_s or scenario.simulation.duration:g} s simulated",
+        f"from [sweep], seed {s.seed}), {result.horizon_s:g} s simulated",
         f"# constraints: {', '.join(map(str, s.constraints)) or 'none'}",
         f"# optimiser: {s.optimiser} (budget {s.budget} evaluations, {result.evaluations} made, "
         f"{result.iterations} iterations, {result.seconds:.1f} s), search design {result.search_kind}",
@@ -683,7 +759,7 @@ def result_json(result: TuneResult, scenario: Scenario) -> dict[str, object]:
         "scenario": scenario.name, "scenario_file": str(scenario.source_path) if scenario.source_path else None,
         "controller": result.kind, "search_design": result.search_kind, "optimiser": s.optimiser,
         "seed": s.seed, "robust_samples": s.robust, "starts": result.starts, "aggregate": s.aggregate,
-        "horizon_s": s.horizon_s or scenario.simulation.duration,
+        "horizon_s": result.horizon_s,
         "objective": {"metric": s.objective, "before": finite(result.metrics_before[s.objective]),
                       "after": finite(result.metrics_after[s.objective])},
         "constraints": [{"metric": c.metric, "limit": c.limit, "before": finite(result.metrics_before[c.metric]),
@@ -715,10 +791,27 @@ class Marker:
     metrics: dict[str, float]
 
 
-def markers(scenario: Scenario, result: TuneResult, others: Sequence[tuple[str, Scenario]] = ()) -> list[Marker]:
+def prepare_marks(scenario: Scenario, spec: TuneSpec, others: Sequence[tuple[str, Scenario]]
+                  ) -> list[tuple[str, Scenario]]:
+    """The ``--mark`` scenarios, each cut to the tune's horizon (``--horizon`` or the tuned scenario's duration)
+    and checked before the tune runs: a :class:`TuneError` naming ``--mark`` for one shorter than the horizon, or
+    one with ``[realism]`` (the compiled path does not model it)."""
+    horizon = spec.horizon_s or scenario.simulation.duration
+    out = []
+    for label, other in others:
+        option = f"--mark {label}"
+        real = other.realism
+        if real.motor_loop or real.pose_noise_std or real.heading_noise_std:
+            raise TuneError(f"{option}: its [realism] (motor_loop, pose_noise_std, heading_noise_std) is not modelled "
+                            "by the compiled path the tune measures on; mark a scenario without it")
+        out.append((label, _with_horizon(other, horizon, option)))
+    return out
+
+
+def markers(scenario: Scenario, result: TuneResult, marks: Sequence[tuple[str, Scenario]] = ()) -> list[Marker]:
     """The references of the Pareto plot, measured on the tune's starts with their own controllers: the scenario's
     values (the start of the search), the tuned values, BC at the scenario's gains (where it gives them) and each
-    of ``others`` (label, scenario)."""
+    of ``marks`` (label, scenario: :func:`prepare_marks`)."""
     target = set_values(_with_horizon(scenario, result.spec.horizon_s).with_controller(result.kind), {})
     how, scale = result.spec.aggregate, result.length_scale
     out = [Marker("start (the scenario's values)", result.metrics_before),
@@ -726,9 +819,9 @@ def markers(scenario: Scenario, result: TuneResult, others: Sequence[tuple[str, 
     ctl = target.controller
     if None not in (ctl.k1, ctl.k2, ctl.k3) and result.kind != "bc":
         out.append(Marker(f"BC (k = {ctl.k1:g}, {ctl.k2:g}, {ctl.k3:g})",
-                          measure(target.with_controller("bc"), result.poses, how, scale)))
-    for label, other in others:
-        out.append(Marker(label, measure(_with_horizon(other, result.spec.horizon_s), result.poses, how, scale)))
+                          measure(target.with_controller("bc"), result.starts_used, how, scale)))
+    for label, other in marks:
+        out.append(Marker(label, measure(other, result.starts_used, how, scale)))
     return out
 
 

@@ -21,7 +21,9 @@ The peak, the settling time and the aggregates are not smooth.  The surrogates:
 * **integrals** (``iae_position``, ``control_effort``) and ``final_error``: the metric itself, with
   :math:`\\sqrt{x^2 + \\epsilon^2}` for a norm;
 * **worst case** over the starts: the epigraph (minimise :math:`\\tau` subject to every start's objective
-  :math:`\\le \\tau`; each start's constraint separately), which is exact; **mean**: the mean.
+  :math:`\\le \\tau`; each start's constraint separately), which is exact; **mean**: the mean, except for a
+  settling-time constraint, which every start meets separately (that implies the mean meets it; the mean of the
+  surrogates would not).
 
 A parameter named ``X_min`` stays below its ``X_max`` when both are free (FABC's gains' universes), as a linear
 constraint on the search coordinates.  The result is then measured exactly as the other optimisers' are
@@ -149,7 +151,10 @@ def solve(problem: Problem, spec: TuneSpec, zb: list[tuple[float, float]], z0: n
     for c, values in per_con.items():
         scale = 1.0 if c.metric in _SETTLING else max(abs(c.limit), 1e-12)
         limit = 1.0 if c.metric in _SETTLING else c.limit
-        for gj in (values if spec.aggregate == "worst" else [sum(values) / S]):
+        # a settling time by start in either aggregate: the mean of the surrogates <= 1 would let one start never
+        # settle; every start settled by L implies the mean is <= L
+        separate = spec.aggregate == "worst" or c.metric in _SETTLING
+        for gj in (values if separate else [sum(values) / S]):
             g.append((gj - limit) / scale)
             lbg.append(-math.inf)
             ubg.append(0.0)
