@@ -196,6 +196,9 @@ def test_setup_refuses_what_it_cannot_search(kind, changes, message):
 def test_a_baked_parameter_is_refused_with_the_way_out(monkeypatch):
     monkeypatch.setattr(tn, "SEARCH_DESIGNS", {})
     with pytest.raises(tn.TuneError, match=r"bakes it into the generated code.*fabc_scaled"):
+        tn.setup(load_scenario(builtin_scenario("case_a")), "fabc", tn.TuneSpec(objective="iae_position",
+                                                                              free=("ranges",)))
+    with pytest.raises(tn.TuneError, match=r"no run-time parameter to tune \(e_x_max, .* are baked"):
         tn.setup(load_scenario(builtin_scenario("case_a")), "fabc", tn.TuneSpec(objective="iae_position"))
 
 
@@ -440,3 +443,14 @@ def test_a_bad_mark_is_refused_before_the_tune(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "--mark short" in err and "longer than short.toml's duration" in err
     assert not out.exists()
+
+
+@pytest.mark.parametrize(("kind", "free"), [("fabc", tn.GROUPS["ranges"]), ("bc", ("k1", "k2", "k3")),
+                                            ("kanayama", None)])
+def test_without_free_the_tune_takes_what_the_design_has(kind, free):
+    from toolkit.simulation import design_scenario, make_controller
+
+    sc = load_scenario(builtin_scenario("case_a"))
+    problem = tn.setup(sc, kind, tn.TuneSpec(objective="iae_position"))
+    want = free or make_controller(design_scenario(sc, kind)).program.parameter_names
+    assert tuple(b.name for b in problem.bounds) == tuple(want) and want

@@ -992,10 +992,11 @@ def build_parser() -> argparse.ArgumentParser:
                     help="starts drawn from the scenario's [sweep] table besides the nominal one (default 0)")
     tn.add_argument("--aggregate", choices=("mean", "worst"), default="mean",
                     help="the objective and constraints over the starts: their mean or worst case (default mean)")
-    tn.add_argument("--free", default="ranges", metavar="ranges|gains|both|NAME,...",
+    tn.add_argument("--free", metavar="ranges|gains|both|NAME,...",
                     help="what to search: FABC's membership ranges, BC's gains k1..k3, both (for a design file that "
                          "has both; none of the package's designs does), or a comma-separated list of the design's "
-                         "run-time parameters (default ranges)")
+                         "run-time parameters (default: the ranges, else the gains, else every run-time parameter "
+                         "of the design)")
     tn.add_argument("--bound", action="append", default=[], metavar="NAME=LOW:HIGH",
                     help="a free parameter's search box (default: a decade either side of the scenario's value)")
     tn.add_argument("--controller", metavar="NAME|FILE", help="the controller to tune (default: the scenario's)")
@@ -1061,7 +1062,7 @@ def _run_tune(args: argparse.Namespace) -> int:
     out = Path(args.out)
     try:
         spec = TuneSpec(objective=args.objective, constraints=tuple(map(parse_constraint, args.constraint)),
-                        free=tuple(x.strip() for x in args.free.split(",") if x.strip()),
+                        free=tuple(x.strip() for x in (args.free or "").split(",") if x.strip()),
                         bounds=tuple(map(parse_bound, args.bound)), robust=args.robust, aggregate=args.aggregate,
                         optimiser=args.optimiser, seed=args.seed, budget=args.budget, popsize=args.popsize,
                         horizon_s=args.horizon)

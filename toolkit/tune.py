@@ -121,7 +121,8 @@ class Bound:
 class TuneSpec:
     """What ``fabc tune`` is asked.
 
-    ``free``: parameter names (or the groups of :data:`GROUPS`); ``bounds``: explicit boxes by name
+    ``free``: parameter names (or the groups of :data:`GROUPS`; empty: FABC's ranges, else BC's gains, else every
+    run-time parameter of the design); ``bounds``: explicit boxes by name
     (``(low, high)``), the others by the default rule; ``robust``: samples drawn from ``[sweep]`` besides the
     nominal start; ``budget``: the most objective evaluations (candidates; for ``ipopt``, its iteration limit, each
     iterate then measured exactly); ``horizon_s``: the simulated length
@@ -130,7 +131,7 @@ class TuneSpec:
 
     objective: str
     constraints: tuple[Constraint, ...] = ()
-    free: tuple[str, ...] = ("ranges",)
+    free: tuple[str, ...] = ()
     bounds: tuple[tuple[str, float, float], ...] = ()
     robust: int = 0
     aggregate: str = "mean"
@@ -410,9 +411,15 @@ def setup(scenario: Scenario, kind: str | None, spec: TuneSpec) -> Problem:
     search = design_scenario(target, search_kind) if search_kind != kind else target
     ctl = make_controller(search)
     prog = ctl.program
-    free = expand_free(spec.free)
+    if spec.free:
+        free = expand_free(spec.free)
+    else:  # FABC's ranges, else BC's gains, else every run-time parameter the design has
+        present = [tuple(n for n in GROUPS[g] if n in prog.parameter_names) for g in ("ranges", "gains")]
+        free = next((names for names in present if names), prog.parameter_names)
     if not free:
-        raise TuneError("--free: no parameter named")
+        baked = [n for n, p in ctl.design.parameters.items() if p.baked]
+        raise TuneError(f"--free: the design {ctl.kind} has no run-time parameter to tune"
+                        + (f" ({', '.join(baked)} are baked into its generated code)" if baked else ""))
     explicit = {name: (lo, hi) for name, lo, hi in spec.bounds}
     for name in explicit:
         if name not in free:
@@ -771,7 +778,9 @@ def result_json(result: TuneResult, scenario: Scenario) -> dict[str, object]:
         "metrics_before": {k: finite(v) for k, v in result.metrics_before.items()},
         "metrics_after": {k: finite(v) for k, v in result.metrics_after.items()},
         "gain_bound": ({"kappa_min_lowest_admitted": min(gain_lows),
-                        "note": "every candidate had k1_min, k23_min >= this > 0: kappa >= kappa_min > 0"}
+                        "note": "every candidate had k1_min, k23_min >= this > 0, and the centroid lies in the "
+                                "output universe for every range (claims centroid-above-a and centroid-below-b of "
+                                "derivations/04_fuzzy_gains_stability.py, fabc check), so kappa >= kappa_min > 0"}
                        if gain_lows else None),
         "evaluations": result.evaluations, "iterations": result.iterations, "seconds": result.seconds,
         "optimiser_info": result.optimiser_info or None,
