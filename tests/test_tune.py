@@ -454,3 +454,16 @@ def test_without_free_the_tune_takes_what_the_design_has(kind, free):
     problem = tn.setup(sc, kind, tn.TuneSpec(objective="iae_position"))
     want = free or make_controller(design_scenario(sc, kind)).program.parameter_names
     assert tuple(b.name for b in problem.bounds) == tuple(want) and want
+
+
+def test_the_default_box_stays_inside_an_open_low_end(tmp_path):
+    design = tmp_path / "offset.py"
+    design.write_text(
+        "import sympy\nfrom toolkit.design import Design\n"
+        "d = Design('offset', 'tracking with a gain above 1')\n"
+        "e_x, e_y, lam, v_l = d.inputs('e_x', 'e_y', 'lambda', 'v_l')\n"
+        "kx = d.parameter('kx', unit='1/s', low=1, high=100, default=2.0)\n"
+        "d.law(v_f=v_l * sympy.cos(lam) + kx * e_x, omega_f=0.01 * e_y)\n")
+    sc = load_scenario(builtin_scenario("case_a")).with_controller(str(design))
+    (b,) = tn.setup(sc, None, tn.TuneSpec(objective="iae_position")).bounds
+    assert (b.name, b.low, b.high, b.log) == ("kx", 1.1, 20.0, True)

@@ -441,9 +441,11 @@ def setup(scenario: Scenario, kind: str | None, spec: TuneSpec) -> Problem:
         value = float(values[name])
         if name in explicit:
             lo, hi = explicit[name]
-        else:  # a decade either side, within the declared range
+        else:  # a decade either side, within the declared range (a tenth of the way in from an open low end)
             lo, hi = (value / 10, value * 10) if value > 0 else (value - 1.0, value + 1.0)
-            lo, hi = max(lo, p.low), min(hi, p.high)
+            if lo < p.low or (lo == p.low and not p.low_inclusive):
+                lo = p.low if p.low_inclusive else p.low + (value - p.low) / 10
+            hi = min(hi, p.high)
         for end in (lo, hi):
             if not (p.low < end or (p.low_inclusive and p.low == end)) or end > p.high:
                 raise TuneError(f"--bound {name}: {end:g} is outside the range the design {ctl.kind} declares "
