@@ -15,7 +15,8 @@ import pytest
 import skfuzzy as fuzz
 
 from toolkit.cli import main
-from toolkit.firing import firing_csv, firing_traces, rule_labels
+from toolkit.errors import ToolkitValueError
+from toolkit.firing import firing_csv, firing_traces, read_csv, rule_labels
 from toolkit.fuzzy import MamdaniSystem, Rule, Term, Tri, Variable
 from toolkit.fuzzy.paper import INPUT_TERMS, TABLE1
 from toolkit.rundir import RunDirError, read_run_dir
@@ -106,3 +107,46 @@ def test_simulate_firing_of_a_controller_without_schedules_is_refused(tmp_path, 
     assert main(["simulate", "case_a", "--controller", "bc", "--firing", "--out", str(out)]) == 2
     assert "no gain schedule" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_the_csv_reads_back_exactly():
+    sc = _short("case_a", 1.0)
+    f = sc.followers[0]
+    sc = dataclasses.replace(sc, followers=(f, dataclasses.replace(f, x0=f.x0 + 60.0)))
+    traces = firing_traces(sc, "fabc")
+    back = read_csv(firing_csv(traces))
+    assert [t.follower for t in back] == [0, 1]
+    for a, b in zip(traces, back, strict=True):
+        np.testing.assert_array_equal(a.t, b.t)
+        assert [s.schedule for s in a.schedules] == [s.schedule for s in b.schedules]
+        for sa, sb in zip(a.schedules, b.schedules, strict=True):
+            np.testing.assert_array_equal(sa.strengths, sb.strengths)
+            assert sb.labels == tuple(f"rule {k}" for k in range(1, 26))
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("", "line 1: the header must start with t"),
+    ("t,kappa1.r1\n0,0.5\n", "column 'kappa1.r1' is not"),
+    ("t,k.r1_1,k.r1_1\n0,0.5,0.5\n", "a column appears twice"),
+    ("t,k.r1_1,k.r3_1\n0,0.5,0.5\n", "schedule k of follower 1 lacks rule columns"),
+    ("t,k.r1_1\n0,0.5\n0.1,x\n", "line 3: not 2 comma-separated numbers"),
+    ("t,k.r1_1\n0,0.5\n0.1,1.5\n", r"line 3, column k.r1_1: a firing strength is in \[0, 1\], got 1.5"),
+    ("t,k.r1_1\n0,nan\n", "line 2, column k.r1_1"),
+])
+def test_a_bad_csv_is_refused_with_its_line(text, message):
+    with pytest.raises(ToolkitValueError, match=message):
+        read_csv(text, "run/firing.csv")
+
+
+def test_fabc_report_draws_a_runs_traces(tmp_path):
+    sc_path = tmp_path / "short.toml"
+    sc_path.write_text(builtin_scenario("case_a").read_text().replace("duration = 60.0", "duration = 2.0"))
+    run = tmp_path / "run"
+    plain = tmp_path / "plain"
+    assert main(["simulate", str(sc_path), "--firing", "--out", str(run)]) == 0
+    assert main(["simulate", str(sc_path), "--controller", "bc", "--out", str(plain)]) == 0
+    out = tmp_path / "r.html"
+    assert main(["report", str(run), str(plain), "--out", str(out)]) == 0
+    page = out.read_text()
+    assert page.count("Rule firing: case_a, FABC") >= 1 and "Rule firing: case_a, BC" not in page
+    assert "rules that ever fire" in page

@@ -14,6 +14,7 @@ rule as text (``IF e_x IS nb AND e_theta_dot IS nb THEN kappa1 IS pvb``).
 from __future__ import annotations
 
 import dataclasses
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -127,3 +128,90 @@ def plot_heatmap(traces: FiringTraces, until_s: float | None = None):
         fig.colorbar(im, ax=ax, label="firing strength")
     axes[-1].set_xlabel("t (s)")
     return fig
+
+
+_COLUMN = re.compile(r"(?P<schedule>[A-Za-z_][A-Za-z0-9_]*)\.r(?P<rule>[1-9][0-9]*)_(?P<follower>[1-9][0-9]*)")
+
+
+def read_csv(text: str, where: str = "firing.csv") -> tuple[FiringTraces, ...]:
+    """The traces of :func:`firing_csv`'s text, per follower (the rules labelled ``rule k``: the file holds the
+    strengths only).  A :class:`~toolkit.errors.ToolkitValueError` naming ``where`` and the line for a header that
+    is not ``t`` then ``<schedule>.r<k>_<follower>`` columns (each schedule's rules 1..n, every follower alike), a
+    value that is not a number, or a strength outside [0, 1]."""
+    lines = text.splitlines()
+    if not lines or not lines[0].startswith("t,"):
+        raise ToolkitValueError(f"{where}: line 1: the header must start with t, then the rule columns")
+    header = lines[0].split(",")[1:]
+    parsed = []
+    for name in header:
+        m = _COLUMN.fullmatch(name)
+        if m is None:
+            raise ToolkitValueError(f"{where}: line 1: column {name!r} is not <schedule>.r<k>_<follower>")
+        parsed.append((int(m["follower"]), m["schedule"], int(m["rule"])))
+    if len(set(parsed)) != len(parsed):
+        raise ToolkitValueError(f"{where}: line 1: a column appears twice")
+    try:
+        table = np.array([[float(x) for x in line.split(",")] for line in lines[1:]], dtype=float)
+    except ValueError:
+        bad = next(k for k, line in enumerate(lines[1:], 2) if not _numbers(line, len(header) + 1))
+        raise ToolkitValueError(f"{where}: line {bad}: not {len(header) + 1} comma-separated numbers") from None
+    if table.ndim != 2 or table.shape[0] < 1 or table.shape[1] != len(header) + 1:
+        raise ToolkitValueError(f"{where}: every line needs {len(header) + 1} numbers (t and the rule columns)")
+    strengths = table[:, 1:]
+    bad = ~(np.isfinite(strengths) & (strengths >= 0.0) & (strengths <= 1.0))
+    if bad.any():
+        row, col = np.argwhere(bad)[0]
+        raise ToolkitValueError(f"{where}: line {row + 2}, column {header[col]}: a firing strength is in [0, 1], got "
+                                f"{float(strengths[row, col])!r}")
+    out = []
+    followers = sorted({f for f, _, _ in parsed})
+    for f in followers:
+        names = list(dict.fromkeys(s for g, s, _ in parsed if g == f))
+        schedules = []
+        for s in names:
+            cols = sorted((r, k) for k, (g, s_, r) in enumerate(parsed) if g == f and s_ == s)
+            if [r for r, _ in cols] != list(range(1, len(cols) + 1)):
+                raise ToolkitValueError(f"{where}: line 1: schedule {s} of follower {f} lacks rule columns "
+                                        f"(it has {', '.join(str(r) for r, _ in cols)})")
+            schedules.append(ScheduleTrace(s, None, tuple(f"rule {r}" for r, _ in cols),
+                                           strengths[:, [k for _, k in cols]].T))
+        out.append(FiringTraces(table[:, 0], f - 1, tuple(schedules)))
+    return tuple(out)
+
+
+def _numbers(line: str, n: int) -> bool:
+    parts = line.split(",")
+    if len(parts) != n:
+        return False
+    try:
+        [float(x) for x in parts]
+    except ValueError:
+        return False
+    return True
+
+
+def report_section(run: str, traces: tuple[FiringTraces, ...], until_s: float | None = 5.0):
+    """The report's section for one run's traces (:class:`toolkit.report.ExtraSection`): a heat map per follower
+    over the first ``until_s`` seconds, and per schedule how many rules ever fire and which fires strongest most
+    often."""
+    from toolkit.plots import figure_to_svg_base64
+    from toolkit.report.inputs import ExtraSection, ReportFigure, ReportTable
+
+    rows, figures = [], []
+    for tr in traces:
+        for s in tr.schedules:
+            fired = (s.strengths > 0).any(axis=1)
+            dominant = np.bincount(np.argmax(s.strengths, axis=0), minlength=len(s.labels))
+            top = int(np.argmax(dominant))
+            rows.append((tr.follower + 1, s.schedule, f"{int(fired.sum())} of {len(s.labels)}",
+                         f"{s.labels[top]} ({100 * dominant[top] / s.strengths.shape[1]:.0f} % of the samples)"))
+        window = "" if until_s is None else f", first {until_s:g} s"
+        figures.append(ReportFigure(f"{run}, follower {tr.follower + 1}: rule firing strengths (rows: rules, darker = "
+                                    f"stronger){window}", figure_to_svg_base64(plot_heatmap(tr, until_s=until_s))))
+    return ExtraSection(
+        title=f"Rule firing: {run}",
+        paragraphs=(f"Each gain schedule's rule firing strengths at every sample of {run} (firing.csv, written by "
+                    "fabc simulate --firing from the numpy engine's loop).",),
+        tables=(ReportTable(f"Rules of {run}", ("follower", "schedule", "rules that ever fire",
+                                                 "the rule firing strongest most often"), tuple(rows)),),
+        figures=tuple(figures))

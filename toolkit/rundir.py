@@ -70,6 +70,8 @@ class RunDir:
     metrics: dict[str, Any]
     scenario_text: str | None
     path: Path
+    firing_text: str | None = None
+    """``firing.csv``'s text (the rule-firing traces of ``fabc simulate --firing``), ``None`` when the run has none."""
 
 
 # --------------------------------------------------------------------------------------------------
@@ -479,11 +481,12 @@ def read_run_dir(path: str | Path) -> RunDir:
     _check_marker(folder / MARKER)
     files = doc["files"]
     raw_csv = _check_file(folder, TIMESERIES, files[TIMESERIES])
-    if files.get(FIRING) is not None:  # listed: it must be as written, though no report reads it yet
-        _check_file(folder, FIRING, files[FIRING])
+    firing_text = None
+    if files.get(FIRING) is not None:  # listed: it must be as written
+        firing_text = _decode(folder / FIRING, _check_file(folder, FIRING, files[FIRING]))
     scenario_text = None
     if files.get(SCENARIO) is not None:
         scenario_text = _decode(folder / SCENARIO, _check_file(folder, SCENARIO, files[SCENARIO]))
     parsed = _parse_timeseries(folder / TIMESERIES, raw_csv, len(doc["followers"]))
     result = SimulationResult(parsed.t, parsed.leader, parsed.followers, doc["info"])
-    return RunDir(result=result, metrics=doc, scenario_text=scenario_text, path=folder)
+    return RunDir(result=result, metrics=doc, scenario_text=scenario_text, path=folder, firing_text=firing_text)
