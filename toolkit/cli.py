@@ -239,15 +239,19 @@ def _run_simulate(args: argparse.Namespace) -> int:
                     raise ToolkitValueError("--firing: the rule-firing traces are of the sampled-data loop; "
                                             "drop --mode continuous")
                 if args.firing:  # before the run: a controller without schedules is an error before any work
-                    from toolkit.firing import firing_csv, firing_traces
+                    from toolkit.firing import firing_csv, firing_run
 
                     try:
-                        firing = firing_csv(firing_traces(scenario))
+                        numpy_result, traces = firing_run(scenario)
                     except ToolkitValueError as exc:
                         raise ToolkitValueError(f"--firing: {exc}") from None
-                on_plan = None if key is None else functools.partial(_keep_plan, key)
-                result = _simulate_with_progress(scenario, scenario.controller.kind, args.mode, console,
-                                                 args.engine, on_plan)
+                    firing = firing_csv(traces)
+                    if args.engine == "numpy":  # the traces' loop is the run asked for
+                        result = numpy_result
+                if result is None:
+                    on_plan = None if key is None else functools.partial(_keep_plan, key)
+                    result = _simulate_with_progress(scenario, scenario.controller.kind, args.mode, console,
+                                                     args.engine, on_plan)
                 text = scenario.source_text
             write_run_files(stage, result, metrics_document(result), text, firing)
             outputs.commit()
@@ -713,6 +717,7 @@ def _reproduce_steps(args: argparse.Namespace, stage: Path, names: Sequence[str]
 
     from toolkit.bench import codegen_section
     from toolkit.evaluation import metrics_document
+    from toolkit.firing import firing_run
     from toolkit.report import load_inputs, run_sections, write_reports
     from toolkit.results import write_run_files
     from toolkit.scenario import builtin_scenario, load_scenario
@@ -745,14 +750,16 @@ def _reproduce_steps(args: argparse.Namespace, stage: Path, names: Sequence[str]
         end(1)
         begin(2)
         sc_a = load_scenario(builtin_scenario("case_a"))
-        numpy_runs = {k.upper(): simulate(sc_a, k) for k in ("bc", "fabc")}
+        # FABC's numpy run gives the fuzzy section's rule-firing traces too, from the same loop
+        fabc_run, fabc_traces = firing_run(sc_a, "fabc")
+        numpy_runs = {"BC": simulate(sc_a, "bc"), "FABC": fabc_run}
         end(2)
         begin(3)
         compiled = fast and next(iter(fast.values())).info.get("engine") == "compiled"
         from toolkit.report.coverage import coverage_data, coverage_section
         from toolkit.report.fuzzy import fuzzy_section
 
-        fuzzy = fuzzy_section("case_a")
+        fuzzy = fuzzy_section("case_a", fabc_traces[0])
         codegen = [codegen_section(fast, numpy_runs)] if compiled else []
         coverage = coverage_data()
         end(3)
@@ -1045,11 +1052,13 @@ def _run_tune(args: argparse.Namespace) -> int:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from toolkit.atomic import dumps_json, output_folder
+    from toolkit.plots import plot_pareto
+    from toolkit.report.tune import render_pareto_html
     from toolkit.tune import (
+        PARETO_AXES,
         TuneSpec,
         markers,
-        pareto_figure,
-        pareto_page,
+        pareto_points,
         parse_bound,
         parse_constraint,
         prepare_marks,
@@ -1083,11 +1092,18 @@ def _run_tune(args: argparse.Namespace) -> int:
             (stage / "tuned.toml").write_text(tuned_toml(scenario, res, command), encoding="utf-8")
             (stage / "tune.json").write_text(dumps_json(result_json(res, scenario), "tune.json"), encoding="utf-8")
             marks = markers(scenario, res, others)
-            fig, front = pareto_figure(res, marks)
+            points, front = pareto_points(res)
+            xn, yn = PARETO_AXES
+            fig = plot_pareto(points, front, [(m.label, m.metrics[xn], m.metrics[yn]) for m in marks],
+                              [(str(c), "x" if c.metric == xn else "y", c.limit) for c in spec.constraints
+                               if c.metric in PARETO_AXES],
+                              xlabel=f"{spec.aggregate} settling time of e_x and e_y (s)",
+                              ylabel=f"{spec.aggregate} peak |wheel speed| (rad/s)",
+                              title=f"{res.kind}: peak wheel speed against settling time, {res.starts} starts")
             buf = io.BytesIO()
             fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})
             (stage / "pareto.png").write_bytes(buf.getvalue())
-            (stage / "pareto.html").write_text(pareto_page(res, scenario, marks, buf.getvalue(), front),
+            (stage / "pareto.html").write_text(render_pareto_html(res, scenario, marks, buf.getvalue(), front),
                                                encoding="utf-8")
             outputs.commit()
     except _expected_errors() as exc:

@@ -48,6 +48,15 @@ class FiringTraces:
                 for k in range(len(s.labels))}
 
 
+def activity(trace: ScheduleTrace) -> tuple[int, int, float]:
+    """``(rules that ever fire, the rule (0-based) that fires strongest at the most samples, the percentage of the
+    samples where it does)`` of one schedule's trace."""
+    fired = (trace.strengths > 0).any(axis=1)
+    dominant = np.bincount(np.argmax(trace.strengths, axis=0), minlength=len(trace.labels))
+    top = int(np.argmax(dominant))
+    return int(fired.sum()), top, 100 * dominant[top] / trace.strengths.shape[1]
+
+
 def rule_labels(system) -> tuple[str, ...]:
     """Each rule of a Mamdani system as text, in rule order."""
     out = []
@@ -66,6 +75,12 @@ def firing_traces(scenario: Scenario, kind: str | None = None) -> tuple[FiringTr
 
     Raises :class:`~toolkit.errors.ToolkitValueError` if the controller has no gain schedule.
     """
+    return firing_run(scenario, kind)[1]
+
+
+def firing_run(scenario: Scenario, kind: str | None = None):
+    """``(result, traces)``: the numpy engine's run of ``scenario`` (:func:`toolkit.simulation.simulate`'s, the same
+    loop) and its :func:`firing_traces`, from that one loop."""
     from toolkit.design_step import numeric_step
     from toolkit.fuzzy.diagnostics import rule_firing
     from toolkit.simulation import _simulate_design, design_scenario, make_controller, sample_times
@@ -83,7 +98,7 @@ def firing_traces(scenario: Scenario, kind: str | None = None) -> tuple[FiringTr
                                 outputs=(*prog.outputs, *operands))
     step = numeric_step(probe)
     record: list[tuple[float, ...]] = []
-    _simulate_design(scenario, ctl, None, record=record)
+    result = _simulate_design(scenario, ctl, None, record=record)
     t = sample_times(scenario)
     out = []
     for i in range(nf):
@@ -95,7 +110,7 @@ def firing_traces(scenario: Scenario, kind: str | None = None) -> tuple[FiringTr
             k += len(a.operands)
             traces.append(ScheduleTrace(a.target.name, system, rule_labels(system), rule_firing(system, inputs)))
         out.append(FiringTraces(t, i, tuple(traces)))
-    return tuple(out)
+    return result, tuple(out)
 
 
 def firing_csv(traces: tuple[FiringTraces, ...]) -> str:
@@ -108,26 +123,6 @@ def firing_csv(traces: tuple[FiringTraces, ...]) -> str:
     lines = [",".join(["t", *cols])]
     lines += [",".join(repr(float(x)) for x in row) for row in table]
     return "\n".join(lines) + "\n"
-
-
-def plot_heatmap(traces: FiringTraces, until_s: float | None = None):
-    """A heat map per schedule: rule (rows) against time (columns), the firing strength as colour (0 white, 1 dark);
-    ``until_s``: the first seconds only."""
-    from matplotlib.figure import Figure
-
-    n = len(traces.schedules)
-    fig = Figure(figsize=(8.0, 3.2 * n), layout="constrained")
-    axes = fig.subplots(n, 1, squeeze=False)[:, 0]
-    t = traces.t
-    stop = len(t) if until_s is None else int(np.searchsorted(t, until_s, side="right"))
-    for ax, s in zip(axes, traces.schedules, strict=True):
-        im = ax.imshow(s.strengths[:, :stop], aspect="auto", origin="lower", cmap="Greys", vmin=0.0, vmax=1.0,
-                       extent=(float(t[0]), float(t[stop - 1]), 0.5, len(s.labels) + 0.5), interpolation="nearest")
-        ax.set_ylabel(f"{s.schedule}: rule")
-        ax.set_yticks(range(1, len(s.labels) + 1, max(1, len(s.labels) // 10)))
-        fig.colorbar(im, ax=ax, label="firing strength")
-    axes[-1].set_xlabel("t (s)")
-    return fig
 
 
 _COLUMN = re.compile(r"(?P<schedule>[A-Za-z_][A-Za-z0-9_]*)\.r(?P<rule>[1-9][0-9]*)_(?P<follower>[1-9][0-9]*)")
@@ -188,30 +183,3 @@ def _numbers(line: str, n: int) -> bool:
     except ValueError:
         return False
     return True
-
-
-def report_section(run: str, traces: tuple[FiringTraces, ...], until_s: float | None = 5.0):
-    """The report's section for one run's traces (:class:`toolkit.report.ExtraSection`): a heat map per follower
-    over the first ``until_s`` seconds, and per schedule how many rules ever fire and which fires strongest most
-    often."""
-    from toolkit.plots import figure_to_svg_base64
-    from toolkit.report.inputs import ExtraSection, ReportFigure, ReportTable
-
-    rows, figures = [], []
-    for tr in traces:
-        for s in tr.schedules:
-            fired = (s.strengths > 0).any(axis=1)
-            dominant = np.bincount(np.argmax(s.strengths, axis=0), minlength=len(s.labels))
-            top = int(np.argmax(dominant))
-            rows.append((tr.follower + 1, s.schedule, f"{int(fired.sum())} of {len(s.labels)}",
-                         f"{s.labels[top]} ({100 * dominant[top] / s.strengths.shape[1]:.0f} % of the samples)"))
-        window = "" if until_s is None else f", first {until_s:g} s"
-        figures.append(ReportFigure(f"{run}, follower {tr.follower + 1}: rule firing strengths (rows: rules, darker = "
-                                    f"stronger){window}", figure_to_svg_base64(plot_heatmap(tr, until_s=until_s))))
-    return ExtraSection(
-        title=f"Rule firing: {run}",
-        paragraphs=(f"Each gain schedule's rule firing strengths at every sample of {run} (firing.csv, written by "
-                    "fabc simulate --firing from the numpy engine's loop).",),
-        tables=(ReportTable(f"Rules of {run}", ("follower", "schedule", "rules that ever fire",
-                                                 "the rule firing strongest most often"), tuple(rows)),),
-        figures=tuple(figures))

@@ -726,6 +726,54 @@ def plot_desired_angular_velocity(runs: Runs, *, zoom: tuple[float, float] | Non
     return tf.finish(["ω_d (rad/s)"])
 
 
+def plot_rule_firing(traces: Any, until_s: float | None = None) -> Figure:
+    """A heat map per schedule: rule (rows) against time (columns), the firing strength as colour (0 white, 1 dark);
+    ``until_s``: the first seconds only.  ``traces``: one follower's :class:`toolkit.firing.FiringTraces`."""
+    n = len(traces.schedules)
+    fig = Figure(figsize=(8.0, 3.2 * n), layout="constrained")
+    axes = fig.subplots(n, 1, squeeze=False)[:, 0]
+    t = traces.t
+    stop = len(t) if until_s is None else int(np.searchsorted(t, until_s, side="right"))
+    for ax, s in zip(axes, traces.schedules, strict=True):
+        im = ax.imshow(s.strengths[:, :stop], aspect="auto", origin="lower", cmap="Greys", vmin=0.0, vmax=1.0,
+                       extent=(float(t[0]), float(t[stop - 1]), 0.5, len(s.labels) + 0.5), interpolation="nearest")
+        ax.set_ylabel(f"{s.schedule}: rule")
+        ax.set_yticks(range(1, len(s.labels) + 1, max(1, len(s.labels) // 10)))
+        fig.colorbar(im, ax=ax, label="firing strength")
+    axes[-1].set_xlabel("t (s)")
+    return fig
+
+
+def plot_pareto(points: Sequence[tuple[float, float]], front: Sequence[int],
+                markers: Sequence[tuple[str, float, float]], lines: Sequence[tuple[str, str, float]], *,
+                xlabel: str, ylabel: str, title: str) -> Figure:
+    """A Pareto plot: every point (grey; those not finite left out), the front's points (``front``: indices into
+    ``points``, by the first coordinate) joined, each marker ``(label, x, y)`` as a symbol, and each line
+    ``(label, "x" or "y", value)`` as a dashed limit.  The second axis is logarithmic: a front spans decades, and a
+    point far off it would flatten a linear axis."""
+    fig = Figure(figsize=(7.5, 5.0), layout="constrained")
+    ax = fig.add_subplot()
+    finite = [p for p in points if all(map(math.isfinite, p))]
+    if finite:
+        ax.scatter(*zip(*finite, strict=True), s=6, color="0.75", label=f"candidates evaluated ({len(finite)})")
+    if front:
+        fx, fy = zip(*(points[i] for i in front), strict=True)
+        ax.plot(fx, fy, "-o", ms=4, color="tab:blue", label=f"Pareto front ({len(front)} non-dominated)")
+    symbols = iter(("*", "s", "D", "^", "v", "P", "X"))
+    for label, x, y in markers:
+        if math.isfinite(x) and math.isfinite(y):
+            ax.plot([x], [y], next(symbols, "o"), ms=11, label=label)
+    for label, axis, value in lines:
+        (ax.axvline if axis == "x" else ax.axhline)(value, color="tab:red", ls="--", lw=1, label=label)
+    ax.set_yscale("log")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig
+
+
 # --------------------------------------------------------------------------------------------------
 # Output
 # --------------------------------------------------------------------------------------------------

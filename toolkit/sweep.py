@@ -49,9 +49,6 @@ def draw(scenario: Scenario, kind: str, runs: int, seed: int) -> tuple[list[np.n
     run-time parameters of those names (an error if it has none of that name, or if a range leaves the declared
     one); each row records every run-time parameter.
     """
-    import dataclasses
-
-    from toolkit.design_step import initial_states
     from toolkit.simulation import design_scenario, make_controller
 
     if not 1 <= runs <= MAX_RUNS:
@@ -83,11 +80,22 @@ def draw(scenario: Scenario, kind: str, runs: int, seed: int) -> tuple[list[np.n
             p[len(ROBOT) + prog.parameter_names.index(name)] = rng.uniform(*rng_k)
         # every run-time parameter's value, drawn or the scenario's (BC: k1, k2, k3, as its runs always had)
         row.update({name: float(p[len(ROBOT) + j]) for j, name in enumerate(prog.parameter_names)})
-        moved = dataclasses.replace(f, x0=x0, y0=y0, theta0=th0, theta_d0=th0 + (f.theta_d0 - f.theta0))
-        states.append(np.array([x0, y0, th0, *initial_states(prog, moved)]))
+        states.append(start_state(prog, f, x0, y0, th0))
         params.append(p)
         drawn.append(row)
     return states, params, drawn
+
+
+def start_state(program, follower, x0: float, y0: float, theta0: float) -> np.ndarray:
+    """The closed-loop initial state of ``follower`` moved to the pose ``(x0, y0, theta0)``, its desired heading
+    moved with its heading: the pose, then the design's states (:func:`toolkit.design_step.initial_states`)."""
+    import dataclasses
+
+    from toolkit.design_step import initial_states
+
+    moved = dataclasses.replace(follower, x0=x0, y0=y0, theta0=theta0,
+                                theta_d0=theta0 + (follower.theta_d0 - follower.theta0))
+    return np.array([x0, y0, theta0, *initial_states(program, moved)])
 
 
 def trapezoid_weights(t: np.ndarray) -> np.ndarray:

@@ -464,20 +464,21 @@ def setup(scenario: Scenario, kind: str | None, spec: TuneSpec) -> Problem:
                             "gain range wider than a point), so every start would be the nominal one; give the "
                             "table ranges, or --robust 0")
         states, params, _ = draw(search, search.controller.kind, spec.robust, spec.seed)
-    nominal_states, nominal_params, _ = _nominal(search)
+    nominal_states, nominal_params = _nominal(search)
     states, params = [nominal_states, *states], [nominal_params, *params]
     scale = 1.0 if scenario.units == "m" else 1000.0
     return Problem(kind, search, target, tuple(states), tuple(params), tuple(slots), tuple(bounds), tuple(start),
                    scale)
 
 
-def _nominal(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, dict]:
+def _nominal(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """Follower 1's initial closed-loop state and parameter vector as the scenario gives them."""
     from toolkit.fastsim import exogenous_problem, initial_state, step_parameters
     from toolkit.simulation import make_controller
 
     ctl = make_controller(scenario)
-    return initial_state(exogenous_problem(scenario), ctl, scenario, 0), step_parameters(
-        exogenous_problem(scenario), ctl), {}
+    prob = exogenous_problem(scenario)
+    return initial_state(prob, ctl, scenario, 0), step_parameters(prob, ctl)
 
 
 def evaluate_values(scenario: Scenario, states: Sequence[np.ndarray], params: Sequence[np.ndarray],
@@ -675,9 +676,10 @@ def measure(scenario: Scenario, starts: Sequence[Start], how: str, length_scale:
     Each run starts as ``fabc sweep`` moves one: the pose replaced, the desired heading moved with the heading; a
     start's run-time values replace the scenario's where the design has a run-time parameter of that name.
     """
-    from toolkit.design_step import ROBOT, initial_states
+    from toolkit.design_step import ROBOT
     from toolkit.fastsim import exogenous_problem, step_parameters
     from toolkit.simulation import design_scenario, make_controller
+    from toolkit.sweep import start_state
 
     scenario = design_scenario(scenario)
     ctl = make_controller(scenario)
@@ -687,8 +689,7 @@ def measure(scenario: Scenario, starts: Sequence[Start], how: str, length_scale:
     states, params = [], []
     for start in starts:
         x0, y0, th0 = start.pose
-        moved = dataclasses.replace(f, x0=x0, y0=y0, theta0=th0, theta_d0=th0 + (f.theta_d0 - f.theta0))
-        states.append(np.array([x0, y0, th0, *initial_states(ctl.program, moved)]))
+        states.append(start_state(ctl.program, f, x0, y0, th0))
         p = base.copy()
         for name, value in start.values.items():
             if name in names:
@@ -836,81 +837,8 @@ def markers(scenario: Scenario, result: TuneResult, marks: Sequence[tuple[str, S
     return out
 
 
-def pareto_figure(result: TuneResult, marks: Sequence[Marker]):
-    """The Pareto front of :data:`PARETO_AXES` among the candidates the search evaluated, with the markers."""
-    from matplotlib.figure import Figure
-
+def pareto_points(result: TuneResult) -> tuple[list[tuple[float, float]], list[int]]:
+    """Every evaluated candidate's aggregate on :data:`PARETO_AXES`, and the indices of the non-dominated ones."""
     xn, yn = PARETO_AXES
-    pts = [(agg[xn], agg[yn]) for _, agg in result.candidates]
-    front = pareto_front(pts)
-    fig = Figure(figsize=(7.5, 5.0), layout="constrained")
-    ax = fig.add_subplot()
-    finite = [p for p in pts if all(map(math.isfinite, p))]
-    if finite:
-        ax.scatter(*zip(*finite, strict=True), s=6, color="0.75", label=f"candidates evaluated ({len(finite)})")
-    if front:
-        fx, fy = zip(*(pts[i] for i in front), strict=True)
-        ax.plot(fx, fy, "-o", ms=4, color="tab:blue", label=f"Pareto front ({len(front)} non-dominated)")
-    symbols = iter(("*", "s", "D", "^", "v", "P", "X"))
-    for m in marks:
-        x, y = m.metrics[xn], m.metrics[yn]
-        if math.isfinite(x) and math.isfinite(y):
-            ax.plot([x], [y], next(symbols, "o"), ms=11, label=m.label)
-    for c in result.spec.constraints:
-        if c.metric == xn:
-            ax.axvline(c.limit, color="tab:red", ls="--", lw=1, label=f"{c}")
-        elif c.metric == yn:
-            ax.axhline(c.limit, color="tab:red", ls="--", lw=1, label=f"{c}")
-    ax.set_yscale("log")  # the front spans decades; a candidate far off it would flatten a linear axis
-    ax.set_xlabel(f"{result.spec.aggregate} settling time of e_x and e_y (s)")
-    ax.set_ylabel(f"{result.spec.aggregate} peak |wheel speed| (rad/s)")
-    ax.set_title(f"{result.kind}: peak wheel speed against settling time, {result.starts} starts")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    return fig, front
-
-
-def pareto_page(result: TuneResult, scenario: Scenario, marks: Sequence[Marker], png: bytes,
-                front: Sequence[int]) -> str:
-    """``pareto.html``: the figure (embedded) and a table of the front's designs and the markers."""
-    import base64
-
-    import jinja2
-
-    xn, yn = PARETO_AXES
-    env = jinja2.Environment(autoescape=True, undefined=jinja2.StrictUndefined)
-    page = env.from_string(_PARETO_TEMPLATE)
-    names = [b.name for b in result.bounds]
-    rows = [{"values": [f"{result.candidates[i][0][n]:.4g}" for n in names],
-             "x": f"{result.candidates[i][1][xn]:.4g}", "y": f"{result.candidates[i][1][yn]:.4g}"} for i in front]
-
-    def show(v: float) -> str:
-        return f"{v:.4g}" if math.isfinite(v) else "never" if v > 0 else "-"
-
-    return page.render(title=f"fabc tune: {scenario.name}, {result.kind}", png=base64.b64encode(png).decode(),
-                       names=names, rows=rows, xn=xn, yn=yn, candidates=len(result.candidates),
-                       marks=[{"label": m.label, "x": show(m.metrics[xn]), "y": show(m.metrics[yn])}
-                              for m in marks],
-                       spec=result.spec, starts=result.starts)
-
-
-_PARETO_TEMPLATE = """<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"><title>{{ title }}</title>
-<style>body{font-family:sans-serif;max-width:60em;margin:2em auto}table{border-collapse:collapse}
-td,th{border:1px solid #ccc;padding:2px 6px;text-align:right}</style></head><body>
-<h1>{{ title }}</h1>
-<p>Peak wheel speed against settling time ({{ spec.aggregate }} over {{ starts }} starts): the non-dominated designs
-among the {{ candidates }} candidates the search evaluated ({{ spec.optimiser }}, objective {{ spec.objective }},
-seed {{ spec.seed }}). A candidate's figures are those of the search design; the markers are measured with their
-own controllers on the same starts.</p>
-<img alt="Pareto front" src="data:image/png;base64,{{ png }}">
-<h2>References</h2>
-<table><tr><th>design</th><th>{{ xn }}</th><th>{{ yn }}</th></tr>
-{% for m in marks %}<tr><td style="text-align:left">{{ m.label }}</td><td>{{ m.x }}</td><td>{{ m.y }}</td></tr>
-{% endfor %}</table>
-<h2>The front</h2>
-<table><tr>{% for n in names %}<th>{{ n }}</th>{% endfor %}<th>{{ xn }}</th><th>{{ yn }}</th></tr>
-{% for r in rows %}<tr>{% for v in r["values"] %}<td>{{ v }}</td>{% endfor %}<td>{{ r.x }}</td><td>{{ r.y }}</td></tr>
-{% endfor %}</table>
-</body></html>
-"""
+    points = [(agg[xn], agg[yn]) for _, agg in result.candidates]
+    return points, pareto_front(points)

@@ -214,8 +214,10 @@ def solve(problem: Problem, spec: TuneSpec, zb: list[tuple[float, float]], z0: n
                                          "hessian_approximation": "limited-memory", "tol": 1e-6,
                                          "acceptable_tol": 1e-4, "acceptable_iter": 5},
                                "print_time": False, "iteration_callback": callback}
-    if _compiler_available():
-        opts.update({"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O2"], "verbose": False}})
+    cc = _compiler()
+    if cc is not None:  # the C compiler every other compiled path uses ($CC, else cc or gcc)
+        opts.update({"jit": True, "compiler": "shell",
+                     "jit_options": {"compiler": cc, "linker": cc, "flags": ["-O2"], "verbose": False}})
     nlp = {"x": x, "f": objective, "g": ca.vertcat(*g) if g else ca.MX(0, 1)}
     solver = ca.nlpsol("tune_ipopt", "ipopt", nlp, opts)
     sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
@@ -227,7 +229,14 @@ def solve(problem: Problem, spec: TuneSpec, zb: list[tuple[float, float]], z0: n
     return np.array(sol["x"]).ravel()[:nz], iterates, info
 
 
-def _compiler_available() -> bool:
-    import shutil
+def _compiler() -> str | None:
+    """The toolkit's C compiler command (:func:`toolkit.codegen.c_code.find_compiler`) as one shell string, or None
+    without one (then CasADi's virtual machine evaluates the surrogate)."""
+    import shlex
 
-    return shutil.which("gcc") is not None
+    from toolkit.codegen.c_code import CompilerNotFoundError, find_compiler
+
+    try:
+        return shlex.join(find_compiler())
+    except CompilerNotFoundError:
+        return None

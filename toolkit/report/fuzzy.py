@@ -4,11 +4,9 @@ rule-firing traces of the scenario's FABC run as heat maps (:mod:`toolkit.firing
 
 from __future__ import annotations
 
-import numpy as np
-
 from toolkit.report.inputs import ExtraSection, ReportFigure, ReportTable
 
-__all__ = ["COVERAGE_THRESHOLDS", "fuzzy_section"]
+__all__ = ["COVERAGE_THRESHOLDS", "firing_section", "fuzzy_section"]
 
 #: The firing levels below which the section looks for uncovered boxes (0: where no rule fires at all).
 COVERAGE_THRESHOLDS: tuple[float, ...] = (0.0, 0.25, 0.5)
@@ -25,12 +23,14 @@ def _boxes_text(boxes) -> str:
     return f"{len(boxes)} box{'es' if len(boxes) > 1 else ''}: {shown}{' ...' if len(boxes) > 4 else ''}"
 
 
-def fuzzy_section(scenario_name: str = "case_a") -> ExtraSection:
-    """The section for the FABC systems built from ``scenario_name``'s ``[controller.fuzzy]`` ranges."""
-    from toolkit.firing import firing_traces, plot_heatmap
+def fuzzy_section(scenario_name: str = "case_a", traces=None) -> ExtraSection:
+    """The section for the FABC systems built from ``scenario_name``'s ``[controller.fuzzy]`` ranges; ``traces``:
+    follower 1's rule-firing traces of its FABC run (:func:`toolkit.firing.firing_run`), computed here if not
+    given."""
+    from toolkit.firing import activity, firing_traces
     from toolkit.fuzzy import kappa1_system, kappa23_system
     from toolkit.fuzzy.diagnostics import coverage_gaps
-    from toolkit.plots import figure_to_svg_base64, plot_fuzzy_system
+    from toolkit.plots import figure_to_svg_base64, plot_fuzzy_system, plot_rule_firing
     from toolkit.scenario import builtin_scenario, load_scenario
 
     scenario = load_scenario(builtin_scenario(scenario_name))
@@ -42,18 +42,16 @@ def fuzzy_section(scenario_name: str = "case_a") -> ExtraSection:
         rows.append((label, *(_boxes_text(coverage_gaps(system, t)) for t in COVERAGE_THRESHOLDS)))
     figures = tuple(ReportFigure(f"{label}: membership functions ({scenario_name}'s ranges) and the control surface",
                                  figure_to_svg_base64(plot_fuzzy_system(system))) for label, system in systems)
-    (traces,) = firing_traces(scenario, "fabc")[:1]
+    if traces is None:
+        (traces,) = firing_traces(scenario, "fabc")[:1]
     figures += (ReportFigure(f"Rule firing over {scenario_name}'s FABC run, first {FIRING_WINDOW_S:g} s: rule k of "
                              "Table 1 (row-major: d/dt input's term, then the input's) against time, darker = "
                              "stronger (fabc simulate --firing writes these traces as firing.csv)",
-                             figure_to_svg_base64(plot_heatmap(traces, until_s=FIRING_WINDOW_S))),)
-    activity = []
+                             figure_to_svg_base64(plot_rule_firing(traces, until_s=FIRING_WINDOW_S))),)
+    rules = []
     for tr in traces.schedules:
-        fired = (tr.strengths > 0).any(axis=1)
-        dominant = np.bincount(np.argmax(tr.strengths, axis=0), minlength=len(tr.labels))
-        top = int(np.argmax(dominant))
-        activity.append((tr.schedule, f"{int(fired.sum())} of {len(tr.labels)}",
-                         f"r{top + 1}: {tr.labels[top]} ({100 * dominant[top] / tr.strengths.shape[1]:.0f} %)"))
+        fired, top, share = activity(tr)
+        rules.append((tr.schedule, f"{fired} of {len(tr.labels)}", f"r{top + 1}: {tr.labels[top]} ({share:.0f} %)"))
     return ExtraSection(
         title="FABC's fuzzy systems: membership functions, control surfaces and rule coverage",
         paragraphs=(
@@ -71,6 +69,32 @@ def fuzzy_section(scenario_name: str = "case_a") -> ExtraSection:
                                          for t in COVERAGE_THRESHOLDS)), tuple(rows)),
                 ReportTable(f"Rules over {scenario_name}'s FABC run (every sample)",
                             ("schedule", "rules that ever fire", "the rule firing strongest most often (share of "
-                                                                 "samples)"), tuple(activity))),
+                                                                 "samples)"), tuple(rules))),
         figures=figures,
     )
+
+
+def firing_section(run: str, traces, until_s: float | None = FIRING_WINDOW_S) -> ExtraSection:
+    """The report's section for one run's rule-firing traces (:class:`toolkit.firing.FiringTraces` per follower,
+    as ``fabc simulate --firing`` wrote them): a heat map per follower
+    over the first ``until_s`` seconds, and per schedule how many rules ever fire and which fires strongest most
+    often."""
+    from toolkit.firing import activity
+    from toolkit.plots import figure_to_svg_base64, plot_rule_firing
+
+    rows, figures = [], []
+    for tr in traces:
+        for s in tr.schedules:
+            fired, top, share = activity(s)
+            rows.append((tr.follower + 1, s.schedule, f"{fired} of {len(s.labels)}",
+                         f"{s.labels[top]} ({share:.0f} % of the samples)"))
+        window = "" if until_s is None else f", first {until_s:g} s"
+        figures.append(ReportFigure(f"{run}, follower {tr.follower + 1}: rule firing strengths (rows: rules, darker = "
+                                    f"stronger){window}", figure_to_svg_base64(plot_rule_firing(tr, until_s=until_s))))
+    return ExtraSection(
+        title=f"Rule firing: {run}",
+        paragraphs=(f"Each gain schedule's rule firing strengths at every sample of {run} (firing.csv, written by "
+                    "fabc simulate --firing from the numpy engine's loop).",),
+        tables=(ReportTable(f"Rules of {run}", ("follower", "schedule", "rules that ever fire",
+                                                 "the rule firing strongest most often"), tuple(rows)),),
+        figures=tuple(figures))

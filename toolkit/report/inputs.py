@@ -226,10 +226,11 @@ def load_inputs(run_dirs: Sequence[Path], check: Mapping[str, Any] | None = None
     firing = []
     for r in loaded:
         if r.firing_text is not None:
-            from toolkit.firing import read_csv, report_section
+            from toolkit.firing import read_csv
+            from toolkit.report.fuzzy import firing_section
 
             label = next(entry["label"] for entry in runs_read if entry["folder"] == str(r.path.resolve()))
             name = f"{r.result.info['scenario']}, {label}"
-            firing.append(report_section(name, read_csv(r.firing_text, str(r.path / "firing.csv"))))
+            firing.append(firing_section(name, read_csv(r.firing_text, str(r.path / "firing.csv"))))
     return ReportInputs(title=title, runs=grouped, check=check, extra_sections=(*extra_sections, *firing),
                         provenance=prov, scenario_texts=texts)
