@@ -569,3 +569,20 @@ def test_runs_with_different_length_units_are_refused(one_follower):
 def test_no_runs_is_an_error(plot):
     with pytest.raises(ValueError, match="non-empty"):
         plot({})
+
+
+def test_pareto_plot_lists_a_marker_it_cannot_draw():
+    import math
+
+    from toolkit.plots import plot_pareto
+
+    fig = plot_pareto([(1.0, 10.0), (2.0, 5.0), (3.0, 6.0), (math.inf, 1.0)], [0, 1],
+                      [("start", 1.5, 8.0), ("tuned", math.inf, 4.0)], [("peak<=7", "y", 7.0)],
+                      xlabel="settling (s)", ylabel="peak (rad/s)", title="t")
+    ax = fig.axes[0]
+    labels = ax.get_legend_handles_labels()[1]
+    assert labels == ["candidates evaluated (3)", "Pareto front (2 non-dominated)", "start",
+                      "tuned (not drawn: inf, 4)", "peak<=7"]
+    front = next(ln for ln in ax.get_lines() if ln.get_label().startswith("Pareto"))
+    assert list(front.get_xdata()) == [1.0, 2.0] and list(front.get_ydata()) == [10.0, 5.0]
+    assert ax.get_yscale() == "log"

@@ -749,7 +749,8 @@ def plot_pareto(points: Sequence[tuple[float, float]], front: Sequence[int],
                 xlabel: str, ylabel: str, title: str) -> Figure:
     """A Pareto plot: every point (grey; those not finite left out), the front's points (``front``: indices into
     ``points``, by the first coordinate) joined, each marker ``(label, x, y)`` as a symbol, and each line
-    ``(label, "x" or "y", value)`` as a dashed limit.  The second axis is logarithmic: a front spans decades, and a
+    ``(label, "x" or "y", value)`` as a dashed limit; a marker with a coordinate that is not finite (a settling time
+    that never came) is listed in the legend, not drawn.  The second axis is logarithmic: a front spans decades, and a
     point far off it would flatten a linear axis."""
     fig = Figure(figsize=(7.5, 5.0), layout="constrained")
     ax = fig.add_subplot()
@@ -763,6 +764,8 @@ def plot_pareto(points: Sequence[tuple[float, float]], front: Sequence[int],
     for label, x, y in markers:
         if math.isfinite(x) and math.isfinite(y):
             ax.plot([x], [y], next(symbols, "o"), ms=11, label=label)
+        else:  # in the legend all the same, so that a marker never goes missing without a word
+            ax.plot([], [], next(symbols, "o"), ms=11, label=f"{label} (not drawn: {x:g}, {y:g})")
     for label, axis, value in lines:
         (ax.axvline if axis == "x" else ax.axhline)(value, color="tab:red", ls="--", lw=1, label=label)
     ax.set_yscale("log")
