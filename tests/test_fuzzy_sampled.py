@@ -212,7 +212,9 @@ def test_operators_outside_the_interpolant_are_refused_there():
     base = dict(name="s", inputs=(Variable("x", 0, 1, (Term("t", Tri(0, 0.5, 1)),)),),
                 output=Variable("y", 0, 1, (Term("a", Tri(0, 0.5, 1)),)), rules=(Rule((("x", "t"),), "a"),),
                 fallback=0.5)
-    for field, value in (("implication", "prod"), ("aggregation", "sum"), ("defuzzifier", "lom")):
+    for field, value in (("implication", "prod"), ("aggregation", "sum"), ("aggregation", "probor")):
         with pytest.raises(ToolkitValueError, match=rf"{field} '{value}' needs a sampled evaluation"):
             MamdaniSystem(**base, **{field: value})
         MamdaniSystem(**base, **{field: value}, evaluation="matlab")  # accepted there
+    for value in ("bisector", "mom", "som", "lom"):  # scikit-fuzzy's, on its upsampled nodes (test_fuzzy_upsampled)
+        assert MamdaniSystem(**base, defuzzifier=value).evaluation == "interpolant"

@@ -64,9 +64,10 @@ _KEEP: list = []
 
 
 @st.composite
-def skfuzzy_systems(draw):
+def skfuzzy_systems(draw, double_negation: bool = True):
     """A random scikit-fuzzy system: 1-2 inputs on universe arrays that rarely hold the vertices, terms of every
-    kind, rules with &, |, ~ and weights; with the inputs to evaluate it at."""
+    kind, rules with &, |, ~ and weights; with the inputs to evaluate it at.  ``double_negation=False``: no ``~``
+    over a subtree that holds one already (scikit-fuzzy's ``1 - (1 - a)`` is ``a`` only to rounding)."""
     def variable(make, label):
         lo = draw(st.floats(-5, 0))
         hi = lo + draw(st.floats(2, 10))
@@ -95,17 +96,19 @@ def skfuzzy_systems(draw):
     literals = [v[t] for v in inputs for t in v.terms]
 
     def antecedent(depth=0):
-        node = draw(st.sampled_from(literals))
+        node, negated = draw(st.sampled_from(literals)), False
         if depth < 2 and draw(st.booleans()):
-            other = antecedent(depth + 1)
+            other, negated = antecedent(depth + 1)
             node = (node & other) if draw(st.booleans()) else (node | other)
-        return ~node if draw(st.integers(0, 3)) == 0 else node
+        if draw(st.integers(0, 3)) == 0 and (double_negation or not negated):
+            return ~node, True
+        return node, negated
 
     rules = []
     for _ in range(draw(st.integers(2, 5))):
         term = out[draw(st.sampled_from(list(out.terms)))]
         weight = draw(st.sampled_from([1.0, 0.5, 0.8]))
-        rules.append(ctrl.Rule(antecedent(), term if weight == 1.0 else term % weight))
+        rules.append(ctrl.Rule(antecedent()[0], term if weight == 1.0 else term % weight))
     points = [[draw(st.floats(float(v.universe[0]) - 1, float(v.universe[-1]) + 1)) for v in inputs]
               for _ in range(4)]
     return ctrl.ControlSystem(rules), [v.label for v in inputs], points
@@ -228,7 +231,11 @@ def test_a_converted_system_compiles_to_c(tmp_path):
      r"term 'g' is a gaussmf curve.*samples=.*or use a sampled evaluation"),
     (lambda: MamdaniSystem("s", (Variable("x", 0, 1, (Term("g", Tri(0, 0.5, 1)),)),),
                            Variable("y", 0, 1, (Term("a", Tri(0, 0.5, 1)),)), (Rule((("x", "g"),), "a"),), 0.5,
-                           defuzzifier="mom"), r"defuzzifier 'mom' needs a sampled evaluation"),
+                           aggregation="sum"), r"aggregation 'sum' needs a sampled evaluation"),
+    (lambda: MamdaniSystem("s", (Variable("x", 0, 1, (Term("g", Tri(0, 0.5, 1)),)),),
+                           Variable("y", 0, 1, (Term("a", Tri(0, 0.5, 1)),)), (Rule((("x", "g"),), "a"),), 0.5,
+                           defuzzifier="median"), r"defuzzifier must be one of 'centroid', 'bisector', 'mom', 'som', "
+                                                  r"'lom', got 'median'"),
     (lambda: MamdaniSystem("s", (Variable("x", 0, 1, (Term("g", Tri(0, 0.5, 1)),)),),
                            Variable("y", 0, 1, (Term("a", Tri(0, 0.5, 1)),)), (Rule((("x", "g"),), "a"),), 0.5,
                            aggregation="mean"), r"aggregation must be one of 'max', 'sum', 'probor', got 'mean'"),
@@ -257,8 +264,9 @@ def test_unsupported_skfuzzy_settings_are_named():
     with pytest.raises(ToolkitValueError, match=r"rule 0 .*or_func add is not supported \(fmax only\)"):
         from_skfuzzy(cs)
     cs = _tipping()
-    next(iter(cs.consequents)).defuzzify_method = "mom"
-    with pytest.raises(ToolkitValueError, match=r"defuzzify_method 'mom' is not supported"):
+    next(iter(cs.consequents)).defuzzify_method = "median"
+    with pytest.raises(ToolkitValueError, match=r"defuzzify_method 'median' is not supported \(one of centroid, "
+                                                r"bisector, mom, som, lom\)"):
         from_skfuzzy(cs)
 
 

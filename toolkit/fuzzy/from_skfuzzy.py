@@ -12,11 +12,15 @@ Rules: the antecedent tree of ``&``, ``|`` and ``~`` is put in disjunctive norma
 aggregate: ``1 - min(a, b) = max(1 - a, 1 - b)``), one toolkit rule per conjunction, which max aggregation makes
 equal to the tree; a consequent weight (``term % w``) multiplies the firing strength, as scikit-fuzzy does.  The
 engine's AND is ``min`` or the product (``and_func=np.multiply`` on every rule; then only conjunctions, since an OR
-does not distribute over a product), its OR and accumulation ``max``, its defuzzifier the centroid: a rule or
-variable that sets other functions, or another defuzzifier, is refused with its name.
+does not distribute over a product), its OR and accumulation ``max``; its defuzzifier the consequent's
+``defuzzify_method`` (centroid, bisector, mom, som or lom; the last four by scikit-fuzzy's own arithmetic on its
+upsampled universe, :mod:`toolkit.fuzzy.upsampled`): a rule or variable that sets other functions is refused with
+its name.
 
-Where no rule fires scikit-fuzzy raises; the converted system returns ``fallback`` (by default the middle of the
-output universe), on every path (numpy, CasADi, C).
+Where no rule fires scikit-fuzzy raises (centroid, bisector) or returns the mean, smallest or largest point of the
+upsampled universe (mom, som, lom); the converted system returns ``fallback`` (by default the middle of the output
+universe), on every path (numpy, CasADi, C).  The AND, OR and NOT of the rules are scikit-fuzzy's to the bit, but for
+a double negation ``~~a``, which the conversion takes as ``a`` and scikit-fuzzy as ``1 - (1 - a)``.
 """
 
 from __future__ import annotations
@@ -27,7 +31,7 @@ import numpy as np
 
 from toolkit.errors import ToolkitValueError
 from toolkit.fuzzy.membership import PiecewiseLinear
-from toolkit.fuzzy.system import MamdaniSystem, Rule, Term, Variable
+from toolkit.fuzzy.system import DEFUZZIFIERS, MamdaniSystem, Rule, Term, Variable
 
 __all__ = ["from_skfuzzy"]
 
@@ -73,8 +77,8 @@ def from_skfuzzy(control_system: Any, output: str | None = None, *, name: str = 
     """``control_system`` (a ``skfuzzy.control.ControlSystem``) as a MISO system for its consequent ``output``
     (needed when it has several); ``fallback`` where no rule fires (default: the middle of the output universe).
 
-    Raises ToolkitValueError naming what the engine cannot express (an AND other than ``fmin``, an OR or an
-    accumulation other than ``fmax``, a defuzzifier other than the centroid, a universe that is not increasing).
+    Raises ToolkitValueError naming what the engine cannot express (an AND other than ``fmin`` or ``multiply``, an OR
+    or an accumulation other than ``fmax``, an unknown defuzzifier, a universe that is not increasing).
     """
     rules = list(control_system.rules)
     if not rules:
@@ -88,9 +92,10 @@ def from_skfuzzy(control_system: Any, output: str | None = None, *, name: str = 
     if output not in consequents:
         raise ToolkitValueError(f"no consequent '{output}' (outputs: {', '.join(sorted(consequents))})")
     out_var = consequents[output]
-    method = getattr(out_var, "defuzzify_method", "centroid")
-    if method != "centroid":
-        raise ToolkitValueError(f"consequent '{output}': defuzzify_method '{method}' is not supported (centroid only)")
+    method = str(getattr(out_var, "defuzzify_method", "centroid")).lower()
+    if method not in DEFUZZIFIERS:
+        raise ToolkitValueError(f"consequent '{output}': defuzzify_method '{method}' is not supported (one of "
+                                f"{', '.join(DEFUZZIFIERS)})")
     from skfuzzy.control.antecedent_consequent import accumulation_max
 
     if getattr(out_var, "accumulation_method", np.fmax) not in (np.fmax, accumulation_max):
@@ -128,7 +133,7 @@ def from_skfuzzy(control_system: Any, output: str | None = None, *, name: str = 
     out = _variable(out_var)
     middle = 0.5 * (out.universe_min + out.universe_max)
     return MamdaniSystem(name, tuple(_variable(v) for v in inputs.values()), out, tuple(converted),
-                         middle if fallback is None else fallback, and_method)
+                         middle if fallback is None else fallback, and_method, defuzzifier=method)
 
 
 def _has_or_or_not(node: Any) -> bool:

@@ -36,6 +36,8 @@ import numpy as np
 from toolkit.errors import ToolkitValueError
 from toolkit.fuzzy.membership import Curve, MembershipFunction, PiecewiseLinear, curve_value, trapezoid_params
 from toolkit.fuzzy.system import DEFAULT_POINTS, MamdaniSystem
+from toolkit.fuzzy.upsampled import Upsampled, upsampled_plan
+from toolkit.fuzzy.upsampled import defuzzify as defuzzify_upsampled
 
 __all__ = [
     "CASADI_OPS",
@@ -89,6 +91,9 @@ class Ops(Protocol):
     def fabs(self, x: Any) -> Any:
         """Elementwise absolute value (curves)."""
 
+    def sqrt(self, x: Any) -> Any:
+        """Elementwise square root, correctly rounded (scikit-fuzzy's bisector)."""
+
 
 class NumpyOps:
     """NumPy backend: arrays of any broadcastable shape; the interval axis is appended last.
@@ -101,6 +106,7 @@ class NumpyOps:
     where = staticmethod(np.where)
     exp = staticmethod(np.exp)
     fabs = staticmethod(np.abs)
+    sqrt = staticmethod(np.sqrt)
 
     @staticmethod
     def clip(x: Any, lo: Any, hi: Any) -> Any:
@@ -134,6 +140,7 @@ class CasadiOps:
     where = staticmethod(ca.if_else)
     exp = staticmethod(ca.exp)
     fabs = staticmethod(ca.fabs)
+    sqrt = staticmethod(ca.sqrt)
 
     @staticmethod
     def clip(x: Any, lo: Any, hi: Any) -> Any:
@@ -298,10 +305,14 @@ def _membership(p: _AnyPlan, x: Any, ops: Ops) -> Any:
     return mu
 
 
-def _term_plan(var: Any, term: Any, sampled: bool) -> _AnyPlan:
+def _term_plan(var: Any, term: Any, sampled: bool, interp: bool = False) -> _AnyPlan:
     """What the engine evaluates for ``term`` of ``var``: under the interpolant evaluation a curve sampled on the
-    universe array (:meth:`~toolkit.fuzzy.system.Variable.effective`), under a sampled one the exact formula."""
+    universe array (:meth:`~toolkit.fuzzy.system.Variable.effective`), under a sampled one the exact formula;
+    ``interp``: a point list by ``numpy.interp``'s own arithmetic (scikit-fuzzy's discrete defuzzifiers, whose ties
+    need its cuts to the bit)."""
     mf = term.mf if sampled else var.effective(term)
+    if interp and isinstance(mf, PiecewiseLinear):
+        return _interp_plan(mf)
     return _membership_plan(mf, var.universe_min, var.universe_max, sampled)
 
 
@@ -396,8 +407,9 @@ class _Plan:
     fallback: float
     or_rules: tuple[bool, ...]  # per rule: its literals joined by OR
     or_prob: bool  # OR is the probabilistic sum (else the maximum)
-    interpolant: _Interpolant | None  # the interpolant evaluation's data, or
-    sampled: _Sampled | None  # the sampled evaluations' (MATLAB, fuzzylite)
+    interpolant: _Interpolant | None  # the interpolant evaluation's centroid data, or
+    sampled: _Sampled | None  # the sampled evaluations' (MATLAB, fuzzylite), or
+    upsampled: Upsampled | None = None  # the interpolant evaluation's other defuzzifiers (scikit-fuzzy's)
 
 
 def node_sums(t_prev: Any, t: Any, t_next: Any, y: Any) -> tuple[Any, Any]:
@@ -448,6 +460,7 @@ def _build_plan(system: MamdaniSystem) -> _Plan:
     var_index = {v.name: i for i, v in enumerate(system.inputs)}
     memberships: dict[tuple[int, int], _AnyPlan] = {}
     sampled = system.evaluation != "interpolant"
+    discrete = not sampled and system.defuzzifier != "centroid"
     rules = []
     out_terms = system.output.term_names
     for rule in system.rules:
@@ -457,7 +470,7 @@ def _build_plan(system: MamdaniSystem) -> _Plan:
             var = system.inputs[i]
             k = var.term_names.index(term_name)
             if (i, k) not in memberships:
-                memberships[(i, k)] = _term_plan(var, var.terms[k], sampled)
+                memberships[(i, k)] = _term_plan(var, var.terms[k], sampled, discrete)
             keys.append((i, k))
         negated = rule.negated or (False,) * len(keys)
         rules.append((tuple(keys), tuple(negated), out_terms.index(rule.consequent), rule.weight))
@@ -472,7 +485,24 @@ def _build_plan(system: MamdaniSystem) -> _Plan:
         data = _Sampled(xs, m, system.implication, system.aggregation, system.defuzzifier, out.universe_min,
                         out.universe_max, system.evaluation == "fuzzylite")
         return _Plan(*common, *extra, None, data)
+    if discrete:
+        return _Plan(*common, *extra, None, None, _upsampled_plan(system))
     return _Plan(*common, *extra, _interpolant_plan(system), None)
+
+
+def _upsampled_plan(system: MamdaniSystem) -> Upsampled:
+    """The output universe array (:func:`output_grid`) and each output term's samples there: a point list's by
+    ``numpy.interp`` (its own values at its points, as scikit-fuzzy's arrays), any other term's by its formula."""
+    out = system.output
+    grid = output_grid(system)
+    rows = []
+    for term in out.terms:
+        mf = out.effective(term)
+        if isinstance(mf, PiecewiseLinear):
+            rows.append(np.interp(grid, np.asarray(mf.xs), np.asarray(mf.ys)))
+        else:
+            rows.append(np.clip(membership_values(out, term, grid), 0.0, 1.0))
+    return upsampled_plan(grid, np.stack(rows), system.defuzzifier)
 
 
 def _interpolant_plan(system: MamdaniSystem) -> _Interpolant:
@@ -695,6 +725,8 @@ def infer(system: MamdaniSystem, inputs: Mapping[str, Any], ops: Ops) -> Any:
     strengths = _strengths(plan, inputs, ops)
     if plan.sampled is not None:
         return _infer_sampled(plan, strengths, ops)
+    if plan.upsampled is not None:
+        return defuzzify_upsampled(plan.upsampled, _cuts(plan, strengths, ops), plan.fallback, ops)
     ip = plan.interpolant
     assert ip is not None
 

@@ -236,7 +236,7 @@ DEFAULT_POINTS = {"matlab": 101, "fuzzylite": 1000}
 
 @dataclass(frozen=True)
 class MamdaniSystem:
-    """A multi-input single-output Mamdani system (min AND, min implication, max aggregation, centroid).
+    """A multi-input single-output Mamdani system (by default min AND, min implication, max aggregation, centroid).
 
     Parameters
     ----------
@@ -264,11 +264,13 @@ class MamdaniSystem:
     defuzzifier : {"centroid", "bisector", "mom", "som", "lom"}
         Centroid (default); bisector of the area; mean, smallest or largest of the maximizing points.
     evaluation : {"interpolant", "matlab", "fuzzylite"}
-        ``"interpolant"`` (default): the output membership is the piecewise-linear interpolant through the output
-        grid and the cut crossings, integrated exactly: scikit-fuzzy's centroid (:func:`~toolkit.fuzzy.inference.
-        infer`); it takes only min implication, max aggregation and the centroid, and curves are sampled on their
-        variable's universe array.  ``"matlab"``: the output membership at ``np.linspace(lo, hi, n)``, ``n`` the
-        output's ``samples`` or 101, and MATLAB's discrete defuzzifiers (``evalfis``); ``"fuzzylite"``: at the
+        ``"interpolant"`` (default): scikit-fuzzy's ``ControlSystemSimulation``: the output membership is the
+        piecewise-linear interpolant through the output grid and the cut crossings, integrated exactly for the
+        centroid (:func:`~toolkit.fuzzy.inference.infer`), or its nodes defuzzified by scikit-fuzzy's bisector,
+        mom, som and lom with scikit-fuzzy's arithmetic (:mod:`toolkit.fuzzy.upsampled`); it takes only min
+        implication and max aggregation, and curves are sampled on their variable's universe array.
+        ``"matlab"``: the output membership at ``np.linspace(lo, hi, n)``, ``n`` the output's ``samples`` or 101,
+        and MATLAB's discrete defuzzifiers (``evalfis``); ``"fuzzylite"``: at the
         midpoints ``lo + (i + 1/2)(hi - lo)/n``, ``n`` the output's ``samples`` or 1000 (fuzzylite's resolution),
         and fuzzylite's defuzzifiers.  In both, every membership is its exact formula (curves included).
         In every evaluation the crisp inputs are clipped to their universes (MATLAB and fuzzylite evaluate an input
@@ -347,11 +349,11 @@ class MamdaniSystem:
                 raise ToolkitValueError(f"{sys_}: {field} must be one of {', '.join(map(repr, allowed))}, got "
                                         f"{value!r}")
         if self.evaluation == "interpolant":
-            for field, only in (("implication", "min"), ("aggregation", "max"), ("defuzzifier", "centroid")):
+            for field, only in (("implication", "min"), ("aggregation", "max")):
                 if getattr(self, field) != only:
                     raise ToolkitValueError(
                         f"{sys_}: {field} {getattr(self, field)!r} needs a sampled evaluation ('matlab' or "
-                        f"'fuzzylite'); the 'interpolant' evaluation (scikit-fuzzy's centroid) takes only "
+                        f"'fuzzylite'); the 'interpolant' evaluation (scikit-fuzzy's) takes only "
                         f"{field} {only!r}")
             for var in (*inputs, self.output):
                 for term in var.terms:
