@@ -8,7 +8,6 @@ scikit-fuzzy's trimf for the memberships and min for AND.
 from __future__ import annotations
 
 import dataclasses
-import json
 
 import numpy as np
 import pytest
@@ -16,9 +15,10 @@ import skfuzzy as fuzz
 
 from toolkit.cli import main
 from toolkit.errors import ToolkitValueError
-from toolkit.firing import firing_csv, firing_traces, read_csv, rule_labels
+from toolkit.firing import firing_columns, firing_traces, read_csv, rule_labels, traces_from_columns
 from toolkit.fuzzy import MamdaniSystem, Rule, Term, Tri, Variable
 from toolkit.fuzzy.paper import INPUT_TERMS, TABLE1
+from toolkit.results import write_run_files
 from toolkit.rundir import RunDirError, read_run_dir
 from toolkit.scenario import builtin_scenario, load_scenario
 from toolkit.simulation import simulate
@@ -70,9 +70,9 @@ def test_every_follower_gets_its_own_traces():
     assert not np.array_equal(traces[0].schedules[0].strengths, traces[1].schedules[0].strengths)
     (alone,) = firing_traces(dataclasses.replace(sc, followers=sc.followers[1:]), "fabc")
     np.testing.assert_array_equal(traces[1].schedules[1].strengths, alone.schedules[1].strengths)
-    cols = firing_csv(traces).splitlines()[0].split(",")
-    assert cols[0] == "t" and len(cols) == 1 + 50 * len(traces)
-    assert cols[1] == "kappa1.r1_1" and cols[-1] == f"kappa23.r25_{len(traces)}"
+    cols = list(firing_columns(traces))
+    assert len(cols) == 50 * len(traces)
+    assert cols[0] == "kappa1.r1_1" and cols[-1] == f"kappa23.r25_{len(traces)}"
 
 
 def test_rule_labels_show_not_or_and_weights():
@@ -85,21 +85,71 @@ def test_rule_labels_show_not_or_and_weights():
     assert rule_labels(system) == ("IF a IS lo OR b IS NOT hi THEN y IS s (weight 0.5)", "IF a IS hi THEN y IS l")
 
 
-def test_simulate_firing_writes_a_checked_file(tmp_path):
+def test_simulate_firing_adds_checked_columns_to_the_timeseries(tmp_path):
     sc_path = tmp_path / "short.toml"
     text = builtin_scenario("case_a").read_text().replace("duration = 60.0", "duration = 2.0")
     sc_path.write_text(text)
-    out = tmp_path / "run"
+    out, plain = tmp_path / "run", tmp_path / "plain"
     assert main(["simulate", str(sc_path), "--firing", "--out", str(out)]) == 0
-    doc = json.loads((out / "metrics.json").read_text())
-    assert "firing.csv" in doc["files"]
-    rows = np.loadtxt(out / "firing.csv", delimiter=",", skiprows=1)
-    assert rows.shape == (201, 51) and np.all((rows[:, 1:] >= 0) & (rows[:, 1:] <= 1))
-    read_run_dir(out)  # the listed file is as written
-    raw = (out / "firing.csv").read_bytes()
-    (out / "firing.csv").write_bytes(raw.replace(b"0.", b"1.", 1))
-    with pytest.raises(RunDirError, match=r"firing\.csv was modified"):
+    assert main(["simulate", str(sc_path), "--out", str(plain)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == sorted(p.name for p in plain.iterdir())  # no other file
+    header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
+    base = (plain / "timeseries.csv").read_text().splitlines()[0].split(",")
+    assert header[:len(base)] == base and header[len(base):] == [f"{s}.r{k}_1" for s in ("kappa1", "kappa23")
+                                                                 for k in range(1, 26)]
+    rows = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1)
+    np.testing.assert_array_equal(rows[:, :len(base)], np.loadtxt(plain / "timeseries.csv", delimiter=",",
+                                                                  skiprows=1))  # the run's own columns unchanged
+    run = read_run_dir(out)
+    assert read_run_dir(plain).firing is None
+    (tr,) = run.firing
+    assert [s.schedule for s in tr.schedules] == ["kappa1", "kappa23"]
+    np.testing.assert_array_equal(tr.schedules[1].strengths, rows[:, len(base) + 25:].T)
+    raw = (out / "timeseries.csv").read_bytes()
+    (out / "timeseries.csv").write_bytes(raw.replace(b"0.", b"1.", 1))
+    with pytest.raises(RunDirError, match=r"timeseries\.csv was modified"):
         read_run_dir(out)
+
+
+def _firing_result():
+    """A short FABC run and its metrics (0.1 s: 11 samples)."""
+    from toolkit.evaluation import metrics_document
+
+    result = simulate(_short("case_a", 0.1), "fabc")
+    return result, metrics_document(result)
+
+
+def _firing_run(tmp_path, columns: dict[str, tuple[float, ...]]):
+    """A short run's folder with the rule columns ``columns`` appended, each its values on the first rows and then
+    0.5 (written by write_run_files, so its files are listed as they are)."""
+    result, metrics = _firing_result()
+    cols = {}
+    for name, head in columns.items():
+        cols[name] = np.full(result.t.size, 0.5)
+        cols[name][: len(head)] = head
+    folder = tmp_path / "run"
+    folder.mkdir()
+    write_run_files(folder, result, metrics, None, cols)
+    return folder
+
+
+@pytest.mark.parametrize(("columns", "message"), [
+    ({"k.r1_1": (), "k.r3_1": ()}, r"line 1: schedule k of follower 1 lacks rule columns \(it has 1, 3\)"),
+    ({"k.r1_1": (0.5, 1.5)}, r"line 3, column k.r1_1: a firing strength is in \[0, 1\], got 1.5"),
+])
+def test_bad_rule_columns_are_refused_with_their_line(tmp_path, columns, message):
+    with pytest.raises(RunDirError, match=r"timeseries\.csv: " + message):
+        read_run_dir(_firing_run(tmp_path, columns))
+
+
+def test_rule_columns_read_back_and_are_one_per_sample(tmp_path):
+    folder = _firing_run(tmp_path, {"k.r1_1": (0.0, 1.0)})
+    assert read_run_dir(folder).firing[0].schedules[0].strengths[0, :3].tolist() == [0.0, 1.0, 0.5]
+    with pytest.raises(ToolkitValueError, match=r"the firing columns k\.r1_1 are not one value per sample"):
+        write_run_files(tmp_path, *_firing_result(), None, {"k.r1_1": np.zeros(3)})
+    with pytest.raises(ToolkitValueError, match=r"the firing columns e_x_1 repeat a column of the run"):
+        result, metrics = _firing_result()
+        write_run_files(tmp_path, result, metrics, None, {"e_x_1": result.t})
 
 
 def test_simulate_firing_of_a_controller_without_schedules_is_refused(tmp_path, capsys):
@@ -109,12 +159,12 @@ def test_simulate_firing_of_a_controller_without_schedules_is_refused(tmp_path, 
     assert not out.exists()
 
 
-def test_the_csv_reads_back_exactly():
+def test_the_columns_read_back_exactly():
     sc = _short("case_a", 1.0)
     f = sc.followers[0]
     sc = dataclasses.replace(sc, followers=(f, dataclasses.replace(f, x0=f.x0 + 60.0)))
     traces = firing_traces(sc, "fabc")
-    back = read_csv(firing_csv(traces))
+    back = traces_from_columns(traces[0].t, firing_columns(traces))
     assert [t.follower for t in back] == [0, 1]
     for a, b in zip(traces, back, strict=True):
         np.testing.assert_array_equal(a.t, b.t)
@@ -133,7 +183,8 @@ def test_the_csv_reads_back_exactly():
     ("t,k.r1_1\n0,0.5\n0.1,1.5\n", r"line 3, column k.r1_1: a firing strength is in \[0, 1\], got 1.5"),
     ("t,k.r1_1\n0,nan\n", "line 2, column k.r1_1"),
 ])
-def test_a_bad_csv_is_refused_with_its_line(text, message):
+def test_a_bad_legacy_firing_csv_is_refused_with_its_line(text, message):
+    """The firing.csv of a run folder written before the columns moved into timeseries.csv."""
     with pytest.raises(ToolkitValueError, match=message):
         read_csv(text, "run/firing.csv")
 
@@ -150,3 +201,23 @@ def test_fabc_report_draws_a_runs_traces(tmp_path):
     page = out.read_text()
     assert page.count("Rule firing: case_a, FABC") >= 1 and "Rule firing: case_a, BC" not in page
     assert "rules that ever fire" in page
+
+
+def test_a_run_folder_with_the_older_firing_csv_is_still_read(tmp_path):
+    """Before the rule columns moved into timeseries.csv, --firing wrote them to firing.csv, listed in metrics.json."""
+    import hashlib
+    import json
+
+    folder = _firing_run(tmp_path, {})
+    t = read_run_dir(folder).result.t
+    text = "t,k.r1_1,k.r2_1\n" + "".join(f"{float(v)!r},0.25,{i / (t.size - 1)!r}\n" for i, v in enumerate(t))
+    (folder / "firing.csv").write_text(text)
+    doc = json.loads((folder / "metrics.json").read_text())
+    doc["files"]["firing.csv"] = {"sha256": hashlib.sha256(text.encode()).hexdigest(), "bytes": len(text)}
+    (folder / "metrics.json").write_text(json.dumps(doc))
+    (tr,) = read_run_dir(folder).firing
+    np.testing.assert_array_equal(tr.t, t)
+    np.testing.assert_array_equal(tr.schedules[0].strengths[1], [i / (t.size - 1) for i in range(t.size)])
+    (folder / "firing.csv").write_text(text.replace("0.25", "2.5", 1))
+    with pytest.raises(RunDirError, match=r"firing\.csv"):
+        read_run_dir(folder)

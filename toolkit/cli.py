@@ -231,7 +231,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
     try:
         key, result, text = _warm_run(args) if not args.firing else (None, None, None)
         with output_folder(out) as (stage, outputs):
-            firing = None
+            firing, firing_t = None, None
             if result is None:
                 scenario = _scenario(args.scenario)
                 scenario = scenario.with_controller(args.controller or scenario.controller.kind)
@@ -239,13 +239,14 @@ def _run_simulate(args: argparse.Namespace) -> int:
                     raise ToolkitValueError("--firing: the rule-firing traces are of the sampled-data loop; "
                                             "drop --mode continuous")
                 if args.firing:  # before the run: a controller without schedules is an error before any work
-                    from toolkit.firing import firing_csv, firing_run
+                    from toolkit.firing import firing_columns, firing_run
 
                     try:
                         numpy_result, traces = firing_run(scenario)
                     except ToolkitValueError as exc:
                         raise ToolkitValueError(f"--firing: {exc}") from None
-                    firing = firing_csv(traces)
+                    firing = firing_columns(traces)
+                    firing_t = traces[0].t
                     if args.engine == "numpy":  # the traces' loop is the run asked for
                         result = numpy_result
                 if result is None:
@@ -253,13 +254,22 @@ def _run_simulate(args: argparse.Namespace) -> int:
                     result = _simulate_with_progress(scenario, scenario.controller.kind, args.mode, console,
                                                      args.engine, on_plan)
                 text = scenario.source_text
+            if firing is not None and not _same_samples(firing_t, result.t):  # the traces' loop samples the run's
+                raise ToolkitValueError("--firing: the rule-firing traces' sample times are not the run's "
+                                        f"({firing_t.size} against {result.t.size} samples)")
             write_run_files(stage, result, metrics_document(result), text, firing)
             outputs.commit()
     except _expected_errors() as exc:
         return _fail(console, exc)
-    console.print(f"wrote {out / 'timeseries.csv'}{', ' + str(out / 'firing.csv') if args.firing else ''} and "
+    console.print(f"wrote {out / 'timeseries.csv'}{' (with the rule-firing columns)' if args.firing else ''} and "
                   f"{out / 'metrics.json'} ({result.info.get('engine', 'numpy')} engine)")
     return 0
+
+
+def _same_samples(a, b) -> bool:
+    import numpy as np
+
+    return bool(np.array_equal(a, b))
 
 
 def _run_codegen(args: argparse.Namespace) -> int:
@@ -898,8 +908,8 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--engine", choices=("auto", "numpy", "compiled"), default="auto",
                      help="compiled C closed loop (auto: when a C compiler is there and the scenario allows it)")
     sim.add_argument("--firing", action="store_true",
-                     help="also write firing.csv: each gain schedule's rule-firing strengths at every sample "
-                          "(columns <schedule>.r<k>_<follower>; from the numpy engine's loop)")
+                     help="also write each gain schedule's rule-firing strengths at every sample, as optional "
+                          "columns <schedule>.r<k>_<follower> of timeseries.csv (from the numpy engine's loop)")
     sim.set_defaults(func=_run_simulate)
 
     cg = sub.add_parser("codegen", help="generate C for a controller, compile it, load it back")

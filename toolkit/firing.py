@@ -7,8 +7,10 @@ design's step program with each schedule's operands as extra outputs, and the fi
 :func:`toolkit.fuzzy.diagnostics.rule_firing` of the system at those operands (the values the engine cuts the output
 terms at: the antecedent's AND or OR, NOT and the rule's weight included).
 
-Columns are named ``<schedule>.r<k>`` (``k`` from 1, in the system's rule order); :func:`rule_labels` gives each
-rule as text (``IF e_x IS nb AND e_theta_dot IS nb THEN kappa1 IS pvb``).
+Columns are named ``<schedule>.r<k>_<follower>`` (``k`` from 1, in the system's rule order; the follower from 1);
+``fabc simulate --firing`` appends them to ``timeseries.csv`` as optional columns (:func:`firing_columns`,
+:func:`traces_from_columns`).  :func:`rule_labels` gives each rule as text
+(``IF e_x IS nb AND e_theta_dot IS nb THEN kappa1 IS pvb``).
 """
 
 from __future__ import annotations
@@ -113,37 +115,65 @@ def firing_run(scenario: Scenario, kind: str | None = None):
     return result, tuple(out)
 
 
-def firing_csv(traces: tuple[FiringTraces, ...]) -> str:
-    """The traces of a run's followers as CSV text (``firing.csv``): ``t``, then every follower's
-    :meth:`FiringTraces.columns`; shortest round-trip floats."""
+def firing_columns(traces: tuple[FiringTraces, ...]) -> dict[str, np.ndarray]:
+    """Every follower's :meth:`FiringTraces.columns`, in follower order: the optional columns ``fabc simulate
+    --firing`` appends to ``timeseries.csv`` (:func:`toolkit.results.write_run_files`)."""
     cols: dict[str, np.ndarray] = {}
     for tr in traces:
         cols.update(tr.columns())
-    table = np.column_stack([traces[0].t, *cols.values()])
-    lines = [",".join(["t", *cols])]
-    lines += [",".join(repr(float(x)) for x in row) for row in table]
-    return "\n".join(lines) + "\n"
+    return cols
 
 
 _COLUMN = re.compile(r"(?P<schedule>[A-Za-z_][A-Za-z0-9_]*)\.r(?P<rule>[1-9][0-9]*)_(?P<follower>[1-9][0-9]*)")
 
 
-def read_csv(text: str, where: str = "firing.csv") -> tuple[FiringTraces, ...]:
-    """The traces of :func:`firing_csv`'s text, per follower (the rules labelled ``rule k``: the file holds the
-    strengths only).  A :class:`~toolkit.errors.ToolkitValueError` naming ``where`` and the line for a header that
-    is not ``t`` then ``<schedule>.r<k>_<follower>`` columns (each schedule's rules 1..n, every follower alike), a
-    value that is not a number, or a strength outside [0, 1]."""
-    lines = text.splitlines()
-    if not lines or not lines[0].startswith("t,"):
-        raise ToolkitValueError(f"{where}: line 1: the header must start with t, then the rule columns")
-    header = lines[0].split(",")[1:]
+def is_firing_column(name: str) -> bool:
+    """Whether ``name`` is a rule-firing column ``<schedule>.r<k>_<follower>``."""
+    return _COLUMN.fullmatch(name) is not None
+
+
+def traces_from_columns(t: np.ndarray, columns: dict[str, np.ndarray], where: str = "timeseries.csv"
+                        ) -> tuple[FiringTraces, ...]:
+    """The traces of the rule-firing columns ``columns`` (``<schedule>.r<k>_<follower>`` to the values at the
+    sample times ``t``), per follower; the rules are labelled ``rule k`` (the file holds the strengths only).
+
+    A :class:`~toolkit.errors.ToolkitValueError` naming ``where`` for a column that is not of that form, a schedule
+    that lacks some of its rules 1..n, or a strength outside [0, 1] (with its line, the header being line 1)."""
     parsed = []
-    for name in header:
+    for name in columns:
         m = _COLUMN.fullmatch(name)
         if m is None:
             raise ToolkitValueError(f"{where}: line 1: column {name!r} is not <schedule>.r<k>_<follower>")
         parsed.append((int(m["follower"]), m["schedule"], int(m["rule"])))
-    if len(set(parsed)) != len(parsed):
+    names = list(columns)
+    out = []
+    for f in sorted({f for f, _, _ in parsed}):
+        schedules = []
+        for s in dict.fromkeys(s for g, s, _ in parsed if g == f):
+            cols = sorted((r, k) for k, (g, s_, r) in enumerate(parsed) if g == f and s_ == s)
+            if [r for r, _ in cols] != list(range(1, len(cols) + 1)):
+                raise ToolkitValueError(f"{where}: line 1: schedule {s} of follower {f} lacks rule columns "
+                                        f"(it has {', '.join(str(r) for r, _ in cols)})")
+            strengths = np.array([np.asarray(columns[names[k]], float) for _, k in cols])
+            bad = ~(np.isfinite(strengths) & (strengths >= 0.0) & (strengths <= 1.0))
+            if bad.any():
+                rule, row = (int(v) for v in np.argwhere(bad)[0])
+                raise ToolkitValueError(f"{where}: line {row + 2}, column {names[cols[rule][1]]}: a firing strength "
+                                        f"is in [0, 1], got {float(strengths[rule, row])!r}")
+            schedules.append(ScheduleTrace(s, None, tuple(f"rule {r}" for r, _ in cols), strengths))
+        out.append(FiringTraces(np.asarray(t, float), f - 1, tuple(schedules)))
+    return tuple(out)
+
+
+def read_csv(text: str, where: str = "firing.csv") -> tuple[FiringTraces, ...]:
+    """The traces of a ``firing.csv`` (``t``, then the rule columns): what ``fabc simulate --firing`` wrote before
+    the columns moved into ``timeseries.csv``; such run folders stay readable.  Errors as
+    :func:`traces_from_columns`, and for a line that is not as many numbers as the header has columns."""
+    lines = text.splitlines()
+    if not lines or not lines[0].startswith("t,"):
+        raise ToolkitValueError(f"{where}: line 1: the header must start with t, then the rule columns")
+    header = lines[0].split(",")[1:]
+    if len(set(header)) != len(header):
         raise ToolkitValueError(f"{where}: line 1: a column appears twice")
     try:
         table = np.array([[float(x) for x in line.split(",")] for line in lines[1:]], dtype=float)
@@ -152,26 +182,7 @@ def read_csv(text: str, where: str = "firing.csv") -> tuple[FiringTraces, ...]:
         raise ToolkitValueError(f"{where}: line {bad}: not {len(header) + 1} comma-separated numbers") from None
     if table.ndim != 2 or table.shape[0] < 1 or table.shape[1] != len(header) + 1:
         raise ToolkitValueError(f"{where}: every line needs {len(header) + 1} numbers (t and the rule columns)")
-    strengths = table[:, 1:]
-    bad = ~(np.isfinite(strengths) & (strengths >= 0.0) & (strengths <= 1.0))
-    if bad.any():
-        row, col = np.argwhere(bad)[0]
-        raise ToolkitValueError(f"{where}: line {row + 2}, column {header[col]}: a firing strength is in [0, 1], got "
-                                f"{float(strengths[row, col])!r}")
-    out = []
-    followers = sorted({f for f, _, _ in parsed})
-    for f in followers:
-        names = list(dict.fromkeys(s for g, s, _ in parsed if g == f))
-        schedules = []
-        for s in names:
-            cols = sorted((r, k) for k, (g, s_, r) in enumerate(parsed) if g == f and s_ == s)
-            if [r for r, _ in cols] != list(range(1, len(cols) + 1)):
-                raise ToolkitValueError(f"{where}: line 1: schedule {s} of follower {f} lacks rule columns "
-                                        f"(it has {', '.join(str(r) for r, _ in cols)})")
-            schedules.append(ScheduleTrace(s, None, tuple(f"rule {r}" for r, _ in cols),
-                                           strengths[:, [k for _, k in cols]].T))
-        out.append(FiringTraces(table[:, 0], f - 1, tuple(schedules)))
-    return tuple(out)
+    return traces_from_columns(table[:, 0], {name: table[:, k + 1] for k, name in enumerate(header)}, where)
 
 
 def _numbers(line: str, n: int) -> bool:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import io
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -108,9 +109,12 @@ def csv_rows(table: np.ndarray) -> bytes:
 
 
 def write_run_files(folder: Path, result: SimulationResult, metrics: dict[str, object],
-                    scenario_text: str | None = None, firing_csv: str | None = None) -> tuple[Path, Path]:
-    """Write a run into the (new, empty) ``folder``: ``timeseries.csv``, ``scenario.toml`` and ``metrics.json``
-    (and ``firing.csv``, the rule-firing traces of :func:`toolkit.firing.firing_csv`, when given).
+                    scenario_text: str | None = None,
+                    firing_columns: Mapping[str, np.ndarray] | None = None) -> tuple[Path, Path]:
+    """Write a run into the (new, empty) ``folder``: ``timeseries.csv``, ``scenario.toml`` and ``metrics.json``.
+
+    ``firing_columns`` (:func:`toolkit.firing.firing_columns`: ``<schedule>.r<k>_<follower>`` to the rule's firing
+    strength at every sample of the run) are appended to ``timeseries.csv`` after the run's own columns.
 
     ``metrics.json`` holds ``format`` (:data:`RUN_FORMAT`), ``files`` (SHA-256 and size in bytes of the other
     files, so a reader can tell that they are the ones written here), ``info`` and the metrics.  Every number is
@@ -125,6 +129,14 @@ def write_run_files(folder: Path, result: SimulationResult, metrics: dict[str, o
     folder = Path(folder)
     table = result.table()
     header = result.header()
+    if firing_columns:
+        clash = [name for name in firing_columns if name in header]
+        short = [name for name, v in firing_columns.items() if np.shape(v) != result.t.shape]
+        if clash or short:
+            raise ToolkitValueError(f"the firing columns {', '.join(clash + short)} "
+                                    f"{'repeat a column of the run' if clash else 'are not one value per sample'}")
+        header = [*header, *firing_columns]
+        table = np.column_stack([table, *(np.asarray(v, float) for v in firing_columns.values())])
     for k, name in enumerate(header):
         check_finite(table[:, k], f"timeseries.csv: column {name}, row")
     document = {"format": RUN_FORMAT, "info": result.info, **metrics}
@@ -142,10 +154,6 @@ def write_run_files(folder: Path, result: SimulationResult, metrics: dict[str, o
             raw = scenario_text.encode("utf-8")
             (folder / "scenario.toml").write_bytes(raw)
             files["scenario.toml"] = {"sha256": hashlib.sha256(raw).hexdigest(), "bytes": len(raw)}
-        if firing_csv is not None:
-            raw = firing_csv.encode("utf-8")
-            (folder / "firing.csv").write_bytes(raw)
-            files["firing.csv"] = {"sha256": hashlib.sha256(raw).hexdigest(), "bytes": len(raw)}
         from toolkit import __version__
         from toolkit.atomic import MARKER
 

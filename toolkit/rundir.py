@@ -3,7 +3,9 @@
 A run folder (format :data:`RUN_FORMAT`) holds:
 
 * ``timeseries.csv``: the header of :meth:`toolkit.results.SimulationResult.header` (``t``, the leader's columns,
-  every follower's), then one row per sample, every value a finite float, ``t`` strictly increasing;
+  every follower's), then, for a run written with ``fabc simulate --firing``, the optional rule-firing columns
+  ``<schedule>.r<k>_<follower>`` (:mod:`toolkit.firing`: every rule of each schedule, strengths in [0, 1]); then one
+  row per sample, every value a finite float, ``t`` strictly increasing;
 * ``scenario.toml``: the exact bytes of the scenario file the run came from (absent when the scenario was built in
   Python without a file);
 * ``.fabc-output``: the JSON object marking the folder as written by fabc;
@@ -35,7 +37,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from pydantic_core import ErrorDetails
 
 from toolkit.atomic import MARKER
-from toolkit.errors import ToolkitError
+from toolkit.errors import ToolkitError, ToolkitValueError
 from toolkit.results import FOLLOWER_COLUMNS, LEADER_COLUMNS, OPTIONAL_COLUMNS, RUN_FORMAT, SimulationResult, Trace
 
 __all__ = ["MARKER", "RUN_FORMAT", "RunDir", "RunDirError", "read_run_dir"]
@@ -43,7 +45,7 @@ __all__ = ["MARKER", "RUN_FORMAT", "RunDir", "RunDirError", "read_run_dir"]
 METRICS: Final = "metrics.json"
 TIMESERIES: Final = "timeseries.csv"
 SCENARIO: Final = "scenario.toml"
-#: The optional rule-firing traces (``fabc simulate --firing``, :mod:`toolkit.firing`).
+#: The rule-firing traces of a run written before they became ``timeseries.csv``'s optional columns: still read.
 FIRING: Final = "firing.csv"
 
 _MAX_PROBLEMS = 20
@@ -70,8 +72,10 @@ class RunDir:
     metrics: dict[str, Any]
     scenario_text: str | None
     path: Path
-    firing_text: str | None = None
-    """``firing.csv``'s text (the rule-firing traces of ``fabc simulate --firing``), ``None`` when the run has none."""
+    firing: tuple[Any, ...] | None = None
+    """The rule-firing traces of ``fabc simulate --firing`` (:class:`toolkit.firing.FiringTraces` per follower, from
+    ``timeseries.csv``'s optional ``<schedule>.r<k>_<follower>`` columns, or from the ``firing.csv`` of a run written
+    before they moved there), ``None`` when the run has none."""
 
 
 # --------------------------------------------------------------------------------------------------
@@ -424,7 +428,16 @@ def _parse_timeseries(path: Path, raw: bytes, n_followers: int) -> SimulationRes
     header = head.split(",")
     omitted = tuple(c for c in OPTIONAL_COLUMNS if f"{c}_1" not in header)
     expected = expected_header(n_followers, omitted)
-    _check_header(path, header, expected, n_followers)
+    n_firing = 0
+    if len(header) > len(expected):  # the optional rule-firing columns come last
+        from toolkit.firing import is_firing_column
+
+        while n_firing < len(header) - len(expected) and is_firing_column(header[-1 - n_firing]):
+            n_firing += 1
+    _check_header(path, header[:len(header) - n_firing], expected, n_followers)
+    if len(set(header)) != len(header):
+        twice = sorted({c for c in header if header.count(c) > 1}, key=header.index)
+        raise RunDirError(path, f"line 1 (header): duplicate column{'s' * (len(twice) > 1)} {', '.join(twice)}")
     lines = body.split("\n")
     if lines and lines[-1] == "":
         lines.pop()  # the newline ending the last row
@@ -453,7 +466,7 @@ def _parse_timeseries(path: Path, raw: bytes, n_followers: int) -> SimulationRes
     leader = Trace({c: cols[f"{c}_leader"] for c in LEADER_COLUMNS})
     followers = tuple(Trace({c: cols[f"{c}_{i}"] for c in FOLLOWER_COLUMNS if c not in omitted})
                       for i in range(1, n_followers + 1))
-    return SimulationResult(t, leader, followers, {})
+    return SimulationResult(t, leader, followers, {"firing": {c: cols[c] for c in header[len(header) - n_firing:]}})
 
 
 # --------------------------------------------------------------------------------------------------
@@ -481,12 +494,23 @@ def read_run_dir(path: str | Path) -> RunDir:
     _check_marker(folder / MARKER)
     files = doc["files"]
     raw_csv = _check_file(folder, TIMESERIES, files[TIMESERIES])
-    firing_text = None
+    legacy_firing = None
     if files.get(FIRING) is not None:  # listed: it must be as written
-        firing_text = _decode(folder / FIRING, _check_file(folder, FIRING, files[FIRING]))
+        legacy_firing = _decode(folder / FIRING, _check_file(folder, FIRING, files[FIRING]))
     scenario_text = None
     if files.get(SCENARIO) is not None:
         scenario_text = _decode(folder / SCENARIO, _check_file(folder, SCENARIO, files[SCENARIO]))
     parsed = _parse_timeseries(folder / TIMESERIES, raw_csv, len(doc["followers"]))
     result = SimulationResult(parsed.t, parsed.leader, parsed.followers, doc["info"])
-    return RunDir(result=result, metrics=doc, scenario_text=scenario_text, path=folder, firing_text=firing_text)
+    firing = None
+    columns = parsed.info["firing"]
+    if columns or legacy_firing is not None:
+        from toolkit.firing import read_csv, traces_from_columns
+
+        try:
+            firing = (traces_from_columns(parsed.t, columns, str(folder / TIMESERIES)) if columns
+                      else read_csv(legacy_firing, str(folder / FIRING)))
+        except ToolkitValueError as exc:  # its message starts with the file's path, as a RunDirError's does
+            at = folder / (TIMESERIES if columns else FIRING)
+            raise RunDirError(at, str(exc).removeprefix(f"{at}: ")) from None
+    return RunDir(result=result, metrics=doc, scenario_text=scenario_text, path=folder, firing=firing)

@@ -46,7 +46,7 @@ def fuzzy_section(scenario_name: str = "case_a", traces=None) -> ExtraSection:
         (traces,) = firing_traces(scenario, "fabc")[:1]
     figures += (ReportFigure(f"Rule firing over {scenario_name}'s FABC run, first {FIRING_WINDOW_S:g} s: rule k of "
                              "Table 1 (row-major: d/dt input's term, then the input's) against time, darker = "
-                             "stronger (fabc simulate --firing writes these traces as firing.csv)",
+                             "stronger (fabc simulate --firing writes these traces as columns of timeseries.csv)",
                              figure_to_svg_base64(plot_rule_firing(traces, until_s=FIRING_WINDOW_S))),)
     rules = []
     for tr in traces.schedules:
@@ -93,8 +93,8 @@ def firing_section(run: str, traces, until_s: float | None = FIRING_WINDOW_S) ->
                                     f"stronger){window}", figure_to_svg_base64(plot_rule_firing(tr, until_s=until_s))))
     return ExtraSection(
         title=f"Rule firing: {run}",
-        paragraphs=(f"Each gain schedule's rule firing strengths at every sample of {run} (firing.csv, written by "
-                    "fabc simulate --firing from the numpy engine's loop).",),
+        paragraphs=(f"Each gain schedule's rule firing strengths at every sample of {run} (the rule columns of its "
+                    "timeseries.csv, written by fabc simulate --firing from the numpy engine's loop).",),
         tables=(ReportTable(f"Rules of {run}", ("follower", "schedule", "rules that ever fire",
                                                  "the rule firing strongest most often"), tuple(rows)),),
         figures=tuple(figures))

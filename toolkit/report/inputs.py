@@ -225,12 +225,10 @@ def load_inputs(run_dirs: Sequence[Path], check: Mapping[str, Any] | None = None
     # a run written with --firing: its traces as heat maps (read and checked with the rest of the folder)
     firing = []
     for r in loaded:
-        if r.firing_text is not None:
-            from toolkit.firing import read_csv
+        if r.firing is not None:
             from toolkit.report.fuzzy import firing_section
 
             label = next(entry["label"] for entry in runs_read if entry["folder"] == str(r.path.resolve()))
-            name = f"{r.result.info['scenario']}, {label}"
-            firing.append(firing_section(name, read_csv(r.firing_text, str(r.path / "firing.csv"))))
+            firing.append(firing_section(f"{r.result.info['scenario']}, {label}", r.firing))
     return ReportInputs(title=title, runs=grouped, check=check, extra_sections=(*extra_sections, *firing),
                         provenance=prov, scenario_texts=texts)
