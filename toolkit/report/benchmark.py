@@ -158,15 +158,11 @@ def _headline(bench: BenchmarkResult, order: Sequence[str]) -> dict[str, Any]:
     return {"table": table, "winners": winners, "summary_rows": summary_rows}
 
 
-def _environment() -> jinja2.Environment:
-    return jinja2.Environment(loader=jinja2.PackageLoader("toolkit.report", "templates"), autoescape=True,
-                              undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True,
-                              keep_trailing_newline=True)
-
-
 def render_benchmark_html(bench: BenchmarkResult, *, provenance: Mapping[str, Any] | None = None) -> str:
     """The benchmark report as one self-contained HTML document: each animation on screen, its still frames in
     print (the PDF is made from the same document)."""
+    from toolkit.report.render import _environment  # the reports' one template environment
+
     env = _environment()
     assert env.loader is not None
     css = env.loader.get_source(env, "report.css")[0]
