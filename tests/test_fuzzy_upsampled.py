@@ -166,3 +166,78 @@ def test_the_discrete_defuzzifiers_compile_to_c_with_skfuzzys_ties(method, tmp_p
     want = evaluate(system, {"x": _INPUTS})
     got = np.array([float(compiled(v)) for v in _INPUTS])
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+
+
+# Systems found by an adversarial review (each failed before the fix named in its comment), on numpy and CasADi.
+
+def _both(cs: ctrl.ControlSystem, inputs: list[dict[str, float]]) -> int:
+    """Compare numpy and CasADi with scikit-fuzzy at ``inputs``; the number compared (no-fire points skipped)."""
+    _KEEP.append(cs)
+    mine = from_skfuzzy(cs)
+    f = casadi_function(mine)
+    compared = 0
+    for point in inputs:
+        ref, _, agg = _skfuzzy(cs, point)
+        if agg.max() <= 0.0:
+            continue
+        args = [point[n] for n in mine.input_names]
+        assert float(evaluate(mine, {n: np.array([v]) for n, v in zip(mine.input_names, args, strict=True)})[0]) \
+            == pytest.approx(ref, abs=1e-12), point
+        assert float(f(*args)) == pytest.approx(ref, abs=1e-12), point
+        compared += 1
+    return compared
+
+
+def test_a_product_and_keeps_its_grouping():
+    """``a & (b & c)`` is ``a * (b * c)`` in scikit-fuzzy, not ``(a * b) * c`` (from_skfuzzy._product_order)."""
+    u = np.linspace(0, 1, 11)
+    a, b, c = (ctrl.Antecedent(u, n) for n in "abc")
+    for v in (a, b, c):
+        v["hi"] = fuzz.trimf(u, [0, 1, 1])
+    y = ctrl.Consequent(np.linspace(0, 10, 11), "y", defuzzify_method="mom")
+    y["L"] = fuzz.trapmf(y.universe, [0, 1, 3, 4])
+    y["R"] = fuzz.trapmf(y.universe, [6, 7, 9, 10])
+    cs = ctrl.ControlSystem([ctrl.Rule(a["hi"] & (b["hi"] & c["hi"]), y["L"], and_func=np.multiply),
+                             ctrl.Rule((a["hi"] & b["hi"]) & c["hi"], y["R"], and_func=np.multiply)])
+    rng = np.random.default_rng(0)
+    assert _both(cs, [dict(zip("abc", rng.uniform(0.3, 1, 3), strict=True)) for _ in range(100)]) == 100
+
+
+@pytest.mark.parametrize("method", ["mom", "som"])
+def test_weighted_rules_round_as_numpy_on_casadi(method):
+    """A weight makes the cut ``w f``: CasADi folded ``(w f) dx`` into ``(w dx) f`` (Ops.opaque)."""
+    x = ctrl.Antecedent(np.linspace(0, 1, 11), "x")
+    x["lo"], x["hi"] = fuzz.trimf(x.universe, [0, 0, 1]), fuzz.trimf(x.universe, [0, 1, 1])
+    y = ctrl.Consequent(np.linspace(0, 1, 7), "y", defuzzify_method=method)
+    y["a"], y["b"] = fuzz.trimf(y.universe, [0, .3, .7]), fuzz.trapmf(y.universe, [.2, .6, .9, 1])
+    cs = ctrl.ControlSystem([ctrl.Rule(x["lo"], y["a"] % 0.3), ctrl.Rule(x["hi"], y["b"] % 0.3)])
+    assert _both(cs, [{"x": v} for v in np.linspace(0.013, 0.987, 100)]) == 100
+
+
+def test_a_rise_equal_to_its_width_is_not_cancelled():
+    """On [0, 0.3] the term rises by 0.5 - 0.2, the same double as 0.3 - 0: CasADi cancelled ``(q dx) / dx``."""
+    x = ctrl.Antecedent(np.linspace(0, 1, 11), "x")
+    x["hi"] = fuzz.trimf(x.universe, [0, 1, 1])
+    y = ctrl.Consequent(np.array([0.0, 0.3, 1.0]), "y", defuzzify_method="som")
+    y["up"] = np.array([0.2, 0.5, 1.0])
+    assert _both(ctrl.ControlSystem([ctrl.Rule(x["hi"], y["up"])]),
+                 [{"x": v} for v in np.linspace(0.21, 0.49, 200)]) == 200  # 2 of these failed
+
+
+@pytest.mark.parametrize("method", DISCRETE)
+def test_crossings_that_round_past_a_point(method):
+    """A crossing that rounds past the universe's end has membership 0 there (interp_membership's zero_outside_x),
+    and one that rounds onto the next point but one (points an ulp apart) is that point, counted once."""
+    end, level = 0.864319842468471, 0.3964418137945421
+    x = ctrl.Antecedent(np.array([0.0, 0.5, 1.0]), "x")
+    x["t"] = np.array([0.0, level, 1.0])  # x = 0.5 cuts at exactly `level`
+    y = ctrl.Consequent(np.array([0.0, 0.17, end]), "y", defuzzify_method=method)
+    y["A"] = np.array([level, 0.0, level])
+    assert 0.17 + (level - 0.0) * (end - 0.17) / (level - 0.0) > end  # the crossing rounds past the end
+    assert _both(ctrl.ControlSystem([ctrl.Rule(x["t"], y["A"])]), [{"x": 0.5}]) == 1
+    g1, level = 0.2194266677921085, 0.6048519380234985
+    x = ctrl.Antecedent(np.array([0.0, 0.5, 1.0]), "x")
+    x["t"] = np.array([0.0, level, 1.0])
+    y = ctrl.Consequent(np.array([0.0, g1, np.nextafter(g1, 2), 0.5, 0.9, 1.0]), "y", defuzzify_method=method)
+    y["A"] = np.array([0.0, level, level, 0.0, level, level])
+    assert _both(ctrl.ControlSystem([ctrl.Rule(x["t"], y["A"])]), [{"x": 0.5}]) == 1

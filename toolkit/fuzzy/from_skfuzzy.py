@@ -72,6 +72,19 @@ def _dnf(node: Any, negate: bool = False) -> list[list[Literal]]:
     return [x + y for x in a for y in b] if conjunction else a + b
 
 
+def _product_order(node: Any) -> list[Literal]:
+    """The literals of a conjunction tree (``and_func=np.multiply``) in an order whose left-to-right product is the
+    tree's, operation for operation: ``a & (b & c)`` is ``a * (b * c)``, so ``[b, c, a]`` (a product of two is
+    commutative in floating point, not a product of three).  A node with an aggregate on each side (``(a & b) &
+    (c & d)``) is no left-to-right product: its sides are concatenated (equal to rounding)."""
+    from skfuzzy.control.term import TermAggregate
+
+    if not isinstance(node, TermAggregate) or node.kind == "not":
+        return _dnf(node)[0]
+    left, right = _product_order(node.term1), _product_order(node.term2)
+    return right + left if len(left) == 1 < len(right) else left + right
+
+
 def from_skfuzzy(control_system: Any, output: str | None = None, *, name: str = "imported",
                  fallback: float | None = None) -> MamdaniSystem:
     """``control_system`` (a ``skfuzzy.control.ControlSystem``) as a MISO system for its consequent ``output``
@@ -120,7 +133,7 @@ def from_skfuzzy(control_system: Any, output: str | None = None, *, name: str = 
         terms = [str(w.term.label) for w in rule.consequent if str(w.term.parent.label) == output]
         if not terms:
             continue
-        for conj in _dnf(rule.antecedent):
+        for conj in ([_product_order(rule.antecedent)] if and_method == "prod" else _dnf(rule.antecedent)):
             for label, _, _ in conj:
                 if label not in inputs:
                     inputs[label] = next(t.parent for t in _antecedent_terms(rule.antecedent)

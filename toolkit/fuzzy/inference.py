@@ -94,6 +94,11 @@ class Ops(Protocol):
     def sqrt(self, x: Any) -> Any:
         """Elementwise square root, correctly rounded (scikit-fuzzy's bisector)."""
 
+    def opaque(self, x: Any, lower: float) -> Any:
+        """``x`` itself, for a lower bound ``lower <= x``; on CasADi ``fmax(x, lower)``, which keeps its constant
+        folding (``k1 * (k2 * x)`` to ``(k1 k2) * x``, ``(x * k) / k`` to ``x``) from changing the rounding of a
+        product that must round as numpy's does."""
+
 
 class NumpyOps:
     """NumPy backend: arrays of any broadcastable shape; the interval axis is appended last.
@@ -107,6 +112,10 @@ class NumpyOps:
     exp = staticmethod(np.exp)
     fabs = staticmethod(np.abs)
     sqrt = staticmethod(np.sqrt)
+
+    @staticmethod
+    def opaque(x: Any, lower: float) -> Any:
+        return x
 
     @staticmethod
     def clip(x: Any, lo: Any, hi: Any) -> Any:
@@ -141,6 +150,10 @@ class CasadiOps:
     exp = staticmethod(ca.exp)
     fabs = staticmethod(ca.fabs)
     sqrt = staticmethod(ca.sqrt)
+
+    @staticmethod
+    def opaque(x: Any, lower: float) -> Any:
+        return ca.fmax(x, lower)
 
     @staticmethod
     def clip(x: Any, lo: Any, hi: Any) -> Any:
@@ -564,7 +577,7 @@ def _strengths(plan: _Plan, inputs: Mapping[str, Any], ops: Ops) -> list[Any]:
             else:
                 w = w * lit if plan.and_prod else ops.minimum(w, lit)
         if weight != 1.0:
-            w = w * weight
+            w = ops.opaque(w, -1.0) * weight  # (s x) w, not (s w) x: CasADi's folding would change the rounding
         out.append(w)
     return out
 

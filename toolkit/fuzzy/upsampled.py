@@ -20,11 +20,13 @@ output variable with universe array ``g_0 < ... < g_{n-1}`` and term arrays ``M_
 
 Every step here is that arithmetic in that order: the same float operations, so the ties that decide ``mom``, ``som``
 and ``lom`` (is a crossing's value its cut exactly, or an ulp below?) come out as in scikit-fuzzy, on numpy, in
-CasADi's virtual machine and in the generated C (compiled ``-std=c99``: no fused multiply-add).  Two guards keep
-CasADi from rewriting it: a crossing is wrapped in ``fmax(x*, g_i)`` (exact, as ``x* >= g_i``), so that
-``x* - g_i`` is not simplified to the quotient it was built from.  The input memberships of point lists are
-``numpy.interp``'s arithmetic too (:func:`~toolkit.fuzzy.inference._term_plan`), so the cuts are scikit-fuzzy's
-to the bit.
+CasADi's virtual machine and in the generated C (compiled ``-std=c99``: no fused multiply-add).  CasADi folds
+constants into products as it builds an expression (``k1 * (k2 * x)`` into ``(k1 k2) * x``, ``(x * k) / k`` and
+``(k + x) - k`` into ``x``), which changes their rounding; each such place is wrapped in an exact ``fmax`` with a
+bound it cannot pass (:meth:`~toolkit.fuzzy.inference.Ops.opaque`; a weighted rule's strength too, in
+:func:`~toolkit.fuzzy.inference._strengths`).  The input memberships of point lists are ``numpy.interp``'s
+arithmetic too (:func:`~toolkit.fuzzy.inference._term_plan`), so the cuts are scikit-fuzzy's to the bit
+(``from_skfuzzy`` keeps a product AND's grouping, ``a * (b * c)``, where a left-to-right product can).
 
 Departures from scikit-fuzzy, each where scikit-fuzzy has no number to give:
 
@@ -84,22 +86,30 @@ def upsampled_plan(grid: np.ndarray, m: np.ndarray, defuzzifier: str) -> Upsampl
                      float(grid[0]), float(grid[-1]))
 
 
-def _flag(ops: Any, cond: Any) -> Any:
-    return ops.where(cond, 1.0, 0.0)
+#: How many intervals past its own a crossing is looked for: its rounding moves it by ulps, which can pass the next
+#: point or, on a universe with points an ulp apart, the one after.
+_REACH = 3
 
 
-def _interp(up: Upsampled, k: int, i: int, x: Any, ops: Any) -> Any:
-    """``numpy.interp(x, grid, m[k])`` for a node ``x`` in ``[g_i, g_{i+1}]`` or a few ulps beyond ``g_{i+1}``
-    (a crossing's rounding), by numpy's arithmetic: ``s_j (x - g_j) + m[k, j]`` on the interval ``j`` holding ``x``,
-    and ``m[k, n-1]`` from the last point on."""
-    g = up.grid
-    m0, m1, s0 = float(up.m[k, i]), float(up.m[k, i + 1]), float(up.slope[k, i])
-    inside = m0 if s0 == 0.0 else s0 * (x - g[i]) + m0
-    s1 = float(up.slope[k, i + 1]) if i + 2 < len(g) else 0.0  # from the last point on: its value
-    beyond = m1 if s1 == 0.0 else s1 * (x - g[i + 1]) + m1
-    if isinstance(inside, float) and isinstance(beyond, float) and inside == beyond:
-        return inside
-    return ops.where(x < g[i + 1], inside, beyond)
+def _interp(up: Upsampled, k: int, i: int, x: Any, below: list[Any], offsets: list[Any], at_last: Any,
+            ops: Any) -> Any:
+    """scikit-fuzzy's ``interp_membership(grid, m[k], x)`` for a crossing ``x >= g_i`` of interval ``i``: numpy's
+    ``s_j (x - g_j) + m[k, j]`` on the interval ``j`` holding ``x`` (``g_j <= x < g_{j+1}``), ``m[k, n-1]`` at the last
+    point and 0 past it (``zero_outside_x``).  ``below[r]`` is ``x < g_{i+r+1}`` and ``offsets[r]`` is
+    ``x - g_{i+r}`` for the intervals looked at, ``at_last`` is ``x == g_{n-1}`` (shared by every term's call)."""
+    m, last = up.m, len(up.grid) - 1
+    end = i + len(below)
+    value: Any
+    if end == last:
+        value = float(m[k, last]) if m[k, last] == 0.0 else ops.where(at_last, float(m[k, last]), 0.0)
+    else:
+        value = float(m[k, end])  # beyond the reach: rounding never carries a crossing this far
+    for r in reversed(range(len(below))):
+        mj, sj = float(m[k, i + r]), float(up.slope[k, i + r])
+        piece = mj if sj == 0.0 else sj * offsets[r] + mj
+        if not (isinstance(piece, float) and isinstance(value, float) and piece == value):
+            value = ops.where(below[r], piece, value)
+    return value
 
 
 def defuzzify(up: Upsampled, cuts: list[Any], fallback: float, ops: Any) -> Any:
@@ -134,24 +144,33 @@ def _defuzzify(up: Upsampled, cuts: list[Any], fallback: float, ops: Any) -> Any
         if cuts[k] is None:
             continue
         c, m0, m1 = cuts[k], float(m[k, i]), float(m[k, i + 1])
-        # where the test M >= c (M > 0 at c = 0) changes across the interval
+        # where the test M >= c (M > 0 at c = 0) changes across the interval (comparisons are 0/1 numbers: a
+        # product is their AND, a maximum their OR)
         if m0 < m1:
-            crossed = _flag(ops, c > m0) * _flag(ops, c <= m1)
+            crossed = (c > m0) * (c <= m1)
             crossed_at_zero = 1.0 if m0 == 0.0 else 0.0
         else:
-            crossed = _flag(ops, c <= m0) * _flag(ops, c > m1)
+            crossed = (c <= m0) * (c > m1)
             crossed_at_zero = 1.0 if m1 == 0.0 else 0.0
         valid = ops.where(c == 0.0, crossed_at_zero, crossed)
         # where there is no crossing (valid = 0) x may be anything, inf or NaN included: it is masked out of every
         # sum, maximum and node below by a select, never by a product
-        x = g[i] + (c - m0) * up.dx[i] / (m1 - m0)  # _interp_universe_fast, operation for operation
-        x = ops.maximum(x, g[i])  # exact (x >= g_i); keeps CasADi from folding (g_i + q) - g_i into q
-        dup = ops.maximum(_flag(ops, x == g[i]), _flag(ops, x == g[i + 1]))
+        # _interp_universe_fast, operation for operation; each opaque() is exact (its bound holds) and keeps CasADi
+        # from folding a constant into a product ((w f) dx into (w dx) f, (q dx) / dx into q, (g + q) - g into q)
+        rise = ops.opaque(ops.opaque(c - m0, -2.0) * up.dx[i], -2.0 * up.dx[i])
+        x = ops.maximum(g[i] + rise / (m1 - m0), g[i])  # x >= g_i (the quotient is >= 0 where there is a crossing)
+        dup: Any = 0.0
+        end = min(i + _REACH, n - 1)
+        for p in range(i, end + 1):  # a universe point it rounds onto is there already
+            dup = ops.maximum(dup, x == g[p])
         for xr, kr, ir in zip(xs, keep, where_slot, strict=True):
-            if ir >= i - 1:  # a crossing lies within ulps of its interval: only neighbours can coincide
-                dup = ops.maximum(dup, kr * _flag(ops, x == xr))
-        y = aggregate([(kk, _interp(up, kk, i, x, ops)) for kk in concluded
-                       if np.any(m[kk, i:i + 3] != 0.0)])
+            if ir >= i - 1:  # a crossing lies within ulps of its interval: only a neighbour's can coincide
+                dup = ops.maximum(dup, kr * (x == xr))
+        below = [x < g[j + 1] for j in range(i, end)]
+        offsets = [x - g[j] for j in range(i, end)]
+        at_last = x == g[n - 1] if end == n - 1 else None
+        y = aggregate([(kk, _interp(up, kk, i, x, below, offsets, at_last, ops)) for kk in concluded
+                       if np.any(m[kk, i:end + 1] != 0.0)])
         xs.append(x)
         keep.append(valid * (1.0 - dup))
         ys.append(y)
@@ -168,8 +187,8 @@ def _defuzzify(up: Upsampled, cuts: list[Any], fallback: float, ops: Any) -> Any
     if d == "bisector":
         value = _bisector(up, at_grid, xs, ys, keep, where_slot, ops)
     else:
-        hits = [(float(x), _flag(ops, a == top)) for x, a in zip(g, at_grid, strict=True)]
-        hits += [(x, kp * _flag(ops, y == top)) for x, y, kp in zip(xs, ys, keep, strict=True)]
+        hits = [(float(x), a == top) for x, a in zip(g, at_grid, strict=True)]
+        hits += [(x, kp * (y == top)) for x, y, kp in zip(xs, ys, keep, strict=True)]
         if d == "mom":
             count: Any = 0.0
             total: Any = 0.0
@@ -231,9 +250,9 @@ def _bisector(up: Upsampled, at_grid: list[Any], xs: list[Any], ys: list[Any], k
     for x2, y2, kp in sequence[1:]:
         real = kp > 0.5
         running = ops.where(real, running + area(x1, y1, x2, y2), running)
-        nonzero = 1.0 - _flag(ops, y1 == 0.0) * _flag(ops, y2 == 0.0)
+        nonzero = 1.0 - (y1 == 0.0) * (y2 == 0.0)
         stored = nonzero * running
-        hit = _flag(ops, real) * (1.0 - found) * _flag(ops, stored >= half)
+        hit = real * (1.0 - found) * (stored >= half)
         value = ops.where(hit > 0.5, _split(x1, y1, x2, y2, half - previous, ops), value)
         found = ops.maximum(found, hit)
         previous = ops.where(real, stored, previous)
