@@ -153,10 +153,10 @@ def _defuzzify(up: Upsampled, cuts: list[Any], fallback: float, ops: Any) -> Any
             crossed = (c <= m0) * (c > m1)
             crossed_at_zero = 1.0 if m1 == 0.0 else 0.0
         valid = ops.where(c == 0.0, crossed_at_zero, crossed)
-        # where there is no crossing (valid = 0) x may be anything, inf or NaN included: it is masked out of every
-        # sum, maximum and node below by a select, never by a product
-        # _interp_universe_fast, operation for operation; each opaque() is exact (its bound holds) and keeps CasADi
-        # from folding a constant into a product ((w f) dx into (w dx) f, (q dx) / dx into q, (g + q) - g into q)
+        # The crossing, as _interp_universe_fast computes it, operation for operation; each opaque() is exact (its
+        # bound holds) and keeps CasADi from folding a constant into a product ((w f) dx into (w dx) f, (q dx) / dx
+        # into q, (g + q) - g into q).  Where there is no crossing (valid = 0), x may be anything, inf or NaN
+        # included: it only ever enters a comparison or a select below, so nothing of it reaches the result.
         rise = ops.opaque(ops.opaque(c - m0, -2.0) * up.dx[i], -2.0 * up.dx[i])
         x = ops.maximum(g[i] + rise / (m1 - m0), g[i])  # x >= g_i (the quotient is >= 0 where there is a crossing)
         dup: Any = 0.0
