@@ -34,6 +34,12 @@ Departures from scikit-fuzzy, each where scikit-fuzzy has no number to give:
   and returns the mean, smallest or largest node of the whole upsampled universe for mom, som and lom;
 * a bisector formula's square root of a negative rounding residue is taken as 0 (scikit-fuzzy returns NaN).
 
+Cost: a crossing slot per (output term, interval where it is sloped), each interpolating every term near it, so the
+expression grows as points x terms^2 where every term is sloped everywhere (Gaussians): about 5 000 SX instructions
+for three triangles on a 26-point universe, 316 000 for seven Gaussians on 200 points, built in Python at some
+30 us an instruction (``scripts/skfuzzy_defuzz_cost.py``).  The centroid's path is vectorised over intervals and
+much smaller.
+
 scikit-fuzzy's bisector keeps, as it is written, the running area only after segments of nonzero area
 (``accum_area[i - 1] = sum_area`` inside ``if not (y1 == y2 == 0.)``): where the segment before the one that holds
 the half has zero area (two parts of the aggregate with a gap between them), the area before the gap is taken as 0,
