@@ -19,8 +19,10 @@ its name.
 
 Where no rule fires scikit-fuzzy raises (centroid, bisector) or returns the mean, smallest or largest point of the
 upsampled universe (mom, som, lom); the converted system returns ``fallback`` (by default the middle of the output
-universe), on every path (numpy, CasADi, C).  The AND, OR and NOT of the rules are scikit-fuzzy's to the bit, but for
-a double negation ``~~a``, which the conversion takes as ``a`` and scikit-fuzzy as ``1 - (1 - a)``.
+universe), on every path (numpy, CasADi, C).  The AND, OR and NOT of the rules are scikit-fuzzy's to the bit (a product
+AND keeps the tree's grouping, ``a * (b * c)``), but for a double negation ``~~a``, which the conversion takes as ``a``
+and scikit-fuzzy as ``1 - (1 - a)``, and a product of two aggregates, ``(a & b) & (c & d)``, which is no
+left-to-right product: there the cut can differ by an ulp, which only a tie of mom, som or lom can tell.
 """
 
 from __future__ import annotations
