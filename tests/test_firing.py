@@ -70,8 +70,10 @@ def test_every_follower_gets_its_own_traces():
     assert not np.array_equal(traces[0].schedules[0].strengths, traces[1].schedules[0].strengths)
     (alone,) = firing_traces(dataclasses.replace(sc, followers=sc.followers[1:]), "fabc")
     np.testing.assert_array_equal(traces[1].schedules[1].strengths, alone.schedules[1].strengths)
-    cols = list(firing_columns(traces))
+    cols = list(firing_columns(traces, traces[0].t))
     assert len(cols) == 50 * len(traces)
+    with pytest.raises(ToolkitValueError, match=r"sample times are not the run's \(101 against 100 samples\)"):
+        firing_columns(traces, traces[0].t[:-1])
     assert cols[0] == "kappa1.r1_1" and cols[-1] == f"kappa23.r25_{len(traces)}"
 
 

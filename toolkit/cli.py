@@ -231,7 +231,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
     try:
         key, result, text = _warm_run(args) if not args.firing else (None, None, None)
         with output_folder(out) as (stage, outputs):
-            firing, firing_t = None, None
+            firing = None
             if result is None:
                 scenario = _scenario(args.scenario)
                 scenario = scenario.with_controller(args.controller or scenario.controller.kind)
@@ -245,8 +245,6 @@ def _run_simulate(args: argparse.Namespace) -> int:
                         numpy_result, traces = firing_run(scenario)
                     except ToolkitValueError as exc:
                         raise ToolkitValueError(f"--firing: {exc}") from None
-                    firing = firing_columns(traces)
-                    firing_t = traces[0].t
                     if args.engine == "numpy":  # the traces' loop is the run asked for
                         result = numpy_result
                 if result is None:
@@ -254,9 +252,11 @@ def _run_simulate(args: argparse.Namespace) -> int:
                     result = _simulate_with_progress(scenario, scenario.controller.kind, args.mode, console,
                                                      args.engine, on_plan)
                 text = scenario.source_text
-            if firing is not None and not _same_samples(firing_t, result.t):  # the traces' loop samples the run's
-                raise ToolkitValueError("--firing: the rule-firing traces' sample times are not the run's "
-                                        f"({firing_t.size} against {result.t.size} samples)")
+                if args.firing:
+                    try:
+                        firing = firing_columns(traces, result.t)  # the traces' loop samples the run's times
+                    except ToolkitValueError as exc:
+                        raise ToolkitValueError(f"--firing: {exc}") from None
             write_run_files(stage, result, metrics_document(result), text, firing)
             outputs.commit()
     except _expected_errors() as exc:
@@ -264,12 +264,6 @@ def _run_simulate(args: argparse.Namespace) -> int:
     console.print(f"wrote {out / 'timeseries.csv'}{' (with the rule-firing columns)' if args.firing else ''} and "
                   f"{out / 'metrics.json'} ({result.info.get('engine', 'numpy')} engine)")
     return 0
-
-
-def _same_samples(a, b) -> bool:
-    import numpy as np
-
-    return bool(np.array_equal(a, b))
 
 
 def _run_codegen(args: argparse.Namespace) -> int:

@@ -115,9 +115,13 @@ def firing_run(scenario: Scenario, kind: str | None = None):
     return result, tuple(out)
 
 
-def firing_columns(traces: tuple[FiringTraces, ...]) -> dict[str, np.ndarray]:
+def firing_columns(traces: tuple[FiringTraces, ...], t: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """Every follower's :meth:`FiringTraces.columns`, in follower order: the optional columns ``fabc simulate
-    --firing`` appends to ``timeseries.csv`` (:func:`toolkit.results.write_run_files`)."""
+    --firing`` appends to ``timeseries.csv`` (:func:`toolkit.results.write_run_files`).  With ``t``, the run's
+    sample times, a :class:`~toolkit.errors.ToolkitValueError` unless the traces were taken at exactly those."""
+    if t is not None and not all(np.array_equal(tr.t, t) for tr in traces):
+        raise ToolkitValueError(f"the rule-firing traces' sample times are not the run's ({traces[0].t.size} against "
+                                f"{np.size(t)} samples)")
     cols: dict[str, np.ndarray] = {}
     for tr in traces:
         cols.update(tr.columns())

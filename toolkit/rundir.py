@@ -417,7 +417,8 @@ def _diagnose(path: Path, lines: list[str], header: list[str], cause: str) -> No
     raise RunDirError(path, f"cannot be read as numbers: {cause}")
 
 
-def _parse_timeseries(path: Path, raw: bytes, n_followers: int) -> SimulationResult:
+def _parse_timeseries(path: Path, raw: bytes, n_followers: int) -> tuple[SimulationResult, dict[str, np.ndarray]]:
+    """The run's own columns as a result (its ``info`` empty), and the optional rule-firing columns by name."""
     text = _decode(path, raw)
     if not text:
         raise RunDirError(path, "empty file (no header)")
@@ -466,7 +467,7 @@ def _parse_timeseries(path: Path, raw: bytes, n_followers: int) -> SimulationRes
     leader = Trace({c: cols[f"{c}_leader"] for c in LEADER_COLUMNS})
     followers = tuple(Trace({c: cols[f"{c}_{i}"] for c in FOLLOWER_COLUMNS if c not in omitted})
                       for i in range(1, n_followers + 1))
-    return SimulationResult(t, leader, followers, {"firing": {c: cols[c] for c in header[len(header) - n_firing:]}})
+    return SimulationResult(t, leader, followers, {}), {c: cols[c] for c in header[len(header) - n_firing:]}
 
 
 # --------------------------------------------------------------------------------------------------
@@ -500,10 +501,9 @@ def read_run_dir(path: str | Path) -> RunDir:
     scenario_text = None
     if files.get(SCENARIO) is not None:
         scenario_text = _decode(folder / SCENARIO, _check_file(folder, SCENARIO, files[SCENARIO]))
-    parsed = _parse_timeseries(folder / TIMESERIES, raw_csv, len(doc["followers"]))
+    parsed, columns = _parse_timeseries(folder / TIMESERIES, raw_csv, len(doc["followers"]))
     result = SimulationResult(parsed.t, parsed.leader, parsed.followers, doc["info"])
     firing = None
-    columns = parsed.info["firing"]
     if columns or legacy_firing is not None:
         from toolkit.firing import read_csv, traces_from_columns
 

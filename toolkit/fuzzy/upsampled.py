@@ -77,8 +77,14 @@ class Upsampled:
     dx: tuple[float, ...]
     slots: tuple[_CrossingSlot, ...]
     defuzzifier: str
-    lo: float
-    hi: float
+
+    @property
+    def lo(self) -> float:
+        return self.grid[0]
+
+    @property
+    def hi(self) -> float:
+        return self.grid[-1]
 
 
 def upsampled_plan(grid: np.ndarray, m: np.ndarray, defuzzifier: str) -> Upsampled:
@@ -88,8 +94,7 @@ def upsampled_plan(grid: np.ndarray, m: np.ndarray, defuzzifier: str) -> Upsampl
     dx = np.diff(grid)  # x[idx + 1] - x[idx], as _interp_universe_fast and numpy.interp subtract them
     slope = np.diff(m, axis=1) / dx  # numpy.interp's slopes (dy[j+1] - dy[j]) / (dx[j+1] - dx[j])
     slots = tuple(_CrossingSlot(k, i) for i in range(dx.size) for k in range(m.shape[0]) if m[k, i] != m[k, i + 1])
-    return Upsampled(tuple(grid.tolist()), m, slope, tuple(dx.tolist()), slots, defuzzifier,
-                     float(grid[0]), float(grid[-1]))
+    return Upsampled(tuple(grid.tolist()), m, slope, tuple(dx.tolist()), slots, defuzzifier)
 
 
 #: How many intervals past its own a crossing is looked for: its rounding moves it by ulps, which can pass the next
