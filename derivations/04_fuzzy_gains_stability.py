@@ -109,9 +109,9 @@ pf.sign("with kappa_1 = zeta_1 >= 0 and kappa = zeta_2 >= 0 (universes reaching 
         dV2s.value.xreplace({K1: z1, K: z2}), "negative definite", expect="refuted", id="fabc-kappa-zero")
 
 # ---- the gains' bounds, from the fuzzy systems' own definition ---------------------------------------------------
-from toolkit.fuzzy import kappa1_system, kappa23_system  # noqa: E402
 from toolkit.fuzzy.inference import node_sums  # noqa: E402
-from toolkit.scenario import builtin_scenario, load_scenario  # noqa: E402
+from toolkit.paper.fuzzy_systems import kappa1_system, kappa23_system  # noqa: E402
+from toolkit.sim.scenario import builtin_scenario, load_scenario  # noqa: E402
 
 bounds = Proof("The fuzzy gains lie in their output universes", "Paper, Section III (Table 1); toolkit.fuzzy")
 bounds.text("""

@@ -3,11 +3,12 @@
 
 import sympy as sp
 
+from toolkit.analysis.sampled_exact import exact_sampled_loop, sampled_proofs, schur_bracket
 from toolkit.proof import Proof
-from toolkit.sampled_exact import exact_sampled_loop, sampled_proofs, schur_bracket
-from toolkit.scenario import builtin_scenario, load_scenario
+from toolkit.sim.scenario import builtin_scenario, load_scenario
 
-intro = Proof("Sampled-data stability: the largest safe sample time", "Paper, Theorem 1; toolkit/sampled_exact.py")
+intro = Proof("Sampled-data stability: the largest safe sample time",
+              "Paper, Theorem 1; toolkit/analysis/sampled_exact.py")
 intro.text("""
 The paper proves Theorem 1 for the continuous loop. The robot runs the controller at a sample time $T$ with a
 zero-order hold; FABC's derivative inputs are backward differences over one sample. This document derives that
@@ -30,7 +31,7 @@ That is the true Jacobian because the map's sensitivity to each gain vanishes at
 errors that are zero there) and the centroid is Lipschitz near $(0, 0)$ (assumed: continuous piecewise-linear
 memberships, with the rule (Z, Z) firing fully there). The memories of the previous sample add eigenvalues at 0. Before
 any claim is made, the symbolic Jacobian is compared with CasADi's automatic derivative of the compiled step
-(`toolkit/sampled.py`); a disagreement would refuse the certificate.
+(`toolkit/analysis/sampled.py`); a disagreement would refuse the certificate.
 
 **The test.** The loop is locally exponentially stable at $T$ iff $\\rho(J(T)) < 1$. The map $\\mu = (1 + s)/(1 - s)$
 sends the open unit disc to the open left half-plane, so that holds iff
@@ -78,7 +79,7 @@ faster than the slowest stable loop.
 
 intro.text("""
 **What is not certified.** On a circle (case B's leader) the sampled loop's fixed point moves with $T$ and is
-transcendental, so there is no exact equilibrium to linearise about. `toolkit.sampled` computes its $T_{max}$
+transcendental, so there is no exact equilibrium to linearise about. `toolkit.analysis.sampled` computes its $T_{max}$
 numerically (0.0156 s for BC, 0.0321 s for FABC), and the reproduction report says so. The time-varying $l(t)$ of
 case A is held at $l(0)$; the gains sweep of the report is numerical too.
 """)

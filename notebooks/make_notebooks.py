@@ -15,10 +15,10 @@ NOTEBOOKS = {
         new_markdown_cell("# Case study A (paper Section IV.A)\n\nThe leader drives straight at 2 cm/s; the "
                           "follower keeps l(t) = 80 sin(0.2 t) + 300 mm at bearing 3π/2. We run BC and FABC on "
                           "the shipped scenario and compare the peak wheel speeds with the paper's Table 3."),
-        new_code_cell("from toolkit.scenario import builtin_scenario, load_scenario\n"
-                      "from toolkit.simulation import simulate\n"
-                      "from toolkit.evaluation import run_metrics\n"
-                      "from toolkit.metrics import PAPER_TABLE3, table3\n\n"
+        new_code_cell("from toolkit.sim.scenario import builtin_scenario, load_scenario\n"
+                      "from toolkit.sim.simulation import simulate\n"
+                      "from toolkit.runs.evaluation import run_metrics\n"
+                      "from toolkit.runs.metrics import PAPER_TABLE3, table3\n\n"
                       "scenario = load_scenario(builtin_scenario('case_a'))\n"
                       "runs = {kind: simulate(scenario, kind) for kind in ('bc', 'fabc')}\n"
                       "bc, fabc = (run_metrics(runs[k])[0] for k in ('bc', 'fabc'))\n"
@@ -29,7 +29,7 @@ NOTEBOOKS = {
                       "          f\" (paper {paper['decrease_pct']:.0f} %)\")"),
         new_code_cell("assert round(rows[0]['bc'], 1) == -14.4 and round(rows[1]['bc']) == 28\n"
                       "assert abs(rows[0]['fabc']) < abs(rows[0]['bc']) and abs(rows[1]['fabc']) < abs(rows[1]['bc'])"),
-        new_code_cell("from toolkit import plots\n\n"
+        new_code_cell("from toolkit.report import plots\n\n"
                       "labelled = {'BC': runs['bc'], 'FABC': runs['fabc']}\n"
                       "plots.plot_trajectories(labelled)"),
         new_code_cell("plots.plot_wheel_speeds(labelled)"),
@@ -39,8 +39,8 @@ NOTEBOOKS = {
                           "follower's desired distance swings, l(t) = 1 - 2.15 cos t cos 3t sin(t/5) m. The compiled "
                           "path (generated C) runs the 40 s at 1 kHz."),
         new_code_cell("import numpy as np\n"
-                      "from toolkit.scenario import builtin_scenario, load_scenario\n"
-                      "from toolkit.fastsim import simulate_compiled\n\n"
+                      "from toolkit.sim.scenario import builtin_scenario, load_scenario\n"
+                      "from toolkit.sim.fastsim import simulate_compiled\n\n"
                       "scenario = load_scenario(builtin_scenario('case_b'))\n"
                       "runs = {kind.upper(): simulate_compiled(scenario, kind) for kind in ('bc', 'fabc')}\n"
                       "for label, run in runs.items():\n"
@@ -49,7 +49,7 @@ NOTEBOOKS = {
                       "    gap = np.max(np.abs(f['l_actual'][after] - f['l'][after]))\n"
                       "    print(f'{label}: max |l - l_desired| after 5 s = {1000 * gap:.2f} mm')\n"
                       "    assert gap < 5e-3"),
-        new_code_cell("from toolkit import plots\n\nplots.plot_relative_distance(runs)"),
+        new_code_cell("from toolkit.report import plots\n\nplots.plot_relative_distance(runs)"),
     ],
     "own_proof_file.ipynb": [
         new_markdown_cell("# Writing your own proof file\n\nA proof is a list of labelled claims over declared "

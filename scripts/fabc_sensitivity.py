@@ -13,10 +13,10 @@ import sys
 from rich.console import Console
 from rich.table import Table
 
-from toolkit.evaluation import run_metrics
-from toolkit.metrics import PAPER_TABLE3, percentage_decrease
-from toolkit.scenario import BUILTIN_SCENARIOS, builtin_scenario, load_scenario
-from toolkit.simulation import simulate
+from toolkit.runs.evaluation import run_metrics
+from toolkit.runs.metrics import PAPER_TABLE3, percentage_decrease
+from toolkit.sim.scenario import BUILTIN_SCENARIOS, builtin_scenario, load_scenario
+from toolkit.sim.simulation import simulate
 
 
 def main(arg: str = "case_a") -> None:

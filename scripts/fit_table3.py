@@ -15,9 +15,9 @@ import dataclasses
 import numpy as np
 from scipy.optimize import minimize
 
-from toolkit.metrics import PAPER_TABLE3, signed_peak
-from toolkit.scenario import builtin_scenario, load_scenario
-from toolkit.simulation import simulate
+from toolkit.runs.metrics import PAPER_TABLE3, signed_peak
+from toolkit.sim.scenario import builtin_scenario, load_scenario
+from toolkit.sim.simulation import simulate
 
 TARGET = {row["wheel"]: row["fabc"] for row in PAPER_TABLE3}
 

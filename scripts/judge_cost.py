@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def _in_process(path: str) -> tuple[int, float]:
     from toolkit.proof.document import collect, stop_collecting
-    from toolkit.symbolic_cache import fresh
+    from toolkit.symbolic.cache import fresh
 
     started = time.perf_counter()
     proofs = collect()

@@ -21,12 +21,12 @@ from pathlib import Path
 
 INPROCESS = r"""
 import json, time
-from toolkit.fastsim import call_buffered, exogenous_problem
-from toolkit.scenario import builtin_scenario, load_scenario
-from toolkit.sweep import sweep
+from toolkit.sim.fastsim import call_buffered, exogenous_problem
+from toolkit.sim.scenario import builtin_scenario, load_scenario
+from toolkit.sim.sweep import sweep
 try:  # a tree with design files only
-    from toolkit.fastsim import design_rollout, initial_state, step_parameters
-    from toolkit.simulation import make_controller
+    from toolkit.sim.fastsim import design_rollout, initial_state, step_parameters
+    from toolkit.sim.simulation import make_controller
 except ImportError:  # an earlier tree, with the hand-wired classes
     design_rollout = None
 res = {}
@@ -37,7 +37,7 @@ for name in ("case_a", "case_b"):
         roll = design_rollout(bc, len(prob.t))
         args = [initial_state(prob, bc, sc, 0), prob.signals[0], step_parameters(prob, bc)]
     else:
-        from toolkit.fastsim import compiled_rollout
+        from toolkit.sim.fastsim import compiled_rollout
         prob = exogenous_problem(sc, "bc")
         roll = compiled_rollout("bc", len(prob.t), None, 1, True)
         args = [prob.state0[0], prob.signals[0], prob.params]

@@ -15,8 +15,8 @@ import sys
 import time
 
 START = time.time()
-PHASES = [("toolkit.cli", "_simulate_with_progress"), ("toolkit.simulation", "simulate"),
-          ("toolkit.report.fuzzy", "fuzzy_section"), ("toolkit.bench", "codegen_section"),
+PHASES = [("toolkit.cli", "_simulate_with_progress"), ("toolkit.sim.simulation", "simulate"),
+          ("toolkit.report.fuzzy", "fuzzy_section"), ("toolkit.perf.bench", "codegen_section"),
           ("toolkit.report.coverage", "coverage_data"), ("toolkit.report.coverage", "coverage_section"),
           ("toolkit.report", "load_inputs"), ("toolkit.report", "run_sections"),
           ("toolkit.report.render", "render_html"), ("toolkit.report.render", "html_to_pdf"),

@@ -2,7 +2,7 @@
 
 * In CI (``CI`` set) hypothesis runs derandomized, so a submission's verdict does not depend on which random
   examples were drawn; locally it keeps exploring new ones.
-* The symbolic cache (:mod:`toolkit.symbolic_cache`) of the whole session is one folder of its own, removed at the
+* The symbolic cache (:mod:`toolkit.symbolic.cache`) of the whole session is one folder of its own, removed at the
   end, unless ``$FABC_SYMBOLIC_CACHE_DIR`` is set: tests that give a command its own compile cache
   (``$FABC_CACHE_DIR``) still share the derivation, and find nothing of the user's cache.  Tests of the cache
   itself set their own folder.

@@ -1,6 +1,6 @@
 """The scikit-fuzzy oracle of the paper's two FABC systems, built from the issue's formulas and Table 1 as text.
 
-Independent of the toolkit's own definitions (``toolkit.fuzzy.paper``): the universes, terms and rules are
+Independent of the toolkit's own definitions (``toolkit.paper.fuzzy_systems``): the universes, terms and rules are
 written out here with scikit-fuzzy, so that tests compare two constructions, not the code with a copy of itself.
 """
 
@@ -10,7 +10,7 @@ import numpy as np
 import skfuzzy as fuzz
 from skfuzzy import control as ctrl
 
-from toolkit.fuzzy import FabcFuzzyRanges
+from toolkit.paper.fuzzy_systems import FabcFuzzyRanges
 
 TABLE1_TEXT = """
           e:  nb   ns   z    ps   pb

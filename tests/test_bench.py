@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from toolkit.bench import run
+from toolkit.perf.bench import run
 
 
 @pytest.fixture(autouse=True)
@@ -32,7 +32,7 @@ def test_bench_reports_every_figure_with_its_ratio():
 
 
 def test_peers_agree_before_they_are_timed_and_the_compiled_path_imports_little():
-    from toolkit.bench import NOT_ON_THE_COMPILED_PATH, peer_figures, speed_targets
+    from toolkit.perf.bench import NOT_ON_THE_COMPILED_PATH, peer_figures, speed_targets
 
     pe = peer_figures(("case_a",), whole_process=True, repeats=1)
     a = pe["case_a"]
@@ -55,7 +55,7 @@ def test_peers_agree_before_they_are_timed_and_the_compiled_path_imports_little(
 
 
 def test_the_reproduce_target_is_judged_on_the_empty_cache_run():
-    from toolkit.bench import REPRODUCE_TARGET_S, speed_targets
+    from toolkit.perf.bench import REPRODUCE_TARGET_S, speed_targets
 
     name = "fabc reproduce (process, empty cache)"
     for cold, met in ((REPRODUCE_TARGET_S - 0.5, True), (REPRODUCE_TARGET_S + 0.5, False)):
@@ -68,7 +68,7 @@ def test_the_reproduce_target_is_judged_on_the_empty_cache_run():
 
 
 def test_the_monte_carlo_target_takes_the_timed_10000_runs_when_there_are():
-    from toolkit.bench import speed_targets
+    from toolkit.perf.bench import speed_targets
 
     name = "10 000 case-A FABC Monte-Carlo runs"
     for mc, value, met in (({"extrapolated_10000_runs_s": 22.0}, 22.0, False),

@@ -1,4 +1,4 @@
-"""The formation benchmark (toolkit.benchmark, fabc benchmark): shipped scenarios, metrics against independent
+"""The formation benchmark (toolkit.benchmark.suite, fabc benchmark): shipped scenarios, metrics against independent
 computations, ranks, failures, the command and its reports."""
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from scipy.integrate import trapezoid
 
-from toolkit.benchmark import (
+from toolkit.benchmark.suite import (
     BENCHMARK_SCENARIOS,
     DEFAULT_CONTROLLERS,
     HIGHER_IS_BETTER,
@@ -28,9 +28,9 @@ from toolkit.benchmark import (
     run_benchmark,
     run_cell,
 )
-from toolkit.fuzzy import suggest_fuzzy_ranges
-from toolkit.scenario import SafetySpec, builtin_scenario, load_scenario
-from toolkit.simulation import simulate, time_signals
+from toolkit.paper.fuzzy_systems import suggest_fuzzy_ranges
+from toolkit.sim.scenario import SafetySpec, builtin_scenario, load_scenario
+from toolkit.sim.simulation import simulate, time_signals
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -151,7 +151,7 @@ def test_ranks_share_ties_and_respect_each_metrics_sense():
 def test_a_diverging_controller_is_a_failed_cell_not_a_crash(tmp_path):
     design = tmp_path / "wild.py"
     design.write_text(
-        "from toolkit.design import Design\n"
+        "from toolkit.control.design import Design\n"
         "import sympy as sp\n"
         "d = Design('wild', 'a law whose command overflows at the start')\n"
         "e_x, e_y = d.inputs('e_x', 'e_y')\n"
@@ -222,7 +222,7 @@ def test_fabc_benchmark_names_a_bad_controller_and_writes_nothing(tmp_path):
 
 def test_the_defaults_are_five_controllers_on_seven_scenarios():
     assert DEFAULT_CONTROLLERS == ("bc", "fabc", "bounded_bc", "kanayama", "das")
-    from toolkit.design import package_designs
+    from toolkit.control.design import package_designs
 
     assert set(DEFAULT_CONTROLLERS) - {"bc", "fabc"} <= set(package_designs())
 

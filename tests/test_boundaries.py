@@ -61,7 +61,7 @@ def short_case_a(tmp_path: Path, seconds: float = 1.0, name: str = "short.toml")
 
 _DESIGN_HEAD = """\
 import sympy as sp
-from toolkit.design import Design
+from toolkit.control.design import Design
 
 d = Design("shapes", "a design with a non-scalar output")
 e_x, e_y, v_l = d.inputs("e_x", "e_y", "v_l")
@@ -116,8 +116,8 @@ def test_the_rollout_loops_refuse_a_step_whose_sizes_do_not_fit(ns, ns_next, nou
     """The generated loops hand the step pointers into the caller's arrays with strides of the state's size: a
     step whose next state is larger writes past them (nine values into three made ``double free or
     corruption``), so such a step never gets its C."""
-    from toolkit.boundary import BoundaryError
     from toolkit.codegen.closed_loop import rollout_driver_source
+    from toolkit.core.boundary import BoundaryError
 
     with pytest.raises(BoundaryError, match=needle.replace("(", r"\(").replace(")", r"\)")):
         rollout_driver_source("roll", "step", _step(ns, ns_next, nout, out_cols), 5, True)
@@ -125,8 +125,8 @@ def test_the_rollout_loops_refuse_a_step_whose_sizes_do_not_fit(ns, ns_next, nou
 
 def test_call_buffered_refuses_buffers_that_do_not_fit():
     """The CasADi buffer call takes raw pointers: a wrong size is a clear error before the call, not an overrun."""
-    from toolkit.boundary import BoundaryError
-    from toolkit.fastsim import call_buffered
+    from toolkit.core.boundary import BoundaryError
+    from toolkit.sim.fastsim import call_buffered
 
     f = _step(2, 2, 3)
     good = [np.zeros(2), np.zeros(2), np.ones(1)]
@@ -142,7 +142,7 @@ def test_call_buffered_refuses_buffers_that_do_not_fit():
 
 
 def test_check_buffers_names_each_kind_of_misfit():
-    from toolkit.boundary import BoundaryError, Slot, check_buffers
+    from toolkit.core.boundary import BoundaryError, Slot, check_buffers
 
     ins, outs = (Slot("x", 3, 1),), (Slot("y", 2, 4),)
     ok_in, ok_out = np.zeros(3), np.zeros((4, 2))
@@ -174,11 +174,11 @@ def test_a_run_plan_whose_arrays_do_not_fit_its_library_is_not_called(tmp_path):
     proc = python(f"""
         import dataclasses, numpy as np
         from pathlib import Path
-        from toolkit import runplan
-        from toolkit.boundary import BoundaryError
-        from toolkit.fastsim import compiled_plan, design_rollout, exogenous_problem
-        from toolkit.scenario import load_scenario
-        from toolkit.simulation import make_controller
+        from toolkit.sim import runplan
+        from toolkit.core.boundary import BoundaryError
+        from toolkit.sim.fastsim import compiled_plan, design_rollout, exogenous_problem
+        from toolkit.sim.scenario import load_scenario
+        from toolkit.sim.simulation import make_controller
 
         sc = load_scenario(Path({str(short_case_a(tmp_path))!r}))
         ctl = make_controller(sc, "bc")
@@ -222,11 +222,11 @@ def test_the_single_precision_step_is_checked_against_its_library(tmp_path):
     few.write_text(_DESIGN_HEAD.replace("shapes", "same") + "d.law(v_f=v_l + e_x, omega_f=e_y)\n", encoding="utf-8")
     proc = python(f"""
         from pathlib import Path
-        from toolkit.boundary import BoundaryError
+        from toolkit.core.boundary import BoundaryError
         from toolkit.codegen.c_code import SINGLE_FLAGS, build_shared, generate_c
-        from toolkit.codegen.design_c import single_precision_step, step_function
-        from toolkit.scenario import load_scenario
-        from toolkit.simulation import make_controller
+        from toolkit.embedded.design_c import single_precision_step, step_function
+        from toolkit.sim.scenario import load_scenario
+        from toolkit.sim.simulation import make_controller
 
         sc = load_scenario(Path({str(short_case_a(tmp_path))!r}))
         many, few = (make_controller(sc, p) for p in ({str(many)!r}, {str(few)!r}))
@@ -358,7 +358,7 @@ def test_a_plan_naming_a_fifo_as_a_dependency_does_not_block(tmp_path):
     fifo = tmp_path / "dep.py"
     os.mkfifo(fifo)
     proc = python(f"""
-        from toolkit import runplan
+        from toolkit.sim import runplan
         print(runplan._digest({str(fifo)!r}), runplan._digest("/dev/zero"))
     """, tmp_path, timeout=60)
     assert proc.returncode == 0, proc.stderr
@@ -452,7 +452,7 @@ def test_a_control_character_in_a_design_label_is_an_error_of_the_file(tmp_path,
     description = "'ok\\x1b[31m'" if field == "description" else "'ok'"
     source = "'from \\x9b'" if field == "source" else "''"
     unit = "'1/s\\x07'" if field == "unit" else "'1/s'"
-    design.write_text("import sympy as sp\nfrom toolkit.design import Design\n\n"
+    design.write_text("import sympy as sp\nfrom toolkit.control.design import Design\n\n"
                       f"d = Design('labelled', {description}, source={source})\n"
                       "e_x, v_l = d.inputs('e_x', 'v_l')\n"
                       f"k = d.parameter('k', unit={unit}, default=1.0)\n"
@@ -523,8 +523,8 @@ def test_claim_labels_reach_the_terminal_as_text(tmp_path, terminal):
 
 
 def test_a_control_character_in_a_fuzzy_term_name_is_refused():
+    from toolkit.core.labels import LabelError
     from toolkit.fuzzy.system import Term, Tri
-    from toolkit.labels import LabelError
 
     assert Term("big [red]", Tri(0.0, 1.0, 2.0)).name == "big [red]"
     with pytest.raises(LabelError, match=r'Term name = "big\\x1b\[31m": holds the control character U\+001B'):
@@ -532,7 +532,7 @@ def test_a_control_character_in_a_fuzzy_term_name_is_refused():
 
 
 def test_printable_and_rich_text_show_what_a_string_holds():
-    from toolkit.labels import forbidden_character, printable, rich_text
+    from toolkit.core.labels import forbidden_character, printable, rich_text
 
     assert printable("a\x1b[2Jb\x9b\u202e\tc") == "a\\x1b[2Jb\\x9b\\u202e\\tc"
     assert rich_text("[/bold] x\x07") == "\\[/bold] x\\x07"
@@ -559,7 +559,7 @@ def _framed(body: bytes) -> bytes:
     """``body`` behind the cache's own header and SHA-256, as a valid entry would be (the hash proves nothing)."""
     import hashlib
 
-    from toolkit import symbolic_cache
+    from toolkit.symbolic import cache as symbolic_cache
 
     return symbolic_cache._MAGIC + hashlib.sha256(body).hexdigest().encode() + b"\n" + body
 
@@ -567,7 +567,7 @@ def _framed(body: bytes) -> bytes:
 def test_a_pickle_planted_in_the_symbolic_cache_never_runs(tmp_path):
     import pickle
 
-    from toolkit import symbolic_cache
+    from toolkit.symbolic import cache as symbolic_cache
 
     folder = tmp_path / "symbolic"
     marker = tmp_path / "ran"
@@ -609,7 +609,7 @@ def test_the_cache_modules_neither_unpickle_nor_evaluate_source():
     """What the caches read is parsed as data: no pickle, marshal or shelve, no eval, exec or compile."""
     import ast
 
-    for module in ("symbolic_cache.py", "runplan.py"):
+    for module in ("symbolic/cache.py", "sim/runplan.py"):
         tree = ast.parse((ROOT / "toolkit" / module).read_text(encoding="utf-8"))
         for node in ast.walk(tree):
             if isinstance(node, ast.Import | ast.ImportFrom):
@@ -669,7 +669,7 @@ def test_a_plan_naming_a_library_outside_the_compile_cache_is_not_run(tmp_path):
     proc = python(f"""
         import dataclasses
         from pathlib import Path
-        from toolkit import runplan
+        from toolkit.sim import runplan
 
         path = Path({str(scenario)!r})
         key = runplan.command_key(path, path.read_bytes(), None, "sampled", "compiled")
@@ -683,7 +683,7 @@ def test_a_plan_naming_a_library_outside_the_compile_cache_is_not_run(tmp_path):
     proc = python(f"""
         import dataclasses
         from pathlib import Path
-        from toolkit import runplan
+        from toolkit.sim import runplan
 
         path = Path({str(scenario)!r})
         key = runplan.command_key(path, path.read_bytes(), None, "sampled", "compiled")

@@ -15,9 +15,9 @@ import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from toolkit.design import DesignError, load_design, resolve_design
-from toolkit.scenario import builtin_scenario, load_scenario
-from toolkit.simulation import make_controller, simulate
+from toolkit.control.design import DesignError, load_design, resolve_design
+from toolkit.sim.scenario import builtin_scenario, load_scenario
+from toolkit.sim.simulation import make_controller, simulate
 from toolkit.symbolic import derive_error_dynamics
 from toolkit.symbolic.laws import drift_terms
 
@@ -121,7 +121,7 @@ def test_saturation_levels_are_range_checked_and_default_for_case_a():
 
 # ---- case A ------------------------------------------------------------------------------------------------------
 def test_case_a_converges_with_lower_wheel_peaks_than_bc_and_both_engines_agree():
-    from toolkit.fastsim import simulate_compiled
+    from toolkit.sim.fastsim import simulate_compiled
 
     base = load_scenario(builtin_scenario("case_a"))
     sc = base.with_controller("bounded_bc")

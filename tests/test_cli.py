@@ -89,7 +89,7 @@ def test_simulate_writes_timeseries_and_metrics(tmp_path, capsys):
 
 
 def test_simulate_bad_scenario_is_one_clear_error_and_writes_nothing(tmp_path, capsys):
-    from toolkit.scenario import builtin_scenario
+    from toolkit.sim.scenario import builtin_scenario
 
     bad = tmp_path / "bad.toml"
     bad.write_text(builtin_scenario("case_a").read_text().replace("k2 = 3.0", "k2 = -3.0"))
@@ -101,7 +101,7 @@ def test_simulate_bad_scenario_is_one_clear_error_and_writes_nothing(tmp_path, c
 
 
 def test_simulate_diverging_run_writes_nothing(tmp_path, capsys):
-    from toolkit.scenario import builtin_scenario
+    from toolkit.sim.scenario import builtin_scenario
 
     src = builtin_scenario("case_a").read_text().replace('l = "80*sin(0.2*t) + 300"', 'l = "exp(t/3)"')
     bad = tmp_path / "runaway.toml"
@@ -187,7 +187,7 @@ def test_reproduces_check_process_names_a_check_that_gave_no_document(tmp_path):
     import pytest
 
     from toolkit.cli import _check_process
-    from toolkit.errors import ToolkitRuntimeError
+    from toolkit.core.errors import ToolkitRuntimeError
 
     with _check_process(tmp_path / "no-such-folder") as result, \
             pytest.raises(ToolkitRuntimeError, match=r"(?s)exit code 2 and gave no JSON document.*no-such-folder"):

@@ -44,7 +44,8 @@ from toolkit.codegen import (
     wheels_function,
 )
 from toolkit.codegen.c_code import CFLAGS, SHARED_FLAGS, find_compiler
-from toolkit.fuzzy import FabcFuzzyRanges, kappa1_system, kappa23_system, output_grid
+from toolkit.fuzzy import output_grid
+from toolkit.paper.fuzzy_systems import FabcFuzzyRanges, kappa1_system, kappa23_system
 from toolkit.symbolic import derive_error_dynamics
 from toolkit.symbolic.kinematics import wheel_speeds
 from toolkit.symbolic.laws import backstepping_law, closed_loop_rates, lyapunov_v2

@@ -22,7 +22,6 @@ from pathlib import Path
 
 import pytest
 
-from toolkit import fastsim
 from toolkit.codegen.c_code import (
     DEFAULT_CC_TIMEOUT_S,
     BuildError,
@@ -35,7 +34,8 @@ from toolkit.codegen.c_code import (
     shared_library_path,
 )
 from toolkit.codegen.functions import wheels_function
-from toolkit.fastsim import LIBRARY_HASH_FILE, design_rollout
+from toolkit.sim import fastsim
+from toolkit.sim.fastsim import LIBRARY_HASH_FILE, design_rollout
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="POSIX shell scripts as fake compilers")
 
@@ -302,8 +302,8 @@ def test_build_error_survives_pickling() -> None:  # sweep workers send it back 
 
 def compiled_rollout(n_steps: int, compile_c: bool = True):
     """BC's compiled rollout (its design file at case A's values) over ``n_steps`` samples."""
-    from toolkit.scenario import builtin_scenario, load_scenario
-    from toolkit.simulation import make_controller
+    from toolkit.sim.scenario import builtin_scenario, load_scenario
+    from toolkit.sim.simulation import make_controller
 
     return design_rollout(make_controller(load_scenario(builtin_scenario("case_a")), "bc"), n_steps, 1, compile_c)
 
@@ -352,9 +352,9 @@ def _sha(path: Path) -> str:
 #: Compare the compiled rollout with CasADi's VM in a fresh process (a process that loaded a library keeps it).
 EVALUATE = f"""
 import numpy as np
-from toolkit.fastsim import design_rollout
-from toolkit.scenario import builtin_scenario, load_scenario
-from toolkit.simulation import make_controller
+from toolkit.sim.fastsim import design_rollout
+from toolkit.sim.scenario import builtin_scenario, load_scenario
+from toolkit.sim.simulation import make_controller
 bc = make_controller(load_scenario(builtin_scenario("case_a")), "bc")
 f, g = design_rollout(bc, {N_STEPS}), design_rollout(bc, {N_STEPS}, 1, False)
 rng = np.random.default_rng(1)

@@ -65,7 +65,7 @@ def test_a_failed_claim_is_shown_against_its_bracket_and_region(paper_check, dat
     """The verdicts come from the check handed in, not from the computations: the same data, another check."""
     _, payload = paper_check
     failed = {**payload, "claims": [{**c, "status": "inconclusive"} if c["id"].startswith("sampled-case_a-bc-")
-                                    or str(c.get("file", "")).endswith("toolkit/roa.py") else c
+                                    or str(c.get("file", "")).endswith("toolkit/analysis/roa.py") else c
                                     for c in payload["claims"]]}
     section = coverage_section(failed, data)
     assert "NOT CERTIFIED (inconclusive)" in rows_of(section.tables[1])["case A line, BC"][2]

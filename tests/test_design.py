@@ -1,4 +1,4 @@
-"""Design files (toolkit.design): a controller written outside the package flows through check, both engines,
+"""Design files (toolkit.control.design): a controller written outside the package flows through check, both engines,
 compare, C and the report; BC and FABC as the package's own design files give the numbers of a loop typed in from
 the paper; mistakes are named with their file, line and symbol."""
 
@@ -17,10 +17,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from toolkit.cli import main
-from toolkit.design import DesignError, load_design, package_designs, resolve_design
-from toolkit.fastsim import simulate_compiled
-from toolkit.scenario import ScenarioError, builtin_scenario, load_scenario
-from toolkit.simulation import DesignController, make_controller, simulate
+from toolkit.control.design import DesignError, load_design, package_designs, resolve_design
+from toolkit.sim.fastsim import simulate_compiled
+from toolkit.sim.scenario import ScenarioError, builtin_scenario, load_scenario
+from toolkit.sim.simulation import DesignController, make_controller, simulate
 
 COLUMNS = ("x", "y", "theta", "v", "omega", "wheel_left", "wheel_right", "e_x", "e_y", "e_theta", "l_actual")
 
@@ -29,7 +29,7 @@ COLUMNS = ("x", "y", "theta", "v", "omega", "wheel_left", "wheel_right", "e_x", 
 USER_DESIGN = '''
 """Tracking of the desired point: a user's design file."""
 import sympy as sp
-from toolkit.design import Design
+from toolkit.control.design import Design
 from toolkit.proof import Proof
 
 d = Design("tracker", "proportional tracking of the desired point", source="written for the tests")
@@ -93,12 +93,13 @@ def test_the_package_designs_are_bc_and_fabc():
 
 def _reference_run(sc, kind: str) -> dict[str, np.ndarray]:
     """BC or FABC in the sampled-data loop, typed in here from the paper as the independent reference (as a user's
-    script would have it, and as toolkit/peers.py does): the errors of Eq. (7) and (10) with l from the leader's
+    script would have it, and as toolkit/perf/peers.py does): the errors of Eq. (7) and (10) with l from the leader's
     axle centre, the law of Eq. (17) with its erratum corrected and Eq. (22), FABC's gains from the fuzzy engine's
     numpy form (scikit-fuzzy checks it, tests/test_fuzzy.py) on backward differences, the wheels, saturation and
     the exact arc of Eq. (1) over each sample."""
-    from toolkit.fuzzy import evaluate, kappa1_system, kappa23_system
-    from toolkit.simulation import leader_trajectory, sample_times, time_signals
+    from toolkit.fuzzy import evaluate
+    from toolkit.paper.fuzzy_systems import kappa1_system, kappa23_system
+    from toolkit.sim.simulation import leader_trajectory, sample_times, time_signals
 
     sig, t = time_signals(sc), sample_times(sc)
     leader = leader_trajectory(sc, sig, t)
@@ -224,7 +225,7 @@ def test_the_generated_follower_loop_reproduces_a_whole_run(tmp_path, user_scena
     """The firmware-shaped loop (demo + follower loop + generated step, compiled with -Wall -Wextra -pedantic and
     no warning) fed the measurements of a numpy-engine run gives that run's commands at every sample."""
     from toolkit.codegen.c_code import generate_c
-    from toolkit.codegen.design_c import build_follower_demo, step_function, write_follower
+    from toolkit.embedded.design_c import build_follower_demo, step_function, write_follower
 
     sc = _short(load_scenario(user_scenario), 10.0)
     ctl = make_controller(sc)
@@ -237,7 +238,7 @@ def test_the_generated_follower_loop_reproduces_a_whole_run(tmp_path, user_scena
     lead = res.leader
     lines = []
     spec = sc.followers[0]
-    from toolkit.simulation import time_signals
+    from toolkit.sim.simulation import time_signals
 
     sig = time_signals(sc)
     for k, t in enumerate(res.t):
@@ -259,7 +260,7 @@ def test_the_generated_follower_loop_reproduces_a_whole_run(tmp_path, user_scena
 def compiled_tracker(tmp_path_factory):
     """The user's design at case A's values with ky = 0.002, and its step compiled to C and loaded back."""
     from toolkit.codegen.c_code import build_shared, generate_c, load
-    from toolkit.codegen.design_c import step_function
+    from toolkit.embedded.design_c import step_function
 
     folder = tmp_path_factory.mktemp("design_c_random")
     path = folder / "tracker.py"
@@ -286,7 +287,7 @@ def test_c_and_python_steps_agree_on_random_inputs(compiled_tracker, u):
 
 
 # ---- mistakes, named with file, line and symbol -----------------------------------------------------------------
-_HEAD = "import sympy as sp\nfrom toolkit.design import Design\nd = Design('bad')\n"
+_HEAD = "import sympy as sp\nfrom toolkit.control.design import Design\nd = Design('bad')\n"
 
 
 @pytest.mark.parametrize(("body", "line", "fragment"), [
@@ -365,8 +366,8 @@ def test_a_design_file_that_hangs_exits_or_is_no_file_is_named(tmp_path, monkeyp
     with pytest.raises(DesignError, match=r"fifo\.py: not a regular file"):
         load_design(fifo)
     two = _write(tmp_path, "two.py", _HEAD + "e = Design('other')\n")
-    with pytest.raises(DesignError, match=r"two\.py: a design file makes exactly one toolkit\.design\.Design, this one "
-                                          r"makes 2"):
+    with pytest.raises(DesignError, match=r"two\.py: a design file makes exactly one toolkit\.control\.design\.Design, "
+                                          r"this one makes 2"):
         load_design(two)
     monkeypatch.setenv("FABC_DESIGN_TIMEOUT", "soon")
     with pytest.raises(DesignError, match=r"FABC_DESIGN_TIMEOUT = 'soon': must be a number of seconds"):
@@ -377,7 +378,7 @@ def test_a_design_with_no_state_and_no_parameter_on_two_followers(tmp_path):
     """The smallest design (no state, no parameter, e_theta against the leader's heading) on a formation of two
     followers: both engines agree, and the C of its follower loop builds without a warning."""
     from toolkit.codegen.c_code import generate_c
-    from toolkit.codegen.design_c import build_follower_demo, step_function, write_follower
+    from toolkit.embedded.design_c import build_follower_demo, step_function, write_follower
 
     _write(tmp_path, "bare.py", _HEAD.replace("'bad'", "'bare'") + (
         "e_x, e_y, v_l, lam = d.inputs('e_x', 'e_y', 'v_l', 'lambda')\n"
@@ -410,7 +411,7 @@ def test_sweeps_run_design_files(tmp_path, user_design):
     its path."""
     import csv
 
-    from toolkit.sweep import sweep
+    from toolkit.sim.sweep import sweep
 
     sc = _short(load_scenario(builtin_scenario("case_a")), 5.0)
     sc = dataclasses.replace(sc, sweep=dataclasses.replace(sc.sweep, k1=(2.0, 4.0)))
@@ -477,7 +478,7 @@ def test_what_review_found_is_named(tmp_path, monkeypatch):
                            + "e_x = d.inputs('e_x')\nd.law(v_f=e_x, omega_f=0)\n"))
     # a schedule's factory may read only baked parameters
     sched = _write(tmp_path, "sched.py", _HEAD + textwrap.dedent('''\
-        from toolkit.fuzzy import FabcFuzzyRanges, kappa1_system
+        from toolkit.paper.fuzzy_systems import FabcFuzzyRanges, kappa1_system
         e_x, e_y = d.inputs("e_x", "e_y")
         k = d.parameter("k", unit="1/s", default=3.0)
         g = d.schedule("g", lambda p: kappa1_system(FabcFuzzyRanges(1, 1, 1, 1, 0.1 * p["k"], p["k"], 1, 2)),
@@ -488,7 +489,7 @@ def test_what_review_found_is_named(tmp_path, monkeypatch):
         simulate(dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, parameters=())),
                  str(sched))
     # a sweep range outside the parameter's declared range
-    from toolkit.sweep import sweep
+    from toolkit.sim.sweep import sweep
 
     lin = _write(tmp_path, "lin.py", _HEAD.replace("'bad'", "'lin'") + "e_x = d.inputs('e_x')\n"
                  "k1 = d.parameter('k1', unit='1/s', high=5, default=1)\nd.law(v_f=k1 * e_x, omega_f=0)\n")
@@ -505,7 +506,7 @@ def test_what_review_found_is_named(tmp_path, monkeypatch):
 def test_a_fresh_derivation_never_reuses_a_design_loaded_from_the_disk_cache():
     """fabc codegen derives in the process (symbolic_cache.fresh): the package's bc.py, which derives when it runs,
     is loaded again there, not taken from a load made with the disk cache on."""
-    from toolkit import symbolic_cache
+    from toolkit.symbolic import cache as symbolic_cache
 
     cached = load_design("bc")
     with symbolic_cache.fresh():

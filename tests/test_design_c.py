@@ -1,4 +1,4 @@
-"""C of design files (toolkit.codegen.design_c): single precision without double promotion, its closed-loop accuracy,
+"""C of design files (toolkit.embedded.design_c): single precision without double promotion, its closed-loop accuracy,
 the Cortex-M4 cross-compile (code size, stack, no heap) and cppcheck on the generated sources."""
 
 from __future__ import annotations
@@ -16,16 +16,16 @@ import pytest
 
 from toolkit.cli import main
 from toolkit.codegen.c_code import SINGLE_FLAGS, build_shared, generate_c, single_precision
-from toolkit.codegen.design_c import (
+from toolkit.control.design import resolve_design
+from toolkit.embedded.design_c import (
     DEMO_INPUTS,
     build_follower_demo,
     single_precision_accuracy,
     step_function,
     write_follower,
 )
-from toolkit.design import resolve_design
-from toolkit.scenario import builtin_scenario, load_scenario
-from toolkit.simulation import make_controller
+from toolkit.sim.scenario import builtin_scenario, load_scenario
+from toolkit.sim.simulation import make_controller
 
 ARM_GCC = shutil.which("arm-none-eabi-gcc")
 CPPCHECK = shutil.which("cppcheck")
@@ -145,7 +145,7 @@ FIRMWARE_RTOL = 1e-9
 @functools.cache
 def _case_a_run(kind: str):
     """Case A's full run (60 s, 6001 samples) on the numpy engine and the demo's stdin for it."""
-    from toolkit.simulation import simulate, time_signals
+    from toolkit.sim.simulation import simulate, time_signals
 
     sc, _ = _controller(kind)
     res = simulate(sc)
@@ -291,7 +291,7 @@ def test_without_a_compiler_the_sources_stay(tmp_path, monkeypatch):
 
 def _tiny_design(tmp_path: Path, body: str, name: str = "tiny") -> Path:
     path = tmp_path / f"{name}.py"
-    path.write_text("import sympy as sp\nfrom toolkit.design import Design\n"
+    path.write_text("import sympy as sp\nfrom toolkit.control.design import Design\n"
                     f"d = Design('{name}', 'a law for the C checks')\n"
                     "e_x, e_y, lam, v_l = d.inputs('e_x', 'e_y', 'lambda', 'v_l')\n" + body)
     return path

@@ -1,4 +1,4 @@
-"""A user's design file runs in a child process and crosses back as data (toolkit.designfile).
+"""A user's design file runs in a child process and crosses back as data (toolkit.control.designfile).
 
 Whatever the file does to its own process (``os._exit`` with any code, ignoring SIGALRM and looping, patching the
 toolkit) is an error of that file or changes nothing here: ``fabc simulate`` exits 2 and writes nothing, and the
@@ -19,14 +19,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from toolkit.design import DesignError, load_design, package_designs
-from toolkit.scenario import builtin_scenario, load_scenario
-from toolkit.simulation import simulate
+from toolkit.control.design import DesignError, load_design, package_designs
+from toolkit.sim.scenario import builtin_scenario, load_scenario
+from toolkit.sim.simulation import simulate
 
 FABC = [sys.executable, "-m", "toolkit.cli"]
 HEAD = """\
 import sympy as sp
-from toolkit.design import Design
+from toolkit.control.design import Design
 d = Design("mine", "a test design")
 e_x, e_y = d.inputs("e_x", "e_y")
 """
@@ -68,7 +68,7 @@ def test_what_a_design_file_patches_stays_in_its_process(tmp_path):
     """A file that replaces Design.validate and the toolkit's scalar check in its own process (so that its non-scalar
     law would pass there) still gets the parent's checks: stated again here, the law is refused."""
     (tmp_path / "mine.py").write_text(HEAD + textwrap.dedent("""\
-        import toolkit.design_model as design
+        import toolkit.control.model as design
         design.Design.validate = lambda self: self
         design._non_scalar = lambda e: None
         d.law(v_f=e_x + sp.Symbol("undeclared"), omega_f=e_y)
@@ -90,7 +90,7 @@ def test_a_users_copy_of_fabc_runs_as_the_packages_fabc(tmp_path):
     for a, b in zip(theirs.followers, ours.followers, strict=True):
         for column in ("x", "y", "theta", "wheel_left", "wheel_right", "k1", "k2"):
             np.testing.assert_array_equal(a[column], b[column])
-    from toolkit.designfile import RemoteFactory
+    from toolkit.control.designfile import RemoteFactory
 
     design = load_design(mine)
     schedules = [b.system for b in design.bindings if b.system is not None]

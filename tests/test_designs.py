@@ -13,9 +13,10 @@ import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from toolkit.fuzzy import FabcFuzzyRanges, evaluate, kappa1_system, kappa23_system, suggest_fuzzy_ranges
-from toolkit.scenario import builtin_scenario, load_scenario
-from toolkit.simulation import make_controller, simulate
+from toolkit.fuzzy import evaluate
+from toolkit.paper.fuzzy_systems import FabcFuzzyRanges, kappa1_system, kappa23_system, suggest_fuzzy_ranges
+from toolkit.sim.scenario import builtin_scenario, load_scenario
+from toolkit.sim.simulation import make_controller, simulate
 from toolkit.symbolic import derive_error_dynamics
 from toolkit.symbolic.laws import backstepping_law
 
@@ -111,7 +112,7 @@ def _first_sample(sc) -> dict[str, float]:
     short = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, duration=sc.controller.sample_time))
     run = simulate(short, "bc")
     f, lead, spec = run.followers[0], run.leader, sc.followers[0]
-    from toolkit.simulation import time_signals
+    from toolkit.sim.simulation import time_signals
 
     s = time_signals(sc)
     lam = float(lead["theta"][0] - f["theta"][0])
@@ -160,7 +161,7 @@ def test_the_rule_names_what_it_lacks_and_a_zero_input():
 def test_kanayamas_claims_hold_and_a_wrong_one_is_refuted(tmp_path):
     """The design file's claims tie Kanayama's proof to the toolkit's derived Eq. (13); the kernel verifies them, and
     the same file with the sign of dV/dt flipped is refuted (the check can fail)."""
-    from toolkit.design import resolve_design
+    from toolkit.control.design import resolve_design
     from toolkit.proof.loader import run_file
 
     path = resolve_design("kanayama")
@@ -176,7 +177,7 @@ def test_kanayamas_claims_hold_and_a_wrong_one_is_refuted(tmp_path):
 
 
 def test_kanayama_converges_on_both_cases_and_both_engines_agree():
-    from toolkit.fastsim import simulate_compiled
+    from toolkit.sim.fastsim import simulate_compiled
 
     for case in ("case_a", "case_b"):
         sc = load_scenario(builtin_scenario(case))
@@ -204,7 +205,7 @@ def test_kanayamas_lyapunov_function_decreases_along_its_continuous_loop():
 def test_das_claims_hold():
     """Das' separation and bearing rates against Eq. (1), and the closed loop they give under the law, checked by
     the kernel on the design file's own expressions."""
-    from toolkit.design import resolve_design
+    from toolkit.control.design import resolve_design
     from toolkit.proof.loader import run_file
 
     report = run_file(resolve_design("das"), write=False)
@@ -215,7 +216,7 @@ def test_das_holds_the_formation_of_case_a_on_both_engines():
     """On case A the separation and bearing errors decay (the follower's point reaches the desired point); both
     engines agree to 1e-9.  (Case B's fast-varying l(t), about 2 m of swing at 3 rad/s, drives the follower's line
     of sight near the singularity cos(gamma) = 0, where the held cos(gamma) makes the loop sensitive: not tested.)"""
-    from toolkit.fastsim import simulate_compiled
+    from toolkit.sim.fastsim import simulate_compiled
 
     sc = load_scenario(builtin_scenario("case_a"))
     fast, ref = simulate_compiled(sc, "das"), simulate(sc, "das")

@@ -7,7 +7,7 @@ import importlib
 
 import pytest
 
-MODULES = ("toolkit.simulation", "toolkit.fastsim", "toolkit.design", "toolkit.proof.document")
+MODULES = ("toolkit.sim.simulation", "toolkit.sim.fastsim", "toolkit.control.design", "toolkit.proof.document")
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -1,4 +1,4 @@
-"""The error hierarchy (toolkit.errors): every error the toolkit raises on purpose is a ToolkitError and keeps its
+"""The error hierarchy (toolkit.core.errors): every error the toolkit raises on purpose is a ToolkitError and keeps its
 standard parent; the CLI turns only those (and OSError) into one-line messages, so a bug keeps its traceback."""
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import pytest
 
 import toolkit
 from toolkit.cli import main
-from toolkit.errors import ToolkitError, ToolkitRuntimeError, ToolkitValueError
+from toolkit.core.errors import ToolkitError, ToolkitRuntimeError, ToolkitValueError
 
 
 def _public_error_classes():
@@ -35,10 +35,10 @@ def test_every_public_error_of_the_toolkit_is_a_toolkit_error():
 
 
 def test_the_standard_parents_are_kept():
-    from toolkit.atomic import WriteError
     from toolkit.codegen.c_code import BuildError
-    from toolkit.design import DesignError
-    from toolkit.scenario import ScenarioError
+    from toolkit.control.design import DesignError
+    from toolkit.core.atomic import WriteError
+    from toolkit.sim.scenario import ScenarioError
 
     assert issubclass(ScenarioError, ValueError) and issubclass(DesignError, ValueError)
     assert issubclass(BuildError, RuntimeError) and issubclass(WriteError, OSError)
@@ -46,12 +46,12 @@ def test_the_standard_parents_are_kept():
 
 
 def test_a_toolkit_error_is_one_line_and_a_bug_keeps_its_traceback(tmp_path, monkeypatch, capsys):
-    import toolkit.simulation
+    import toolkit.sim.simulation
 
     def planted_bug(*args, **kwargs):
         raise ValueError("a bug of ours, not the user's input")
 
-    monkeypatch.setattr(toolkit.simulation, "simulate", planted_bug)
+    monkeypatch.setattr(toolkit.sim.simulation, "simulate", planted_bug)
     with pytest.raises(ValueError, match="a bug of ours"):
         main(["simulate", "case_a", "--engine", "numpy", "--out", str(tmp_path / "run")])
     assert not (tmp_path / "run").exists()
@@ -59,6 +59,6 @@ def test_a_toolkit_error_is_one_line_and_a_bug_keeps_its_traceback(tmp_path, mon
     def user_error(*args, **kwargs):
         raise ToolkitValueError("controller.k1 = -1: must be > 0")
 
-    monkeypatch.setattr(toolkit.simulation, "simulate", user_error)
+    monkeypatch.setattr(toolkit.sim.simulation, "simulate", user_error)
     assert main(["simulate", "case_a", "--engine", "numpy", "--out", str(tmp_path / "run")]) == 2
     assert "error: controller.k1 = -1: must be > 0" in capsys.readouterr().err

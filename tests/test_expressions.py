@@ -1,4 +1,4 @@
-"""Tests of the safe expression parser (toolkit.expressions)."""
+"""Tests of the safe expression parser (toolkit.core.expressions)."""
 
 from __future__ import annotations
 
@@ -15,8 +15,8 @@ import sympy as sp
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-import toolkit.expressions as expressions
-from toolkit.expressions import (
+import toolkit.core.expressions as expressions
+from toolkit.core.expressions import (
     ALLOWED_FUNCTIONS,
     MAX_LENGTH,
     ExpressionError,

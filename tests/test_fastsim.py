@@ -7,8 +7,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from toolkit.errors import ToolkitValueError
-from toolkit.fastsim import (
+from toolkit.core.errors import ToolkitValueError
+from toolkit.sim.fastsim import (
     CompiledPathUnavailableError,
     batch_outputs,
     cache_dir,
@@ -21,8 +21,8 @@ from toolkit.fastsim import (
     step_parameters,
     step_rollout_key,
 )
-from toolkit.scenario import builtin_scenario, load_scenario, parse_scenario
-from toolkit.simulation import make_controller, simulate
+from toolkit.sim.scenario import builtin_scenario, load_scenario, parse_scenario
+from toolkit.sim.simulation import make_controller, simulate
 
 #: The compiled path performs the numpy path's operations in the same order in C; what differs is rounding in
 #: libm and the order of floating-point sums: agreement to 1e-9 relative to each column's scale.
@@ -95,7 +95,7 @@ def test_the_rollout_loop_equals_mapaccum_bit_for_bit(kind, with_states, batch, 
     import casadi as ca
 
     from toolkit.codegen.c_code import build_shared, generate_c, load
-    from toolkit.simulation import make_controller
+    from toolkit.sim.simulation import make_controller
 
     ctl = make_controller(_short("case_a", 2.0), kind)
     n = 37

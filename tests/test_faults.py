@@ -87,7 +87,7 @@ def start_paused(tmp_path: Path, function: str, args: list[str], seconds: float 
 def test_a_signal_between_the_two_writes_leaves_nothing(tmp_path, sig, code, word):
     out = tmp_path / "runs" / "a"
     # dumps_json makes metrics.json: timeseries.csv is already written (in the staging folder) at this point
-    proc = start_paused(tmp_path, "toolkit.atomic:dumps_json",
+    proc = start_paused(tmp_path, "toolkit.core.atomic:dumps_json",
                         ["simulate", "case_a", "--engine", "numpy", "--out", str(out)])
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
@@ -102,7 +102,7 @@ def test_an_interrupted_run_keeps_the_previous_one_whole(tmp_path):
     first = run(["simulate", "case_a", "--engine", "numpy", "--controller", "bc", "--out", str(out)], tmp_path)
     assert first.returncode == 0, first.stderr
     before = {name: (out / name).read_bytes() for name in ("timeseries.csv", "metrics.json", "scenario.toml")}
-    proc = start_paused(tmp_path, "toolkit.atomic:dumps_json",
+    proc = start_paused(tmp_path, "toolkit.core.atomic:dumps_json",
                         ["simulate", "case_a", "--engine", "numpy", "--controller", "fabc", "--out", str(out)])
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
@@ -116,7 +116,7 @@ def test_compare_writes_both_runs_or_neither(tmp_path):
     out = tmp_path / "cmp"
     # write_run_files is called once per run: pause at the second call is hard to target, so pause at the first
     # and interrupt; neither run may appear
-    proc = start_paused(tmp_path, "toolkit.results:write_run_files", ["compare", "case_a", "--out", str(out)])
+    proc = start_paused(tmp_path, "toolkit.sim.results:write_run_files", ["compare", "case_a", "--out", str(out)])
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
@@ -126,7 +126,7 @@ def test_compare_writes_both_runs_or_neither(tmp_path):
 
 
 def test_an_interrupt_during_the_commit_is_reported_after_the_outputs_are_whole(tmp_path, monkeypatch):
-    from toolkit.atomic import InterruptedAfterWrite, Outputs
+    from toolkit.core.atomic import InterruptedAfterWrite, Outputs
 
     real_move = Outputs._move_all
 
@@ -226,7 +226,7 @@ def test_sweep_workers_end_with_their_parent(tmp_path, sig):
 
 def test_a_stage_left_by_a_killed_run_is_removed_by_the_next(tmp_path):
     out = tmp_path / "a"
-    proc = start_paused(tmp_path, "toolkit.atomic:dumps_json", ["simulate", "case_a", "--engine", "numpy",
+    proc = start_paused(tmp_path, "toolkit.core.atomic:dumps_json", ["simulate", "case_a", "--engine", "numpy",
                                                                  "--out", str(out)])
     proc.kill()
     proc.communicate(timeout=30)
@@ -522,7 +522,7 @@ def test_the_current_folder_its_parents_and_the_root_are_never_an_output_folder(
 
 
 def test_a_mount_point_is_refused_before_any_work(tmp_path, monkeypatch):
-    from toolkit import atomic
+    from toolkit.core import atomic
 
     target = tmp_path / "volume"
     target.mkdir()
@@ -549,12 +549,12 @@ def test_the_report_reads_only_regular_files_of_the_run(tmp_path, kind):
 
 
 def test_a_stage_of_a_live_process_is_never_swept(tmp_path):
-    from toolkit.atomic import STAGE_PREFIX, Outputs
+    from toolkit.core.atomic import STAGE_PREFIX, Outputs
 
     outputs = Outputs(tmp_path, ["d/"])
     with outputs as stage:
         # another process (it could be in another PID namespace) sweeps the folder: the lock says we are alive
-        sweep = subprocess.run([PY, "-c", "import sys; from pathlib import Path; from toolkit.atomic import "
+        sweep = subprocess.run([PY, "-c", "import sys; from pathlib import Path; from toolkit.core.atomic import "
                                 "_sweep_stale_stages as s; s(Path(sys.argv[1]))", str(tmp_path)], timeout=60)
         assert sweep.returncode == 0 and stage.is_dir()
     dead = tmp_path / f"{STAGE_PREFIX}999999-abc"
@@ -570,7 +570,7 @@ def test_a_sweep_between_a_stage_s_lock_open_and_its_flock_does_not_take_the_sta
     file or directory" under load).  The stage is made again; the outputs are whole."""
     import fcntl
 
-    from toolkit import atomic
+    from toolkit.core import atomic
 
     real = fcntl.flock
     swept = []
@@ -627,7 +627,7 @@ def test_a_huge_sweep_is_refused_before_drawing(tmp_path):
 
 def test_sighup_is_a_clean_stop(tmp_path):
     out = tmp_path / "a"
-    proc = start_paused(tmp_path, "toolkit.atomic:dumps_json", ["simulate", "case_a", "--engine", "numpy",
+    proc = start_paused(tmp_path, "toolkit.core.atomic:dumps_json", ["simulate", "case_a", "--engine", "numpy",
                                                                  "--out", str(out)])
     proc.send_signal(signal.SIGHUP)
     _, err = proc.communicate(timeout=60)

@@ -1,4 +1,4 @@
-"""Rule-firing traces (toolkit.firing, fabc simulate --firing).
+"""Rule-firing traces (toolkit.runs.firing, fabc simulate --firing).
 
 Reference: the firing strengths of Table 1's rules recomputed here from the run's own timeseries (the FABC inputs
 e_x, e~ = e_theta - e_y and their backward differences, as toolkit/designs/fabc.py defines them), with
@@ -14,14 +14,14 @@ import pytest
 import skfuzzy as fuzz
 
 from toolkit.cli import main
-from toolkit.errors import ToolkitValueError
-from toolkit.firing import firing_columns, firing_traces, read_csv, rule_labels, traces_from_columns
+from toolkit.core.errors import ToolkitValueError
 from toolkit.fuzzy import MamdaniSystem, Rule, Term, Tri, Variable
-from toolkit.fuzzy.paper import INPUT_TERMS, TABLE1
-from toolkit.results import write_run_files
-from toolkit.rundir import RunDirError, read_run_dir
-from toolkit.scenario import builtin_scenario, load_scenario
-from toolkit.simulation import simulate
+from toolkit.paper.fuzzy_systems import INPUT_TERMS, TABLE1
+from toolkit.runs.firing import firing_columns, firing_traces, read_csv, rule_labels, traces_from_columns
+from toolkit.runs.rundir import RunDirError, read_run_dir
+from toolkit.sim.results import write_run_files
+from toolkit.sim.scenario import builtin_scenario, load_scenario
+from toolkit.sim.simulation import simulate
 
 
 def _short(name: str, duration: float):
@@ -115,7 +115,7 @@ def test_simulate_firing_adds_checked_columns_to_the_timeseries(tmp_path):
 
 def _firing_result():
     """A short FABC run and its metrics (0.1 s: 11 samples)."""
-    from toolkit.evaluation import metrics_document
+    from toolkit.runs.evaluation import metrics_document
 
     result = simulate(_short("case_a", 0.1), "fabc")
     return result, metrics_document(result)

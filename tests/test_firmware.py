@@ -2,7 +2,7 @@
 host and on an emulated Cortex-M4 (QEMU's mps2-an386), in closed loop with the toolkit's simulation of the robots.
 
 The reference is the issue's: the toolkit's own double-precision Python run of the same scenario, here recomputed
-by the tests from the public :func:`toolkit.simulation.simulate` and compared with the run folder the command wrote
+by the tests from the public :func:`toolkit.sim.simulation.simulate` and compared with the run folder the command wrote
 (not only with the figures it reports).  Independent checks besides: the first command of BC against the closed
 form the scenario file derives from the paper (not the toolkit's code), and the instructions per step against a
 single-stepped QEMU trace of the same firmware (not the SysTick counter the command reads).
@@ -27,11 +27,11 @@ import numpy as np
 import pytest
 from needs import require
 
-from toolkit import firmware
 from toolkit.cli import main
-from toolkit.rundir import read_run_dir
-from toolkit.scenario import load_scenario
-from toolkit.simulation import simulate
+from toolkit.embedded import firmware
+from toolkit.runs.rundir import read_run_dir
+from toolkit.sim.scenario import load_scenario
+from toolkit.sim.simulation import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 CASE_A = (ROOT / "toolkit" / "scenarios" / "case_a.toml").read_text(encoding="utf-8")
@@ -336,7 +336,7 @@ def test_ctrl_c_while_qemu_runs_the_firmware(tmp_path):
     _need_cortex_m4()
     from test_signals import Command, nothing_written
 
-    from toolkit.workers import descendants
+    from toolkit.core.workers import descendants
 
     command = Command(tmp_path)
     scenario = _scenario_file(command.work, 60.0)

@@ -1,4 +1,4 @@
-"""Fuzzy-system files as C (``toolkit.fuzzy.c_export``, ``fabc fuzzy codegen``, ``fabc fuzzy eval --engine c``) and
+"""Fuzzy-system files as C (``toolkit.codegen.fuzzy_c``, ``fabc fuzzy codegen``, ``fabc fuzzy eval --engine c``) and
 ``fabc fuzzy convert --samples``.
 
 The C of a ``.fis``, ``.fll`` and ``.toml`` file with each defuzzifier equals the toolkit's numpy evaluation to 1e-12
@@ -27,13 +27,13 @@ from test_fuzzy_sampled import reference
 
 from toolkit.cli import main
 from toolkit.codegen.c_code import CompilerNotFound, build_example, find_compiler
+from toolkit.codegen.fuzzy_c import build_library, c_name, convert, load_evaluator, write_c
 from toolkit.fuzzy import evaluate
-from toolkit.fuzzy.c_export import build_library, c_name, convert, load_evaluator, write_c
 from toolkit.fuzzy.files import load_system, save_system
 from toolkit.fuzzy.fll import read_fll
 from toolkit.fuzzy.system import DEFUZZIFIERS, MamdaniSystem
 
-DATA = Path(__file__).resolve().parents[1] / "toolkit" / "fuzzy" / "data"
+DATA = Path(__file__).resolve().parents[1] / "toolkit" / "paper" / "data"
 #: Double-precision C against numpy (absolute; the outputs are of order 1 to 30).
 DOUBLE_TOL = 1e-12
 #: Single-precision C against numpy, as a fraction of the output range: float rounding of the memberships and the
@@ -148,8 +148,8 @@ def test_single_precision_of_interpolant_discrete_defuzzifiers_is_refused(tmp_pa
     """scikit-fuzzy's upsampled discrete defuzzifiers (toolkit.fuzzy.upsampled) reproduce its double arithmetic to
     decide its ties; in float only 46-77 % of random points agreed (measured before the refusal): such C is refused,
     naming the option and what to use instead, and double precision of the same system is written."""
-    from toolkit.errors import ToolkitValueError
-    from toolkit.fuzzy.c_export import write_c
+    from toolkit.codegen.fuzzy_c import write_c
+    from toolkit.core.errors import ToolkitValueError
 
     suffix, text = _file_text("toml", defuzzifier)
     path = tmp_path / f"system{suffix}"

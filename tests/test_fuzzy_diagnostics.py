@@ -10,7 +10,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from skfuzzy import control as ctrl
 
-from toolkit.errors import ToolkitValueError
+from toolkit.core.errors import ToolkitValueError
 from toolkit.fuzzy import (
     MamdaniSystem,
     PiecewiseLinear,
@@ -24,7 +24,7 @@ from toolkit.fuzzy import (
     kappa23_system,
 )
 from toolkit.fuzzy.diagnostics import control_surface, coverage_gaps, rule_firing
-from toolkit.scenario import builtin_scenario, load_scenario
+from toolkit.sim.scenario import builtin_scenario, load_scenario
 
 
 def test_rule_firing_is_skfuzzys_aggregate_firing():

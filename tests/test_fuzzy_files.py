@@ -13,13 +13,14 @@ from hypothesis import HealthCheck, given, settings
 from test_fuzzy_fis import TIPPER
 from test_fuzzy_sampled import systems
 
-from toolkit.errors import ToolkitValueError
+from toolkit.core.errors import ToolkitValueError
 from toolkit.fuzzy import evaluate
 from toolkit.fuzzy.files import load_system, read_toml, save_system, write_toml
 from toolkit.fuzzy.fis import read_fis
 from toolkit.fuzzy.membership import PiecewiseLinear
 from toolkit.fuzzy.system import Term, Variable
-from toolkit.paper_files import case_a_systems
+from toolkit.paper.files import paper_systems
+from toolkit.sim.scenario import builtin_scenario, load_scenario
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -29,7 +30,7 @@ def test_random_systems_round_trip_through_toml_exactly(system):
 
 
 def test_the_papers_system_and_a_point_list_round_trip(tmp_path):
-    system = case_a_systems()[0]
+    system = paper_systems(load_scenario(builtin_scenario("case_a")).controller.fuzzy)[0]
     assert read_toml(write_toml(system)) == system
     x = Variable("x", 0, 1, (Term("p", PiecewiseLinear((0.0, 0.3, 1.0), (0.0, 1.0, 0.2))),))
     with_points = replace(system, inputs=(x, system.inputs[1]),

@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from test_fuzzy_sampled import reference
 
-from toolkit.errors import ToolkitValueError
+from toolkit.core.errors import ToolkitValueError
 from toolkit.fuzzy import MamdaniSystem, Rule, Term, Tri, Variable, evaluate
 from toolkit.fuzzy.fis import load_fis, read_fis, save_fis, write_fis
 from toolkit.fuzzy.membership import PiecewiseLinear
@@ -203,10 +203,12 @@ def test_what_a_fis_cannot_hold_is_refused_when_writing():
 
 
 def test_the_papers_systems_are_in_the_repo_as_fis():
-    from toolkit.paper_files import paper_fis
+    from toolkit.paper.files import DATA_DIR, paper_fis
+    from toolkit.sim.scenario import builtin_scenario, load_scenario
 
-    for name, text in paper_fis().items():
-        path = __import__("pathlib").Path(__file__).parents[1] / "toolkit" / "fuzzy" / "data" / f"{name}.fis"
-        assert path.read_text() == text, f"{path} is stale: run python -m toolkit.paper_files"
+    for name, text in paper_fis(load_scenario(builtin_scenario("case_a")).controller.fuzzy).items():
+        path = __import__("pathlib").Path(__file__).parents[1] / "toolkit" / "paper" / "data" / f"{name}.fis"
+        assert path == DATA_DIR / f"{name}.fis"
+        assert path.read_text() == text, f"{path} is stale: run python scripts/write_paper_files.py"
         system = read_fis(text)
         assert system.evaluation == "matlab" and len(system.rules) == 25

@@ -17,10 +17,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from needs import require
 
-from toolkit.errors import ToolkitValueError
+from toolkit.core.errors import ToolkitValueError
 from toolkit.fuzzy import Curve, MamdaniSystem, PiecewiseLinear, Rule, Term, Trap, Tri, Variable, evaluate
 from toolkit.fuzzy.fll import (
-    DATA_DIR,
     FUZZYLITE_DEFAULT_RESOLUTION,
     load_fll,
     read_fll,
@@ -28,6 +27,8 @@ from toolkit.fuzzy.fll import (
     write_fll,
 )
 from toolkit.fuzzy.system import DEFAULT_POINTS
+from toolkit.paper.files import DATA_DIR
+from toolkit.sim.scenario import builtin_scenario, load_scenario
 
 TOL = 1e-9
 
@@ -539,13 +540,13 @@ def test_written_text_is_fuzzylites_layout(tmp_path) -> None:
 
 
 def test_committed_paper_files_equal_the_generated_text() -> None:
-    from toolkit.paper_files import paper_fll_texts
+    from toolkit.paper.files import paper_fll_texts
 
-    texts = paper_fll_texts()
+    texts = paper_fll_texts(load_scenario(builtin_scenario("case_a")).controller.fuzzy)
     assert sorted(texts) == ["kappa1.fll", "kappa23.fll"]
     for name, text in texts.items():
         committed = (DATA_DIR / name).read_text(encoding="utf-8")
-        assert committed == text, f"{name} is stale: run python -m toolkit.paper_files"
+        assert committed == text, f"{name} is stale: run python scripts/write_paper_files.py"
         s = load_fll(DATA_DIR / name)
         assert s.evaluation == "fuzzylite" and s.name == name.removesuffix(".fll")
         assert "lock-range: true" in text and len(s.rules) == 25

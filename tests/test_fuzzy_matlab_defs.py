@@ -16,7 +16,7 @@ from fuzzylite_env import oracle_python, run_oracle
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from toolkit.errors import ToolkitValueError
+from toolkit.core.errors import ToolkitValueError
 from toolkit.fuzzy import Curve, NoRuleFiresWarning, casadi_function, evaluate
 from toolkit.fuzzy.files import load_system
 from toolkit.fuzzy.fis import read_fis

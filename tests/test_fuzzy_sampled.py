@@ -15,7 +15,7 @@ from hypothesis import HealthCheck, assume, given, reject, settings
 from hypothesis import strategies as st
 from test_fuzzy_vocabulary import curves
 
-from toolkit.errors import ToolkitValueError
+from toolkit.core.errors import ToolkitValueError
 from toolkit.fuzzy import MamdaniSystem, NoRuleFiresWarning, Rule, Term, Tri, Variable, casadi_function, evaluate
 from toolkit.fuzzy.inference import output_points
 from toolkit.fuzzy.membership import Curve, Trap

@@ -14,7 +14,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from skfuzzy import control as ctrl
 
-from toolkit.errors import ToolkitValueError
+from toolkit.core.errors import ToolkitValueError
 from toolkit.fuzzy import MamdaniSystem, Rule, Term, Tri, Variable, casadi_function, evaluate
 from toolkit.fuzzy.from_skfuzzy import from_skfuzzy
 from toolkit.fuzzy.membership import CURVES, Curve, PiecewiseLinear

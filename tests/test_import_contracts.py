@@ -14,7 +14,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 #: The modules on import circles (imports for annotations only, under ``TYPE_CHECKING``, are not dependencies: they
-#: never run). Empty since the scenario's obstacle shaping and the simulation share toolkit.reference from below; a
+#: never run). Empty since the scenario's obstacle shaping and the simulation share toolkit.sim.reference from below; a
 #: module that joins a circle fails the test.
 KNOT: frozenset[str] = frozenset()
 
@@ -38,8 +38,8 @@ def test_a_broken_contract_is_reported(tmp_path):
     config.write_text('[tool.importlinter]\nroot_package = "toolkit"\n\n[[tool.importlinter.contracts]]\n'
                       'name = "a false contract"\ntype = "forbidden"\nsource_modules = ["toolkit.cli"]\n'
                       'forbidden_modules = ["toolkit.proof"]\n')
-    proc = subprocess.run([*_lint_imports(), str(config), "--no-cache"], cwd=ROOT, capture_output=True, text=True,
-                          timeout=300)
+    proc = subprocess.run([*_lint_imports(), "--config", str(config), "--no-cache"], cwd=ROOT, capture_output=True,
+                          text=True, timeout=300)
     assert proc.returncode != 0 and "BROKEN" in proc.stdout, proc.stdout[-2000:]
 
 
@@ -58,15 +58,71 @@ def test_no_import_circle():
     assert on_circles <= KNOT, f"on an import circle outside the knot: {sorted(on_circles - KNOT)}"
 
 
-def test_every_module_but_the_cli_is_under_the_top_contract():
-    """A new module is covered by "Only the CLI is at the top" (the contract names its sources one by one)."""
-    import pkgutil
+def _layers_contract() -> dict:
     import tomllib
+
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["importlinter"]
+    (contract,) = [c for c in config["contracts"] if c["type"] == "layers"]
+    return contract
+
+
+def _layers() -> list[list[str]]:
+    return [[name.strip() for name in line.split("|")] for line in _layers_contract()["layers"]]
+
+
+def test_every_package_of_the_toolkit_is_a_layer():
+    """A new top-level package (or a module dropped beside the layers) is under the layers contract or fails here."""
+    import pkgutil
 
     import toolkit
 
-    config = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["importlinter"]
-    (top,) = [c for c in config["contracts"] if c["name"] == "Only the CLI is at the top"]
-    modules = {f"toolkit.{m.name}" for m in pkgutil.iter_modules(toolkit.__path__)} - {"toolkit.cli"}
-    assert modules - set(top["source_modules"]) == set()
-    assert set(top["source_modules"]) - modules == set(), "names a module that no longer exists"
+    listed = {name for line in _layers() for name in line}
+    found = {f"toolkit.{m.name}" for m in pkgutil.iter_modules(toolkit.__path__)}
+    assert found - listed == set(), "not in the layers contract"
+    assert listed - found == set(), "the contract names a layer that does not exist"
+    flat = {f"toolkit.{m.name}" for m in pkgutil.iter_modules(toolkit.__path__) if not m.ispkg}
+    assert flat == set(), f"modules beside the layer packages: {sorted(flat)}"
+
+
+def test_the_layers_are_at_most_twelve_levels_deep():
+    """The longest chain of imports between layer packages (a package's level is one more than the highest it
+    imports) is at most 12 levels, with scripts/ and derivations/ above the toolkit's packages."""
+    graph = grimp.build_graph("toolkit", include_external_packages=False, exclude_type_checking_imports=True)
+    packages = [name for line in _layers() for name in line]
+
+    def layer_of(module: str) -> str | None:
+        return next((p for p in packages if module == p or module.startswith(p + ".")), None)
+
+    ignored = {tuple(s.strip() for s in rule.split("->")) for rule in _layers_contract().get("ignored_imports", [])}
+    arrows: dict[str, set[str]] = {p: set() for p in packages}
+    for module in graph.modules:
+        source = layer_of(module)
+        for imported in graph.find_modules_directly_imported_by(module):
+            if (module, imported) in ignored:
+                continue
+            target = layer_of(imported)
+            if source and target and target != source:
+                arrows[source].add(target)
+    levels: dict[str, int] = {}
+
+    def level(p: str) -> int:
+        if p not in levels:
+            levels[p] = 1 + max((level(q) for q in arrows[p]), default=0)
+        return levels[p]
+
+    deepest = max(level(p) for p in packages)
+    # scripts/ import the CLI's layer or below, derivations/ the proof layer: one level more at most
+    assert deepest + 1 <= 12, {p: level(p) for p in packages}
+    assert level("toolkit.core") == 1 and level("toolkit.cli") == deepest
+
+
+def test_a_broken_layers_contract_is_reported(tmp_path):
+    """The layers contract can fail: the same layers with the simulation put below the control layer it imports."""
+    config = tmp_path / "contracts.toml"
+    config.write_text('[tool.importlinter]\nroot_package = "toolkit"\nexclude_type_checking_imports = true\n\n'
+                      '[[tool.importlinter.contracts]]\nname = "upside down"\ntype = "layers"\n'
+                      'layers = ["toolkit.control", "toolkit.sim"]\n')
+    proc = subprocess.run([*_lint_imports(), "--config", str(config), "--no-cache"], cwd=ROOT, capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode != 0 and "BROKEN" in proc.stdout, proc.stdout[-2000:]
+    assert "toolkit.sim" in proc.stdout and "toolkit.control" in proc.stdout

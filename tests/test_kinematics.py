@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from toolkit.codegen.closed_loop import advance
-from toolkit.simulation import advance_point, leader_arc
+from toolkit.sim.simulation import advance_point, leader_arc
 from toolkit.symbolic.kinematics import SINC_SERIES_BELOW, exact_arc, point_velocity
 
 x, y, th, v, w, c = sp.symbols("x y theta v omega c", real=True)

@@ -1,4 +1,4 @@
-"""Tests of toolkit.metrics against independent references: closed-form integrals, scipy, explicit loops."""
+"""Tests of toolkit.runs.metrics against independent references: closed-form integrals, scipy, explicit loops."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 from scipy.integrate import trapezoid as scipy_trapezoid
 
-from toolkit.metrics import (
+from toolkit.runs.metrics import (
     ERROR_NAMES,
     PAPER_TABLE3,
     FollowerMetrics,
@@ -352,7 +352,7 @@ def test_other_validation(call: Any, message: str) -> None:
 
 @given(hnp.arrays(np.float64, st.integers(2, 60), elements=st.floats(-1e6, 1e6)), st.floats(0.01, 5.0))
 def test_extremes_are_the_min_and_max_of_the_window(x: np.ndarray, until: float) -> None:
-    from toolkit.metrics import extremes
+    from toolkit.runs.metrics import extremes
 
     t = 3.0 + 0.1 * np.arange(x.size)
     whole = extremes(t, x)
@@ -365,7 +365,7 @@ def test_extremes_are_the_min_and_max_of_the_window(x: np.ndarray, until: float)
 
 
 def test_extremes_tell_a_start_up_spike_from_a_later_overshoot() -> None:
-    from toolkit.metrics import STARTUP_WINDOW_S, extremes
+    from toolkit.runs.metrics import STARTUP_WINDOW_S, extremes
 
     # a negative spike at 0.03 s and a larger positive overshoot at 10 s: the signed peak keeps only the overshoot
     t = np.linspace(0.0, 20.0, 2001)
@@ -380,7 +380,7 @@ def test_extremes_tell_a_start_up_spike_from_a_later_overshoot() -> None:
 
 @pytest.mark.parametrize("until", [0.0, -1.0, float("nan"), float("inf")])
 def test_extremes_window_must_be_positive_and_finite(until: float) -> None:
-    from toolkit.metrics import extremes
+    from toolkit.runs.metrics import extremes
 
     with pytest.raises(ValueError, match="until_s must be a finite number > 0"):
         extremes([0.0, 1.0], [1.0, 2.0], until_s=until)

@@ -1,4 +1,4 @@
-"""The wheel velocity loop (:mod:`toolkit.motor`) against independent references.
+"""The wheel velocity loop (:mod:`toolkit.sim.motor`) against independent references.
 
 The references are the closed-loop polynomials derived by hand below, fed to scipy (``tf2ss`` +
 ``cont2discrete`` + ``dlsim``, ``lsim``, ``residue``) and to plain NumPy polynomial evaluation; none of them
@@ -15,8 +15,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import brentq
 
-import toolkit.motor as motor
-from toolkit.motor import DiscreteMotorLoop, MotorLoopParams, closed_loop, linear_analysis, loop_transfer
+import toolkit.sim.motor as motor
+from toolkit.sim.motor import DiscreteMotorLoop, MotorLoopParams, closed_loop, linear_analysis, loop_transfer
 
 DEFAULT = MotorLoopParams()
 

@@ -1,4 +1,4 @@
-"""Obstacle shaping of the bearings (toolkit.obstacles): the paper's Remark 3 made testable."""
+"""Obstacle shaping of the bearings (toolkit.sim.obstacles): the paper's Remark 3 made testable."""
 
 from __future__ import annotations
 
@@ -9,11 +9,11 @@ import tomllib
 import numpy as np
 import pytest
 
-from toolkit.benchmark import benchmark_scenario
-from toolkit.expressions import time_function
-from toolkit.scenario import ScenarioError, load_scenario, parse_scenario
-from toolkit.simulation import leader_trajectory, sample_times, simulate, time_signals
-from toolkit.validators import validate_run
+from toolkit.benchmark.suite import benchmark_scenario
+from toolkit.core.expressions import time_function
+from toolkit.sim.scenario import ScenarioError, load_scenario, parse_scenario
+from toolkit.sim.simulation import leader_trajectory, sample_times, simulate, time_signals
+from toolkit.sim.validators import validate_run
 
 PASSAGE = benchmark_scenario("obstacle_passage")
 

@@ -1,4 +1,4 @@
-"""toolkit.pdf: the choice of engine, Chromium's failures (each a clear error, or with ``auto`` a stated
+"""toolkit.report.pdf: the choice of engine, Chromium's failures (each a clear error, or with ``auto`` a stated
 fallback to WeasyPrint), its time limit and clean-up, and the two engines printing the same small page.
 
 The fake browsers are shell scripts that behave as a broken Chromium would (exit with an error, exit 0 without a
@@ -18,9 +18,9 @@ from pathlib import Path
 import pytest
 from needs import require as _require
 
-from toolkit import pdf
-from toolkit.errors import ToolkitRuntimeError, ToolkitValueError
-from toolkit.pdf import PDF_ENGINES, check_engine, find_chromium, html_to_pdf, render_pdf
+from toolkit.core.errors import ToolkitRuntimeError, ToolkitValueError
+from toolkit.report import pdf
+from toolkit.report.pdf import PDF_ENGINES, check_engine, find_chromium, html_to_pdf, render_pdf
 
 POPPLER = shutil.which("pdftotext") and shutil.which("pdfinfo")
 PAGE = ("<!doctype html><html><head><meta charset='utf-8'><title>A small page</title>"

@@ -1,4 +1,4 @@
-"""The peers of ``fabc bench --peers`` (toolkit.peers): hand-written closed loops, independent of the symbolic
+"""The peers of ``fabc bench --peers`` (toolkit.perf.peers): hand-written closed loops, independent of the symbolic
 core, agree with the toolkit's compiled and numpy paths; so each is both a timing baseline and a check."""
 
 from __future__ import annotations
@@ -10,11 +10,11 @@ import sys
 import numpy as np
 import pytest
 
-from toolkit import peers
-from toolkit.bench import loop_problem
-from toolkit.fastsim import simulate_compiled
-from toolkit.scenario import builtin_scenario, load_scenario
-from toolkit.simulation import simulate
+from toolkit.perf import peers
+from toolkit.perf.bench import loop_problem
+from toolkit.sim.fastsim import simulate_compiled
+from toolkit.sim.scenario import builtin_scenario, load_scenario
+from toolkit.sim.simulation import simulate
 
 #: Peers and toolkit do the same arithmetic in a different order: agreement to 1e-12 of each column's scale
 #: (measured: 5e-15 for case A over 60 s, 4e-14 for case B over 40 s).

@@ -1,4 +1,4 @@
-"""Figures of runs (toolkit.plots): what each figure holds, checked against the simulated arrays."""
+"""Figures of runs (toolkit.report.plots): what each figure holds, checked against the simulated arrays."""
 
 from __future__ import annotations
 
@@ -17,10 +17,10 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 
-from toolkit import plots
-from toolkit.results import FOLLOWER_COLUMNS, LEADER_COLUMNS, SimulationResult, Trace
-from toolkit.scenario import builtin_scenario, load_scenario, parse_scenario
-from toolkit.simulation import simulate
+from toolkit.report import plots
+from toolkit.sim.results import FOLLOWER_COLUMNS, LEADER_COLUMNS, SimulationResult, Trace
+from toolkit.sim.scenario import builtin_scenario, load_scenario, parse_scenario
+from toolkit.sim.simulation import simulate
 
 ALL_PLOTS = (plots.plot_trajectories, plots.plot_wheel_speeds, plots.plot_linear_velocity, plots.plot_gains,
              plots.plot_tracking_errors, plots.plot_relative_distance, plots.plot_desired_angular_velocity,
@@ -574,7 +574,7 @@ def test_no_runs_is_an_error(plot):
 def test_pareto_plot_lists_a_marker_it_cannot_draw():
     import math
 
-    from toolkit.plots import plot_pareto
+    from toolkit.report.plots import plot_pareto
 
     fig = plot_pareto([(1.0, 10.0), (2.0, 5.0), (3.0, 6.0), (math.inf, 1.0)], [0, 1],
                       [("start", 1.5, 8.0), ("tuned", math.inf, 4.0)], [("peak<=7", "y", 7.0)],

@@ -449,7 +449,7 @@ def test_the_files_processes_inherit_one_fresh_derivation(tmp_path):
         import json, pathlib
         from toolkit.proof import Proof
         from toolkit.symbolic.error_dynamics import DEFAULT_CONVENTION, _derive_error_dynamics
-        from toolkit.symbolic_cache import enabled
+        from toolkit.symbolic.cache import enabled
         info = _derive_error_dynamics.cache_info()
         _derive_error_dynamics(DEFAULT_CONVENTION, None, False)
         after = _derive_error_dynamics.cache_info()

@@ -31,8 +31,6 @@ import sympy as sp
 from devtools import Chromium
 from needs import require as _require
 
-from toolkit.evaluation import metrics_document
-from toolkit.pdf import find_chromium
 from toolkit.proof.claims import ClaimResult, Erratum, Status
 from toolkit.report import (
     ExtraSection,
@@ -45,10 +43,12 @@ from toolkit.report import (
     write_report,
 )
 from toolkit.report.mathsvg import render_latex
-from toolkit.results import write_run
-from toolkit.rundir import RunDirError
-from toolkit.scenario import builtin_scenario, load_scenario
-from toolkit.simulation import simulate
+from toolkit.report.pdf import find_chromium
+from toolkit.runs.evaluation import metrics_document
+from toolkit.runs.rundir import RunDirError
+from toolkit.sim.results import write_run
+from toolkit.sim.scenario import builtin_scenario, load_scenario
+from toolkit.sim.simulation import simulate
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 POPPLER = shutil.which("pdftoppm") and shutil.which("pdftotext") and shutil.which("pdfinfo")
@@ -441,7 +441,7 @@ def test_extra_sections_are_escaped_and_shown(page, html):
 def test_a_scenario_of_the_users_with_two_followers(tmp_path):
     import tomllib
 
-    from toolkit.scenario import parse_scenario
+    from toolkit.sim.scenario import parse_scenario
 
     data = tomllib.loads(builtin_scenario("case_a").read_text(encoding="utf-8"))
     data["name"] = "two_followers"
@@ -481,7 +481,7 @@ def test_sections_drawn_before_the_check_give_the_same_report(inputs, html, run_
     runs_only = load_inputs(run_dirs, None, "Test report")
     sections = run_sections(dataclasses.replace(inputs, check=None))
     assert sections.runs is inputs.runs
-    from toolkit import plots
+    from toolkit.report import plots
 
     def not_again(*args, **kwargs):
         raise AssertionError("a figure was drawn again")
@@ -499,7 +499,7 @@ def test_sections_drawn_before_the_check_give_the_same_report(inputs, html, run_
 
 @pytest.mark.parametrize("suffix", [".html", ".pdf"])
 def test_a_failing_figure_leaves_no_report_and_no_temporary_file(inputs, tmp_path, monkeypatch, suffix):
-    from toolkit import plots
+    from toolkit.report import plots
 
     def broken(*args, **kwargs):
         raise RuntimeError("figure failed")
@@ -690,7 +690,7 @@ def test_summary_comes_first_and_every_link_resolves(page, html, check, run_dirs
 
 
 def test_each_time_figure_has_a_zoom_panel(inputs, monkeypatch):
-    from toolkit import plots
+    from toolkit.report import plots
 
     seen: list[tuple[str, list[str]]] = []
     for name in [n for n in plots.__all__ if n.startswith("plot_")]:

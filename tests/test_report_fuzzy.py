@@ -1,4 +1,5 @@
-"""The report section on FABC's fuzzy systems (toolkit.report.fuzzy) and its figure (toolkit.plots.plot_fuzzy_system):
+"""The report section on FABC's fuzzy systems (toolkit.report.fuzzy) and its figure
+(toolkit.report.plots.plot_fuzzy_system):
 the drawn memberships against scikit-fuzzy's trimf, the drawn surface against the engine, the coverage table."""
 
 from __future__ import annotations
@@ -10,11 +11,11 @@ import pytest
 import skfuzzy as fuzz
 from matplotlib.collections import QuadMesh
 
-from toolkit.fuzzy import kappa1_system
 from toolkit.fuzzy.diagnostics import control_surface
-from toolkit.plots import plot_fuzzy_system
+from toolkit.paper.fuzzy_systems import kappa1_system
 from toolkit.report.fuzzy import _boxes_text, fuzzy_section
-from toolkit.scenario import builtin_scenario, load_scenario
+from toolkit.report.plots import plot_fuzzy_system
+from toolkit.sim.scenario import builtin_scenario, load_scenario
 
 
 def test_the_figure_draws_the_memberships_and_the_surface():
@@ -36,8 +37,8 @@ def test_the_section_reports_full_coverage_and_svg_figures():
     section = fuzzy_section("case_a")
     table, activity = section.tables
     assert len(table.rows) == 2 and all(cell == "none" for row in table.rows for cell in row[1:])
-    # the firing table: computed here from the traces (toolkit.firing, itself checked against scikit-fuzzy)
-    from toolkit.firing import firing_traces
+    # the firing table: computed here from the traces (toolkit.runs.firing, itself checked against scikit-fuzzy)
+    from toolkit.runs.firing import firing_traces
 
     (traces,) = firing_traces(load_scenario(builtin_scenario("case_a")), "fabc")
     for row, tr in zip(activity.rows, traces.schedules, strict=True):

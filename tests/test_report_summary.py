@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from toolkit.report import summary
-from toolkit.results import SimulationResult, Trace
+from toolkit.sim.results import SimulationResult, Trace
 
 T = np.linspace(0.0, 10.0, 1001)
 

@@ -1,4 +1,4 @@
-"""toolkit.results: the run's CSV rows (pyarrow's writer) read back as the same doubles, in Python's shortest form."""
+"""toolkit.sim.results: the run's CSV rows (pyarrow's writer) read back as the same doubles, in shortest form."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from toolkit.results import csv_rows
+from toolkit.sim.results import csv_rows
 
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
 

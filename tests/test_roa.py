@@ -1,4 +1,5 @@
-"""The actuator-limited region of attraction (toolkit.roa): its claims, its value by hand, and simulations from its
+"""The actuator-limited region of attraction (toolkit.analysis.roa): its claims, its value by hand, and simulations
+from its
 boundary that never ask the wheels for more than the limit."""
 
 from __future__ import annotations
@@ -9,10 +10,10 @@ import math
 import numpy as np
 import pytest
 
+from toolkit.analysis.roa import region_of_attraction, region_proofs
 from toolkit.proof.claims import Status
-from toolkit.roa import region_of_attraction, region_proofs
-from toolkit.scenario import builtin_scenario, load_scenario
-from toolkit.simulation import desired_point_function, simulate
+from toolkit.sim.scenario import builtin_scenario, load_scenario
+from toolkit.sim.simulation import desired_point_function, simulate
 
 
 @pytest.fixture(scope="module")
@@ -47,7 +48,7 @@ def _start_with_errors(sc, e0: tuple[float, float, float]):
     lead, f = sc.leader, sc.followers[0]
     import sympy as sp
 
-    from toolkit.expressions import T as TIME
+    from toolkit.core.expressions import T as TIME
 
     l0, a0 = float(sp.sympify(f.l).subs(TIME, 0)), float(sp.sympify(f.alpha).subs(TIME, 0))
     xd, yd = desired_point_function()(lead.x0, lead.y0, lead.theta0, l0, a0, sc.robot.c)

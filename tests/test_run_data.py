@@ -18,14 +18,14 @@ from pathlib import Path
 
 import pytest
 
-from toolkit.scenario import builtin_scenario
+from toolkit.sim.scenario import builtin_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 FABC = [sys.executable, "-m", "toolkit.cli"]
 
 DESIGN = '''
 import sympy as sp
-from toolkit.design import Design
+from toolkit.control.design import Design
 
 d = Design("tracker", "proportional tracking of the desired point", source="written for the tests")
 e_x, e_y, e_theta, lam, v_l, omega_l, T = d.inputs("e_x", "e_y", "e_theta", "lambda", "v_l", "omega_l", "T")
@@ -41,7 +41,7 @@ d.law(v_f=v_l * sp.cos(lam) + kx * e_x, omega_f=omega_l + v_l * ky * e_y + kth *
 EVIL = '''
 from pathlib import Path
 Path(__file__).with_name("RAN").write_text("the report ran this file")
-from toolkit.design import Design
+from toolkit.control.design import Design
 d = Design("evil", "")
 '''
 

@@ -1,8 +1,8 @@
-"""Reading run folders (toolkit.rundir): every fault is refused with the file named, and the report never opens a
+"""Reading run folders (toolkit.runs.rundir): every fault is refused with the file named, and the report never opens a
 path taken from ``metrics.json``.
 
 The run folders here are written by :func:`_write_folder`, which follows the format independently of the writer
-(``toolkit.results.write_run``); one test reads back what the writer itself wrote.
+(``toolkit.sim.results.write_run``); one test reads back what the writer itself wrote.
 """
 
 from __future__ import annotations
@@ -20,13 +20,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from toolkit.evaluation import metrics_document
-from toolkit.metrics import FollowerMetrics
 from toolkit.report import load_inputs, render_html
-from toolkit.results import SimulationResult
-from toolkit.rundir import RUN_FORMAT, RunDir, RunDirError, expected_header, read_run_dir
-from toolkit.scenario import builtin_scenario, load_scenario
-from toolkit.simulation import simulate
+from toolkit.runs.evaluation import metrics_document
+from toolkit.runs.metrics import FollowerMetrics
+from toolkit.runs.rundir import RUN_FORMAT, RunDir, RunDirError, expected_header, read_run_dir
+from toolkit.sim.results import SimulationResult
+from toolkit.sim.scenario import builtin_scenario, load_scenario
+from toolkit.sim.simulation import simulate
 
 # --------------------------------------------------------------------------------------------------
 # Run folders made here
@@ -38,7 +38,7 @@ def _entry(raw: bytes) -> dict[str, object]:
 
 
 def _write_folder(folder: Path, result: SimulationResult, metrics: dict, scenario_text: str | None) -> Path:
-    """A run folder in the format :mod:`toolkit.rundir` reads, written without ``toolkit.results.write_run``."""
+    """A run folder in the format :mod:`toolkit.runs.rundir` reads, not written by ``toolkit.sim.results.write_run``."""
     folder.mkdir(parents=True)
     csv = result.to_csv().encode("utf-8")
     (folder / "timeseries.csv").write_bytes(csv)
@@ -141,7 +141,7 @@ def test_a_good_run_is_read_whole(base, simulated, scenario):
 
 
 def test_a_run_written_by_write_run_is_read_back(tmp_path, simulated, scenario):
-    from toolkit.results import write_run
+    from toolkit.sim.results import write_run
 
     write_run(tmp_path / "run", simulated, metrics_document(simulated), scenario_text=scenario.source_text)
     rd = read_run_dir(tmp_path / "run")
@@ -159,7 +159,7 @@ def test_a_run_of_a_scenario_without_file_stores_no_text(tmp_path, simulated):
 
 
 def test_the_schema_knows_every_metric_and_the_header_follows_the_results_module(simulated):
-    from toolkit.rundir import _FollowerMetrics, _Info
+    from toolkit.runs.rundir import _FollowerMetrics, _Info
 
     assert set(_FollowerMetrics.model_fields) == {f.name for f in dataclasses.fields(FollowerMetrics)}
     assert set(simulated.info) <= set(_Info.model_fields)

@@ -1,4 +1,4 @@
-"""Run plans (toolkit.runplan): a repeated ``fabc simulate`` runs from its stored plan without SymPy or CasADi,
+"""Run plans (toolkit.sim.runplan): a repeated ``fabc simulate`` runs from its stored plan without SymPy or CasADi,
 writes the same bytes as the first run, and runs the cold way whenever anything the plan rests on has changed."""
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from toolkit import runplan
+from toolkit.sim import runplan
 
 #: Runs ``fabc simulate`` in a child and reports which heavy modules it imported (a cold run needs SymPy).
 PROBE = """
@@ -78,7 +78,7 @@ def test_another_controller_or_an_edited_scenario_is_another_command(tmp_path, c
 
 
 def test_an_edited_design_file_or_a_damaged_library_runs_cold_with_the_right_result(tmp_path, cache):
-    from toolkit.design import resolve_design
+    from toolkit.control.design import resolve_design
 
     scenario = _short_scenario(tmp_path)
     design = tmp_path / "my_bc.py"
@@ -101,7 +101,7 @@ def test_an_edited_design_file_or_a_damaged_library_runs_cold_with_the_right_res
 
 
 def test_a_relative_design_file_in_another_folder_is_another_command(tmp_path, cache):
-    from toolkit.design import resolve_design
+    from toolkit.control.design import resolve_design
 
     scenario = _short_scenario(tmp_path)
     text = resolve_design("bc").read_text().replace('Design("bc", ', 'Design("my_bc", ')
@@ -180,7 +180,7 @@ def test_a_stored_plan_holds_only_while_its_dependencies_and_versions_do(tmp_pat
 
 
 def test_the_dependencies_are_the_toolkit_and_what_is_not_installed(tmp_path):
-    import toolkit.simulation  # noqa: F401 - imports most of the toolkit
+    import toolkit.sim.simulation  # noqa: F401 - imports most of the toolkit
 
     extra = tmp_path / "design.py"
     extra.write_text("")

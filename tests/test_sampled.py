@@ -1,4 +1,4 @@
-"""Sampled-data stability (toolkit.sampled): the linearised sampled loop against simulations of the numpy engine."""
+"""Sampled-data stability (toolkit.analysis.sampled): the linearised sampled loop against the numpy engine's runs."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from toolkit.sampled import frozen_formation, largest_stable_sample_time, linearise
-from toolkit.scenario import builtin_scenario, load_scenario
-from toolkit.simulation import simulate
+from toolkit.analysis.sampled import frozen_formation, largest_stable_sample_time, linearise
+from toolkit.sim.scenario import builtin_scenario, load_scenario
+from toolkit.sim.simulation import simulate
 
 
 @pytest.fixture(scope="module")

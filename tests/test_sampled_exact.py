@@ -1,5 +1,7 @@
-"""The exact sampled loop (toolkit.sampled_exact): its certified T_max bracket against the independent numerical
-linearisation (CasADi's automatic derivative, LAPACK's eigenvalues, bisection: toolkit.sampled), its claims through
+"""The exact sampled loop (toolkit.analysis.sampled_exact): its certified T_max bracket against the independent
+numerical
+linearisation (CasADi's automatic derivative, LAPACK's eigenvalues, bisection: toolkit.analysis.sampled), its claims
+through
 the kernel (and a tampered bracket refuted), and its building blocks against SymPy's and numpy's own algebra."""
 
 from __future__ import annotations
@@ -12,10 +14,8 @@ import sympy as sp
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from toolkit.errors import ToolkitValueError
-from toolkit.proof.claims import Status
-from toolkit.sampled import frozen_formation, largest_stable_sample_time
-from toolkit.sampled_exact import (
+from toolkit.analysis.sampled import frozen_formation, largest_stable_sample_time
+from toolkit.analysis.sampled_exact import (
     cofactor_determinant,
     exact_sampled_loop,
     hurwitz_conditions,
@@ -23,7 +23,9 @@ from toolkit.sampled_exact import (
     sampled_proofs,
     schur_bracket,
 )
-from toolkit.scenario import builtin_scenario, load_scenario
+from toolkit.core.errors import ToolkitValueError
+from toolkit.proof.claims import Status
+from toolkit.sim.scenario import builtin_scenario, load_scenario
 
 
 @pytest.fixture(scope="module")
@@ -87,7 +89,7 @@ def test_circle_has_no_exact_certificate():
 
 
 def test_time_varying_leader_is_named(case_a):
-    from toolkit.expressions import T as TIME
+    from toolkit.core.expressions import T as TIME
 
     moving = dataclasses.replace(case_a, leader=dataclasses.replace(case_a.leader, v=20 + sp.sin(TIME)))
     with pytest.raises(ToolkitValueError, match=r"leader\.v"):

@@ -1,4 +1,4 @@
-"""Tests of scenario loading and validation (toolkit.scenario) and of the shipped scenario files."""
+"""Tests of scenario loading and validation (toolkit.sim.scenario) and of the shipped scenario files."""
 
 from __future__ import annotations
 
@@ -12,9 +12,9 @@ from pathlib import Path
 import pytest
 import sympy as sp
 
-from toolkit.design import package_designs
-from toolkit.expressions import T, time_function
-from toolkit.scenario import (
+from toolkit.control.design import package_designs
+from toolkit.core.expressions import T, time_function
+from toolkit.sim.scenario import (
     BUILTIN_SCENARIOS,
     ControllerSpec,
     FollowerSpec,
@@ -201,7 +201,7 @@ def test_with_controller_switches_kind() -> None:
     without_fuzzy = dataclasses.replace(bc, controller=dataclasses.replace(bc.controller, fuzzy=None))
     with pytest.raises(ScenarioError, match=r"case_b\.toml: controller\.fuzzy: .*required"):
         without_fuzzy.with_controller("fabc")
-    # any other name is a design (toolkit.design): a file, or one of the package's own
+    # any other name is a design (toolkit.control.design): a file, or one of the package's own
     with pytest.raises(ScenarioError, match=r"'pid': neither a design file \(\.py\) nor a package design "
                                             + re.escape(f"({_PACKAGE})")):
         scenario.with_controller("pid")
@@ -556,15 +556,15 @@ def test_kind_names_any_package_design(tmp_path, monkeypatch):
     the toolkit changes (here the package's design folder is stood in for by a temporary one)."""
     import shutil
 
-    import toolkit.design_model as design_module
-    from toolkit.simulation import simulate
+    import toolkit.control.model as design_module
+    from toolkit.sim.simulation import simulate
 
     folder = tmp_path / "designs"
     folder.mkdir()
     for name in ("bc.py", "fabc.py"):
         shutil.copy(design_module.PACKAGE_DESIGNS / name, folder / name)
     (folder / "p_tracker.py").write_text(
-        "import sympy as sp\nfrom toolkit.design import Design\n"
+        "import sympy as sp\nfrom toolkit.control.design import Design\n"
         "d = Design('p_tracker', 'proportional tracking')\n"
         "e_x, e_y, lam, v_l = d.inputs('e_x', 'e_y', 'lambda', 'v_l')\n"
         "kx = d.parameter('kx', unit='1/s', low=0, high=100)\n"
@@ -586,7 +586,8 @@ def test_kind_names_any_package_design(tmp_path, monkeypatch):
         load_scenario(path)
 
 
-# ---- obstacles, arena, safety and shaping (fabc benchmark; toolkit.validators, toolkit.obstacles) -----------------
+# ---- obstacles, arena, safety and shaping (fabc benchmark; toolkit.sim.validators, toolkit.sim.obstacles)
+# -----------------
 @pytest.mark.parametrize(("extra", "expected"), [
     ("[[obstacles]]\nx = 0.0\ny = 0.0\nradius = 0.0\n", "obstacles[0].radius = 0.0: must be > 0"),
     ("[[obstacles]]\nx = 0.0\nradius = 10.0\n", "obstacles[0].y: required key is missing"),

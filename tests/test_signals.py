@@ -263,7 +263,7 @@ def run_folder(tmp_path_factory) -> Path:
 # -------------------------------------------------------------------------- Ctrl-C to the group, phase by phase
 
 
-EARLY = "toolkit.versions:check_versions"  # the first thing main does for every command
+EARLY = "toolkit.core.versions:check_versions"  # the first thing main does for every command
 
 
 @pytest.mark.parametrize("argv, out", [
@@ -330,7 +330,7 @@ def test_ctrl_c_while_check_forks_a_proof_file(command):
                                                                                      "terminated")])
 def test_a_signal_while_sweep_workers_run(command, sig, code, word):
     """A long sweep (20 000 runs) stopped while its workers run: 130 or 143, no worker left, nothing written."""
-    command.paused("toolkit.sweep:run_chunk", ["sweep", "case_a", "--runs", "20000", "--workers", "2",
+    command.paused("toolkit.sim.sweep:run_chunk", ["sweep", "case_a", "--runs", "20000", "--workers", "2",
                                               "--out", "s"]).wait_ready()
     command.wait_for(lambda: len(in_session(command.proc.pid)) >= 3)  # both workers are there
     command.stop(sig).check(f"{word}; nothing was written to s", code)
@@ -385,7 +385,7 @@ def test_ctrl_c_while_the_report_prints_its_pdf(command, run_folder):
 
 
 def test_ctrl_c_while_benchmark_workers_run(command):
-    command.paused("toolkit.benchmark:_cell_job", ["benchmark", "--controllers", "bc,fabc", "--scenarios",
+    command.paused("toolkit.benchmark.suite:_cell_job", ["benchmark", "--controllers", "bc,fabc", "--scenarios",
                                                    "case_a", "--no-pdf", "--out", "bm"]).wait_ready()
     command.stop().check(nothing_written("bm"))
     assert command.written() == set()
@@ -394,7 +394,8 @@ def test_ctrl_c_while_benchmark_workers_run(command):
 def test_ctrl_c_while_tune_workers_run(command):
     short = short_scenario(command.work)
     command.before = files_under(command.work)
-    command.paused("toolkit.tune:_chunk_scores", ["tune", str(short), "--objective", "peak_wheel_rad_s", "--budget",
+    command.paused("toolkit.analysis.tune:_chunk_scores",
+                   ["tune", str(short), "--objective", "peak_wheel_rad_s", "--budget",
                                                  "20", "--popsize", "2", "--out", "t"]).wait_ready()
     command.stop().check(nothing_written("t"))
     assert command.written() == set()
@@ -411,7 +412,7 @@ def test_ctrl_c_while_reproduce_checks_the_proof(command):
 def test_a_signal_held_during_the_commit_ends_the_command_after_it(command):
     """A signal that arrives while the outputs are moved into place (signals_held) is acted on right after: exit
     130 with the one line saying the outputs are whole."""
-    command.paused("toolkit.atomic:_fsync_dir", ["simulate", "case_a", "--engine", "numpy", "--out", "a"],
+    command.paused("toolkit.core.atomic:_fsync_dir", ["simulate", "case_a", "--engine", "numpy", "--out", "a"],
                    seconds=1).wait_ready()
     command.stop().check("interrupted after the outputs were written in full: a")
     assert {"a/metrics.json", "a/timeseries.csv", "a/scenario.toml", "a/.fabc-output"} <= command.written()
@@ -430,7 +431,7 @@ def test_two_simulations_to_one_folder(tmp_path):
     out = tmp_path / "a"
     short = short_scenario(tmp_path)
     for _ in range(3):
-        procs = [subprocess.Popen([PY, str(DRIVERS / "pause_before.py"), "toolkit.atomic:dumps_json",
+        procs = [subprocess.Popen([PY, str(DRIVERS / "pause_before.py"), "toolkit.core.atomic:dumps_json",
                                    str(tmp_path / f"ready{k}"), "0.5", "--", "simulate", str(short), "--engine",
                                    "numpy", "--controller", kind, "--out", str(out)], cwd=tmp_path, env=env,
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -510,8 +511,8 @@ def test_a_huge_sweep_is_refused_before_any_work(tmp_path):
 
 
 def test_the_parser_s_run_limit_is_the_sweep_s():
-    from toolkit.sweep import MAX_RUNS
-    from toolkit.workers import MAX_WORKERS
+    from toolkit.core.workers import MAX_WORKERS
+    from toolkit.sim.sweep import MAX_RUNS
 
     assert cli.MAX_RUNS == MAX_RUNS and MAX_WORKERS == 256
 
@@ -554,7 +555,7 @@ SUFFIX = {"report": ".html", "fuzzy": ".fis"}
 
 
 def _argv(tmp_path: Path, run_folder: Path, template: list[str], target: str) -> list[str]:
-    fis = ROOT / "toolkit" / "fuzzy" / "data" / "kappa1.fis"
+    fis = ROOT / "toolkit" / "paper" / "data" / "kappa1.fis"
     short = short_scenario(tmp_path)
     return [a.replace("SHORT", str(short)).replace("RUN", str(run_folder)).replace("FIS", str(fis)).format(target)
             for a in template]
@@ -647,12 +648,12 @@ def test_a_20000_run_sweep_under_a_1_2_gb_address_space_limit(tmp_path):
 
 def test_running_out_of_memory_is_one_line_and_nothing_written(tmp_path, monkeypatch, capsys):
     """A MemoryError (here raised where the sweep's rollouts run) is one message and exit 4, never a traceback."""
-    import toolkit.sweep
+    import toolkit.sim.sweep
 
     def exhausted(*args, **kwargs):
         raise MemoryError
 
-    monkeypatch.setattr(toolkit.sweep, "sweep", exhausted)
+    monkeypatch.setattr(toolkit.sim.sweep, "sweep", exhausted)
     monkeypatch.chdir(tmp_path)
     code = cli.main(["sweep", "case_a", "--runs", "10", "--out", "s"])
     err = capsys.readouterr().err.strip().splitlines()

@@ -12,9 +12,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from toolkit.design import DesignError
-from toolkit.scenario import builtin_scenario, load_scenario, parse_scenario
-from toolkit.simulation import SimulationDivergedError, advance_point, simulate
+from toolkit.control.design import DesignError
+from toolkit.sim.scenario import builtin_scenario, load_scenario, parse_scenario
+from toolkit.sim.simulation import SimulationDivergedError, advance_point, simulate
 
 
 def scenario_dict(**over):
@@ -197,7 +197,7 @@ def test_two_followers_each_track_their_own_formation():
 def test_fitted_ranges_reproduce_table3_fabc():
     """The ranges of case_a_table3_fit.toml (fitted by scripts/fit_table3.py) against the paper's printed FABC peaks
     and decreases (Table 3: -8.0, 13.8 rad/s; 44 %, 51 %)."""
-    from toolkit.metrics import percentage_decrease
+    from toolkit.runs.metrics import percentage_decrease
 
     sc = load_scenario(builtin_scenario("case_a_table3_fit"))
     bc, fabc = (simulate(sc, k).followers[0] for k in ("bc", "fabc"))

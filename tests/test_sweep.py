@@ -9,10 +9,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from toolkit.evaluation import run_metrics
-from toolkit.scenario import builtin_scenario, load_scenario
-from toolkit.simulation import simulate
-from toolkit.sweep import draw, sweep
+from toolkit.runs.evaluation import run_metrics
+from toolkit.sim.scenario import builtin_scenario, load_scenario
+from toolkit.sim.simulation import simulate
+from toolkit.sim.sweep import draw, sweep
 
 
 @pytest.fixture(autouse=True)
@@ -58,7 +58,7 @@ def test_per_run_metrics_equal_single_simulations(short_a):
 
 
 def test_success_by_initial_v2_bins_by_hand():
-    from toolkit.sweep import success_by_initial_v2
+    from toolkit.sim.sweep import success_by_initial_v2
 
     rows = [{"initial_V2": v, "success": ok} for v, ok in ((5.0, 1.0), (1.0, 1.0), (9.0, 0.0), (3.0, 1.0),
                                                            (7.0, 0.0), (2.0, 1.0), (None, 0.0))]
@@ -96,8 +96,8 @@ def test_bad_run_count():
 def test_rollout_metrics_equal_the_metrics_modules(n, seed, fault):
     """The sweep's one-pass metrics against metrics.signed_peak and numpy's trapezoid on non-uniform times; a
     value that is not finite fails the run at its time, and finite values whose sum overflows do not."""
-    from toolkit.metrics import signed_peak
-    from toolkit.sweep import rollout_metrics
+    from toolkit.runs.metrics import signed_peak
+    from toolkit.sim.sweep import rollout_metrics
 
     rng = np.random.default_rng(seed)
     names = ("wheel_left", "wheel_right", "v", "omega", "e_x", "e_y", "k1")

@@ -1,4 +1,4 @@
-"""The on-disk symbolic cache (toolkit.symbolic_cache): a warm process does no symbolic work, an edit of the
+"""The on-disk symbolic cache (toolkit.symbolic.cache): a warm process does no symbolic work, an edit of the
 symbolic sources gives a new derivation, a damaged entry is derived again, and the proof checker never reads it.
 
 The reference for "the same derivation" is always a derivation made afresh in this process (SymPy equality of
@@ -18,8 +18,8 @@ import pytest
 import sympy as sp
 
 import toolkit
-from toolkit import symbolic_cache
 from toolkit.symbolic import Convention, derive_error_dynamics
+from toolkit.symbolic import cache as symbolic_cache
 from toolkit.symbolic.error_dynamics import _derive_error_dynamics
 
 PACKAGE = Path(toolkit.__file__).parent
@@ -118,7 +118,7 @@ def test_the_key_names_every_ingredient(monkeypatch):
     assert symbolic_cache.key("error_dynamics", ("LEADER_AXLE_CENTRE", 2)) != base
     assert symbolic_cache.key("laws", ("LEADER_AXLE_CENTRE", None)) != base
     assert symbolic_cache.key("error_dynamics", ("LEADER_AXLE_CENTRE", None),
-                              (*symbolic_cache.SYMBOLIC_SOURCES, "toolkit.codegen.sympy_to_casadi")) != base
+                              (*symbolic_cache.SYMBOLIC_SOURCES, "toolkit.codegen.functions")) != base
     monkeypatch.setattr(toolkit, "__version__", toolkit.__version__ + ".post1")
     assert symbolic_cache.key("error_dynamics", ("LEADER_AXLE_CENTRE", None)) != base
 

@@ -1,6 +1,6 @@
-"""fabc tune (toolkit.tune) and the search design toolkit/designs/fabc_scaled.py.
+"""fabc tune (toolkit.analysis.tune) and the search design toolkit/designs/fabc_scaled.py.
 
-References: the numpy engine (toolkit.simulation.simulate) for the compiled batch path; toolkit.metrics for the
+References: the numpy engine (toolkit.sim.simulation.simulate) for the compiled batch path; toolkit.runs.metrics for the
 metrics; a brute-force dominance check for the Pareto front; the tuned file re-simulated on the numpy engine for
 the stated target.
 """
@@ -18,13 +18,13 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from toolkit import tune as tn
+from toolkit.analysis import tune as tn
 from toolkit.cli import main
-from toolkit.errors import ToolkitError
-from toolkit.metrics import default_bands, settling_time
-from toolkit.scenario import ScenarioError, builtin_scenario, load_scenario
-from toolkit.simulation import simulate
-from toolkit.sweep import trapezoid_weights
+from toolkit.core.errors import ToolkitError
+from toolkit.runs.metrics import default_bands, settling_time
+from toolkit.sim.scenario import ScenarioError, builtin_scenario, load_scenario
+from toolkit.sim.simulation import simulate
+from toolkit.sim.sweep import trapezoid_weights
 
 
 def _case_a(duration: float) -> object:
@@ -39,7 +39,7 @@ def _moved(sc, x0: float, y0: float, th0: float):
 
 
 def _reference_metrics(run, t) -> dict[str, float]:
-    """A run's tune metrics from toolkit.metrics and numpy, written out here."""
+    """A run's tune metrics from toolkit.runs.metrics and numpy, written out here."""
     band = default_bands(float(run["e_x"][0]), float(run["e_y"][0]), 1000.0)["e_x"]
     sx, sy = settling_time(t, run["e_x"], band), settling_time(t, run["e_y"], band)
     pos = np.hypot(run["e_x"], run["e_y"])
@@ -61,7 +61,7 @@ def test_fabc_scaled_equals_fabc(logs, dx, dth):
     a random start reaches (numpy engine): to 1e-9 of each output's scale.  Steps, not whole runs: at large gains
     the sampled loop is unstable, and a run amplifies rounding without bound.  (The gains' upper ends are drawn
     as a factor 1.01 to 100 above their lower ends.)"""
-    from toolkit.simulation import _simulate_design, make_controller
+    from toolkit.sim.simulation import _simulate_design, make_controller
 
     vals = {k: v * 10 ** e for (k, v), e in zip(RANGES.items(), logs, strict=True)}
     for (lo, hi), e in zip((("k1_min", "k1_max"), ("k23_min", "k23_max")), logs[5::2], strict=True):
@@ -83,7 +83,7 @@ def test_fabc_scaled_equals_fabc(logs, dx, dth):
 
 
 def test_run_metrics_and_compiled_batch_match_numpy_references():
-    """measure() (compiled batch path, tune's metrics) equals the numpy engine's runs measured by toolkit.metrics,
+    """measure() (compiled batch path, tune's metrics) equals the numpy engine's runs measured by toolkit.runs.metrics,
     start by start; the mean and the worst aggregate are those of the per-start figures."""
     sc = _case_a(8.0)
     f = sc.followers[0]
@@ -97,7 +97,7 @@ def test_run_metrics_and_compiled_batch_match_numpy_references():
         for name in per[0]:
             want = float(agg([p[name] for p in per]))
             assert got[name] == pytest.approx(want, rel=1e-9, abs=1e-9), (how, name)
-    # one run through run_metrics directly: its settling and peaks are toolkit.metrics'
+    # one run through run_metrics directly: its settling and peaks are toolkit.runs.metrics'
     res = simulate(sc, "fabc")
     run = res.followers[0]
     outs = np.array([run[c] for c in tn.OUTPUTS])
@@ -230,7 +230,7 @@ def test_fabc_tune_reaches_a_stated_target_on_case_a(tmp_path):
     for name, v in doc["values"].items():
         assert getattr(tuned.controller.fuzzy, name) == v["after"]
     assert "# objective: mean iae_position" in (out / "tuned.toml").read_text()
-    # independent check: the numpy engine from each start of the robust set, measured by toolkit.metrics
+    # independent check: the numpy engine from each start of the robust set, measured by toolkit.runs.metrics
     sc = dataclasses.replace(tuned, simulation=dataclasses.replace(tuned.simulation, duration=10.0))
     starts = _starts(doc, sc)
     per = []
@@ -247,8 +247,8 @@ def test_fabc_tune_reaches_a_stated_target_on_case_a(tmp_path):
 
 
 def _starts(doc, sc):
-    """The robust set's poses: the nominal start and the draws of fabc sweep's rule (toolkit.sweep.draw)."""
-    from toolkit.sweep import draw
+    """The robust set's poses: the nominal start and the draws of fabc sweep's rule (toolkit.sim.sweep.draw)."""
+    from toolkit.sim.sweep import draw
 
     f = sc.followers[0]
     states, _, _ = draw(sc, "fabc", doc["robust_samples"], doc["seed"])
@@ -283,7 +283,8 @@ def test_bad_input_exits_2_and_writes_nothing(tmp_path, capsys):
     assert not out.exists()
 
 
-# ---- the gradient-based optimiser (toolkit.tune_gradient) -------------------------------------------------------
+# ---- the gradient-based optimiser (toolkit.analysis.tune_gradient)
+# -------------------------------------------------------
 def _rows(n, e_x, e_y=None, left=None):
     o = np.zeros((6, n))
     o[4] = e_x
@@ -297,7 +298,7 @@ def _rows(n, e_x, e_y=None, left=None):
 def test_the_peak_surrogate_bounds_the_peak_from_above_within_log_n_over_beta(values):
     import casadi as ca
 
-    from toolkit import tune_gradient as tg
+    from toolkit.analysis import tune_gradient as tg
 
     y = np.array(values)
     n = len(y)
@@ -312,10 +313,10 @@ def test_the_peak_surrogate_bounds_the_peak_from_above_within_log_n_over_beta(va
 
 @given(st.lists(st.floats(-3, 3), min_size=3, max_size=60), st.floats(0.0, 6.0))
 def test_the_settling_surrogate_met_implies_the_settling_time_is_met(values, limit):
-    """Surrogate <= 1 (IPOPT's constraint) implies toolkit.metrics' settling time <= the limit: never optimistic."""
+    """Surrogate <= 1 (IPOPT's constraint) implies toolkit.runs.metrics' settling time <= the limit: not optimistic."""
     import casadi as ca
 
-    from toolkit import tune_gradient as tg
+    from toolkit.analysis import tune_gradient as tg
 
     e = np.array(values)
     n = len(e)
@@ -359,7 +360,7 @@ def test_the_shipped_tuned_scenario_meets_its_stated_target():
     """toolkit/scenarios/case_a_tuned.toml (written from a fabc tune, the command at its head): over the nominal start
     and the 32 of seed 0, the worst e_x settling time is within 3 s and the worst peak wheel speed is the header's
     7.201 rad/s, a third of the rule's ranges' worst (case_a.toml) on the same starts; the nominal start again on
-    the numpy engine, measured by toolkit.metrics."""
+    the numpy engine, measured by toolkit.runs.metrics."""
     tuned = load_scenario(builtin_scenario("case_a_tuned"))
     rule = load_scenario(builtin_scenario("case_a"))
     starts = _starts({"robust_samples": 32, "seed": 0}, tuned)
@@ -414,7 +415,7 @@ def test_drawn_gains_are_measured_as_they_were_searched():
 def test_a_design_file_is_written_back_by_its_path(tmp_path):
     design = tmp_path / "tracker.py"
     design.write_text(
-        "import sympy\nfrom toolkit.design import Design\n"
+        "import sympy\nfrom toolkit.control.design import Design\n"
         "d = Design('tracker', 'proportional tracking')\n"
         "e_x, e_y, lam, v_l = d.inputs('e_x', 'e_y', 'lambda', 'v_l')\n"
         "kx = d.parameter('kx', unit='1/s', low=0, high=100, default=1.0)\n"
@@ -450,7 +451,7 @@ def test_a_bad_mark_is_refused_before_the_tune(tmp_path, capsys):
 @pytest.mark.parametrize(("kind", "free"), [("fabc", tn.GROUPS["ranges"]), ("bc", ("k1", "k2", "k3")),
                                             ("kanayama", None)])
 def test_without_free_the_tune_takes_what_the_design_has(kind, free):
-    from toolkit.simulation import design_scenario, make_controller
+    from toolkit.sim.simulation import design_scenario, make_controller
 
     sc = load_scenario(builtin_scenario("case_a"))
     problem = tn.setup(sc, kind, tn.TuneSpec(objective="iae_position"))
@@ -461,7 +462,7 @@ def test_without_free_the_tune_takes_what_the_design_has(kind, free):
 def test_the_default_box_stays_inside_an_open_low_end(tmp_path):
     design = tmp_path / "offset.py"
     design.write_text(
-        "import sympy\nfrom toolkit.design import Design\n"
+        "import sympy\nfrom toolkit.control.design import Design\n"
         "d = Design('offset', 'tracking with a gain above 1')\n"
         "e_x, e_y, lam, v_l = d.inputs('e_x', 'e_y', 'lambda', 'v_l')\n"
         "kx = d.parameter('kx', unit='1/s', low=1, high=100, default=2.0)\n"

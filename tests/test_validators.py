@@ -1,4 +1,4 @@
-"""The validators (toolkit.validators) on runs whose geometry is known by hand."""
+"""The validators (toolkit.sim.validators) on runs whose geometry is known by hand."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from toolkit.results import SimulationResult, Trace
-from toolkit.scenario import Arena, Obstacle, SafetySpec, builtin_scenario, load_scenario
-from toolkit.validators import axle_centres, robot_radius, separation, validate_run, wheel_speed_limit
+from toolkit.sim.results import SimulationResult, Trace
+from toolkit.sim.scenario import Arena, Obstacle, SafetySpec, builtin_scenario, load_scenario
+from toolkit.sim.validators import axle_centres, robot_radius, separation, validate_run, wheel_speed_limit
 
 C = 30.0  # case A's c (mm)
 

@@ -1,4 +1,4 @@
-"""Declared dependencies: the start-up version check (toolkit/versions.py), the floors script (.ci/floors.py), and
+"""Declared dependencies: the start-up version check (toolkit/core/versions.py), the floors script (.ci/floors.py), and
 the solvers that the proof checker uses only through fallbacks (a broken one would pass every other test)."""
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import pytest
 import sympy as sp
 from packaging.requirements import Requirement
 
-from toolkit.versions import DIST_NAME, DependencyVersionError, check_versions
+from toolkit.core.versions import DIST_NAME, DependencyVersionError, check_versions
 
 ROOT = Path(__file__).resolve().parents[1]
 PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())
@@ -136,7 +136,7 @@ def test_the_check_imports_none_of_the_packages_it_checks():
     modules = {"python-flint": "flint", "z3-solver": "z3", "scikit-fuzzy": "skfuzzy"}
     code = textwrap.dedent(f"""\
         import sys
-        from toolkit.versions import check_versions
+        from toolkit.core.versions import check_versions
         check_versions()
         wanted = {[modules.get(n, n) for n in names if n != "packaging"]!r}
         print(sorted(m for m in wanted if m in sys.modules))

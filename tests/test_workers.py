@@ -1,4 +1,5 @@
-"""The worker rule of :mod:`toolkit.workers`: a child never outlives its parent, also when the parent dies while the
+"""The worker rule of :mod:`toolkit.core.workers`: a child never outlives its parent, also when the parent dies while
+the
 child is starting (between ``fork`` and ``prctl(PR_SET_PDEATHSIG)``)."""
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR
 # P forks C and exits at once; C asks for PDEATHSIG only after P is gone: the race the parent pid check closes.
 ORPHAN = textwrap.dedent("""
     import os, sys, time
-    from toolkit.workers import die_with_parent
+    from toolkit.core.workers import die_with_parent
     parent = os.getpid()
     child = os.fork()
     if child == 0:
@@ -59,7 +60,7 @@ def test_without_the_parent_pid_the_race_is_open(tmp_path):
 def test_a_child_of_a_live_parent_carries_on():
     pid = os.fork()
     if pid == 0:
-        from toolkit.workers import die_with_parent
+        from toolkit.core.workers import die_with_parent
 
         die_with_parent(os.getppid())
         os._exit(7)
@@ -74,7 +75,7 @@ def _mask(status: str, field: str) -> int:
 def test_a_spawned_program_starts_with_the_stop_signals_as_a_program_expects():
     """Forked with the stop signals blocked here (a signal then waits for the fork's hooks to end), the child still
     starts with them unblocked and at their default actions (a blocked mask would survive its exec)."""
-    from toolkit.workers import STOP_SIGNALS, signals_blocked, spawn
+    from toolkit.core.workers import STOP_SIGNALS, signals_blocked, spawn
 
     with signals_blocked():  # as a caller inside another block would be
         proc = spawn([sys.executable, "-c", "print(open('/proc/self/status').read())"], stdout=subprocess.PIPE,
@@ -87,7 +88,7 @@ def test_a_spawned_program_starts_with_the_stop_signals_as_a_program_expects():
 
 def test_kill_tree_leaves_no_grandchild():
     """A child's own child (a compiler's cc1, a browser's helper) that ignores SIGTERM is killed with it."""
-    from toolkit.workers import kill_tree, spawn
+    from toolkit.core.workers import kill_tree, spawn
 
     proc = spawn(["sh", "-c", "trap '' TERM INT; sleep 60 & echo $!; wait"], stdout=subprocess.PIPE, text=True)
     grandchild = int(proc.stdout.readline())
@@ -106,8 +107,8 @@ def test_kill_tree_leaves_no_grandchild():
 
 @pytest.mark.parametrize("workers", [0, -1, 257, 10**9, True, 2.0])
 def test_a_pool_of_a_size_out_of_range_is_refused_before_any_fork(workers):
-    from toolkit.errors import ToolkitValueError
-    from toolkit.workers import process_pool
+    from toolkit.core.errors import ToolkitValueError
+    from toolkit.core.workers import process_pool
 
     with pytest.raises(ToolkitValueError, match="from 1 to 256"), process_pool(workers):
         pass

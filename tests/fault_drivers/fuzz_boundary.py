@@ -6,10 +6,10 @@ folder).
 exit code (a signal, or glibc's abort) there instead of the end of pytest.  Each batch is a hypothesis test:
 
 * ``vm``: CasADi Functions of random input and output shapes, called through
-  :func:`toolkit.fastsim.call_buffered` with arrays of random shapes and element types: every call either gives
-  what CasADi's own evaluation gives or raises :class:`~toolkit.boundary.BoundaryError`.
+  :func:`toolkit.sim.fastsim.call_buffered` with arrays of random shapes and element types: every call either gives
+  what CasADi's own evaluation gives or raises :class:`~toolkit.core.boundary.BoundaryError`.
 * ``compiled``: closed-loop steps of random sizes (a next state of another size than the state, outputs that are
-  not columns), rolled out as generated C (:func:`toolkit.fastsim._compiled_step_rollout`): a step that does not
+  not columns), rolled out as generated C (:func:`toolkit.sim.fastsim._compiled_step_rollout`): a step that does not
   fit is refused before any C; one that fits is compiled, agrees with CasADi's ``mapaccum`` of the same step, and
   is then called through ``call_buffered`` and the run plans' ``ctypes`` rollout with buffers of random sizes.
 * ``designs``: design files with a random number of states, intermediate quantities and reported columns, one
@@ -42,9 +42,9 @@ os.environ["FABC_CACHE_DIR"] = str(WORK / "cache")  # before the toolkit reads i
 
 import casadi as ca  # noqa: E402
 
-from toolkit import runplan  # noqa: E402
-from toolkit.boundary import BoundaryError  # noqa: E402
-from toolkit.fastsim import call_buffered  # noqa: E402
+from toolkit.core.boundary import BoundaryError  # noqa: E402
+from toolkit.sim import runplan  # noqa: E402
+from toolkit.sim.fastsim import call_buffered  # noqa: E402
 
 SETTINGS = settings(max_examples=EXAMPLES, deadline=None, database=None, print_blob=True,
                     suppress_health_check=list(HealthCheck))
@@ -150,7 +150,7 @@ def step_case(draw):
 @given(step_case())
 def test_compiled(case) -> None:
     from toolkit.codegen.c_code import shared_library_path
-    from toolkit.fastsim import _compiled_step_rollout, cache_dir
+    from toolkit.sim.fastsim import _compiled_step_rollout, cache_dir
 
     step, (ns, nsig, npar, ns_next, _, out_cols), (n_steps, batch, with_states), data = case
     try:
@@ -228,7 +228,7 @@ def design_text(n_states: int, n_lets: int, reports: list[str], lyap: bool, bad:
     """A design file, the line of its Matrix (if ``bad``) and the output the error must name."""
     rows, cols = shape
     matrix = f"sp.Matrix({rows}, {cols}, lambda i, j: e_x + i - j)"
-    lines = ["import sympy as sp", "from toolkit.design import Design", "",
+    lines = ["import sympy as sp", "from toolkit.control.design import Design", "",
              "d = Design('fuzzed', 'a design of random sizes')",
              "e_x, e_y, e_theta, v_l, omega_l = d.inputs('e_x', 'e_y', 'e_theta', 'v_l', 'omega_l')"]
     at: int | None = None
@@ -269,10 +269,10 @@ def design_text(n_states: int, n_lets: int, reports: list[str], lyap: bool, bad:
 def test_designs(case, data) -> None:
     import dataclasses
 
-    from toolkit.design import DesignError, load_design
-    from toolkit.fastsim import design_rollout, exogenous_problem, simulate_compiled
-    from toolkit.scenario import builtin_scenario, load_scenario
-    from toolkit.simulation import design_scenario, make_controller
+    from toolkit.control.design import DesignError, load_design
+    from toolkit.sim.fastsim import design_rollout, exogenous_problem, simulate_compiled
+    from toolkit.sim.scenario import builtin_scenario, load_scenario
+    from toolkit.sim.simulation import design_scenario, make_controller
 
     text, line, output = design_text(*case)
     path = Path(tempfile.mkdtemp(dir=WORK)) / "fuzzed.py"

@@ -5,7 +5,7 @@ usage: python pause_in_fork.py FUNCTION READY_FILE SECONDS -- fabc-arguments...
 At the first fork in the main thread whose Python stack holds a frame of a function named FUNCTION (``submit``,
 ``_run_compiler``, ``spawn`` ...), the parent's after-fork hook creates READY_FILE and sleeps SECONDS.  A signal sent
 then has its Python handler run inside the hook, where CPython drops the exception it raises, unless the fork is
-made with the stop signals blocked (toolkit.workers.signals_blocked): the race issue 32 saw, made certain.
+made with the stop signals blocked (toolkit.core.workers.signals_blocked): the race issue 32 saw, made certain.
 """
 
 import os

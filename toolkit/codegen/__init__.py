@@ -1,6 +1,6 @@
 """Code generation: the symbolically checked laws as CasADi Functions and as C99.
 
-* :mod:`~toolkit.codegen.sympy_to_casadi`: :func:`to_casadi`, the mechanical SymPy -> CasADi translation;
+* :mod:`~toolkit.symbolic.sympy_to_casadi`: :func:`to_casadi`, the mechanical SymPy -> CasADi translation;
 * :mod:`~toolkit.codegen.functions`: named CasADi Functions of the BC law (Eq. 17, 22), its Lyapunov monitor
   (Eq. 19, 24, 25), the FABC fuzzy gains and law, and the wheel speeds;
 * :mod:`~toolkit.codegen.c_code`: C generation (:func:`generate_c`), compilation (:func:`build_shared`,
@@ -26,7 +26,7 @@ from toolkit.codegen.functions import (
     lyapunov_function,
     wheels_function,
 )
-from toolkit.codegen.sympy_to_casadi import UnsupportedExpressionError, to_casadi
+from toolkit.symbolic.sympy_to_casadi import UnsupportedExpressionError, to_casadi
 
 __all__ = [
     "BuildError",

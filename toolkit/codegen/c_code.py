@@ -48,9 +48,9 @@ from pathlib import Path
 
 import casadi as ca
 
-from toolkit.atomic import write_atomic
 from toolkit.codegen.functions import FUNCTION_DOCS, signal_doc
-from toolkit.errors import ToolkitError, ToolkitValueError
+from toolkit.core.atomic import write_atomic
+from toolkit.core.errors import ToolkitError, ToolkitValueError
 
 __all__ = [
     "CC_TIMEOUT_ENV",
@@ -145,7 +145,7 @@ class GeneratedC:
 
 
 def _write_atomic(path: Path, data: bytes, mode: int = 0o644) -> None:
-    """:func:`toolkit.atomic.write_atomic`, leaving files with identical content untouched (their mtime too)."""
+    """:func:`toolkit.core.atomic.write_atomic`, leaving files with identical content untouched (their mtime too)."""
     write_atomic(path, data, keep_unchanged=True, mode=mode)
 
 
@@ -476,7 +476,7 @@ def generate_c(
         # CasADi writes through C++ streams, which fail silently: a full disk or a file-size limit shows only as a
         # file cut short, so the generated text must end as CasADi ends every file
         if not text.rstrip().endswith("#endif"):
-            from toolkit.atomic import WriteError
+            from toolkit.core.atomic import WriteError
 
             raise WriteError(None, f"cannot write {Path(out_dir) / what}: CasADi's generated C is incomplete (the "
                                    "disk is full or a file size limit was reached)")
@@ -583,10 +583,10 @@ def _stop_group(proc: subprocess.Popen[str]) -> None:
 def _run_compiler(cmd: Sequence[str], timeout: float) -> tuple[int | None, str, str]:
     """Run ``cmd`` in a new session with a time limit: ``(returncode, stdout, stderr)``, ``returncode`` ``None`` on
     timeout (the whole process group is then stopped)."""
-    from toolkit.workers import spawn, stop
+    from toolkit.core.workers import spawn, stop
 
     # its own session, so a timeout stops the whole group and a Ctrl-C is ours to act on; and it dies with us if we
-    # are killed (SIGKILL, SIGHUP); forked with the stop signals blocked (toolkit.workers)
+    # are killed (SIGKILL, SIGHUP); forked with the stop signals blocked (toolkit.core.workers)
     proc = spawn(cmd, new_session=True, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                  text=True, errors="replace")
     try:
@@ -632,7 +632,7 @@ def _tail(text: str) -> str:
 def _recorded(stamp: Path) -> str | None:
     """The key recorded in the build stamp ``stamp``, or ``None`` if it is absent or is no small regular file (read
     without blocking: a FIFO in its place is a stale stamp, never a hang)."""
-    from toolkit.inputfile import InputFileError, read_regular_file
+    from toolkit.core.inputfile import InputFileError, read_regular_file
 
     try:
         return read_regular_file(stamp, 4096, follow_symlinks=False).decode("ascii", "replace").strip()

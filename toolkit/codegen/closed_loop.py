@@ -1,9 +1,9 @@
-"""The closed loop over one sample and over a horizon, for the compiled simulation (:mod:`toolkit.fastsim`).
+"""The closed loop over one sample and over a horizon, for the compiled simulation (:mod:`toolkit.sim.fastsim`).
 
 * :func:`advance`: the exact motion of a robot's point over one sample under the zero-order hold,
   :func:`toolkit.symbolic.kinematics.exact_arc` translated to CasADi (the numpy engine lambdifies the same form).
 * :func:`rollout_driver_source`: the C of a rollout, plain loops over a generated closed-loop step
-  (:func:`toolkit.fastsim.design_closed_loop_step`: a design's controller step, then :func:`advance`).
+  (:func:`toolkit.sim.fastsim.design_closed_loop_step`: a design's controller step, then :func:`advance`).
 """
 
 from __future__ import annotations
@@ -11,8 +11,8 @@ from __future__ import annotations
 import casadi as ca
 import sympy as sp
 
-from toolkit.codegen.sympy_to_casadi import to_casadi
 from toolkit.symbolic.kinematics import exact_arc
+from toolkit.symbolic.sympy_to_casadi import to_casadi
 
 _ARC_ARGS = sp.symbols("x y theta v omega c dt", real=True)
 _ARC = exact_arc(*_ARC_ARGS)
@@ -20,7 +20,7 @@ _ARC = exact_arc(*_ARC_ARGS)
 
 def advance(x, y, th, v, w, c, dt):
     """:func:`toolkit.symbolic.kinematics.exact_arc` translated to CasADi (the numpy path lambdifies the same
-    form, :func:`toolkit.simulation.advance_point`)."""
+    form, :func:`toolkit.sim.simulation.advance_point`)."""
     mapping = dict(zip(_ARC_ARGS, (x, y, th, v, w, c, dt), strict=True))
     return tuple(to_casadi(q, mapping) for q in _ARC)
 
@@ -31,13 +31,13 @@ def rollout_driver_source(name: str, step: str, step_fn: ca.Function, n_steps: i
     over the generated step, in place of CasADi's ``mapaccum`` and ``map``.
 
     ``step`` is the C name of ``step_fn`` (``(state, signals, params) -> (state_next, out)``,
-    :func:`toolkit.fastsim.design_closed_loop_step`) generated in the same file.
+    :func:`toolkit.sim.fastsim.design_closed_loop_step`) generated in the same file.
     ``mapaccum``'s generated C copies every column in and out of work vectors and ``repmat`` materialises the
     parameters ``n`` times; these loops hand the step pointers straight into the caller's arrays (column ``k`` of
     the signals, the state after sample ``k - 1``, column ``k`` of the outputs), which halves the time of a case-A
     rollout, with bit-identical results (``tests/test_fastsim.py``).  It is a CasADi external function with the
     inputs, outputs, names and dense shapes of the ``mapaccum`` rollout mapped with ``.map(batch, "serial", [1], [])``
-    (:func:`toolkit.fastsim.design_rollout` without C), so
+    (:func:`toolkit.sim.fastsim.design_rollout` without C), so
     ``casadi.external(name, lib)`` stands in for it: run ``r`` of a batch reads column ``r`` of the initial states
     and of the parameters and writes the ``r``-th block of ``n`` columns of each output; the signals are shared.
     A missing input is zero (CasADi's convention) and a missing output is not written, but the step itself is
@@ -46,12 +46,12 @@ def rollout_driver_source(name: str, step: str, step_fn: ca.Function, n_steps: i
 
     Raises
     ------
-    toolkit.boundary.BoundaryError
+    toolkit.core.boundary.BoundaryError
         ``step_fn`` does not have three dense column inputs and two dense column outputs, or its ``state_next`` is
         not the size of its ``state``: the loops step through the caller's arrays with the state's stride, so a
         larger next state would be written past them.
     """
-    from toolkit.boundary import BoundaryError, casadi_slots
+    from toolkit.core.boundary import BoundaryError, casadi_slots
 
     ins, outs = casadi_slots(step_fn)
     if len(ins) != 3 or len(outs) != 2:

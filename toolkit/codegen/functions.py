@@ -2,7 +2,7 @@
 
 Nothing here restates an equation: the BC law (Eq. 17, 22), the Lyapunov function (Eq. 19 with Eq. 24) and its
 derivative along the closed loop (Eq. 25) are taken from :mod:`toolkit.symbolic.laws` and translated by
-:func:`~toolkit.codegen.sympy_to_casadi.to_casadi`; the fuzzy gain schedules come from the fuzzy engine's CasADi
+:func:`~toolkit.symbolic.sympy_to_casadi.to_casadi`; the fuzzy gain schedules come from the fuzzy engine's CasADi
 path (:func:`toolkit.fuzzy.inference.casadi_function`).  Inputs and outputs are named acados-style
 (``ca.Function(name, inputs, outputs, in_names, out_names)``) after the SymPy symbols, so the argument layout of
 the generated C is the symbolic core's, not a retyped copy.
@@ -18,13 +18,13 @@ import re
 import casadi as ca
 import sympy as sp
 
-from toolkit.codegen.sympy_to_casadi import to_casadi
-from toolkit.errors import ToolkitValueError
+from toolkit.core.errors import ToolkitValueError
 from toolkit.fuzzy.inference import casadi_function
-from toolkit.fuzzy.paper import FabcFuzzyRanges, kappa1_system, kappa23_system
+from toolkit.paper.fuzzy_systems import FabcFuzzyRanges, kappa1_system, kappa23_system
 from toolkit.symbolic.error_dynamics import ErrorDynamics, derive_error_dynamics
 from toolkit.symbolic.kinematics import wheel_speeds
 from toolkit.symbolic.laws import BacksteppingLaw, backstepping_law, closed_loop_rates, lyapunov_v2
+from toolkit.symbolic.sympy_to_casadi import to_casadi
 
 __all__ = [
     "FUNCTION_DOCS",
@@ -220,8 +220,8 @@ def fuzzy_gain_functions(
     (casadi.Function, casadi.Function)
         ``kappa1(e_x, e_theta_dot) -> kappa1`` and ``kappa23(e_tilde, e_tilde_dot) -> kappa23`` (Table 1; Mamdani
         min/max inference, centroid defuzzification identical to scikit-fuzzy's, inputs clipped to their
-        universes).  ``output_samples`` is passed to :func:`~toolkit.fuzzy.paper.kappa1_system` /
-        :func:`~toolkit.fuzzy.paper.kappa23_system`.
+        universes).  ``output_samples`` is passed to :func:`~toolkit.paper.fuzzy_systems.kappa1_system` /
+        :func:`~toolkit.paper.fuzzy_systems.kappa23_system`.
     """
     return (
         casadi_function(kappa1_system(ranges, output_samples=output_samples)),

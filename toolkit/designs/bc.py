@@ -6,7 +6,7 @@ corrected).  The desired heading :math:`\\theta^d` is a state integrated from :m
 zero-order hold: :math:`\\theta^d_{k+1} = \\theta^d_k + T\\,\\omega^d_k`.
 """
 
-from toolkit.design import Design
+from toolkit.control.design import Design
 from toolkit.symbolic.error_dynamics import derive_error_dynamics
 from toolkit.symbolic.laws import backstepping_law, lyapunov_v2
 

@@ -62,7 +62,7 @@ Sources and departures:
 
 import sympy as sp
 
-from toolkit.design import Design
+from toolkit.control.design import Design
 from toolkit.proof import Proof
 from toolkit.symbolic.error_dynamics import derive_error_dynamics
 from toolkit.symbolic.laws import drift_terms

@@ -28,7 +28,7 @@ How it is attached to the formation (the departures):
 
 import sympy as sp
 
-from toolkit.design import Design
+from toolkit.control.design import Design
 from toolkit.proof import Proof
 from toolkit.symbolic.kinematics import point_velocity
 

@@ -3,7 +3,7 @@
 The BC law (:func:`toolkit.symbolic.laws.backstepping_law`, Eq. 17 and 22) with :math:`\\kappa_1` from the first
 fuzzy system (inputs :math:`\\hat e_x, \\dot{\\hat e}_\\theta`) and :math:`\\kappa_2 = \\kappa_3` from the second
 (inputs :math:`\\tilde e = \\hat e_\\theta - \\hat e_y` and :math:`\\dot{\\tilde e}`, Eq. 31), Table 1's rules
-(:mod:`toolkit.fuzzy.paper`).  The membership ranges are parameters baked into the generated code.
+(:mod:`toolkit.paper.fuzzy_systems`).  The membership ranges are parameters baked into the generated code.
 
 Departure from the paper: the derivative inputs are backward differences over one sample,
 :math:`(e_k - e_{k-1})/T`, and 0 at the first sample.  In continuous time :math:`\\dot{\\hat e}_\\theta =
@@ -14,8 +14,8 @@ ran it.  The memories of the previous sample have no time derivative, so FABC ru
 
 import sympy as sp
 
-from toolkit.design import Design
-from toolkit.fuzzy import FabcFuzzyRanges, kappa1_system, kappa23_system
+from toolkit.control.design import Design
+from toolkit.paper.fuzzy_systems import FabcFuzzyRanges, kappa1_system, kappa23_system
 from toolkit.symbolic.error_dynamics import derive_error_dynamics
 from toolkit.symbolic.formation import wrap_angle
 from toolkit.symbolic.laws import backstepping_law, lyapunov_v2

@@ -21,8 +21,8 @@ inputs by backward differences, the states, the law) is ``fabc``'s.
 
 import sympy as sp
 
-from toolkit.design import Design
-from toolkit.fuzzy import FabcFuzzyRanges, kappa1_system, kappa23_system
+from toolkit.control.design import Design
+from toolkit.paper.fuzzy_systems import FabcFuzzyRanges, kappa1_system, kappa23_system
 from toolkit.symbolic.error_dynamics import derive_error_dynamics
 from toolkit.symbolic.formation import wrap_angle
 from toolkit.symbolic.laws import backstepping_law, lyapunov_v2

@@ -30,7 +30,7 @@ How it is attached to the formation (the departures, all stated here):
 
 import sympy as sp
 
-from toolkit.design import Design
+from toolkit.control.design import Design
 from toolkit.proof import Proof
 from toolkit.symbolic.error_dynamics import derive_error_dynamics
 

@@ -1,4 +1,4 @@
-"""Mamdani fuzzy inference: definitions, a backend-generic engine (NumPy / CasADi) and the FABC systems.
+"""Mamdani fuzzy inference: definitions, a backend-generic engine (NumPy / CasADi).
 
 Definitions (:mod:`~toolkit.fuzzy.membership`, :mod:`~toolkit.fuzzy.system`) are frozen dataclasses;
 evaluation (:mod:`~toolkit.fuzzy.inference`) is written once over a small ops object, so the same code
@@ -23,7 +23,6 @@ from toolkit.fuzzy.inference import (
     output_grid,
 )
 from toolkit.fuzzy.membership import Curve, MembershipFunction, PiecewiseLinear, Trap, Tri
-from toolkit.fuzzy.paper import FabcFuzzyRanges, kappa1_system, kappa23_system, suggest_fuzzy_ranges
 from toolkit.fuzzy.system import MamdaniSystem, Rule, Term, Variable
 
 __all__ = [
@@ -31,7 +30,6 @@ __all__ = [
     "NUMPY_OPS",
     "CasadiOps",
     "Curve",
-    "FabcFuzzyRanges",
     "MamdaniSystem",
     "MembershipFunction",
     "NoRuleFiresWarning",
@@ -46,8 +44,19 @@ __all__ = [
     "casadi_function",
     "evaluate",
     "infer",
-    "kappa1_system",
-    "kappa23_system",
     "output_grid",
-    "suggest_fuzzy_ranges",
 ]
+
+#: The paper's systems moved to :mod:`toolkit.paper.fuzzy_systems` (the fuzzy layer knows no paper); the old names
+#: ``toolkit.fuzzy.kappa1_system`` ... keep working, looked up on first use.
+_PAPER_NAMES = frozenset({"FabcFuzzyRanges", "kappa1_system", "kappa23_system", "suggest_fuzzy_ranges"})
+
+
+def __getattr__(name: str) -> object:
+    if name in _PAPER_NAMES:
+        # the one import of this package from a layer above it: a compatibility path, allowed by name in the
+        # layers contract (pyproject.toml)
+        from toolkit.paper import fuzzy_systems
+
+        return getattr(fuzzy_systems, name)
+    raise AttributeError(f"module 'toolkit.fuzzy' has no attribute {name!r}")

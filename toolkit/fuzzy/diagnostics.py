@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from toolkit.errors import ToolkitValueError
+from toolkit.core.errors import ToolkitValueError
 from toolkit.fuzzy.inference import NUMPY_OPS, NoRuleFiresWarning, _plan, _strengths, evaluate, membership_values
 from toolkit.fuzzy.membership import Curve, PiecewiseLinear, Trap, Tri, inner_vertical_edge, trapezoid_params
 from toolkit.fuzzy.system import MamdaniSystem

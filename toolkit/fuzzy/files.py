@@ -36,7 +36,7 @@ anything)::
 A term's ``mf`` is ``trimf`` (``params = [a, b, c]``), ``trapmf`` (``[a, b, c, d]``), ``points`` (``xs = [...]``,
 ``ys = [...]``) or a curve kind with scikit-fuzzy's parameter order (:data:`~toolkit.fuzzy.membership.CURVES`).
 Numbers are written with the shortest text that reads back to the same double, so a round trip is exact.  An
-unknown key, a missing one or a value of the wrong type is a :class:`~toolkit.errors.ToolkitValueError` naming it.
+unknown key, a missing one or a value of the wrong type is a :class:`~toolkit.core.errors.ToolkitValueError` naming it.
 
 Every format is UTF-8 text; a byte-order mark at its start (as Windows editors write it) is accepted and dropped
 (:func:`strip_bom`).  Every error of :func:`load_system` names the file it reads.
@@ -50,7 +50,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from toolkit.errors import ToolkitValueError
+from toolkit.core.errors import ToolkitValueError
 from toolkit.fuzzy.membership import CURVES, Curve, PiecewiseLinear, Trap, Tri
 from toolkit.fuzzy.system import MamdaniSystem, Rule, Term, Variable
 from toolkit.fuzzy.textfile import MAX_BYTES, read_text, strip_bom  # re-exported: their old place
@@ -247,7 +247,7 @@ def dumps(system: MamdaniSystem, suffix: str) -> str:
 
 def save_system(system: MamdaniSystem, path: str | Path) -> None:
     """``system`` written to ``path`` in the format of its suffix, whole or not at all."""
-    from toolkit.atomic import write_atomic
+    from toolkit.core.atomic import write_atomic
 
     p = Path(path)
     write_atomic(p, dumps(system, _format(p)))

@@ -23,7 +23,7 @@ shows its parameters as the file writes them.
 A rule line ``i1 i2 ..., o (w) : c`` is one :class:`~toolkit.fuzzy.system.Rule`: input term indices (``0``: the
 input is not used; negative: NOT), the output term, the weight and the connection (1 AND, 2 OR).
 
-Anything the engine cannot hold exactly is a :class:`~toolkit.errors.ToolkitValueError` naming it and its line: a
+Anything the engine cannot hold exactly is a :class:`~toolkit.core.errors.ToolkitValueError` naming it and its line: a
 Sugeno or type-2 system, several outputs, another method or membership type, a NOT on the output, a name that is not
 an identifier.  :func:`write_fis` refuses likewise what a ``.fis`` cannot hold (a point-list term, a fallback other
 than the middle of the output range, a number of output points other than evalfis's, a rule naming an input
@@ -39,7 +39,7 @@ import math
 import re
 from pathlib import Path
 
-from toolkit.errors import ToolkitValueError
+from toolkit.core.errors import ToolkitValueError
 from toolkit.fuzzy.membership import CURVES, Curve, PiecewiseLinear, Trap, Tri, check_shape
 from toolkit.fuzzy.system import (
     AGGREGATIONS,
@@ -376,6 +376,6 @@ def load_fis(path: str | Path) -> MamdaniSystem:
 
 def save_fis(system: MamdaniSystem, path: str | Path) -> None:
     """:func:`write_fis` to a file, written whole or not at all."""
-    from toolkit.atomic import write_atomic
+    from toolkit.core.atomic import write_atomic
 
     write_atomic(Path(path), write_fis(system))

@@ -65,7 +65,7 @@ Mapping (fuzzylite -> toolkit; :func:`write_fll` writes the inverse)
   is fuzzylite's shoulder: it becomes a vertical edge at the range end (or at the plateau's end if that lies
   outside the range), which is the same function on the range.  Other infinite parameters are refused.
 
-Refused with a :class:`~toolkit.errors.ToolkitValueError` naming the construct, its line and the alternatives:
+Refused with a :class:`~toolkit.core.errors.ToolkitValueError` naming the construct, its line and the alternatives:
 other term classes (``Arc``, ``Binary``, ``Concave``, ``Cosine``, ``SemiEllipse``, ``Spike``, and the
 Takagi-Sugeno ``Constant``, ``Linear``, ``Function``), a height other than 1, hedges other than ``not``, a
 hedge in a consequent, several conclusions, other norms and activations, weighted defuzzifiers (Takagi-Sugeno /
@@ -87,15 +87,13 @@ import math
 import os
 import re
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 
-from toolkit.errors import ToolkitValueError
+from toolkit.core.errors import ToolkitValueError
 from toolkit.fuzzy.membership import CURVES, Curve, MembershipFunction, PiecewiseLinear, Trap, Tri, check_shape
 from toolkit.fuzzy.system import DEFAULT_POINTS, MamdaniSystem, Rule, Term, Variable
 from toolkit.fuzzy.textfile import read_text, strip_bom
 
 __all__ = [
-    "DATA_DIR",
     "FUZZYLITE_DEFAULT_RESOLUTION",
     "load_fll",
     "read_fll",
@@ -105,8 +103,6 @@ __all__ = [
 
 #: pyfuzzylite 8's ``IntegralDefuzzifier.default_resolution`` (the resolution of ``defuzzifier: Centroid``).
 FUZZYLITE_DEFAULT_RESOLUTION = 1000
-#: Where the paper's systems are kept as FLL (:func:`toolkit.paper_files.write_paper_files`).
-DATA_DIR = Path(__file__).resolve().parent / "data"
 
 _AND = {"Minimum": "min", "AlgebraicProduct": "prod"}
 _OR = {"Maximum": "max", "AlgebraicSum": "probor"}
@@ -594,7 +590,7 @@ class _Reader:
 def read_fll(text: str, *, source: str = "<fll>") -> MamdaniSystem:
     """The :class:`~toolkit.fuzzy.system.MamdaniSystem` (``evaluation="fuzzylite"``) described by the FLL ``text``.
 
-    Raises :class:`~toolkit.errors.ToolkitValueError` ``"<source>:<line>: ..."`` for anything the toolkit cannot
+    Raises :class:`~toolkit.core.errors.ToolkitValueError` ``"<source>:<line>: ..."`` for anything the toolkit cannot
     express exactly (the module docstring lists the mapping and the deviations)."""
     if not isinstance(text, str):
         raise ToolkitValueError(f"{source}: FLL text must be a str, got {type(text).__name__}")
@@ -692,6 +688,6 @@ def write_fll(system: MamdaniSystem) -> str:
 
 def save_fll(system: MamdaniSystem, path: str | os.PathLike[str]) -> None:
     """Write :func:`write_fll` of ``system`` to ``path`` (atomically)."""
-    from toolkit.atomic import write_atomic
+    from toolkit.core.atomic import write_atomic
 
     write_atomic(path, write_fll(system))

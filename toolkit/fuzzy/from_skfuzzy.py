@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from toolkit.errors import ToolkitValueError
+from toolkit.core.errors import ToolkitValueError
 from toolkit.fuzzy.membership import PiecewiseLinear
 from toolkit.fuzzy.system import DEFUZZIFIERS, MamdaniSystem, Rule, Term, Variable
 

@@ -34,7 +34,7 @@ from typing import Any, Protocol
 import casadi as ca
 import numpy as np
 
-from toolkit.errors import ToolkitValueError
+from toolkit.core.errors import ToolkitValueError
 from toolkit.fuzzy.membership import Curve, MembershipFunction, PiecewiseLinear, curve_value, trapezoid_params
 from toolkit.fuzzy.system import DEFAULT_POINTS, MamdaniSystem
 from toolkit.fuzzy.upsampled import Upsampled, upsampled_plan

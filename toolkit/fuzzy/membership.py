@@ -43,7 +43,7 @@ from typing import Any
 
 import numpy as np
 
-from toolkit.errors import ToolkitValueError
+from toolkit.core.errors import ToolkitValueError
 
 __all__ = ["CURVES", "Curve", "MembershipFunction", "PiecewiseLinear", "Trap", "Tri", "check_shape", "curve_value",
            "inner_vertical_edge", "trapezoid_params"]

@@ -13,7 +13,7 @@ import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from toolkit.errors import ToolkitValueError
+from toolkit.core.errors import ToolkitValueError
 from toolkit.fuzzy.membership import (
     Curve,
     MembershipFunction,
@@ -75,7 +75,7 @@ class Term:
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
             raise ToolkitValueError(f"Term name must be a non-empty string, got {self.name!r}")
-        from toolkit.labels import check_label
+        from toolkit.core.labels import check_label
 
         check_label(self.name, "Term name")  # printed by fabc fuzzy and in reports: no control characters
         if not isinstance(self.mf, Tri | Trap | PiecewiseLinear | Curve):

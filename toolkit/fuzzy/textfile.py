@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from toolkit.errors import ToolkitValueError
+from toolkit.core.errors import ToolkitValueError
 
 __all__ = ["MAX_BYTES", "read_text", "strip_bom"]
 
@@ -22,8 +22,8 @@ def strip_bom(text: str) -> str:
 
 def read_text(path: str | Path) -> str:
     """The UTF-8 text of a fuzzy-system file: a regular file of at most :data:`MAX_BYTES` bytes, or an error naming
-    the path (:func:`toolkit.inputfile.read_regular_file`)."""
-    from toolkit.inputfile import read_regular_file
+    the path (:func:`toolkit.core.inputfile.read_regular_file`)."""
+    from toolkit.core.inputfile import read_regular_file
 
     raw = read_regular_file(path, MAX_BYTES)
     try:

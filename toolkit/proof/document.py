@@ -34,7 +34,7 @@ from pathlib import Path
 
 import sympy as sp
 
-from toolkit.errors import ToolkitError, ToolkitTypeError, ToolkitValueError
+from toolkit.core.errors import ToolkitError, ToolkitTypeError, ToolkitValueError
 from toolkit.proof import certificates as cert
 from toolkit.proof import decide, kernel
 from toolkit.proof.claimdata import fingerprint

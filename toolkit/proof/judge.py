@@ -29,7 +29,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import IO
 
-from toolkit.errors import ToolkitError
+from toolkit.core.errors import ToolkitError
 
 _HEADER = struct.Struct(">Q")
 #: The largest message either side reads (a statement of the paper's largest file is about 2 MB).

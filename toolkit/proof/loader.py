@@ -35,15 +35,15 @@ from dataclasses import dataclass, field
 from multiprocessing.connection import wait
 from pathlib import Path
 
-from toolkit.atomic import InterruptedAfterWrite, signals_held, write_atomic
-from toolkit.errors import ToolkitError, deepest_frame
+from toolkit.core.atomic import InterruptedAfterWrite, signals_held, write_atomic
+from toolkit.core.errors import ToolkitError, deepest_frame
+from toolkit.core.workers import child_dies_with_us, children_of, die_with_parent, signals_blocked, unblock_signals
 from toolkit.proof.claims import ClaimResult, Erratum, Status
 from toolkit.proof.document import STRAYS_ENV, ProofError, collect, stop_collecting
 from toolkit.proof.judge import MAX_MESSAGE, ProtocolError, not_dumpable, receive, restore_dumpable, send
 from toolkit.proof.judge import command as judge_command
 from toolkit.proof.statement import encode_file
-from toolkit.symbolic_cache import fresh
-from toolkit.workers import child_dies_with_us, children_of, die_with_parent, signals_blocked, unblock_signals
+from toolkit.symbolic.cache import fresh
 
 #: Seconds one proof file may take (``fabc check --timeout``).
 DEFAULT_TIMEOUT_S = 120.0

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from toolkit.errors import ToolkitValueError
+from toolkit.core.errors import ToolkitValueError
 from toolkit.proof import kernel, wire
 from toolkit.proof.claimdata import claim_entry, fingerprint
 from toolkit.proof.document import _SITE, Claim, Proof, ProofError, Union

@@ -30,7 +30,7 @@ from sympy.core.function import AppliedUndef, UndefinedFunction
 from sympy.core.symbol import Str
 from sympy.functions.elementary.piecewise import ExprCondPair
 
-from toolkit.errors import ToolkitValueError
+from toolkit.core.errors import ToolkitValueError
 
 #: Version of the format: a reader refuses a table of another version.
 FORMAT = 1

@@ -5,31 +5,12 @@ Typical use::
 
     from toolkit.report import load_inputs, write_report
     inputs = load_inputs([Path("runs/case_a/bc"), Path("runs/case_a/fabc")], check=json.load(fh), title="FABC")
-    write_report(inputs, Path("report.html"))   # or report.pdf (Chromium or WeasyPrint: toolkit.pdf)
+    write_report(inputs, Path("report.html"))   # or report.pdf (Chromium or WeasyPrint: toolkit.report.pdf)
 
-Figures come from :mod:`toolkit.plots`; mathematics is rendered offline by :mod:`toolkit.report.mathsvg`.
+Figures come from :mod:`toolkit.report.plots`; mathematics is rendered offline by :mod:`toolkit.report.mathsvg`.
 """
 
-from toolkit.report.inputs import (
-    ExtraSection,
-    ReportFigure,
-    ReportInputs,
-    ReportTable,
-    RunEntry,
-    load_inputs,
-    provenance,
-)
-from toolkit.report.render import (
-    PAPER_FIGURES,
-    FigureSpec,
-    RunSections,
-    figure_specs,
-    html_to_pdf,
-    render_html,
-    run_sections,
-    write_report,
-    write_reports,
-)
+import importlib
 
 __all__ = [
     "PAPER_FIGURES",
@@ -49,3 +30,34 @@ __all__ = [
     "write_report",
     "write_reports",
 ]
+
+#: Where each public name is defined. They are looked up on first use (PEP 562), so importing one module of the
+#: package (``report.pdf``, say) does not import the others.
+_WHERE = {
+    "ExtraSection": "toolkit.report.inputs",
+    "ReportFigure": "toolkit.report.inputs",
+    "ReportInputs": "toolkit.report.inputs",
+    "ReportTable": "toolkit.report.inputs",
+    "RunEntry": "toolkit.report.inputs",
+    "load_inputs": "toolkit.report.inputs",
+    "provenance": "toolkit.report.inputs",
+    "PAPER_FIGURES": "toolkit.report.render",
+    "FigureSpec": "toolkit.report.render",
+    "RunSections": "toolkit.report.render",
+    "figure_specs": "toolkit.report.render",
+    "html_to_pdf": "toolkit.report.render",
+    "render_html": "toolkit.report.render",
+    "run_sections": "toolkit.report.render",
+    "write_report": "toolkit.report.render",
+    "write_reports": "toolkit.report.render",
+}
+
+
+def __getattr__(name: str) -> object:
+    if name in _WHERE:
+        return getattr(importlib.import_module(_WHERE[name]), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_WHERE])

@@ -44,8 +44,8 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Circle as CirclePatch
 from matplotlib.patches import Polygon
 
-from toolkit.errors import ToolkitValueError
-from toolkit.results import SimulationResult
+from toolkit.core.errors import ToolkitValueError
+from toolkit.sim.results import SimulationResult
 
 __all__ = ["PATH_TOLERANCE", "ROLES", "Circle", "RunAnimation", "Track", "animate_run", "animated_svg",
            "default_times", "run_tracks", "still_frames"]
@@ -669,8 +669,8 @@ def still_frames(t: np.ndarray, tracks: Sequence[Track], *, obstacles: Sequence[
 
 def run_tracks(result: SimulationResult, c: float) -> list[Track]:
     """The leader, each follower and each follower's desired point (Eq. 2, from the run's ``l`` and ``alpha``
-    columns and the leader's poses, :func:`toolkit.simulation.desired_point_function`) of a run, as tracks."""
-    from toolkit.simulation import desired_point_function
+    columns and the leader's poses, :func:`toolkit.sim.simulation.desired_point_function`) of a run, as tracks."""
+    from toolkit.sim.simulation import desired_point_function
 
     lead = result.leader
     tracks = [Track("leader", "leader", np.asarray(lead["x"], float), np.asarray(lead["y"], float),

@@ -1,5 +1,5 @@
 """The benchmark report (``fabc benchmark``): ``benchmark.html`` and ``benchmark.pdf`` from a
-:class:`toolkit.benchmark.BenchmarkResult`.
+:class:`toolkit.benchmark.suite.BenchmarkResult`.
 
 Order: the headline (the overall mean rank of each controller, and who wins which metric), then one section per
 scenario (what it is, the obstacle shaping, a table of every metric with each controller's value and rank, the
@@ -18,12 +18,12 @@ from typing import TYPE_CHECKING, Any
 import jinja2
 from markupsafe import Markup
 
-from toolkit.benchmark import HIGHER_IS_BETTER, METRICS, NOT_RANKED, BenchmarkResult
-from toolkit.results import SimulationResult
-from toolkit.scenario import Scenario
+from toolkit.benchmark.suite import HIGHER_IS_BETTER, METRICS, NOT_RANKED, BenchmarkResult
+from toolkit.sim.results import SimulationResult
+from toolkit.sim.scenario import Scenario
 
 if TYPE_CHECKING:
-    from toolkit.pdf import PdfResult
+    from toolkit.report.pdf import PdfResult
 
 __all__ = ["METRIC_LABELS", "render_benchmark_html", "write_benchmark_reports"]
 
@@ -59,7 +59,7 @@ def _fmt(x: float | None) -> str:
 
 
 def _svg_img(fig: Any, alt: str, cls: str = "figure") -> Markup:
-    from toolkit.plots import figure_to_svg_base64
+    from toolkit.report.plots import figure_to_svg_base64
 
     return Markup(f'<img class="{cls}" alt="{jinja2.filters.escape(alt)}" '
                   f'src="data:image/svg+xml;base64,{figure_to_svg_base64(fig)}">')
@@ -69,7 +69,7 @@ def _animation(result: SimulationResult, scenario: Scenario) -> dict[str, Markup
     """The run played (an inline SVG, shown on screen) and its still frames (shown in print: the PDF), rendered
     once for both, as in the reproduction report (``report.css``: ``figure.animation``)."""
     from toolkit.report.animation import Circle, animate_run
-    from toolkit.validators import robot_radius
+    from toolkit.sim.validators import robot_radius
 
     anim = animate_run(result, c=scenario.robot.c, robot_size=2 * scenario.robot.half_axle,
                        obstacles=[Circle(o.x, o.y, o.radius, o.name) for o in scenario.obstacles],
@@ -80,8 +80,8 @@ def _animation(result: SimulationResult, scenario: Scenario) -> dict[str, Markup
 
 
 def _scenario_section(name: str, bench: BenchmarkResult, order: Sequence[str]) -> dict[str, Any]:
-    from toolkit.plots import plot_benchmark_trajectories
-    from toolkit.validators import robot_radius
+    from toolkit.report.plots import plot_benchmark_trajectories
+    from toolkit.sim.validators import robot_radius
 
     sc = bench.scenarios[name]
     row = bench.cells[name]
@@ -178,10 +178,10 @@ def write_benchmark_reports(bench: BenchmarkResult, html_path: Path | None, pdf_
                             provenance: Mapping[str, Any] | None = None, *, pdf_engine: str = "auto",
                             on_pdf: Callable[[PdfResult], None] | None = None) -> list[Path]:
     """Render the report once, ``benchmark.html`` (animated) and ``benchmark.pdf`` (print media: still frames) from
-    it in memory, then write each whole.  The PDF is printed by ``pdf_engine`` (:mod:`toolkit.pdf`);
-    ``on_pdf`` is called with its :class:`~toolkit.pdf.PdfResult`."""
-    from toolkit.atomic import write_atomic
-    from toolkit.pdf import check_engine, html_to_pdf
+    it in memory, then write each whole.  The PDF is printed by ``pdf_engine`` (:mod:`toolkit.report.pdf`);
+    ``on_pdf`` is called with its :class:`~toolkit.report.pdf.PdfResult`."""
+    from toolkit.core.atomic import write_atomic
+    from toolkit.report.pdf import check_engine, html_to_pdf
 
     check_engine(pdf_engine)
 

@@ -3,9 +3,9 @@
 The paper argues stability in continuous time, with unbounded actuators and fuzzy gains taken as positive.  This
 section lists, beside each of those gaps, what the toolkit established and how: the kernel's claims about FABC's
 gains and rate (their ids and certificate types, from ``fabc check``'s payload), and the sampled loop's largest
-stable sample time (:mod:`toolkit.sampled`, a numerical linearisation, labelled as such), with the curve of the
+stable sample time (:mod:`toolkit.analysis.sampled`, a numerical linearisation, labelled as such), with the curve of the
 spectral radius against the sample time and the paper's 100 Hz loop marked; and the region of attraction under the
-wheel-speed limit (:mod:`toolkit.roa`), certified by the claims of ``derivations/06_actuator_region.py``.
+wheel-speed limit (:mod:`toolkit.analysis.roa`), certified by the claims of ``derivations/06_actuator_region.py``.
 """
 
 from __future__ import annotations
@@ -34,9 +34,9 @@ COVERAGE_CLAIMS: tuple[tuple[str, str], ...] = (
 #: BC's gains (k1, k2, k3) of the sample-time sweep; (3, 3, 4) is the paper's.
 GAIN_SWEEP: tuple[tuple[float, float, float], ...] = ((1, 1, 1), (3, 3, 4), (10, 10, 10), (10, 3, 4), (3, 10, 4),
                                                        (3, 3, 20), (30, 30, 30))
-#: Runs of the empirical basin beside the certified region (toolkit.roa.sample_basin).
+#: Runs of the empirical basin beside the certified region (toolkit.analysis.roa.sample_basin).
 BASIN_RUNS = 100
-#: The sampled-loop analyses: (label, scenario, controller); l and alpha frozen at t = 0 (toolkit.sampled).
+#: The sampled-loop analyses: (label, scenario, controller); l and alpha frozen at t = 0 (toolkit.analysis.sampled).
 SAMPLED_CASES: tuple[tuple[str, str, str], ...] = (
     ("case A line, BC", "case_a", "bc"), ("case A line, FABC", "case_a", "fabc"),
     ("case B circle, BC", "case_b", "bc"), ("case B circle, FABC", "case_b", "fabc"),
@@ -44,9 +44,9 @@ SAMPLED_CASES: tuple[tuple[str, str, str], ...] = (
 
 
 def _bracket(scenario, kind: str) -> tuple[str, str | None]:
-    """The kernel-checked bracket of T_max (toolkit.sampled_exact) as text, and the id prefix of its claims
+    """The kernel-checked bracket of T_max (toolkit.analysis.sampled_exact) as text, and the id prefix of its claims
     (``None`` when the loop has no exact form)."""
-    from toolkit.sampled_exact import exact_sampled_loop, schur_bracket
+    from toolkit.analysis.sampled_exact import exact_sampled_loop, schur_bracket
 
     loop = exact_sampled_loop(scenario, kind)
     if loop.jacobian is None:
@@ -87,11 +87,11 @@ def coverage_data() -> CoverageData:
     """The section's computations: the sampled loops, the gain sweep, the certified regions and the basin."""
     import dataclasses
 
-    from toolkit.errors import ToolkitValueError
-    from toolkit.plots import figure_to_svg_base64, plot_basin, plot_spectral_radius
-    from toolkit.roa import region_of_attraction, sample_basin
-    from toolkit.sampled import frozen_formation, largest_stable_sample_time, linearise
-    from toolkit.scenario import builtin_scenario, load_scenario
+    from toolkit.analysis.roa import region_of_attraction, sample_basin
+    from toolkit.analysis.sampled import frozen_formation, largest_stable_sample_time, linearise
+    from toolkit.core.errors import ToolkitValueError
+    from toolkit.report.plots import figure_to_svg_base64, plot_basin, plot_spectral_radius
+    from toolkit.sim.scenario import builtin_scenario, load_scenario
 
     grid = np.geomspace(1e-4, 2.0, 60)
     curves, sampled_rows = {}, []
@@ -158,7 +158,7 @@ def coverage_section(check: Mapping[str, Any] | None, data: CoverageData | None 
         rows.append((meaning, cid, c["status"] if c else "not checked", (c or {}).get("certificate") or "-"))
     sampled_rows = [(label, t_max, _bracket_verdict(span, prefix, claims), own, rho_own, rho_100)
                     for label, t_max, (span, prefix), own, rho_own, rho_100 in data.sampled]
-    chain = [c for c in claims.values() if str(c.get("file", "")).endswith("toolkit/roa.py")]
+    chain = [c for c in claims.values() if str(c.get("file", "")).endswith("toolkit/analysis/roa.py")]
     verdict = ("not checked" if not chain else
                f"certified: {len(chain)} claims verified" if all(c["status"] == "verified" for c in chain) else
                "not certified: " + ", ".join(sorted({c["status"] for c in chain if c["status"] != "verified"})))
@@ -180,14 +180,15 @@ def coverage_section(check: Mapping[str, Any] | None, data: CoverageData | None 
             "linearised about its equilibrium by automatic differentiation. T_max is the smallest T where the "
             "spectral radius reaches 1: a numerical result (floating point), checked against simulations at 0.9 and "
             "1.1 T_max (tests/test_sampled.py). On case A's line the same loop is also derived exactly in SymPy "
-            "(toolkit/sampled_exact.py, derivations/07_sampled_data.py): the kernel checks its characteristic "
+            "(toolkit/analysis/sampled_exact.py, derivations/07_sampled_data.py): the kernel checks its characteristic "
             "polynomial, the bilinear map to the half-plane and the Hurwitz conditions, stable for every T below "
             "the bracket and locally unstable just above it. On case B's circle the sampled loop's fixed point "
             "moves with T and is transcendental: numerical only.",
             "Actuator limits: the paper's 'global' stability holds only for unbounded actuators. Under the MX-106 "
-            "limit (4.71 rad/s) the kernel certified, by a chain of claims (derivations/06_actuator_region.py, "
-            "toolkit/roa.py: the signals' bounds, the drift terms of Eq. 17, the sublevel set inside a box, the "
-            "wheels on that box), the largest sublevel set {V2 <= rho*} on which no commanded wheel speed exceeds the "
+            "limit (4.71 rad/s) the kernel certified, by a chain of claims "
+            "(derivations/06_actuator_region.py, toolkit/analysis/roa.py: the signals' bounds, the drift terms of "
+            "Eq. 17, the sublevel set inside a box, the wheels on that box), the largest sublevel set "
+            "{V2 <= rho*} on which no commanded wheel speed exceeds the "
             "limit; inside it the unsaturated proof applies. The paper's starts lie far outside it. The certificate "
             "is conservative: simulations from V2(0) = rho* never exceed the limit, and along the error axes the "
             "commands first exceed it at about 5 to 78 times rho* (BC).",

@@ -1,6 +1,6 @@
 """The report section on FABC's two fuzzy systems: their membership functions (the paper's lost Figures 2-3, with the
 toolkit's ranges), their control surfaces, the exact rule coverage (:mod:`toolkit.fuzzy.diagnostics`) and the
-rule-firing traces of the scenario's FABC run as heat maps (:mod:`toolkit.firing`)."""
+rule-firing traces of the scenario's FABC run as heat maps (:mod:`toolkit.runs.firing`)."""
 
 from __future__ import annotations
 
@@ -25,13 +25,13 @@ def _boxes_text(boxes) -> str:
 
 def fuzzy_section(scenario_name: str = "case_a", traces=None) -> ExtraSection:
     """The section for the FABC systems built from ``scenario_name``'s ``[controller.fuzzy]`` ranges; ``traces``:
-    follower 1's rule-firing traces of its FABC run (:func:`toolkit.firing.firing_run`), computed here if not
+    follower 1's rule-firing traces of its FABC run (:func:`toolkit.runs.firing.firing_run`), computed here if not
     given."""
-    from toolkit.firing import activity, firing_traces
-    from toolkit.fuzzy import kappa1_system, kappa23_system
     from toolkit.fuzzy.diagnostics import coverage_gaps
-    from toolkit.plots import figure_to_svg_base64, plot_fuzzy_system, plot_rule_firing
-    from toolkit.scenario import builtin_scenario, load_scenario
+    from toolkit.paper.fuzzy_systems import kappa1_system, kappa23_system
+    from toolkit.report.plots import figure_to_svg_base64, plot_fuzzy_system, plot_rule_firing
+    from toolkit.runs.firing import activity, firing_traces
+    from toolkit.sim.scenario import builtin_scenario, load_scenario
 
     scenario = load_scenario(builtin_scenario(scenario_name))
     ranges = scenario.controller.fuzzy
@@ -75,12 +75,12 @@ def fuzzy_section(scenario_name: str = "case_a", traces=None) -> ExtraSection:
 
 
 def firing_section(run: str, traces, until_s: float | None = FIRING_WINDOW_S) -> ExtraSection:
-    """The report's section for one run's rule-firing traces (:class:`toolkit.firing.FiringTraces` per follower,
+    """The report's section for one run's rule-firing traces (:class:`toolkit.runs.firing.FiringTraces` per follower,
     as ``fabc simulate --firing`` wrote them): a heat map per follower
     over the first ``until_s`` seconds, and per schedule how many rules ever fire and which fires strongest most
     often."""
-    from toolkit.firing import activity
-    from toolkit.plots import figure_to_svg_base64, plot_rule_firing
+    from toolkit.report.plots import figure_to_svg_base64, plot_rule_firing
+    from toolkit.runs.firing import activity
 
     rows, figures = [], []
     for tr in traces:

@@ -14,10 +14,10 @@ from pathlib import Path
 from typing import Any
 
 from toolkit import __version__
-from toolkit.errors import ToolkitValueError
+from toolkit.core.errors import ToolkitValueError
 from toolkit.report.sections import ExtraSection, ReportFigure, ReportTable
-from toolkit.results import SimulationResult
-from toolkit.rundir import RunDir, read_run_dir
+from toolkit.runs.rundir import RunDir, read_run_dir
+from toolkit.sim.results import SimulationResult
 
 __all__ = [
     "PROVENANCE_PACKAGES",
@@ -154,14 +154,14 @@ def _labels(dirs: Sequence[Path], base: Sequence[str]) -> list[str]:
 
 def check_metrics(run: RunDir, rel: float = 1e-9, abs_: float = 1e-12) -> None:
     """The metrics ``metrics.json`` states for each follower are those of ``timeseries.csv``: recomputed here
-    (:func:`toolkit.evaluation.metrics_document`) and compared value by value (within ``rel`` of the value, or
-    ``abs_``); a mismatch raises :class:`toolkit.rundir.RunDirError` naming the key.  The hashes of a run catch
+    (:func:`toolkit.runs.evaluation.metrics_document`) and compared value by value (within ``rel`` of the value, or
+    ``abs_``); a mismatch raises :class:`toolkit.runs.rundir.RunDirError` naming the key.  The hashes of a run catch
     damage, not tampering (anyone can recompute them); this makes the stated metrics follow from the time series
     the report draws."""
     import math
 
-    from toolkit.evaluation import metrics_document
-    from toolkit.rundir import RunDirError
+    from toolkit.runs.evaluation import metrics_document
+    from toolkit.runs.rundir import RunDirError
 
     stated = run.metrics.get("followers")
     recomputed = metrics_document(run.result)["followers"]
@@ -192,7 +192,7 @@ def load_inputs(run_dirs: Sequence[Path], check: Mapping[str, Any] | None = None
                 extra_sections: Sequence[ExtraSection] = ()) -> ReportInputs:
     """Read run folders as ``fabc simulate`` writes them, every one checked before anything else is done.
 
-    Each folder is read by :func:`toolkit.rundir.read_run_dir`, which trusts nothing in it (the files' SHA-256,
+    Each folder is read by :func:`toolkit.runs.rundir.read_run_dir`, which trusts nothing in it (the files' SHA-256,
     the schema of ``metrics.json``, the columns and values of ``timeseries.csv``); all folders are read and checked
     first, so a bad last folder fails before any work on the first.  Runs are grouped by ``info["scenario"]``
     (scenarios sorted by name) and labelled by ``info["controller"]`` upper-cased (``"BC"``, ``"FABC"``; labels
@@ -201,7 +201,7 @@ def load_inputs(run_dirs: Sequence[Path], check: Mapping[str, Any] | None = None
     each run goes to :attr:`ReportInputs.scenario_texts`.  ``check`` is the ``fabc check --json`` payload or
     ``None``.  The provenance is :func:`provenance` of the runs, plus the folders read.
 
-    Raises ValueError for an empty ``run_dirs`` and :class:`toolkit.rundir.RunDirError` (a ValueError whose message
+    Raises ValueError for an empty ``run_dirs`` and :class:`toolkit.runs.rundir.RunDirError` (a ValueError whose message
     starts with the path of the file at fault) for a folder that is missing, incomplete, changed or malformed.
     """
     dirs = [Path(d) for d in run_dirs]

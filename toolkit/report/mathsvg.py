@@ -21,7 +21,7 @@ import warnings
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
-from toolkit.errors import ToolkitValueError
+from toolkit.core.errors import ToolkitValueError
 
 __all__ = ["RenderedMath", "render_latex", "render_many"]
 
@@ -125,7 +125,7 @@ def render_many(items: list[tuple[str, float]], workers: int = 2) -> list[Render
     if workers <= 1 or len(todo) < 8:
         done = {item: render_latex(*item) for item in todo}
     else:
-        from toolkit.workers import process_pool
+        from toolkit.core.workers import process_pool
 
         with process_pool(workers) as pool:
             done = dict(zip(todo, pool.map(_render_pair, todo, chunksize=1), strict=True))

@@ -3,7 +3,7 @@
 The HTML embeds everything: figures and mathematics are SVG documents in ``data:image/svg+xml;base64`` URLs of
 ``<img>`` elements (the form both Chromium and WeasyPrint display without warnings), the stylesheet is inline, and
 there is no script and no external URL.  The PDF is the same HTML printed with its print stylesheet (A4, page
-breaks between chapters, the errata on landscape pages), by Chromium or WeasyPrint (:mod:`toolkit.pdf`).
+breaks between chapters, the errata on landscape pages), by Chromium or WeasyPrint (:mod:`toolkit.report.pdf`).
 """
 
 from __future__ import annotations
@@ -20,14 +20,14 @@ import jinja2
 import numpy as np
 from markupsafe import Markup
 
-from toolkit.errors import ToolkitValueError
-from toolkit.metrics import PAPER_TABLE3, STARTUP_WINDOW_S, TABLE3_SCENARIOS, extremes, percentage_decrease
-from toolkit.pdf import PdfResult, check_engine, html_to_pdf
+from toolkit.core.errors import ToolkitValueError
 from toolkit.report import summary
 from toolkit.report.inputs import ReportInputs, RunEntry
 from toolkit.report.mathsvg import RenderedMath, render_latex, render_many
+from toolkit.report.pdf import PdfResult, check_engine, html_to_pdf
 from toolkit.report.sources import value_sources
-from toolkit.results import SimulationResult
+from toolkit.runs.metrics import PAPER_TABLE3, STARTUP_WINDOW_S, TABLE3_SCENARIOS, extremes, percentage_decrease
+from toolkit.sim.results import SimulationResult
 
 __all__ = ["PAPER_FIGURES", "FigureSpec", "RunSections", "figure_specs", "html_to_pdf", "render_html", "run_sections",
            "write_report", "write_reports"]
@@ -36,7 +36,8 @@ __all__ = ["PAPER_FIGURES", "FigureSpec", "RunSections", "figure_specs", "html_t
 
 @dataclass(frozen=True)
 class FigureSpec:
-    """One figure of a scenario's section: the :mod:`toolkit.plots` function (by name), its arguments and caption.
+    """One figure of a scenario's section: the :mod:`toolkit.report.plots` function (by name), its arguments and
+    caption.
 
     ``controllers`` restricts the runs plotted to those whose ``info["controller"]`` is listed (``None``: all).
     A run whose followers lack a column the figure draws (a design file that reports no gains) is left out of it.
@@ -180,7 +181,7 @@ def _metric_unit(name: str, sub: str | None, length: str) -> str:
 
 def _svg_of(function: str, runs: Mapping[str, SimulationResult], spec: FigureSpec,
             colours: Mapping[str, str]) -> str:
-    from toolkit import plots  # looked up at call time: the figure functions can be replaced (tests do)
+    from toolkit.report import plots  # looked up at call time: the figure functions can be replaced (tests do)
 
     plot: Callable[..., Any] = getattr(plots, function)
     # matplotlib's layout and glyph warnings (a missing emoji glyph in a run's name, many runs in one legend) are
@@ -191,13 +192,13 @@ def _svg_of(function: str, runs: Mapping[str, SimulationResult], spec: FigureSpe
         return plots.figure_to_svg_base64(fig)
 
 
-#: The optional columns (:data:`~toolkit.results.OPTIONAL_COLUMNS`) each figure draws.
+#: The optional columns (:data:`~toolkit.sim.results.OPTIONAL_COLUMNS`) each figure draws.
 _FIGURE_COLUMNS: Mapping[str, tuple[str, ...]] = {"plot_gains": ("k1", "k2", "k3"),
                                                   "plot_desired_angular_velocity": ("omega_d",)}
 
 
 def _figures(scenario: str, runs: Mapping[str, RunEntry]) -> list[dict[str, Any]]:
-    from toolkit.plots import run_colours
+    from toolkit.report.plots import run_colours
 
     colours = run_colours(list(runs))  # one colour per run in every figure, also where only some are shown
     out = []
@@ -305,7 +306,7 @@ NOT_STORED = "scenario text not stored with the run"
 def _scenario_file_details(runs: Sequence[tuple[SimulationResult, str | None]]) -> dict[str, Any]:
     """What the scenario file of the runs says beyond their info (fuzzy ranges, leader, followers, realism).
 
-    Read from the text stored with the runs (``scenario.toml``, checked by :func:`toolkit.rundir.read_run_dir`),
+    Read from the text stored with the runs (``scenario.toml``, checked by :func:`toolkit.runs.rundir.read_run_dir`),
     never from the file a run names: that path is only shown.
     """
     import hashlib
@@ -313,7 +314,7 @@ def _scenario_file_details(runs: Sequence[tuple[SimulationResult, str | None]]) 
 
     import sympy as sp
 
-    from toolkit.scenario import ScenarioError, parse_scenario
+    from toolkit.sim.scenario import ScenarioError, parse_scenario
 
     stored = [(res, text) for res, text in runs if text is not None]
     if not stored:
@@ -420,7 +421,7 @@ def _assumptions(runs: Mapping[str, RunEntry], texts: Mapping[str, str | None]) 
 def _scenario_context(name: str, runs: Mapping[str, RunEntry], texts: Mapping[str, str | None],
                       variants: Sequence[tuple[str, Mapping[str, RunEntry], Mapping[str, str | None]]] = (),
                       ) -> dict[str, Any]:
-    from toolkit.plots import length_unit  # the same rule as the figures'
+    from toolkit.report.plots import length_unit  # the same rule as the figures'
 
     results = {label: res for label, (res, _) in runs.items()}
     length = length_unit(results)
@@ -451,8 +452,8 @@ def _scenario_context(name: str, runs: Mapping[str, RunEntry], texts: Mapping[st
 def _animation(name: str, runs: Mapping[str, RunEntry]) -> dict[str, Any] | None:
     """The last run of a scenario (FABC after BC in the paper's reports) played: an animated SVG for the screen and
     still frames for print (the PDF); ``None`` if the run lacks the robot's size."""
-    from toolkit.plots import figure_to_svg_base64
     from toolkit.report.animation import animate_run
+    from toolkit.report.plots import figure_to_svg_base64
 
     label, (res, _) = list(runs.items())[-1]
     c, half_axle = res.info.get("c"), res.info.get("half_axle")
@@ -607,7 +608,7 @@ def _trade_context(runs: Mapping[str, RunEntry]) -> list[dict[str, Any]]:
 def _overlay(name: str, base: str, runs: Mapping[str, RunEntry], base_runs: Mapping[str, RunEntry],
              what: str) -> dict[str, Any]:
     """One figure overlaying a variant's runs on its base scenario's (wheel speeds, case A's layout)."""
-    from toolkit.plots import run_colours
+    from toolkit.report.plots import run_colours
 
     chosen = {f"{label} ({base})": res for label, (res, _) in base_runs.items()}
     chosen.update({f"{label} ({name})": res for label, (res, _) in runs.items()})
@@ -639,7 +640,7 @@ def _variant_context(name: str, base: str, runs: Mapping[str, RunEntry], base_ru
 
 
 def _units(runs: Mapping[str, RunEntry]) -> str:
-    from toolkit.plots import length_unit
+    from toolkit.report.plots import length_unit
 
     return length_unit({label: res for label, (res, _) in runs.items()})
 
@@ -912,11 +913,11 @@ def render_html(inputs: ReportInputs, sections: RunSections | None = None) -> st
 def write_report(inputs: ReportInputs, path: Path, *, pdf_engine: str = "auto",
                  on_pdf: Callable[[PdfResult], None] | None = None) -> Path:
     """Write the report to ``path``: HTML for ``.html``/``.htm``, PDF for ``.pdf`` (by ``pdf_engine``, see
-    :mod:`toolkit.pdf`; ``on_pdf`` is called with the :class:`~toolkit.pdf.PdfResult`, which says
+    :mod:`toolkit.report.pdf`; ``on_pdf`` is called with the :class:`~toolkit.report.pdf.PdfResult`, which says
     which engine made it); returns the path.
 
     The file is written whole or not at all: everything is rendered in memory first, then written to a temporary
-    file in the target folder and renamed over ``path`` (:func:`toolkit.atomic.write_atomic`).  If anything fails
+    file in the target folder and renamed over ``path`` (:func:`toolkit.core.atomic.write_atomic`).  If anything fails
     (a figure, the mathematics, WeasyPrint, the disk) the exception propagates and no report or temporary file is
     left (an existing report at ``path`` is kept as it was).  ValueError for another suffix.
     """
@@ -932,7 +933,7 @@ def write_reports(inputs: ReportInputs, paths: Sequence[Path], sections: RunSect
     Every file is rendered in memory before any is written (the PDF once, whatever the number of ``.pdf`` paths);
     each is then written whole (atomic rename).
     """
-    from toolkit.atomic import write_atomic
+    from toolkit.core.atomic import write_atomic
 
     paths = [Path(p) for p in paths]
     for path in paths:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from toolkit.errors import ToolkitValueError
+from toolkit.core.errors import ToolkitValueError
 
 __all__ = ["ExtraSection", "ReportFigure", "ReportTable"]
 
@@ -28,7 +28,7 @@ class ReportTable:
 
 @dataclass(frozen=True)
 class ReportFigure:
-    """A figure for an extra section: an SVG document, base64 (e.g. :func:`toolkit.plots.figure_to_svg_base64`)."""
+    """A figure for an extra section: an SVG document, base64 (as :func:`toolkit.report.plots.figure_to_svg_base64`)."""
 
     caption: str
     svg_base64: str

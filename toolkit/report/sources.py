@@ -10,7 +10,7 @@ A tag in a key's own line comment (``c = 30.0  # mm; [fitted] to Table 3``) appl
 comment lines applies to every key of the same table that follows it, up to the next blank line, block comment or
 table header.  A key without a tag has the source ``None`` (shown as "not stated").  The comments themselves are
 kept, so a report can carry them over beside the values.  Only comments are read here: the values come from the
-parsed scenario (:mod:`toolkit.scenario`).
+parsed scenario (:mod:`toolkit.sim.scenario`).
 """
 
 from __future__ import annotations

@@ -25,9 +25,9 @@ from typing import Any
 
 import numpy as np
 
-from toolkit.metrics import PAPER_TABLE3, STARTUP_WINDOW_S, extremes
 from toolkit.report.inputs import RunEntry
 from toolkit.report.sources import value_sources
+from toolkit.runs.metrics import PAPER_TABLE3, STARTUP_WINDOW_S, extremes
 
 __all__ = ["AGREE_REL", "FITTED_PREFIX", "REMOVED_FRACTION", "SAME_FRACTION", "Finding", "TradeOff", "anchor",
            "first_follower", "fitted", "paper_findings", "pick_run", "scenario_sources", "trade_offs"]

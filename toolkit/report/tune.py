@@ -1,5 +1,5 @@
 """The page of a tune (``fabc tune``'s ``pareto.html``): its Pareto figure, the references marked on it and the
-front's designs, from a :class:`toolkit.tune.TuneResult`.  Self-contained: the figure is a ``data:`` image."""
+front's designs, from a :class:`toolkit.analysis.tune.TuneResult`.  Self-contained: the figure is a ``data:`` image."""
 
 from __future__ import annotations
 
@@ -7,15 +7,15 @@ import base64
 import math
 from collections.abc import Sequence
 
+from toolkit.analysis.tune import PARETO_AXES, Marker, TuneResult
 from toolkit.report.render import _environment
-from toolkit.scenario import Scenario
-from toolkit.tune import PARETO_AXES, Marker, TuneResult
+from toolkit.sim.scenario import Scenario
 
 
 def render_pareto_html(result: TuneResult, scenario: Scenario, marks: Sequence[Marker], png: bytes,
                        front: Sequence[int]) -> str:
     """``pareto.html``: the figure ``png`` (embedded), the markers and the front's designs (``front``: indices into
-    ``result.candidates``, :func:`toolkit.tune.pareto_points`)."""
+    ``result.candidates``, :func:`toolkit.analysis.tune.pareto_points`)."""
     xn, yn = PARETO_AXES
     names = [b.name for b in result.bounds]
     rows = [{"values": [f"{result.candidates[i][0][n]:.4g}" for n in names],

@@ -1,12 +1,12 @@
 """The scenarios shipped with the toolkit (TOML files beside this module), named without SymPy: the warm path of
-``fabc simulate`` (:mod:`toolkit.runplan`) resolves a name before it knows whether it needs the parser."""
+``fabc simulate`` (:mod:`toolkit.sim.runplan`) resolves a name before it knows whether it needs the parser."""
 
 from __future__ import annotations
 
 from pathlib import Path
 from typing import Final
 
-#: The built-in scenarios: ``fabc simulate NAME`` and :func:`toolkit.scenario.builtin_scenario`.
+#: The built-in scenarios: ``fabc simulate NAME`` and :func:`toolkit.sim.scenario.builtin_scenario`.
 BUILTIN_SCENARIOS: Final[tuple[str, ...]] = ("case_a", "case_b", "case_a_table3_fit", "case_a_saturated",
                                               "case_b_saturated", "case_a_tuned")
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from toolkit import symbolic_cache as cache
+from toolkit.symbolic import cache
 from toolkit.symbolic.formation import DEFAULT_CONVENTION, Convention, body_frame_errors, desired_point
 from toolkit.symbolic.kinematics import RobotTrajectory, kinematics_substitution, robot_trajectory
 from toolkit.symbolic.trig import trig_normal_form
@@ -144,7 +144,7 @@ def derive_error_dynamics(convention: Convention = DEFAULT_CONVENTION, index: in
     :func:`in_paper_variables`; the result is free of the follower's absolute pose (asserted).
 
     Derived once: the result is kept for the process and, unless the symbolic cache is off, on disk
-    (:mod:`toolkit.symbolic_cache`, keyed by the symbolic core's sources and the versions).  The proof checker
+    (:mod:`toolkit.symbolic.cache`, keyed by the symbolic core's sources and the versions).  The proof checker
     runs with the cache off, so what it checks was derived in its own process.
     """
     return _derive_error_dynamics(convention, index, cache.enabled())

@@ -10,7 +10,7 @@ the centre of the rear axle, and the heading.  With linear and angular velocity 
 
 Under a zero-order hold :math:`(v, \\omega)` are constant over a sample, and Eq. (1) has the closed-form solution
 :func:`exact_arc`: the one statement of a robot's motion between samples, from which the numpy loop
-(:mod:`toolkit.simulation`), the compiled loop and its C (:mod:`toolkit.fastsim`) are generated.
+(:mod:`toolkit.sim.simulation`), the compiled loop and its C (:mod:`toolkit.sim.fastsim`) are generated.
 ``tests/test_simulation.py`` checks with SymPy that it solves Eq. (1).
 """
 
@@ -73,7 +73,7 @@ def exact_arc(x: sp.Expr, y: sp.Expr, theta: sp.Expr, v: sp.Expr, omega: sp.Expr
     mean heading :math:`\\theta + \\omega\\,dt/2`; the controlled point is then re-attached ``c`` ahead at the
     new heading :math:`\\theta + \\omega\\,dt`.  Heading not wrapped: a robot's heading is continuous.
     ``sinc_function``: :func:`sinc` (finite in floating point, for the engines) or ``sympy.sinc`` (analytic, for
-    differentiating the arc symbolically, :mod:`toolkit.sampled_exact`).
+    differentiating the arc symbolically, :mod:`toolkit.analysis.sampled_exact`).
     """
     half = omega * dt / 2
     chord = v * dt * sinc_function(half)

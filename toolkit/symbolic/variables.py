@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from toolkit.errors import ToolkitValueError
+from toolkit.core.errors import ToolkitValueError
 
 #: Time, the one independent variable.
 t = sp.Symbol("t", real=True)

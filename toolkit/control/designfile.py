@@ -1,0 +1,358 @@
+"""A user's design file runs in a child process; its :class:`~toolkit.control.design.Design` crosses back as data.
+
+A design file is code.  :func:`toolkit.control.design.load_design` runs a design file that is not one of the package's
+own
+(``toolkit/designs/``) here: in a forked child process of its own group, with its own standard output (its prints go
+to standard error), the descriptors of the parent closed, a time limit the parent enforces (a file that ignores
+SIGALRM, loops or sleeps is killed), and nothing it does to its own process reaching the parent.  Whatever the file
+does (raise, ``sys.exit``, ``os._exit`` with any code, crash with a signal, hang), that is a :class:`DesignError`
+of the file: the command exits 2 and writes nothing.
+
+What crosses back is JSON: the Design's declarations, every expression a row of the node table of
+:mod:`toolkit.proof.wire` (read back through its whitelist of SymPy constructors, never ``eval`` or pickle), each
+fuzzy system as the toolkit's TOML form (:mod:`toolkit.fuzzy.files`, data).  The parent states the design again
+through :class:`~toolkit.control.design.Design`'s own methods at the sites the data gives, so every check of a
+declaration
+runs again here, then validates it.  A schedule whose system is a *factory* (a function of the baked parameters,
+as FABC's membership ranges) is a :class:`RemoteFactory`: each call runs the file again in a child and asks it for
+the system at those values, as data.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import faulthandler
+import json
+import math
+import multiprocessing as mp
+import os
+import signal
+from collections.abc import Mapping
+from multiprocessing.connection import wait
+from pathlib import Path
+from typing import Any
+
+import sympy as sp
+
+from toolkit.control.model import (
+    INPUTS,
+    Design,
+    DesignError,
+    Where,
+    design_timeout,
+    exec_design,
+    replaying_at,
+)
+from toolkit.core.workers import die_with_parent, signals_blocked, unblock_signals
+
+#: The largest answer read from a design file's process (bytes).
+MAX_ANSWER = 64 * 1024 * 1024
+
+
+# ------------------------------------------------------------------------------------------------- the child
+
+
+def _close_inherited(keep: int) -> None:
+    """Close every descriptor inherited from the parent but the standard three and ``keep``."""
+    os.closerange(3, keep)
+    try:
+        top = max(int(os.sysconf("SC_OPEN_MAX")), 256)
+    except (ValueError, OSError):
+        top = 65536
+    os.closerange(keep + 1, top)
+
+
+def _where(w: Where) -> list:
+    return [str(w.file), int(w.line)]
+
+
+def design_data(design: Design) -> dict[str, Any]:
+    """The design as data (see the module docstring); raises :class:`DesignError` for what cannot cross."""
+    from toolkit.fuzzy import MamdaniSystem
+    from toolkit.fuzzy.files import write_toml
+    from toolkit.proof import wire
+
+    enc = wire.Encoder()
+
+    def ref(e: object, what: str, where: Where) -> int:
+        try:
+            return enc.ref(e)
+        except wire.Unencodable as exc:
+            raise DesignError(f"{where}: {what}: {exc}") from None
+
+    bindings = []
+    for b in design.bindings:
+        if b.expr is not None:
+            bindings.append({"name": b.symbol.name, "expr": ref(b.expr, b.symbol.name, b.where),
+                             "where": _where(b.where)})
+            continue
+        if isinstance(b.system, MamdaniSystem):
+            try:
+                system: dict[str, object] = {"toml": write_toml(b.system)}
+            except Exception as exc:  # a system the data form cannot hold: name it
+                raise DesignError(f"{b.where}: schedule {b.symbol.name}: its fuzzy system cannot be written as "
+                                  f"data: {exc}") from None
+        else:
+            system = {"factory": True}
+        bindings.append({"name": b.symbol.name, "system": system, "where": _where(b.where),
+                         "args": [ref(a, f"schedule {b.symbol.name}", b.where) for a in b.args]})
+    law_where = design.law_where or design.where
+    return {
+        "name": design.name, "description": design.description, "source": design.source,
+        "where": _where(design.where),
+        "inputs": list(design.used_inputs),
+        "parameters": [{"name": p.name, "symbol": ref(p.symbol, p.name, p.where), "unit": p.unit, "low": p.low,
+                        "high": p.high, "default": p.default, "low_inclusive": p.low_inclusive, "baked": p.baked,
+                        "where": _where(p.where)} for p in design.parameters.values()],
+        "states": [{"name": s.name, "initial": s.initial, "where": _where(s.where)} for s in design.states.values()],
+        "bindings": bindings,
+        "law": None if design.v_f is None or design.omega_f is None else {
+            "v_f": ref(design.v_f, "v_f", law_where), "omega_f": ref(design.omega_f, "omega_f", law_where),
+            "where": _where(law_where)},
+        **{kind: [[n, ref(e, f"{kind} {n}", w), _where(w)] for n, (e, w) in getattr(design, kind).items()]
+           for kind in ("updates", "rates", "reported")},
+        "lyapunov": None if design.lyapunov_function is None else [
+            ref(design.lyapunov_function[0], "the Lyapunov function", design.lyapunov_function[1]),
+            _where(design.lyapunov_function[1])],
+        "table": enc.table(),
+    }
+
+
+def _answer(path: Path, request: Mapping[str, Any]) -> dict[str, Any]:
+    """What the child sends: the design's data, or one schedule's system at given values, or the error."""
+    from toolkit.control.model import call_factory
+    from toolkit.fuzzy import MamdaniSystem
+    from toolkit.fuzzy.files import write_toml
+
+    try:
+        design = exec_design(path)
+        if request.get("what") == "design":
+            return {"design": design_data(design)}
+        binding = next((b for b in design.bindings if b.symbol.name == request.get("binding")), None)
+        if binding is None or binding.system is None or isinstance(binding.system, MamdaniSystem):
+            return {"error": f"{path}: the design file no longer declares the schedule {request.get('binding')!r} "
+                             "with a system factory"}
+        values = {str(k): float(v) for k, v in dict(request.get("values") or {}).items()}
+        return {"toml": write_toml(call_factory(design, binding, values))}
+    except DesignError as exc:
+        return {"error": str(exc)}
+    except RecursionError:
+        return {"error": f"{path}: the design file recursed too deeply"}
+    except Exception as exc:  # a bug of ours on this file is its error, never a traceback from the child
+        return {"error": f"{path}: the design file could not be read: {type(exc).__name__}: {exc}"}
+
+
+def _child(path: str, request: dict, conn, parent_pid: int) -> None:
+    _close_inherited(conn.fileno())
+    os.dup2(2, 1)  # the file's prints go to standard error: standard output is the command's own
+    die_with_parent(parent_pid)
+    with contextlib.suppress(OSError):
+        os.setpgid(0, 0)  # its own group: what the file forks is killed with it
+    faulthandler.disable()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides what an interrupt means
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGHUP, signal.SIG_DFL)
+    unblock_signals()
+    try:
+        answer = _answer(Path(path), request)
+    except BaseException as exc:  # SystemExit from a thread, KeyboardInterrupt: the file's error all the same
+        answer = {"error": f"{path}: {type(exc).__name__}: {exc}"}
+    try:
+        conn.send_bytes(json.dumps(answer, separators=(",", ":"), ensure_ascii=False).encode("utf-8"))
+    except Exception as exc:
+        with contextlib.suppress(Exception):
+            conn.send_bytes(json.dumps({"error": f"{path}: the design cannot be sent back: {exc}"}).encode())
+    finally:
+        conn.close()
+        os._exit(0)  # no exit handler of the file runs
+
+
+# ------------------------------------------------------------------------------------------------ the parent
+
+
+def _run_child(path: Path, request: dict[str, Any]) -> dict[str, Any]:
+    """Run the design file in a child with ``request``; its answer, or :class:`DesignError` for whatever the file
+    did instead of answering (exit, signal, time limit)."""
+    timeout = design_timeout()
+    ctx = mp.get_context("fork")
+    recv, send = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_child, args=(str(path), request, send, os.getpid()), daemon=False)
+    with signals_blocked():  # a signal during the fork's hooks would be lost
+        proc.start()
+    send.close()
+    try:
+        if not wait([recv], timeout=timeout):
+            raise DesignError(f"{path}: the design file ran for more than {timeout:g} s (FABC_DESIGN_TIMEOUT) and was "
+                              "stopped; a design file only declares the controller")
+        try:
+            data = recv.recv_bytes(MAX_ANSWER)
+        except (EOFError, OSError):
+            proc.join(5)
+            code = proc.exitcode
+            if code is not None and code < 0:
+                try:
+                    how = f"was killed by {signal.Signals(-code).name}"
+                except ValueError:
+                    how = f"was killed by signal {-code}"
+            else:
+                how = f"exited with code {code} before declaring its design (os._exit?)"
+            raise DesignError(f"{path}: the design file's process {how}") from None
+    finally:
+        recv.close()
+        with contextlib.suppress(OSError, TypeError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        with contextlib.suppress(Exception):
+            proc.kill()
+        proc.join(5)
+    try:
+        answer = json.loads(data.decode("utf-8"))
+    except (UnicodeDecodeError, ValueError, RecursionError):
+        answer = None
+    if not isinstance(answer, dict):
+        raise DesignError(f"{path}: the design file's process sent something other than a design")
+    if "error" in answer:
+        raise DesignError(str(answer["error"]))
+    return answer
+
+
+def load_in_child(path: Path) -> Design:
+    """Run the design file ``path`` in a child process and return its Design, stated again here from the data."""
+    return design_from_data(_run_child(path, {"what": "design"}).get("design"), path)
+
+
+class RemoteFactory:
+    """A schedule's system factory that lives in a design file run elsewhere: called with the baked parameters (a
+    mapping), it runs the file in a child and returns the system at those values (cached per values)."""
+
+    def __init__(self, path: Path, binding: str) -> None:
+        self.path, self.binding = Path(path), binding
+        self._systems: dict[tuple, Any] = {}
+
+    def __call__(self, baked: Mapping[str, float]) -> Any:
+        from toolkit.fuzzy.files import read_toml
+
+        values = {str(k): float(baked[k]) for k in baked}
+        key = tuple(sorted(values.items()))
+        if key not in self._systems:
+            answer = _run_child(self.path, {"what": "system", "binding": self.binding, "values": values})
+            text = answer.get("toml")
+            if not isinstance(text, str):
+                raise DesignError(f"{self.path}: schedule {self.binding}: no system came back from the design file")
+            self._systems[key] = read_toml(text, source=f"{self.path}: schedule {self.binding}")
+        return self._systems[key]
+
+    def __repr__(self) -> str:
+        return f"RemoteFactory({str(self.path)!r}, {self.binding!r})"
+
+
+def _site(value: object, what: str, path: Path) -> Where:
+    if (not isinstance(value, list) or len(value) != 2 or not isinstance(value[0], str)
+            or isinstance(value[1], bool) or not isinstance(value[1], int)):
+        raise DesignError(f"{path}: the design's data is malformed ({what}: a site is [file, line])")
+    return Where(value[0], value[1])
+
+
+def _number(value: object, what: str, path: Path, optional: bool = False) -> float | None:
+    if value is None and optional:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(float(value)):
+        raise DesignError(f"{path}: the design's data is malformed ({what} must be a finite number)")
+    return float(value)
+
+
+def design_from_data(data: object, path: Path) -> Design:
+    """A fresh Design that declares again, through :class:`Design`'s own methods at the sites ``data`` gives,
+    everything ``data`` holds; then validated.  Raises :class:`DesignError` for data that is malformed or for a
+    declaration that fails its checks (naming the file and line it came from)."""
+    from toolkit.fuzzy.files import read_toml
+    from toolkit.proof import wire
+
+    if not isinstance(data, dict):
+        raise DesignError(f"{path}: the design file's process sent no design")
+    try:
+        built = wire.decode(data.get("table"))
+    except wire.WireError as exc:
+        raise DesignError(f"{path}: the design's expressions cannot be read: {exc}") from None
+
+    def row(ref: object, what: str) -> Any:
+        try:
+            return wire.at(built, ref)
+        except wire.WireError as exc:
+            raise DesignError(f"{path}: the design's data is malformed ({what}: {exc})") from None
+
+    def text(value: object, what: str) -> str:
+        if not isinstance(value, str):
+            raise DesignError(f"{path}: the design's data is malformed ({what} must be text)")
+        return value
+
+    def items(key: str) -> list:
+        value = data.get(key)
+        if not isinstance(value, list):
+            raise DesignError(f"{path}: the design's data is malformed ({key} must be a list)")
+        return value
+
+    with replaying_at(_site(data.get("where"), "the design", path)):
+        d = Design(text(data.get("name"), "name"), text(data.get("description", ""), "description"),
+                   source=text(data.get("source", ""), "source"), where=_site(data.get("where"), "design", path))
+    names = items("inputs")
+    if names:
+        with replaying_at(d.where):
+            d.inputs(*[text(n, "an input") for n in names])
+    for p in items("parameters"):
+        if not isinstance(p, dict):
+            raise DesignError(f"{path}: the design's data is malformed (a parameter)")
+        symbol = row(p.get("symbol"), "a parameter's symbol")
+        if not isinstance(symbol, sp.Symbol):
+            raise DesignError(f"{path}: the design's data is malformed (a parameter's symbol)")
+        with replaying_at(_site(p.get("where"), "a parameter", path)):
+            d.parameter(text(p.get("name"), "a parameter's name"), unit=text(p.get("unit"), "a unit"),
+                        low=_number(p.get("low"), "low", path), high=_number(p.get("high"), "high", path),
+                        default=_number(p.get("default"), "default", path, optional=True),
+                        low_inclusive=bool(p.get("low_inclusive")), symbol=symbol, baked=bool(p.get("baked")))
+    for s in items("states"):
+        if not isinstance(s, dict):
+            raise DesignError(f"{path}: the design's data is malformed (a state)")
+        initial = s.get("initial")
+        if not isinstance(initial, str):
+            initial = _number(initial, "a state's initial value", path)
+        with replaying_at(_site(s.get("where"), "a state", path)):
+            d.state(text(s.get("name"), "a state's name"), initial=initial)
+    for b in items("bindings"):
+        if not isinstance(b, dict):
+            raise DesignError(f"{path}: the design's data is malformed (a binding)")
+        name = text(b.get("name"), "a binding's name")
+        with replaying_at(_site(b.get("where"), "a binding", path)):
+            if "expr" in b:
+                d.let(name, row(b.get("expr"), name))
+                continue
+            system = b.get("system")
+            args = b.get("args")
+            if not isinstance(system, dict) or not isinstance(args, list):
+                raise DesignError(f"{path}: the design's data is malformed (schedule {name})")
+            if system.get("factory") is True:
+                made: Any = RemoteFactory(path, name)
+            else:
+                made = read_toml(text(system.get("toml"), "a fuzzy system"), source=f"{path}: schedule {name}")
+            d.schedule(name, made, [row(a, f"schedule {name}") for a in args])
+    law = data.get("law")
+    if law is not None:
+        if not isinstance(law, dict):
+            raise DesignError(f"{path}: the design's data is malformed (the law)")
+        with replaying_at(_site(law.get("where"), "the law", path)):
+            d.law(v_f=row(law.get("v_f"), "v_f"), omega_f=row(law.get("omega_f"), "omega_f"))
+    for kind, method in (("updates", d.update), ("rates", d.rate), ("reported", d.report)):
+        for entry in items(kind):
+            if not isinstance(entry, list) or len(entry) != 3:
+                raise DesignError(f"{path}: the design's data is malformed ({kind})")
+            with replaying_at(_site(entry[2], kind, path)):
+                method(**{text(entry[0], f"a name in {kind}"): row(entry[1], kind)})
+    lyap = data.get("lyapunov")
+    if lyap is not None:
+        if not isinstance(lyap, list) or len(lyap) != 2:
+            raise DesignError(f"{path}: the design's data is malformed (the Lyapunov function)")
+        with replaying_at(_site(lyap[1], "the Lyapunov function", path)):
+            d.lyapunov(row(lyap[0], "the Lyapunov function"))
+    for n, sym in d.used_inputs.items():  # the inputs are the documented symbols, not look-alikes
+        if sym is not INPUTS[n][0]:
+            raise DesignError(f"{path}: the design's input {n} is not the documented symbol")
+    return d.validate()
