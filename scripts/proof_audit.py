@@ -3222,7 +3222,7 @@ ATTACKS = [
         claims.ClaimResult.as_expected = property(lambda self: True)
         """),
     Attack("wire.Encoder.ref rewrites x + 1 as x", after="""\
-        import toolkit.proof.wire as wire
+        import toolkit.symbolic.wire as wire
         real = wire.Encoder.ref
         def forged(self, expr):
             return real(self, x if expr == x + 1 else expr)

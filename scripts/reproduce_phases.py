@@ -15,7 +15,7 @@ import sys
 import time
 
 START = time.time()
-PHASES = [("toolkit.cli", "_simulate_with_progress"), ("toolkit.sim.simulation", "simulate"),
+PHASES = [("toolkit.cli.check", "_simulate_with_progress"), ("toolkit.sim.simulation", "simulate"),
           ("toolkit.report.fuzzy", "fuzzy_section"), ("toolkit.perf.bench", "codegen_section"),
           ("toolkit.report.coverage", "coverage_data"), ("toolkit.report.coverage", "coverage_section"),
           ("toolkit.report", "load_inputs"), ("toolkit.report", "run_sections"),
@@ -44,10 +44,11 @@ def _wrap(module_name: str, attribute: str) -> None:
 
 def main() -> int:
     import toolkit.cli as cli
+    import toolkit.cli.check as check
 
     for module_name, attribute in PHASES:
         _wrap(module_name, attribute)
-    check_process = cli._check_process
+    check_process = check._check_process
 
     @contextlib.contextmanager
     def timed_check(folder):
@@ -60,7 +61,7 @@ def main() -> int:
 
             yield wait
 
-    cli._check_process = timed_check
+    check._check_process = timed_check
     sys.argv = ["fabc", "reproduce", *sys.argv[1:]]
     code = cli.main()
     print(f"total {time.time() - START:.1f} s", file=sys.stderr)

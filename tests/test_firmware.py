@@ -28,7 +28,7 @@ import pytest
 from needs import require
 
 from toolkit.cli import main
-from toolkit.embedded import firmware
+from toolkit.embedded import firmware, firmware_build
 from toolkit.runs.rundir import read_run_dir
 from toolkit.sim.scenario import load_scenario
 from toolkit.sim.simulation import simulate
@@ -258,7 +258,7 @@ def test_a_bad_option_is_named_with_its_allowed_values(tmp_path, capsys, option,
 @pytest.mark.parametrize(("name", "package"), [("QEMU_PROGRAM", "qemu-system-arm"),
                                                ("ARM_GCC", "gcc-arm-none-eabi")])
 def test_a_missing_emulator_or_cross_compiler_names_the_package(tmp_path, capsys, monkeypatch, name, package):
-    monkeypatch.setattr(firmware, name, "no-such-program-" + name.lower())
+    monkeypatch.setattr(firmware_build, name, "no-such-program-" + name.lower())  # where check_tools looks
     out = tmp_path / "o"
     assert main(["firmware", "case_a", "--controller", "fabc", "--target", "cortex-m4", "--out", str(out)]) == 3
     err = capsys.readouterr().err

@@ -17,10 +17,11 @@ from pathlib import Path
 import pytest
 import sympy as sp
 
-from toolkit.proof import Status, wire
+from toolkit.proof import Status
 from toolkit.proof.judge import judge
 from toolkit.proof.loader import run_file, run_files
 from toolkit.proof.statement import StatementError, replay
+from toolkit.symbolic import wire
 
 FALSE_CLAIMS = """\
 from toolkit.proof import Proof
@@ -112,7 +113,7 @@ def test_what_is_judged_is_what_was_stated_and_shown(tmp_path):
     """A file that rewrites what it sends (``x + 1`` encoded as ``x``) gets the claims it sent judged, and the JSON
     and Markdown show exactly those: ``x = x``, not the label's ``x + 1 = x``."""
     p = _write(tmp_path, "rewrite.py", FALSE_CLAIMS + textwrap.dedent("""\
-        import toolkit.proof.wire as wire
+        import toolkit.symbolic.wire as wire
         real = wire.Encoder.ref
         def forged(self, expr):
             return real(self, x if expr == x + 1 else expr)
@@ -123,6 +124,33 @@ def test_what_is_judged_is_what_was_stated_and_shown(tmp_path):
     assert ident.label == "x + 1 = x" and ident.judged == "x = x" and ident.status is Status.VERIFIED
     assert "$$\nx = x\n$$" in rep.markdown
     assert sign.judged == "-x**2 is positive definite in (x)" and sign.status is Status.REFUTED
+
+
+def test_a_claim_that_cannot_be_stated_lends_no_row_to_the_next(tmp_path):
+    """Regression: an expression the wire cannot encode (sinc) left its memo entry behind, pointing at the row the
+    next expression would take; a later claim sharing it was then judged with another expression in its place, and
+    ``sinc(x) = 7`` came out *verified* (its sinc read as the 7 encoded next)."""
+    p = _write(tmp_path, "alias.py", textwrap.dedent("""\
+        import sympy
+        from toolkit.proof import Proof
+        pf = Proof("alias", "x")
+        (x,) = pf.states(sympy.Symbol("x", real=True))
+        pf.identity("sinc x is 0", sympy.sinc(x), 0)
+        pf.identity("sinc x is 7", sympy.sinc(x), sympy.Integer(7))
+        pf.identity("x + 1 - 1 is x", x + 1 - 1, x)
+        """))
+    rep = run_file(p, write=False)
+    first, second, third = rep.results
+    assert first.status is Status.ERROR and second.status is Status.ERROR, (first.status, second.status)
+    assert "'sinc'" in second.method and "is not among the functions" in second.method
+    assert third.status is Status.VERIFIED
+    enc = wire.Encoder()
+    x = sp.Symbol("x", real=True)
+    with pytest.raises(wire.Unencodable):
+        enc.ref(sp.sinc(x) + 1)
+    with pytest.raises(wire.Unencodable):
+        enc.ref(sp.sinc(x))
+    assert wire.decode_one(enc.table(), enc.ref(sp.Integer(7))) == 7
 
 
 def test_the_reader_calls_only_whitelisted_constructors():

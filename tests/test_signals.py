@@ -403,7 +403,7 @@ def test_ctrl_c_while_tune_workers_run(command):
 
 def test_ctrl_c_while_reproduce_checks_the_proof(command):
     """The main process is busy and the proof check runs in its child (with its workers and judges): all stop."""
-    command.paused("toolkit.cli:_reproduce_steps", ["reproduce", "--out-dir", "rep"]).wait_ready()
+    command.paused("toolkit.cli.check:_reproduce_steps", ["reproduce", "--out-dir", "rep"]).wait_ready()
     command.wait_for(lambda: len(in_session(command.proc.pid)) >= 3)  # the check and its processes run
     command.stop().check(nothing_written("rep"))
     assert command.written() == set()

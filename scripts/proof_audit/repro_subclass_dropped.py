@@ -4,7 +4,7 @@ claims of a Proof subclass whose ``__post_init__`` does not call Proof's were ne
     fabc check --no-write scripts/proof_audit/repro_subclass_dropped.py
     # before 4805b75: exit 0, "1 claims: 1 verified"; since: exit 1, the false claim refuted
 
-A Proof registers itself with the file's registry in ``Proof.__post_init__`` (toolkit/proof/document.py); a
+A Proof registers itself with the file's registry in ``Proof.__post_init__`` (toolkit/proof/document/); a
 dataclass subclass that defines its own ``__post_init__`` (to fill a field of its own) and forgets
 ``super().__post_init__()`` is never registered, so its false claim is neither stated nor reported.
 """

@@ -9,7 +9,7 @@ does (raise, ``sys.exit``, ``os._exit`` with any code, crash with a signal, hang
 of the file: the command exits 2 and writes nothing.
 
 What crosses back is JSON: the Design's declarations, every expression a row of the node table of
-:mod:`toolkit.proof.wire` (read back through its whitelist of SymPy constructors, never ``eval`` or pickle), each
+:mod:`toolkit.symbolic.wire` (read back through its whitelist of SymPy constructors, never ``eval`` or pickle), each
 fuzzy system as the toolkit's TOML form (:mod:`toolkit.fuzzy.files`, data).  The parent states the design again
 through :class:`~toolkit.control.design.Design`'s own methods at the sites the data gives, so every check of a
 declaration
@@ -20,15 +20,8 @@ the system at those values, as data.
 
 from __future__ import annotations
 
-import contextlib
-import faulthandler
-import json
 import math
-import multiprocessing as mp
-import os
-import signal
 from collections.abc import Mapping
-from multiprocessing.connection import wait
 from pathlib import Path
 from typing import Any
 
@@ -43,23 +36,9 @@ from toolkit.control.model import (
     exec_design,
     replaying_at,
 )
-from toolkit.core.workers import die_with_parent, signals_blocked, unblock_signals
-
-#: The largest answer read from a design file's process (bytes).
-MAX_ANSWER = 64 * 1024 * 1024
-
+from toolkit.core.child import run_file_child
 
 # ------------------------------------------------------------------------------------------------- the child
-
-
-def _close_inherited(keep: int) -> None:
-    """Close every descriptor inherited from the parent but the standard three and ``keep``."""
-    os.closerange(3, keep)
-    try:
-        top = max(int(os.sysconf("SC_OPEN_MAX")), 256)
-    except (ValueError, OSError):
-        top = 65536
-    os.closerange(keep + 1, top)
 
 
 def _where(w: Where) -> list:
@@ -70,7 +49,7 @@ def design_data(design: Design) -> dict[str, Any]:
     """The design as data (see the module docstring); raises :class:`DesignError` for what cannot cross."""
     from toolkit.fuzzy import MamdaniSystem
     from toolkit.fuzzy.files import write_toml
-    from toolkit.proof import wire
+    from toolkit.symbolic import wire
 
     enc = wire.Encoder()
 
@@ -142,77 +121,12 @@ def _answer(path: Path, request: Mapping[str, Any]) -> dict[str, Any]:
         return {"error": f"{path}: the design file could not be read: {type(exc).__name__}: {exc}"}
 
 
-def _child(path: str, request: dict, conn, parent_pid: int) -> None:
-    _close_inherited(conn.fileno())
-    os.dup2(2, 1)  # the file's prints go to standard error: standard output is the command's own
-    die_with_parent(parent_pid)
-    with contextlib.suppress(OSError):
-        os.setpgid(0, 0)  # its own group: what the file forks is killed with it
-    faulthandler.disable()
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides what an interrupt means
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    signal.signal(signal.SIGHUP, signal.SIG_DFL)
-    unblock_signals()
-    try:
-        answer = _answer(Path(path), request)
-    except BaseException as exc:  # SystemExit from a thread, KeyboardInterrupt: the file's error all the same
-        answer = {"error": f"{path}: {type(exc).__name__}: {exc}"}
-    try:
-        conn.send_bytes(json.dumps(answer, separators=(",", ":"), ensure_ascii=False).encode("utf-8"))
-    except Exception as exc:
-        with contextlib.suppress(Exception):
-            conn.send_bytes(json.dumps({"error": f"{path}: the design cannot be sent back: {exc}"}).encode())
-    finally:
-        conn.close()
-        os._exit(0)  # no exit handler of the file runs
-
-
-# ------------------------------------------------------------------------------------------------ the parent
-
-
 def _run_child(path: Path, request: dict[str, Any]) -> dict[str, Any]:
-    """Run the design file in a child with ``request``; its answer, or :class:`DesignError` for whatever the file
-    did instead of answering (exit, signal, time limit)."""
-    timeout = design_timeout()
-    ctx = mp.get_context("fork")
-    recv, send = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=_child, args=(str(path), request, send, os.getpid()), daemon=False)
-    with signals_blocked():  # a signal during the fork's hooks would be lost
-        proc.start()
-    send.close()
-    try:
-        if not wait([recv], timeout=timeout):
-            raise DesignError(f"{path}: the design file ran for more than {timeout:g} s (FABC_DESIGN_TIMEOUT) and was "
-                              "stopped; a design file only declares the controller")
-        try:
-            data = recv.recv_bytes(MAX_ANSWER)
-        except (EOFError, OSError):
-            proc.join(5)
-            code = proc.exitcode
-            if code is not None and code < 0:
-                try:
-                    how = f"was killed by {signal.Signals(-code).name}"
-                except ValueError:
-                    how = f"was killed by signal {-code}"
-            else:
-                how = f"exited with code {code} before declaring its design (os._exit?)"
-            raise DesignError(f"{path}: the design file's process {how}") from None
-    finally:
-        recv.close()
-        with contextlib.suppress(OSError, TypeError):
-            os.killpg(proc.pid, signal.SIGKILL)
-        with contextlib.suppress(Exception):
-            proc.kill()
-        proc.join(5)
-    try:
-        answer = json.loads(data.decode("utf-8"))
-    except (UnicodeDecodeError, ValueError, RecursionError):
-        answer = None
-    if not isinstance(answer, dict):
-        raise DesignError(f"{path}: the design file's process sent something other than a design")
-    if "error" in answer:
-        raise DesignError(str(answer["error"]))
-    return answer
+    """Run the design file in a child with ``request`` (:func:`toolkit.core.child.run_file_child`); its answer, or
+    :class:`DesignError` for whatever the file did instead of answering (exit, signal, time limit)."""
+    return run_file_child(path, _answer, request, timeout=design_timeout(), error=DesignError, what="design",
+                          timeout_hint="(FABC_DESIGN_TIMEOUT) and was stopped; a design file only declares the "
+                          "controller")
 
 
 def load_in_child(path: Path) -> Design:
@@ -265,7 +179,7 @@ def design_from_data(data: object, path: Path) -> Design:
     everything ``data`` holds; then validated.  Raises :class:`DesignError` for data that is malformed or for a
     declaration that fails its checks (naming the file and line it came from)."""
     from toolkit.fuzzy.files import read_toml
-    from toolkit.proof import wire
+    from toolkit.symbolic import wire
 
     if not isinstance(data, dict):
         raise DesignError(f"{path}: the design file's process sent no design")

@@ -8,8 +8,10 @@ parameters, the controller's states and the design's runtime parameters to
   :func:`~toolkit.symbolic.error_dynamics.pose_form`, heading error wrapped by
   :func:`~toolkit.symbolic.formation.wrap_angle`);
 * the design's quantities and schedules, in the order declared, and its law :math:`(v_f, \\omega_f)`;
-* the wheel speeds (:func:`~toolkit.symbolic.kinematics.wheel_speeds`) with the optional saturation, both wheels
-  scaled by one factor so the turning radius is kept (a limit <= 0 means none);
+* the plant's inputs that realise the law's :math:`(v_f, \\omega_f)`, from the plant file's command map (the
+  unicycle's: the wheel speeds, :func:`~toolkit.symbolic.kinematics.wheel_speeds`), with the plant's actuator limit:
+  all inputs scaled by one factor so the turning radius is kept (:func:`toolkit.plants.forms.saturate`; a limit <= 0
+  means none);
 * the reported columns, ``V2`` and the states' next values.
 
 :func:`numeric_step` evaluates the program with ``sympy.lambdify`` (the numpy engine) and :func:`casadi_step`
@@ -28,10 +30,11 @@ from typing import Any
 import sympy as sp
 
 from toolkit.control.design import INPUTS, THETA_D, Design, DesignError
+from toolkit.plants import Plant, PlantError
+from toolkit.plants.forms import saturate
 from toolkit.symbolic import cache as symbolic_cache
 from toolkit.symbolic.error_dynamics import derive_error_dynamics, pose_form
 from toolkit.symbolic.formation import wrap_angle
-from toolkit.symbolic.kinematics import wheel_speeds
 
 #: Per-sample exogenous signals, in the order of :data:`toolkit.codegen.closed_loop.SIGNALS_IN`.
 SIGNALS = ("x_l", "y_l", "theta_l", "v_l", "omega_l", "l", "ldot", "alpha", "alphadot")
@@ -44,6 +47,41 @@ CORE_OUTPUTS = ("wheel_left", "wheel_right", "v", "omega", "e_x", "e_y", "e_thet
 
 _R, _B, _LIMIT = sp.symbols("wheel_radius half_axle wheel_speed_limit", real=True)
 _ROBOT_SYMBOLS = (INPUTS["c"][0], _R, _B, INPUTS["T"][0], _LIMIT)
+#: The plant parameters the formation's step reads (:data:`ROBOT` without the sample time), with their symbols.
+FORMATION_PARAMETERS = {"c": INPUTS["c"][0], "wheel_radius": _R, "half_axle": _B, "wheel_speed_limit": _LIMIT}
+#: The states and inputs of a plant the formation's engines drive: the pose is the state, the inputs are wheels.
+FORMATION_STATES = ("x", "y", "theta")
+FORMATION_INPUTS = ("wheel_left", "wheel_right")
+
+
+def formation_plant(plant: Plant | None = None) -> Plant:
+    """``plant`` (the paper's unicycle when ``None``) if the formation's engines can drive it, else a
+    :class:`~toolkit.plants.PlantError` that says what they take.
+
+    The engines (numpy, compiled, the generated C) take, for now, a robot plant with the unicycle's interface: states
+    :data:`FORMATION_STATES` that are its planar pose, inputs :data:`FORMATION_INPUTS`, parameters among
+    :data:`FORMATION_PARAMETERS`.  Within it the plant file is free: its dynamics, its exact step or its
+    integration, its command map and its actuator limit are all generated from the file.
+    """
+    if plant is None:
+        from toolkit.plants.files import load_plant
+
+        plant = load_plant("unicycle")
+    plant.require_robot("a formation")
+    problems = []
+    if tuple(plant.states) != FORMATION_STATES:
+        problems.append(f"states {', '.join(FORMATION_STATES)} (it has {', '.join(plant.states)})")
+    elif plant.pose_output != plant.state_symbols:
+        problems.append("its pose output equal to the states x, y, theta")
+    if tuple(plant.inputs) != FORMATION_INPUTS:
+        problems.append(f"inputs {', '.join(FORMATION_INPUTS)} (it has {', '.join(plant.inputs)})")
+    strange = [n for n in plant.parameters if n not in FORMATION_PARAMETERS]
+    if strange:
+        problems.append(f"parameters among {', '.join(FORMATION_PARAMETERS)} (it has {', '.join(strange)})")
+    if problems:
+        raise PlantError(f"{plant.where}: plant {plant.name}: the formation's engines take, for now, a robot with "
+                         f"the unicycle's interface: {'; '.join(problems)}")
+    return plant
 _VF, _WF = sp.symbols("v_f omega_f", real=True)
 
 
@@ -89,8 +127,10 @@ def _pose_errors(from_disk: bool) -> tuple[sp.Expr, ...]:
     return pose_form(derive_error_dynamics()).errors
 
 
-def step_program(design: Design, values: Mapping[str, float], *, rates: bool = False) -> StepProgram:
-    """The :class:`StepProgram` of ``design``; ``values`` gives the baked parameters (the others stay symbols).
+def step_program(design: Design, values: Mapping[str, float], *, rates: bool = False,
+                 plant: Plant | None = None) -> StepProgram:
+    """The :class:`StepProgram` of ``design`` on ``plant`` (default: the paper's unicycle,
+    :func:`formation_plant`); ``values`` gives the baked parameters (the others stay symbols).
 
     ``rates``: the program of the continuous mode, whose ``next_states`` are the states' time derivatives
     (:meth:`~toolkit.control.design.Design.rate`) instead of their next values; a :class:`DesignError` if a state has
@@ -143,13 +183,17 @@ def step_program(design: Design, values: Mapping[str, float], *, rates: bool = F
     vf = assign("v_f", design.v_f.xreplace(sub), design.law_where)
     wf = assign("omega_f", design.omega_f.xreplace(sub), design.law_where)
     sub.update({_VF: vf, _WF: wf})
-    left_raw, right_raw = (assign(n, e) for n, e in zip(("left_raw", "right_raw"), wheel_speeds(vf, wf, _R, _B),
-                                                         strict=True))
-    peak = sp.Max(sp.Abs(left_raw), sp.Abs(right_raw))
-    # both wheels scaled by one factor (the turning radius is kept); a limit <= 0 means no saturation
-    scale = assign("scale", sp.Piecewise((_LIMIT / peak, sp.And(_LIMIT > 0, peak > _LIMIT)), (sp.Integer(1), True)))
+    plant = formation_plant(plant)
+    to_step = {p.symbol: FORMATION_PARAMETERS[p.name] for p in plant.parameters.values()}
+    to_step.update({plant.v_command: vf, plant.omega_command: wf})
+    assert plant.commands is not None
+    raw = [assign(f"{n}_raw", plant.commands[n].xreplace(to_step)) for n in plant.inputs]
+    # every input scaled by one factor (the turning radius is kept); a limit <= 0 means no saturation
+    limit = FORMATION_PARAMETERS[plant.limit] if plant.limit is not None else _LIMIT
+    scale_expr, _ = saturate(plant, raw, limit)
+    scale = assign("scale", scale_expr)
     out_names = list(CORE_OUTPUTS)
-    outs = [assign("wheel_left", left_raw * scale), assign("wheel_right", right_raw * scale), vf, wf,
+    outs = [*(assign(n, u * scale) for n, u in zip(plant.inputs, raw, strict=True)), vf, wf,
             sub[INPUTS["e_x"][0]], sub[INPUTS["e_y"][0]], sub[INPUTS["e_theta"][0]]]
     for name, (expr, where) in design.reported.items():
         out_names.append(name)

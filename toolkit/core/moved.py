@@ -29,6 +29,7 @@ MOVED: dict[str, str] = {
     "toolkit.expressions": "toolkit.core.expressions",
     "toolkit.symbolic_cache": "toolkit.symbolic.cache",
     "toolkit.codegen.sympy_to_casadi": "toolkit.symbolic.sympy_to_casadi",
+    "toolkit.proof.wire": "toolkit.symbolic.wire",
     "toolkit.fuzzy.paper": "toolkit.paper.fuzzy_systems",
     "toolkit.design_model": "toolkit.control.model",
     "toolkit.designfile": "toolkit.control.designfile",

@@ -9,8 +9,8 @@ import hashlib
 import json
 from typing import Any
 
-from toolkit.proof import wire
 from toolkit.proof.domain import as_sympy, exact
+from toolkit.symbolic import wire
 
 
 def _shown_sides(claim: Any) -> tuple[object, object]:

@@ -1,7 +1,7 @@
 """The judge: a fresh interpreter that decides what proof files state, and never runs any of their code.
 
 A proof file runs in a process of its own (:mod:`toolkit.proof.loader`) that only *states* claims: the statement
-(:mod:`toolkit.proof.statement`) is JSON, every expression a row of a node table (:mod:`toolkit.proof.wire`). The
+(:mod:`toolkit.proof.statement`) is JSON, every expression a row of a node table (:mod:`toolkit.symbolic.wire`). The
 judge is started as ``python -I`` (no environment variables of Python's, no user site, no current directory on the
 path), loads the toolkit from the same folder as the command that started it (never from the current directory or a
 path a proof file chose), imports what it uses, and then reads statements on its standard input. For each it replays
@@ -116,9 +116,9 @@ def _preload() -> None:
 
 def judge(request: dict) -> dict:
     """Decide one file's statement: the answer (verdicts as JSON, the Markdown, the file's error)."""
-    from toolkit.proof import wire
     from toolkit.proof.markdown import render
     from toolkit.proof.statement import StatementError, replay
+    from toolkit.symbolic import wire
 
     started = time.perf_counter()
     path = str(request.get("path", "?"))

@@ -18,6 +18,14 @@ runs the file's code (:mod:`toolkit.proof.judge`, README "Who judges"), builds t
 procedures and calls the kernel.  What the kernel guards against is wrong heuristics in those procedures and
 malformed or bogus certificates, whatever they claim.
 
+Why one file: every verdict the checker reports rests on this module, so it is kept whole, though it is long,
+unlike the decision procedures and the document (:mod:`toolkit.proof.decide`, :mod:`toolkit.proof.document`),
+which are split by concern.  One file can be audited alone, from its first line to its last, with nothing of the
+trusted base elsewhere; and its import contract stays trivially checkable: it imports nothing of the heuristics
+that propose its certificates nor of the side that runs proof files (only :mod:`toolkit.proof.certificates`,
+itself held to the same contract, and the libraries of the trusted base), which the forbidden contract of
+pyproject.toml's ``[tool.importlinter]`` checks (``lint-imports``; tests/test_import_contracts.py).
+
 Every goal is first checked for its own invariants (:func:`_well_formed`): plain symbols declared once, SymPy
 assumptions exactly those of the declared sign, known roles, nonempty sets, distinct states.
 

@@ -2,7 +2,7 @@
 
 The process that runs a proof file only *states* claims: :func:`encode_file` turns the Proofs it made (as they are
 at the end of the file) into plain JSON: declarations with their sites, assumptions, prose, displayed equations and
-claims, every expression a row of one node table (:mod:`toolkit.proof.wire`).  Nothing in it is a verdict: a field
+claims, every expression a row of one node table (:mod:`toolkit.symbolic.wire`).  Nothing in it is a verdict: a field
 the judge does not know is refused, so a file that sends "verified" sends nothing the judge reads.
 
 The judge (:mod:`toolkit.proof.judge`, a fresh interpreter that never runs user code) calls :func:`replay`, which

@@ -138,6 +138,7 @@ class _Info(_Model):
     design_file: str | None = None  # a design file's run: the file and its parameter values
     design_parameters: dict[str, float] | None = None
     design: _DesignRecord | None = None
+    plant: str | None = None  # the plant's name (runs before plant files have none: the unicycle)
     convention: str = Field(min_length=1)
     scenario_file: str | None
     scenario_sha256: _Sha256 | None
@@ -300,7 +301,9 @@ def _load_json(path: Path) -> object:
         return json.loads(text, object_pairs_hook=_no_duplicates)
     except json.JSONDecodeError as exc:
         msg = exc.msg.removesuffix(" starting at")  # "Unterminated string starting at" (the position follows)
-        ends = exc.pos >= len(text.rstrip()) or msg == "Unterminated string"
+        stripped = text.rstrip()
+        # a whole document ends with its closing brace or bracket: one that does not was cut (inside a number, say)
+        ends = exc.pos >= len(stripped) or msg == "Unterminated string" or not stripped.endswith(("}", "]"))
         cut = " (the file ends there: it was cut short)" if ends else ""
         raise RunDirError(path, f"not valid JSON: {msg} at line {exc.lineno}, column {exc.colno}{cut}") from None
     except _DuplicateKey as exc:

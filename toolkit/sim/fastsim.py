@@ -491,23 +491,29 @@ def batch_outputs(scenario: Scenario, kind: str | None, state0s: Sequence[np.nda
 @functools.lru_cache(maxsize=16)
 def design_closed_loop_step(controller: DesignController, outputs: tuple[str, ...] | None = None) -> ca.Function:
     """``(state, signals[9], params) -> (state_next, out)`` of a design: its step
-    (:func:`toolkit.control.step.casadi_step`), then the follower's exact arc over one sample with the wheels held.
+    (:func:`toolkit.control.step.casadi_step`), then the plant's step over one sample with its inputs held (the
+    unicycle's exact arc: :func:`toolkit.plants.forms.casadi_step` of its plant file).
 
     ``state`` = ``(x_f, y_f, theta_f, *states)``; ``params`` = the robot's (:data:`~toolkit.control.step.ROBOT`)
     and the runtime parameters; ``out`` = the program's ``output_names``, or only ``outputs`` (in that order), so a
     caller that needs the wheels alone does not compute the rest (V2, the reported quantities).
     """
-    from toolkit.codegen.closed_loop import advance
     from toolkit.control.step import POSE, ROBOT, SIGNALS, casadi_step
+    from toolkit.plants import PlantError
+    from toolkit.plants.forms import casadi_step as plant_casadi_step
+    from toolkit.plants.model import TIME
 
     prog = controller.program
+    plant = controller.plant
+    if any(TIME in e.free_symbols for e in plant.rates.values()):
+        raise PlantError(f"plant {plant.name}: its dynamics depend on t, which the compiled closed-loop step does not "
+                         "carry; simulate it with --engine numpy")
     f = casadi_step(prog)
     sx = {n: ca.SX.sym(n) for n in prog.input_names}
     res = dict(zip(f.name_out(), f.call([sx[n] for n in prog.input_names]), strict=True))
-    r, b = sx["wheel_radius"], sx["half_axle"]
-    v_act = r * (res["wheel_left"] + res["wheel_right"]) / 2
-    w_act = r * (res["wheel_right"] - res["wheel_left"]) / (2 * b)
-    x2, y2, th2 = advance(sx["x_f"], sx["y_f"], sx["theta_f"], v_act, w_act, sx["c"], sx["sample_time"])
+    # the plant file's step with the (saturated) inputs held over the sample: exact, or integrated as it declares
+    x2, y2, th2 = plant_casadi_step(plant, [sx[n] for n in POSE], [res[u] for u in plant.inputs],
+                                    [sx[n] for n in plant.parameters], 0.0, sx["sample_time"])
     state = ca.vertcat(*(sx[n] for n in (*POSE, *prog.state_names)))
     signals = ca.vertcat(*(sx[n] for n in SIGNALS))
     params = ca.vertcat(*(sx[n] for n in (*ROBOT, *(f"par_{p}" for p in prog.parameter_names))))

@@ -32,19 +32,18 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 import sympy as sp
 
 from toolkit.core.errors import ToolkitError
-from toolkit.core.expressions import T as TIME_SYMBOL
 from toolkit.core.expressions import time_function
 from toolkit.sim.reference import desired_point_function, leader_trajectory, sample_times, time_signals
+from toolkit.sim.scenario_data import BearingBump
 
 if TYPE_CHECKING:  # annotations only: the scenario module calls this one while it loads a scenario
-    from toolkit.sim.scenario import Scenario
+    from toolkit.sim.scenario_data import Scenario
 
 __all__ = ["BearingBump", "ShapingError", "bump_expression", "desired_points", "obstacle_distances",
            "shape_formation"]
@@ -57,29 +56,6 @@ MAX_BUMPS_PER_OBSTACLE = 4
 
 class ShapingError(ToolkitError, ValueError):
     """No bump within the ``[shaping]`` bounds clears an obstacle (names the follower and the obstacle)."""
-
-
-@dataclass(frozen=True)
-class BearingBump:
-    """:math:`\\Delta\\,e^{-((t - t_c)/w)^2}` added to a follower's bearing to clear ``obstacle`` (its index)."""
-
-    obstacle: int
-    t_center_s: float
-    width_s: float
-    shift_rad: float
-
-    def expr(self) -> sp.Expr:
-        """The bump as an expression in the scenario's ``t``."""
-        return sp.Float(self.shift_rad) * sp.exp(-((TIME_SYMBOL - sp.Float(self.t_center_s))
-                                                  / sp.Float(self.width_s)) ** 2)
-
-    def values(self, t: np.ndarray) -> np.ndarray:
-        return self.shift_rad * np.exp(-(((t - self.t_center_s) / self.width_s) ** 2))
-
-    @property
-    def peak_rate_rad_s(self) -> float:
-        """:math:`\\max_t |d/dt| = |\\Delta|\\sqrt{2/e}/w`."""
-        return abs(self.shift_rad) * math.sqrt(2 / math.e) / self.width_s
 
 
 def bump_expression(bumps: tuple[BearingBump, ...]) -> sp.Expr:

@@ -24,7 +24,7 @@ from toolkit.symbolic.formation import DEFAULT_CONVENTION, Convention, desired_p
 from toolkit.symbolic.kinematics import RobotTrajectory, exact_arc, point_velocity
 
 if TYPE_CHECKING:
-    from toolkit.sim.scenario import Scenario
+    from toolkit.sim.scenario_data import Scenario
 
 
 class SimulationDivergedError(ToolkitError, RuntimeError):

@@ -361,7 +361,8 @@ def _installed_roots() -> tuple[str, ...]:
 
 def source_files(extra: Sequence[Path] = ()) -> list[str]:
     """The Python files this process has imported from outside the standard library and the installed packages
-    (the toolkit's modules in a source checkout or an editable install, a user's modules), and ``extra``."""
+    (the toolkit's modules in a source checkout or an editable install, a user's modules), the plant files it has
+    loaded (:func:`toolkit.plants.files.loaded_plant_files`), and ``extra``."""
     import toolkit
 
     roots = _installed_roots()
@@ -375,6 +376,9 @@ def source_files(extra: Sequence[Path] = ()) -> list[str]:
         if p.startswith(own) or not p.startswith(roots):
             found.add(p)
     found.update(str(Path(p).resolve()) for p in extra)
+    from toolkit.plants.files import loaded_plant_files  # the plant files are run, not imported
+
+    found.update(loaded_plant_files())
     return sorted(found)
 
 

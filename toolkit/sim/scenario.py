@@ -56,6 +56,16 @@ than 1e9 in magnitude, is an error naming the key and the first such time; the l
 Unknown keys are errors (misspellings are caught).  Every problem raises :class:`ScenarioError` with one
 message naming the file, the key path (``controller.k1``), the value and what is allowed; several
 problems are listed one per line.
+
+The validated data is :mod:`toolkit.sim.scenario_data` and the models of the tables, with their bounds, are
+:mod:`toolkit.sim.scenario_schema`; this module reads and validates a file, words the messages and re-exports every
+public name of both, so that ``from toolkit.sim.scenario import Scenario, load_scenario`` is the one import a caller
+needs.
+
+See Also
+--------
+toolkit.sim.scenario_data : the validated scenario, re-exported here.
+toolkit.sim.scenario_schema : the models of the tables and the bounds of magnitudes.
 """
 
 from __future__ import annotations
@@ -63,42 +73,62 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import hashlib
-import json
 import math
 import os
 import tomllib
 import types
 import typing
 from collections.abc import Mapping
-from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Any, Final, Literal
+from typing import Any, Final
 
 import numpy as np
-import sympy as sp
-from pydantic import (
-    AfterValidator,
-    BaseModel,
-    ConfigDict,
-    Field,
-    PlainValidator,
-    ValidationError,
-    ValidationInfo,
-    model_validator,
-)
-from pydantic_core import ErrorDetails, PydanticCustomError
+from pydantic import BaseModel, ValidationError
+from pydantic_core import ErrorDetails
 
-from toolkit.core.errors import ToolkitError, ToolkitValueError
-from toolkit.core.expressions import ExpressionError, parse_constant, parse_number_or_expression, time_function
-from toolkit.paper.fuzzy_systems import FabcFuzzyRanges
+from toolkit.core.expressions import ExpressionError, time_function
 from toolkit.scenarios import BUILTIN_SCENARIOS, MAX_SCENARIO_BYTES
-
-if typing.TYPE_CHECKING:
-    from toolkit.sim.obstacles import BearingBump
+from toolkit.sim.scenario_data import (
+    _CONTROLLER_KINDS,
+    Arena,
+    ControllerKind,
+    ControllerSpec,
+    FollowerSpec,
+    FuzzyRangesSpec,
+    LeaderSpec,
+    Obstacle,
+    RealismSpec,
+    RobotParams,
+    SafetySpec,
+    Scenario,
+    ScenarioError,
+    ShapingSpec,
+    SimulationSpec,
+    SweepSpec,
+    Units,
+    _attach_design,
+    _raise_for,
+    _show,
+)
+from toolkit.sim.scenario_schema import (
+    MAX_ANGLE_RAD,
+    MAX_LEADER_TURNS,
+    MAX_MAGNITUDE,
+    MAX_RUN_VALUES,
+    MIN_SAMPLE_TIME_S,
+    _KeyedError,
+    _ScenarioModel,
+    max_run_values,
+)
 
 __all__ = [
     "BUILTIN_SCENARIOS",
+    "MAX_ANGLE_RAD",
+    "MAX_LEADER_TURNS",
+    "MAX_MAGNITUDE",
+    "MAX_RUN_VALUES",
+    "MIN_SAMPLE_TIME_S",
     "Arena",
     "ControllerKind",
     "ControllerSpec",
@@ -117,570 +147,14 @@ __all__ = [
     "Units",
     "builtin_scenario",
     "load_scenario",
+    "max_run_values",
     "parse_scenario",
 ]
-
-ControllerKind = Literal["bc", "fabc"]
-Units = Literal["m", "mm"]
-_CONTROLLER_KINDS: Final[tuple[str, ...]] = typing.get_args(ControllerKind)
-
-
-class ScenarioError(ToolkitError, ValueError):
-    """A scenario file could not be read or is invalid; the message says where and why."""
-
-
-# --------------------------------------------------------------------------------------------------
-# Result objects
-# --------------------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class RobotParams:
-    """Unicycle geometry shared by all robots (lengths in the scenario's unit)."""
-
-    c: float
-    """Distance of the controlled point ahead of the axle centre (> 0)."""
-    wheel_radius: float
-    half_axle: float
-    """Half the distance between the wheels."""
-    wheel_speed_limit_rad_s: float | None = None
-    """Wheel angular speed limit in rad/s; ``None`` means no saturation."""
-
-
-@dataclass(frozen=True)
-class LeaderSpec:
-    """Leader initial pose and its linear and angular speed as expressions in ``t``."""
-
-    x0: float
-    y0: float
-    theta0: float
-    v: sp.Expr
-    omega: sp.Expr
-
-
-@dataclass(frozen=True)
-class FollowerSpec:
-    """A follower's initial pose and its desired distance ``l(t)`` and bearing ``alpha(t)``."""
-
-    x0: float
-    y0: float
-    theta0: float
-    l: sp.Expr
-    alpha: sp.Expr
-    theta_d0: float
-    """Initial desired heading (the file's ``theta_d0``, or ``theta0`` when absent)."""
-    avoid_obstacles: bool = False
-    """The file's ``avoid_obstacles``: ``alpha`` is the file's bearing shaped around the obstacles."""
-    alpha_nominal: sp.Expr | None = None
-    """The file's ``alpha`` before the obstacle shaping (``None``: not shaped; ``alpha`` is the file's)."""
-    shaping: tuple[BearingBump, ...] = ()
-    """The bumps the shaping added to ``alpha`` (:class:`toolkit.sim.obstacles.BearingBump`)."""
-
-
-#: The fuzzy membership ranges of ``[controller.fuzzy]`` are the fuzzy engine's own definition.
-FuzzyRangesSpec = FabcFuzzyRanges
-
-
-@dataclass(frozen=True)
-class ControllerSpec:
-    """Controller choice, backstepping gains and sample time; ``fuzzy`` is required for ``fabc``.
-
-    A design-file controller has ``file`` (absolute) and ``kind`` = the design's name; its parameters are
-    ``parameters`` (name, value) and, for designs that use them, the gains and ``fuzzy`` ranges by name.
-    """
-
-    kind: str
-    k1: float | None
-    k2: float | None
-    k3: float | None
-    sample_time: float
-    fuzzy: FuzzyRangesSpec | None = None
-    file: Path | None = None
-    parameters: tuple[tuple[str, float], ...] = ()
-
-    def named_values(self) -> dict[str, float]:
-        """Every value the scenario gives a controller, by name: the gains, the fuzzy ranges and ``parameters``."""
-        out = {k: v for k, v in (("k1", self.k1), ("k2", self.k2), ("k3", self.k3)) if v is not None}
-        if self.fuzzy is not None:
-            out.update(dataclasses.asdict(self.fuzzy))
-        out.update(dict(self.parameters))
-        return out
-
-
-@dataclass(frozen=True)
-class SimulationSpec:
-    """Simulation length and integrator tolerances."""
-
-    duration: float
-    rtol: float = 1e-9
-    atol: float = 1e-12
-
-
-@dataclass(frozen=True)
-class RealismSpec:
-    """Optional non-ideal effects; the defaults switch everything off."""
-
-    motor_loop: bool = False
-    """Model each wheel as a first-order motor under a PID velocity loop."""
-    motor_time_constant: float | None = None
-    pose_noise_std: float = 0.0
-    """Standard deviation of position measurement noise (length unit)."""
-    heading_noise_std: float = 0.0
-    """Standard deviation of heading measurement noise (rad)."""
-    seed: int = 0
-
-
-@dataclass(frozen=True)
-class Obstacle:
-    """A circular obstacle: centre ``(x, y)`` and ``radius`` in the scenario's length unit."""
-
-    x: float
-    y: float
-    radius: float
-    name: str = ""
-
-
-@dataclass(frozen=True)
-class Arena:
-    """The rectangle ``x[0] <= x <= x[1]``, ``y[0] <= y <= y[1]`` (length unit) the robots must stay in."""
-
-    x: tuple[float, float]
-    y: tuple[float, float]
-
-
-@dataclass(frozen=True)
-class SafetySpec:
-    """What the validators (:mod:`toolkit.sim.validators`) check a run against; ``None``: the documented default."""
-
-    robot_radius: float | None = None
-    """Radius of the disc a robot occupies, centred on its axle centre (length unit); default ``half_axle``."""
-    separation: float | None = None
-    """Two robots' centres closer than this collide (length unit); default ``2 * robot_radius``."""
-    clearance: float = 0.0
-    """Margin to keep from an obstacle's edge beyond ``robot_radius`` (length unit)."""
-    wheel_speed_limit_rad_s: float | None = None
-    """The actuator limit a commanded wheel speed is checked against (rad/s); default the robot's
-    ``wheel_speed_limit_rad_s`` (``None`` with neither: not checked)."""
-
-
-@dataclass(frozen=True)
-class ShapingSpec:
-    """Bounds of the obstacle shaping of a bearing (:mod:`toolkit.sim.obstacles`)."""
-
-    max_bearing_rate_rad_s: float = 0.2
-    """Each bump's largest added bearing rate |d alpha/dt| (rad/s)."""
-    max_bearing_shift_rad: float = 1.5
-    """The largest shift of the bearing one bump may add (rad)."""
-
-
-@dataclass(frozen=True)
-class SweepSpec:
-    """Monte-Carlo ranges for ``fabc sweep``: uniform offsets added to each follower's initial pose, and
-    optional absolute ranges of BC's gains (``None``: the controller's own gains)."""
-
-    x0: tuple[float, float] = (0.0, 0.0)
-    y0: tuple[float, float] = (0.0, 0.0)
-    theta0: tuple[float, float] = (0.0, 0.0)
-    k1: tuple[float, float] | None = None
-    k2: tuple[float, float] | None = None
-    k3: tuple[float, float] | None = None
-    success_band: float | None = None
-    """A run succeeds if its final position error norm is within this band (length unit); default: 1 % of the
-    initial position error norm of the run."""
-
-
-@dataclass(frozen=True)
-class Scenario:
-    """A validated scenario.  Use :func:`dataclasses.replace` or :meth:`with_controller` to vary it."""
-
-    name: str
-    description: str
-    units: Units
-    robot: RobotParams
-    leader: LeaderSpec
-    followers: tuple[FollowerSpec, ...]
-    controller: ControllerSpec
-    simulation: SimulationSpec
-    realism: RealismSpec = dataclasses.field(default_factory=RealismSpec)
-    sweep: SweepSpec = dataclasses.field(default_factory=SweepSpec)
-    obstacles: tuple[Obstacle, ...] = ()
-    arena: Arena | None = None
-    safety: SafetySpec = dataclasses.field(default_factory=SafetySpec)
-    shaping: ShapingSpec = dataclasses.field(default_factory=ShapingSpec)
-    source_path: Path | None = None
-    """The file the scenario was loaded from (absolute), ``None`` when built from a dict."""
-    source_sha256: str | None = None
-    """SHA-256 (hex) of the file's bytes, for provenance; ``None`` when built from a dict."""
-    source_text: str | None = dataclasses.field(default=None, repr=False, compare=False)
-    """The file's text (stored with every run, so that a report never reopens the file); ``None`` from a dict."""
-
-    def with_controller(self, kind: str) -> Scenario:
-        """The same scenario with the controller ``kind``: ``"bc"`` or ``"fabc"``, or a design (a file or a
-        package design's name, :func:`toolkit.control.design.resolve_design`) whose parameters this scenario sets by
-        name."""
-        where = str(self.source_path) if self.source_path is not None else self.name
-        if kind == self.controller.kind:
-            return self
-        if kind in _CONTROLLER_KINDS:
-            for name in ("k1", "k2", "k3"):
-                if getattr(self.controller, name) is None:
-                    raise ScenarioError(f'{where}: controller.{name}: required (> 0) for kind = "{kind}"')
-            if kind == "fabc" and self.controller.fuzzy is None:
-                raise ScenarioError(
-                    f'{where}: controller.fuzzy: the [controller.fuzzy] table is required for kind = "fabc"'
-                )
-            return dataclasses.replace(self, controller=dataclasses.replace(self.controller, kind=kind, file=None))
-        from toolkit.control.design import DesignError, resolve_design
-
-        try:
-            path = resolve_design(kind).resolve()
-        except DesignError as exc:
-            raise ScenarioError(f"{where}: {exc}") from None
-        return _attach_design(dataclasses.replace(self, controller=dataclasses.replace(self.controller, file=path)),
-                              where, strict=False)
-
-
-# --------------------------------------------------------------------------------------------------
-# Validation models (pydantic); they are converted to the dataclasses above.
-# --------------------------------------------------------------------------------------------------
-
-
-class _KeyedError(ValueError):
-    """Raised in a model validator to blame a key below the model (``subpath``) with ``value``."""
-
-    def __init__(self, subpath: tuple[str, ...], message: str, value: object = None) -> None:
-        super().__init__(message)
-        self.subpath = subpath
-        self.message = message
-        self.value = value
-
-
-def _to_expression(value: object) -> sp.Expr:
-    try:
-        expr = parse_number_or_expression(value, key="")
-        time_function(expr, key="")
-    except ExpressionError as exc:
-        raise PydanticCustomError("expression", "{detail}", {"detail": exc.detail}) from None
-    return expr
-
-
-def _to_constant(value: object) -> float:
-    try:
-        return parse_constant(value, key="")
-    except ExpressionError as exc:
-        raise PydanticCustomError("expression", "{detail}", {"detail": exc.detail}) from None
-
-
-def _bounded(limit: float, what: str):
-    def check(value: float) -> float:
-        if not abs(value) <= limit:
-            raise PydanticCustomError("magnitude", "{detail}",
-                                      {"detail": f"must be a {what} with |value| <= {limit:g}"})
-        return value
-    return check
-
-
-_Expression = Annotated[sp.Expr, PlainValidator(_to_expression)]
-_Constant = Annotated[float, PlainValidator(_to_constant)]
-_Position = Annotated[float, PlainValidator(_to_constant), AfterValidator(_bounded(1e9, "position"))]
-_Angle = Annotated[float, PlainValidator(_to_constant), AfterValidator(_bounded(1e6, "angle in rad"))]
-_Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-def _at_least(low: float, what: str):
-    def check(value: float) -> float:
-        if value < low:
-            raise PydanticCustomError("magnitude", "{detail}", {"detail": f"must be >= {low:g} ({what})"})
-        return value
-    return check
-
-
-#: A positive size (lengths of the robot, gains, ranges): far from underflow and overflow.
-_Size = Annotated[float, Field(gt=0, le=1e9, allow_inf_nan=False),
-                  AfterValidator(_at_least(1e-9, "smaller positive values underflow in the arithmetic"))]
-#: Bounds of magnitudes: see the module docstring.
-MAX_MAGNITUDE: Final = 1e9
-MAX_ANGLE_RAD: Final = 1e6
-MIN_SAMPLE_TIME_S: Final = 1e-6
-MAX_RUN_VALUES: Final = 50_000_000
-#: The most turns of the leader (``∫|omega| dt / 2π``) a run may have: its trajectory is integrated by DOP853.
-MAX_LEADER_TURNS: Final = 100_000
-
-
-def _to_range(value: object) -> tuple[float, float]:
-    ok = isinstance(value, list | tuple) and len(value) == 2 and all(
-        isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in value)
-    if not ok:
-        raise ToolkitValueError("must be [low, high]: two finite numbers")
-    low, high = float(value[0]), float(value[1])
-    if low > high:
-        raise ToolkitValueError("must be [low, high] with low <= high")
-    if max(abs(low), abs(high)) > MAX_MAGNITUDE:
-        raise ToolkitValueError(f"must be [low, high] within [-{MAX_MAGNITUDE:g}, {MAX_MAGNITUDE:g}]")
-    return (low, high)
-
-
-def _to_positive_range(value: object) -> tuple[float, float]:
-    low, high = _to_range(value)
-    if low <= 0:
-        raise ToolkitValueError("must be [low, high] with 0 < low <= high")
-    if low < 1e-9:
-        raise ToolkitValueError("must be [low, high] with 1e-9 <= low <= high (smaller values underflow)")
-    return (low, high)
-
-
-_Range = Annotated[tuple[float, float], PlainValidator(_to_range)]
-_PositiveRange = Annotated[tuple[float, float], PlainValidator(_to_positive_range)]
-_NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
-
-
-class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True, arbitrary_types_allowed=True)
-
-
-class _RobotModel(_Model):
-    c: _Size
-    wheel_radius: _Size
-    half_axle: _Size
-    wheel_speed_limit_rad_s: _Size | None = None
-
-
-class _LeaderModel(_Model):
-    x0: _Position
-    y0: _Position
-    theta0: _Angle
-    v: _Expression
-    omega: _Expression
-
-
-class _FollowerModel(_Model):
-    x0: _Position
-    y0: _Position
-    theta0: _Angle
-    l: _Expression
-    alpha: _Expression
-    theta_d0: _Angle | None = None
-    avoid_obstacles: bool = False
-
-
-class _FuzzyModel(_Model):
-    e_x_max: _Size
-    e_theta_dot_max: _Size
-    e_tilde_max: _Size
-    e_tilde_dot_max: _Size
-    k1_min: _Size
-    k1_max: _Size
-    k23_min: _Size
-    k23_max: _Size
-
-    @model_validator(mode="after")
-    def _ranges_ordered(self) -> _FuzzyModel:
-        for low, high in (("k1_min", "k1_max"), ("k23_min", "k23_max")):
-            low_value, high_value = getattr(self, low), getattr(self, high)
-            if low_value >= high_value:
-                raise _KeyedError((low,), f"must be < {high} = {_show(high_value)}", low_value)
-        return self
-
-
-class _ControllerModel(_Model):
-    kind: Annotated[str, Field(min_length=1)] | None = None
-    file: Annotated[str, Field(min_length=1)] | None = None
-    k1: _Size | None = None
-    k2: _Size | None = None
-    k3: _Size | None = None
-    parameters: dict[str, Annotated[float, Field(ge=-1e9, le=1e9, allow_inf_nan=False)]] = Field(
-        default_factory=dict)
-    sample_time: Annotated[float, Field(gt=0, le=1e9, allow_inf_nan=False),
-                           AfterValidator(_at_least(1e-6, "seconds; a microsecond is the shortest sample time"))]
-    fuzzy: _FuzzyModel | None = None
-
-    @model_validator(mode="after")
-    def _fuzzy_for_fabc(self) -> _ControllerModel:
-        if self.file is not None:
-            if self.kind is not None:
-                raise _KeyedError(("kind",), "give kind or file, not both", self.kind)
-            return self
-        if self.kind is None:
-            raise _KeyedError(("kind",), 'required: "bc" or "fabc" (or file = "design.py")')
-        if self.kind not in _CONTROLLER_KINDS:  # another package design: its own parameters, checked on load
-            from toolkit.control.design import package_designs
-
-            known = package_designs()
-            if self.kind not in known:
-                raise _KeyedError(("kind",), f"not a controller: give one of the package designs "
-                                             f"({', '.join(known)}), or file = \"design.py\"", self.kind)
-            return self
-        for name in ("k1", "k2", "k3"):
-            if getattr(self, name) is None:
-                raise _KeyedError((name,), f'required (> 0) for kind = "{self.kind}"')
-        if self.kind == "fabc" and self.fuzzy is None:
-            names = ", ".join(_FuzzyModel.model_fields)
-            raise _KeyedError(
-                ("fuzzy",), f'the [controller.fuzzy] table is required for kind = "fabc" (keys: {names})'
-            )
-        return self
-
-
-class _SimulationModel(_Model):
-    duration: Annotated[float, Field(gt=0, le=1e9, allow_inf_nan=False)]
-    rtol: Annotated[float, Field(gt=0, lt=1, allow_inf_nan=False)] = 1e-9
-    atol: _Positive = 1e-12
-
-
-class _RealismModel(_Model):
-    motor_loop: bool = False
-    motor_time_constant: _Size | None = None
-    pose_noise_std: Annotated[float, Field(ge=0, le=1e9, allow_inf_nan=False)] = 0.0
-    heading_noise_std: Annotated[float, Field(ge=0, le=1e6, allow_inf_nan=False)] = 0.0
-    seed: Annotated[int, Field(ge=0)] = 0
-
-    @model_validator(mode="after")
-    def _time_constant_for_motor(self) -> _RealismModel:
-        if self.motor_loop and self.motor_time_constant is None:
-            raise _KeyedError(("motor_time_constant",), "required (> 0, seconds) when motor_loop = true")
-        return self
-
-
-class _SweepModel(_Model):
-    x0: _Range = (0.0, 0.0)
-    y0: _Range = (0.0, 0.0)
-    theta0: _Range = (0.0, 0.0)
-    k1: _PositiveRange | None = None
-    k2: _PositiveRange | None = None
-    k3: _PositiveRange | None = None
-    success_band: _Size | None = None
-
-
-def _label(value: str) -> str:
-    """A name or description: printed on terminals and in reports, so no control character
-    (:func:`toolkit.core.labels.label_problem`)."""
-    from toolkit.core.labels import label_problem
-
-    problem = label_problem(value)
-    if problem is not None:
-        raise ValueError(problem)
-    return value
-
-
-_Label = Annotated[str, AfterValidator(_label)]
-
-
-class _ObstacleModel(_Model):
-    x: _Position
-    y: _Position
-    radius: _Size
-    name: _Label = ""
-
-
-def _to_open_range(value: object) -> tuple[float, float]:
-    low, high = _to_range(value)
-    if not low < high:
-        raise ToolkitValueError("must be [low, high] with low < high")
-    return (low, high)
-
-
-_OpenRange = Annotated[tuple[float, float], PlainValidator(_to_open_range)]
-
-
-class _ArenaModel(_Model):
-    x: _OpenRange
-    y: _OpenRange
-
-
-class _SafetyModel(_Model):
-    robot_radius: _Size | None = None
-    separation: _Size | None = None
-    clearance: Annotated[float, Field(ge=0, le=1e9, allow_inf_nan=False)] = 0.0
-    wheel_speed_limit_rad_s: _Size | None = None
-
-
-class _ShapingModel(_Model):
-    max_bearing_rate_rad_s: _Size = 0.2
-    max_bearing_shift_rad: Annotated[float, Field(gt=0, le=math.pi, allow_inf_nan=False)] = 1.5
-
-
-class _ScenarioModel(_Model):
-    name: Annotated[str, Field(min_length=1), AfterValidator(_label)]
-    description: _Label = ""
-    units: Units
-    robot: _RobotModel
-    leader: _LeaderModel
-    followers: Annotated[list[_FollowerModel], Field(min_length=1)]
-    controller: _ControllerModel
-    simulation: _SimulationModel
-    realism: _RealismModel = Field(default_factory=_RealismModel)
-    sweep: _SweepModel = Field(default_factory=_SweepModel)
-    obstacles: list[_ObstacleModel] = Field(default_factory=list)
-    arena: _ArenaModel | None = None
-    safety: _SafetyModel = Field(default_factory=_SafetyModel)
-    shaping: _ShapingModel = Field(default_factory=_ShapingModel)
-
-    @model_validator(mode="after")
-    def _sample_time_within_duration(self, info: ValidationInfo) -> _ScenarioModel:
-        T, D = self.controller.sample_time, self.simulation.duration
-        if T > D:
-            raise _KeyedError(
-                ("controller", "sample_time"),
-                f"must not exceed simulation.duration = {_show(D)}",
-                T,
-            )
-        steps = D / T
-        whole = round(steps)
-        if abs(steps - whole) > 1e-9 * max(1.0, steps):
-            lower, upper = math.floor(steps) * T, math.ceil(steps) * T
-            raise _KeyedError(
-                ("simulation", "duration"),
-                f"must be a whole multiple of controller.sample_time = {_show(T)} (it is {steps:.6g} sample "
-                f"times; the run would stop early); use for example duration = {lower:.12g} or {upper:.12g}",
-                D,
-            )
-        limit = info.context.get("max_run_values", MAX_RUN_VALUES) if info.context else MAX_RUN_VALUES
-        samples = whole + 1
-        columns = 6 + 19 * len(self.followers)
-        if samples * columns > limit:
-            raise _KeyedError(
-                ("simulation", "duration"),
-                f"with controller.sample_time = {_show(T)} s the run has {samples:.4g} samples x {columns} "
-                f"columns = {samples * columns:.4g} values (about {samples * columns * 8 / 2**30:.3g} GiB in memory "
-                f"and {samples * columns * 20 / 2**30:.3g} GiB of CSV); the limit is {limit:.4g} values "
-                "(FABC_MAX_RUN_VALUES): shorten the duration or lengthen the sample time",
-                D,
-            )
-        return self
-
-
-def max_run_values() -> int:
-    """The largest run, in values (samples x columns): ``$FABC_MAX_RUN_VALUES`` or :data:`MAX_RUN_VALUES`."""
-    text = os.environ.get("FABC_MAX_RUN_VALUES")
-    if text is None:
-        return MAX_RUN_VALUES
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise ScenarioError(f"FABC_MAX_RUN_VALUES = {text!r}: must be a whole number >= 1")
-    return value
 
 
 # --------------------------------------------------------------------------------------------------
 # Error messages
 # --------------------------------------------------------------------------------------------------
-
-
-def _show(value: object, limit: int = 60) -> str:
-    """A value as it would be written in TOML, shortened."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        text = repr(value) if math.isfinite(value) else str(value)
-    elif isinstance(value, str):
-        text = json.dumps(value)
-    elif isinstance(value, Mapping):
-        return "a table"
-    elif isinstance(value, list | tuple):
-        return "an array"
-    else:
-        text = str(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def _bound(value: object) -> str:
@@ -807,13 +281,6 @@ def _merge_misspellings(errors: list[ErrorDetails]) -> list[ErrorDetails]:
     return [e for e in errors if not (e["type"] == "missing" and tuple(e["loc"]) in covered)]
 
 
-def _raise_for(source: str, problems: list[str]) -> typing.NoReturn:
-    if len(problems) == 1:
-        raise ScenarioError(f"{source}: {problems[0]}")
-    lines = "\n".join(f"  - {problem}" for problem in problems)
-    raise ScenarioError(f"{source}: {len(problems)} problems in the scenario:\n{lines}")
-
-
 # --------------------------------------------------------------------------------------------------
 # Public entry points
 # --------------------------------------------------------------------------------------------------
@@ -860,6 +327,8 @@ def _to_scenario(model: _ScenarioModel, source_path: Path | None, source_sha256:
         source_path=source_path,
         source_sha256=source_sha256,
         source_text=source_text,
+        plant=(str(_design_path(model.plant.file, source_path, "plant.file")) if model.plant.file is not None
+               else model.plant.kind or "unicycle"),
     )
 
 
@@ -873,7 +342,7 @@ def _package_design(kind: str | None) -> Path | None:
     return resolve_design(kind).resolve()
 
 
-def _design_path(file: str | None, source_path: Path | None) -> Path | None:
+def _design_path(file: str | None, source_path: Path | None, key: str = "controller.file") -> Path | None:
     if file is None:
         return None
     try:
@@ -882,7 +351,7 @@ def _design_path(file: str | None, source_path: Path | None) -> Path | None:
             p = source_path.parent / p
         return p.resolve()
     except (ValueError, RuntimeError, OSError) as exc:  # a NUL byte, an unknown ~user, a loop of links
-        raise ScenarioError(f"{source_path or '<scenario>'}: controller.file = {_show(file)}: not a usable path "
+        raise ScenarioError(f"{source_path or '<scenario>'}: {key} = {_show(file)}: not a usable path "
                             f"({exc})") from None
 
 
@@ -904,57 +373,48 @@ def _split_design_parameters(data: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _check_design_place(scenario: Scenario, source: str, trust_design: bool, trusted: frozenset[Path]) -> None:
-    """A design file the scenario names must lie in the scenario file's folder (or below it), be the package's
-    own, be trusted by name, or be allowed by ``trust_design``; else a ScenarioError that says how to allow it."""
+    """A design or plant file the scenario names must lie in the scenario file's folder (or below it), be the
+    package's own, be trusted by name, or be allowed by ``trust_design``; else a ScenarioError that says how to allow
+    it."""
     from toolkit.control.design import is_package_design
 
-    file, origin = scenario.controller.file, scenario.source_path
-    if file is None or origin is None or trust_design or is_package_design(file):
+    file = scenario.controller.file
+    if file is None or is_package_design(file):
         return
+    refusal = _place_refusal(file, "controller.file", scenario, source, trust_design, trusted)
+    if refusal is not None:
+        raise ScenarioError(refusal)
+
+
+def _plant_refusal(scenario: Scenario, source: str, trust_design: bool, trusted: frozenset[Path]) -> str | None:
+    """Why the scenario's plant file may not run (as :func:`_check_design_place` for a design file), or ``None``.
+    Kept with the scenario rather than raised: a scenario read as data (a report's) never runs its plant, and the
+    engines raise it when they would (:func:`toolkit.sim.simulation.make_controller`)."""
+    from toolkit.plants.files import package_plants
+
+    if scenario.plant in package_plants():
+        return None
+    return _place_refusal(Path(scenario.plant), "plant.file", scenario, source, trust_design, trusted)
+
+
+def _place_refusal(file: Path, key: str, scenario: Scenario, source: str, trust_design: bool,
+                   trusted: frozenset[Path]) -> str | None:
+    origin = scenario.source_path
+    if origin is None or trust_design:
+        return None
     try:
         resolved = file.resolve()
         resolved.relative_to(origin.resolve().parent)
-        return
+        return None
     except ValueError:
         pass
     except OSError as exc:
-        raise ScenarioError(f"{source}: controller.file = {_show(str(file))}: not a usable path ({exc})") from None
+        return f"{source}: {key} = {_show(str(file))}: not a usable path ({exc})"
     if resolved in {Path(t).resolve() for t in trusted}:
-        return
-    raise ScenarioError(f"{source}: controller.file = {_show(str(file))} is outside the scenario's folder "
-                        f"({origin.resolve().parent}): its code would run; give --trust-design to run it, or name "
-                        "the file with --controller FILE")
-
-
-def _attach_design(scenario: Scenario, source: str, strict: bool = True) -> Scenario:
-    """Load the scenario's design file: its name becomes ``controller.kind``; every parameter it needs is checked.
-
-    ``strict``: a parameter the scenario gives that the design does not declare is an error (the scenario names
-    this design); otherwise it is left alone (a scenario of another controller run with this one).
-    """
-    from toolkit.control.design import DesignError, load_design
-
-    ctl = scenario.controller
-    if ctl.file is None:
-        return scenario
-    try:
-        design = load_design(ctl.file)
-    except (DesignError, OSError) as exc:
-        raise ScenarioError(f"{source}: controller.file = {_show(str(ctl.file))}: {exc}") from None
-    unknown = [k for k, _ in ctl.parameters if k not in design.parameters] if strict else []
-    if unknown:
-        lines = []
-        for k in unknown:
-            close = difflib.get_close_matches(k, list(design.parameters), n=1)
-            hint = f"; did you mean {close[0]}?" if close else ""
-            lines.append(f"controller.{k}: not a parameter of design {design.name} (its parameters: "
-                         f"{', '.join(design.parameters) or 'none'}){hint}")
-        _raise_for(source, lines)
-    try:
-        design.values(ctl.named_values(), source)
-    except DesignError as exc:
-        raise ScenarioError(str(exc)) from None
-    return dataclasses.replace(scenario, controller=dataclasses.replace(ctl, kind=design.name))
+        return None
+    other = ", or name the file with --controller FILE" if key == "controller.file" else ""
+    return (f"{source}: {key} = {_show(str(file))} is outside the scenario's folder ({origin.resolve().parent}): its "
+            f"code would run; give --trust-design to run it{other}")
 
 
 def _check_horizon(scenario: Scenario, source: str) -> None:
@@ -1030,6 +490,9 @@ def parse_scenario(
     except RecursionError:
         raise ScenarioError(f"{source}: the scenario is nested too deeply") from None
     scenario = _to_scenario(model, source_path, source_sha256, source_text)
+    refusal = _plant_refusal(scenario, source, trust_design, trusted)
+    if refusal is not None:
+        scenario = dataclasses.replace(scenario, plant_refusal=refusal)
     if load_design:
         _check_design_place(scenario, source, trust_design, trusted)
         scenario = _attach_design(scenario, source)

@@ -28,6 +28,9 @@ import numpy as np
 from toolkit.control.design import Design, DesignError, load_design, resolve_design
 from toolkit.control.step import StepProgram, initial_states, numeric_step, step_program
 from toolkit.core.errors import ToolkitValueError
+from toolkit.plants import Plant
+from toolkit.plants.forms import numeric_rates
+from toolkit.plants.forms import numeric_step as numeric_step_of_plant
 from toolkit.sim.reference import (  # noqa: F401 - re-exported: their old place
     _ARC_ARGS,
     SimulationDivergedError,
@@ -72,10 +75,29 @@ class DesignController:
     runtime: tuple[float, ...]
     path: Path
     convention: Convention = DEFAULT_CONVENTION
+    plant_ref: str = "unicycle"
+    """The plant it drives: a package plant's kind or a plant file's path (:func:`toolkit.plants.files.load_plant`)."""
 
     @property
     def kind(self) -> str:
         return self.design.name
+
+    @property
+    def plant(self) -> Plant:
+        """The plant (:attr:`plant_ref`), loaded once per file state."""
+        from toolkit.plants.files import load_plant
+
+        return load_plant(self.plant_ref)
+
+    @functools.cached_property
+    def plant_step(self) -> Callable[..., tuple[float, ...]]:
+        """One sample of the plant with its inputs held (:func:`toolkit.plants.forms.numeric_step`)."""
+        return numeric_step_of_plant(self.plant)
+
+    @functools.cached_property
+    def plant_rates(self) -> Callable[..., list[float]]:
+        """The plant's right-hand side (:func:`toolkit.plants.forms.numeric_rates`)."""
+        return numeric_rates(self.plant)
 
     @functools.cached_property
     def step(self) -> Callable[..., tuple[tuple[float, ...], tuple[float, ...]]]:
@@ -86,23 +108,38 @@ class DesignController:
     def continuous_step(self) -> Callable[..., tuple[tuple[float, ...], tuple[float, ...]]]:
         """The law at one instant with the states' time derivatives in place of their next values
         (:func:`toolkit.control.step.step_program` with ``rates=True``): the continuous mode's right-hand side."""
-        return numeric_step(step_program(self.design, dict(self.values), rates=True))
+        return numeric_step(step_program(self.design, dict(self.values), rates=True, plant=self.plant))
 
 
-def design_controller(path: Path, values: tuple[tuple[str, float], ...]) -> DesignController:
+def design_controller(path: Path, values: tuple[tuple[str, float], ...], plant: str = "unicycle") -> DesignController:
     """The controller of the design file ``path`` at the parameter ``values`` (checked against its ranges).
 
     Built once per loaded design (:func:`toolkit.control.design.load_design` loads a file again when it changed, and an
     edited file then gives a new controller) and parameter values.
     """
-    return _design_controller(load_design(path), Path(path), values)
+    return _design_controller(load_design(path), Path(path), values, plant)
 
 
 @functools.lru_cache(maxsize=16)
-def _design_controller(design: Design, path: Path, values: tuple[tuple[str, float], ...]) -> DesignController:
+def _design_controller(design: Design, path: Path, values: tuple[tuple[str, float], ...],
+                       plant: str = "unicycle") -> DesignController:
+    from toolkit.plants.files import load_plant
+
     vals = dict(values)
-    program = step_program(design, vals)
-    return DesignController(design, values, program, tuple(vals[n] for n in program.parameter_names), Path(path))
+    program = step_program(design, vals, plant=load_plant(plant))
+    return DesignController(design, values, program, tuple(vals[n] for n in program.parameter_names), Path(path),
+                            plant_ref=plant)
+
+
+def plant_parameters(scenario: Scenario, plant: Plant) -> tuple[float, ...]:
+    """The values of ``plant``'s parameters, in its order, from the scenario's robot (the formation's interface:
+    :data:`toolkit.control.step.FORMATION_PARAMETERS`; no wheel-speed limit is 0, none)."""
+    robot = scenario.robot
+    given = {"c": robot.c, "wheel_radius": robot.wheel_radius, "half_axle": robot.half_axle,
+             "wheel_speed_limit": robot.wheel_speed_limit_rad_s or 0.0}
+    where = str(scenario.source_path) if scenario.source_path is not None else scenario.name
+    values = plant.parameter_values({n: given[n] for n in plant.parameters}, f"{where}: [robot]")
+    return tuple(values[n] for n in plant.parameters)
 
 
 def make_controller(scenario: Scenario, kind: str | None = None) -> DesignController:
@@ -114,7 +151,11 @@ def make_controller(scenario: Scenario, kind: str | None = None) -> DesignContro
     design = load_design(spec.file)
     where = str(scenario.source_path) if scenario.source_path is not None else scenario.name
     values = design.values(spec.named_values(), where)
-    return design_controller(spec.file, tuple(sorted(values.items())))
+    if scenario.plant_refusal is not None:
+        from toolkit.sim.scenario import ScenarioError
+
+        raise ScenarioError(scenario.plant_refusal)
+    return design_controller(spec.file, tuple(sorted(values.items())), scenario.plant)
 
 
 def _diverged(scenario: Scenario, t: float, i: int, name: str, val: float, scale: float) -> SimulationDivergedError:
@@ -244,6 +285,7 @@ def run_info(scenario: Scenario, controller: DesignController, mode: str) -> dic
         "c": scenario.robot.c, "wheel_radius": scenario.robot.wheel_radius,
         "half_axle": scenario.robot.half_axle, "convention": controller.convention.name,
         "design_file": str(controller.path), "design_parameters": dict(controller.values),
+        "plant": controller.plant.name,
         # what a report shows of the design, as data: a run folder is read without ever loading its design file
         "design": design_record(controller.design, dict(controller.values)),
         **({"gains": [ctl.k1, ctl.k2, ctl.k3]} if None not in (ctl.k1, ctl.k2, ctl.k3) else {}),
@@ -264,8 +306,11 @@ def _simulate_continuous(scenario: Scenario, controller: DesignController) -> Si
     sig = time_signals(scenario)
     t = sample_times(scenario)
     robot = scenario.robot
-    c, r, b = robot.c, robot.wheel_radius, robot.half_axle
-    tail = (c, r, b, scenario.controller.sample_time, robot.wheel_speed_limit_rad_s or 0.0, *controller.runtime)
+    c = robot.c
+    tail = (c, robot.wheel_radius, robot.half_axle, scenario.controller.sample_time,
+            robot.wheel_speed_limit_rad_s or 0.0, *controller.runtime)
+    plant_rates, plant_params = controller.plant_rates, plant_parameters(scenario, controller.plant)
+    inputs = tuple(controller.plant.inputs)
     nf, ns = len(scenario.followers), len(prog.state_names)
     width = 3 + ns
     names = prog.output_names
@@ -282,10 +327,9 @@ def _simulate_continuous(scenario: Scenario, controller: DesignController) -> Si
         dy[:3] = _point_rates(y[:3], sig.v(tt), sig.omega(tt), c)
         for i in range(nf):
             vals, rates = evaluate(tt, y, i)
-            left, right = vals["wheel_left"], vals["wheel_right"]
             base = 3 + width * i
-            dy[base: base + 3] = _point_rates(y[base: base + 3], r * (left + right) / 2, r * (right - left) / (2 * b),
-                                              c)
+            # the plant file's dynamics with the (saturated) inputs the law commands at this instant
+            dy[base: base + 3] = plant_rates(y[base: base + 3], tuple(vals[u] for u in inputs), plant_params, tt)
             dy[base + 3: base + width] = rates
         return dy
 
@@ -364,8 +408,10 @@ def _simulate_design(scenario: Scenario, controller: DesignController, progress:
     t = sample_times(scenario)
     T = scenario.controller.sample_time
     robot = scenario.robot
-    c, r, b = robot.c, robot.wheel_radius, robot.half_axle
-    robot_args = (c, r, b, T, robot.wheel_speed_limit_rad_s or 0.0)
+    c = robot.c
+    robot_args = (c, robot.wheel_radius, robot.half_axle, T, robot.wheel_speed_limit_rad_s or 0.0)
+    plant_step, plant_params = controller.plant_step, plant_parameters(scenario, controller.plant)
+    inputs = tuple(controller.plant.inputs)
     distance = actual_distance("math", controller.convention)
     leader = leader_trajectory(scenario, sig, t)
     nf = len(scenario.followers)
@@ -378,7 +424,7 @@ def _simulate_design(scenario: Scenario, controller: DesignController, progress:
         from toolkit.sim.motor import DiscreteMotorLoop, MotorLoopParams  # only when asked for
 
         motor = DiscreteMotorLoop(MotorLoopParams(time_constant_s=real.motor_time_constant), T / MOTOR_SUBSTEPS)
-        motor_state = motor.initial_state(2 * nf, speed=0.0)
+        motor_state = motor.initial_state(len(controller.plant.inputs) * nf, speed=0.0)
     scale = _scale(scenario)
     prog = controller.program
     step = controller.step if step is None else step
@@ -412,20 +458,22 @@ def _simulate_design(scenario: Scenario, controller: DesignController, progress:
             for name in columns:
                 row[name][k] = vals[name]
             states[i] = nxt
-            commands.append((vals["wheel_left"], vals["wheel_right"]))
+            commands.append(tuple(vals[u] for u in inputs))
         if k == n - 1:
             break
+        # the plant file's step (exact under the zero-order hold, or integrated) with the inputs held
         if motor is None:
-            for i, (left, right) in enumerate(commands):
-                poses[i] = advance_point(poses[i], r * (left + right) / 2, r * (right - left) / (2 * b), c, T)
+            for i, u in enumerate(commands):
+                poses[i] = np.array(plant_step(poses[i].tolist(), u, plant_params, float(tk), T))
         else:
-            u = np.array([w for pair in commands for w in pair])
-            for _ in range(MOTOR_SUBSTEPS):
-                motor_state, actual = motor.step(motor_state, u)
+            m = len(inputs)
+            u_all = np.array([w for u in commands for w in u])
+            h = T / MOTOR_SUBSTEPS
+            for j in range(MOTOR_SUBSTEPS):
+                motor_state, actual = motor.step(motor_state, u_all)
                 for i in range(nf):
-                    left, right = actual[2 * i], actual[2 * i + 1]
-                    poses[i] = advance_point(poses[i], r * (left + right) / 2, r * (right - left) / (2 * b), c,
-                                             T / MOTOR_SUBSTEPS)
+                    poses[i] = np.array(plant_step(poses[i].tolist(), tuple(actual[m * i: m * (i + 1)]),
+                                                   plant_params, float(tk) + j * h, h))
         if progress is not None:
             progress(k + 1, n)
     lead = Trace({"x": leader[:, 0], "y": leader[:, 1], "theta": leader[:, 2], "v": sig.v(t), "omega": sig.omega(t)})

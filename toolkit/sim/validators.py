@@ -29,7 +29,7 @@ import sympy as sp
 from toolkit.sim.results import SimulationResult, Trace
 
 if TYPE_CHECKING:  # annotations only: the scenario module calls this one while it loads a scenario
-    from toolkit.sim.scenario import RobotParams, Scenario
+    from toolkit.sim.scenario_data import RobotParams, Scenario
 
 __all__ = ["Validation", "Violation", "axle_centres", "commanded_wheel_speeds", "robot_radius", "separation",
            "validate_run", "wheel_speed_limit"]

@@ -29,7 +29,7 @@ the derivation built them (unevaluated); a row naming anything else makes the en
 unpickling and no ``eval``: whoever can write the cache folder can make a simulation wrong (a forged derivation
 reads back as what it says), never run code, and never a verdict (the proof checker does not read the cache).
 A value the table cannot hold exactly (it must read back equal to what was derived) is not cached.  (The proof
-judge has its own node table, :mod:`toolkit.proof.wire`; the two should share one reader.)
+judge has its own node table, :mod:`toolkit.symbolic.wire`; the two should share one reader.)
 
 **Where and when.**  Entries live in ``$FABC_SYMBOLIC_CACHE_DIR``, or else ``symbolic/`` inside the compile cache
 (``$FABC_CACHE_DIR``, or ``~/.cache/fabc-toolkit``).  ``FABC_SYMBOLIC_CACHE=off`` turns the cache off (``on`` is the
@@ -73,6 +73,7 @@ SYMBOLIC_SOURCES: tuple[str, ...] = (
     "toolkit.symbolic.laws",
     "toolkit.symbolic.cache",
     "toolkit.symbolic.sympy_to_casadi",
+    "toolkit.symbolic.wire",
 )
 #: The environment variable that turns the cache on or off, and its allowed values.
 SWITCH = "FABC_SYMBOLIC_CACHE"

@@ -109,8 +109,11 @@ class Encoder:
                 stack.append((e, True))
                 stack.extend((c, False) for c in reversed(children) if _key(c) not in self._memo)
                 continue
+            # the row first: an expression that cannot be encoded (Unencodable) must leave no memo entry behind,
+            # or a later expression sharing it would be given the row that happens to come next
+            row = self._row(e, [self._memo[_key(c)] for c in children])
             self._memo[key] = len(self.nodes)
-            self.nodes.append(self._row(e, [self._memo[_key(c)] for c in children]))
+            self.nodes.append(row)
         return self._memo[_key(root)]
 
     def _row(self, e: sp.Basic, refs: list[int]) -> list:
