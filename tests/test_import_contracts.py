@@ -93,7 +93,9 @@ def test_the_layers_are_at_most_twelve_levels_deep():
     def layer_of(module: str) -> str | None:
         return next((p for p in packages if module == p or module.startswith(p + ".")), None)
 
-    ignored = {tuple(s.strip() for s in rule.split("->")) for rule in _layers_contract().get("ignored_imports", [])}
+    contract = _layers_contract()
+    rules = contract.get("ignore_imports", []) + contract.get("ignored_imports", [])
+    ignored = {tuple(s.strip() for s in rule.split("->")) for rule in rules}
     arrows: dict[str, set[str]] = {p: set() for p in packages}
     for module in graph.modules:
         source = layer_of(module)

@@ -217,3 +217,56 @@ def test_unknown_kinds_and_interfaces_are_refused(tmp_path):
         formation_plant(cart)
     rates = numeric_rates(cart)
     assert rates((0.0, 2.0), (3.0,), (1.5,), 0.0) == [2.0, 2.0]
+
+
+def _fabc(*args: str, cwd=None):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "toolkit.cli", *args], capture_output=True, text=True, timeout=300,
+                          cwd=cwd)
+
+
+def test_fabc_plant_check_verifies_refutes_and_refuses(tmp_path):
+    ok = _fabc("plant", "check", "unicycle")
+    assert ok.returncode == 0, ok.stderr
+    assert "exact step: verified" in ok.stdout and "wheel_left (rad/s)" in ok.stdout
+    wrong = tmp_path / "wrong.py"
+    wrong.write_text(textwrap.dedent("""
+        import sympy
+        from toolkit.plants import Plant
+        p = Plant("drift", "a point drifting at speed u")
+        x = p.state("x", unit="m")
+        u = p.input("u", unit="m/s")
+        p.dynamics(x=u)
+        p.exact_step(x=x + 2 * u * p.dt)   # twice too far: refuted
+    """))
+    refuted = _fabc("plant", "check", str(wrong), "--json")
+    assert refuted.returncode == 1, refuted.stderr
+    import json
+
+    doc = json.loads(refuted.stdout)
+    assert doc["exact_step"]["status"] == "refuted" and doc["states"] == {"x": "m"} and doc["robot"] is False
+    broken = tmp_path / "broken.py"
+    broken.write_text("raise RuntimeError('no plant here')\n")
+    bad = _fabc("plant", "check", str(broken))
+    assert bad.returncode == 2 and "the plant file raised RuntimeError: no plant here" in bad.stderr
+    assert "Traceback" not in bad.stderr
+
+
+def test_a_plant_crosses_the_boundary_whole(tmp_path, unicycle):
+    """The package's unicycle file copied elsewhere runs in a child and comes back as data: the same declarations
+    (named quantities, exact step, limit, command map), the same numbers, the same verdict."""
+    copy = tmp_path / "my_unicycle.py"
+    copy.write_text(package_plants()["unicycle"].read_text())
+    other = load_plant(copy)
+    assert other is not unicycle and list(other.lets) == ["v", "omega"] == list(unicycle.lets)
+    assert other.limit == unicycle.limit and list(other.parameters) == list(unicycle.parameters)
+    assert check_exact_step(other).status == "verified"
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        x, u = rng.uniform(-2, 2, 3), rng.uniform(-5, 5, 2)
+        p = (rng.uniform(1, 300), rng.uniform(10, 100), rng.uniform(50, 200), 0.0)
+        assert numeric_step(other)(x, u, p, 0.0, 0.01) == numeric_step(unicycle)(x, u, p, 0.0, 0.01)
+    assert sp.simplify(other.expand(other.commands["wheel_left"]).subs(other.v_command, 1)
+                       - unicycle.expand(unicycle.commands["wheel_left"]).subs(unicycle.v_command, 1)) == 0

@@ -69,6 +69,7 @@ from toolkit.cli.build import (  # noqa: E402
     _run_fuzzy_codegen,
     _run_fuzzy_convert,
     _run_fuzzy_eval,
+    _run_plant_check,
 )
 from toolkit.cli.check import _check_process as _check_process  # noqa: E402
 from toolkit.cli.check import _run_check, _run_reproduce  # noqa: E402
@@ -321,6 +322,16 @@ def build_parser() -> argparse.ArgumentParser:
                      help="double (default) or single: float types, literals and libm functions")
     fcg.add_argument("--name", help="the C function's name and the files' base name (default: the system's name)")
     fcg.set_defaults(func=_run_fuzzy_codegen)
+
+    pl = sub.add_parser("plant", help="plant files: what one declares, and its exact step checked against its "
+                                      "dynamics")
+    plsub = pl.add_subparsers(dest="plant_command", required=True)
+    plc = plsub.add_parser("check", help="load a plant file (in a child process) or a package plant, print its "
+                                         "states, inputs and parameters, and check its exact step with SymPy "
+                                         "(exit 1 when refuted)")
+    plc.add_argument("plant", help="a plant file (.py) or a package plant's kind (unicycle)")
+    plc.add_argument("--json", action="store_true", help="print the result as JSON")
+    plc.set_defaults(func=_run_plant_check)
     return parser
 
 

@@ -14,7 +14,17 @@ from pathlib import Path
 
 from rich.table import Table
 
-from toolkit.cli.common import EXIT_OK, _console, _expected_errors, _fail, _progress, _say_design, _scenario, exit_code
+from toolkit.cli.common import (
+    EXIT_CHECK_FAILED,
+    EXIT_OK,
+    _console,
+    _expected_errors,
+    _fail,
+    _progress,
+    _say_design,
+    _scenario,
+    exit_code,
+)
 from toolkit.core.errors import ToolkitRuntimeError, ToolkitValueError
 from toolkit.core.labels import printable
 from toolkit.core.labels import rich_text as _t
@@ -255,3 +265,38 @@ def _run_fuzzy_eval(args: argparse.Namespace) -> int:
     else:
         console.print(f"{_t(system.output.name)} = {out!r}", highlight=False)
     return EXIT_OK
+
+
+def _run_plant_check(args: argparse.Namespace) -> int:
+    """``fabc plant check PLANT``: the plant's declarations and the verdict on its exact step
+    (:func:`toolkit.plants.check.check_exact_step`); exit 1 when refuted, 0 otherwise."""
+    import json
+
+    from toolkit.plants.check import check_exact_step
+    from toolkit.plants.files import load_plant
+
+    console, err = _console(), _console(stderr=True)
+    try:
+        plant = load_plant(args.plant)
+        verdict = check_exact_step(plant)
+    except _expected_errors() as exc:
+        return _fail(err, exc)
+    doc = {"plant": plant.name, "description": plant.description,
+           "states": {n: s.unit for n, s in plant.states.items()},
+           "inputs": {n: s.unit for n, s in plant.inputs.items()},
+           "parameters": {n: {"unit": p.unit, "low": p.low, "high": p.high, "default": p.default}
+                          for n, p in plant.parameters.items()},
+           "step": "exact" if plant.exact is not None else f"{plant.method} in {plant.substeps} sub-steps",
+           "robot": plant.is_robot, "actuator_limit": plant.limit,
+           "exact_step": {"status": verdict.status, "detail": verdict.detail}}
+    if args.json:
+        console.print_json(json.dumps(doc))
+    else:
+        console.print(f"plant {_t(plant.name)}: {_t(plant.description)}", soft_wrap=True)
+        console.print(f"  states {_t(', '.join(f'{n} ({u})' for n, u in doc['states'].items()))}; inputs "
+                      f"{_t(', '.join(f'{n} ({u})' for n, u in doc['inputs'].items()))}", soft_wrap=True)
+        console.print(f"  parameters {_t(', '.join(f'{n} ({p.unit})' for n, p in plant.parameters.items()))}; "
+                      f"step: {doc['step']}; robot (pose, body velocity, command map): "
+                      f"{'yes' if plant.is_robot else 'no'}", soft_wrap=True)
+        console.print(f"  exact step: {verdict.status}: {_t(verdict.detail)}", soft_wrap=True)
+    return EXIT_CHECK_FAILED if verdict.status == "refuted" else EXIT_OK

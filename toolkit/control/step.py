@@ -187,7 +187,7 @@ def step_program(design: Design, values: Mapping[str, float], *, rates: bool = F
     to_step = {p.symbol: FORMATION_PARAMETERS[p.name] for p in plant.parameters.values()}
     to_step.update({plant.v_command: vf, plant.omega_command: wf})
     assert plant.commands is not None
-    raw = [assign(f"{n}_raw", plant.commands[n].xreplace(to_step)) for n in plant.inputs]
+    raw = [assign(f"{n}_raw", plant.expand(plant.commands[n]).xreplace(to_step)) for n in plant.inputs]
     # every input scaled by one factor (the turning radius is kept); a limit <= 0 means no saturation
     limit = FORMATION_PARAMETERS[plant.limit] if plant.limit is not None else _LIMIT
     scale_expr, _ = saturate(plant, raw, limit)

@@ -118,20 +118,22 @@ def check_exact_step(plant: Plant, *, samples: int = 20, seed: int = 0) -> StepV
         return StepVerdict("no exact step", f"plant {plant.name} is integrated by {plant.method.upper()} in "
                                             f"{plant.substeps} sub-steps")
     names = list(plant.states)
-    start = [sp.simplify(plant.exact[n].subs(plant.dt, 0) - plant.states[n].symbol) for n in names]
+    exact = {n: plant.expand(plant.exact[n]) for n in names}
+    rates = {n: plant.expand(plant.rates[n]) for n in names}
+    start = [sp.simplify(exact[n].subs(plant.dt, 0) - plant.states[n].symbol) for n in names]
     bad = [n for n, r in zip(names, start, strict=True) if r != 0]
-    if any(TIME in plant.rates[n].free_symbols for n in names):
+    if any(TIME in rates[n].free_symbols for n in names):
         return StepVerdict("inconclusive", "the dynamics depend on t; an exact step under a zero-order hold is "
                                            "checked only for a time-invariant plant")
-    first = {n: _first_branches(plant.exact[n]) for n in names}
+    first = {n: _first_branches(exact[n]) for n in names}
     at_step = {plant.states[n].symbol: first[n] for n in names}
-    residuals = [sp.diff(first[n], plant.dt) - plant.rates[n].xreplace(at_step) for n in names]
+    residuals = [sp.diff(first[n], plant.dt) - rates[n].xreplace(at_step) for n in names]
     open_rows = []
     for n, r in zip(names, residuals, strict=True):
         form = _independent_angles(r)
         if form is None or sp.expand(trig_normal_form(form)) != 0:
             open_rows.append((n, r))
-    pieces = " (Piecewise: first branches)" if any(e.has(sp.Piecewise) for e in plant.exact.values()) else ""
+    pieces = " (Piecewise: first branches)" if any(e.has(sp.Piecewise) for e in exact.values()) else ""
     if not bad and not open_rows:
         return StepVerdict("verified", f"Phi(x, u, p, 0) = x and dPhi/d(dt) = f(Phi, u, p) for every state of plant "
                                        f"{plant.name}{pieces}")

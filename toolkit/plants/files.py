@@ -114,6 +114,7 @@ def plant_data(plant: Plant) -> dict[str, Any]:
         "inputs": [[s.name, s.unit, where(s.where)] for s in plant.inputs.values()],
         "parameters": [[p.name, p.unit, p.low, p.high, p.default, p.low_inclusive, where(p.where)]
                        for p in plant.parameters.values()],
+        "lets": [[n, enc.ref(e)] for n, (_, e) in plant.lets.items()],
         "rates": {n: enc.ref(e) for n, e in plant.rates.items()},
         "exact": None if plant.exact is None else {n: enc.ref(e) for n, e in plant.exact.items()},
         "method": plant.method, "substeps": plant.substeps, "limit": plant.limit,
@@ -155,6 +156,8 @@ def plant_from_data(data: Any, path: Path) -> Plant:
             # the child's symbols are equal to ours only if their assumptions are: map them by name
             return e.xreplace({s: symbols[s.name] for s in e.free_symbols if s.name in symbols})
 
+        for name, ref in data["lets"]:
+            symbols[str(name)] = plant.let(**{str(name): expr(ref)})[0]
         plant.dynamics(**{n: expr(r) for n, r in data["rates"].items()})
         if data["exact"] is not None:
             plant.exact_step(**{n: expr(r) for n, r in data["exact"].items()})

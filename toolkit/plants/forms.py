@@ -32,16 +32,26 @@ def step_arguments(plant: Plant) -> tuple[sp.Symbol, ...]:
     return (*plant.state_symbols, *plant.input_symbols, *plant.parameter_symbols, TIME, plant.dt)
 
 
+def _lets_first(plant: Plant) -> Callable:
+    """lambdify's ``cse``: the plant's named quantities assigned first, in order, then the common subexpressions of
+    the expressions that use them (so each quantity is computed once, as the CasADi form does)."""
+    def cse(exprs):
+        local, reduced = sp.cse(list(exprs), symbols=sp.numbered_symbols("_cse"))
+        return [(sym, value) for sym, value in plant.lets.values()] + local, reduced
+    return cse
+
+
 @functools.lru_cache(maxsize=32)
 def _lambdified_exact(plant: Plant) -> Callable[..., list[float]]:
     assert plant.exact is not None
-    return sp.lambdify(step_arguments(plant), [plant.exact[n] for n in plant.states], modules="math", cse=True)
+    return sp.lambdify(step_arguments(plant), [plant.exact[n] for n in plant.states], modules="math",
+                       cse=_lets_first(plant))
 
 
 @functools.lru_cache(maxsize=32)
 def _lambdified_rates(plant: Plant) -> Callable[..., list[float]]:
     args = (*plant.state_symbols, *plant.input_symbols, *plant.parameter_symbols, TIME)
-    return sp.lambdify(args, [plant.rates[n] for n in plant.states], modules="math", cse=True)
+    return sp.lambdify(args, [plant.rates[n] for n in plant.states], modules="math", cse=_lets_first(plant))
 
 
 def numeric_rates(plant: Plant) -> Callable[[Sequence[float], Sequence[float], Sequence[float], float], list[float]]:
@@ -87,12 +97,16 @@ def casadi_step(plant: Plant, state: Sequence[Any], inputs: Sequence[Any], param
     from toolkit.symbolic.sympy_to_casadi import to_casadi
 
     mapping = dict(zip(step_arguments(plant), (*state, *inputs, *params, t0, dt), strict=True))
+    for sym, value in plant.lets.values():  # each named quantity once, before what uses it
+        mapping[sym] = to_casadi(value, mapping)
     if plant.exact is not None:
         return [to_casadi(plant.exact[n], mapping) for n in plant.states]
     syms = plant.state_symbols
 
     def f(x: Sequence[Any], t: Any) -> list[Any]:
         m = {**mapping, **dict(zip(syms, x, strict=True)), TIME: t}
+        for sym, value in plant.lets.values():  # the quantities again: they may read the states
+            m[sym] = to_casadi(value, m)
         return [to_casadi(plant.rates[n], m) for n in plant.states]
 
     h = dt / plant.substeps

@@ -4,6 +4,8 @@ A plant file is ordinary Python.  It makes one :class:`Plant` and declares on it
 
 * its **states** :math:`x` (name, unit) and its **inputs** :math:`u`, the actuator commands (name, unit);
 * its **parameters** :math:`p` (name, unit, admissible range, default): the scenario sets them by name;
+* optionally named intermediate quantities (:meth:`Plant.let`: the unicycle's body velocities), which the generated
+  forms compute once, before the expressions that use them;
 * its **dynamics** :math:`\\dot x = f(x, u, p, t)`, one SymPy expression a state;
 * optionally its **exact step**: the state after one sample :math:`\\Delta t` (the symbol :attr:`Plant.dt`) with the
   inputs held constant (a zero-order hold), which the engines then use instead of integrating :math:`f`; without one
@@ -134,6 +136,7 @@ class Plant:
     inputs: dict[str, PlantSignal] = field(default_factory=dict)
     parameters: dict[str, PlantParameter] = field(default_factory=dict)
     rates: dict[str, sp.Expr] = field(default_factory=dict)
+    lets: dict[str, tuple[sp.Symbol, sp.Expr]] = field(default_factory=dict)
     exact: dict[str, sp.Expr] | None = None
     method: str = "rk4"
     substeps: int = 10
@@ -161,7 +164,7 @@ class Plant:
                              "with a letter")
         if name in _RESERVED:
             raise PlantError(f"{where}: {what} {name!r}: the name is the engines' ({', '.join(sorted(_RESERVED))})")
-        if name in self.states or name in self.inputs or name in self.parameters:
+        if name in self.states or name in self.inputs or name in self.parameters or name in self.lets:
             raise PlantError(f"{where}: {what} {name!r} is declared twice in plant {self.name}")
 
     def state(self, name: str, *, unit: str) -> sp.Symbol:
@@ -195,6 +198,25 @@ class Plant:
         self.parameters[name] = p
         return sym
 
+    def let(self, **named: object) -> tuple[sp.Symbol, ...]:
+        """Named intermediate quantities, in order (each may use the ones before); returns their symbols, which the
+        other declarations may use.  The generated forms compute each once."""
+        where = _caller()
+        out = []
+        for name, value in named.items():
+            self._new(name, "quantity", where)
+            expr = self._expr(value, f"let {name}", where)
+            sym = sp.Symbol(name, real=True)
+            self.lets[name] = (sym, expr)
+            out.append(sym)
+        return tuple(out)
+
+    def expand(self, expr: sp.Expr) -> sp.Expr:
+        """``expr`` with every :meth:`let` quantity replaced by its expression (in states, inputs, parameters)."""
+        for sym, value in reversed(list(self.lets.values())):
+            expr = expr.xreplace({sym: value})
+        return expr
+
     def _expr(self, value: object, what: str, where: Where, extra: tuple[sp.Symbol, ...] = ()) -> sp.Expr:
         try:
             e = sp.sympify(value, strict=True)
@@ -203,6 +225,7 @@ class Plant:
         if not isinstance(e, sp.Expr):
             raise PlantError(f"{where}: {what}: not a scalar expression: {e}")
         known = {s.symbol for s in (*self.states.values(), *self.inputs.values(), *self.parameters.values())}
+        known |= {sym for sym, _ in self.lets.values()}
         unknown = sorted(str(s) for s in e.free_symbols - known - {TIME, *extra})
         if unknown:
             raise PlantError(f"{where}: {what}: {', '.join(unknown)} is not a declared state, input or parameter of "

@@ -162,3 +162,24 @@ def sample_times(scenario: Scenario) -> np.ndarray:
     T = scenario.controller.sample_time
     n = round(scenario.simulation.duration / T)
     return np.arange(n + 1) * T
+
+
+@dataclass(frozen=True)
+class RunReference:
+    """What an engine reads of a scenario's reference, built once per run: the time signals, the sample instants,
+    the leader's poses at them (``None`` where the engine integrates the leader itself) and the measured distance
+    along the bearing (:func:`actual_distance`, floats)."""
+
+    signals: TimeSignals
+    times: np.ndarray
+    leader: np.ndarray | None
+    distance: Callable[..., float]
+
+
+def run_reference(scenario: Scenario, convention: Convention = DEFAULT_CONVENTION, *,
+                  leader: bool = True) -> RunReference:
+    """The :class:`RunReference` of ``scenario``; ``leader``: also sample the leader's trajectory."""
+    sig = time_signals(scenario)
+    t = sample_times(scenario)
+    return RunReference(sig, t, leader_trajectory(scenario, sig, t) if leader else None,
+                        actual_distance("math", convention))

@@ -46,6 +46,7 @@ from toolkit.sim.reference import (  # noqa: F401 - re-exported: their old place
     desired_point_function,
     leader_arc,
     leader_trajectory,
+    run_reference,
     sample_times,
     time_signals,
 )
@@ -303,8 +304,8 @@ def _simulate_continuous(scenario: Scenario, controller: DesignController) -> Si
 
     step = controller.continuous_step  # a DesignError first if a state has no rate
     prog = controller.program
-    sig = time_signals(scenario)
-    t = sample_times(scenario)
+    ref = run_reference(scenario, controller.convention, leader=False)  # the leader is integrated with the loop
+    sig, t, distance = ref.signals, ref.times, ref.distance
     robot = scenario.robot
     c = robot.c
     tail = (c, robot.wheel_radius, robot.half_axle, scenario.controller.sample_time,
@@ -340,7 +341,6 @@ def _simulate_continuous(scenario: Scenario, controller: DesignController) -> Si
                     atol=scenario.simulation.atol)
     if not sol.success or not np.all(np.isfinite(sol.y)):
         raise SimulationDivergedError(f"{scenario.name}: the continuous closed loop failed: {sol.message}")
-    distance = actual_distance("math", controller.convention)
     columns = design_columns(prog)
     theta_d_index = prog.state_names.index("theta_d") if "theta_d" in prog.state_names else None
     out = [{c_: np.empty(len(t)) for c_ in columns} for _ in range(nf)]
@@ -404,16 +404,14 @@ def _simulate_design(scenario: Scenario, controller: DesignController, progress:
     the generated C with the Python step on them: states the closed loop really reaches).  ``step`` replaces the
     design's Python step (same arguments and results: the single-precision C step, to measure its accuracy).
     """
-    sig = time_signals(scenario)
-    t = sample_times(scenario)
+    ref = run_reference(scenario, controller.convention)
+    sig, t, leader, distance = ref.signals, ref.times, ref.leader, ref.distance
     T = scenario.controller.sample_time
     robot = scenario.robot
     c = robot.c
     robot_args = (c, robot.wheel_radius, robot.half_axle, T, robot.wheel_speed_limit_rad_s or 0.0)
     plant_step, plant_params = controller.plant_step, plant_parameters(scenario, controller.plant)
     inputs = tuple(controller.plant.inputs)
-    distance = actual_distance("math", controller.convention)
-    leader = leader_trajectory(scenario, sig, t)
     nf = len(scenario.followers)
     real = scenario.realism
     rng = np.random.default_rng(real.seed)

@@ -24,8 +24,7 @@ b = p.parameter("half_axle", unit="length", low=0, high=1e9)
 limit = p.parameter("wheel_speed_limit", unit="rad/s", low=0, high=1e9, low_inclusive=True, default=0.0)
 p.actuator_limit("wheel_speed_limit")
 
-v = r * (left + right) / 2
-omega = r * (right - left) / (2 * b)
+v, omega = p.let(v=r * (left + right) / 2, omega=r * (right - left) / (2 * b))  # the body's velocities
 p.dynamics(**dict(zip(("x", "y", "theta"), point_velocity(theta, v, omega, c), strict=True)))  # Eq. (1)
 p.exact_step(**dict(zip(("x", "y", "theta"), exact_arc(x, y, theta, v, omega, c, p.dt), strict=True)))
 p.pose(x=x, y=y, theta=theta)
