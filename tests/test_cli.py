@@ -252,3 +252,23 @@ def test_report_pdf_engine_is_chosen_and_named(tmp_path, capsys, monkeypatch):
     with pytest.raises(SystemExit):
         main(["report", str(run), "--out", str(missing), "--pdf-engine", "prince"])
     assert "invalid choice: 'prince'" in capsys.readouterr().err
+
+
+def test_every_option_and_argument_of_every_command_has_help():
+    """``fabc CMD --help`` explains each option and argument (issue 36: some had none)."""
+    import argparse
+
+    from toolkit.cli import build_parser
+
+    missing = []
+
+    def walk(parser: argparse.ArgumentParser, path: str) -> None:
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                for name, sub in action.choices.items():
+                    walk(sub, f"{path} {name}")
+            elif not isinstance(action, argparse._HelpAction | argparse._VersionAction) and not action.help:
+                missing.append(f"{path} {'/'.join(action.option_strings) or action.dest}")
+
+    walk(build_parser(), "fabc")
+    assert missing == []

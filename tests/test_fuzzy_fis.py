@@ -212,3 +212,22 @@ def test_the_papers_systems_are_in_the_repo_as_fis():
         assert path.read_text() == text, f"{path} is stale: run python scripts/write_paper_files.py"
         system = read_fis(text)
         assert system.evaluation == "matlab" and len(system.rules) == 25
+
+
+def test_the_readmes_tipper_example_is_shipped_and_prints_what_the_readme_says():
+    """examples/tipper.fis is MATLAB's tipper as this file's TIPPER, and the README's ``fabc fuzzy eval`` line prints
+    the value the README gives beside it."""
+    import re
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    assert (root / "examples" / "tipper.fis").read_text() == TIPPER
+    readme = (root / "README.md").read_text(encoding="utf-8")
+    line = next(x for x in readme.splitlines() if x.startswith("fabc fuzzy eval examples/tipper.fis --input"))
+    command, said = line.split("#", 1)
+    expected = re.search(r"tip = (\S+)", said).group(1)
+    proc = subprocess.run([sys.executable, "-m", "toolkit.cli", *command.split()[1:]], cwd=root, capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0 and proc.stdout.strip() == f"tip = {expected}", proc.stdout + proc.stderr

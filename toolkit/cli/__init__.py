@@ -172,7 +172,8 @@ def build_parser() -> argparse.ArgumentParser:
     sw = sub.add_parser("sweep", help="Monte-Carlo runs on the compiled path; per-run metrics and a summary")
     sw.add_argument("scenario", help="a scenario TOML file (with a [sweep] table), or case_a / case_b")
     _trust_design_option(sw)
-    sw.add_argument("--runs", type=_int_in("--runs", 1, MAX_RUNS), required=True)
+    sw.add_argument("--runs", type=_int_in("--runs", 1, MAX_RUNS), required=True,
+                    help=f"Monte-Carlo runs, each a start drawn from the scenario's [sweep] table (1 to {MAX_RUNS})")
     sw.add_argument("--seed", type=_nonnegative_int("--seed"), default=0, help="random seed, a whole number >= 0")
     sw.add_argument("--controller", metavar="NAME|FILE",
                     help="bc, fabc, a package design's name or a design file (default: the scenario's)")
@@ -185,7 +186,9 @@ def build_parser() -> argparse.ArgumentParser:
                                            "FABC, write reports/paper-reproduction.html and .pdf")
     rep.add_argument("--out-dir", default="reports", type=_path("--out-dir"),
                      help="where to write the runs and reports (default reports/)")
-    rep.add_argument("--engine", choices=("auto", "numpy", "compiled"), default="auto")
+    rep.add_argument("--engine", choices=("auto", "numpy", "compiled"), default="auto",
+                     help="the engine of the case studies' runs: auto (default: compiled where a C compiler is found), "
+                          "numpy or compiled")
     _pdf_engine_option(rep)
     rep.set_defaults(func=_run_reproduce)
 
@@ -193,7 +196,8 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("runs", nargs="+", help="run folders written by fabc simulate")
     rp.add_argument("--out", required=True, type=_path("--out"), help="FILE.html or FILE.pdf")
     rp.add_argument("--check", help="a fabc check --json output to include")
-    rp.add_argument("--title", default="Controller comparison")
+    rp.add_argument("--title", default="Controller comparison", help="the report's title (default: "
+                                                                        "Controller comparison)")
     _pdf_engine_option(rp)
     rp.set_defaults(func=_run_report)
 
@@ -217,10 +221,11 @@ def build_parser() -> argparse.ArgumentParser:
     bm.set_defaults(func=_run_benchmark)
 
     be = sub.add_parser("bench", help="measure the speed figures (C, CasADi, numpy, scikit-fuzzy; case B; sweeps)")
-    be.add_argument("--json", action="store_true")
+    be.add_argument("--json", action="store_true", help="print the figures as JSON instead of tables")
     be.add_argument("--runs", type=_int_in("--runs", 1, MAX_RUNS), default=2000,
                     help="Monte-Carlo runs to time (default 2000)")
-    be.add_argument("--workers", type=_workers("--workers"), default=2)
+    be.add_argument("--workers", type=_workers("--workers"), default=2,
+                    help="worker processes of the timed Monte-Carlo runs (default 2)")
     be.add_argument("--peers", action="store_true",
                     help="also time the same closed loop through peers (plain Python, python-control, scipy, numba if "
                          "installed), whole processes included, and judge the speed targets")
@@ -289,8 +294,9 @@ def build_parser() -> argparse.ArgumentParser:
     fzsub = fz.add_subparsers(dest="fuzzy_command", required=True)
     conv = fzsub.add_parser("convert", help="read IN and write OUT, each in the format of its suffix "
                                             "(.toml, .fis, .fll); OUT is written whole or not at all")
-    conv.add_argument("input", type=_path("IN"), metavar="IN")
-    conv.add_argument("output", type=_path("OUT"), metavar="OUT")
+    conv.add_argument("input", type=_path("IN"), metavar="IN", help="the system to read (.toml, .fis or .fll)")
+    conv.add_argument("output", type=_path("OUT"), metavar="OUT",
+                      help="the file to write; its suffix (.toml, .fis or .fll) chooses the format")
     # toolkit.fuzzy.system.EVALUATIONS, written out: importing it here would import CasADi into every command's start
     conv.add_argument("--as", dest="evaluation", choices=("interpolant", "matlab", "fuzzylite"),
                       help="evaluate the written system this way: MATLAB samples the output at 101 points, fuzzylite "
@@ -302,7 +308,7 @@ def build_parser() -> argparse.ArgumentParser:
                            "fuzzylite's resolution, or the points added to the interpolant's grid (default: as read)")
     conv.set_defaults(func=_run_fuzzy_convert)
     ev = fzsub.add_parser("eval", help="evaluate a fuzzy-system file at one input point and print the output")
-    ev.add_argument("file", type=_path("FILE"), metavar="FILE")
+    ev.add_argument("file", type=_path("FILE"), metavar="FILE", help="the system (.toml, .fis or .fll)")
     ev.add_argument("--input", action="append", default=[], metavar="NAME=VALUE",
                     help="one per input variable")
     ev.add_argument("--json", action="store_true", help="print {output name: value} as JSON")
@@ -315,7 +321,7 @@ def build_parser() -> argparse.ArgumentParser:
     fcg = fzsub.add_parser("codegen", help="write a fuzzy-system file as C (a .c and .h with "
                                            "'casadi_real NAME_eval(const casadi_real in[N])', an example program and "
                                            "a README stating the inputs' order and ranges and the semantics)")
-    fcg.add_argument("file", type=_path("FILE"), metavar="FILE")
+    fcg.add_argument("file", type=_path("FILE"), metavar="FILE", help="the system (.toml, .fis or .fll)")
     fcg.add_argument("--out", required=True, type=_path("--out"),
                      help="output folder, written whole or not at all")
     fcg.add_argument("--precision", choices=("double", "single"), default="double",

@@ -309,7 +309,8 @@ def _run_tune(args: argparse.Namespace) -> int:
                                if c.metric in PARETO_AXES],
                               xlabel=f"{spec.aggregate} settling time of e_x and e_y (s)",
                               ylabel=f"{spec.aggregate} peak |wheel speed| (rad/s)",
-                              title=f"{res.kind}: peak wheel speed against settling time, {res.starts} starts")
+                              title=f"{res.kind}: peak wheel speed against settling time, {res.starts} "
+                                    f"start{'s' if res.starts != 1 else ''}")
             buf = io.BytesIO()
             fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})
             (stage / "pareto.png").write_bytes(buf.getvalue())
@@ -319,7 +320,8 @@ def _run_tune(args: argparse.Namespace) -> int:
     except _expected_errors() as exc:
         return _fail(console, exc)
     s = res.spec
-    console.print(f"{s.aggregate} {s.objective} over {res.starts} starts: {res.metrics_before[s.objective]:.6g} "
+    starts = f"{res.starts} start{'s' if res.starts != 1 else ''}"
+    console.print(f"{s.aggregate} {s.objective} over {starts}: {res.metrics_before[s.objective]:.6g} "
                   f"-> {res.metrics_after[s.objective]:.6g}; constraints met: {res.feasible_after} "
                   f"({res.evaluations} candidates, {res.iterations} iterations, {res.seconds:.1f} s)")
     for c in s.constraints:
