@@ -272,3 +272,23 @@ def test_every_option_and_argument_of_every_command_has_help():
 
     walk(build_parser(), "fabc")
     assert missing == []
+
+
+def test_reproduce_stops_soon_after_its_check_fails(tmp_path):
+    """A check that fails at once (here: an empty ./derivations, no proof files) ends ``fabc reproduce`` at its next
+    step, not after every simulation and figure (it used to work for about 230 s first); nothing is written."""
+    import subprocess
+    import sys
+    import time
+
+    (tmp_path / "derivations").mkdir()
+    began = time.monotonic()
+    proc = subprocess.run([sys.executable, "-m", "toolkit.cli", "reproduce", "--out-dir", "out"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=600)
+    elapsed = time.monotonic() - began
+    assert proc.returncode not in (0, 1), proc.stderr[-2000:]
+    assert "no proof files found" in proc.stderr and "gave no JSON document" in proc.stderr
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+    # the whole reproduction takes over a minute; stopping at the next step takes a few seconds (generous bound:
+    # not a speed target, the difference between stopping and not)
+    assert elapsed < 60, elapsed

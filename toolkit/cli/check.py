@@ -23,11 +23,28 @@ from toolkit.core.labels import rich_text as _t
 
 
 def default_derivations() -> Path:
-    """``./derivations`` if it exists, else the ``derivations/`` folder of the source checkout."""
+    """``./derivations`` if it exists, else the ``derivations/`` folder of the source checkout, else the copy an
+    installed wheel carries (``toolkit/paper/derivations``, :data:`PACKAGED_DERIVATIONS`; ``setup.py`` puts it
+    there)."""
     here = Path.cwd() / "derivations"
     if here.is_dir():
         return here
-    return Path(__file__).resolve().parents[2] / "derivations"
+    checkout = Path(__file__).resolve().parents[2] / "derivations"
+    if checkout.is_dir():
+        return checkout
+    return PACKAGED_DERIVATIONS
+
+
+#: The paper's derivations as an installed wheel carries them (no checkout): read, never written into.
+PACKAGED_DERIVATIONS = Path(__file__).resolve().parents[1] / "paper" / "derivations"
+
+
+def _writes_into_the_package(paths: list[Path]) -> bool:
+    """Whether writing each file's ``.md`` beside it would write into the installed toolkit."""
+    import toolkit
+
+    package = Path(toolkit.__file__).resolve().parent
+    return any(package in p.resolve().parents for p in paths)
 
 
 def _run_check(args: argparse.Namespace) -> int:
@@ -42,7 +59,14 @@ def _run_check(args: argparse.Namespace) -> int:
     if not files:
         console.print("[red]error:[/red] no proof files found")
         return 2
-    reports = run_files(files, write=not args.no_write, jobs=args.jobs, timeout=args.timeout)
+    write = not args.no_write
+    if write and _writes_into_the_package(files):
+        # the package's own files (the wheel's derivations, a package design): their documents are not written into
+        # the installed toolkit
+        write = False
+        console.print("note: the files are the installed toolkit's own: checked, their .md documents not written "
+                      "(copy them to a folder of yours to keep the documents)")
+    reports = run_files(files, write=write, jobs=args.jobs, timeout=args.timeout)
     claims = [r for rep in reports for r in rep.results]
     errata = [e for rep in reports for e in rep.errata]
     failed = any(rep.failed for rep in reports)
@@ -154,6 +178,14 @@ def _check_process(folder: Path) -> Iterator[Callable[[], dict]]:
                 raise ToolkitRuntimeError("the proof check's JSON document has no list of claims")
             return document
 
+        def early() -> None:
+            """Raise at once if the check has already failed (exit >= 2: no files, a file error, no document),
+            so that a reproduction does not work for minutes towards a report it cannot write."""
+            code = proc.poll()
+            if code is not None and code >= 2:
+                result()  # the child's own message, or the check's document if it wrote one after all
+
+        result.early = early  # type: ignore[attr-defined]
         try:
             yield result
         finally:
@@ -178,7 +210,10 @@ def _reproduce_steps(args: argparse.Namespace, stage: Path, names: Sequence[str]
     with _progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=console) as bar:
         tasks = [bar.add_task(s, total=1, start=False) for s in steps]
 
+        early = getattr(check_result, "early", lambda: None)
+
         def begin(k):
+            early()
             bar.start_task(tasks[k])
 
         def end(k):
@@ -192,6 +227,7 @@ def _reproduce_steps(args: argparse.Namespace, stage: Path, names: Sequence[str]
             scenario = load_scenario(builtin_scenario(name))
             # the tuned variant changes FABC's ranges only: its BC is case_a's, run once
             for kind in ("fabc",) if name == "case_a_tuned" else ("bc", "fabc"):
+                early()
                 res = _simulate_with_progress(scenario.with_controller(kind), kind, "sampled", console, args.engine)
                 d = stage / "runs" / name / kind
                 d.mkdir(parents=True)
