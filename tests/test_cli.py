@@ -292,3 +292,24 @@ def test_reproduce_stops_soon_after_its_check_fails(tmp_path):
     # the whole reproduction takes over a minute; stopping at the next step takes a few seconds (generous bound:
     # not a speed target, the difference between stopping and not)
     assert elapsed < 60, elapsed
+
+
+def test_check_prints_its_progress_off_a_terminal():
+    """Off a terminal (a log, CI) ``fabc check`` says what it starts and a line per file as each is judged, on
+    standard error; standard output keeps the table (or the JSON) alone."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    files = [str(root / "derivations" / "01_kinematics_formation.py"), str(root / "derivations" / "kanayama_1990.py")]
+    proc = subprocess.run([sys.executable, "-m", "toolkit.cli", "check", "--json", "--no-write", *files],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    lines = proc.stderr.splitlines()
+    assert lines[0] == "checking 2 files (2 at a time)"
+    judged = sorted(line.split("] ", 1)[1].split(":", 1)[0] for line in lines if line.startswith("["))
+    assert judged == ["01_kinematics_formation.py", "kanayama_1990.py"]
+    assert {line.split("]", 1)[0] for line in lines if line.startswith("[")} == {"[1/2", "[2/2"}
+    assert len(json.loads(proc.stdout)["claims"]) == 11

@@ -47,8 +47,39 @@ def _writes_into_the_package(paths: list[Path]) -> bool:
     return any(package in p.resolve().parents for p in paths)
 
 
+def _run_with_progress(files: list[Path], write: bool, args: argparse.Namespace) -> list:
+    """:func:`toolkit.proof.loader.run_files` with its progress on standard error: a bar on a terminal; off one (a
+    log, CI) a line as the check starts and a line per file as it is judged, with the time since the start."""
+    import time
+
+    from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn
+
+    from toolkit.proof.loader import run_files
+
+    err = _console(stderr=True)
+    began = time.monotonic()
+    n = len(files)
+    if not err.is_terminal:
+        err.print(f"checking {n} file{'s' if n != 1 else ''} ({args.jobs} at a time)", soft_wrap=True)
+        done: list[int] = []
+
+        def line(rep) -> None:
+            done.append(1)
+            ok = sum(c.status.value == "verified" for c in rep.results)
+            what = f"error: {rep.error}" if rep.error else f"{len(rep.results)} claims, {ok} verified"
+            err.print(f"[{len(done)}/{n}] {_t(Path(rep.path).name)}: {_t(what)} ({time.monotonic() - began:.1f} s)",
+                      soft_wrap=True, highlight=False)
+
+        return run_files(files, write=write, jobs=args.jobs, timeout=args.timeout, on_report=line)
+    with _progress(TextColumn("checking"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                   console=err, transient=True) as bar:
+        task = bar.add_task("files", total=n)
+        return run_files(files, write=write, jobs=args.jobs, timeout=args.timeout,
+                         on_report=lambda rep: bar.advance(task))
+
+
 def _run_check(args: argparse.Namespace) -> int:
-    from toolkit.proof.loader import discover, failure, payload, run_files
+    from toolkit.proof.loader import discover, failure, payload
 
     console = _console(stderr=args.json, width=max(120, _console().width))
     try:
@@ -66,7 +97,7 @@ def _run_check(args: argparse.Namespace) -> int:
         write = False
         console.print("note: the files are the installed toolkit's own: checked, their .md documents not written "
                       "(copy them to a folder of yours to keep the documents)")
-    reports = run_files(files, write=write, jobs=args.jobs, timeout=args.timeout)
+    reports = _run_with_progress(files, write, args)
     claims = [r for rep in reports for r in rep.results]
     errata = [e for rep in reports for e in rep.errata]
     failed = any(rep.failed for rep in reports)

@@ -31,6 +31,7 @@ import tempfile
 import threading
 import time
 import weakref
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from multiprocessing.connection import wait
 from pathlib import Path
@@ -362,14 +363,28 @@ def _from_answer(path: Path, answer: dict, seconds: float) -> FileReport:
                       markdown if isinstance(markdown, str) else None, seconds, (), titles)
 
 
-def run_files(files: list[Path], *, write: bool = True, jobs: int = 2,
-              timeout: float = DEFAULT_TIMEOUT_S) -> list[FileReport]:
+class _Announced(dict):
+    """The reports by index; each one set is handed to ``announce`` (a progress display) as it arrives."""
+
+    def __init__(self, announce: Callable[[FileReport], None] | None) -> None:
+        super().__init__()
+        self._announce = announce
+
+    def __setitem__(self, key: int, value: FileReport) -> None:
+        super().__setitem__(key, value)
+        if self._announce is not None:
+            self._announce(value)
+
+
+def run_files(files: list[Path], *, write: bool = True, jobs: int = 2, timeout: float = DEFAULT_TIMEOUT_S,
+              on_report: Callable[[FileReport], None] | None = None) -> list[FileReport]:
     """Check each file: it runs in a worker process of its own (up to ``jobs`` at once, each file limited to
     ``timeout`` seconds in all), which only states its claims; ``jobs`` judges (:class:`JudgeProcess`, which
     start while the first files run) decide them, one file at a time each. Reports in the files' order. Markdown
     is written here, atomically, from the judges' answers. When files are still waiting once the first ``jobs``
     have started, the shared derivation is made here while those run (:func:`_derive_shared`), and the files
-    started after it inherit it."""
+    started after it inherit it.  ``on_report`` is called with each file's report as it is judged (before the
+    Markdown is written), for a progress display."""
     ctx = mp.get_context("fork")
     shared = False
     files = [Path(f) for f in files]
@@ -379,7 +394,7 @@ def run_files(files: list[Path], *, write: bool = True, jobs: int = 2,
     # files stated and waiting for a judge: (index, path, request, seconds their own process took); the time limit
     # counts those seconds and the judging, not the wait for a judge
     queue: list[tuple[int, Path, dict, float]] = []
-    reports: dict[int, FileReport] = {}
+    reports: dict[int, FileReport] = _Announced(on_report)
     judges: list[JudgeProcess] = []
     dumpable = not_dumpable()
     reaper = _Reaper()
