@@ -28,6 +28,7 @@ from typing import Any
 import sympy as sp
 
 from toolkit.control.model import (
+    DESIGN_TIMEOUT_HINT,
     INPUTS,
     Design,
     DesignError,
@@ -125,8 +126,7 @@ def _run_child(path: Path, request: dict[str, Any]) -> dict[str, Any]:
     """Run the design file in a child with ``request`` (:func:`toolkit.core.child.run_file_child`); its answer, or
     :class:`DesignError` for whatever the file did instead of answering (exit, signal, time limit)."""
     return run_file_child(path, _answer, request, timeout=design_timeout(), error=DesignError, what="design",
-                          timeout_hint="(FABC_DESIGN_TIMEOUT) and was stopped; a design file only declares the "
-                          "controller")
+                          timeout_hint=DESIGN_TIMEOUT_HINT)
 
 
 def load_in_child(path: Path) -> Design:

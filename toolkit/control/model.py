@@ -40,11 +40,7 @@ from __future__ import annotations
 import contextlib
 import contextvars
 import math
-import os
 import re
-import signal
-import sys
-import threading
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -52,7 +48,8 @@ from typing import Any
 
 import sympy as sp
 
-from toolkit.core.errors import ToolkitError, deepest_frame
+from toolkit.core.declared import Where, exec_declaring_file, frame_site, number_in_range, seconds_from_env
+from toolkit.core.errors import ToolkitError
 from toolkit.symbolic.variables import follower_variables
 
 __all__ = ["INPUTS", "REPORTED", "Design", "DesignError", "package_designs", "resolve_design"]
@@ -108,17 +105,6 @@ class DesignError(ToolkitError, ValueError):
     """A mistake in a design file; the message names the file, the line and the symbol."""
 
 
-@dataclass(frozen=True)
-class Where:
-    """The file and line of a declaration."""
-
-    file: str
-    line: int
-
-    def __str__(self) -> str:
-        return f"{self.file}:{self.line}"
-
-
 #: While a design is stated again from data (:mod:`toolkit.control.designfile`): the site each declaration came from.
 _SITE: contextvars.ContextVar[Where | None] = contextvars.ContextVar("design_site", default=None)
 
@@ -135,10 +121,7 @@ def replaying_at(where: Where):
 
 def _caller(depth: int = 2) -> Where:
     site = _SITE.get()
-    if site is not None:
-        return site
-    frame = sys._getframe(depth)
-    return Where(frame.f_code.co_filename, frame.f_lineno)
+    return site if site is not None else frame_site(depth)
 
 
 @dataclass(frozen=True)
@@ -157,10 +140,8 @@ class Parameter:
 
     def check(self, value: object, source: str) -> float:
         """``value`` as a float, or a :class:`DesignError` naming ``source``, the parameter and its range."""
-        ok_type = isinstance(value, int | float) and not isinstance(value, bool)
-        x = float(value) if ok_type else math.nan
-        above = x >= self.low if self.low_inclusive else x > self.low
-        if not (ok_type and math.isfinite(x) and above and x <= self.high):
+        x = number_in_range(value, self.low, self.high, self.low_inclusive)
+        if x is None:
             op = "<=" if self.low_inclusive else "<"
             raise DesignError(f"{source}: parameter {self.name} = {value!r}: must be a number with "
                               f"{self.low:g} {op} {self.name} <= {self.high:g} ({self.unit}; declared at {self.where})")
@@ -550,11 +531,6 @@ def resolve_design(name_or_path: str | Path) -> Path:
                       f"({', '.join(known)})")
 
 
-def _deepest(exc: BaseException, path: Path) -> str:
-    found = deepest_frame(exc, path)
-    return f"{path}:{found.lineno}" if found is not None else str(path)
-
-
 #: The largest design file read (bytes).
 MAX_DESIGN_BYTES = 1 << 20
 #: Seconds a design file may take to run (``$FABC_DESIGN_TIMEOUT`` changes it).
@@ -563,36 +539,11 @@ DESIGN_TIMEOUT_S = 120.0
 
 def design_timeout() -> float:
     """``$FABC_DESIGN_TIMEOUT`` (seconds, > 0), or :data:`DESIGN_TIMEOUT_S`."""
-    text = os.environ.get("FABC_DESIGN_TIMEOUT", "").strip()
-    if not text:
-        return DESIGN_TIMEOUT_S
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and 0 < value <= 86400):
-        raise DesignError(f"FABC_DESIGN_TIMEOUT = {text!r}: must be a number of seconds, 0 < value <= 86400")
-    return value
+    return seconds_from_env("FABC_DESIGN_TIMEOUT", DESIGN_TIMEOUT_S, 86400, DesignError)
 
 
-@contextlib.contextmanager
-def _time_limit(seconds: float, path: Path):
-    """Raise :class:`DesignError` if the block runs longer than ``seconds`` (POSIX main thread; elsewhere none)."""
-    if not hasattr(signal, "setitimer") or threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def expired(signum, frame):
-        raise DesignError(f"{path}: the design file ran for more than {seconds:g} s (FABC_DESIGN_TIMEOUT) and was "
-                          "stopped; a design file only declares the controller")
-
-    previous = signal.signal(signal.SIGALRM, expired)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
+#: Said when a design file runs past :func:`design_timeout` (in this process or in its child).
+DESIGN_TIMEOUT_HINT = "(FABC_DESIGN_TIMEOUT) and was stopped; a design file only declares the controller"
 
 
 def exec_design(path: Path) -> Design:
@@ -601,40 +552,11 @@ def exec_design(path: Path) -> Design:
 
     Raises :class:`DesignError` naming the file and line: not a regular file of at most
     :data:`MAX_DESIGN_BYTES` bytes, not UTF-8 Python, raises (``sys.exit`` too), makes no or several designs, or
-    declares something wrong.
+    declares something wrong (:func:`toolkit.core.declared.exec_declaring_file`).
     """
-    from toolkit.core.inputfile import InputFileError, read_regular_file
-
-    try:
-        raw = read_regular_file(path, MAX_DESIGN_BYTES)
-    except (InputFileError, OSError) as exc:
-        raise DesignError(f"cannot read the design file: {exc}") from None
-    try:
-        source = raw.decode("utf-8")
-        code = compile(source, str(path), "exec", dont_inherit=True)
-    except UnicodeDecodeError as exc:
-        raise DesignError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
-    except SyntaxError as exc:
-        raise DesignError(f"{path}:{exc.lineno}: syntax error: {exc.msg}") from None
-    except ValueError as exc:  # a NUL byte
-        raise DesignError(f"{path}: cannot be compiled: {exc}") from None
-    namespace: dict[str, object] = {"__name__": "__design__", "__file__": str(path), "__builtins__": __builtins__}
-    try:
-        with _time_limit(design_timeout(), path):
-            exec(code, namespace)
-    except DesignError:
-        raise
-    except SystemExit as exc:
-        raise DesignError(f"{_deepest(exc, path)}: the design file called sys.exit({exc.code!r})") from None
-    except RecursionError:
-        raise DesignError(f"{path}: the design file recursed too deeply") from None
-    except Exception as exc:
-        raise DesignError(f"{_deepest(exc, path)}: the design file raised {type(exc).__name__}: {exc}") from exc
-    found = {id(v): v for v in namespace.values() if isinstance(v, Design)}
-    if len(found) != 1:
-        raise DesignError(f"{path}: a design file makes exactly one toolkit.control.design.Design, this one makes "
-                          f"{len(found)}")
-    return next(iter(found.values())).validate()
+    return exec_declaring_file(path, Design, what="design", class_name="toolkit.control.design.Design",
+                               max_bytes=MAX_DESIGN_BYTES, timeout=design_timeout(),
+                               timeout_hint=DESIGN_TIMEOUT_HINT, error=DesignError).validate()
 
 
 def is_package_design(path: Path) -> bool:

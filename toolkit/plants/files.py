@@ -16,6 +16,7 @@ from typing import Any
 
 import sympy as sp
 
+from toolkit.core.declared import exec_declaring_file, seconds_from_env
 from toolkit.plants.model import Plant, PlantError
 
 __all__ = ["MAX_PLANT_BYTES", "PACKAGE_PLANTS", "exec_plant", "load_plant", "loaded_plant_files", "package_plants",
@@ -31,15 +32,12 @@ _LOADED: dict[tuple[str, int, int], Plant] = {}
 
 
 def plant_timeout() -> float:
-    """Seconds a plant file may run (``FABC_PLANT_TIMEOUT``, default 60, from 1 to 3600)."""
-    raw = os.environ.get(_TIMEOUT_ENV, "60")
-    try:
-        value = float(raw)
-    except ValueError:
-        value = float("nan")
-    if not 1 <= value <= 3600:
-        raise PlantError(f"{_TIMEOUT_ENV} = {raw!r}: must be a number of seconds from 1 to 3600")
-    return value
+    """Seconds a plant file may run (``$FABC_PLANT_TIMEOUT``, default 60, at most 3600)."""
+    return seconds_from_env(_TIMEOUT_ENV, 60.0, 3600, PlantError)
+
+
+#: Said when a plant file runs past :func:`plant_timeout` (in this process or in its child).
+_TIMEOUT_HINT = "(FABC_PLANT_TIMEOUT) and was stopped; a plant file only declares the plant"
 
 
 def package_plants() -> dict[str, Path]:
@@ -64,36 +62,10 @@ def resolve_plant(name_or_path: str | os.PathLike[str]) -> Path:
 
 
 def exec_plant(path: Path) -> Plant:
-    """Run the plant file ``path`` in this process; its one :class:`Plant`, validated."""
-    from toolkit.core.inputfile import InputFileError, read_regular_file
-
-    try:
-        raw = read_regular_file(path, MAX_PLANT_BYTES)
-    except (InputFileError, OSError) as exc:
-        raise PlantError(f"cannot read the plant file: {exc}") from None
-    try:
-        code = compile(raw.decode("utf-8"), str(path), "exec", dont_inherit=True)
-    except UnicodeDecodeError as exc:
-        raise PlantError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
-    except SyntaxError as exc:
-        raise PlantError(f"{path}:{exc.lineno}: syntax error: {exc.msg}") from None
-    except ValueError as exc:
-        raise PlantError(f"{path}: cannot be compiled: {exc}") from None
-    namespace: dict[str, object] = {"__name__": "__plant__", "__file__": str(path), "__builtins__": __builtins__}
-    try:
-        exec(code, namespace)
-    except PlantError:
-        raise
-    except SystemExit as exc:
-        raise PlantError(f"{path}: the plant file called sys.exit({exc.code!r})") from None
-    except RecursionError:
-        raise PlantError(f"{path}: the plant file recursed too deeply") from None
-    except Exception as exc:
-        raise PlantError(f"{path}: the plant file raised {type(exc).__name__}: {exc}") from None
-    found = {id(v): v for v in namespace.values() if isinstance(v, Plant)}
-    if len(found) != 1:
-        raise PlantError(f"{path}: a plant file makes exactly one toolkit.plants.Plant, this one makes {len(found)}")
-    return next(iter(found.values())).validate()
+    """Run the plant file ``path`` in this process; its one :class:`Plant`, validated
+    (:func:`toolkit.core.declared.exec_declaring_file`)."""
+    return exec_declaring_file(path, Plant, what="plant", class_name="toolkit.plants.Plant", max_bytes=MAX_PLANT_BYTES,
+                               timeout=plant_timeout(), timeout_hint=_TIMEOUT_HINT, error=PlantError).validate()
 
 
 # ------------------------------------------------------------------------------------------- across the boundary
@@ -208,8 +180,7 @@ def load_plant(name_or_path: str | os.PathLike[str]) -> Plant:
         plant = exec_plant(path)
     else:
         answer = run_file_child(path, _answer, {}, timeout=plant_timeout(), error=PlantError, what="plant",
-                                timeout_hint="(FABC_PLANT_TIMEOUT) and was stopped; a plant file only declares "
-                                "the plant")
+                                timeout_hint=_TIMEOUT_HINT)
         plant = plant_from_data(answer.get("plant"), path)
     _LOADED[key] = plant
     return plant

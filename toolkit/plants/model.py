@@ -40,13 +40,12 @@ Every mistake is a :class:`PlantError` naming the file, the line of the declarat
 
 from __future__ import annotations
 
-import math
 import re
-import sys
 from dataclasses import dataclass, field
 
 import sympy as sp
 
+from toolkit.core.declared import Where, frame_site, number_in_range
 from toolkit.core.errors import ToolkitError
 from toolkit.symbolic import variables as _variables
 
@@ -67,20 +66,8 @@ class PlantError(ToolkitError, ValueError):
     """A mistake in a plant file; the message names the file, the line and the name."""
 
 
-@dataclass(frozen=True)
-class Where:
-    """The file and line of a declaration."""
-
-    file: str
-    line: int
-
-    def __str__(self) -> str:
-        return f"{self.file}:{self.line}"
-
-
 def _caller() -> Where:
-    frame = sys._getframe(2)
-    return Where(frame.f_code.co_filename, frame.f_lineno)
+    return frame_site(2)
 
 
 @dataclass(frozen=True)
@@ -108,10 +95,8 @@ class PlantParameter:
 
     def check(self, value: object, source: str) -> float:
         """``value`` as a float, or a :class:`PlantError` naming ``source``, the parameter and its range."""
-        ok = isinstance(value, int | float) and not isinstance(value, bool)
-        x = float(value) if ok else math.nan
-        above = x >= self.low if self.low_inclusive else x > self.low
-        if not (ok and math.isfinite(x) and above and x <= self.high):
+        x = number_in_range(value, self.low, self.high, self.low_inclusive)
+        if x is None:
             op = "<=" if self.low_inclusive else "<"
             raise PlantError(f"{source}: {self.name} = {value!r}: must be a number with {self.low:g} {op} "
                              f"{self.name} <= {self.high:g} ({self.unit}; declared at {self.where})")

@@ -10,7 +10,7 @@ Typical use::
 Figures come from :mod:`toolkit.report.plots`; mathematics is rendered offline by :mod:`toolkit.report.mathsvg`.
 """
 
-import importlib
+from toolkit.core.lazy import lazy_face
 
 __all__ = [
     "PAPER_FIGURES",
@@ -53,11 +53,4 @@ _WHERE = {
 }
 
 
-def __getattr__(name: str) -> object:
-    if name in _WHERE:
-        return getattr(importlib.import_module(_WHERE[name]), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted([*globals(), *_WHERE])
+__getattr__, __dir__ = lazy_face(__name__, _WHERE, globals())

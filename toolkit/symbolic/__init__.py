@@ -3,7 +3,7 @@
 Everything numeric (lambdified laws, CasADi functions, C code) is generated from the expressions defined here.
 """
 
-import importlib
+from toolkit.core.lazy import lazy_face
 
 __all__ = ["Convention", "ErrorDynamics", "FollowerVariables", "derive_error_dynamics", "follower_variables"]
 
@@ -18,11 +18,4 @@ _WHERE = {
 }
 
 
-def __getattr__(name: str) -> object:
-    if name in _WHERE:
-        return getattr(importlib.import_module(_WHERE[name]), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted([*globals(), *_WHERE])
+__getattr__, __dir__ = lazy_face(__name__, _WHERE, globals())
