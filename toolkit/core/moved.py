@@ -15,7 +15,7 @@ import importlib.machinery
 import sys
 from types import ModuleType
 
-__all__ = ["MOVED", "install"]
+__all__ = ["MOVED", "MOVED_NAMES", "install", "moved_name"]
 
 #: old dotted path -> new dotted path
 MOVED: dict[str, str] = {
@@ -64,6 +64,29 @@ MOVED: dict[str, str] = {
     "toolkit.peers": "toolkit.perf.peers",
     "toolkit.codegen.bench": "toolkit.perf.c_laws",
 }
+
+
+#: package -> (the module its old names moved to, those names): attributes, not modules, so the package's
+#: ``__getattr__`` asks :func:`moved_name` for them
+MOVED_NAMES: dict[str, tuple[str, frozenset[str]]] = {
+    # the paper's fuzzy systems left the fuzzy layer, which knows no paper
+    "toolkit.fuzzy": ("toolkit.paper.fuzzy_systems",
+                      frozenset({"FabcFuzzyRanges", "kappa1_system", "kappa23_system", "suggest_fuzzy_ranges"})),
+}
+
+
+def moved_name(package: str, name: str) -> object:
+    """``package.name`` where ``name`` moved to another module (:data:`MOVED_NAMES`), looked up on first use.
+
+    Raises
+    ------
+    AttributeError
+        ``name`` is not one of ``package``'s old names (the message Python gives for a missing attribute).
+    """
+    target, names = MOVED_NAMES.get(package, ("", frozenset()))
+    if name not in names:
+        raise AttributeError(f"module {package!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(target), name)
 
 
 class _AliasLoader(importlib.abc.Loader):

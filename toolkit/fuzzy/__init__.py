@@ -47,16 +47,9 @@ __all__ = [
     "output_grid",
 ]
 
-#: The paper's systems moved to :mod:`toolkit.paper.fuzzy_systems` (the fuzzy layer knows no paper); the old names
-#: ``toolkit.fuzzy.kappa1_system`` ... keep working, looked up on first use.
-_PAPER_NAMES = frozenset({"FabcFuzzyRanges", "kappa1_system", "kappa23_system", "suggest_fuzzy_ranges"})
-
-
 def __getattr__(name: str) -> object:
-    if name in _PAPER_NAMES:
-        # the one import of this package from a layer above it: a compatibility path, allowed by name in the
-        # layers contract (pyproject.toml)
-        from toolkit.paper import fuzzy_systems
+    # the paper's systems moved to toolkit.paper.fuzzy_systems (this layer knows no paper); their old names here
+    # (toolkit.fuzzy.kappa1_system ...) are kept by core's table of moved names, which names that module as a string
+    from toolkit.core.moved import moved_name
 
-        return getattr(fuzzy_systems, name)
-    raise AttributeError(f"module 'toolkit.fuzzy' has no attribute {name!r}")
+    return moved_name(__name__, name)
