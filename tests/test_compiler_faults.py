@@ -34,8 +34,9 @@ from toolkit.codegen.c_code import (
     shared_library_path,
 )
 from toolkit.codegen.functions import wheels_function
-from toolkit.sim import fastsim
-from toolkit.sim.fastsim import LIBRARY_HASH_FILE, design_rollout
+from toolkit.sim import compiled
+from toolkit.sim.fastsim import design_rollout
+from toolkit.sim.runplan import LIBRARY_HASH_FILE
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="POSIX shell scripts as fake compilers")
 
@@ -453,7 +454,7 @@ def test_bad_timeout_variable_with_a_cached_library(cache, monkeypatch) -> None:
 
 def test_entry_locked_too_long_is_a_build_error(cache, monkeypatch) -> None:
     root, entry, _lib = cache
-    monkeypatch.setattr(fastsim, "LOCK_WAIT_MARGIN_S", 0.0)
+    monkeypatch.setattr(compiled, "LOCK_WAIT_MARGIN_S", 0.0)  # the compile cache moved there
     monkeypatch.setenv("FABC_CC_TIMEOUT", "0.5")
     with open(root / f"{entry.name}.lock", "w") as held:  # another open file: flock conflicts even in-process
         fcntl.flock(held, fcntl.LOCK_EX)

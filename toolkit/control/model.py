@@ -41,7 +41,7 @@ import contextlib
 import contextvars
 import math
 import re
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -567,3 +567,119 @@ def is_package_design(path: Path) -> bool:
             p.resolve() for p in package_designs().values()}
     except OSError:
         return False
+
+
+# ---- a design stated again from the data of its file's child (toolkit.control.designfile)
+
+def _site(value: object, what: str, path: Path) -> Where:
+    if (not isinstance(value, list) or len(value) != 2 or not isinstance(value[0], str)
+            or isinstance(value[1], bool) or not isinstance(value[1], int)):
+        raise DesignError(f"{path}: the design's data is malformed ({what}: a site is [file, line])")
+    return Where(value[0], value[1])
+
+
+def _number(value: object, what: str, path: Path, optional: bool = False) -> float | None:
+    if value is None and optional:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(float(value)):
+        raise DesignError(f"{path}: the design's data is malformed ({what} must be a finite number)")
+    return float(value)
+
+
+def design_from_data(data: dict, built: Sequence[Any], path: Path, remote: Callable[[Path, str], Any]) -> Design:
+    """A fresh Design that declares again, through :class:`Design`'s own methods at the sites ``data`` gives,
+    everything ``data`` holds; then validated.
+
+    ``data`` is what the design file's child sent (:mod:`toolkit.control.designfile`), ``built`` the rows of its
+    expressions' table (:func:`toolkit.symbolic.wire.decode`), ``remote(path, name)`` schedule ``name``'s system
+    factory, which lives in the file's process (:class:`toolkit.control.designfile.RemoteFactory`).  Raises
+    :class:`DesignError` for data that is malformed or for a declaration that fails its checks (naming the file and
+    line it came from).  The whole replay is here, beside the methods it calls, so the data passes through this
+    module once on its way to a Design.
+    """
+    from toolkit.fuzzy.files import read_toml
+
+    def row(ref: object, what: str) -> Any:
+        if ref is None:
+            return None
+        if isinstance(ref, bool) or not isinstance(ref, int) or not 0 <= ref < len(built):
+            raise DesignError(f"{path}: the design's data is malformed ({what}: reference {ref!r} is not a row of "
+                              "the table)")
+        return built[ref]
+
+    def text(value: object, what: str) -> str:
+        if not isinstance(value, str):
+            raise DesignError(f"{path}: the design's data is malformed ({what} must be text)")
+        return value
+
+    def items(key: str) -> list:
+        value = data.get(key)
+        if not isinstance(value, list):
+            raise DesignError(f"{path}: the design's data is malformed ({key} must be a list)")
+        return value
+
+    with replaying_at(_site(data.get("where"), "the design", path)):
+        d = Design(text(data.get("name"), "name"), text(data.get("description", ""), "description"),
+                   source=text(data.get("source", ""), "source"), where=_site(data.get("where"), "design", path))
+    names = items("inputs")
+    if names:
+        with replaying_at(d.where):
+            d.inputs(*[text(n, "an input") for n in names])
+    for p in items("parameters"):
+        if not isinstance(p, dict):
+            raise DesignError(f"{path}: the design's data is malformed (a parameter)")
+        symbol = row(p.get("symbol"), "a parameter's symbol")
+        if not isinstance(symbol, sp.Symbol):
+            raise DesignError(f"{path}: the design's data is malformed (a parameter's symbol)")
+        with replaying_at(_site(p.get("where"), "a parameter", path)):
+            d.parameter(text(p.get("name"), "a parameter's name"), unit=text(p.get("unit"), "a unit"),
+                        low=_number(p.get("low"), "low", path), high=_number(p.get("high"), "high", path),
+                        default=_number(p.get("default"), "default", path, optional=True),
+                        low_inclusive=bool(p.get("low_inclusive")), symbol=symbol, baked=bool(p.get("baked")))
+    for s in items("states"):
+        if not isinstance(s, dict):
+            raise DesignError(f"{path}: the design's data is malformed (a state)")
+        initial = s.get("initial")
+        if not isinstance(initial, str):
+            initial = _number(initial, "a state's initial value", path)
+        with replaying_at(_site(s.get("where"), "a state", path)):
+            d.state(text(s.get("name"), "a state's name"), initial=initial)
+    for b in items("bindings"):
+        if not isinstance(b, dict):
+            raise DesignError(f"{path}: the design's data is malformed (a binding)")
+        name = text(b.get("name"), "a binding's name")
+        with replaying_at(_site(b.get("where"), "a binding", path)):
+            if "expr" in b:
+                d.let(name, row(b.get("expr"), name))
+                continue
+            system = b.get("system")
+            args = b.get("args")
+            if not isinstance(system, dict) or not isinstance(args, list):
+                raise DesignError(f"{path}: the design's data is malformed (schedule {name})")
+            if system.get("factory") is True:
+                made: Any = remote(path, name)
+            else:
+                made = read_toml(text(system.get("toml"), "a fuzzy system"), source=f"{path}: schedule {name}")
+            d.schedule(name, made, [row(a, f"schedule {name}") for a in args])
+    law = data.get("law")
+    if law is not None:
+        if not isinstance(law, dict):
+            raise DesignError(f"{path}: the design's data is malformed (the law)")
+        with replaying_at(_site(law.get("where"), "the law", path)):
+            d.law(v_f=row(law.get("v_f"), "v_f"), omega_f=row(law.get("omega_f"), "omega_f"))
+    for kind, method in (("updates", d.update), ("rates", d.rate), ("reported", d.report)):
+        for entry in items(kind):
+            if not isinstance(entry, list) or len(entry) != 3:
+                raise DesignError(f"{path}: the design's data is malformed ({kind})")
+            with replaying_at(_site(entry[2], kind, path)):
+                method(**{text(entry[0], f"a name in {kind}"): row(entry[1], kind)})
+    lyap = data.get("lyapunov")
+    if lyap is not None:
+        if not isinstance(lyap, list) or len(lyap) != 2:
+            raise DesignError(f"{path}: the design's data is malformed (the Lyapunov function)")
+        with replaying_at(_site(lyap[1], "the Lyapunov function", path)):
+            d.lyapunov(row(lyap[0], "the Lyapunov function"))
+    for n, sym in d.used_inputs.items():  # the inputs are the documented symbols, not look-alikes
+        if sym is not INPUTS[n][0]:
+            raise DesignError(f"{path}: the design's input {n} is not the documented symbol")
+    return d.validate()

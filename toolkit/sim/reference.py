@@ -168,18 +168,29 @@ def sample_times(scenario: Scenario) -> np.ndarray:
 class RunReference:
     """What an engine reads of a scenario's reference, built once per run: the time signals, the sample instants,
     the leader's poses at them (``None`` where the engine integrates the leader itself) and the measured distance
-    along the bearing (:func:`actual_distance`, floats)."""
+    along the bearing (:func:`actual_distance`, floats; ``distance_source``: the same as NumPy source,
+    :func:`actual_distance_source`, for a run plan)."""
 
     signals: TimeSignals
     times: np.ndarray
     leader: np.ndarray | None
     distance: Callable[..., float]
+    distance_source: str
 
 
 def run_reference(scenario: Scenario, convention: Convention = DEFAULT_CONVENTION, *,
                   leader: bool = True) -> RunReference:
     """The :class:`RunReference` of ``scenario``; ``leader``: also sample the leader's trajectory."""
-    sig = time_signals(scenario)
     t = sample_times(scenario)
-    return RunReference(sig, t, leader_trajectory(scenario, sig, t) if leader else None,
-                        actual_distance("math", convention))
+    sig = time_signals(scenario)
+    poses = leader_trajectory(scenario, sig, t) if leader else None
+    return RunReference(sig, t, poses, *_distance_forms(convention))
+
+
+@functools.lru_cache(maxsize=4)
+def _distance_forms(convention: Convention) -> tuple[Callable[..., float], str]:
+    """:func:`actual_distance` on floats and :func:`actual_distance_source`, from one derivation."""
+    from sympy.printing.numpy import NumPyPrinter
+
+    args, expr = _actual_distance_expr(convention)
+    return sp.lambdify(args, expr, modules="math"), NumPyPrinter({"fully_qualified_modules": True}).doprint(expr)
