@@ -361,13 +361,15 @@ def test_every_proof_is_checked_wherever_it_was_made(tmp_path):
     assert len({r.id for r in rep.results}) == 3 and rep.failed
 
 
-@pytest.mark.parametrize(("body", "message"), [
-    ("import sys\nsys.exit(0)\n", "called sys.exit(0)"),
-    ("import os\nos._exit(0)\n", "exited with code 0 before reporting"),
-    ("import os, signal\nos.kill(os.getpid(), signal.SIGSEGV)\n", "killed by SIGSEGV"),
-    ("while True:\n    pass\n", "timed out after 2 s"),
+# The time limit applies to every file of the run: only the hanging file's case needs a short one, and it is long
+# enough for the good file beside it to be judged on a loaded machine (2 s was not, under a full parallel suite).
+@pytest.mark.parametrize(("body", "message", "timeout"), [
+    ("import sys\nsys.exit(0)\n", "called sys.exit(0)", 120),
+    ("import os\nos._exit(0)\n", "exited with code 0 before reporting", 120),
+    ("import os, signal\nos.kill(os.getpid(), signal.SIGSEGV)\n", "killed by SIGSEGV", 120),
+    ("while True:\n    pass\n", "timed out after 8 s", 8),
 ])
-def test_a_file_that_exits_crashes_or_hangs_is_that_files_error(tmp_path, body, message):
+def test_a_file_that_exits_crashes_or_hangs_is_that_files_error(tmp_path, body, message, timeout):
     bad = _write(tmp_path, "from toolkit.proof import Proof\npf = Proof('x')\n" + body, "bad.py")
     good = _write(tmp_path, """\
         from toolkit.proof import Proof
@@ -375,7 +377,7 @@ def test_a_file_that_exits_crashes_or_hangs_is_that_files_error(tmp_path, body, 
         (x,) = pf.states("x")
         pf.sign("x^2 >= 0", x**2, "positive semidefinite")
         """, "good.py")
-    bad_rep, good_rep = run_files([bad, good], write=True, jobs=2, timeout=2)
+    bad_rep, good_rep = run_files([bad, good], write=True, jobs=2, timeout=timeout)
     assert bad_rep.failed and message in bad_rep.error
     assert not good_rep.failed and [r.status for r in good_rep.results] == [Status.VERIFIED]
     assert (tmp_path / "good.md").is_file() and not (tmp_path / "bad.md").exists()
