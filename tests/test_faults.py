@@ -1,7 +1,7 @@
 """Fault injection: the CLI as a subprocess, under signals, write limits, broken compilers and caches, tampered run
 folders, absurd inputs and misbehaving proof files.
 
-Each test asserts the exit code (the table in the README and in :mod:`toolkit.cli`), the message, and the exact
+Each test asserts the exit code (the table in docs/faults.md and in :mod:`toolkit.cli`), the message, and the exact
 set of files left behind.  The pause hook (``tests/fault_drivers/pause_before.py``) stops the CLI at a chosen
 function so that a signal arrives at a known point, e.g. between writing ``timeseries.csv`` and ``metrics.json``.
 """
@@ -481,10 +481,11 @@ def test_proof_files_that_exit_loop_or_crash(tmp_path, body, needle):
 # --------------------------------------------------------------------------------------------------
 
 
-def test_the_readme_exit_code_table_is_the_cli_s():
-    readme = (ROOT / "README.md").read_text(encoding="utf-8")
-    section = readme[readme.index("## Exit codes"):]
-    section = section[:section.index("\n## ", 5)]
+def test_the_documented_exit_code_table_is_the_cli_s():
+    page = (ROOT / "docs" / "faults.md").read_text(encoding="utf-8")
+    section = page[page.index("## Exit codes"):]
+    end = section.find("\n## ", 5)  # the next section, if the table is not the page's last
+    section = section if end < 0 else section[:end]
     rows = dict(re.findall(r"^\| *(\d+) *\| *([^|]+?) *\|", section, flags=re.M))
     assert {int(k) for k in rows} == {cli.EXIT_OK, cli.EXIT_CHECK_FAILED, cli.EXIT_BAD_INPUT, cli.EXIT_TOOL,
                                       cli.EXIT_RUN_FAILED, cli.EXIT_WRITE, cli.EXIT_SIGINT, cli.EXIT_SIGTERM,

@@ -8,7 +8,7 @@ form the scenario file derives from the paper (not the toolkit's code), and the 
 single-stepped QEMU trace of the same firmware (not the SysTick counter the command reads).
 
 Case A is shortened to :data:`SECONDS` here (the loop under QEMU takes about 2.5 ms per sample); the full case A is
-measured by the command itself (README, "fabc firmware").
+measured by the command itself (docs/firmware.md).
 """
 
 from __future__ import annotations

@@ -214,9 +214,9 @@ def test_the_papers_systems_are_in_the_repo_as_fis():
         assert system.evaluation == "matlab" and len(system.rules) == 25
 
 
-def test_the_readmes_tipper_example_is_shipped_and_prints_what_the_readme_says():
-    """examples/tipper.fis is MATLAB's tipper as this file's TIPPER, and the README's ``fabc fuzzy eval`` line prints
-    the value the README gives beside it."""
+def test_the_docs_tipper_example_is_shipped_and_prints_what_the_docs_say(tmp_path):
+    """examples/tipper.fis is MATLAB's tipper as this file's TIPPER, and so is the tipper.fis docs/fuzzy-files.md has
+    the reader save; its ``fabc fuzzy eval`` line prints the value the page gives after it (its output block)."""
     import re
     import subprocess
     import sys
@@ -224,10 +224,13 @@ def test_the_readmes_tipper_example_is_shipped_and_prints_what_the_readme_says()
 
     root = Path(__file__).resolve().parents[1]
     assert (root / "examples" / "tipper.fis").read_text() == TIPPER
-    readme = (root / "README.md").read_text(encoding="utf-8")
-    line = next(x for x in readme.splitlines() if x.startswith("fabc fuzzy eval examples/tipper.fis --input"))
-    command, said = line.split("#", 1)
-    expected = re.search(r"tip = (\S+)", said).group(1)
-    proc = subprocess.run([sys.executable, "-m", "toolkit.cli", *command.split()[1:]], cwd=root, capture_output=True,
-                          text=True, timeout=120)
+    page = (root / "docs" / "fuzzy-files.md").read_text(encoding="utf-8")
+    saved = re.search(r"<!-- file: tipper\.fis -->\s*```text\n(.*?)\n```\n", page, flags=re.S).group(1) + "\n"
+    assert saved == TIPPER
+    (tmp_path / "tipper.fis").write_text(saved)
+    found = re.search(r"^(fabc fuzzy eval tipper\.fis --input [^#\n]*?)\s*#[^\n]*\n```\s*<!-- output -->\s*```text\n"
+                      r"tip = (\S+)\n```", page, flags=re.M)
+    command, expected = found.group(1), found.group(2)
+    proc = subprocess.run([sys.executable, "-m", "toolkit.cli", *command.split()[1:]], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0 and proc.stdout.strip() == f"tip = {expected}", proc.stdout + proc.stderr

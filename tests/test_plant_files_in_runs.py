@@ -27,10 +27,10 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _readme_plant() -> str:
-    """The complete plant file of the README's "Bring your own plant" section, as written there."""
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
-    section = text[text.index("## Bring your own plant"):]
-    return section[section.index("```python\n") + len("```python\n"):section.index("\n```\n")] + "\n"
+    """The complete plant file of docs/plant-files.md (the README's tour has the same file), as written there."""
+    section = (ROOT / "docs" / "plant-files.md").read_text(encoding="utf-8")
+    start = section.index("```python\n") + len("```python\n")
+    return section[start:section.index("\n```\n", start)] + "\n"
 
 
 RK4_UNICYCLE = _readme_plant()

@@ -85,10 +85,14 @@ def exogenous_problem(scenario: Scenario) -> ExogenousProblem:
     """
     rob, ctl = scenario.robot, scenario.controller
     params = (rob.c, rob.wheel_radius, rob.half_axle, ctl.sample_time, rob.wheel_speed_limit_rad_s or 0.0)
-    return _exogenous(run_reference(scenario), params, [(f.x0, f.y0, f.theta0) for f in scenario.followers])
+    return _exogenous(run_reference(scenario), params, tuple((f.x0, f.y0, f.theta0) for f in scenario.followers))
 
 
-def _exogenous(ref: RunReference, params: Sequence[float], poses0: Sequence[Sequence[float]]) -> ExogenousProblem:
+@functools.lru_cache(maxsize=8)
+def _exogenous(ref: RunReference, params: tuple[float, ...],
+               poses0: tuple[tuple[float, ...], ...]) -> ExogenousProblem:
+    # cached per reference (one object per scenario, :func:`toolkit.sim.reference.run_reference`): a repeated run of
+    # a scenario in one process does not build its signal arrays again
     sig, t, leader = ref.signals, ref.times, ref.leader
     signals = []
     for i in range(len(poses0)):
@@ -186,8 +190,11 @@ def batch_outputs(scenario: Scenario, kind: str | None, state0s: Sequence[np.nda
     outputs : tuple of str, optional
         The outputs to compute (:func:`design_rollout`); default all of ``program.output_names``.
 
-    Yields the controller outputs of each run, an array ``(len(outputs), n)`` over the samples, in the order of
-    ``state0s``; one mapped call of the compiled rollout per batch.
+    Yields
+    ------
+    numpy.ndarray
+        The controller outputs of each run, an array ``(len(outputs), n)`` over the samples, in the order of
+        ``state0s``; one mapped call of the compiled rollout per batch.
 
     Raises
     ------
