@@ -334,6 +334,18 @@ def test_still_frames_draw_every_robot_at_every_time():
     assert pixels.shape[0] > 100 and (pixels[..., :3] < 0.5).any()
 
 
+@pytest.mark.parametrize("units", ["mm", "m"])
+def test_still_frames_label_their_axes_and_safety_radius_with_the_length_unit(units):
+    t, tracks = _formation(followers=1)
+    kwargs = {"times": default_times(t, 3), "robot_length": 0.3, "robot_width": 0.2, "safety_radius": 0.25}
+    fig = still_frames(t, tracks, units=units, **kwargs)
+    (ax,) = fig.axes
+    assert (ax.get_xlabel(), ax.get_ylabel()) == (f"x ({units})", f"y ({units})")
+    assert f"safety radius 0.25 {units}" in [x.get_text() for x in fig.legends[0].get_texts()]
+    (bare,) = still_frames(t, tracks, **kwargs).axes  # no unit given: none printed
+    assert (bare.get_xlabel(), bare.get_ylabel()) == ("x", "y")
+
+
 # --------------------------------------------------------------------------------------------------
 # Chromium: the command line with a virtual time budget
 # --------------------------------------------------------------------------------------------------

@@ -101,3 +101,20 @@ def test_the_realism_paragraph_names_the_saturated_variant_and_who_settles():
         sat = {k: _run(k.lower(), w, 5.0, v) for k, v in settles.items()}
         (text,) = _realism({"case_b": base, "case_b_saturated": sat})
         assert "(case_b_saturated)" in text and text.endswith(ending), text
+
+
+def test_the_realism_paragraph_prints_the_limit_of_the_stored_scenario_text_and_never_a_bare_unit():
+    import tomllib
+
+    from toolkit.report.render import _realism
+    from toolkit.sim.scenario import builtin_scenario
+
+    text = builtin_scenario("case_b_saturated").read_text(encoding="utf-8")
+    limit = tomllib.loads(text)["robot"]["wheel_speed_limit_rad_s"]
+    w = np.ones_like(T)
+    base = {"BC": _run("bc", w, 10.0, SETTLE)}
+    sat = {"BC": _run("bc", w, 5.0, SETTLE)}
+    (stored,) = _realism({"case_b": base, "case_b_saturated": sat}, {"case_b_saturated": {"BC": text}})
+    assert f"Limited to {limit:g} rad/s (case_b_saturated)" in stored, stored
+    (unknown,) = _realism({"case_b": base, "case_b_saturated": sat})  # no text stored: no number to print
+    assert "limit rad/s" not in unknown and "not stored with the runs (case_b_saturated)" in unknown, unknown

@@ -592,7 +592,7 @@ def default_times(t: np.ndarray, n: int = 5) -> np.ndarray:
 
 def still_frames(t: np.ndarray, tracks: Sequence[Track], *, obstacles: Sequence[Circle] = (),
                  times: Sequence[float], robot_length: float, robot_width: float,
-                 safety_radius: float | None = None) -> Figure:
+                 safety_radius: float | None = None, units: str | None = None) -> Figure:
     """The paths with the robots drawn at chosen times (as the paper's Fig. 6), for the PDF.
 
     Parameters
@@ -602,6 +602,9 @@ def still_frames(t: np.ndarray, tracks: Sequence[Track], *, obstacles: Sequence[
     times : sequence of float
         The times (s) at which to draw every robot, each within ``[t[0], t[-1]]`` (positions interpolated
         linearly); e.g. :func:`default_times`.
+    units : str, optional
+        The length unit of the data (``"mm"``, ``"m"``): the axes are labelled ``x (mm)``, ``y (mm)`` and the safety
+        radius of the legend carries it; without it the axes are ``x``, ``y``.
 
     Returns
     -------
@@ -655,12 +658,13 @@ def still_frames(t: np.ndarray, tracks: Sequence[Track], *, obstacles: Sequence[
     for k in range(when.size):
         ax.annotate(f"t = {when[k]:g} s", (float(fx[first_robot][k]), float(fy[first_robot][k])),
                     xytext=(0, 9), textcoords="offset points", ha="center", fontsize=7, color="0.25")
+    unit = f" {units}" if units else ""
     if safety is not None:
-        handles.append(Line2D([], [], color="0.35", linestyle=":", label=f"safety radius {safety:g}"))
+        handles.append(Line2D([], [], color="0.35", linestyle=":", label=f"safety radius {safety:g}{unit}"))
     ax.set_aspect("equal", adjustable="datalim")
     ax.autoscale_view()
-    ax.set_xlabel("x")
-    ax.set_ylabel("y")
+    ax.set_xlabel(f"x ({units})" if units else "x")
+    ax.set_ylabel(f"y ({units})" if units else "y")
     fig.legend(handles=handles, loc="outside upper center", ncols=min(4, max(1, len(handles))), fontsize=8,
                frameon=False)
     return fig
@@ -698,12 +702,15 @@ class RunAnimation:
 def animate_run(result: SimulationResult, *, c: float, robot_size: float, obstacles: Sequence[Circle] = (),
                 safety_radius: float | None = None, title: str = "", frames: int = 120, duration_s: float = 12.0,
                 stills: int = 5) -> RunAnimation:
-    """:func:`animated_svg` and :func:`still_frames` of a run (:func:`run_tracks`), robots ``robot_size`` long."""
+    """:func:`animated_svg` and :func:`still_frames` of a run (:func:`run_tracks`), robots ``robot_size`` long; the
+    still frames' axes in the run's length unit (``info["units"]``)."""
     tracks = run_tracks(result, c)
     t = np.asarray(result.t, float)
     times = default_times(t, stills)
     svg = animated_svg(t, tracks, obstacles=obstacles, robot_length=robot_size, robot_width=0.8 * robot_size,
                        frames=frames, duration_s=duration_s, title=title, safety_radius=safety_radius)
+    units = result.info.get("units")
     fig = still_frames(t, tracks, obstacles=obstacles, times=times, robot_length=robot_size,
-                       robot_width=0.8 * robot_size, safety_radius=safety_radius)
+                       robot_width=0.8 * robot_size, safety_radius=safety_radius,
+                       units=str(units) if units else None)
     return RunAnimation(svg, fig, tuple(float(x) for x in times))

@@ -1,11 +1,12 @@
 """The benchmark report (``fabc benchmark``): ``benchmark.html`` and ``benchmark.pdf`` from a
 :class:`toolkit.benchmark.suite.BenchmarkResult`.
 
-Order: the headline (the overall mean rank of each controller, and who wins which metric), then one section per
-scenario (what it is, the obstacle shaping, a table of every metric with each controller's value and rank, the
-best marked, a figure of all controllers' trajectories, and the run of the first controller played as an animation
-in the HTML or as still frames in the PDF), then the mean rank per metric across the scenarios.  Self-contained:
-every figure is an inline SVG or a ``data:`` image, and no script runs.
+Order: the contents and the headline (the overall mean rank of each controller, and who wins which metric), which
+share the first page in print, then one section per scenario (what it is, the obstacle shaping, a table of every
+metric with each controller's value and rank, the best marked, a figure of all controllers' trajectories, and the run
+of the first controller played as an animation in the HTML or as still frames, in the scenario's length unit, in the
+PDF), then the mean rank per metric across the scenarios.  Self-contained: every figure is an inline SVG or a
+``data:`` image, and no script runs.
 """
 
 from __future__ import annotations

@@ -50,6 +50,7 @@ from toolkit.report.scenario_sections import (  # noqa: F401
     _units,
     _variant_context,
     figure_specs,
+    wheel_speed_limit,
 )
 from toolkit.report.sources import value_sources
 from toolkit.runs.metrics import STARTUP_WINDOW_S
@@ -121,8 +122,10 @@ def _check_context(check: Mapping[str, Any]) -> dict[str, Any]:
             "files": files}
 
 
-def _realism(all_runs: Mapping[str, Mapping[str, RunEntry]]) -> list[str]:
-    """The realism paragraph: what the unsaturated runs ask of the actuators, and what the limit does."""
+def _realism(all_runs: Mapping[str, Mapping[str, RunEntry]],
+             texts: Mapping[str, Mapping[str, str | None]] | None = None) -> list[str]:
+    """The realism paragraph: what the unsaturated runs ask of the actuators, and what the limit does (the limit
+    read from the saturated variant's scenario text stored with its runs, ``texts``)."""
     out = []
     for name in ("case_a", "case_b"):
         runs = all_runs.get(name)
@@ -143,10 +146,12 @@ def _realism(all_runs: Mapping[str, Mapping[str, RunEntry]]) -> list[str]:
         variant = next((v for v in SATURATED if VARIANTS.get(v) == name and all_runs.get(v)), None)
         sat = all_runs.get(variant) if variant else None
         if sat:
-            lim = next((r.info.get("wheel_speed_limit") for r, _ in sat.values()), None)
+            lim = wheel_speed_limit(sat, (texts or {}).get(str(variant), {}))
             settled = [label for label, (_, doc) in sat.items()
                        if all(v is not None for v in (summary.first_follower(doc).get("settling_time") or {}).values())]
-            text += (f". Limited to {_num(lim, 3) if lim else 'the actuator limit'} rad/s ({variant}), "
+            text += (f". Limited to {_num(lim, 3)} rad/s ({variant})" if lim is not None else
+                     f". Limited to the actuator's limit, its value not stored with the runs ({variant})")
+            text += (", "
                      + (f"{' and '.join(settled)} still settle" if settled else "no controller settles")
                      + ("" if not settled or len(settled) == len(sat) else
                         f"; {' and '.join(k for k in sat if k not in settled)} do not") + ".")
@@ -368,7 +373,7 @@ def render_html(inputs: ReportInputs, sections: RunSections | None = None) -> st
         "variants": variants,
         "findings": findings,
         "passed_line": _passed_line(inputs.check),
-        "realism": _realism(present),
+        "realism": _realism(present, texts),
         "toc": _toc(scenarios, variants, check is not None, inputs.extra_sections),
         "check": check,
         "extra_sections": inputs.extra_sections,

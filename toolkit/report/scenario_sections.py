@@ -26,10 +26,12 @@ from toolkit.report.formatting import (
     fmt_peak,
 )
 from toolkit.report.inputs import RunEntry
+from toolkit.report.summary import SATURATED, VARIANTS
 from toolkit.runs.metrics import PAPER_TABLE3, STARTUP_WINDOW_S, TABLE3_SCENARIOS, extremes, percentage_decrease
 from toolkit.sim.results import SimulationResult
 
-__all__ = ["NOT_STORED", "PAPER_FIGURES", "SATURATED", "VARIANTS", "FigureSpec", "figure_specs"]
+__all__ = ["NOT_STORED", "PAPER_FIGURES", "SATURATED", "TABLES", "VARIANTS", "FigureSpec", "figure_specs",
+           "wheel_speed_limit"]
 
 
 @dataclass(frozen=True)
@@ -39,6 +41,8 @@ class FigureSpec:
 
     ``controllers`` restricts the runs plotted to those whose ``info["controller"]`` is listed (``None``: all).
     A run whose followers lack a column the figure draws (a design file that reports no gains) is left out of it.
+    ``table`` names the table of the section that holds the figure's numbers (a key of :data:`TABLES`): its caption
+    links to it.
     """
 
     key: str
@@ -47,16 +51,21 @@ class FigureSpec:
     paper_figure: str | None = None
     kwargs: tuple[tuple[str, object], ...] = ()
     controllers: tuple[str, ...] | None = None
+    table: str | None = None
 
+
+TABLES: Mapping[str, str] = {"table3": "Table 3 and wheel-speed extremes"}
+"""The tables of a scenario's section a figure's caption can point to: the suffix of the table's element id
+(``scenario-NAME-table3``) and its heading."""
 
 PAPER_FIGURES: Mapping[str, tuple[FigureSpec, ...]] = {
     "case_a": (
         FigureSpec("trajectories", "plot_trajectories", "Trajectories of the leader and follower robots, with robot "
                    "outlines at regular intervals.", "Fig. 6"),
         FigureSpec("wheel_left", "plot_wheel_speeds", "Angular velocity of the left wheel.", "Fig. 7",
-                   (("wheels", ("left",)),)),
+                   (("wheels", ("left",)),), table="table3"),
         FigureSpec("wheel_right", "plot_wheel_speeds", "Angular velocity of the right wheel.", "Fig. 8",
-                   (("wheels", ("right",)),)),
+                   (("wheels", ("right",)),), table="table3"),
         FigureSpec("gains", "plot_gains", "Input gains tuned by the fuzzy system (FABC), with BC's constant gains as "
                    "dashed reference lines.", "Fig. 9"),
         FigureSpec("linear_velocity", "plot_linear_velocity", "Linear velocity of the follower (not shown in the "
@@ -74,7 +83,7 @@ PAPER_FIGURES: Mapping[str, tuple[FigureSpec, ...]] = {
                    "Fig. 11 (left) plots ω_f; its caption's \"input angular velocities\" could also be read as the "
                    "wheels', shown next).", "Fig. 11 (left)"),
         FigureSpec("wheels", "plot_wheel_speeds", "Angular velocities of the follower's wheels (not a figure of the "
-                   "paper for case B; Table 3-style peaks below)."),
+                   "paper for case B).", table="table3"),
         FigureSpec("linear_velocity", "plot_linear_velocity", "Linear velocity of the follower.", "Fig. 11 (right)"),
         FigureSpec("errors", "plot_tracking_errors", "Tracking errors (the paper shows FABC's; all runs here).",
                    "Fig. 12 (left)"),
@@ -88,7 +97,7 @@ PAPER_FIGURES: Mapping[str, tuple[FigureSpec, ...]] = {
 
 _GENERIC: tuple[FigureSpec, ...] = (
     FigureSpec("trajectories", "plot_trajectories", "Trajectories of the leader and followers."),
-    FigureSpec("wheels", "plot_wheel_speeds", "Angular velocities of the followers' wheels."),
+    FigureSpec("wheels", "plot_wheel_speeds", "Angular velocities of the followers' wheels.", table="table3"),
     FigureSpec("linear_velocity", "plot_linear_velocity", "Linear velocity of the followers."),
     FigureSpec("errors", "plot_tracking_errors", "Tracking errors."),
     FigureSpec("gains", "plot_gains", "Gains of each controller (constant ones as dashed reference lines)."),
@@ -138,7 +147,8 @@ def _figures(scenario: str, runs: Mapping[str, RunEntry]) -> list[dict[str, Any]
         if not chosen:
             continue
         out.append({"key": spec.key, "caption": spec.caption, "paper_figure": spec.paper_figure,
-                    "svg": _svg_of(spec.function, chosen, spec, colours), "labels": list(chosen)})
+                    "svg": _svg_of(spec.function, chosen, spec, colours), "labels": list(chosen),
+                    "table": spec.table, "table_title": TABLES[spec.table] if spec.table else None})
     return out
 
 
@@ -399,11 +409,6 @@ def _starts(runs: Mapping[str, RunEntry]) -> list[str]:
 # The argument: peaks that compare like with like, trade-offs, variants
 # --------------------------------------------------------------------------------------------------
 
-VARIANTS: Mapping[str, str] = {"case_a_table3_fit": "case_a", "case_a_tuned": "case_a", "case_a_saturated": "case_a",
-                               "case_b_saturated": "case_b"}
-"""Scenarios shown compactly beside the one they vary (an overlay figure and table rows, not a full section)."""
-
-SATURATED: tuple[str, ...] = ("case_a_saturated", "case_b_saturated")
 
 
 def _peak_rows(name: str, runs: Mapping[str, RunEntry]) -> list[dict[str, Any]]:
@@ -482,7 +487,9 @@ def _variant_context(name: str, base: str, runs: Mapping[str, RunEntry], base_ru
                      texts: Mapping[str, str | None]) -> dict[str, Any]:
     desc = _scenario_file_details([(res, texts.get(label)) for label, (res, _) in runs.items()])
     saturated = name in SATURATED
-    what = (f"Wheel speeds of {name} (saturated at the actuator limit) over those of {base}." if saturated else
+    limit = wheel_speed_limit(runs, texts) if saturated else None
+    at = f"at {_num(limit, 3)} rad/s, the actuator limit" if limit is not None else "at the actuator limit"
+    what = (f"Wheel speeds of {name} (saturated {at}) over those of {base}." if saturated else
             f"Wheel speeds of {name} over those of {base}: the same layout as {base}'s Figs. 7-8.")
     rows = []
     for label, (_, doc) in runs.items():
@@ -504,3 +511,27 @@ def _units(runs: Mapping[str, RunEntry]) -> str:
     from toolkit.report.plots import length_unit
 
     return length_unit({label: res for label, (res, _) in runs.items()})
+
+
+def wheel_speed_limit(runs: Mapping[str, RunEntry], texts: Mapping[str, str | None]) -> float | None:
+    """The wheel-speed limit (rad/s) the runs were saturated at: the ``wheel_speed_limit_rad_s`` of the robot in the
+    scenario text stored with the first run that has one (a run's ``info`` does not record it), or a limit its
+    ``info`` records; ``None`` when neither says (no limit, or the text is not stored)."""
+    import tomllib
+
+    for label, (res, _) in runs.items():
+        for key in ("wheel_speed_limit_rad_s", "wheel_speed_limit"):
+            value = res.info.get(key)
+            if isinstance(value, int | float) and not isinstance(value, bool) and value > 0:
+                return float(value)
+        text = texts.get(label)
+        if not text:
+            continue
+        try:
+            robot = tomllib.loads(text).get("robot")
+        except (tomllib.TOMLDecodeError, RecursionError):
+            continue
+        value = robot.get("wheel_speed_limit_rad_s") if isinstance(robot, Mapping) else None
+        if isinstance(value, int | float) and not isinstance(value, bool) and value > 0:
+            return float(value)
+    return None

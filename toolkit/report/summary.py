@@ -43,6 +43,13 @@ SAME_FRACTION = 0.01
 
 AGREE, DIFFER, UNTESTABLE = "agree", "differ", "not testable"
 
+VARIANTS: Mapping[str, str] = {"case_a_table3_fit": "case_a", "case_a_tuned": "case_a", "case_a_saturated": "case_a",
+                               "case_b_saturated": "case_b"}
+"""Scenarios shown compactly beside the one they vary (an overlay figure and table rows, not a full section)."""
+
+SATURATED: tuple[str, ...] = ("case_a_saturated", "case_b_saturated")
+
+
 
 @dataclass(frozen=True)
 class Finding:
@@ -120,10 +127,13 @@ def _startup_peak(result: Any) -> float:
     return max(max(abs(e.min), abs(e.max)) for e in peaks)
 
 
-def _table3_rows(name: str, runs: Mapping[str, RunEntry], sources: Mapping[str, str | None]) -> list[Finding]:
+def _table3_rows(name: str, runs: Mapping[str, RunEntry], sources: Mapping[str, str | None],
+                 shown_in: str | None = None) -> list[Finding]:
+    """The Table 3 rows of scenario ``name``; their evidence is the Table 3 table of the scenario section
+    ``shown_in`` (default ``name``: a variant's rows are shown in its base scenario's table)."""
     bc, fabc = pick_run(runs, "bc"), pick_run(runs, "fabc")
     out: list[Finding] = []
-    link = f"{anchor(name)}-table3"
+    link = f"{anchor(shown_in or name)}-table3"
     robot_fitted = fitted(sources, "bc")
     ranges_fitted = fitted(sources, "fabc")
     for row in PAPER_TABLE3:
@@ -270,7 +280,10 @@ def paper_findings(runs: Mapping[str, Mapping[str, RunEntry]], check: Mapping[st
     for name in ("case_a", "case_a_table3_fit"):
         if name in runs:
             stored = texts.get(name, {})
-            out += _table3_rows(name, runs[name], scenario_sources({label: stored.get(label) for label in runs[name]}))
+            # a variant beside its base scenario has no section of its own with a Table 3: its rows are in the base's
+            base = VARIANTS.get(name)
+            out += _table3_rows(name, runs[name], scenario_sources({label: stored.get(label) for label in runs[name]}),
+                                base if base in runs else name)
     for name in ("case_a", "case_b"):
         if name in runs:
             out += [f for f in (_jump(name, runs[name]), _energy(name, runs[name]), _faster(name, runs[name]))
