@@ -83,7 +83,6 @@ def load_design(path: str | Path) -> Design:
     from toolkit.core.inputfile import InputFileError, read_regular_file
 
     path = resolve_design(path)
-    package_file = is_package_design(path)
     try:
         read_regular_file(path, MAX_DESIGN_BYTES)  # a folder, a FIFO or a device: named before any process starts
         st = path.stat()
@@ -95,7 +94,7 @@ def load_design(path: str | Path) -> Design:
     key = (str(path.resolve()), st.st_size, st.st_mtime_ns, symbolic_cache.enabled())
     if key in _LOADED:
         return _LOADED[key]
-    if package_file:
+    if is_package_design(path):
         design = exec_design(path)
     else:
         from toolkit.control.designfile import load_in_child

@@ -164,12 +164,13 @@ def sample_times(scenario: Scenario) -> np.ndarray:
     return np.arange(n + 1) * T
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class RunReference:
     """What an engine reads of a scenario's reference, built once per run: the time signals, the sample instants,
     the leader's poses at them (``None`` where the engine integrates the leader itself) and the measured distance
     along the bearing (:func:`actual_distance`, floats; ``distance_source``: the same as NumPy source,
-    :func:`actual_distance_source`, for a run plan)."""
+    :func:`actual_distance_source`, for a run plan).  Compared by identity (its arrays are not values a hash can
+    take): :func:`run_reference` gives the same object for the same scenario."""
 
     signals: TimeSignals
     times: np.ndarray
@@ -178,12 +179,20 @@ class RunReference:
     distance_source: str
 
 
+@functools.lru_cache(maxsize=8)
 def run_reference(scenario: Scenario, convention: Convention = DEFAULT_CONVENTION, *,
                   leader: bool = True) -> RunReference:
-    """The :class:`RunReference` of ``scenario``; ``leader``: also sample the leader's trajectory."""
+    """The :class:`RunReference` of ``scenario``; ``leader``: also sample the leader's trajectory.
+
+    Cached per scenario (a frozen value) and convention: the runs of one scenario in a process (a compiled run
+    after the numpy one, a sweep's chunks) share its reference, whose arrays are therefore read-only.
+    """
     t = sample_times(scenario)
     sig = time_signals(scenario)
     poses = leader_trajectory(scenario, sig, t) if leader else None
+    for a in (t, poses):
+        if a is not None:
+            a.setflags(write=False)
     return RunReference(sig, t, poses, *_distance_forms(convention))
 
 
