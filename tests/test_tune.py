@@ -324,7 +324,7 @@ def test_the_settling_surrogate_met_implies_the_settling_time_is_met(values, lim
     t = np.arange(n) * T
     band = 1.0
     got = float(tg._metric(ca, "settling_e_x_s", ca.DM(_rows(n, e)), t, trapezoid_weights(t), T,
-                           {"settling_e_x_s": limit}, band))
+                           {"settling_e_x_s": limit}, {"e_x": band}))
     if got <= 1.0:
         s = settling_time(t, e, band)
         assert s is not None and s <= limit + 1e-12
@@ -358,20 +358,53 @@ def test_ipopt_tune_improves_the_objective_and_keeps_the_constraint(tmp_path):
 
 def test_the_shipped_tuned_scenario_meets_its_stated_target():
     """toolkit/scenarios/case_a_tuned.toml (written from a fabc tune, the command at its head): over the nominal start
-    and the 32 of seed 0, the worst e_x settling time is within 3 s and the worst peak wheel speed is the header's
-    7.201 rad/s, a third of the rule's ranges' worst (case_a.toml) on the same starts; the nominal start again on
-    the numpy engine, measured by toolkit.runs.metrics."""
+    and the 32 of seed 0, every error settles within its stated time (e_x and e_y 3 s, e_theta 35 s) and the worst
+    peak wheel speed is the header's 9.276 rad/s, well under half the rule's ranges' worst (case_a.toml) on the same
+    starts; the nominal start again on the numpy engine, measured by toolkit.runs.metrics."""
     tuned = load_scenario(builtin_scenario("case_a_tuned"))
     rule = load_scenario(builtin_scenario("case_a"))
     starts = _starts({"robust_samples": 32, "seed": 0}, tuned)
     worst = tn.measure(tuned, starts, "worst", 1000.0)
-    assert worst["settling_e_x_s"] <= 3.0
-    assert worst["peak_wheel_rad_s"] == pytest.approx(7.201, abs=5e-4)
-    assert worst["peak_wheel_rad_s"] < tn.measure(rule, starts, "worst", 1000.0)["peak_wheel_rad_s"] / 3
+    assert worst["settling_e_x_s"] <= 3.0 and worst["settling_e_y_s"] <= 3.0 and worst["settling_e_theta_s"] <= 35.0
+    assert worst["peak_wheel_rad_s"] == pytest.approx(9.276, abs=1e-3)
+    assert worst["peak_wheel_rad_s"] < tn.measure(rule, starts, "worst", 1000.0)["peak_wheel_rad_s"] / 2
     res = simulate(tuned)
     ref = _reference_metrics(res.followers[0], res.t)
-    assert ref["settling_e_x_s"] <= 3.0 and ref["peak_wheel_rad_s"] <= 7.201
+    assert ref["settling_e_x_s"] <= 3.0 and ref["settling_e_y_s"] <= 3.0 and ref["peak_wheel_rad_s"] <= 9.276
+    e_theta = res.followers[0]["e_theta"]  # the heading settles too: in its 0.02 rad band from 35 s on, to the end
+    assert np.all(np.abs(e_theta[res.t >= 35.0]) <= default_bands(1.0, 1.0, 1000.0)["e_theta"])
     assert tuned.controller.fuzzy.k1_min > 0 and tuned.controller.fuzzy.k23_min > 0
+
+
+def test_the_settling_of_e_theta_is_measured_in_its_own_band():
+    """settling_e_theta_s is the first time after which |e_theta| stays within 0.02 rad (default_bands), computed here
+    from the run's own column; settling_time_s stays the later of e_x and e_y."""
+    from toolkit.sim.fastsim import exogenous_problem, initial_state, step_parameters
+    from toolkit.sim.simulation import make_controller
+
+    sc = _case_a(20.0).with_controller("bc")  # BC's heading error settles in about 16 s of case A
+    ctl = make_controller(sc)
+    prob = exogenous_problem(sc)
+    (row,) = tn.evaluate_values(sc, [initial_state(prob, ctl, sc, 0)], [step_parameters(prob, ctl)], 1000.0)
+    res = simulate(sc)
+    t, e = res.t, res.followers[0]["e_theta"]
+    outside = np.flatnonzero(np.abs(e) > 0.02)  # the samples outside the band; the last one is followed by settling
+    assert outside.size and outside[-1] < len(t) - 1
+    assert row["settling_e_theta_s"] == pytest.approx(float(t[outside[-1] + 1]), abs=sc.controller.sample_time)
+    assert row["settling_time_s"] == max(row["settling_e_x_s"], row["settling_e_y_s"])
+
+
+def test_a_tune_warns_of_an_error_it_leaves_unsettled():
+    """An error that settled at the start and never settles after the tune is named, with its time before and the
+    constraint that would keep it; one that settles after, or never settled before, is not."""
+    spec = tn.TuneSpec(objective="peak_wheel_rad_s", aggregate="worst")
+    before = {**dict.fromkeys(tn.METRICS, 1.0), "settling_e_theta_s": 30.2, "settling_e_y_s": math.inf}
+    after = {**dict.fromkeys(tn.METRICS, 1.0), "settling_e_theta_s": math.inf, "settling_e_y_s": math.inf}
+    res = tn.TuneResult("fabc", "fabc_scaled", spec, (), {}, {}, before, after, True, True, 1, 1, 0.1, 33, ())
+    (warning,) = tn.unsettled_warnings(res)
+    assert "leave e_theta unsettled (worst over 33 starts" in warning and "settled in 30.2 s" in warning
+    assert "--constraint 'settling_e_theta_s<=30.2'" in warning
+    assert tn.unsettled_warnings(dataclasses.replace(res, metrics_after=before)) == []
 
 
 def test_an_infeasible_score_stays_below_a_refused_one_however_large_the_violation():

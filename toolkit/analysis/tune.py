@@ -43,6 +43,7 @@ import numpy as np
 
 from toolkit.analysis.tune_spec import (  # noqa: F401 - re-exported: toolkit.analysis.tune's names, as before
     AGGREGATES,
+    ERROR_SETTLING,
     GROUPS,
     INFEASIBLE,
     INVALID,
@@ -149,12 +150,12 @@ def run_metrics(t: np.ndarray, outs: np.ndarray, weights: np.ndarray, length_sca
     with np.errstate(all="ignore"):
         if not np.isfinite(outs).all():
             return dict.fromkeys(METRICS, math.inf)
-        left, right, v, omega, e_x, e_y = outs
+        left, right, v, omega, e_x, e_y, e_theta = outs
         pos = np.hypot(e_x, e_y)
-        band = default_bands(float(e_x[0]), float(e_y[0]), length_scale)["e_x"]
+        bands = default_bands(float(e_x[0]), float(e_y[0]), length_scale)
         settle = {}
-        for name, e in (("e_x", e_x), ("e_y", e_y)):
-            s = settling_time(t, e, band)
+        for name, e in (("e_x", e_x), ("e_y", e_y), ("e_theta", e_theta)):
+            s = settling_time(t, e, bands[name])
             settle[name] = math.inf if s is None else float(s)
         peak_l, peak_r = float(np.max(np.abs(left))), float(np.max(np.abs(right)))
         return {
@@ -163,9 +164,10 @@ def run_metrics(t: np.ndarray, outs: np.ndarray, weights: np.ndarray, length_sca
             "peak_wheel_right_rad_s": peak_r,
             "peak_abs_v": float(np.max(np.abs(v))),
             "peak_abs_omega": float(np.max(np.abs(omega))),
-            "settling_time_s": max(settle.values()),
+            "settling_time_s": max(settle["e_x"], settle["e_y"]),
             "settling_e_x_s": settle["e_x"],
             "settling_e_y_s": settle["e_y"],
+            "settling_e_theta_s": settle["e_theta"],
             "iae_position": float(pos @ weights),
             "control_effort": float((left * left + right * right) @ weights),
             "final_error": float(pos[-1]),
@@ -598,6 +600,23 @@ def tuned_toml(scenario: Scenario, result: TuneResult, command: str) -> str:
     return "\n".join(head) + tomli_w.dumps(data)
 
 
+def unsettled_warnings(result: TuneResult) -> list[str]:
+    """A warning per tracking error (:data:`ERROR_SETTLING`) that the tuned values leave unsettled (its settling
+    time, in the tune's aggregate over its starts, infinite: it never enters its default band and stays) where the
+    values the tune started from settled it: a tune that constrained only some errors may have traded the others
+    away (issue 35: a tune constraining e_x alone left FABC's e_theta at 0.37 rad after 60 s)."""
+    out = []
+    how = result.spec.aggregate
+    for error, metric in ERROR_SETTLING.items():
+        before, after = result.metrics_before.get(metric, math.inf), result.metrics_after.get(metric, math.inf)
+        if math.isfinite(before) and not math.isfinite(after):
+            out.append(f"the tuned values leave {error} unsettled ({how} over {result.starts} "
+                       f"start{'s' if result.starts != 1 else ''}: it never stays in its default band), which the "
+                       f"values it started from settled in {before:.3g} s; constrain it, e.g. "
+                       f"--constraint '{metric}<={before:.3g}'")
+    return out
+
+
 def result_json(result: TuneResult, scenario: Scenario) -> dict[str, object]:
     """``tune.json``: the objective and constraints before and after, the values, iterations and time."""
     s = result.spec
@@ -629,6 +648,7 @@ def result_json(result: TuneResult, scenario: Scenario) -> dict[str, object]:
         "evaluations": result.evaluations, "iterations": result.iterations, "seconds": result.seconds,
         "optimiser_info": result.optimiser_info or None,
         "best_score_by_iteration": [finite(h) for h in result.history],
+        "warnings": unsettled_warnings(result),
     }
 
 

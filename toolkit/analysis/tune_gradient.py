@@ -51,14 +51,17 @@ EPSILON: Final = 1e-6
 #: Log-spacing kept between a free ``X_min`` and its ``X_max``.
 ORDER_GAP: Final = math.log(1.001)
 
-_ROWS = {"wheel_left": 0, "wheel_right": 1, "v": 2, "omega": 3, "e_x": 4, "e_y": 5}
+_ROWS = {name: i for i, name in enumerate(OUTPUTS)}
 _PEAKS = {"peak_wheel_rad_s": ("wheel_left", "wheel_right"), "peak_wheel_left_rad_s": ("wheel_left",),
           "peak_wheel_right_rad_s": ("wheel_right",), "peak_abs_v": ("v",), "peak_abs_omega": ("omega",)}
-_SETTLING = {"settling_time_s": ("e_x", "e_y"), "settling_e_x_s": ("e_x",), "settling_e_y_s": ("e_y",)}
+_SETTLING = {"settling_time_s": ("e_x", "e_y"), "settling_e_x_s": ("e_x",), "settling_e_y_s": ("e_y",),
+             "settling_e_theta_s": ("e_theta",)}
 
 
-def _metric(ca, name: str, o, t: np.ndarray, w: np.ndarray, T: float, start: dict[str, float], band: float):
-    """The surrogate of metric ``name`` of one run (``o``: its output rows, a CasADi matrix ``6 x n``)."""
+def _metric(ca, name: str, o, t: np.ndarray, w: np.ndarray, T: float, start: dict[str, float],
+            bands: dict[str, float]):
+    """The surrogate of metric ``name`` of one run (``o``: its output rows, :data:`OUTPUTS`, a CasADi matrix); ``bands``
+    each error's settling band (:func:`toolkit.runs.metrics.default_bands`)."""
     if name in _PEAKS:
         scale = max(start[name], 1e-9)
         beta = SHARPNESS / scale
@@ -69,7 +72,7 @@ def _metric(ca, name: str, o, t: np.ndarray, w: np.ndarray, T: float, start: dic
         tail = np.flatnonzero(t > limit - T)
         if tail.size == 0:
             tail = np.array([len(t) - 1])
-        a = ca.vertcat(*(ca.sqrt(o[_ROWS[r], tail.tolist()].T ** 2 + (EPSILON * band) ** 2) / band
+        a = ca.vertcat(*(ca.sqrt(o[_ROWS[r], tail.tolist()].T ** 2 + (EPSILON * bands[r]) ** 2) / bands[r]
                          for r in _SETTLING[name]))
         return ca.logsumexp(SHARPNESS * a) / SHARPNESS
     ex, ey = o[_ROWS["e_x"], :].T, o[_ROWS["e_y"], :].T
@@ -114,19 +117,19 @@ def solve(problem: Problem, spec: TuneSpec, zb: list[tuple[float, float]], z0: n
         cols.append(ca.vertcat(*col))
     outs = roll(ca.DM(np.column_stack(problem.states)), ca.DM(prob.signals[0]), ca.horzcat(*cols))
     # the errors at each start's first sample fix its settling band; no parameter moves them
-    first = ca.Function("first_errors", [z], [outs[4:6, [j * n for j in range(S)]]])
+    first = ca.Function("first_errors", [z], [outs[_ROWS["e_x"]:_ROWS["e_y"] + 1, [j * n for j in range(S)]]])
     e0 = np.array(first(z0))
     per_obj, per_con = [], {c: [] for c in spec.constraints}
     for j in range(S):
         o = outs[:, j * n:(j + 1) * n]
-        band = default_bands(float(e0[0, j]), float(e0[1, j]), problem.length_scale)["e_x"]
+        bands = default_bands(float(e0[0, j]), float(e0[1, j]), problem.length_scale)
         scales = dict(start_rows[j])
-        per_obj.append(_metric(ca, spec.objective, o, t, w, T, scales, band))
+        per_obj.append(_metric(ca, spec.objective, o, t, w, T, scales, bands))
         for c in spec.constraints:
             s = dict(scales)
             if c.metric in _SETTLING:
                 s[c.metric] = c.limit
-            per_con[c].append(_metric(ca, c.metric, o, t, w, T, s, band))
+            per_con[c].append(_metric(ca, c.metric, o, t, w, T, s, bands))
     f0 = max(abs(float(np.mean([r[spec.objective] for r in start_rows]))), 1e-12)
     g, lbg, ubg = [], [], []
     x = z

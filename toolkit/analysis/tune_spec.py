@@ -18,8 +18,8 @@ from toolkit.core.errors import ToolkitValueError
 if TYPE_CHECKING:
     from toolkit.sim.scenario import Scenario
 
-__all__ = ["AGGREGATES", "METRICS", "OPTIMISERS", "OUTPUTS", "SMOOTH_OBJECTIVES", "Bound", "Constraint", "Problem",
-           "Start", "TuneError", "TuneSpec", "check_metric", "check_smooth_objective"]
+__all__ = ["AGGREGATES", "ERROR_SETTLING", "METRICS", "OPTIMISERS", "OUTPUTS", "SMOOTH_OBJECTIVES", "Bound",
+           "Constraint", "Problem", "Start", "TuneError", "TuneSpec", "check_metric", "check_smooth_objective"]
 
 #: The metrics a tune can minimise or constrain (all: lower is better), with their units and meaning.
 METRICS: Final[dict[str, str]] = {
@@ -31,13 +31,18 @@ METRICS: Final[dict[str, str]] = {
     "settling_time_s": "the later settling time of e_x and e_y into the default bands (s; infinite if never)",
     "settling_e_x_s": "settling time of e_x into its default band (s; infinite if never)",
     "settling_e_y_s": "settling time of e_y into its default band (s; infinite if never)",
+    "settling_e_theta_s": "settling time of e_theta into its default band, 0.02 rad (s; infinite if never)",
     "iae_position": "integral of |(e_x, e_y)| over the run (length s)",
     "control_effort": "integral of left^2 + right^2 over the run (rad^2/s)",
     "final_error": "|(e_x, e_y)| at the last sample (length)",
 }
 
 #: Outputs of the rollout the metrics read.
-OUTPUTS: Final = ("wheel_left", "wheel_right", "v", "omega", "e_x", "e_y")
+OUTPUTS: Final = ("wheel_left", "wheel_right", "v", "omega", "e_x", "e_y", "e_theta")
+
+#: The settling metric of each tracking error (:func:`toolkit.analysis.tune.unsettled_warnings` names the errors a
+#: tune leaves unsettled).
+ERROR_SETTLING: Final = {"e_x": "settling_e_x_s", "e_y": "settling_e_y_s", "e_theta": "settling_e_theta_s"}
 
 
 class TuneError(ToolkitValueError):

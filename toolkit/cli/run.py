@@ -271,6 +271,7 @@ def _run_tune(args: argparse.Namespace) -> int:
         result_json,
         tune,
         tuned_toml,
+        unsettled_warnings,
     )
     from toolkit.core.atomic import check_output_folder, dumps_json, output_folder
     from toolkit.report.plots import plot_pareto
@@ -326,6 +327,8 @@ def _run_tune(args: argparse.Namespace) -> int:
                   f"({res.evaluations} candidates, {res.iterations} iterations, {res.seconds:.1f} s)")
     for c in s.constraints:
         console.print(f"  {c.metric} = {res.metrics_after[c.metric]:.6g} (limit {c.limit:g})")
+    for warning in unsettled_warnings(res):  # also in tune.json's "warnings"
+        console.print(f"[yellow]warning:[/yellow] {_t(warning)}", soft_wrap=True)
     console.print(f"wrote {_t(out / 'tuned.toml')}, {_t(out / 'tune.json')}, {_t(out / 'pareto.png')} and "
                   f"{_t(out / 'pareto.html')}")
     return 0

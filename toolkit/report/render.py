@@ -286,7 +286,8 @@ def _method(inputs: ReportInputs) -> list[tuple[str, str]]:
                           "case_a_table3_fit's ranges: scripts/fit_table3.py, Nelder-Mead on k1_max, k23_max, "
                           "e_tilde_max, e_tilde_dot_max from case_a.toml's values, minima at a tenth of the maxima. "
                           "case_a_tuned's ranges: fabc tune (differential evolution), the worst-case peak wheel "
-                          "speed minimised with e_x settled within 3 s over 33 starts (the command heads the file)"),
+                          "speed minimised with every error settled (e_x and e_y within 3 s, e_theta within 35 s) "
+                          "over 33 starts (the command heads the file)"),
         ("fuzzy systems", "two Mamdani systems (min for AND and implication, max aggregation, centroid "
                           "defuzzification), triangular and trapezoidal terms spanning the ranges of the scenario, "
                           "the rules of the paper's Table 1; the rates d/dt e_θ and d/dt ẽ by backward difference "
