@@ -418,3 +418,29 @@ def test_the_benchmarks_still_frames_are_in_the_scenarios_length_unit(benchmark_
         assert (s["units"], s["x"], s["y"]) == (u, f"x ({u})", f"y ({u})"), (name, s)
         assert [t for t in s["legend"] if t.startswith("safety radius")] and all(
             t.endswith(f" {u}") for t in s["legend"] if t.startswith("safety radius")), s["legend"]
+
+
+def _parsed(page: str) -> _Events:
+    parsed = _Events()
+    parsed.feed(page)
+    parsed.close()
+    return parsed
+
+
+def test_a_report_of_ones_own_scenario_has_no_empty_summary(tmp_path):
+    """A report of one BC run of a scenario of the user's own (not the paper's, no check, no trade-off against BC:
+    nothing to sum up) has no summary section and no contents entry for one; the paper's report keeps both."""
+    sc = load_scenario(builtin_scenario("case_a"))
+    mine = dataclasses.replace(sc, name="my_scenario", source_path=None,
+                               simulation=dataclasses.replace(sc.simulation, duration=2.0))
+    result = simulate(mine, "bc")
+    write_run(tmp_path / "mine", result, metrics_document(result), scenario_text=None)
+    page = render_html(load_inputs([tmp_path / "mine"], None, "My runs"))
+    ids = {a.get("id") for _, _, a in _parsed(page).starts()}
+    assert "summary" not in ids and 'href="#summary"' not in page
+    assert "scenario-my_scenario" in ids  # the run's own section is there
+
+
+def test_the_reproductions_report_keeps_its_summary(doc, html):
+    ids = {a.get("id") for _, _, a in doc.starts()}
+    assert "summary" in ids and 'href="#summary"' in html

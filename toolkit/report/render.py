@@ -201,9 +201,10 @@ def _passed_line(check: Mapping[str, Any] | None) -> str | None:
 
 
 def _toc(scenarios: Sequence[Mapping[str, Any]], variants: Sequence[Mapping[str, Any]], has_check: bool,
-         extra: Sequence[Any]) -> list[dict[str, Any]]:
-    out: list[dict[str, Any]] = [{"href": "summary", "title": "Summary: the paper's claims and our results",
-                                  "children": []}]
+         extra: Sequence[Any], summary: str | None = "Summary: the paper's claims and our results"
+         ) -> list[dict[str, Any]]:
+    """The contents; ``summary``: the summary's title, ``None`` where the report has no summary."""
+    out: list[dict[str, Any]] = [{"href": "summary", "title": summary, "children": []}] if summary else []
     for sc in scenarios:
         children = [{"href": f"{sc['anchor']}-table3", "title": "Table 3 and wheel-speed extremes"}]
         children += [{"href": f"{sc['anchor']}-tradeoff", "title": "Trade-off against BC"}] if sc["trade"] else []
@@ -367,15 +368,21 @@ def render_html(inputs: ReportInputs, sections: RunSections | None = None) -> st
     scenarios, variants = list(sections.scenarios), list(sections.variants)
     check = _check_context(inputs.check) if inputs.check is not None else None
     findings = summary.paper_findings(present, inputs.check, texts)
+    passed_line = _passed_line(inputs.check)
+    # a summary only where there is something to sum up: the paper's claims, a check, or a trade-off against BC (a
+    # report of one run of the user's own scenario has none, and no empty section)
+    summary_title = ("Summary: the paper's claims and our results" if findings else
+                     "Summary" if passed_line or any(sc["trade"] for sc in scenarios) else None)
     context = {
         "title": inputs.title,
         "css": Markup(css),
         "scenarios": scenarios,
         "variants": variants,
         "findings": findings,
-        "passed_line": _passed_line(inputs.check),
+        "passed_line": passed_line,
         "realism": _realism(present, texts),
-        "toc": _toc(scenarios, variants, check is not None, inputs.extra_sections),
+        "toc": _toc(scenarios, variants, check is not None, inputs.extra_sections, summary_title),
+        "has_summary": summary_title is not None,
         "check": check,
         "extra_sections": inputs.extra_sections,
         "assumption_table": _assumption_table(present, texts),
