@@ -512,7 +512,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             try:
                 check_versions()
             except DependencyVersionError as exc:
-                print(f"error: {printable(str(exc))}", file=sys.stderr)
+                from toolkit.core.errors import message_lines
+
+                print("error: " + "\n".join(map(printable, message_lines(exc))), file=sys.stderr)
                 return EXIT_TOOL
         from toolkit.symbolic.cache import SymbolicCacheSettingError, enabled
 

@@ -108,10 +108,14 @@ def exit_code(exc: BaseException) -> int:
 
 
 def _fail(console: Console, exc: BaseException) -> int:
-    text = str(exc)
-    if isinstance(exc, OSError) and exc.filename and str(exc.filename) not in text:
-        text = f"{exc.filename}: {text}"
-    console.print(f"[red]error:[/red] {_t(text)}", soft_wrap=True)  # paths unbroken, one line per problem
+    """The error's message (each of its lines, :func:`toolkit.core.errors.message_lines`, on one line, unbroken) and
+    its exit code."""
+    from toolkit.core.errors import message_lines
+
+    first, *more = message_lines(exc)
+    if isinstance(exc, OSError) and exc.filename and str(exc.filename) not in first:
+        first = f"{exc.filename}: {first}"
+    console.print("\n".join([f"[red]error:[/red] {_t(first)}", *map(_t, more)]), soft_wrap=True)  # paths unbroken
     return exit_code(exc)
 
 

@@ -34,11 +34,12 @@ class DependencyVersionError(ToolkitError, RuntimeError):
         self.requirements = tuple(requirements)
         command = "pip install " + " ".join(f"'{r}'" for r in self.requirements)
         if len(self.problems) == 1:
-            message = f"{self.problems[0]}; run: {command}"
+            lines = [f"{self.problems[0]}; run: {command}"]
         else:
-            message = "\n  ".join([f"{len(self.problems)} dependencies do not meet their requirements:",
-                                   *self.problems]) + f"\nrun: {command}"
-        super().__init__(message)
+            lines = [f"{len(self.problems)} dependencies do not meet their requirements:",
+                     *(f"  {p}" for p in self.problems), f"run: {command}"]
+            self.lines = tuple(lines)
+        super().__init__("\n".join(lines))
 
 
 def _applies(req: Requirement, extras: tuple[str, ...]) -> bool:

@@ -38,7 +38,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from pydantic_core import ErrorDetails
 
 from toolkit.core.atomic import MARKER
-from toolkit.core.errors import ToolkitError, ToolkitValueError
+from toolkit.core.errors import ToolkitError, ToolkitValueError, listing
 from toolkit.sim.results import FOLLOWER_COLUMNS, LEADER_COLUMNS, OPTIONAL_COLUMNS, RUN_FORMAT, SimulationResult, Trace
 
 __all__ = ["MARKER", "RUN_FORMAT", "RunDir", "RunDirError", "read_run", "read_run_dir"]
@@ -248,8 +248,9 @@ def _raise(path: Path, problems: list[str]) -> None:
     if len(problems) == 1:
         raise RunDirError(path, problems[0])
     shown = problems[:_MAX_PROBLEMS]
-    more = f"\n  ... and {len(problems) - len(shown)} more" if len(problems) > len(shown) else ""
-    raise RunDirError(path, f"{len(problems)} problems:\n" + "\n".join(f"  - {p}" for p in shown) + more)
+    more = [f"  ... and {len(problems) - len(shown)} more"] if len(problems) > len(shown) else []
+    lines = [f"{path}: {len(problems)} problems:", *(f"  - {p}" for p in shown), *more]
+    raise listing(RunDirError(path, "\n".join([f"{len(problems)} problems:", *lines[1:]])), lines)
 
 
 # --------------------------------------------------------------------------------------------------

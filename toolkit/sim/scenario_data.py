@@ -35,7 +35,7 @@ from typing import Final, Literal
 import numpy as np
 import sympy as sp
 
-from toolkit.core.errors import ToolkitError
+from toolkit.core.errors import ToolkitError, listing
 from toolkit.core.expressions import T as TIME_SYMBOL
 from toolkit.paper.fuzzy_systems import FabcFuzzyRanges
 
@@ -109,8 +109,8 @@ def _show(value: object, limit: int = 60) -> str:
 def _raise_for(source: str, problems: list[str]) -> typing.NoReturn:
     if len(problems) == 1:
         raise ScenarioError(f"{source}: {problems[0]}")
-    lines = "\n".join(f"  - {problem}" for problem in problems)
-    raise ScenarioError(f"{source}: {len(problems)} problems in the scenario:\n{lines}")
+    lines = [f"{source}: {len(problems)} problems in the scenario:", *(f"  - {problem}" for problem in problems)]
+    raise listing(ScenarioError("\n".join(lines)), lines)
 
 
 # --------------------------------------------------------------------------------------------------
