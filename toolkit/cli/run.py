@@ -189,7 +189,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
 def _run_compare(args: argparse.Namespace) -> int:
     from toolkit.core.atomic import Outputs
     from toolkit.runs.evaluation import comparison, metrics_document, run_metrics
-    from toolkit.runs.metrics import PAPER_TABLE3, TABLE3_SCENARIOS
+    from toolkit.runs.metrics import PAPER_TABLE3, TABLE3_SCENARIOS, metric_unit
     from toolkit.sim.results import write_run_files
 
     console = _console()
@@ -231,21 +231,24 @@ def _run_compare(args: argparse.Namespace) -> int:
             console.print(table)
     per = {k: [m.to_json() for m in run_metrics(res)] for k, res in runs.items()}
     labels = list(per)
+    length = str(next(iter(runs.values())).info.get("units") or "L")  # the scenario's length unit
     for i in range(len(per[labels[0]])):
         table = Table(title=f"{_t(scenario.name)}, follower {i + 1}: metrics" if len(labels) != 2 or
                       set(labels) != {"bc", "fabc"} else f"{_t(scenario.name)}, follower {i + 1}: other metrics")
         table.add_column("metric")
+        table.add_column("unit")
         for k in labels:
             table.add_column(k.upper() if k in ("bc", "fabc") else _t(k), justify="right")
         for key, value in per[labels[0]][i].items():
             if isinstance(value, dict):
                 for sub in value:
-                    table.add_row(f"{key} {sub}", *(_fmt(per[k][i][key][sub]) for k in labels))
+                    table.add_row(f"{key} {sub}", _t(metric_unit(key, sub, length)),
+                                  *(_fmt(per[k][i][key][sub]) for k in labels))
             else:
-                table.add_row(key, *(_fmt(per[k][i][key]) for k in labels))
+                table.add_row(key, _t(metric_unit(key, None, length)), *(_fmt(per[k][i][key]) for k in labels))
         console.print(table)
     if args.out:
-        console.print("runs written to " + ", ".join(_t(Path(args.out) / k) for k in labels))
+        console.print("runs written to " + ", ".join(_t(Path(args.out) / k) for k in labels), soft_wrap=True)
     return 0
 
 

@@ -9,6 +9,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from toolkit.report.mathsvg import RenderedMath, render_latex
+from toolkit.runs.metrics import metric_unit
 
 __all__ = ["METRIC_NAMES", "fmt_paper_pct", "fmt_paper_peak", "fmt_pct", "fmt_peak"]
 
@@ -45,14 +46,6 @@ def fmt_paper_pct(x: float) -> str:
     return f"{x:.0f}"
 
 
-_METRIC_UNITS: Mapping[str, str] = {
-    "peak_wheel_left_rad_s": "rad/s", "peak_wheel_right_rad_s": "rad/s", "peak_abs_v": "{L}/s",
-    "peak_abs_omega": "rad/s", "initial_v_jump": "{L}/s", "initial_omega_jump": "rad/s", "iae": "{e}·s",
-    "ise": "{e}²·s", "itae": "{e}·s²", "settling_time": "s", "band": "{e}", "final_error": "{e}",
-    "control_effort": "rad²/s", "total_variation_v": "{L}/s", "total_variation_omega": "rad/s",
-}
-
-
 METRIC_NAMES: Mapping[str, tuple[str, str]] = {
     "peak_wheel_left_rad_s": ("signed peak, left wheel", "the sample of largest magnitude, with its sign (Table 3)"),
     "peak_wheel_right_rad_s": ("signed peak, right wheel", "the sample of largest magnitude, with its sign"),
@@ -74,8 +67,8 @@ METRIC_NAMES: Mapping[str, tuple[str, str]] = {
 
 
 def _metric_unit(name: str, sub: str | None, length: str) -> str:
-    error_unit = "rad" if sub == "e_theta" else length
-    return _METRIC_UNITS.get(name, "").replace("{L}", length).replace("{e}", error_unit)
+    """A metric's unit (:func:`toolkit.runs.metrics.metric_unit`, the metrics' own table)."""
+    return metric_unit(name, sub, length)
 
 
 def _math(latex: str, size: float = 15.0) -> dict[str, Any]:

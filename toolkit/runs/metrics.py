@@ -33,6 +33,7 @@ from toolkit.core.errors import ToolkitTypeError, ToolkitValueError
 
 __all__ = [
     "ERROR_NAMES",
+    "METRIC_UNITS",
     "MIN_BAND_FRACTION",
     "PAPER_TABLE3",
     "POSITION_BAND_FRACTION",
@@ -44,6 +45,7 @@ __all__ = [
     "default_bands",
     "extremes",
     "follower_metrics",
+    "metric_unit",
     "percentage_decrease",
     "settling_time",
     "signed_peak",
@@ -312,6 +314,25 @@ class FollowerMetrics:
             else:
                 out[f.name] = float(value)
         return out
+
+
+METRIC_UNITS: Mapping[str, str] = MappingProxyType({
+    "peak_wheel_left_rad_s": "rad/s", "peak_wheel_right_rad_s": "rad/s", "peak_abs_v": "L/s",
+    "peak_abs_omega": "rad/s", "initial_v_jump": "L/s", "initial_omega_jump": "rad/s", "iae": "[e]·s",
+    "ise": "[e]²·s", "itae": "[e]·s²", "settling_time": "s", "band": "[e]", "final_error": "[e]",
+    "control_effort": "rad²/s", "total_variation_v": "L/s", "total_variation_omega": "rad/s",
+})
+"""The unit of each :class:`FollowerMetrics` field, as its description above states it: ``L`` is the scenario's
+length unit and ``[e]`` the unit of the error (L for ``e_x`` and ``e_y``, rad for ``e_theta``); :func:`metric_unit`
+puts them in.  (``tests/test_cli_output.py`` holds this table to the descriptions.)"""
+
+
+def metric_unit(name: str, error: str | None = None, length: str = "L") -> str:
+    """The unit of the metric ``name`` (a :class:`FollowerMetrics` field), of the error ``error`` for a per-error
+    metric, with ``length`` the scenario's length unit (``"mm"``; default ``"L"``); ``""`` for a name that is not
+    a metric."""
+    unit = METRIC_UNITS.get(name, "")
+    return unit.replace("[e]", "rad" if error == "e_theta" else "L").replace("L", length)
 
 
 def follower_metrics(
