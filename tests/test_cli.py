@@ -160,14 +160,24 @@ def test_sweep_writes_runs_and_summary(tmp_path, capsys, monkeypatch):
     assert {"x0", "y0", "theta0", "k1", "success", "peak_wheel_left_rad_s"} <= set(rows[0])
 
 
-def test_reproduce_writes_html_and_pdf_with_table3(tmp_path, monkeypatch):
-    """The README's main job, end to end (about 45 s)."""
+def test_reproduce_writes_html_and_pdf_with_table3(tmp_path, monkeypatch, capsys):
+    """The README's main job, end to end (about 45 s); off a terminal it says each phase as it begins, with the time
+    since it started (issue 36, item 4), and its last lines whole (not a display's frame cut to 80 columns)."""
+    import re
     import shutil
     import subprocess
+    from pathlib import Path
 
     monkeypatch.setenv("FABC_CACHE_DIR", str(tmp_path / "cache"))
     out = tmp_path / "reports"
-    assert main(["reproduce", "--out-dir", str(out)]) == 0
+    assert main(["reproduce", "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    phases = [m[1] for m in map(re.compile(r"\[\d+\.\d s\] (.*)$").match, err.splitlines()) if m]
+    runs = sorted(p.relative_to(out / "runs").parent for p in (out / "runs").glob("*/*/metrics.json"))
+    # a line for each run it wrote, and for the check, and its end
+    assert sorted(Path(p.split()[1]) / p.split()[3] for p in phases if p.startswith("simulating ")) == runs
+    assert phases[0].startswith("proof check") and any(p.startswith("proof check done: ") for p in phases)
+    assert "━" not in err and f"wrote {out / 'paper-reproduction.html'} and {out / 'paper-reproduction.pdf'}" in err
     html, pdf = out / "paper-reproduction.html", out / "paper-reproduction.pdf"
     assert html.stat().st_size > 100_000 and pdf.read_bytes().startswith(b"%PDF")
     page = html.read_text()
@@ -206,7 +216,7 @@ def test_an_interrupt_inside_an_extensions_import_is_an_interruption(tmp_path, c
             raise ImportError("initialization failed") from exc
 
     monkeypatch.setattr(cli, "_run_reproduce", interrupted_import)
-    assert main(["reproduce", "--out-dir", str(tmp_path / "out")]) == cli.EXIT_SIGINT
+    assert main(["reproduce", "--out", str(tmp_path / "out")]) == cli.EXIT_SIGINT
     err = capsys.readouterr().err
     assert "interrupted; nothing was written to" in err and "Traceback" not in err
     assert not (tmp_path / "out").exists()
@@ -218,7 +228,7 @@ def test_an_interrupt_inside_an_extensions_import_is_an_interruption(tmp_path, c
     import pytest
 
     with pytest.raises(ImportError, match="no such module"):
-        main(["reproduce", "--out-dir", str(tmp_path / "out")])
+        main(["reproduce", "--out", str(tmp_path / "out")])
 
 
 def test_report_from_runs(tmp_path, capsys):
@@ -283,7 +293,7 @@ def test_reproduce_stops_soon_after_its_check_fails(tmp_path):
 
     (tmp_path / "derivations").mkdir()
     began = time.monotonic()
-    proc = subprocess.run([sys.executable, "-m", "toolkit.cli", "reproduce", "--out-dir", "out"], cwd=tmp_path,
+    proc = subprocess.run([sys.executable, "-m", "toolkit.cli", "reproduce", "--out", "out"], cwd=tmp_path,
                           capture_output=True, text=True, timeout=600)
     elapsed = time.monotonic() - began
     assert proc.returncode not in (0, 1), proc.stderr[-2000:]
@@ -307,9 +317,13 @@ def test_check_prints_its_progress_off_a_terminal():
     proc = subprocess.run([sys.executable, "-m", "toolkit.cli", "check", "--json", "--no-write", *files],
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    lines = proc.stderr.splitlines()
-    assert lines[0] == "checking 2 files (2 at a time)"
-    judged = sorted(line.split("] ", 1)[1].split(":", 1)[0] for line in lines if line.startswith("["))
-    assert judged == ["01_kinematics_formation.py", "kanayama_1990.py"]
-    assert {line.split("]", 1)[0] for line in lines if line.startswith("[")} == {"[1/2", "[2/2"}
+    import re
+
+    lines = [re.match(r"\[(\d+\.\d) s\] (.*)$", line) for line in proc.stderr.splitlines()]
+    assert all(lines), proc.stderr  # each line with the time since the command started
+    assert lines[0][2] == "checking 2 files (2 at a time)"
+    judged = [re.match(r"(\S+) \((\d)/2\): ", m[2]) for m in lines[1:]]
+    assert sorted(j[1] for j in judged) == ["01_kinematics_formation.py", "kanayama_1990.py"]
+    assert [j[2] for j in judged] == ["1", "2"]
+    assert [float(m[1]) for m in lines] == sorted(float(m[1]) for m in lines)
     assert len(json.loads(proc.stdout)["claims"]) == 11

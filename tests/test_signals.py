@@ -656,7 +656,8 @@ def test_running_out_of_memory_is_one_line_and_nothing_written(tmp_path, monkeyp
     monkeypatch.setattr(toolkit.sim.sweep, "sweep", exhausted)
     monkeypatch.chdir(tmp_path)
     code = cli.main(["sweep", "case_a", "--runs", "10", "--out", "s"])
-    err = capsys.readouterr().err.strip().splitlines()
+    # besides the line of progress that said the sweep began (off a terminal: "[1.2 s] sweep of ...")
+    err = [ln for ln in capsys.readouterr().err.strip().splitlines() if not re.match(r"\[\d+\.\d s\] ", ln)]
     assert code == cli.EXIT_RUN_FAILED
     assert len(err) == 1 and err[0].startswith("error: out of memory"), err
     assert list(tmp_path.iterdir()) == []

@@ -60,7 +60,6 @@ if _as_the_program():
 
 import argparse  # noqa: E402 - after the handlers: Rich's import alone takes a tenth of a second
 from collections.abc import Sequence  # noqa: E402
-from pathlib import Path  # noqa: E402
 
 from toolkit import __version__  # noqa: E402
 from toolkit.cli.build import (  # noqa: E402
@@ -184,8 +183,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     rep = sub.add_parser("reproduce", help="reproduce the paper: check the proof, simulate case A and B with BC and "
                                            "FABC, write reports/paper-reproduction.html and .pdf")
-    rep.add_argument("--out-dir", default="reports", type=_path("--out-dir"),
-                     help="where to write the runs and reports (default reports/)")
+    rep.add_argument("--out", default="reports", type=_path("--out"),
+                     help="the folder to write the runs and reports into (default reports/)")
+    # the option's old name, for the scripts that use it: not shown in --help
+    rep.add_argument("--out-dir", dest="out", type=_path("--out-dir"), action=_OldName, help=argparse.SUPPRESS)
     rep.add_argument("--engine", choices=("auto", "numpy", "compiled"), default="auto",
                      help="the engine of the case studies' runs: auto (default: compiled where a C compiler is found), "
                           "numpy or compiled")
@@ -341,6 +342,15 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _OldName(argparse.Action):
+    """An option's old name (``reproduce --out-dir``, now ``--out``): stores into the new one's ``dest`` and notes
+    that it was used (``out_dir_used``), for the command's note."""
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        setattr(namespace, self.dest, values)
+        setattr(namespace, f"{option_string.lstrip('-').replace('-', '_')}_used", True)
+
+
 def _int_at_least(option: str, low: int):
     """An argparse type: a whole number >= ``low``, with a message naming ``option``."""
     def parse(text: str) -> int:
@@ -426,8 +436,6 @@ def _declared_outputs(args: argparse.Namespace) -> list[str]:
     """The places a command writes to, for the one line printed when it is interrupted."""
     if args.command == "check":
         return [] if args.no_write else ["the derivations' Markdown"]
-    if args.command == "reproduce":
-        return [str(Path(args.out_dir))]
     out = getattr(args, "out", None) or (getattr(args, "output", None) if args.command == "fuzzy" else None)
     return [str(out)] if out else []
 
@@ -496,6 +504,9 @@ def _stop_handlers() -> dict[int, object]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    from toolkit.cli.common import start_command
+
+    start_command(_as_the_program())  # the commands' progress lines count from here (the process's start)
     previous = _stop_handlers()
     args = None
     if sys.stdout is None or sys.stderr is None:

@@ -20,13 +20,13 @@ from toolkit.cli.common import (
     _console,
     _expected_errors,
     _fail,
-    _progress,
     _say_design,
     _scenario,
+    _work,
+    counted,
     exit_code,
 )
 from toolkit.core.errors import ToolkitRuntimeError, ToolkitValueError
-from toolkit.core.labels import printable
 from toolkit.core.labels import rich_text as _t
 
 
@@ -115,17 +115,20 @@ def _codegen(args: argparse.Namespace) -> int:
     except _expected_errors() as exc:
         return _fail(console, exc)
     console.print(f"wrote {_t(out / paths.source.name)} and {_t(out / paths.header.name)} ({_t(step.name())}, "
-                  f"{args.precision} precision: {step.n_in()} inputs, {step.n_out()} outputs), the follower loop "
+                  f"{args.precision} precision: {counted(step.n_in(), 'input')}, {counted(step.n_out(), 'output')}), "
+                  f"the follower loop "
                   f"{_t(controller.kind)}_follower.c/.h and its demo {_t(out / demo.name)}", soft_wrap=True)
     if single:
         console.print(f"single precision, compiled with -Wdouble-promotion and no warning; in closed loop over the "
-                      f"whole {_t(scenario.name)} run ({accuracy.samples} samples) its wheel commands differ from "
+                      f"whole {_t(scenario.name)} run ({counted(accuracy.samples, 'sample')}) its wheel commands "
+                      f"differ from "
                       f"double precision by at most {accuracy.max_wheel_error_rad_s:.3g} rad/s (at t = "
                       f"{accuracy.worst_time_s:.4g} s; peak wheel speed {accuracy.peak_wheel_rad_s:.4g} rad/s)",
                       soft_wrap=True)
     else:
         console.print(f"compiled {_t(out / lib.name)} and loaded {_t(step.name())} back; C and Python agree on "
-                      f"{agreement.inputs} inputs along a closed-loop run of {_t(scenario.name)}: largest relative "
+                      f"{counted(agreement.inputs, 'input')} along a closed-loop run of {_t(scenario.name)}: largest "
+                      f"relative "
                       f"difference {agreement.max_relative_difference:.2g} ({agreement.worst_output})", soft_wrap=True)
     return 0
 
@@ -134,8 +137,6 @@ def _run_firmware(args: argparse.Namespace) -> int:
     """``fabc firmware``: :func:`toolkit.embedded.firmware.write_firmware` (from a derivation made here, as
     ``codegen``), and
     its figures as a table on standard output."""
-    from rich.progress import BarColumn, TextColumn, TimeRemainingColumn
-
     from toolkit.core.atomic import check_output_folder
     from toolkit.embedded.firmware import FirmwareError, check_tools, figure_rows, write_firmware
     from toolkit.sim.simulation import design_scenario, make_controller
@@ -150,14 +151,12 @@ def _run_firmware(args: argparse.Namespace) -> int:
             scenario = design_scenario(_scenario(args.scenario, args), args.controller)
             _say_design(console, scenario)
             controller = make_controller(scenario)
-            with _progress(TextColumn("{task.description}", markup=False), BarColumn(),
-                           TextColumn("{task.percentage:>3.0f}%"), TimeRemainingColumn(), console=console,
-                           transient=True, disable=not console.is_terminal) as bar:
-                task = bar.add_task(printable(f"{scenario.name} {controller.kind} on {args.target}"), total=1)
+            with _work(console, transient=True, log=False) as work, \
+                    work.phase(f"{scenario.name} {controller.kind} on {args.target}", total=1) as phase:
 
                 def progress(done: int, total: int) -> None:
                     if done % 200 == 0 or done == total:
-                        bar.update(task, completed=done, total=total)
+                        phase.update(done, total)
 
                 outcome = write_firmware(scenario, controller, args.precision, args.target, out,
                                          timeout_s=args.timeout, progress=progress)
@@ -186,8 +185,8 @@ def _run_fuzzy_convert(args: argparse.Namespace) -> int:
         system = convert(args.input, args.output, evaluation=args.evaluation, samples=args.samples)
     except _expected_errors() as exc:
         return _fail(_console(stderr=True), exc)
-    console.print(f"wrote {_t(args.output)} (the system {_t(system.name)}: {len(system.inputs)} inputs, "
-                  f"{len(system.rules)} rules, evaluation {system.evaluation})", soft_wrap=True)
+    console.print(f"wrote {_t(args.output)} (the system {_t(system.name)}: {counted(len(system.inputs), 'input')}, "
+                  f"{counted(len(system.rules), 'rule')}, evaluation {system.evaluation})", soft_wrap=True)
     return EXIT_OK
 
 

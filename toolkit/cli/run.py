@@ -1,6 +1,7 @@
 """The commands that run closed loops: ``fabc simulate``, ``sweep``, ``compare``, ``tune``, ``benchmark``, ``bench``.
 
-Also the simulation with a progress bar that ``fabc reproduce`` uses.
+Also the simulation as a phase of a command's progress (:func:`toolkit.cli.common._work`) that ``fabc reproduce``
+uses.
 """
 
 from __future__ import annotations
@@ -16,17 +17,20 @@ from rich.console import Console
 from rich.table import Table
 
 from toolkit.cli.common import (
+    Work,
     _console,
     _controller_list,
     _expected_errors,
     _fail,
     _pdf_note,
-    _progress,
     _say_design,
+    _say_replacing,
     _scenario,
+    _work,
+    command_seconds,
+    counted,
 )
 from toolkit.core.errors import ToolkitValueError
-from toolkit.core.labels import printable
 from toolkit.core.labels import rich_text as _t
 
 
@@ -36,37 +40,31 @@ def _keep_plan(key: str, plan) -> None:
     runplan.store(key, plan, runplan.source_files([Path(str(plan.info["design_file"]))]))
 
 
-def _simulate_with_progress(scenario, kind: str, mode: str, console: Console, engine: str = "numpy",
-                            on_plan=None):
-    from rich.progress import BarColumn, TextColumn, TimeRemainingColumn
-
+def _simulate_with_progress(scenario, kind: str, mode: str, work: Work, engine: str = "numpy", on_plan=None):
+    """One closed-loop run as a phase of ``work`` (:func:`toolkit.cli.common._work`): ``simulating NAME with KIND``,
+    with its samples' bar on a terminal where the numpy engine runs it."""
     from toolkit.sim.simulation import simulate
 
-    if engine != "numpy":
-        from toolkit.codegen.c_code import BuildError, CompilerNotFoundError, CompilerTimeoutSettingError
-        from toolkit.sim.fastsim import CompiledPathUnavailableError, simulate_compiled
+    with work.phase(f"simulating {scenario.name} with {kind}", total=1) as phase:
+        if engine != "numpy":
+            from toolkit.codegen.c_code import BuildError, CompilerNotFoundError, CompilerTimeoutSettingError
+            from toolkit.sim.fastsim import CompiledPathUnavailableError, simulate_compiled
 
-        if mode != "sampled":
-            if engine == "compiled":
-                raise ToolkitValueError("--engine compiled runs the sampled-data loop only; use --engine numpy")
-        else:
-            try:
-                return simulate_compiled(scenario, kind, on_plan=on_plan)
-            except (CompilerNotFoundError, CompiledPathUnavailableError, BuildError) as exc:
-                if engine == "compiled" or isinstance(exc, CompilerTimeoutSettingError):
-                    raise  # a bad FABC_CC_TIMEOUT is the user's setting, not a missing tool
-                first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-                console.print(f"[yellow]note:[/yellow] numpy engine used: {_t(first)}")
-
-    # the names as plain text (markup=False): "[/bold]" in a name is not a closing tag, nor "{x}" a field
-    with _progress(TextColumn("{task.description}", markup=False), BarColumn(),
-                  TextColumn("{task.percentage:>3.0f}%"), TimeRemainingColumn(), console=console, transient=True,
-                  disable=not console.is_terminal) as bar:
-        task = bar.add_task(printable(f"{scenario.name} {kind}"), total=1)
+            if mode != "sampled":
+                if engine == "compiled":
+                    raise ToolkitValueError("--engine compiled runs the sampled-data loop only; use --engine numpy")
+            else:
+                try:
+                    return simulate_compiled(scenario, kind, on_plan=on_plan)
+                except (CompilerNotFoundError, CompiledPathUnavailableError, BuildError) as exc:
+                    if engine == "compiled" or isinstance(exc, CompilerTimeoutSettingError):
+                        raise  # a bad FABC_CC_TIMEOUT is the user's setting, not a missing tool
+                    first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+                    work.print(f"[yellow]note:[/yellow] numpy engine used: {_t(first)}", soft_wrap=True)
 
         def progress(done: int, total: int) -> None:
             if done % 200 == 0 or done == total:
-                bar.update(task, completed=done, total=total)
+                phase.update(done, total)
 
         return simulate(scenario, kind, mode=mode, progress=progress)
 
@@ -105,9 +103,10 @@ def _run_simulate(args: argparse.Namespace) -> int:
     console = _console(stderr=True)
     out = Path(args.out)
     try:
-        check_output_folder(out)  # before the run, the warm one too
+        _say_replacing(console, check_output_folder(out))  # before the run, the warm one too
         key, result, text = _warm_run(args) if not args.firing else (None, None, None)
-        with output_folder(out) as (stage, outputs):
+        # a short command: its bar on a terminal, and off one its result (or its one error) alone
+        with _work(console, transient=True, log=False) as work, output_folder(out) as (stage, outputs):
             firing = None
             if result is None:
                 scenario = _scenario(args.scenario, args)
@@ -127,7 +126,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
                         result = numpy_result
                 if result is None:
                     on_plan = None if key is None else functools.partial(_keep_plan, key)
-                    result = _simulate_with_progress(scenario, scenario.controller.kind, args.mode, console,
+                    result = _simulate_with_progress(scenario, scenario.controller.kind, args.mode, work,
                                                      args.engine, on_plan)
                 text = scenario.source_text
                 if args.firing:
@@ -148,24 +147,24 @@ def _run_sweep(args: argparse.Namespace) -> int:
     import csv
     import io
 
-    from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeRemainingColumn
-
     from toolkit.core.atomic import check_output_folder, dumps_json, output_folder
     from toolkit.sim.sweep import sweep
 
     console = _console(stderr=True)
     out = Path(args.out)
     try:
-        check_output_folder(out)  # before the design is loaded
+        replaces = check_output_folder(out)  # before the design is loaded
         scenario = _scenario(args.scenario, args)
         scenario = scenario.with_controller(args.controller or scenario.controller.kind)
         kind = scenario.controller.kind
-        with output_folder(out) as (stage, outputs):
-            with _progress(TextColumn("{task.description}", markup=False), BarColumn(), MofNCompleteColumn(),
-                          TimeRemainingColumn(), console=console, disable=not console.is_terminal) as bar:
-                task = bar.add_task(printable(f"sweep {scenario.name} {kind}"), total=args.runs)
+        _say_replacing(console, replaces)
+        with _work(console) as work, output_folder(out) as (stage, outputs):
+            where = f"on {args.dask}" if args.dask else f"on {counted(args.workers, 'worker')}"
+            with work.phase(f"sweep of {scenario.name} with {kind}: {counted(args.runs, 'run')} {where}",
+                            total=args.runs, unit="runs") as phase:
                 res = sweep(scenario, kind, args.runs, args.seed, workers=args.workers, dask_address=args.dask,
-                            progress=lambda done, total: bar.update(task, completed=done))
+                            progress=lambda done, total: phase.update(done, total))
+            work.log(f"writing {out / 'runs.csv'} and {out / 'summary.json'}")
             buf = io.StringIO()
             writer = csv.DictWriter(buf, fieldnames=list(res.rows[0]), lineterminator="\n")
             writer.writeheader()
@@ -176,13 +175,14 @@ def _run_sweep(args: argparse.Namespace) -> int:
     except _expected_errors() as exc:
         return _fail(console, exc)
     s = res.summary
-    console.print(f"{s['runs']} runs, success rate {100 * s['success_rate']:.1f} % ({s['failed_runs']} failed, "
-                  f"{s['not_finite_runs']} of them not finite), {s['seconds']:.1f} s "
-                  f"({s['runs_per_second']:.0f} runs/s); wrote {_t(out / 'runs.csv')} and {_t(out / 'summary.json')}")
+    console.print(f"{counted(s['runs'], 'run')}, success rate {100 * s['success_rate']:.1f} % ({s['failed_runs']} "
+                  f"failed, {s['not_finite_runs']} of them not finite), {s['seconds']:.1f} s "
+                  f"({s['runs_per_second']:.0f} runs/s); wrote {_t(out / 'runs.csv')} and {_t(out / 'summary.json')}",
+                  soft_wrap=True)
     if s.get("success_by_initial_V2"):
         console.print("success rate against V2 at the start: " + "; ".join(
             f"{b['v2_low']:.4g} to {b['v2_high']:.4g}: {100 * b['success_rate']:.0f} % of {b['runs']}"
-            for b in s["success_by_initial_V2"]))
+            for b in s["success_by_initial_V2"]), soft_wrap=True)
     return 0
 
 
@@ -192,7 +192,7 @@ def _run_compare(args: argparse.Namespace) -> int:
     from toolkit.runs.metrics import PAPER_TABLE3, TABLE3_SCENARIOS, metric_unit
     from toolkit.sim.results import write_run_files
 
-    console = _console()
+    console, err = _console(), _console(stderr=True)
     try:
         scenario = _scenario(args.scenario, args)
         chosen = {}
@@ -203,16 +203,18 @@ def _run_compare(args: argparse.Namespace) -> int:
                 raise ToolkitValueError(f"--controllers: {label} is named twice")
             chosen[label] = sc
         outputs = Outputs(Path(args.out), [f"{k}/" for k in chosen]) if args.out else None
-        if outputs is None:
-            runs = {k: _simulate_with_progress(sc, k, "sampled", console) for k, sc in chosen.items()}
-        else:
-            with outputs as stage:  # every run, or none
-                runs = {k: _simulate_with_progress(sc, k, "sampled", console) for k, sc in chosen.items()}
-                for k, res in runs.items():
-                    write_run_files(stage / k, res, metrics_document(res), chosen[k].source_text)
-                outputs.commit()
+        with _work(err) as work:
+            if outputs is None:
+                runs = {k: _simulate_with_progress(sc, k, "sampled", work) for k, sc in chosen.items()}
+            else:
+                with outputs as stage:  # every run, or none
+                    _say_replacing(work.console, outputs.replaces())
+                    runs = {k: _simulate_with_progress(sc, k, "sampled", work) for k, sc in chosen.items()}
+                    for k, res in runs.items():
+                        write_run_files(stage / k, res, metrics_document(res), chosen[k].source_text)
+                    outputs.commit()
     except _expected_errors() as exc:
-        return _fail(_console(stderr=True), exc)
+        return _fail(err, exc)
     # Table 3 is printed for case A only; other scenarios are compared without the paper's columns.
     paper = {row["wheel"]: row for row in PAPER_TABLE3} if scenario.name in TABLE3_SCENARIOS else None
     if "bc" in runs and "fabc" in runs:
@@ -261,8 +263,6 @@ def _fmt(x: object) -> str:
 
 
 def _run_tune(args: argparse.Namespace) -> int:
-    from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn
-
     from toolkit.analysis.tune import (
         PARETO_AXES,
         TuneSpec,
@@ -287,55 +287,57 @@ def _run_tune(args: argparse.Namespace) -> int:
                         bounds=tuple(map(parse_bound, args.bound)), robust=args.robust, aggregate=args.aggregate,
                         optimiser=args.optimiser, seed=args.seed, budget=args.budget, popsize=args.popsize,
                         horizon_s=args.horizon)
-        check_output_folder(out)  # before the design is loaded
+        replaces = check_output_folder(out)  # before the design is loaded
         scenario = _scenario(args.scenario, args)
         # the marks are read and checked before the tune runs, so a bad one costs nothing
         others = prepare_marks(scenario, spec, [(Path(m).stem if m.endswith(".toml") else m, _scenario(m))
                                                 for m in args.mark])
         kind = args.controller or scenario.controller.kind
-        with output_folder(out) as (stage, outputs):
-            with _progress(TextColumn("{task.description}", markup=False), BarColumn(), MofNCompleteColumn(),
-                          TextColumn("best {task.fields[best]}"), TimeElapsedColumn(), console=console,
-                          disable=not console.is_terminal) as bar:
-                task = bar.add_task(printable(f"tune {scenario.name} {kind}"), total=spec.budget, best="-")
+        _say_replacing(console, replaces)
+        with _work(console) as work, output_folder(out) as (stage, outputs):
+            with work.phase(f"tune of {scenario.name} with {kind} ({spec.optimiser}, {spec.aggregate} "
+                            f"{spec.objective})", total=spec.budget, unit="candidates") as phase:
                 res = tune(scenario, kind, spec, workers=args.workers,
-                           progress=lambda done, total, best: bar.update(task, completed=done, best=f"{best:.6g}"))
-            command = "fabc tune " + " ".join(shlex.quote(a) for a in sys.argv[2:]) if sys.argv[1:2] == ["tune"] \
-                else "fabc tune"
-            (stage / "tuned.toml").write_text(tuned_toml(scenario, res, command), encoding="utf-8")
-            (stage / "tune.json").write_text(dumps_json(result_json(res, scenario), "tune.json"), encoding="utf-8")
-            marks = markers(scenario, res, others)
-            points, front = pareto_points(res)
-            xn, yn = PARETO_AXES
-            fig = plot_pareto(points, front, [(m.label, m.metrics[xn], m.metrics[yn]) for m in marks],
-                              [(str(c), "x" if c.metric == xn else "y", c.limit) for c in spec.constraints
-                               if c.metric in PARETO_AXES],
-                              xlabel=f"{spec.aggregate} settling time of e_x and e_y (s)",
-                              ylabel=f"{spec.aggregate} peak |wheel speed| (rad/s)",
-                              title=f"{res.kind}: peak wheel speed against settling time, {res.starts} "
-                                    f"start{'s' if res.starts != 1 else ''}")
-            buf = io.BytesIO()
-            fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})
-            (stage / "pareto.png").write_bytes(buf.getvalue())
-            (stage / "pareto.html").write_text(render_pareto_html(res, scenario, marks, buf.getvalue(), front),
-                                               encoding="utf-8")
+                           progress=lambda done, total, best: phase.update(done, total, f"best {best:.6g}"))
+                phase.update(res.evaluations)  # its count at the end (the last iteration's may be short of it)
+            with work.phase("the marks, the Pareto front, the files"):
+                command = ("fabc tune " + " ".join(shlex.quote(a) for a in sys.argv[2:])
+                           if sys.argv[1:2] == ["tune"] else "fabc tune")
+                (stage / "tuned.toml").write_text(tuned_toml(scenario, res, command), encoding="utf-8")
+                (stage / "tune.json").write_text(dumps_json(result_json(res, scenario), "tune.json"),
+                                                 encoding="utf-8")
+                marks = markers(scenario, res, others)
+                points, front = pareto_points(res)
+                xn, yn = PARETO_AXES
+                fig = plot_pareto(points, front, [(m.label, m.metrics[xn], m.metrics[yn]) for m in marks],
+                                  [(str(c), "x" if c.metric == xn else "y", c.limit) for c in spec.constraints
+                                   if c.metric in PARETO_AXES],
+                                  xlabel=f"{spec.aggregate} settling time of e_x and e_y (s)",
+                                  ylabel=f"{spec.aggregate} peak |wheel speed| (rad/s)",
+                                  title=f"{res.kind}: peak wheel speed against settling time, "
+                                        f"{counted(res.starts, 'start')}")
+                buf = io.BytesIO()
+                fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})
+                (stage / "pareto.png").write_bytes(buf.getvalue())
+                (stage / "pareto.html").write_text(render_pareto_html(res, scenario, marks, buf.getvalue(), front),
+                                                   encoding="utf-8")
             outputs.commit()
     except _expected_errors() as exc:
         return _fail(console, exc)
     s = res.spec
-    starts = f"{res.starts} start{'s' if res.starts != 1 else ''}"
-    console.print(f"{s.aggregate} {s.objective} over {starts}: {res.metrics_before[s.objective]:.6g} "
-                  f"-> {res.metrics_after[s.objective]:.6g}; constraints met: {res.feasible_after} "
-                  f"({res.evaluations} candidates, {res.iterations} iterations, {res.seconds:.1f} s)")
+    console.print(f"{s.aggregate} {s.objective} over {counted(res.starts, 'start')}: "
+                  f"{res.metrics_before[s.objective]:.6g} -> {res.metrics_after[s.objective]:.6g}; constraints met: "
+                  f"{res.feasible_after} ({counted(res.evaluations, 'candidate')}, "
+                  f"{counted(res.iterations, 'iteration')}, {res.seconds:.1f} s)", soft_wrap=True)
     for c in s.constraints:
         console.print(f"  {c.metric} = {res.metrics_after[c.metric]:.6g} (limit {c.limit:g})")
     console.print(f"wrote {_t(out / 'tuned.toml')}, {_t(out / 'tune.json')}, {_t(out / 'pareto.png')} and "
-                  f"{_t(out / 'pareto.html')}")
+                  f"{_t(out / 'pareto.html')}", soft_wrap=True)
     return 0
 
 
 def _run_benchmark(args: argparse.Namespace) -> int:
-    from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeRemainingColumn
+    import time
 
     from toolkit.benchmark.suite import run_benchmark
     from toolkit.core.atomic import dumps_json, output_folder
@@ -349,17 +351,26 @@ def _run_benchmark(args: argparse.Namespace) -> int:
     scenarios = [s.strip() for s in args.scenarios.split(",") if s.strip()]
     try:
         with output_folder(out) as (stage, outputs):
-            with _progress(TextColumn("benchmark"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
-                          console=console, disable=not console.is_terminal) as bar:
-                task = bar.add_task("cells", total=len(controllers) * len(scenarios))
-                bench = run_benchmark(controllers, scenarios, workers=args.workers, dask_address=args.dask,
-                                      progress=lambda done, total: bar.update(task, completed=done))
-            document = bench.document()
-            (stage / "benchmark.json").write_text(dumps_json(document, "benchmark.json"), encoding="utf-8")
-            (stage / "summary.json").write_text(dumps_json(bench.summary(), "summary.json"), encoding="utf-8")
-            write_benchmark_reports(bench, stage / "benchmark.html", None if args.no_pdf else stage / "benchmark.pdf",
-                                    pdf_engine=args.pdf_engine, on_pdf=_pdf_note(console, engines),
-                                    provenance=provenance())
+            _say_replacing(console, outputs.replaces())
+            with _work(console) as work:
+                cells = len(controllers) * len(scenarios)
+                where = f"on {args.dask}" if args.dask else f"on {counted(args.workers, 'worker')}"
+                with work.phase(f"benchmark: {counted(len(controllers), 'controller')} x "
+                                f"{counted(len(scenarios), 'scenario')} {where}", total=cells,
+                                unit="runs") as phase:
+                    bench = run_benchmark(controllers, scenarios, workers=args.workers, dask_address=args.dask,
+                                          progress=lambda done, total: phase.update(done, total))
+                began = time.monotonic()
+                document = bench.document()
+                (stage / "benchmark.json").write_text(dumps_json(document, "benchmark.json"), encoding="utf-8")
+                (stage / "summary.json").write_text(dumps_json(bench.summary(), "summary.json"), encoding="utf-8")
+                what = "benchmark.html" + ("" if args.no_pdf else " and benchmark.pdf")
+                with work.phase(f"the figures and animations, {what}"):
+                    write_benchmark_reports(bench, stage / "benchmark.html",
+                                            None if args.no_pdf else stage / "benchmark.pdf",
+                                            pdf_engine=args.pdf_engine, on_pdf=_pdf_note(work.console, engines),
+                                            provenance=provenance())
+                reports_s = time.monotonic() - began
             outputs.commit()
     except _expected_errors() as exc:
         return _fail(console, exc)
@@ -367,9 +378,11 @@ def _run_benchmark(args: argparse.Namespace) -> int:
         print(dumps_json(document, "benchmark.json"))
     failed = sum(1 for row in bench.cells.values() for cell in row.values() if cell.status != "ok")
     overall = ", ".join(f"{c} {r:.2f}" for c, r in bench.overall().items())
-    console.print(f"{len(controllers)} controllers x {len(scenarios)} scenarios in {bench.seconds:.1f} s "
-                  f"({failed} failed runs); mean rank: {_t(overall)}; wrote {_t(out / 'benchmark.json')}, "
-                  f"summary.json, {_t(out / 'benchmark.html')}"
+    # the command's wall time, and what it is made of (the runs alone were all it said once: 24 s of a 65 s command)
+    console.print(f"{counted(len(controllers), 'controller')} x {counted(len(scenarios), 'scenario')} in "
+                  f"{command_seconds():.1f} s (the {counted(cells, 'run')} {bench.seconds:.1f} s, the reports "
+                  f"{reports_s:.1f} s; {counted(failed, 'failed run')}); mean rank: {_t(overall)}; wrote "
+                  f"{_t(out / 'benchmark.json')}, summary.json, {_t(out / 'benchmark.html')}"
                   + ("" if args.no_pdf else f" and {_t(out / 'benchmark.pdf')} (PDF by {', '.join(engines)})"),
                   soft_wrap=True)
     return 0
@@ -399,10 +412,12 @@ def _run_bench(args: argparse.Namespace) -> int:
                       "" if sk is None else f"{sk:.0f} (C is {r['speedup_c_vs_skfuzzy']:.0f}x faster)")
     console.print(table)
     b = figures["case_b_fabc"]
-    console.print(f"case B, FABC, {b['samples']} samples: compiled {b['compiled_s']:.3f} s, numpy {b['numpy_s']:.2f} s "
+    console.print(f"case B, FABC, {counted(b['samples'], 'sample')}: compiled {b['compiled_s']:.3f} s, numpy "
+                  f"{b['numpy_s']:.2f} s "
                   f"({b['speedup']:.0f}x)")
     mc = figures["monte_carlo_case_a_fabc"]
-    console.print(f"Monte-Carlo, case A, FABC: {mc['runs']} runs on {mc['workers']} workers in {mc['seconds']:.1f} s "
+    console.print(f"Monte-Carlo, case A, FABC: {counted(mc['runs'], 'run')} on {counted(mc['workers'], 'worker')} in "
+                  f"{mc['seconds']:.1f} s "
                   f"= {mc['runs_per_second']:.0f} runs/s (10 000 runs: {mc['extrapolated_10000_runs_s']:.0f} s "
                   f"extrapolated" + (f", {mc['timed_10000_runs_s']:.1f} s timed)" if "timed_10000_runs_s" in mc
                                      else ")"))
@@ -412,7 +427,8 @@ def _run_bench(args: argparse.Namespace) -> int:
         bm = figures["benchmark"]
         for label in ("cold_cache", "warm_cache"):
             r = bm[label]
-            console.print(f"fabc benchmark, {bm['controllers']} controllers x {bm['scenarios']} scenarios, "
+            console.print(f"fabc benchmark, {counted(bm['controllers'], 'controller')} x "
+                          f"{counted(bm['scenarios'], 'scenario')}, "
                           f"{label.replace('_', ' ')}: {r['process_s']:.1f} s as a process ({r['runs_s']:.1f} s of "
                           f"runs; {r['process_over_runs']:.1f}x), target {bm['target_s']:.0f} s: "
                           f"{'met' if r['meets_target'] else 'NOT met'}")
@@ -428,16 +444,17 @@ def _run_bench(args: argparse.Namespace) -> int:
         console.print(f"its PDF step alone (the report it wrote, in process): {engines}; auto uses {pdf['auto_uses']}")
     if args.tune:
         tu = figures["tune"]
-        console.print(f"fabc tune case A (FABC ranges, {tu['robust_samples']} robust samples, "
-                      f"{tu['workers']} workers): "
-                      f"{tu['seconds']:.1f} s for {tu['evaluations']} candidates ({tu['evaluations_alone_s']:.1f} s of "
+        console.print(f"fabc tune case A (FABC ranges, {counted(tu['robust_samples'], 'robust sample')}, "
+                      f"{counted(tu['workers'], 'worker')}): "
+                      f"{tu['seconds']:.1f} s for {counted(tu['evaluations'], 'candidate')} "
+                      f"({tu['evaluations_alone_s']:.1f} s of "
                       f"rollouts alone, {tu['candidate_s'] * 1e3:.0f} ms a candidate; "
                       f"{tu['seconds_over_evaluations']:.2f}x), peak {tu['objective_before']:.3f} -> "
                       f"{tu['objective_after']:.3f} rad/s, target {tu['target_s']:.0f} s: "
                       f"{'met' if tu['meets_target'] else 'NOT met'}")
         if "ipopt" in tu:
             ip = tu["ipopt"]
-            console.print(f"the same tune by IPOPT ({ip['iterations']} iterations, {ip['return_status']}): "
+            console.print(f"the same tune by IPOPT ({counted(ip['iterations'], 'iteration')}, {ip['return_status']}): "
                           f"{ip['seconds']:.1f} s, peak {ip['objective_after']:.3f} rad/s, constraints met: "
                           f"{ip['feasible_after']}")
     return 0
@@ -475,7 +492,7 @@ def _print_peers(console: Console, figures: dict) -> None:
     console.print(table)
     imp = pe["imports"]
     console.print(f"imports of fabc simulate case_a (python -X importtime): {imp['import_ms']:.0f} ms, "
-                  f"{imp['modules']} modules; of {', '.join(NOT_ON_THE_COMPILED_PATH)}: "
+                  f"{counted(imp['modules'], 'module')}; of {', '.join(NOT_ON_THE_COMPILED_PATH)}: "
                   f"{', '.join(imp['forbidden_imported']) or 'none'}")
     table = Table(title="speed targets")
     for col in ("target", "measured", "limit", "met"):

@@ -349,6 +349,20 @@ class Outputs:
         if read_only:
             raise WriteError(errno.EROFS, f"{self.option}: cannot write in {base}: a read-only file system")
 
+    def replaces(self) -> list[Path]:
+        """The places that hold an earlier output, which :meth:`commit` replaces (fabc's own: the constructor
+        refused any other): a folder with anything in it besides its marker, or a file."""
+        found = []
+        for (_name, is_dir), target in zip(self.entries, self.targets(), strict=True):
+            try:
+                earlier = (any(e.name != MARKER for e in target.iterdir()) if is_dir and target.is_dir()
+                           else not is_dir and target.is_file())
+                if earlier:
+                    found.append(target)
+            except OSError:  # unreadable: the commit will say so
+                pass
+        return found
+
     # -- context ------------------------------------------------------------------------------------------------
     def __enter__(self) -> Path:
         base = _existing_ancestor(self.parent)
@@ -495,12 +509,13 @@ def signals_held() -> Iterator[list[int]]:
             signal.signal(signum, handler)  # type: ignore[arg-type]
 
 
-def check_output_folder(folder: str | os.PathLike[str], *, option: str = "--out") -> None:
+def check_output_folder(folder: str | os.PathLike[str], *, option: str = "--out") -> list[Path]:
     """Raise now what :func:`output_folder` would meet at ``folder`` (:class:`OutputPlaceError`, or
     :class:`WriteError` where nothing can be made beside it: a staging folder is made there and removed), so that a
-    command refuses a place before any work."""
-    with output_folder(folder, option=option):
-        pass
+    command refuses a place before any work.  Returns :meth:`Outputs.replaces`: ``[folder]`` when it holds an
+    earlier output that the command's replaces, else ``[]``."""
+    with output_folder(folder, option=option) as (_stage, outputs):
+        return outputs.replaces()
 
 
 @contextmanager
