@@ -1,7 +1,7 @@
 """Run ``fabc reproduce`` with a timestamp at the start and end of each of its phases (stderr).
 
 Usage: ``python scripts/reproduce_phases.py [fabc reproduce's options]``, e.g. with an empty cache to time a first
-run: ``FABC_CACHE_DIR=$(mktemp -d) python scripts/reproduce_phases.py --out-dir /tmp/rep``.  The phases are the
+run: ``FABC_CACHE_DIR=$(mktemp -d) python scripts/reproduce_phases.py --out /tmp/rep``.  The phases are the
 functions the CLI calls, wrapped in place; the check's line is the time the main process waited for its document.
 A measuring aid only: nothing of the toolkit depends on it.
 """

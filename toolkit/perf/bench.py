@@ -155,7 +155,7 @@ def reproduce_figures() -> dict[str, object]:
         for label in ("cold_cache", "warm_cache"):
             folder = Path(tmp) / label
             t0 = time.perf_counter()
-            proc = run_child([sys.executable, "-m", "toolkit.cli", "reproduce", "--out-dir", str(folder)],
+            proc = run_child([sys.executable, "-m", "toolkit.cli", "reproduce", "--out", str(folder)],
                              env=env, capture_output=True, text=True, stdin=subprocess.DEVNULL)
             seconds = time.perf_counter() - t0
             if proc.returncode != 0:
