@@ -343,7 +343,7 @@ def _reproduce_steps(args: argparse.Namespace, stage: Path, names: Sequence[str]
     early = getattr(check_result, "early", lambda: None)  # a check that has failed already ends the command
     running = getattr(check_result, "running", lambda: True)
     with _work(console) as work:
-        check = work.phase("proof check of the derivations, in processes of its own beside the rest")
+        check = work.phase("proof check of the derivations (in processes of its own)")
         run_dirs, fast = [], {}
         for name in ("case_a", "case_b", "case_a_table3_fit", "case_a_tuned", "case_a_saturated",
                      "case_b_saturated"):
@@ -386,7 +386,7 @@ def _reproduce_steps(args: argparse.Namespace, stage: Path, names: Sequence[str]
         check.end(f"proof check done: {counted(len(verdicts['claims']), 'claim')}")
         inputs = dataclasses.replace(runs_only, check=verdicts,
                                      extra_sections=(coverage_section(verdicts, coverage), fuzzy, *codegen))
-        with work.phase(f"the report with the check's verdicts: {names[0]}, then {names[1]} (PDF engine "
+        with work.phase(f"the report with the check's verdicts: {names[0]} and .pdf (PDF engine "
                         f"{args.pdf_engine})"):
             write_reports(inputs, [stage / n for n in names], sections, pdf_engine=args.pdf_engine,
                           on_pdf=_pdf_note(console, engines))

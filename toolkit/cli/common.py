@@ -71,6 +71,7 @@ class Phase:
     def __init__(self, work: Work, text: str, total: int | None, unit: str | None) -> None:
         self.work, self.text, self.total, self.unit = work, printable(text), total, unit
         self.done = 0
+        self.detail: str | None = None  # the last words of its count (``best 0.12``)
         self.ended = False
         self._last_line = time.monotonic()
         self._task = None
@@ -79,14 +80,14 @@ class Phase:
         else:
             work.log(self.text)
 
-    def _count(self, detail: str | None = None) -> str:
+    def _count(self) -> str:
         if self.total is None:
             text = ""
         elif self.unit:
             text = f"{self.done}/{self.total} {self.unit}"
         else:
             text = f"{100 * self.done / self.total:.0f} %" if self.total else ""
-        return ", ".join(t for t in (text, detail) if t)
+        return ", ".join(t for t in (text, self.detail) if t)
 
     def update(self, done: int, total: int | None = None, detail: str | None = None) -> None:
         """``done`` of ``total`` (the phase's own when not given); ``detail``: a few words more (``best 0.12``).
@@ -94,10 +95,12 @@ class Phase:
         self.done = done
         if total is not None:
             self.total = total
+        if detail is not None:
+            self.detail = detail
         if self._task is not None:
-            self.work.bar.update(self._task, completed=done, total=self.total, detail=self._count(detail))
+            self.work.bar.update(self._task, completed=done, total=self.total, detail=self._count())
         elif self.work.logging and time.monotonic() - self._last_line >= LOG_EVERY_S:
-            self.log(f"{self.text}: {self._count(detail)}")
+            self.log(f"{self.text}: {self._count()}")
 
     def log(self, text: str) -> None:
         """Off a terminal, a line of this phase (the time since the command started, then ``text``); on one,
@@ -165,11 +168,18 @@ def _work(console: Console, *, transient: bool = False, log: bool = True) -> Ite
         yield Work(console, None, log)
         return
     from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+    from rich.table import Column
 
-    # the descriptions as plain text (markup=False): "[/bold]" in a name is not a closing tag, nor "{x}" a field
-    with Progress(SpinnerColumn(finished_text="✓"), TextColumn("{task.description}", markup=False), BarColumn(),
-                  TextColumn("{task.fields[detail]}", markup=False), TimeElapsedColumn(), console=console,
-                  transient=transient) as bar:
+    # the descriptions as plain text (markup=False): "[/bold]" in a name is not a closing tag, nor "{x}" a field;
+    # the description and the count give way on a narrow terminal (cut with an ellipsis), never the time: the
+    # spinner, the bar (20), the count (at most 28), the time (7) and the gaps take 60 columns
+    def cut(width: int) -> Column:
+        return Column(no_wrap=True, overflow="ellipsis", max_width=width)
+
+    with Progress(SpinnerColumn(finished_text="✓"),
+                  TextColumn("{task.description}", markup=False, table_column=cut(max(16, console.width - 60))),
+                  BarColumn(bar_width=20), TextColumn("{task.fields[detail]}", markup=False, table_column=cut(28)),
+                  TimeElapsedColumn(), console=console, transient=transient) as bar:
         try:
             yield Work(console, bar, log)
         except BaseException:
