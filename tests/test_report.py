@@ -679,12 +679,12 @@ def test_summary_comes_first_and_every_link_resolves(page, html, check, run_dirs
     assert "The proof check passed" in text and f"the paper has {len(check['errata'])} errata" in text
     # rows of the paper's claims: this report holds case_a and case_b
     for claim in ("Table 3 (case_a), BC, left wheel", "Table 3 (case_a), FABC, right wheel",
-                  "FABC removes the velocity jump (case_a)", "FABC uses less energy (case_b)",
-                  "BC is faster (case_a)", "Remark 3"):
+                  "FABC rectifies the velocity jump (case_a)", "FABC uses less energy (case_b)",
+                  "BC is one minute faster (case_a)", "BC is slightly faster (case_b)", "Remark 3"):
         assert claim in text, claim
     verdicts = re.findall(r'class="verdict-cell v-([a-z-]+)">([a-z ]+)<', html)
     assert verdicts and all(v.replace("-", " ") == w for v, w in verdicts)
-    assert {w for _, w in verdicts} <= {"agree", "differ", "not testable"}
+    assert {w for _, w in verdicts} <= {"agree", "differ", "not testable", "measured"}
     # BC's case-A peaks agree by construction: the geometry was fitted to them, and the row says so
     assert re.search(r"Table 3 \(case_a\), BC, left wheel: -14.4 rad/s .*? fitted", text)
 

@@ -28,26 +28,46 @@ def _run(kind: str, wheel_left: np.ndarray, effort: float, settle: dict, peak_le
 SETTLE = {"e_x": 1.0, "e_y": 1.0, "e_theta": 1.0}
 
 
-@pytest.mark.parametrize("fraction, verdict", [(0.05, "agree"), (0.5, "differ")])
-def test_a_velocity_jump_is_removed_only_below_a_tenth_of_bcs(fraction, verdict):
+@pytest.mark.parametrize("fraction", [0.05, 0.5, 1.2])
+def test_the_velocity_jump_is_measured_not_judged(fraction):
+    """The paper gives no figure for the jump: the row states the start-up peaks and FABC's share of BC's (computed
+    here from the columns), with no verdict of a threshold of ours."""
     spike = np.where(T < 0.1, 20.0, 1.0)
     runs = {"BC": _run("bc", spike, 10.0, SETTLE), "FABC": _run("fabc", spike * fraction, 5.0, SETTLE)}
     (row,) = [f for f in summary.paper_findings({"case_a": runs}, None, {}) if "velocity jump" in f.claim]
-    assert row.verdict == verdict
+    assert row.verdict == "measured"
+    assert f"start-up peak is {fraction:.0%} of BC's" in row.reason and "Table 3" in row.reason
+    assert "20 → " in row.ours
 
 
-@pytest.mark.parametrize("effort, verdict", [(9.0, "agree"), (9.95, "differ"), (11.0, "differ")])
-def test_less_energy_needs_more_than_one_percent(effort, verdict):
+def test_effort_is_measured_over_the_start_up_and_the_whole_run():
+    """Start-up effort ∫(ω_L² + ω_R²) dt over the samples t < 2 s (0 to 1.99 s; right = left / 2 here): 1.25 x 1.99
+    for a unit left wheel, 2.5 x 1.99 with the left wheel at sqrt(2); the whole run's from the documents; no verdict
+    of a threshold."""
     w = np.ones_like(T)
-    runs = {"BC": _run("bc", w, 10.0, SETTLE), "FABC": _run("fabc", w, effort, SETTLE)}
+    runs = {"BC": _run("bc", np.sqrt(2.0) * w, 10.0, SETTLE), "FABC": _run("fabc", w, 9.99, SETTLE)}
     (row,) = [f for f in summary.paper_findings({"case_b": runs}, None, {}) if "energy" in f.claim]
-    assert row.verdict == verdict
+    assert row.verdict == "measured" and "effort, not energy" in row.reason
+    assert f"start-up (t < 2 s) {2.5 * 1.99:.3g} → {1.25 * 1.99:.3g} rad²/s (-50 %)" in row.ours
+    assert "whole run 10 → 9.99 rad²/s (-0.10 %)" in row.ours
 
 
-def test_bc_is_faster_only_if_every_error_settles_no_later():
+@pytest.mark.parametrize("fabc_last, verdict", [(61.0, "agree"), (55.0, "agree"), (30.0, "differ"), (0.5, "differ")])
+def test_one_minute_faster_is_tested_as_the_paper_states_it(fabc_last, verdict):
+    """Case A: BC's last error settles 60 s before FABC's, within 10 % like any printed number."""
     w = np.ones_like(T)
-    slower = {"e_x": 2.0, "e_y": 0.5, "e_theta": 2.0}  # FABC's e_y settles first
+    runs = {"BC": _run("bc", w, 10.0, SETTLE), "FABC": _run("fabc", w, 10.0, {**SETTLE, "e_theta": fabc_last})}
+    (row,) = [f for f in summary.paper_findings({"case_a": runs}, None, {}) if "faster" in f.claim]
+    assert row.claim == "BC is one minute faster (case_a)" and row.verdict == verdict
+
+
+def test_bc_is_slightly_faster_when_its_last_error_settles_first():
+    w = np.ones_like(T)
+    slower = {"e_x": 2.0, "e_y": 0.5, "e_theta": 2.0}  # FABC's last error settles at 2 s, BC's at 1 s
     runs = {"BC": _run("bc", w, 10.0, SETTLE), "FABC": _run("fabc", w, 10.0, slower)}
+    (row,) = [f for f in summary.paper_findings({"case_b": runs}, None, {}) if "faster" in f.claim]
+    assert row.claim == "BC is slightly faster (case_b)" and row.verdict == "agree"
+    runs = {"BC": _run("bc", w, 10.0, slower), "FABC": _run("fabc", w, 10.0, SETTLE)}
     (row,) = [f for f in summary.paper_findings({"case_b": runs}, None, {}) if "faster" in f.claim]
     assert row.verdict == "differ"
     never = {"e_x": None, "e_y": None, "e_theta": None}

@@ -299,8 +299,9 @@ def _method(inputs: ReportInputs) -> list[tuple[str, str]]:
         ("settling and effort", "settling band: 2 % of the initial position-error norm for e_x, e_y, 0.02 rad for "
                                 "e_θ; effort ∫(ω_L² + ω_R²) dt, trapezoidal over the samples; start-up "
                                 f"transient t < {STARTUP_WINDOW_S:g} s"),
-        ("verdict rules", f"agree: same sign and within {summary.AGREE_REL:.0%} of the printed number; removes the "
-                          f"jump: FABC's start-up peak ≤ {summary.REMOVED_FRACTION:.0%} of BC's"),
+        ("verdict rules", f"agree: same sign and within {summary.AGREE_REL:.0%} of the printed number (BC 'one "
+                          f"minute faster' too); measured: a claim the paper states without a number, given our "
+                          f"figure without a verdict"),
         ("CPU of the timings", str(cpu)),
     ]
 

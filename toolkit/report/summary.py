@@ -8,10 +8,12 @@ payload, the scenario texts stored with the runs), never retyped.  The rules, st
   :data:`AGREE_REL` (10 %) of it; otherwise they *differ*.  Where a printed number was used to fit a value of the
   scenario (its source tag is ``[fitted]``, see :mod:`toolkit.report.sources`), agreement is by construction: the
   row says so, and it is no prediction.
-* **removes the velocity jump.** FABC *removes* it when its largest start-up wheel speed (:data:`STARTUP_WINDOW_S`)
-  is at most :data:`REMOVED_FRACTION` (10 %) of BC's; a smaller reduction is a reduction, not a removal.
-* **less energy**: the control effort ∫(ω_L² + ω_R²) dt is lower by more than :data:`SAME_FRACTION` (1 %).
-  **faster**: every error settles earlier.
+* **measured**: a claim the paper states without a number (FABC rectifies the velocity jump, uses less energy)
+  gets the measured figure and what it means, not a pass or fail on a threshold of our own: the start-up
+  (:data:`STARTUP_WINDOW_S`) wheel-speed peaks, and the wheels' effort ∫(ω_L² + ω_R²) dt over the start-up and over
+  the whole run (effort, not energy: no motor is modelled).
+* **one minute faster** (case A, as the paper states it): BC's last error settles 60 s before FABC's, within
+  :data:`AGREE_REL` like any printed number; **slightly faster** (case B): BC's last error settles first.
 * **Theorem 1** agrees when the proof check verifies its claim (``theorem-1`` for BC, ``fabc-nd`` for FABC).
 * **not testable**: the runs or the check cannot decide it (e.g. no obstacle is given in case B).
 """
@@ -29,19 +31,16 @@ from toolkit.report.inputs import RunEntry
 from toolkit.report.sources import value_sources
 from toolkit.runs.metrics import PAPER_TABLE3, STARTUP_WINDOW_S, extremes
 
-__all__ = ["AGREE_REL", "FITTED_PREFIX", "REMOVED_FRACTION", "SAME_FRACTION", "Finding", "TradeOff", "anchor",
+__all__ = ["AGREE_REL", "FITTED_PREFIX", "MEASURED", "PAPER_FASTER_S", "Finding", "TradeOff", "anchor",
            "first_follower", "fitted", "paper_findings", "pick_run", "scenario_sources", "trade_offs"]
 
 AGREE_REL = 0.10
 """Relative difference within which a number of ours agrees with a printed one (same sign required)."""
 
-REMOVED_FRACTION = 0.10
-"""FABC removes the velocity jump when its start-up wheel-speed peak is at most this fraction of BC's."""
+AGREE, DIFFER, UNTESTABLE, MEASURED = "agree", "differ", "not testable", "measured"
 
-SAME_FRACTION = 0.01
-"""Two efforts within 1 % of each other are the same: "less energy" needs FABC's lower by more than that."""
-
-AGREE, DIFFER, UNTESTABLE = "agree", "differ", "not testable"
+#: How much faster the paper says BC is, in case A ("one minute faster"), s.
+PAPER_FASTER_S = 60.0
 
 VARIANTS: Mapping[str, str] = {"case_a_table3_fit": "case_a", "case_a_tuned": "case_a", "case_a_saturated": "case_a",
                                "case_b_saturated": "case_b"}
@@ -176,13 +175,28 @@ def _jump(name: str, runs: Mapping[str, RunEntry]) -> Finding | None:
     vb = float(first_follower(bc[2]).get("initial_v_jump", float("nan")))
     vf = float(first_follower(fabc[2]).get("initial_v_jump", float("nan")))
     unit = str(bc[1].info.get("units", "L"))
-    removed = pf <= REMOVED_FRACTION * pb
     ours = (f"start-up wheel-speed peak (t < {STARTUP_WINDOW_S:g} s) {_g(pb)} → {_g(pf)} rad/s "
-            f"({100 * (1 - pf / pb):.0f} % lower); initial jump of v {_g(vb)} → {_g(vf)} {unit}/s")
-    reason = (f"FABC's start-up peak is at most {REMOVED_FRACTION:.0%} of BC's" if removed else
-              f"reduced, not removed: FABC still jumps to {pf / pb:.0%} of BC's start-up peak")
-    return Finding(f"FABC removes the velocity jump ({name})", ours, AGREE if removed else DIFFER, reason,
-                   f"{anchor(name)}-tradeoff")
+            f"({_change(pb, pf)}); initial jump of v {_g(vb)} → {_g(vf)} {unit}/s")
+    printed = (" (its Table 3: the peaks 44 % and 51 % lower)" if name == "case_a" else "")
+    reason = (f"the paper gives no figure for the jump{printed}: FABC's start-up peak is {pf / pb:.0%} of BC's"
+              if math.isfinite(pf / pb) else "no start-up peak of BC to compare with")
+    return Finding(f"FABC rectifies the velocity jump ({name})", ours, MEASURED, reason, f"{anchor(name)}-tradeoff")
+
+
+def _change(before: float, after: float) -> str:
+    """``after`` against ``before`` as a signed percentage, two decimals below 1 %."""
+    change = 100 * (after / before - 1) if before else math.nan
+    if not math.isfinite(change):
+        return "no change to measure"
+    return f"{change:+.{0 if abs(change) >= 1 else 2}f} %"
+
+
+def _startup_effort(result: Any) -> float:
+    """∫(ω_L² + ω_R²) dt of follower 1 over the start-up window (trapezoidal over the samples), rad²/s."""
+    f, t = result.followers[0], np.asarray(result.t, float)
+    keep = t < STARTUP_WINDOW_S
+    w = np.asarray(f["wheel_left"], float)[keep] ** 2 + np.asarray(f["wheel_right"], float)[keep] ** 2
+    return float(np.trapezoid(w, t[keep])) if keep.sum() > 1 else math.nan
 
 
 def _energy(name: str, runs: Mapping[str, RunEntry]) -> Finding | None:
@@ -191,36 +205,40 @@ def _energy(name: str, runs: Mapping[str, RunEntry]) -> Finding | None:
         return None
     eb = float(first_follower(bc[2]).get("control_effort", float("nan")))
     ef = float(first_follower(fabc[2]).get("control_effort", float("nan")))
-    change = 100 * (ef / eb - 1)
-    less = change < -100 * SAME_FRACTION
-    why = ("effort ∫(ω_L² + ω_R²) dt of the wheels" if less else
-           f"FABC's effort is within {SAME_FRACTION:.0%} of BC's" if abs(change) <= 100 * SAME_FRACTION else
-           "FABC's effort is higher")
-    return Finding(f"FABC uses less energy ({name})", f"control effort {_g(eb)} → {_g(ef)} rad²/s "
-                   f"({change:+.{0 if abs(change) >= 1 else 2}f} %)", AGREE if less else DIFFER, why,
-                   f"{anchor(name)}-tradeoff")
+    sb, sf = _startup_effort(bc[1]), _startup_effort(fabc[1])
+    ours = (f"wheel effort ∫(ω_L² + ω_R²) dt, start-up (t < {STARTUP_WINDOW_S:g} s) {_g(sb)} → {_g(sf)} rad²/s "
+            f"({_change(sb, sf)}), whole run {_g(eb)} → {_g(ef)} rad²/s ({_change(eb, ef)})")
+    return Finding(f"FABC uses less energy ({name})", ours, MEASURED,
+                   "effort, not energy: no motor is modelled; the paper gives no figure", f"{anchor(name)}-tradeoff")
+
+
+def _last_settling(doc: Mapping[str, Any]) -> float | None:
+    """The time the last of e_x, e_y, e_theta settles (s), or None when one never does."""
+    settle = first_follower(doc).get("settling_time") or {}
+    times = [settle.get(e) for e in ("e_x", "e_y", "e_theta")]
+    return None if any(x is None for x in times) else float(max(times))
 
 
 def _faster(name: str, runs: Mapping[str, RunEntry]) -> Finding | None:
     bc, fabc = pick_run(runs, "bc"), pick_run(runs, "fabc")
     if bc is None or fabc is None:
         return None
-    sb = first_follower(bc[2]).get("settling_time") or {}
-    sf = first_follower(fabc[2]).get("settling_time") or {}
-    parts, faster, unknown = [], True, False
-    for e in ("e_x", "e_y", "e_theta"):
-        b, f = sb.get(e), sf.get(e)
-        parts.append(f"{e} {'never' if b is None else _g(b)} vs {'never' if f is None else _g(f)} s")
-        if b is None and f is None:
-            unknown = True
-        elif b is None or (f is not None and b > f):
-            faster = False
-    if unknown:
-        return Finding(f"BC is faster ({name})", "settling (BC vs FABC): " + "; ".join(parts), UNTESTABLE,
-                       "an error settles in neither run", f"{anchor(name)}-tradeoff")
-    return Finding(f"BC is faster ({name})", "settling (BC vs FABC): " + "; ".join(parts),
-                   AGREE if faster else DIFFER, "every error of BC settles no later than FABC's" if faster else
-                   "some error of FABC settles earlier", f"{anchor(name)}-tradeoff")
+    lb, lf = _last_settling(bc[2]), _last_settling(fabc[2])
+    claim = (f"BC is one minute faster ({name})" if name == "case_a" else f"BC is slightly faster ({name})")
+    ours = (f"the last error settles at {'never' if lb is None else _g(lb)} s (BC), "
+            f"{'never' if lf is None else _g(lf)} s (FABC)")
+    if lb is None or lf is None:
+        return Finding(claim, ours, UNTESTABLE, "an error of one run never settles", f"{anchor(name)}-tradeoff")
+    ahead = lf - lb
+    ours += f": BC {_g(abs(ahead))} s {'earlier' if ahead >= 0 else 'later'}"
+    if name == "case_a":
+        same = _compare(ahead, PAPER_FASTER_S)
+        reason = (f"within {AGREE_REL:.0%} of {PAPER_FASTER_S:g} s" if same else
+                  f"more than {AGREE_REL:.0%} away from {PAPER_FASTER_S:g} s")
+    else:
+        same = ahead > 0
+        reason = "BC settles first" if same else "FABC settles first"
+    return Finding(claim, ours, AGREE if same else DIFFER, reason, f"{anchor(name)}-tradeoff")
 
 
 def _theorem(check: Mapping[str, Any] | None, claim_id: str, printed_id: str | None, who: str) -> Finding:
