@@ -40,6 +40,7 @@ from toolkit.report import (
     provenance,
     render_html,
     run_sections,
+    summary,
     write_report,
 )
 from toolkit.report.mathsvg import render_latex
@@ -684,7 +685,9 @@ def test_summary_comes_first_and_every_link_resolves(page, html, check, run_dirs
         assert claim in text, claim
     verdicts = re.findall(r'class="verdict-cell v-([a-z-]+)">([a-z ]+)<', html)
     assert verdicts and all(v.replace("-", " ") == w for v, w in verdicts)
-    assert {w for _, w in verdicts} <= {"agree", "differ", "not testable", "measured"}
+    assert {w for _, w in verdicts} <= set(summary.VERDICTS)
+    # the tally line first, its total the number of rows
+    assert re.search(rf"Of {len(verdicts)} claims of the paper: ", text)
     # BC's case-A peaks agree by construction: the geometry was fitted to them, and the row says so
     assert re.search(r"Table 3 \(case_a\), BC, left wheel: -14.4 rad/s .*? fitted", text)
 

@@ -92,9 +92,25 @@ def test_table3_rows_say_fitted_where_the_scenario_says_so():
                                   {"case_a": {"BC": FITTED, "FABC": FITTED}})
     bc_left = next(f for f in rows if f.claim.startswith("Table 3 (case_a), BC, left"))
     fabc_left = next(f for f in rows if f.claim.startswith("Table 3 (case_a), FABC, left"))
-    assert bc_left.verdict == "agree" and bc_left.reason.startswith("fitted")
-    # FABC's ranges are [assumed]: a prediction, here of the wrong sign
-    assert fabc_left.verdict == "differ" and "prediction" in fabc_left.reason
+    assert bc_left.verdict == "agree by fit" and bc_left.reason.startswith("fitted")
+    # FABC's ranges are [assumed]: a prediction that rests on them, here of the wrong sign
+    assert fabc_left.verdict == "depends on assumed values" and "prediction" in fabc_left.reason
+
+
+def test_the_tally_counts_each_verdict_class_of_the_rows():
+    """The summary's first line: the rows' verdicts counted here, in the order of summary.VERDICTS, zero classes
+    left out, the total the number of rows."""
+    rows = [summary.Finding(f"c{i}", "", v, "", "x") for i, v in enumerate(
+        ["agree", "agree", "agree by fit", "differ", "measured", "measured", "measured", "not testable"])]
+    assert summary.tally(rows) == ("Of 8 claims of the paper: 2 agree, 1 agree only because fitted, 1 differ, "
+                                   "3 measured (no printed figure), 1 not testable.")
+
+
+def test_each_row_links_to_its_own_evidence_in_words():
+    words = {link: summary.Finding("c", "", "agree", "", link).evidence
+             for link in ("scenario-case_a-table3", "scenario-case_b-tradeoff", "claim-theorem-1", "errata")}
+    assert words == {"scenario-case_a-table3": "its Table 3 table", "scenario-case_b-tradeoff": "its trade-off table",
+                     "claim-theorem-1": "its claim in the check", "errata": "the errata"}
 
 
 def test_trade_offs_are_ratios_to_the_baseline():

@@ -380,6 +380,7 @@ def render_html(inputs: ReportInputs, sections: RunSections | None = None) -> st
         "scenarios": scenarios,
         "variants": variants,
         "findings": findings,
+        "tally": summary.tally(findings) if findings else None,
         "passed_line": passed_line,
         "realism": _realism(present, texts),
         "toc": _toc(scenarios, variants, check is not None, inputs.extra_sections, summary_title),

@@ -31,13 +31,25 @@ from toolkit.report.inputs import RunEntry
 from toolkit.report.sources import value_sources
 from toolkit.runs.metrics import PAPER_TABLE3, STARTUP_WINDOW_S, extremes
 
-__all__ = ["AGREE_REL", "FITTED_PREFIX", "MEASURED", "PAPER_FASTER_S", "Finding", "TradeOff", "anchor",
-           "first_follower", "fitted", "paper_findings", "pick_run", "scenario_sources", "trade_offs"]
+__all__ = ["AGREE_REL", "FITTED_PREFIX", "MEASURED", "PAPER_FASTER_S", "VERDICTS", "Finding", "TradeOff", "anchor",
+           "first_follower", "fitted", "paper_findings", "pick_run", "scenario_sources", "tally", "trade_offs"]
 
 AGREE_REL = 0.10
 """Relative difference within which a number of ours agrees with a printed one (same sign required)."""
 
 AGREE, DIFFER, UNTESTABLE, MEASURED = "agree", "differ", "not testable", "measured"
+#: Agreement that is no prediction: a value of ours was fitted to the printed number.
+FITTED_AGREE = "agree by fit"
+#: Agreement only once the paper's erratum is corrected (the printed equations fail).
+CORRECTED = "agree after erratum"
+#: A result that rests on values the paper does not give (FABC's membership ranges: its Figs. 2-3 are lost).
+ASSUMED = "depends on assumed values"
+
+#: The verdict classes, in the order of the summary's tally line, with the tally's words for each.
+VERDICTS: Mapping[str, str] = {AGREE: "agree", FITTED_AGREE: "agree only because fitted",
+                               CORRECTED: "agree after correcting an erratum", DIFFER: "differ",
+                               ASSUMED: "depend on assumed values", MEASURED: "measured (no printed figure)",
+                               UNTESTABLE: "not testable"}
 
 #: How much faster the paper says BC is, in case A ("one minute faster"), s.
 PAPER_FASTER_S = 60.0
@@ -54,7 +66,7 @@ SATURATED: tuple[str, ...] = ("case_a_saturated", "case_b_saturated")
 class Finding:
     """One row of the summary: a claim of the paper, our result, the verdict, why, and where the evidence is.
 
-    ``verdict`` is ``"agree"``, ``"differ"`` or ``"not testable"``; ``link`` an element id of the report.
+    ``verdict`` is one of :data:`VERDICTS`; ``link`` an element id of the report, the row's own evidence.
     """
 
     claim: str
@@ -62,6 +74,25 @@ class Finding:
     verdict: str
     reason: str
     link: str
+
+    @property
+    def evidence(self) -> str:
+        """What :attr:`link` points to, in words (the summary's link text)."""
+        link = self.link
+        if link.endswith("-table3"):
+            return "its Table 3 table"
+        if link.endswith("-tradeoff"):
+            return "its trade-off table"
+        if link.startswith("claim-"):
+            return "its claim in the check"
+        return {"errata": "the errata", "proof": "the proof check"}.get(link, "its scenario's section")
+
+
+def tally(findings: Sequence[Finding]) -> str:
+    """The summary's first line: how many of the paper's claims fall in each verdict class (:data:`VERDICTS`)."""
+    counts = {v: sum(f.verdict == v for f in findings) for v in VERDICTS}
+    parts = [f"{n} {VERDICTS[v]}" for v, n in counts.items() if n]
+    return f"Of {len(findings)} claims of the paper: " + ", ".join(parts) + "."
 
 
 def anchor(scenario: str) -> str:
@@ -162,8 +193,11 @@ def _table3_rows(name: str, runs: Mapping[str, RunEntry], sources: Mapping[str, 
                           f"a prediction, more than {AGREE_REL:.0%} away")
             else:
                 reason = f"within {AGREE_REL:.0%}" if same else f"more than {AGREE_REL:.0%} away"
+            # fitted: agreement by construction; FABC's ranges otherwise assumed (the paper's Figs. 2-3 are lost)
+            verdict = (FITTED_AGREE if same else DIFFER) if was_fitted else ASSUMED if kind == "FABC" else \
+                AGREE if same else DIFFER
             out.append(Finding(f"Table 3 ({name}), {kind}, {wheel} wheel: {row[kind.lower()]:.1f} rad/s", ours,
-                               AGREE if same else DIFFER, reason, link))
+                               verdict, reason, link))
     return out
 
 
@@ -253,7 +287,7 @@ def _theorem(check: Mapping[str, Any] | None, claim_id: str, printed_id: str | N
         extra = f"; with the paper's printed equations it fails ({printed.get('label')})"
     ok = status == "verified"
     return Finding(title, f"{status} by the kernel ({claim.get('method') or 'certificate'}){extra}",
-                   AGREE if ok else DIFFER if status == "refuted" else UNTESTABLE,
+                   (CORRECTED if extra else AGREE) if ok else DIFFER if status == "refuted" else UNTESTABLE,
                    "for the derived (corrected) law; an unbounded-actuator, continuous-time statement" if ok else
                    f"the check ends {status}", f"claim-{claim_id}")
 
