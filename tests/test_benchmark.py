@@ -27,6 +27,7 @@ from toolkit.benchmark.suite import (
     rank,
     run_benchmark,
     run_cell,
+    tolerance,
 )
 from toolkit.paper.fuzzy_systems import suggest_fuzzy_ranges
 from toolkit.sim.scenario import SafetySpec, builtin_scenario, load_scenario
@@ -110,8 +111,10 @@ def test_cell_metrics_against_independent_integrals(tmp_path):
     assert cell.metrics["iae_e_x"] == pytest.approx(sum(trapezoid(np.abs(f["e_x"]), t) for f in fs), rel=1e-12)
     assert cell.metrics["ise_e_theta"] == pytest.approx(sum(trapezoid(f["e_theta"] ** 2, t) for f in fs), rel=1e-12)
     assert cell.metrics["itae_e_y"] == pytest.approx(sum(trapezoid(t * np.abs(f["e_y"]), t) for f in fs), rel=1e-12)
-    assert cell.metrics["energy"] == pytest.approx(sum(trapezoid(f["v"] ** 2 + f["omega"] ** 2, t) for f in fs),
-                                                   rel=1e-12)
+    # the two parts of an effort, each in its own unit (their sum would add L^2/s to rad^2/s)
+    assert cell.metrics["effort_v"] == pytest.approx(sum(trapezoid(f["v"] ** 2, t) for f in fs), rel=1e-12)
+    assert cell.metrics["effort_omega"] == pytest.approx(sum(trapezoid(f["omega"] ** 2, t) for f in fs), rel=1e-12)
+    assert "energy" not in METRICS
     wheels = [f[w] for f in fs for w in ("wheel_left", "wheel_right")]
     assert cell.metrics["peak_wheel_rad_s"] == pytest.approx(max(np.abs(w).max() for w in wheels))
     assert cell.metrics["rms_wheel_rad_s"] == pytest.approx(
@@ -146,6 +149,26 @@ def test_ranks_share_ties_and_respect_each_metrics_sense():
     never = {"a": _cell("a", settling_time_s=3.0), "b": _cell("b", settling_time_s=None),
              "c": _cell("c", settling_time_s=1.0)}
     assert rank(never)["settling_time_s"] == {"a": 2, "b": 3, "c": 1}  # never settling is the worst
+
+
+def test_values_within_the_metrics_tolerance_share_a_rank():
+    """The referee's cases: five obstacle clearances of 50.179 to 50.184 mm are one rank (1 % apart at most), five
+    saturated peaks of 4.71 rad/s too; values further apart than the tolerance keep their order; counts differ by
+    a whole event."""
+    clear = {c: _cell(c, min_obstacle_clearance=v) for c, v in
+             zip("abcde", (50.179, 50.180, 50.182, 50.183, 50.184), strict=True)}
+    assert set(rank(clear)["min_obstacle_clearance"].values()) == {1}
+    peaks = {c: _cell(c, peak_wheel_rad_s=4.71) for c in "abcde"}
+    assert set(rank(peaks)["peak_wheel_rad_s"].values()) == {1}
+    apart = {"a": _cell("a", iae_e_x=100.0), "b": _cell("b", iae_e_x=100.5), "c": _cell("c", iae_e_x=102.0),
+             "d": _cell("d", iae_e_x=110.0)}
+    # b is within 1 % of a: both first; c is more than 1 % of itself worse than both (2 and 1.5 > 1.02): third
+    assert rank(apart)["iae_e_x"] == {"a": 1, "b": 1, "c": 3, "d": 4}
+    counts = {"a": _cell("a", collisions=0.0), "b": _cell("b", collisions=1.0), "c": _cell("c", collisions=0.0)}
+    assert rank(counts)["collisions"] == {"a": 1, "b": 3, "c": 1}
+    # the tolerance is the larger of 1 % and the metric's floor
+    assert tolerance("iae_e_x", 100.0, 50.0) == pytest.approx(1.0)
+    assert tolerance("collisions", 0.0, 1.0) == 0.5
 
 
 def test_a_diverging_controller_is_a_failed_cell_not_a_crash(tmp_path):
@@ -186,13 +209,13 @@ def test_fabc_benchmark_writes_json_html_and_pdf(tmp_path):
         for cell in row.values():
             assert cell["status"] == "ok"
             assert set(METRICS) <= set(cell)
-    # the ranks in the file follow from the values in it
+    # the ranks in the file follow from the values in it: first, every value within the metric's tolerance of the best
     for row in doc.values():
         for m in {m for cell in row.values() for m in cell["ranks"]}:
             vals = {c: cell[m] for c, cell in row.items() if m in cell["ranks"] and cell[m] is not None}
             best = (max if m in HIGHER_IS_BETTER else min)(vals.values())
             firsts = {c for c, cell in row.items() if cell["ranks"][m] == 1}
-            assert firsts == {c for c, v in vals.items() if math.isclose(v, best, rel_tol=1e-9)}
+            assert firsts == {c for c, v in vals.items() if abs(v - best) <= tolerance(m, v, best)}
     summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
     assert set(summary["overall_mean_rank"]) == {"bc", "kanayama", "bounded_bc"}
     assert all(1 <= r <= 3 for r in summary["overall_mean_rank"].values())

@@ -15,7 +15,9 @@ what only it models, ``[realism]``; the cell's ``engine`` says which).  Its metr
 ``time_over_limit_pct``         % of follower-samples with a commanded wheel speed above the actuator limit
                                 (:func:`toolkit.sim.validators.wheel_speed_limit`; with the robot's own limit that is
                                 the time at the limit); ``None`` without a limit
-``energy``                      ∫(v² + ω²) dt summed over the followers (L²/s + rad²/s, the issue's definition)
+``effort_v``                    ∫v² dt summed over the followers (L²/s)
+``effort_omega``                ∫ω² dt summed over the followers (rad²/s): the two parts of ∫(v² + ω²) dt, which
+                                adds quantities of different units and is not given
 ``total_variation_omega``       Σ|ω_{k+1} - ω_k| summed over the followers (rad/s)
 ``final_position_error``        the largest final √(e_x² + e_y²) over the followers (L)
 ``min_inter_robot_distance``    :class:`toolkit.sim.validators.Validation` (L; higher is better)
@@ -27,8 +29,11 @@ what only it models, ``[realism]``; the cell's ``engine`` says which).  Its metr
 
 A cell that fails (the loop diverges, a value is not finite) is kept with ``status = "failed"`` and its reason;
 it is ranked neither first nor last: its metrics are ``None`` and it is left out of the ranks.  Ranks per scenario
-and metric: 1 for the best value among the cells that have one (ties share the rank; a run that never settles ranks
-after every run that does); the summary is the mean rank over the scenarios where the metric was ranked.
+and metric: a cell's rank is 1 plus the number of cells better than it by more than the metric's tolerance
+(:func:`tolerance`: :data:`RANK_REL_TOLERANCE` of the larger magnitude, or the metric's absolute floor in
+:data:`RANK_ABS_TOLERANCE`), so values within the tolerance share a rank (five obstacle clearances of 50.179 to
+50.184 mm, five saturated peaks of 4.71 rad/s: one rank); a run that never settles ranks after every run that does;
+the summary is the mean rank over the scenarios where the metric was ranked.
 """
 
 from __future__ import annotations
@@ -49,8 +54,9 @@ if TYPE_CHECKING:  # the CLI reads this module's constants when it builds its pa
     from toolkit.sim.results import SimulationResult
     from toolkit.sim.scenario import Scenario
 
-__all__ = ["BENCHMARK_SCENARIOS", "DEFAULT_CONTROLLERS", "HIGHER_IS_BETTER", "METRICS", "BenchmarkResult", "Cell",
-           "benchmark_scenario", "cell_metrics", "rank", "run_benchmark", "run_cell"]
+__all__ = ["BENCHMARK_SCENARIOS", "DEFAULT_CONTROLLERS", "HIGHER_IS_BETTER", "METRICS", "RANK_ABS_TOLERANCE",
+           "RANK_REL_TOLERANCE", "BenchmarkResult", "Cell", "benchmark_scenario", "cell_metrics", "rank",
+           "run_benchmark", "run_cell", "tolerance"]
 
 #: The shipped benchmark scenarios (``toolkit/scenarios/benchmark/<name>.toml``), in the report's order.
 BENCHMARK_SCENARIOS: Final = ("case_a", "case_b", "circle", "s_curve", "shape_switch", "stop_reverse",
@@ -59,7 +65,7 @@ BENCHMARK_SCENARIOS: Final = ("case_a", "case_b", "circle", "s_curve", "shape_sw
 DEFAULT_CONTROLLERS: Final = ("bc", "fabc", "bounded_bc", "kanayama", "das")
 #: Every metric of a cell, in the report's order.
 METRICS: Final = (*(f"{m}_{e}" for m in ("iae", "ise", "itae") for e in ("e_x", "e_y", "e_theta")),
-    "settling_time_s", "peak_wheel_rad_s", "rms_wheel_rad_s", "time_over_limit_pct", "energy",
+    "settling_time_s", "peak_wheel_rad_s", "rms_wheel_rad_s", "time_over_limit_pct", "effort_v", "effort_omega",
     "total_variation_omega", "final_position_error", "min_inter_robot_distance", "min_obstacle_clearance",
     "collisions", "obstacle_violations", "actuator_violations", "arena_exits", "step_time_ns")
 #: The metrics where a larger value is better; for every other one, smaller is better.
@@ -68,6 +74,20 @@ HIGHER_IS_BETTER: Final = frozenset({"min_inter_robot_distance", "min_obstacle_c
 NONE_IS_WORST: Final = frozenset({"settling_time_s"})
 #: Metrics not ranked: the compute time depends on the machine's load, not on the controller alone.
 NOT_RANKED: Final = frozenset({"step_time_ns"})
+#: Two values of a metric within this fraction of the larger magnitude share a rank: closer than that is no
+#: difference a controller makes (the integrals' quadrature, a clearance's sampling), so it is not ranked.
+RANK_REL_TOLERANCE: Final = 0.01
+#: Absolute floors of the tolerance, where a relative one means nothing near zero (the metric's own unit): a count
+#: differs by a whole event, a time over the limit by 0.1 % of the samples, a settling time by 0.01 s.
+RANK_ABS_TOLERANCE: Final[Mapping[str, float]] = {
+    "collisions": 0.5, "obstacle_violations": 0.5, "actuator_violations": 0.5, "arena_exits": 0.5,
+    "time_over_limit_pct": 0.1, "settling_time_s": 0.01}
+
+
+def tolerance(metric: str, a: float, b: float) -> float:
+    """The difference below which values ``a`` and ``b`` of ``metric`` share a rank (:data:`RANK_REL_TOLERANCE`,
+    :data:`RANK_ABS_TOLERANCE`)."""
+    return max(RANK_REL_TOLERANCE * max(abs(a), abs(b)), RANK_ABS_TOLERANCE.get(metric, 0.0))
 
 
 def controller_label(controller: str) -> str:
@@ -146,8 +166,8 @@ def cell_metrics(result: SimulationResult, scenario: Scenario) -> dict[str, floa
         out["time_over_limit_pct"] = float(100.0 * np.mean(np.concatenate(over)))
     else:
         out["time_over_limit_pct"] = None
-    out["energy"] = float(sum((np.asarray(f["v"]) ** 2 + np.asarray(f["omega"]) ** 2) @ weights
-                              for f in result.followers))
+    out["effort_v"] = float(sum((np.asarray(f["v"]) ** 2) @ weights for f in result.followers))
+    out["effort_omega"] = float(sum((np.asarray(f["omega"]) ** 2) @ weights for f in result.followers))
     out["total_variation_omega"] = float(sum(fm.total_variation_omega for fm in per))
     out["final_position_error"] = float(max(math.hypot(fm.final_error["e_x"], fm.final_error["e_y"]) for fm in per))
     out["min_inter_robot_distance"] = validation.min_inter_robot_distance
@@ -220,7 +240,8 @@ def _cell_job(scenario: Scenario, controller: str, keep_runs: bool) -> Cell:
 
 
 def rank(cells: Mapping[str, Cell]) -> dict[str, dict[str, int]]:
-    """Per metric, each controller's rank among the cells with a value (1 best; ties share the lower rank)."""
+    """Per metric, each controller's rank among the cells with a value: 1 plus the number of cells better by more
+    than the metric's :func:`tolerance` (values within it share a rank)."""
     out: dict[str, dict[str, int]] = {}
     for m in METRICS:
         if m in NOT_RANKED:
@@ -232,15 +253,15 @@ def rank(cells: Mapping[str, Cell]) -> dict[str, dict[str, int]]:
         if len(values) < 2:
             continue
         sign = -1.0 if m in HIGHER_IS_BETTER else 1.0
-        ordered = sorted(values.values(), key=lambda v: sign * v)  # type: ignore[operator]
-        out[m] = {c: 1 + next(i for i, w in enumerate(ordered) if _same(w, v)) for c, v in values.items()}  # type: ignore[arg-type]
+        out[m] = {c: 1 + sum(_better(m, sign, w, v) for w in values.values()) for c, v in values.items()}  # type: ignore[arg-type]
     return out
 
 
-def _same(a: float, b: float) -> bool:
-    if a == b:
-        return True
-    return math.isfinite(a) and math.isfinite(b) and abs(a - b) <= 1e-9 * max(1.0, abs(a), abs(b))
+def _better(metric: str, sign: float, w: float, v: float) -> bool:
+    """Whether ``w`` is better than ``v`` by more than the tolerance (a finite value beats a never-settling one)."""
+    if math.isinf(v) or math.isinf(w):
+        return sign * w < sign * v
+    return sign * (v - w) > tolerance(metric, v, w)
 
 
 @dataclass(frozen=True)
