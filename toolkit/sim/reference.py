@@ -98,13 +98,10 @@ def _actual_distance_expr(convention: Convention) -> tuple[tuple[sp.Symbol, ...]
     return (xl, yl, thl, xf, yf, al, c), distance_along_bearing(leader, xf, yf, al, c, convention)
 
 
-@functools.lru_cache(maxsize=4)
 def actual_distance_source(convention: Convention = DEFAULT_CONVENTION) -> str:
     """:func:`actual_distance` as NumPy source (``numpy.`` functions of ``x_l, y_l, theta_l, x_f, y_f, alpha,
     c``), for a run plan (:mod:`toolkit.sim.runplan`), which evaluates it without SymPy."""
-    from sympy.printing.numpy import NumPyPrinter
-
-    return NumPyPrinter({"fully_qualified_modules": True}).doprint(_actual_distance_expr(convention)[1])
+    return _distance_forms(convention)[1]
 
 
 @functools.lru_cache(maxsize=4)
@@ -198,7 +195,8 @@ def run_reference(scenario: Scenario, convention: Convention = DEFAULT_CONVENTIO
 
 @functools.lru_cache(maxsize=4)
 def _distance_forms(convention: Convention) -> tuple[Callable[..., float], str]:
-    """:func:`actual_distance` on floats and :func:`actual_distance_source`, from one derivation."""
+    """:func:`actual_distance` on floats and its NumPy source (:func:`actual_distance_source`), from one derivation
+    of the expression."""
     from sympy.printing.numpy import NumPyPrinter
 
     args, expr = _actual_distance_expr(convention)
