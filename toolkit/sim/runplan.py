@@ -61,7 +61,7 @@ PLAN_FORMAT = "fabc-plan/2"
 PACKAGES = ("numpy", "sympy", "scipy", "casadi")
 #: The compile cache's record of a library's SHA-256, in the library's folder (:mod:`toolkit.sim.fastsim`).
 LIBRARY_HASH_FILE = "lib.sha256"
-#: The quantities watched for divergence (:func:`toolkit.sim.simulation.check_divergence`, and the numpy engine's
+#: The quantities watched for divergence (:func:`toolkit.sim.guards.check_divergence`, and the numpy engine's
 #: test at every sample).
 WATCHED = ("v", "omega", "e_x", "e_y")
 #: Values beyond this multiple of the initial error scale mean the loop has diverged.
