@@ -22,7 +22,7 @@ from collections.abc import Callable
 import numpy as np
 
 from toolkit.core.errors import ToolkitValueError
-from toolkit.sim.guards import check_divergence, check_sample, design_step_at  # noqa: F401 - check_divergence: its old place
+from toolkit.sim.guards import check_divergence, check_sample, design_step_at  # noqa: F401 - check_divergence too
 from toolkit.sim.reference import (  # noqa: F401 - re-exported: their old place
     _ARC_ARGS,
     SimulationDivergedError,
