@@ -237,15 +237,13 @@ def test_angular_velocity_has_the_leader_and_every_follower(runs):
 
 def test_gains_curves_for_tuned_gains_and_reference_lines_for_constant_ones(runs):
     fig = plots.plot_gains(runs, paper_figure="Fig. 9")
-    (ax1, ax2), (z1, z2) = _panels(fig)
+    (ax1, ax2, ax3), (z1, z2, z3) = _panels(fig)
     expected_lines = 0
     for label, result in runs.items():
         for i, f in enumerate(result.followers):
             name = label if len(result.followers) == 1 else f"{label}, follower {i + 1}"
-            for ax, zax, gain in ((ax1, z1, "k1"), (ax2, z2, "k2"), (ax2, z2, "k3")):
+            for ax, zax, gain in ((ax1, z1, "k1"), (ax2, z2, "k2"), (ax3, z3, "k3")):
                 y = f[gain]
-                if gain == "k3" and np.array_equal(y, f["k2"]):
-                    continue
                 expected_lines += 1
                 if np.ptp(y) == 0:  # constant over the run (BC): a horizontal line at its value, labelled so
                     value = float(np.max(y))
@@ -260,24 +258,47 @@ def test_gains_curves_for_tuned_gains_and_reference_lines_for_constant_ones(runs
                                if z not in _curves(zax))
                 else:
                     curve = _line_of(ax, result.t, y)
-                    assert curve.get_label() in (f"{name}: {gain}", f"{name}: k2 = k3")
+                    same = gain == "k3" and np.array_equal(y, f["k2"])
+                    assert curve.get_label() == f"{name}: {gain}" + (" (= k2 numerically)" if same else "")
                     assert _has_line(zax, *_window(result.t, y, 0.0, 2.0))
-    assert len(ax1.get_lines()) + len(ax2.get_lines()) == expected_lines
+    assert len(ax1.get_lines()) + len(ax2.get_lines()) + len(ax3.get_lines()) == expected_lines
     # BC keeps k1 = 3, k2 = 3 and k3 = 4, FABC tunes k1 and k2 = k3: both cases occur here
     labels = _legend(fig)
     assert any(t.startswith("BC") and "k3 = 4" in t for t in labels)
-    assert any(t.startswith("FABC") and t.endswith("k2 = k3") for t in labels)
+    assert any(t.startswith("FABC") and t.endswith("k3 (= k2 numerically)") for t in labels)
     assert "1/s" in ax1.get_ylabel()
+
+
+def test_gains_have_separate_k2_and_k3_axes_with_their_units(one_follower):
+    fig = plots.plot_gains(one_follower)
+    (ax1, ax2, ax3), zoom = _panels(fig)
+    assert len(zoom) == 3
+    assert [ax.get_ylabel() for ax in (ax1, ax2, ax3)] == ["k1 (1/s)", "k2 (1/s)", "k3 (mm/(rad s))"]
+    fabc = one_follower["FABC"].followers[0]
+    assert np.array_equal(fabc["k2"], fabc["k3"]) and np.ptp(fabc["k2"]) > 0  # one fuzzy system tunes both
+    t = one_follower["FABC"].t
+    assert _line_of(ax2, t, fabc["k2"]).get_label() == "FABC: k2"
+    assert _line_of(ax3, t, fabc["k3"]).get_label() == "FABC: k3 (= k2 numerically)"
+    assert not any("k3" in line.get_label() for line in ax2.get_lines())
+    assert not any("k2" in line.get_label() for line in ax3.get_lines() if "numerically" not in line.get_label())
+    # and a k3 that differs from k2 is labelled plainly
+    bc = one_follower["BC"]
+    cols = {c: np.asarray(bc.followers[0][c]) for c in FOLLOWER_COLUMNS}
+    cols.update(k2=np.linspace(1.0, 2.0, len(bc.t)), k3=np.linspace(2.0, 3.0, len(bc.t)))
+    tuned = dataclasses.replace(bc, followers=(Trace(cols),), info={**bc.info, "controller": "fabc"})
+    (_, bx2, bx3), _ = _panels(plots.plot_gains({"X": tuned}))
+    assert _line_of(bx2, bc.t, cols["k2"]).get_label() == "X: k2"
+    assert _line_of(bx3, bc.t, cols["k3"]).get_label() == "X: k3"
 
 
 def test_gains_of_bc_alone_are_reference_lines(one_follower):
     bc = one_follower["BC"]
     fig = plots.plot_gains({"BC": bc}, zoom=None)
-    (ax1, ax2), zoom = _panels(fig)
+    (ax1, ax2, ax3), zoom = _panels(fig)
     assert not zoom
-    assert not _curves(ax1) and not _curves(ax2)
-    values = sorted(float(line.get_ydata()[0]) for line in ax2.get_lines())
-    assert values == sorted({float(bc.followers[0]["k2"][0]), float(bc.followers[0]["k3"][0])})
+    assert not _curves(ax1) and not _curves(ax2) and not _curves(ax3)
+    for ax, gain in ((ax1, "k1"), (ax2, "k2"), (ax3, "k3")):
+        assert [float(line.get_ydata()[0]) for line in ax.get_lines()] == [float(bc.followers[0][gain][0])]
 
 
 def test_tracking_errors_one_row_per_error(runs):
@@ -378,6 +399,114 @@ def test_a_zoom_window_other_than_the_start(one_follower):
     for bad in ((2.0, 1.0), (0.0, math.inf), (1.0,), "ab"):
         with pytest.raises(ValueError, match="zoom"):
             plots.plot_desired_angular_velocity(one_follower, zoom=bad)
+
+
+# --------------------------------------------------------------------------------------------------
+# Insets of the zoom panels: the first 5 % of the window
+# --------------------------------------------------------------------------------------------------
+
+INSET_PLOTS = (plots.plot_wheel_speeds, plots.plot_angular_velocity, plots.plot_linear_velocity, plots.plot_gains)
+JUMP = (0.005, 0.015)  # s: ten samples at 1 kHz
+JUMP_HEIGHT = 80.0
+
+
+def _jump_run(controller: str, jump: bool = True, duration: float = 4.0) -> SimulationResult:
+    """A run at 1 kHz whose follower columns are slow sines, with, if ``jump``, a jump of ten samples at t = 5 ms
+    (the leader's are slow too, the gains of a BC run constant)."""
+    t = np.linspace(0.0, duration, round(duration * 1000) + 1)
+    phase = 0.3 if controller == "bc" else 0.0
+
+    def column(k: int) -> np.ndarray:
+        y = 2.0 + np.sin(0.5 * t + k + phase)
+        if jump:
+            y[(t >= JUMP[0]) & (t < JUMP[1])] += JUMP_HEIGHT * (1 + k % 3)
+        return y
+
+    leader = Trace({c: 0.1 * np.sin(0.3 * t + k) for k, c in enumerate(LEADER_COLUMNS)})
+    cols = {c: column(k) for k, c in enumerate(FOLLOWER_COLUMNS)}
+    if controller == "bc":
+        cols.update(k1=np.full(len(t), 1.5), k2=np.full(len(t), 3.0), k3=np.full(len(t), 4.0))
+    else:
+        cols["k3"] = cols["k2"]
+    return SimulationResult(t, leader, (Trace(cols),), {"controller": controller, "units": "m"})
+
+
+def _insets(zax: Axes) -> list[Axes]:
+    return [child for child in zax.child_axes if child.get_label() == "inset"]
+
+
+def _box(zax: Axes, inset: Axes) -> tuple[float, float, float, float]:
+    """``(x0, y0, width, height)`` of ``inset`` in fractions of the zoom panel ``zax``, as laid out."""
+    zax.get_figure().draw_without_rendering()
+    panel, box = zax.get_position(), inset.get_position()
+    return ((box.x0 - panel.x0) / panel.width, (box.y0 - panel.y0) / panel.height, box.width / panel.width,
+            box.height / panel.height)
+
+
+@pytest.mark.parametrize("plot", INSET_PLOTS, ids=lambda p: p.__name__)
+def test_an_inset_shows_a_jump_of_a_few_samples(plot):
+    runs = {"BC": _jump_run("bc"), "FABC": _jump_run("fabc")}
+    fig = plot(runs)
+    main, zoom = _panels(fig)
+    assert len(main) == len(zoom) and not any(_insets(ax) for ax in main)
+    for zax in zoom:
+        (inset,) = _insets(zax)
+        assert inset not in fig.axes  # a child of the zoom panel, not a panel of the figure's own
+        x0, x1 = inset.get_xlim()
+        z0, z1 = zax.get_xlim()
+        assert x0 == z0 and x1 == pytest.approx(z0 + 0.05 * (z1 - z0)) and x1 == pytest.approx(0.1)
+        assert any(t.get_text() == "0–0.1 s" for t in inset.texts)
+        # the inset holds each zoom curve's samples in its window, and so the jump, within its y-limits
+        got = [(np.asarray(line.get_xdata()), np.asarray(line.get_ydata())) for line in _curves(inset)]
+        want = [_window(np.asarray(line.get_xdata()), np.asarray(line.get_ydata()), x0, x1)
+                for line in _curves(zax)]
+        assert len(got) == len(want)
+        for (tw, yw), (tg, yg) in zip(want, got, strict=True):
+            assert np.array_equal(tw, tg) and np.array_equal(yw, yg)
+        data = np.concatenate([y for _, y in got] + [np.asarray(line.get_ydata(), float)
+                                                     for line in inset.get_lines() if line not in _curves(inset)])
+        y0, y1 = inset.get_ylim()
+        assert y0 <= data.min() and y1 >= data.max()
+        jumped = [y for t, y in got if np.ptp(y) > JUMP_HEIGHT / 2]
+        assert jumped
+        for y in jumped:
+            assert y0 <= y.min() and y1 >= y.max() >= JUMP_HEIGHT
+        # fitted to its data: not the zoom panel's limits (a slow signal outside the first 0.1 s does not widen it)
+        assert (y1 - y0) <= 1.5 * (data.max() - data.min())
+        # a small box inside the panel
+        bx0, by0, bw, bh = _box(zax, inset)
+        assert bx0 >= 0 and by0 >= 0 and bx0 + bw <= 1 and by0 + bh <= 1
+        assert bw < 0.5 and bh < 0.5
+
+
+@pytest.mark.parametrize("plot", INSET_PLOTS, ids=lambda p: p.__name__)
+def test_no_inset_for_a_slow_start_or_when_asked(plot):
+    slow = {"BC": _jump_run("bc", jump=False), "FABC": _jump_run("fabc", jump=False)}
+    _, zoom = _panels(plot(slow))
+    assert zoom and not any(_insets(zax) for zax in zoom)
+    jumping = {"BC": _jump_run("bc"), "FABC": _jump_run("fabc")}
+    _, zoom = _panels(plot(jumping, inset=False))
+    assert zoom and not any(_insets(zax) for zax in zoom)
+    main, zoom = _panels(plot(jumping, zoom=None))
+    assert not zoom and not any(ax.child_axes for ax in main)
+
+
+def test_the_inset_sits_where_the_lines_leave_room():
+    # the signal lies low after its jump: the inset goes in an upper corner, right first
+    low = {"FABC": _jump_run("fabc")}
+    _, (zax,) = _panels(plots.plot_angular_velocity(low))
+    (inset,) = _insets(zax)
+    x0, y0, _, _ = _box(zax, inset)
+    assert x0 > 0.5 and y0 > 0.5
+    # upside down (a jump down, then high): a lower corner
+    run = low["FABC"]
+    flipped = Trace({c: -np.asarray(run.followers[0][c]) for c in FOLLOWER_COLUMNS})
+    leader = Trace({c: -np.asarray(run.leader[c]) for c in LEADER_COLUMNS})
+    _, (zax,) = _panels(plots.plot_angular_velocity({"FABC": dataclasses.replace(run, leader=leader,
+                                                                                  followers=(flipped,))}))
+    (inset,) = _insets(zax)
+    x0, y0, _, h = _box(zax, inset)
+    assert x0 > 0.5 and y0 + h < 0.5
 
 
 # --------------------------------------------------------------------------------------------------
@@ -519,7 +648,7 @@ def test_a_long_run_is_drawn_decimated_with_its_extremes(plot, long_runs):
 def test_a_long_run_gains_and_paths_are_decimated(long_runs):
     fig = plots.plot_gains(long_runs)
     assert all(len(line.get_xdata()) <= plots.MAX_POINTS for ax in fig.axes for line in ax.get_lines())
-    (ax1, _), _ = _panels(fig)
+    (ax1, *_), _ = _panels(fig)
     k1 = long_runs["FABC"].followers[0]["k1"]
     (curve,) = _curves(ax1)
     assert np.max(curve.get_ydata()) == np.max(k1) and np.min(curve.get_ydata()) == np.min(k1)

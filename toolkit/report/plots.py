@@ -15,7 +15,7 @@ function                               what                                     
 :func:`plot_wheel_speeds`              left / right wheel angular velocity         Figs. 7, 8
 :func:`plot_angular_velocity`          follower angular velocity ``omega``         Fig. 11 (left)
 :func:`plot_linear_velocity`           commanded linear velocity ``v``             Fig. 11 (right)
-:func:`plot_gains`                     gains ``k1`` and ``k2`` (= ``k3`` in FABC)  Fig. 9, 12 (right)
+:func:`plot_gains`                     gains ``k1``, ``k2``, ``k3``, one row each  Fig. 9, 12 (right)
 :func:`plot_tracking_errors`           ``e_x``, ``e_y``, ``e_theta``               Fig. 12 (left)
 :func:`plot_relative_distance`         ``l_actual`` against the desired ``l(t)``   Fig. 13
 :func:`plot_desired_angular_velocity`  ``omega_d``                                 Fig. 14
@@ -36,6 +36,20 @@ each row of axes gets a narrower second panel on the right showing only ``t0 <= 
 window, y-limits fitted to the data drawn in it with a 5 % margin, titled e.g. "first 2 s".  ``zoom=None``, or
 runs that all end before ``t1``, give no zoom panel.  The main axes carry the artist label ``"full"``, the zoom
 panels ``"zoom"`` (``ax.get_label()``).
+
+Inset.  In the velocity figures (:func:`plot_wheel_speeds`, :func:`plot_angular_velocity`,
+:func:`plot_linear_velocity`) and :func:`plot_gains` a zoom panel may hold an inset (a child axes,
+``ax.child_axes``, artist label ``"inset"``) showing the first 5 % of the zoom window (``t0`` to
+``t0 + 0.05 (t1 - t0)``: 0–0.1 s for a 0–2 s zoom), so that a jump lasting a few samples, a vertical stroke at
+the left edge of the zoom panel, is seen with its shape.  The rule, for any run: the inset is drawn when some line
+of the panel has at least 3 samples in that first part and its own values there span at least 20 % of the range
+of all the panel's data (a change of one line squeezed into a twentieth of the panel's width; lines that merely
+start apart do not count); never for constant signals.  The inset
+holds the samples of the panel's lines in its window (and the panel's horizontal reference lines), x-limits exactly
+its window, y-limits fitted to its data (5 % margin, more above for its label), and is labelled with its window
+(e.g. "0–0.1 s").  It sits in the corner of the panel (upper or lower, right or left; else halfway up an edge)
+that covers the least of the panel's lines, right corners first on a tie, on a translucent white background so
+that data under it still show.
 
 Decimation.  A line of more than :data:`MAX_POINTS` samples is drawn through :func:`decimate_minmax`: at most
 :data:`MAX_POINTS` of its samples, with every bucket's minimum and maximum, so the drawn line keeps the series'
@@ -60,6 +74,7 @@ from matplotlib.backends.backend_svg import FigureCanvasSVG
 from matplotlib.colors import to_hex, to_rgb
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon, Rectangle
+from matplotlib.ticker import MaxNLocator
 
 from toolkit.core.errors import ToolkitValueError
 from toolkit.sim.results import SimulationResult, Trace
@@ -102,6 +117,13 @@ _ZOOM_MARGIN = 0.05
 _LINEWIDTH = 1.3
 _THIN = 0.9  # constant gains drawn as reference lines
 _LEGEND_COLUMNS = 4
+_INSET_FRACTION = 0.05  # the inset shows the first 5 % of the zoom window
+_INSET_MIN_SPAN = 0.2  # ... when its data span at least 20 % of the zoom panel's data range
+_INSET_MIN_SAMPLES = 3  # ... and some line has that many samples in it
+_INSET_SIZE = (0.42, 0.36)  # width, height in fractions of the zoom panel
+_INSET_PAD = 0.03  # from the zoom panel's edges (axes fraction)
+_INSET_LABEL_ROOM = 0.10  # left of the inset, its y tick labels (axes fraction of the zoom panel)
+_INSET_HEADROOM = 0.30  # extra top margin of the inset's y-limits (fraction of its span), room for its label
 
 
 # --------------------------------------------------------------------------------------------------
@@ -289,6 +311,7 @@ class _TimeFigure:
     main: list[Axes]
     zooms: list[Axes] = field(default_factory=list)
     window: tuple[float, float] | None = None
+    inset: bool = False
 
     def line(self, row: int, t: np.ndarray, y: np.ndarray, *, label: str, **style: object) -> None:
         """``y(t)`` on row ``row``: decimated on the full axes, the window's samples on the zoom panel."""
@@ -316,6 +339,8 @@ class _TimeFigure:
             for ax in self.zooms:
                 ax.set_xlim(*self.window)
                 _fit_ylim(ax)
+                if self.inset:
+                    _draw_inset(ax, self.window)
             self.zooms[0].set_title(_zoom_text(self.window), fontsize="small")
             self.zooms[-1].set_xlabel("t (s)")
         _figure_legend(self.fig, self.main)
@@ -335,8 +360,117 @@ def _fit_ylim(ax: Axes) -> None:
     ax.set_ylim(lo - margin, hi + margin)
 
 
+def _inset_window(window: tuple[float, float]) -> tuple[float, float]:
+    """The inset's window: the first :data:`_INSET_FRACTION` of the zoom window."""
+    t0, t1 = window
+    return t0, t0 + _INSET_FRACTION * (t1 - t0)
+
+
+def _window_text(window: tuple[float, float]) -> str:
+    """``"0–0.1 s"``: a window's text, with the precision its end needs."""
+    return f"{window[0]:.3g}–{window[1]:.3g} s"
+
+
+def _is_curve(ax: Axes, line: Any) -> bool:
+    """A line in data coordinates (not a horizontal reference line drawn with ``axhline``)."""
+    return line.get_transform() is ax.transData
+
+
+def _finite(parts: Sequence[np.ndarray]) -> np.ndarray:
+    data = np.concatenate([np.asarray(p, dtype=float).ravel() for p in parts]) if parts else np.zeros(0)
+    return data[np.isfinite(data)]
+
+
+def _wants_inset(ax: Axes, head: tuple[float, float]) -> bool:
+    """The rule of the module docstring: a line of ``ax`` with at least :data:`_INSET_MIN_SAMPLES` samples in
+    ``head`` whose own range there is at least :data:`_INSET_MIN_SPAN` of the range of all the panel's data."""
+    everything = _finite([line.get_ydata() for line in ax.get_lines()])
+    if not everything.size:
+        return False
+    span = float(everything.max() - everything.min())
+    for line in ax.get_lines():
+        if not _is_curve(ax, line):
+            continue
+        x, y = np.asarray(line.get_xdata(), dtype=float), np.asarray(line.get_ydata(), dtype=float)
+        inside = (x >= head[0]) & (x <= head[1])
+        own = _finite([y[inside]])
+        if int(inside.sum()) >= _INSET_MIN_SAMPLES and own.size and span > 0 \
+                and float(own.max() - own.min()) >= _INSET_MIN_SPAN * span:
+            return True
+    return False
+
+
+def _inset_bounds(ax: Axes) -> tuple[float, float, float, float]:
+    """``(x0, y0, width, height)`` in axes fraction of the corner of ``ax`` that covers the least of its lines.
+
+    Each line counts by the fraction of its samples inside the corner's box (the box widened on the left by the
+    room of the inset's tick labels); a horizontal reference line by the fraction of the width the box spans when
+    its value is in the box's height.  Ties keep the first of upper right, lower right, upper left, lower left,
+    middle right, middle left.
+    """
+    w, h = _INSET_SIZE
+    right, left = 1.0 - _INSET_PAD - w, _INSET_PAD + _INSET_LABEL_ROOM
+    top, bottom = 1.0 - _INSET_PAD - h, _INSET_PAD
+    middle = (1.0 - h) / 2
+    corners = [(right, top), (right, bottom), (left, top), (left, bottom), (right, middle), (left, middle)]
+    (xa, xb), (ya, yb) = ax.get_xlim(), ax.get_ylim()
+
+    def fraction(v: np.ndarray, a: float, b: float) -> np.ndarray:
+        return (np.asarray(v, dtype=float) - a) / (b - a) if b != a else np.full(np.shape(v), 0.5)
+
+    def covered(x0: float, y0: float) -> float:
+        bx0, bx1, by0, by1 = x0 - _INSET_LABEL_ROOM, x0 + w, y0, y0 + h
+        total = 0.0
+        for line in ax.get_lines():
+            fy = fraction(line.get_ydata(), ya, yb)
+            if _is_curve(ax, line):
+                fx = fraction(line.get_xdata(), xa, xb)
+                inside = (fx >= bx0) & (fx <= bx1) & (fy >= by0) & (fy <= by1)
+                total += float(np.mean(inside)) if inside.size else 0.0
+            elif fy.size and by0 <= float(fy[0]) <= by1:
+                total += bx1 - bx0
+        return total
+
+    scores = [covered(x0, y0) for x0, y0 in corners]
+    x0, y0 = corners[int(np.argmin(scores))]  # argmin: the first of equal scores
+    return x0, y0, w, h
+
+
+def _draw_inset(ax: Axes, window: tuple[float, float]) -> Axes | None:
+    """The inset of the zoom panel ``ax`` (see the module docstring), or None where the rule draws none."""
+    head = _inset_window(window)
+    if not _wants_inset(ax, head):
+        return None
+    inset = ax.inset_axes(_inset_bounds(ax))
+    inset.set_label("inset")
+    for line in ax.get_lines():
+        style = {"color": line.get_color(), "linestyle": line.get_linestyle(), "linewidth": line.get_linewidth()}
+        label = f"_inset: {line.get_label().removeprefix('_zoom: ')}"
+        if _is_curve(ax, line):
+            x, y = np.asarray(line.get_xdata()), np.asarray(line.get_ydata())
+            inside = (x >= head[0]) & (x <= head[1])
+            if inside.any():
+                inset.plot(x[inside], y[inside], label=label, **style)
+        else:
+            inset.axhline(float(np.asarray(line.get_ydata(), dtype=float)[0]), label=label, **style)
+    inset.set_xlim(*head)
+    _fit_ylim(inset)
+    lo, hi = inset.get_ylim()
+    inset.set_ylim(lo, hi + _INSET_HEADROOM * (hi - lo))
+    inset.set_facecolor((1.0, 1.0, 1.0, 0.85))
+    inset.set_zorder(ax.get_zorder() + 1)
+    inset.tick_params(labelsize=6, length=2, pad=1)
+    inset.tick_params(axis="x", labelbottom=False)  # the label says the window
+    inset.yaxis.set_major_locator(MaxNLocator(3))
+    inset.grid(True, linewidth=0.4, alpha=0.5)
+    inset.text(0.04, 0.96, _window_text(head), transform=inset.transAxes, ha="left", va="top", fontsize=6)
+    return inset
+
+
 def _time_figure(runs: Runs, n_rows: int, zoom: tuple[float, float] | None, *,
-                 height_per_axes: float = 2.4) -> _TimeFigure:
+                 height_per_axes: float = 2.4, inset: bool = False) -> _TimeFigure:
+    """Rows of time axes, with zoom panels for a zoom window, and insets in them where ``inset`` (see the module
+    docstring)."""
     window = _zoom_window(runs, zoom)
     height = _FIGSIZE_ONE[1] if n_rows == 1 else 0.9 + height_per_axes * n_rows
     if window is None:
@@ -346,7 +480,7 @@ def _time_figure(runs: Runs, n_rows: int, zoom: tuple[float, float] | None, *,
     else:
         fig = Figure(figsize=(_FIG_WIDTH_ZOOM, height), layout="constrained")
         grid = fig.subplots(n_rows, 2, sharex="col", squeeze=False, width_ratios=_ZOOM_WIDTH_RATIOS)
-        tf = _TimeFigure(fig, list(grid[:, 0]), list(grid[:, 1]), window)
+        tf = _TimeFigure(fig, list(grid[:, 0]), list(grid[:, 1]), window, inset)
     for ax in tf.main:
         ax.set_label("full")
     for ax in tf.zooms:
@@ -592,53 +726,113 @@ def plot_fuzzy_system(system: Any, *, points: int = 401) -> Figure:
 
 
 def plot_wheel_speeds(runs: Runs, wheels: Sequence[str] = ("left", "right"), *,
-                      zoom: tuple[float, float] | None = (0.0, 2.0), paper_figure: str | None = None,
-                      colours: Mapping[str, str] | None = None) -> Figure:
+                      zoom: tuple[float, float] | None = (0.0, 2.0), inset: bool = True,
+                      paper_figure: str | None = None, colours: Mapping[str, str] | None = None) -> Figure:
     """Wheel angular velocities (rad/s) of every follower, controllers overlaid (Figs. 7, 8).
 
-    One row per entry of ``wheels`` (``"left"`` and/or ``"right"``), one line per run and follower of its
-    ``wheel_left`` / ``wheel_right``; each row with its zoom panel (see the module docstring).
+    One row per entry of ``wheels``, one line per run and follower of its ``wheel_left`` / ``wheel_right``; each row
+    with its zoom panel and, where the rule of the module docstring asks, an inset of the window's first 5 %.
+
+    Parameters
+    ----------
+    runs : mapping of str to SimulationResult
+        The labelled runs.
+    wheels : sequence of str, default ("left", "right")
+        ``"left"`` and/or ``"right"``, one row each.
+    zoom : tuple of float or None, default (0.0, 2.0)
+        The zoom window ``(t0, t1)`` in s of the panels on the right, or None for none (module docstring).
+    inset : bool, default True
+        Draw the zoom panels' insets of the first 5 % of the window where the module docstring's rule asks for one
+        (False: never).
+    paper_figure : str, optional
+        The paper's figure number, for the caller's records; not drawn.
+    colours : mapping of str to str, optional
+        Colour of each run label (:func:`run_colours`).
+
+    Returns
+    -------
+    Figure
+        The figure (object API, no pyplot state).
     """
     _check_runs(runs)
     wheels = tuple(wheels)
     if not wheels or any(w not in ("left", "right") for w in wheels):
         raise ToolkitValueError(f"wheels must be a non-empty sequence of 'left' / 'right', got {wheels!r}")
-    tf = _time_figure(runs, len(wheels), zoom)
+    tf = _time_figure(runs, len(wheels), zoom, inset=inset)
     for row, wheel in enumerate(wheels):
         for s in _series(runs, colours):
             _draw_series(tf, row, s, s.trace[f"wheel_{wheel}"])
     return tf.finish([f"{wheel} wheel (rad/s)" for wheel in wheels])
 
 
-def _velocity_figure(runs: Runs, column: str, ylabel: str, zoom: tuple[float, float] | None,
+def _velocity_figure(runs: Runs, column: str, ylabel: str, zoom: tuple[float, float] | None, inset: bool,
                      colours: Mapping[str, str] | None) -> Figure:
-    tf = _time_figure(runs, 1, zoom)
+    tf = _time_figure(runs, 1, zoom, inset=inset)
     _draw_references(tf, 0, _references((r.t, r.leader[column]) for r in runs.values()), "leader")
     for s in _series(runs, colours):
         _draw_series(tf, 0, s, s.trace[column])
     return tf.finish([ylabel])
 
 
-def plot_linear_velocity(runs: Runs, *, zoom: tuple[float, float] | None = (0.0, 2.0),
+def plot_linear_velocity(runs: Runs, *, zoom: tuple[float, float] | None = (0.0, 2.0), inset: bool = True,
                          paper_figure: str | None = None, colours: Mapping[str, str] | None = None) -> Figure:
     """Commanded linear velocity ``v`` of every follower (Fig. 11 right), with the leader's as reference.
 
-    Lines: the leader's ``v`` (black, dotted; once per distinct leader profile), then ``v`` per run and follower.
+    Lines: the leader's ``v`` (black, dotted; once per distinct leader profile), then ``v`` per run and follower;
+    the zoom panel with an inset of the window's first 5 % where the module docstring's rule asks.
+
+    Parameters
+    ----------
+    runs : mapping of str to SimulationResult
+        The labelled runs, of one length unit.
+    zoom : tuple of float or None, default (0.0, 2.0)
+        The zoom window ``(t0, t1)`` in s of the panels on the right, or None for none (module docstring).
+    inset : bool, default True
+        Draw the zoom panels' insets of the first 5 % of the window where the module docstring's rule asks for one
+        (False: never).
+    paper_figure : str, optional
+        The paper's figure number, for the caller's records; not drawn.
+    colours : mapping of str to str, optional
+        Colour of each run label (:func:`run_colours`).
+
+    Returns
+    -------
+    Figure
+        The figure.
     """
     _check_runs(runs)
     unit = length_unit(runs)
-    return _velocity_figure(runs, "v", f"v ({unit}/s)", zoom, colours)
+    return _velocity_figure(runs, "v", f"v ({unit}/s)", zoom, inset, colours)
 
 
-def plot_angular_velocity(runs: Runs, *, zoom: tuple[float, float] | None = (0.0, 2.0),
+def plot_angular_velocity(runs: Runs, *, zoom: tuple[float, float] | None = (0.0, 2.0), inset: bool = True,
                           paper_figure: str | None = None, colours: Mapping[str, str] | None = None) -> Figure:
     """Angular velocity ``omega`` (rad/s) of every follower (Fig. 11 left), with the leader's as reference.
 
     Lines: the leader's ``omega`` (black, dotted; once per distinct leader profile), then ``omega`` per run and
-    follower.
+    follower; the zoom panel with an inset of the window's first 5 % where the module docstring's rule asks.
+
+    Parameters
+    ----------
+    runs : mapping of str to SimulationResult
+        The labelled runs.
+    zoom : tuple of float or None, default (0.0, 2.0)
+        The zoom window ``(t0, t1)`` in s of the panels on the right, or None for none (module docstring).
+    inset : bool, default True
+        Draw the zoom panels' insets of the first 5 % of the window where the module docstring's rule asks for one
+        (False: never).
+    paper_figure : str, optional
+        The paper's figure number, for the caller's records; not drawn.
+    colours : mapping of str to str, optional
+        Colour of each run label (:func:`run_colours`).
+
+    Returns
+    -------
+    Figure
+        The figure.
     """
     _check_runs(runs)
-    return _velocity_figure(runs, "omega", "ω (rad/s)", zoom, colours)
+    return _velocity_figure(runs, "omega", "ω (rad/s)", zoom, inset, colours)
 
 
 def _constant(y: np.ndarray) -> bool:
@@ -646,40 +840,59 @@ def _constant(y: np.ndarray) -> bool:
     return len(y) > 0 and bool(np.all(y == y[0]))
 
 
-def _draw_gain(tf: _TimeFigure, row: int, s: _Series, name: str, y: np.ndarray, linestyle: str) -> None:
-    """A constant gain as a thin dashed horizontal line labelled with its value, a varying one as a curve."""
+def _draw_gain(tf: _TimeFigure, row: int, s: _Series, name: str, y: np.ndarray, linestyle: str,
+               note: str = "") -> None:
+    """A constant gain as a thin dashed horizontal line labelled with its value (``"BC: k1 = 3"``), a varying one
+    as a curve labelled with its name and ``note`` (``"FABC: k3 (= k2 numerically)"``)."""
     y = np.asarray(y)
     if _constant(y):
         value = float(y[0])
         tf.hline(row, value, label=f"{s.name}: {name} = {value:g}", color=s.colour, linestyle="--",
                  linewidth=_THIN)
     else:
-        tf.line(row, s.result.t, y, label=f"{s.name}: {name}", color=s.colour, linestyle=linestyle,
+        tf.line(row, s.result.t, y, label=f"{s.name}: {name}{note}", color=s.colour, linestyle=linestyle,
                 linewidth=_LINEWIDTH)
 
 
-def plot_gains(runs: Runs, *, zoom: tuple[float, float] | None = (0.0, 2.0), paper_figure: str | None = None,
-               colours: Mapping[str, str] | None = None) -> Figure:
-    """Controller gains over time (Figs. 9, 12 right): ``k1`` on the first row, ``k2`` and ``k3`` on the second.
+def plot_gains(runs: Runs, *, zoom: tuple[float, float] | None = (0.0, 2.0), inset: bool = True,
+               paper_figure: str | None = None, colours: Mapping[str, str] | None = None) -> Figure:
+    """Controller gains over time (Figs. 9, 12 right): ``k1``, ``k2`` and ``k3``, one row each, each with its unit.
 
-    A gain that varies over the run (FABC's, tuned by the fuzzy systems) is a curve in the run's style; a gain
-    constant over the run (every sample equal: BC's) is a thin dashed horizontal line at its value, labelled e.g.
-    ``"BC: k1 = 3"``, so BC and FABC runs can share the figure.  FABC tunes ``k2`` and ``k3`` with one fuzzy
-    system (``k2 = k3``): where a run's ``k3`` equals its ``k2`` at every sample one line labelled ``k2 = k3`` is
-    drawn, otherwise ``k2`` in the run's style and ``k3`` dash-dot (dotted for a BC run with varying gains).
+    ``k1`` and ``k2`` are in 1/s, ``k3`` in L/(rad s) (L the runs' length unit), so each has its own axes, also
+    where ``k3`` equals ``k2`` numerically: FABC tunes both with one fuzzy system, and a varying ``k3`` equal to
+    the run's ``k2`` at every sample is labelled so, e.g. ``"FABC: k3 (= k2 numerically)"``.  A gain that varies
+    over the run (FABC's) is a curve in the run's style; a gain constant over the run (every sample equal: BC's) is
+    a thin dashed horizontal line at its value, labelled e.g. ``"BC: k1 = 3"``, so BC and FABC runs can share the
+    figure.  The zoom panels hold an inset of the window's first 5 % where the module docstring's rule asks.
+
+    Parameters
+    ----------
+    runs : mapping of str to SimulationResult
+        The labelled runs, of one length unit, with the columns ``k1``, ``k2``, ``k3``.
+    zoom : tuple of float or None, default (0.0, 2.0)
+        The zoom window ``(t0, t1)`` in s of the panels on the right, or None for none (module docstring).
+    inset : bool, default True
+        Draw the zoom panels' insets of the first 5 % of the window where the module docstring's rule asks for one
+        (False: never).
+    paper_figure : str, optional
+        The paper's figure number, for the caller's records; not drawn.
+    colours : mapping of str to str, optional
+        Colour of each run label (:func:`run_colours`).
+
+    Returns
+    -------
+    Figure
+        The figure: rows ``k1 (1/s)``, ``k2 (1/s)``, ``k3 (L/(rad s))``.
     """
     _check_runs(runs)
     unit = length_unit(runs)
-    tf = _time_figure(runs, 2, zoom)
+    tf = _time_figure(runs, 3, zoom, height_per_axes=2.0, inset=inset)
     for s in _series(runs, colours):
         k1, k2, k3 = (np.asarray(s.trace[c]) for c in ("k1", "k2", "k3"))
         _draw_gain(tf, 0, s, "k1", k1, s.linestyle)
-        if np.array_equal(k2, k3):
-            _draw_gain(tf, 1, s, "k2 = k3", k2, s.linestyle)
-        else:
-            _draw_gain(tf, 1, s, "k2", k2, s.linestyle)
-            _draw_gain(tf, 1, s, "k3", k3, ":" if s.is_bc else "-.")
-    return tf.finish(["k1 (1/s)", f"k2 (1/s), k3 ({unit}/(rad s))"])
+        _draw_gain(tf, 1, s, "k2", k2, s.linestyle)
+        _draw_gain(tf, 2, s, "k3", k3, s.linestyle, " (= k2 numerically)" if np.array_equal(k2, k3) else "")
+    return tf.finish(["k1 (1/s)", "k2 (1/s)", f"k3 ({unit}/(rad s))"])
 
 
 def plot_tracking_errors(runs: Runs, *, zoom: tuple[float, float] | None = (0.0, 2.0),
