@@ -405,7 +405,8 @@ def test_a_zoom_window_other_than_the_start(one_follower):
 # Insets of the zoom panels: the first 5 % of the window
 # --------------------------------------------------------------------------------------------------
 
-INSET_PLOTS = (plots.plot_wheel_speeds, plots.plot_angular_velocity, plots.plot_linear_velocity, plots.plot_gains)
+INSET_PLOTS = (plots.plot_wheel_speeds, plots.plot_angular_velocity, plots.plot_linear_velocity, plots.plot_gains,
+               plots.plot_desired_angular_velocity)
 JUMP = (0.005, 0.015)  # s: ten samples at 1 kHz
 JUMP_HEIGHT = 80.0
 
@@ -489,6 +490,13 @@ def test_no_inset_for_a_slow_start_or_when_asked(plot):
     assert zoom and not any(_insets(zax) for zax in zoom)
     main, zoom = _panels(plot(jumping, zoom=None))
     assert not zoom and not any(ax.child_axes for ax in main)
+
+
+def test_the_other_time_figures_have_no_inset():
+    runs = {"BC": _jump_run("bc"), "FABC": _jump_run("fabc")}
+    for plot in (plots.plot_tracking_errors, plots.plot_relative_distance):
+        _, zoom = _panels(plot(runs))
+        assert zoom and not any(zax.child_axes for zax in zoom)
 
 
 def test_the_inset_sits_where_the_lines_leave_room():

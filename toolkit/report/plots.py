@@ -38,18 +38,17 @@ runs that all end before ``t1``, give no zoom panel.  The main axes carry the ar
 panels ``"zoom"`` (``ax.get_label()``).
 
 Inset.  In the velocity figures (:func:`plot_wheel_speeds`, :func:`plot_angular_velocity`,
-:func:`plot_linear_velocity`) and :func:`plot_gains` a zoom panel may hold an inset (a child axes,
-``ax.child_axes``, artist label ``"inset"``) showing the first 5 % of the zoom window (``t0`` to
-``t0 + 0.05 (t1 - t0)``: 0–0.1 s for a 0–2 s zoom), so that a jump lasting a few samples, a vertical stroke at
-the left edge of the zoom panel, is seen with its shape.  The rule, for any run: the inset is drawn when some line
-of the panel has at least 3 samples in that first part and its own values there span at least 20 % of the range
-of all the panel's data (a change of one line squeezed into a twentieth of the panel's width; lines that merely
-start apart do not count); never for constant signals.  The inset
-holds the samples of the panel's lines in its window (and the panel's horizontal reference lines), x-limits exactly
-its window, y-limits fitted to its data (5 % margin, more above for its label), and is labelled with its window
-(e.g. "0–0.1 s").  It sits in the corner of the panel (upper or lower, right or left; else halfway up an edge)
-that covers the least of the panel's lines, right corners first on a tie, on a translucent white background so
-that data under it still show.
+:func:`plot_linear_velocity`, :func:`plot_desired_angular_velocity`) and :func:`plot_gains` a zoom panel may hold
+an inset (a child axes, ``ax.child_axes``, artist label ``"inset"``) showing the first 5 % of the zoom window
+(``t0`` to ``t0 + 0.05 (t1 - t0)``: 0–0.1 s for a 0–2 s zoom), so that a jump lasting a few samples, a vertical
+stroke at the left edge of the zoom panel, is seen with its shape.  The rule, for any run: the inset is drawn when
+some line of the panel has at least 3 samples in that first part and its own values there span at least 20 % of
+the range of all the panel's data (a change of one line squeezed into a twentieth of the panel's width; lines that
+merely start apart do not count); never for constant signals.  The inset holds the samples of the panel's lines in
+its window (and the panel's horizontal reference lines), x-limits exactly its window, y-limits fitted to its data
+(5 % margin, more above for its label), and is labelled with its window (e.g. "0–0.1 s").  It sits in the corner
+of the panel (upper or lower, right or left; else halfway up an edge) that covers the least of the panel's lines,
+right corners first on a tie, on a translucent white background so that data under it still show.
 
 Decimation.  A line of more than :data:`MAX_POINTS` samples is drawn through :func:`decimate_minmax`: at most
 :data:`MAX_POINTS` of its samples, with every bucket's minimum and maximum, so the drawn line keeps the series'
@@ -928,12 +927,35 @@ def plot_relative_distance(runs: Runs, *, zoom: tuple[float, float] | None = (0.
     return tf.finish([f"l ({unit})"])
 
 
-def plot_desired_angular_velocity(runs: Runs, *, zoom: tuple[float, float] | None = (0.0, 2.0),
+def plot_desired_angular_velocity(runs: Runs, *, zoom: tuple[float, float] | None = (0.0, 2.0), inset: bool = True,
                                   paper_figure: str | None = None,
                                   colours: Mapping[str, str] | None = None) -> Figure:
-    """Desired angular velocity ``omega_d`` (rad/s) of every follower (Fig. 14), one line per run and follower."""
+    """Desired angular velocity ``omega_d`` (rad/s) of every follower (Fig. 14), one line per run and follower.
+
+    The zoom panel holds an inset of the window's first 5 % where the module docstring's rule asks (case B's
+    ``omega_d`` starts with a jump of a few samples).
+
+    Parameters
+    ----------
+    runs : mapping of str to SimulationResult
+        The labelled runs, with the column ``omega_d``.
+    zoom : tuple of float or None, default (0.0, 2.0)
+        The zoom window ``(t0, t1)`` in s of the panel on the right, or None for none (module docstring).
+    inset : bool, default True
+        Draw the zoom panel's inset of the first 5 % of the window where the module docstring's rule asks for one
+        (False: never).
+    paper_figure : str, optional
+        The paper's figure number, for the caller's records; not drawn.
+    colours : mapping of str to str, optional
+        Colour of each run label (:func:`run_colours`).
+
+    Returns
+    -------
+    Figure
+        The figure.
+    """
     _check_runs(runs)
-    tf = _time_figure(runs, 1, zoom)
+    tf = _time_figure(runs, 1, zoom, inset=inset)
     for s in _series(runs, colours):
         _draw_series(tf, 0, s, s.trace["omega_d"])
     return tf.finish(["ω_d (rad/s)"])
