@@ -78,7 +78,10 @@ pf.printed("(3)", printed_3, sp.Matrix([l_t * sp.cos(beta), l_t * sp.sin(beta)])
            note="sign: under the convention that reproduces Eq. (12), l is measured from x_l - c cos(theta_l). "
                 "The check evaluates the printed right-hand side at zero error (x_fi, y_fi on the desired point "
                 "of Eq. (2) built from the leader's axle centre), where it must equal l^d_fi (cos beta_fi, "
-                "sin beta_fi): that is why the transcription shows -2c cos(theta_l) and not the paper's layout")
+                "sin beta_fi): that is why the transcription shows -2c cos(theta_l) and not the paper's layout",
+           reading="taken literally, Eq. (3) measures l from x_l + c cos(theta_l), ahead of the leader's point "
+                   "(convention s = +1, verified as a claim of its own); the paper's error dynamics, Eq. (12), need "
+                   "the axle centre (s = -1): the two equations read l from different points")
 pf.identity("Eq. (3) literally is convention s = +1 (relative vector at zero error)",
             sp.Matrix([follower.x - leader.x - v.c * sp.cos(leader.theta),
                        follower.y - leader.y - v.c * sp.sin(leader.theta)]).subs(

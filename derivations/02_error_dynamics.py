@@ -75,8 +75,9 @@ AS_PRINTED_9 = (
     r"+ \dot{l}_{fi}^d\sin\gamma - l_{fi}^d\dot{\alpha}_{fi}^d\cos\gamma; \end{bmatrix}"
 )
 pf.printed("(9)", eq9(xF, yF, -1), derived_9, correction=eq9(xl_dot, yl_dot, +1), as_printed=AS_PRINTED_9,
-           note="the recovered text lost the dots of ldot^d_fi (it reads l^d_fi cos(gamma), l^d_fi sin(gamma) inside "
-                "velocities; transcribed as ldot^d_fi); the leader's velocities are printed with the follower's "
+           transcription="the recovered text lost the dots of ldot^d_fi (it reads l^d_fi cos(gamma), l^d_fi sin(gamma) "
+                         "inside velocities); transcribed as ldot^d_fi",
+           note="the leader's velocities are printed with the follower's "
                 "subscript (xdot_fi, ydot_fi -> xdot_l, ydot_l where they multiply cos/sin theta_fi first); row 1 "
                 "lacks -l alphadot sin(gamma) (its third line is printed twice, transcribed once); row 2 has "
                 "-l alphadot cos(gamma) for +")
@@ -109,10 +110,10 @@ AS_PRINTED_11 = (
 )
 pf.printed("(11)", eq11(v.v_f, wf, thf, S, -1), dyn.rates[:2, 0], correction=eq11(v.v_l, wl, thl, sp.sin(g), +1),
            as_printed=AS_PRINTED_11,
-           note="the recovered text lost the dots of ldot^d_fi (transcribed as ldot^d_fi); the leader's velocity "
-                "is substituted with the follower's (v_fi, omega_fi, theta_fi -> v_l, omega_l, theta_l in the terms "
-                "that came from xdot_l, ydot_l); l omega_l sin(theta_fi) -> sin(gamma); "
-                "sign of l alphadot cos(gamma)")
+           transcription="the recovered text lost the dots of ldot^d_fi; transcribed as ldot^d_fi",
+           note="the leader's velocity is substituted with the follower's (v_fi, omega_fi, theta_fi -> v_l, "
+                "omega_l, theta_l in the terms that came from xdot_l, ydot_l); l omega_l sin(theta_fi) -> "
+                "sin(gamma); sign of l alphadot cos(gamma)")
 
 # ---------------------------------------------------------------- Eq. (12)-(13)
 lam = v.lam
@@ -126,7 +127,8 @@ AS_PRINTED_12_ROWS = (
     r"+ l_{fi}^d\omega_l\cos\gamma + \dot{l}_{fi}^d\sin\gamma + l_{fi}^d\dot{\alpha}_{fi}^d\cos\gamma - \\ "
     r"\omega_{fi}\hat{e}_{fi_x} - c\omega_l\,;"
 )
-DOTS_LOST = "the recovered text lost the dots of ldot^d_fi (reads l^d_fi cos(gamma), l^d_fi sin(gamma)); "
+#: A fact of the source text, not an error of the paper: shown apart from each erratum's note, never counted.
+DOTS_LOST = "the recovered text lost the dots of ldot^d_fi (reads l^d_fi cos(gamma), l^d_fi sin(gamma))"
 
 
 def eq13(last):
@@ -137,12 +139,14 @@ pf.printed("(12)", eq13(wl)[:2, 0], dyn.rates[:2, 0], correction=eq13(wf)[:2, 0]
            as_printed=r"\begin{bmatrix} \dot{\hat{e}}_{fi_x} \\ \dot{\hat{e}}_{fi_y} \end{bmatrix} = "
                       r"\begin{bmatrix} " + AS_PRINTED_12_ROWS
                       + r" \end{bmatrix}, \quad \lambda = \theta_l - \theta_{fi}",
-           note=DOTS_LOST + "subscript: -c omega_l must be -c omega_f (the follower's own rotation moves its point)")
+           transcription=DOTS_LOST,
+           note="subscript: -c omega_l must be -c omega_f (the follower's own rotation moves its point)")
 pf.printed("(13)", eq13(wl), dyn.rates, correction=eq13(wf),
            as_printed=r"\begin{bmatrix} \dot{\hat{e}}_{fi_x} \\ \dot{\hat{e}}_{fi_y} \\ \dot{\hat{e}}_{fi_\theta} "
                       r"\end{bmatrix} = \begin{bmatrix} " + AS_PRINTED_12_ROWS
                       + r" \\ \omega_{fi}^d - \omega_{fi}\,; \end{bmatrix}",
-           note=DOTS_LOST + "as Eq. (12): -c omega_l -> -c omega_f; the third row (omega^d - omega_f) verifies")
+           transcription=DOTS_LOST, inherits="(12)",
+           note="as Eq. (12): -c omega_l -> -c omega_f; the third row (omega^d - omega_f) verifies")
 pf.identity("Derived error dynamics equal Eq. (13) with the subscript corrected", dyn.rates, eq13(wf))
 
 pf.text("""

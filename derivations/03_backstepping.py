@@ -24,7 +24,8 @@ pf.notation({l: "l^d_{fi}", ld: r"\dot{l}^d_{fi}", ad: r"\dot{\alpha}^d_{fi}", v
 pf.example_ranges({c: (10, 200), l: (100, 500), ld: (-20, 20), ad: (-1, 1), v.v_l: (10, 200), v.v_f: (10, 200),
                    wl: (-1, 1), v.omega_f: (-1, 1), v.omega_d: (-1, 1), ex: (-200, 200), ey: (-200, 200),
                    eth: (-1, 1), k1: (1, 10), k2: (1, 10), k3: (1, 10)})
-DOTS_LOST = "the recovered text lost the dots of ldot^d_fi (reads l^d_fi cos(gamma), l^d_fi sin(gamma)); "
+#: A fact of the source text, not an error of the paper: shown apart from each erratum's note, never counted.
+DOTS_LOST = "the recovered text lost the dots of ldot^d_fi (reads l^d_fi cos(gamma), l^d_fi sin(gamma))"
 ROW_X = (r"\omega_{fi}\hat{e}_{fi_y} + v_l\cos\lambda + \dot{l}_{fi}^d\cos\gamma - v_{fi} - l_{fi}^d\omega_l\sin\gamma "
          r"- l_{fi}^d\dot{\alpha}_{fi}^d\sin\gamma")
 ROW_Y = (r"v_l\sin\lambda + l_{fi}^d\omega_l\cos\gamma + \dot{l}_{fi}^d\sin\gamma "
@@ -53,7 +54,7 @@ pf.printed("(16)", printed_16, dV1.value, correction=printed_16 + c * (wl - v.om
            as_printed=V1_DOT + r"\hat{e}_{fi_x}\dot{\hat{e}}_{fi_x} + \hat{e}_{fi_y}\dot{\hat{e}}_{fi_y} = \left("
            + ROW_X + r"\right)\hat{e}_{fi_x} + \left(" + ROW_Y + r" - \omega_{fi}\hat{e}_{fi_x} - c\omega_l\right)"
            r"\hat{e}_{fi_y}",
-           note=DOTS_LOST + "inherits Eq. (12)'s -c omega_l, which must be -c omega_f")
+           transcription=DOTS_LOST, inherits="(12)", note="Eq. (12)'s -c omega_l, which must be -c omega_f")
 
 printed_v = v.v_l * sp.cos(lam) + ld * sp.cos(g) - l * wl * sp.sin(g) + l * ad * sp.sin(g) + k1 * ex
 printed_w = (v.v_l * sp.sin(lam) + l * wl * sp.cos(g) + ld * sp.sin(g) + l * ad * sp.cos(g) + k2 * ey + k3 * eth) / c
@@ -63,7 +64,8 @@ AS_PRINTED_17 = (r"v_{fi} = v_l\cos\lambda + \dot{l}_{fi}^d\cos\gamma - l_{fi}^d
 pf.printed("(17)", sp.Matrix([printed_v, printed_w]), sp.Matrix([law.v_f, law.omega_f]),
            correction=sp.Matrix([printed_v - 2 * l * ad * sp.sin(g), printed_w]),
            as_printed=r"\begin{aligned} " + AS_PRINTED_17.replace(" = ", " &= ") + r" \end{aligned}",
-           note=DOTS_LOST + "sign: v_f must contain -l alphadot sin(gamma) to cancel the same term of Eq. (12); "
+           transcription=DOTS_LOST,
+           note="sign: v_f must contain -l alphadot sin(gamma) to cancel the same term of Eq. (12); "
                 "as printed, a time-varying bearing leaves -2 l alphadot sin(gamma) e_x in dV1/dt")
 pf.equation(sp.Symbol("v_f"), law.v_f, tag="17, derived")
 pf.equation(sp.Symbol(r"\omega_f"), law.omega_f, tag="17, derived")
@@ -94,11 +96,11 @@ pf.printed("(21)", printed_21, dV2_general.value.subs({v.v_f: law.v_f, v.omega_f
            r"\omega_{fi})\hat{e}_{fi_\theta} = " + QUAD + r"\kappa_3\hat{e}_{fi_y}\hat{e}_{fi_\theta} + 2\kappa_4"
            r"[\omega_{fi}^d - (" + ROW_Y + r" + \kappa_2\hat{e}_{fi_y} + \kappa_3\hat{e}_{fi_\theta})/c]"
            r"\hat{e}_{fi_\theta}",
-           note=DOTS_LOST + "the last form is checked")
+           transcription=DOTS_LOST, note="the last form is checked")
 
 printed_22 = (v.v_l * sp.sin(lam) + l * wl * sp.cos(g) + ld * sp.sin(g) + l * ad * sp.cos(g) + 2 * k2 * ey) / c
 pf.printed("(22)", printed_22, law.omega_d, label="Desired angular velocity, Eq. (22)",
-           as_printed=r"\omega_{fi}^d = (" + ROW_Y + r" + 2\kappa_2\hat{e}_{fi_y})/c", note=DOTS_LOST.rstrip("; "))
+           as_printed=r"\omega_{fi}^d = (" + ROW_Y + r" + 2\kappa_2\hat{e}_{fi_y})/c", transcription=DOTS_LOST)
 
 with_law = dV2_general.value.subs(law.substitution())
 printed_23 = -k1 * ex**2 - k2 * ey**2 - k3 * ey * eth + 2 * k4 * ((k2 * ey - k3 * eth) / c) * eth

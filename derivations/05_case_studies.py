@@ -19,7 +19,7 @@ recovered text, so both read $l^d$). They are checked against SymPy's derivative
 lA = 80 * sp.sin(sp.Rational(1, 5) * t) + 300
 pf.printed("(32)", 16 * sp.cos(sp.Rational(1, 5) * t), sp.diff(lA, t), label="Case A: l-dot of Eq. (32)",
            as_printed=r"l_f^d = 80\sin(0.2t) + 300, \dot{l}_f^d = 16\cos(0.2t)",
-           note="the recovered text lost the dot of the second l_f^d (it reads l_f^d = 16cos(0.2t))")
+           transcription="the recovered text lost the dot of the second l_f^d (it reads l_f^d = 16cos(0.2t))")
 lB = 1 - sp.Rational(215, 100) * sp.cos(t) * sp.cos(3 * t) * sp.sin(t / 5)
 printed_ldot_B = sp.Rational(215, 100) * (sp.sin(t) * sp.cos(3 * t) * sp.sin(t / 5)
                                           + 3 * sp.cos(t) * sp.sin(3 * t) * sp.sin(t / 5)
@@ -65,6 +65,8 @@ pf.printed("(35)", sp.Matrix([sp.Rational(1, 2), sp.Rational(1, 2), 0]), eB, lab
            example_ranges={c: (sp.Rational(1, 20), sp.Rational(1, 2))},  # case B is in metres
            as_printed=r"\hat{e}_{f_{x0}} = 0.5, \hat{e}_{f_{y0}} = 0.5, \hat{e}_{f_{\theta0}} = 0",
            note="reproduces only for c = 0 under the paper's convention (derived: (0.5 - c, 0.5, 0) m), or with l "
-                "measured from the leader's controlled point")
+                "measured from the leader's controlled point",
+           reading="l measured from the leader's controlled point (convention s = 0; a claim of its own verifies "
+                   "the printed (0.5, 0.5, 0) m), not from the axle centre that Eq. (12) needs")
 pf.identity("case B, l from the leader's controlled point: (0.5, 0.5, 0) m as printed",
             initial_errors(Convention.LEADER_POINT, **B), sp.Matrix([sp.Rational(1, 2), sp.Rational(1, 2), 0]))

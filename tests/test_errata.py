@@ -155,3 +155,92 @@ def test_every_erratum_of_the_derivations_has_the_paper_equation(path: Path, pap
         assert e["as_printed_latex"] and e["as_printed_latex"].strip(), e["equation"]
         assert e["residual"] and e["residual_latex"] and e["derived_paper_latex"], e["equation"]
         assert e["example"] is not None, e["equation"]
+
+
+# --------------------------------------------------------------------------------------------------
+# Errata counted honestly (issue 35, item 6): distinct errors, repeats, inconsistencies, the source text
+# --------------------------------------------------------------------------------------------------
+
+
+def _counting_proof() -> Proof:
+    """Four printed claims, each refuted by a wrong term, declared as: an error of its own, a repeat of it, one that
+    holds under another reading, and one whose transcription restored the source text's lost dots."""
+    pf = Proof("counting")
+    a, b = pf.inputs("a b")
+    pf.printed("(12)", a + 2 * b, a + b, note="2b for b")
+    pf.printed("(13)", sp.Matrix([a + 2 * b, a]), sp.Matrix([a + b, a]), note="as Eq. (12)", inherits="(12)")
+    pf.printed("(3)", a - b, a + b, note="sign of b", reading="b measured the other way")
+    pf.printed("(17)", 3 * a, a, note="3a for a", transcription="the recovered text lost a dot")
+    pf.check()
+    return pf
+
+
+def test_errata_are_counted_as_distinct_repeats_and_inconsistencies():
+    from toolkit.proof.claims import errata_counts, errata_phrase, erratum_kind
+
+    pf = _counting_proof()
+    assert [r.status for r in pf.results.values()] == [Status.ERRATUM] * 4  # verdicts never read the counting
+    records = [e.to_json() for e in pf.errata]
+    assert [erratum_kind(r) for r in records] == ["erratum", "inherited", "inconsistency", "erratum"]
+    assert errata_counts(records) == {"refuted": 4, "distinct": 2, "inherited": 1, "inconsistency": 1}
+    assert errata_phrase(records) == "2 distinct, 1 repeating one of them, 1 holding under another reading"
+    assert errata_phrase([]) == ""
+
+
+def test_the_counting_fields_survive_json_and_an_older_record_reads_as_an_erratum():
+    from toolkit.proof.claims import Erratum, erratum_text
+
+    pf = _counting_proof()
+    for e in pf.errata:
+        assert Erratum.from_json(e.to_json()) == e
+    old = {k: v for k, v in pf.errata[1].to_json().items() if k not in ("inherits", "reading", "transcription")}
+    assert Erratum.from_json(old).kind == "erratum"
+    text = erratum_text(pf.errata[3].to_json())
+    # the source text's loss is said apart from what is wrong, and named as no error of the paper
+    assert text.startswith("3a for a;") and "source text, not an error of the paper: the recovered text lost" in text
+    assert "repeats the error of Eq. (12)" in erratum_text(pf.errata[1].to_json())
+    assert "holds under another reading" in erratum_text(pf.errata[2].to_json())
+
+
+def test_an_erratum_cannot_both_repeat_another_and_hold_under_another_reading():
+    from toolkit.proof import ProofError
+
+    pf = Proof("both")
+    (a,) = pf.inputs("a")
+    with pytest.raises(ProofError, match="not both"):
+        pf.printed("(1)", 2 * a, a, inherits="(0)", reading="another")
+    with pytest.raises(ProofError, match="inherits must be a string"):
+        pf.printed("(2)", 2 * a, a, inherits=12)
+
+
+def test_the_counting_fields_cross_to_the_judge(tmp_path):
+    """A proof file's counting fields reach the judge's errata (the file runs in its own process, the judge replays
+    its statement): the fields are part of the statement, not lost at the boundary."""
+    from toolkit.proof.loader import run_files
+
+    f = tmp_path / "counting.py"
+    f.write_text("import sympy as sp\nfrom toolkit.proof import Proof\npf = Proof('counting')\n"
+                 "a, b = pf.inputs('a b')\n"
+                 "pf.printed('(12)', a + 2 * b, a + b, note='2b for b', transcription='a dot lost')\n"
+                 "pf.printed('(13)', a + 2 * b, a + b, note='as (12)', inherits='(12)')\n"
+                 "pf.printed('(3)', a - b, a + b, note='sign', reading='b the other way')\n", encoding="utf-8")
+    (report,) = run_files([f], write=False, jobs=1)
+    assert report.error is None
+    got = [(e.equation, e.kind, e.transcription, e.inherits, e.reading) for e in report.errata]
+    assert got == [("(12)", "erratum", "a dot lost", "", ""), ("(13)", "inherited", "", "(12)", ""),
+                   ("(3)", "inconsistency", "", "", "b the other way")]
+
+
+def test_the_papers_errata_are_counted_as_the_derivations_declare(paper_check):
+    """The paper's refuted equations: Eq. (13) and (16) repeat Eq. (12)'s error, Eq. (3) and (35) hold under
+    another reading of where l is measured from, and no note of what is wrong speaks of the lost dots (they are
+    the source text's, said apart)."""
+    from toolkit.proof.claims import erratum_kind
+
+    _, out = paper_check
+    kinds = {e["equation"]: erratum_kind(e) for e in out["errata"]}
+    assert {q for q, k in kinds.items() if k == "inherited"} == {"(13)", "(16)"}
+    assert {q for q, k in kinds.items() if k == "inconsistency"} == {"(3)", "(35)"}
+    assert all(e["inherits"] == "(12)" for e in out["errata"] if e["equation"] in ("(13)", "(16)"))
+    assert not any("lost" in e["note"] for e in out["errata"])
+    assert sum("lost the dots" in e["transcription"] for e in out["errata"]) >= 5

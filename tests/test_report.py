@@ -334,9 +334,17 @@ def test_each_scenario_has_the_papers_figures(page):
     for fig in ("Fig. 10", "Fig. 11 (left)", "Fig. 11 (right)", "Fig. 12 (left)", "Fig. 12 (right)", "Fig. 13",
                 "Fig. 14"):
         assert f"Paper {fig}." in b
-    for section in ("scenario-case_a", "scenario-case_b"):
+    # the scenario's section holds the paper's figures (4 for case A, 7 for case B); the figures the paper does not
+    # have are in Appendix E, with a line in the section that says so
+    for section, n in (("scenario-case_a", 4), ("scenario-case_b", 7)):
         plots_ = [i for i in page.imgs[section] if i.get("class") == "plot"]
-        assert len(plots_) >= 7
+        assert len(plots_) == n
+        assert all(i["alt"].startswith("Trajectories") or "(not" not in i["alt"] for i in plots_)
+        assert "Appendix E" in page.section_text(section)
+    further = page.section_text("further-figures")
+    for caption in ("Tracking errors (not shown in the paper for case A)",
+                    "Angular velocities of the follower's wheels (not a figure of the paper for case B)"):
+        assert caption in further
 
 
 def _wheel(run_dir: Path, wheel: str) -> tuple[np.ndarray, np.ndarray]:
@@ -392,7 +400,8 @@ def test_metrics_appendix_names_each_metric_and_its_key(page, run_dirs):
 
 
 def test_proof_section_lists_every_claim_with_its_verdict(page, check):
-    assert "passed" in page.section_text("proof") and "2 errata" in page.section_text("proof")
+    # the fixture's two errata are errors of their own: 2 refuted, 2 distinct
+    assert "passed" in page.section_text("proof") and "2 refuted (2 distinct" in page.section_text("proof")
     text = page.section_text("claims")
     for c in check["claims"]:
         assert re.search(re.escape(c["label"]) + r".*?" + c["status"], text)
@@ -574,7 +583,7 @@ def test_report_loads_in_chromium_without_errors_and_shows_its_figures(chromium,
         " x: i.getBoundingClientRect().left + window.scrollX, y: i.getBoundingClientRect().top + window.scrollY,"
         " w: i.getBoundingClientRect().width, h: i.getBoundingClientRect().height}))", session)
     in_html = [i for k, v in page.imgs.items() if k.startswith("scenario-") for i in v if i.get("class") == "plot"]
-    assert len(figures) == len(in_html) >= 14
+    assert len(figures) == len(in_html) >= 11  # the paper's 4 + 7 figures (the others are in Appendix E)
 
     shot = chromium.call("Page.captureScreenshot", {"format": "png", "captureBeyondViewport": True},
                          session=session)
@@ -677,7 +686,8 @@ def test_summary_comes_first_and_every_link_resolves(page, html, check, run_dirs
     assert order[0] == "summary" and order[1] == "contents"
     text = page.section_text("summary")
     # the passed line says what passing means, and that the paper has errata
-    assert "The proof check passed" in text and f"the paper has {len(check['errata'])} errata" in text
+    n = len(check["errata"])
+    assert "The proof check passed" in text and f"{n} refuted ({n} distinct" in text
     # rows of the paper's claims: this report holds case_a and case_b
     for claim in ("Table 3 (case_a), BC, left wheel", "Table 3 (case_a), FABC, right wheel",
                   "FABC rectifies the velocity jump (case_a)", "FABC uses less energy (case_b)",

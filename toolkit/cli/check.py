@@ -210,12 +210,14 @@ def _run_check(args: argparse.Namespace) -> int:
 
     if claims:
         _print_claims(console, claims)
+    from toolkit.proof.claims import errata_phrase, erratum_text  # after the check: SymPy is loaded by then
+
     if errata:
         et = Table(title="Errata of the paper (printed vs derived)")
         et.add_column("Eq.", no_wrap=True)
         et.add_column("what is wrong, and the correction (full forms: --json and derivations/*.md)", overflow="fold")
         for e in errata:
-            et.add_row(_t(e.equation), _t(e.note))
+            et.add_row(_t(e.equation), _t(erratum_text(e.to_json())))
         console.print(et)
     for rep in reports:
         if rep.error:
@@ -230,7 +232,8 @@ def _run_check(args: argparse.Namespace) -> int:
     n_ok = sum(c.status.value == "verified" for c in claims)
     n_ref = sum(c.own and c.expected == "refuted" and c.as_expected for c in claims)
     console.print(f"{counted(len(files), 'file')}, {counted(len(claims), 'claim')}: {n_ok} verified, {n_ref} refuted "
-                  f"as expected, {counted(len(errata), 'erratum', 'errata')} of the paper, "
+                  f"as expected, {counted(len(errata), 'erratum', 'errata')} of the paper"
+                  + (f" ({errata_phrase([e.to_json() for e in errata])})" if errata else "") + ", "
                   f"{sum(failure(c) for c in claims)} failed, "
                   f"{counted(sum(rep.error is not None for rep in reports), 'file error')}; "
                   f"{sum(r.seconds for r in reports):.1f} s of checking")
@@ -257,11 +260,14 @@ def _run_reproduce(args: argparse.Namespace) -> int:
             outputs.commit()
     except _expected_errors() as exc:
         return _fail(console, exc)
+    from toolkit.proof.claims import errata_phrase
+
     n_ok = sum(c["status"] == "verified" for c in check["claims"])
     n_ref = sum(c["own"] and c["expected"] == "refuted" and c["status"] == "refuted" for c in check["claims"])
     console.print(f"proof check: {counted(len(check['claims']), 'claim')}, {n_ok} verified, {n_ref} refuted as "
                   f"expected (claims of the paper shown to fail), {counted(len(check['errata']), 'erratum', 'errata')}"
-                  f" of the paper{'' if check['ok'] else ', SOME CLAIMS FAILED'}", soft_wrap=True)
+                  f" of the paper" + (f" ({errata_phrase(check['errata'])})" if check["errata"] else "")
+                  + ("" if check["ok"] else ", SOME CLAIMS FAILED"), soft_wrap=True)
     console.print(f"wrote {_t(out / names[0])} and {_t(out / names[1])} (PDF by {', '.join(engines) or '?'}; runs "
                   f"in {_t(out / 'runs')}) in {command_seconds():.1f} s", soft_wrap=True)
     return 0 if check["ok"] else 1

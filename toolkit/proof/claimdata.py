@@ -57,6 +57,8 @@ def claim_entry(enc: wire.Encoder, claim: Any) -> dict[str, object]:
                         correction=None if claim.correction is None else enc.ref(claim.correction),
                         equation=str(claim.equation or ""), note=str(claim.note or ""),
                         as_printed=None if claim.as_printed is None else str(claim.as_printed),
+                        transcription=str(claim.transcription or ""), inherits=str(claim.inherits or ""),
+                        reading=str(claim.reading or ""),
                         notation=[[enc.ref(k), enc.ref(v)] for k, v in claim.notation],
                         ranges=[[enc.ref(k), enc.ref(lo), enc.ref(hi)] for k, (lo, hi) in claim.ranges])
         else:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import enum
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 
@@ -137,6 +138,18 @@ class Erratum:
     residual: str = ""
     residual_latex: str = ""
     example: dict[str, object] | None = None
+    transcription: str = ""
+    """What the transcription restored from the source text (dots lost in recovering it): no error of the paper."""
+    inherits: str = ""
+    """The equation whose error this one repeats: counted once, at that equation."""
+    reading: str = ""
+    """The reading under which the printed equation holds: an inconsistency between readings, not an erratum."""
+
+    @property
+    def kind(self) -> str:
+        """``"erratum"`` (an error of its own), ``"inherited"`` (:attr:`inherits`) or ``"inconsistency"``
+        (:attr:`reading`)."""
+        return erratum_kind(self.to_json())
 
     def to_json(self) -> dict[str, object]:
         return {
@@ -145,9 +158,58 @@ class Erratum:
             "note": self.note, "file": self.file, "counterexample": self.counterexample,
             "as_printed_latex": self.as_printed_latex, "derived_paper_latex": self.derived_paper_latex,
             "residual": self.residual, "residual_latex": self.residual_latex, "example": self.example,
+            "transcription": self.transcription, "inherits": self.inherits, "reading": self.reading,
         }
 
     @classmethod
     def from_json(cls, data: dict[str, object]) -> Erratum:
-        """The erratum back from :meth:`to_json`."""
-        return cls(**{k: data.get(k) for k in cls.__dataclass_fields__})
+        """The erratum back from :meth:`to_json` (an older record without the counting fields reads them as
+        empty)."""
+        defaults = {"transcription": "", "inherits": "", "reading": ""}
+        return cls(**{k: data.get(k, defaults.get(k)) for k in cls.__dataclass_fields__})
+
+
+def erratum_kind(record: Mapping[str, object]) -> str:
+    """How an erratum (its :meth:`Erratum.to_json` record) counts: ``"inconsistency"`` when the printed equation
+    holds under another reading, ``"inherited"`` when it repeats another equation's error, else ``"erratum"``."""
+    if record.get("reading"):
+        return "inconsistency"
+    if record.get("inherits"):
+        return "inherited"
+    return "erratum"
+
+
+def errata_counts(records: Sequence[Mapping[str, object]]) -> dict[str, int]:
+    """The errata of a check counted honestly: ``{"refuted": printed equations refuted, "distinct": errors of
+    their own, "inherited": repeats of one of those, "inconsistency": equations that hold under another reading}``."""
+    kinds = [erratum_kind(r) for r in records]
+    return {"refuted": len(kinds), "distinct": kinds.count("erratum"), "inherited": kinds.count("inherited"),
+            "inconsistency": kinds.count("inconsistency")}
+
+
+def errata_phrase(records: Sequence[Mapping[str, object]]) -> str:
+    """The counts of :func:`errata_counts` as a phrase, e.g. ``"8 distinct, 2 repeating one of them, 2 holding under
+    another reading"`` (empty for no errata); the dots lost in the source text are never counted."""
+    n = errata_counts(records)
+    if not n["refuted"]:
+        return ""
+    parts = [f"{n['distinct']} distinct"]
+    if n["inherited"]:
+        parts.append(f"{n['inherited']} repeating one of them")
+    if n["inconsistency"]:
+        parts.append(f"{n['inconsistency']} holding under another reading")
+    return ", ".join(parts)
+
+
+def erratum_text(record: Mapping[str, object]) -> str:
+    """What is wrong with a printed equation (its :meth:`Erratum.to_json` record), in one text: the note, then
+    whose error it repeats or the reading under which it holds, then what the transcription restored from the
+    source text (marked as such: no error of the paper)."""
+    parts = [str(record.get("note") or "")]
+    if record.get("inherits"):
+        parts.append(f"repeats the error of Eq. {record['inherits']} (counted there)")
+    if record.get("reading"):
+        parts.append(f"holds under another reading, so an inconsistency and not an erratum: {record['reading']}")
+    if record.get("transcription"):
+        parts.append(f"source text, not an error of the paper: {record['transcription']}")
+    return "; ".join(p for p in parts if p)

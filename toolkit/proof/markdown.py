@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from toolkit.proof.claims import ClaimResult, Erratum, Status
+from toolkit.proof.claims import ClaimResult, Erratum, Status, erratum_text
 from toolkit.proof.document import Claim, Proof
 
 _MARK = {
@@ -121,6 +121,13 @@ def _printed_block(proof: Proof, claim: Claim, res: ClaimResult | None) -> list[
         out.append(_display(_tex(claim.correction if claim.correction is not None else claim.rhs)))
     if claim.note:
         out.append(f"*{claim.note}*")
+    if claim.inherits:
+        out.append(f"*A repeat of the error of Eq. {claim.inherits} (counted there).*")
+    if claim.reading:
+        out.append(f"*Holds under another reading, so an inconsistency between readings and not an erratum: "
+                   f"{claim.reading}.*")
+    if claim.transcription:
+        out.append(f"*Source text, not an error of the paper: {claim.transcription}.*")
     return out
 
 
@@ -148,7 +155,7 @@ def errata_table(errata: list[Erratum]) -> str:
         printed = e.as_printed_latex or e.printed_latex
         derived = e.derived_paper_latex or e.derived_latex
         rows.append(f"| {e.equation} | {_cell(printed)} | {_cell(derived)} | {_cell(e.residual_latex)} | "
-                    f"{e.note} |".replace("\n", " "))
+                    f"{erratum_text(e.to_json())} |".replace("\n", " "))
     return "\n".join(rows)
 
 

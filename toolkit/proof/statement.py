@@ -149,7 +149,7 @@ _PROOF_KEYS = {"title", "paper_section", "site", "declarations", "assumptions", 
                "blocks", "claims"}
 _CLAIM_KEYS = {"kind", "id", "label", "expect", "file", "line", "error", "changed", "region", "lhs", "rhs", "sign",
                "states", "V", "dynamics", "correction", "equation", "note", "as_printed", "notation", "ranges",
-               "union"}
+               "union", "transcription", "inherits", "reading"}
 
 
 @dataclass(frozen=True)
@@ -363,6 +363,8 @@ def _replay_claim(pf: Proof, built: list, entry: object, where: str, changed: di
                                    correction=None if correction is None else _row(built, correction, where),
                                    note=_field(entry, "note", str, where, optional=True) or "", id=cid,
                                    as_printed=_field(entry, "as_printed", str, where, optional=True),
-                                   notation=notation, example_ranges=example)
+                                   notation=notation, example_ranges=example,
+                                   **{k: _field(entry, k, str, where, optional=True) or ""
+                                      for k in ("transcription", "inherits", "reading")})
     if note is not None:
         changed[claim.id] = note

@@ -24,6 +24,7 @@ import numpy as np
 from markupsafe import Markup
 
 from toolkit.core.errors import ToolkitValueError
+from toolkit.proof.claims import errata_counts, errata_phrase, erratum_kind
 from toolkit.report import summary
 
 # The names of the formatting and of the runs' sections are importable from here too (``toolkit.report.render.X``,
@@ -69,9 +70,9 @@ def _erratum_formulas(e: Mapping[str, Any]) -> dict[str, list[tuple[str, float]]
     notation and the residual, a column vector row by row; the SymPy transcription only when the paper's own form is
     not given (otherwise it is shown as LaTeX source)."""
     def rows(latex: object) -> list[tuple[str, float]]:
-        return [(x, 16.0) for x in _erratum_rows(str(latex))] if latex else []
+        return [(x, 12.0) for x in _erratum_rows(str(latex))] if latex else []
 
-    return {"printed": [] if e.get("as_printed_latex") else [(str(e.get("printed_latex", "")), 15.0)],
+    return {"printed": [] if e.get("as_printed_latex") else [(str(e.get("printed_latex", "")), 12.0)],
             "as_printed": rows(e.get("as_printed_latex")),
             "derived_rows": rows(e.get("derived_paper_latex") or e.get("derived_latex", "")),
             "residual_rows": rows(e.get("residual_latex"))}
@@ -107,7 +108,9 @@ def _check_context(check: Mapping[str, Any]) -> dict[str, Any]:
     for e, d in zip(check.get("errata") or [], drawn, strict=True):
         point = e.get("counterexample")
         shown = {key: [_math_of(rendered[item]) for item in items] for key, items in d.items()}
-        errata.append({"equation": e.get("equation"), "note": e.get("note"),
+        errata.append({"equation": e.get("equation"), "note": e.get("note"), "kind": erratum_kind(e),
+                       "inherits": e.get("inherits") or "", "reading": e.get("reading") or "",
+                       "transcription": e.get("transcription") or "",
                        "file": Path(str(e.get("file", ""))).name,
                        "counterexample": ", ".join(f"{k} = {_num(v)}" for k, v in dict(point).items()) if point
                        else None,
@@ -185,19 +188,36 @@ def _erratum_rows(latex: str) -> list[str]:
 
 
 def _passed_line(check: Mapping[str, Any] | None) -> str | None:
+    """The proof check in one sentence: the toolkit's own claims and the paper's printed equations told apart, and
+    the errata counted as distinct errors, repeats of one of them and inconsistencies between readings."""
     if check is None:
         return None
     claims = list(check.get("claims") or [])
     own = [c for c in claims if c.get("own", True)]
-    n_err = len(check.get("errata") or [])
+    printed = [c for c in claims if not c.get("own", True)]
+    errata = list(check.get("errata") or [])
+    n = errata_counts(errata)
     bad = [c for c in claims if c.get("status") != c.get("expected", c.get("status"))
            and not (c.get("status") == "erratum" and not c.get("own", True))]
+    paper = (f"the {len(printed)} that check an equation printed in the paper: "
+             f"{sum(c.get('status') == 'verified' for c in printed)} verified and {n['refuted']} refuted"
+             + (f" ({errata_phrase(errata)}; the dots lost in the recovered text are restored, not counted)"
+                if errata else ""))
     if check.get("ok"):
-        return (f"The proof check passed: all {len(own)} of our own claims hold as expected (verified, or refuted "
-                f"where the paper's printed form is shown to fail), and the paper has {n_err} "
-                f"errat{'um' if n_err == 1 else 'a'}: printed equations the derivation contradicts.")
-    return (f"The proof check FAILED: {len(bad)} of {len(claims)} claims did not end as expected; the paper has "
-            f"{n_err} errata.")
+        return (f"The proof check passed. Of its {len(claims)} claims, the {len(own)} that are the toolkit's own "
+                f"derivation steps hold as expected (verified, or refuted where a printed form is shown to fail); "
+                f"of {paper}.")
+    return (f"The proof check FAILED: {len(bad)} of {len(claims)} claims did not end as expected; of {paper}.")
+
+
+def _placement(sc: Mapping[str, Any]) -> dict[str, Any]:
+    """Where a scenario's figures go: the paper's figures in its section and the others (figures the paper does not
+    have, the run played) in Appendix E; a scenario without any of the paper's figures (a user's own) keeps them all
+    in its section."""
+    paper = [f for f in sc["figures"] if f["paper_figure"]]
+    if not paper:
+        return {"main": list(sc["figures"]), "further": [], "animation_main": True}
+    return {"main": paper, "further": [f for f in sc["figures"] if not f["paper_figure"]], "animation_main": False}
 
 
 def _toc(scenarios: Sequence[Mapping[str, Any]], variants: Sequence[Mapping[str, Any]], has_check: bool,
@@ -208,25 +228,31 @@ def _toc(scenarios: Sequence[Mapping[str, Any]], variants: Sequence[Mapping[str,
     for sc in scenarios:
         children = [{"href": f"{sc['anchor']}-table3", "title": "Table 3 and wheel-speed extremes"}]
         children += [{"href": f"{sc['anchor']}-tradeoff", "title": "Trade-off against BC"}] if sc["trade"] else []
+        place = _placement(sc)
         children += [{"href": f"{sc['anchor']}-{f['key']}",
                       "title": (f"Paper {f['paper_figure']}: " if f["paper_figure"] else "") + f["caption"]}
-                     for f in sc["figures"]]
-        if sc.get("animation"):
+                     for f in place["main"]]
+        if sc.get("animation") and place["animation_main"]:
             children.append({"href": f"{sc['anchor']}-animation", "title": "The run played (still frames in print)"})
         out.append({"href": sc["anchor"], "title": f"Scenario {sc['name']}", "children": children})
-    for v in variants:
-        out.append({"href": v["anchor"], "title": f"Variant {v['name']} (of {v['base']})", "children": []})
     out.append({"href": "realism", "title": "Realism: actuator limits", "children": []})
     if has_check:
         out.append({"href": "proof", "title": "Proof check and errata (summary)", "children": []})
-    out.append({"href": "method", "title": "Method: how the numbers were obtained", "children": []})
     appendix = []
     if has_check:
         appendix += [{"href": "claims", "title": "A. Every claim and its verdict"},
                      {"href": "errata", "title": "B. Errata of the paper, in full"}]
     appendix.append({"href": "metrics", "title": "C. All metrics"})
+    if variants:
+        appendix.append({"href": "variants", "title": "D. Variants: " + ", ".join(v["name"] for v in variants)})
+    # the figures the paper does not have, and each run played (still frames in print), out of the main text
+    if any(_placement(sc)["further"] or (sc.get("animation") and not _placement(sc)["animation_main"])
+           for sc in scenarios):
+        appendix.append({"href": "further-figures", "title": "E. Further figures: not in the paper, and the runs "
+                                                              "played"})
     appendix += [{"href": f"extra-{k}", "title": x.title} for k, x in enumerate(extra, start=1)]
     appendix += [{"href": "assumptions", "title": "Assumptions (every value and its source)"},
+                 {"href": "method", "title": "Method: how the numbers were obtained"},
                  {"href": "provenance", "title": "Provenance"}]
     out.append({"href": "appendices", "title": "Appendices", "children": appendix})
     return out
@@ -382,7 +408,9 @@ def render_html(inputs: ReportInputs, sections: RunSections | None = None) -> st
         "findings": findings,
         "tally": summary.tally(findings) if findings else None,
         "passed_line": passed_line,
+        "errata_phrase": errata_phrase(inputs.check.get("errata") or []) if inputs.check is not None else "",
         "realism": _realism(present, texts),
+        "placement": {sc["anchor"]: _placement(sc) for sc in scenarios},
         "toc": _toc(scenarios, variants, check is not None, inputs.extra_sections, summary_title),
         "has_summary": summary_title is not None,
         "check": check,

@@ -54,6 +54,13 @@ class Claim:
     notation: tuple = ()
     #: Ranges (symbol, (lo, hi)) for this claim's erratum example, over the proof's :meth:`Proof.example_ranges`.
     ranges: tuple = ()
+    #: For a printed-equation check, how an erratum is counted (display only: the verdict never reads them):
+    #: what the transcription restored from the source text (dots lost in recovering it: no error of the paper),
+    #: the equation whose error this one repeats (an erratum inherited, counted once, at its origin), and the
+    #: reading under which the printed equation holds (an inconsistency between readings, not an erratum).
+    transcription: str = ""
+    inherits: str = ""
+    reading: str = ""
 
 
 _KINDS = ("verified", "refuted")

@@ -275,7 +275,8 @@ class Claims(ProofBase):
     def printed(self, equation: str, printed: sp.Basic, derived: sp.Basic, *, label: str | None = None,
                 correction: sp.Basic | None = None, note: str = "", id: str | None = None,
                 as_printed: str | None = None, notation: Mapping | None = None,
-                example_ranges: Mapping | None = None) -> Claim:
+                example_ranges: Mapping | None = None, transcription: str = "", inherits: str = "",
+                reading: str = "") -> Claim:
         """Check the paper's printed ``equation`` (transcribed as ``printed``) against the derivation.
 
         Ends ``verified`` or ``erratum`` (a finding, not a failure).  ``correction`` is the minimal edit of the
@@ -286,10 +287,23 @@ class Claims(ProofBase):
         symbol) for display only, on top of the proof's :meth:`notation`: the verdict is computed on the
         unsubstituted expressions.  ``example_ranges`` overrides the proof's :meth:`example_ranges` for this
         claim's example point (a case study at another scale, say).
+
+        How an erratum is counted (display only; the verdict never reads these): ``transcription`` says what the
+        transcription restored from the source text (dots lost in recovering it from the PDF), which is no error
+        of the paper and is shown apart from ``note``; ``inherits`` names the equation (``"(12)"``) whose error this
+        one repeats, so it is counted once, at its origin; ``reading`` states the reading under which the printed
+        equation holds (a convention the paper uses elsewhere): the finding is then an inconsistency between the
+        paper's readings, not an erratum.
         """
         file, line = _caller()
         if as_printed is not None and not isinstance(as_printed, str):
             raise ProofError("as_printed must be a LaTeX string", file, line)
+        for name, text in (("transcription", transcription), ("inherits", inherits), ("reading", reading)):
+            if not isinstance(text, str):
+                raise ProofError(f"{name} must be a string, not {type(text).__name__}", file, line)
+        if inherits and reading:
+            raise ProofError("an erratum either inherits another's error or holds under another reading, not both",
+                             file, line)
         try:
             pairs = tuple(self._notation_pairs(notation or {}))
             ranges = tuple(self._ranges(example_ranges or {}).items())
@@ -298,7 +312,8 @@ class Claims(ProofBase):
         return self._claim(file, line, label=label or f"Eq. {equation} as printed", kind="printed",
                            lhs=_sym(printed), rhs=_sym(derived), equation=equation,
                            correction=None if correction is None else _sym(correction), note=note, own=False,
-                           id=id, as_printed=as_printed, notation=pairs, ranges=ranges)
+                           id=id, as_printed=as_printed, notation=pairs, ranges=ranges,
+                           transcription=transcription, inherits=inherits, reading=reading)
 
     # ------------------------------------------------------------------ display in the paper's notation
     def _resolve(self, key: object) -> sp.Expr:

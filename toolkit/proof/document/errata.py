@@ -43,7 +43,8 @@ class Errata(ProofBase):
         return Erratum(claim.equation or "", str(claim.lhs), str(derived), sp.latex(claim.lhs), sp.latex(derived),
                        claim.note, claim.file, res.counterexample, as_printed_latex=claim.as_printed,
                        derived_paper_latex=sp.latex(self.paper_form(derived, claim)), residual=res_str,
-                       residual_latex=res_tex, example=example)
+                       residual_latex=res_tex, example=example, transcription=claim.transcription,
+                       inherits=claim.inherits, reading=claim.reading)
 
     # ------------------------------------------------------------------ example points of errata
     def _candidates(self, var: kernel.Variable, angle: bool, claim: Claim) -> list[sp.Expr]:
