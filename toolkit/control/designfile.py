@@ -90,6 +90,7 @@ def design_data(design: Design) -> dict[str, Any]:
         "lyapunov": None if design.lyapunov_function is None else [
             ref(design.lyapunov_function[0], "the Lyapunov function", design.lyapunov_function[1]),
             _where(design.lyapunov_function[1])],
+        "requires": [[ref(r.expr, "a requirement", r.where), r.reason, _where(r.where)] for r in design.requirements],
         "table": enc.table(),
     }
 

@@ -15,7 +15,11 @@ it, in this order of thought:
   of :mod:`toolkit.fuzzy` evaluated on expressions);
 * the **law**: SymPy expressions for :math:`(v_f, \\omega_f)`;
 * optionally what it **reports** (``omega_d``, ``k1``, ``k2``, ``k3``), its Lyapunov function (the ``V2``
-  column), and claims, through a :class:`toolkit.proof.Proof` in the same file (``fabc check FILE``).
+  column), and claims, through a :class:`toolkit.proof.Proof` in the same file (``fabc check FILE``);
+* optionally its **domain** (:meth:`Design.requires`): expressions of the reference's inputs
+  (:data:`REFERENCE_INPUTS`) that must stay > 0 for the law to be defined (Das et al. divide by ``l``:
+  ``d.requires(l, "divides by l")``).  Stored as data; ``fabc benchmark`` evaluates them on a scenario's reference
+  before it runs the law, and a scenario where one fails is one the law is not applicable to.
 
 The heading error :math:`\\hat e_\\theta = \\theta^d - \\theta_f` (Eq. 10) is measured against the design's state
 named ``theta_d``; a design that declares none is compared against the leader's heading (:math:`\\theta^d =
@@ -83,6 +87,10 @@ INPUTS: dict[str, tuple[sp.Symbol, str]] = {
     "c": (_V.c, "distance of the controlled point ahead of the axle (Eq. 1), length"),
     "T": (T, "the controller's sample time, s"),
 }
+#: The inputs a domain requirement (:meth:`Design.requires`) may read: those known from the scenario's reference
+#: alone, before any run (the leader's commands and pose, the formation's l, alpha and their rates, c, T).
+REFERENCE_INPUTS: tuple[str, ...] = ("v_l", "omega_l", "l", "ldot", "alpha", "alphadot", "x_l", "y_l", "theta_l",
+                                     "c", "T")
 #: The optional columns a design may report (beside the commands, which every design gives).
 REPORTED: dict[str, str] = {
     "omega_d": "desired angular velocity, rad/s",
@@ -169,6 +177,18 @@ class Binding:
     where: Where
 
 
+@dataclass(frozen=True)
+class Requirement:
+    """A condition under which a design's law is defined: ``expr > 0`` at every sample of the reference
+    (:meth:`Design.requires`)."""
+
+    expr: sp.Expr
+    """An expression of :data:`REFERENCE_INPUTS` only."""
+    reason: str
+    """Why the law needs it, e.g. ``"the law divides by l"``."""
+    where: Where
+
+
 @dataclass(eq=False)  # compared and hashed by identity: a design is loaded once per file (load_design)
 class Design:
     """A follower controller declared by a design file (see the module docstring).
@@ -192,6 +212,8 @@ class Design:
     rates: dict[str, tuple[sp.Expr, Where]] = field(default_factory=dict)
     reported: dict[str, tuple[sp.Expr, Where]] = field(default_factory=dict)
     lyapunov_function: tuple[sp.Expr, Where] | None = None
+    requirements: list[Requirement] = field(default_factory=list)
+    """The law's domain: each must be > 0 on the reference (:meth:`requires`)."""
 
     def __post_init__(self) -> None:
         if not (isinstance(self.name, str) and _DESIGN_NAME.fullmatch(self.name)):
@@ -325,6 +347,28 @@ class Design:
         """The design's Lyapunov function, reported as the ``V2`` column."""
         where = _caller()
         self.lyapunov_function = (self._expr(expr, where, "the Lyapunov function"), where)
+
+    def requires(self, expr: object, reason: str) -> None:
+        """Declare that the law is defined only where ``expr > 0``, ``expr`` an expression of the reference's inputs
+        (:data:`REFERENCE_INPUTS`, declared with :meth:`inputs`); ``reason`` says why (``"divides by l"``).
+
+        Nothing here runs: the expression is data, evaluated numerically by ``fabc benchmark`` on each scenario's
+        reference signals (:func:`toolkit.benchmark.suite.applicability`) before the law is run; a scenario where
+        it is not > 0 at some sample is one the law is *not applicable* to.
+        """
+        where = _caller()
+        e = self._expr(expr, where, "a requirement")
+        _check_text(reason, f"{where}: requires: reason")
+        allowed = {INPUTS[n][0]: n for n in REFERENCE_INPUTS}
+        for s in sorted(e.free_symbols, key=lambda s: s.name):
+            if s not in allowed:
+                raise DesignError(f"{where}: requires({e}): uses {s.name}; a requirement is evaluated on the "
+                                  f"reference before any run, so it may read only {', '.join(REFERENCE_INPUTS)} "
+                                  "(declared with d.inputs)")
+            if allowed[s] not in self.used_inputs:
+                raise DesignError(f"{where}: requires({e}): the input {allowed[s]} is not declared: add it to "
+                                  "d.inputs(...)")
+        self.requirements.append(Requirement(e, reason, where))
 
     # ---- checks ------------------------------------------------------------------------------------------------
     def _new_name(self, name: str, where: Where) -> None:
@@ -679,6 +723,11 @@ def design_from_data(data: dict, built: Sequence[Any], path: Path, remote: Calla
             raise DesignError(f"{path}: the design's data is malformed (the Lyapunov function)")
         with replaying_at(_site(lyap[1], "the Lyapunov function", path)):
             d.lyapunov(row(lyap[0], "the Lyapunov function"))
+    for entry in data.get("requires", []) if isinstance(data.get("requires", []), list) else [None]:
+        if not isinstance(entry, list) or len(entry) != 3:
+            raise DesignError(f"{path}: the design's data is malformed (requires)")
+        with replaying_at(_site(entry[2], "a requirement", path)):
+            d.requires(row(entry[0], "a requirement"), text(entry[1], "a requirement's reason"))
     for n, sym in d.used_inputs.items():  # the inputs are the documented symbols, not look-alikes
         if sym is not INPUTS[n][0]:
             raise DesignError(f"{path}: the design's input {n} is not the documented symbol")

@@ -40,6 +40,9 @@ v_l, w_l, l_d, ldot_d, psi_d, psidot_d, c = d.inputs("v_l", "omega_l", "l", "ldo
 a1 = d.parameter("a1", unit="1/s", low=0, high=1e3, default=2.0)
 a2 = d.parameter("a2", unit="1/s", low=0, high=1e3, default=2.0)
 cos_min = d.parameter("cos_min", unit="1", low=0, high=1, default=0.1)
+# the domain: the l-psi model divides by l (the bearing psi is undefined at l = 0), so a formation whose desired
+# separation reaches 0 or changes sign is one this law is not applicable to (fabc benchmark: "n/a")
+d.requires(l_d, "the l-psi model divides by l (the bearing is undefined at l = 0)")
 
 
 def geometry(x_l, y_l, th_l, x_f, y_f, th_f, c):
