@@ -38,6 +38,7 @@ the summary is the mean rank over the scenarios where the metric was ranked.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -54,26 +55,68 @@ if TYPE_CHECKING:  # the CLI reads this module's constants when it builds its pa
     from toolkit.sim.results import SimulationResult
     from toolkit.sim.scenario import Scenario
 
-__all__ = ["BENCHMARK_SCENARIOS", "DEFAULT_CONTROLLERS", "HIGHER_IS_BETTER", "METRICS", "RANK_ABS_TOLERANCE",
-           "RANK_REL_TOLERANCE", "BenchmarkResult", "Cell", "benchmark_scenario", "cell_metrics", "rank",
-           "run_benchmark", "run_cell", "tolerance"]
+__all__ = [
+    "BENCHMARK_SCENARIOS",
+    "DEFAULT_CONTROLLERS",
+    "FAMILIES",
+    "HIGHER_IS_BETTER",
+    "METRICS",
+    "RANK_ABS_TOLERANCE",
+    "RANK_REL_TOLERANCE",
+    "REFERENCE_RULES",
+    "BenchmarkResult",
+    "Cell",
+    "ReferenceCheck",
+    "TunedController",
+    "TuningProtocol",
+    "applicability",
+    "benchmark_scenario",
+    "cell_metrics",
+    "family_means",
+    "rank",
+    "reference_check",
+    "reference_run",
+    "rule_samples",
+    "run_benchmark",
+    "run_cell",
+    "tolerance",
+    "tune_controllers",
+]
 
 #: The shipped benchmark scenarios (``toolkit/scenarios/benchmark/<name>.toml``), in the report's order.
 BENCHMARK_SCENARIOS: Final = ("case_a", "case_b", "circle", "s_curve", "shape_switch", "stop_reverse",
                               "obstacle_passage")
 #: The controllers ``fabc benchmark`` runs by default: the paper's two and the three baselines (package designs).
 DEFAULT_CONTROLLERS: Final = ("bc", "fabc", "bounded_bc", "kanayama", "das")
+#: The validators' counts that the reference itself can incur (:func:`reference_check`): each has a ``*_charged``
+#: twin, the count at the samples where the reference does not break that rule, which is what is ranked.
+REFERENCE_RULES: Final = ("collisions", "obstacle_violations", "arena_exits")
 #: Every metric of a cell, in the report's order.
 METRICS: Final = (*(f"{m}_{e}" for m in ("iae", "ise", "itae") for e in ("e_x", "e_y", "e_theta")),
     "settling_time_s", "peak_wheel_rad_s", "rms_wheel_rad_s", "time_over_limit_pct", "effort_v", "effort_omega",
     "total_variation_omega", "final_position_error", "min_inter_robot_distance", "min_obstacle_clearance",
-    "collisions", "obstacle_violations", "actuator_violations", "arena_exits", "step_time_ns")
+    "collisions", "obstacle_violations", "actuator_violations", "arena_exits",
+    *(f"{r}_charged" for r in REFERENCE_RULES), "step_time_ns")
+#: The metric families: the overall rank is the mean over the families of each family's mean rank, so that the nine
+#: correlated tracking integrals weigh as much as the one settling time (each family the same).
+FAMILIES: Final[Mapping[str, tuple[str, ...]]] = {
+    "tracking": (*(f"{m}_{e}" for m in ("iae", "ise", "itae") for e in ("e_x", "e_y", "e_theta")),
+                 "final_position_error"),
+    "transient": ("settling_time_s",),
+    "actuation": ("peak_wheel_rad_s", "rms_wheel_rad_s", "time_over_limit_pct", "effort_v", "effort_omega",
+                  "total_variation_omega"),
+    "safety": ("min_inter_robot_distance", "min_obstacle_clearance", "actuator_violations",
+               *(f"{r}_charged" for r in REFERENCE_RULES)),
+}
+#: Each ranked metric's family.
+FAMILY_OF: Final[Mapping[str, str]] = {m: f for f, ms in FAMILIES.items() for m in ms}
 #: The metrics where a larger value is better; for every other one, smaller is better.
 HIGHER_IS_BETTER: Final = frozenset({"min_inter_robot_distance", "min_obstacle_clearance"})
 #: Metrics whose ``None`` in a run that did not fail means the worst value: a settling time of ``None`` never settled.
 NONE_IS_WORST: Final = frozenset({"settling_time_s"})
-#: Metrics not ranked: the compute time depends on the machine's load, not on the controller alone.
-NOT_RANKED: Final = frozenset({"step_time_ns"})
+#: Metrics not ranked: the compute time depends on the machine's load, not on the controller alone; the validators'
+#: whole counts of :data:`REFERENCE_RULES` hold the reference's own violations (their ``*_charged`` parts are ranked).
+NOT_RANKED: Final = frozenset({"step_time_ns", *REFERENCE_RULES})
 #: Two values of a metric within this fraction of the larger magnitude share a rank: closer than that is no
 #: difference a controller makes (the integrals' quadrature, a clearance's sampling), so it is not ranked.
 RANK_REL_TOLERANCE: Final = 0.01
@@ -81,6 +124,7 @@ RANK_REL_TOLERANCE: Final = 0.01
 #: differs by a whole event, a time over the limit by 0.1 % of the samples, a settling time by 0.01 s.
 RANK_ABS_TOLERANCE: Final[Mapping[str, float]] = {
     "collisions": 0.5, "obstacle_violations": 0.5, "actuator_violations": 0.5, "arena_exits": 0.5,
+    **{f"{r}_charged": 0.5 for r in REFERENCE_RULES},
     "time_over_limit_pct": 0.1, "settling_time_s": 0.01}
 
 
@@ -117,29 +161,186 @@ def resolve_scenario(name_or_path: str) -> Scenario:
     return load_scenario(path)
 
 
+#: A cell's status: it ran; the run failed; the law is not defined on the scenario (:func:`applicability`).
+STATUSES: Final = ("ok", "failed", "not_applicable")
+
+
 @dataclass(frozen=True)
 class Cell:
-    """One controller on one scenario: the run (``None`` if it failed), its metrics and validators."""
+    """One controller on one scenario: the run (``None`` if it failed or was not applicable), its metrics and
+    validators, and the parameter values it ran with."""
 
     scenario: str
     controller: str
     status: str
-    """``"ok"`` or ``"failed"``."""
+    """One of :data:`STATUSES`: ``"ok"``, ``"failed"`` (the run diverged, a value was not finite) or
+    ``"not_applicable"`` (a domain requirement of the design fails on the scenario's reference: not run)."""
     reason: str
     metrics: dict[str, float | None]
     result: SimulationResult | None = field(default=None, repr=False)
     engine: str = ""
+    values: dict[str, float] = field(default_factory=dict)
+    """The design's parameter values in this run (by name)."""
+
+    def __post_init__(self) -> None:
+        if self.status not in STATUSES:
+            raise ToolkitValueError(f"Cell.status: {self.status!r}; allowed: {', '.join(STATUSES)}")
 
     def to_json(self) -> dict[str, Any]:
-        return {"status": self.status, "reason": self.reason, "engine": self.engine, **self.metrics}
+        return {"status": self.status, "reason": self.reason, "engine": self.engine, **self.metrics,
+                "values": dict(self.values)}
+
+
+# ---- the reference itself: its violations, and where a law is defined -------------------------------------------
+def reference_run(scenario: Scenario) -> SimulationResult:
+    """The reference as a run: the leader, and each follower exactly at its desired point (Eq. 2, with the scenario's
+    ``l(t)``, ``alpha(t)`` and obstacle shaping) with the leader's heading (the formation moving rigidly), at the
+    scenario's sample times; ``v``, ``omega`` zero (no command: the actuator rule is the controller's alone)."""
+    from toolkit.sim.obstacles import desired_points
+    from toolkit.sim.reference import run_reference
+    from toolkit.sim.results import SimulationResult, Trace
+
+    ref = run_reference(scenario)
+    t, sig, lead = np.asarray(ref.times, float), ref.signals, np.asarray(ref.leader, float)
+    zero = np.zeros_like(t)
+    leader = Trace({"x": lead[:, 0], "y": lead[:, 1], "theta": lead[:, 2], "v": np.broadcast_to(sig.v(t), t.shape),
+                    "omega": np.broadcast_to(sig.omega(t), t.shape)})
+    followers = []
+    for i in range(len(scenario.followers)):
+        l = np.broadcast_to(np.asarray(sig.l[i](t), float), t.shape)
+        alpha = np.broadcast_to(np.asarray(sig.alpha[i](t), float), t.shape)
+        p = desired_points(scenario, lead, l, alpha)
+        followers.append(Trace({"x": p[:, 0], "y": p[:, 1], "theta": lead[:, 2], "v": zero, "omega": zero}))
+    return SimulationResult(t, leader, tuple(followers), {"scenario": scenario.name, "controller": "reference"})
+
+
+def rule_samples(result: SimulationResult, scenario: Scenario) -> dict[str, np.ndarray | None]:
+    """Per rule of :data:`REFERENCE_RULES`, the violations of ``result`` as booleans of shape (samples, items):
+    robot pairs for collisions, robots for the obstacles and the arena; ``None`` where the rule has nothing to check.
+
+    The same geometry as :func:`toolkit.sim.validators.validate_run` (its counts are these arrays' sums), kept per
+    sample so that a run's violations can be set against the reference's at the same samples."""
+    from toolkit.sim.validators import axle_centres, robot_radius, separation
+
+    rad = robot_radius(scenario)
+    p = axle_centres(result, scenario.robot.c)
+    n = p.shape[1]
+    out: dict[str, np.ndarray | None] = dict.fromkeys(REFERENCE_RULES)
+    if n > 1:
+        i, j = np.triu_indices(n, 1)
+        out["collisions"] = np.hypot(p[:, i, 0] - p[:, j, 0], p[:, i, 1] - p[:, j, 1]) < separation(scenario)
+    if scenario.obstacles:
+        centres = np.array([[o.x, o.y] for o in scenario.obstacles])
+        radii = np.array([o.radius for o in scenario.obstacles])
+        edge = (np.hypot(p[:, :, None, 0] - centres[None, None, :, 0], p[:, :, None, 1] - centres[None, None, :, 1])
+                - radii - rad)
+        out["obstacle_violations"] = (edge < scenario.safety.clearance).any(axis=2)
+    if scenario.arena is not None:
+        (x0, x1), (y0, y1) = scenario.arena.x, scenario.arena.y
+        out["arena_exits"] = ((p[:, :, 0] - rad < x0) | (p[:, :, 0] + rad > x1) | (p[:, :, 1] - rad < y0)
+                              | (p[:, :, 1] + rad > y1))
+    return out
+
+
+@dataclass(frozen=True)
+class ReferenceCheck:
+    """The validators of the reference itself (:func:`reference_run`): what the scenario asks of every controller.
+
+    ``counts``: per rule of :data:`REFERENCE_RULES`, the reference's count (``None``: nothing to check);
+    ``samples``: per rule, the samples where the reference breaks it (booleans, ``None``: nothing to check), at
+    which no controller is charged for that rule; ``first_time_s``: the first such sample per rule."""
+
+    scenario: str
+    counts: dict[str, int | None]
+    first_time_s: dict[str, float | None]
+    min_inter_robot_distance: float | None
+    min_obstacle_clearance: float | None
+    samples: dict[str, np.ndarray | None] = field(default_factory=dict, repr=False)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"counts": dict(self.counts), "first_time_s": dict(self.first_time_s),
+                "samples_in_violation": {r: None if m is None else int(m.sum()) for r, m in self.samples.items()},
+                "min_inter_robot_distance": self.min_inter_robot_distance,
+                "min_obstacle_clearance": self.min_obstacle_clearance}
+
+
+def reference_check(scenario: Scenario) -> ReferenceCheck:
+    """The reference's own violations (:func:`reference_run`, :func:`toolkit.sim.validators.validate_run`)."""
+    from toolkit.sim.validators import validate_run
+
+    run = reference_run(scenario)
+    validation = validate_run(run, scenario)
+    bad = rule_samples(run, scenario)
+    counts: dict[str, int | None] = {}
+    first: dict[str, float | None] = {}
+    for rule, v in (("collisions", validation.collision), ("obstacle_violations", validation.obstacle),
+                    ("arena_exits", validation.arena)):
+        counts[rule] = None if v is None else v.count
+        first[rule] = None if v is None else v.first_time_s
+    samples = {r: None if b is None else b.any(axis=1) for r, b in bad.items()}
+    return ReferenceCheck(scenario.name, counts, first, validation.min_inter_robot_distance,
+                          validation.min_obstacle_clearance, samples)
+
+
+def charged_counts(result: SimulationResult, scenario: Scenario,
+                   reference: ReferenceCheck | None = None) -> dict[str, float | None]:
+    """Per rule of :data:`REFERENCE_RULES` (as ``<rule>_charged``), the run's violations (robot- or pair-samples)
+    at the samples where the reference does not break that rule: what the controller is charged with."""
+    reference = reference_check(scenario) if reference is None else reference
+    bad = rule_samples(result, scenario)
+    out: dict[str, float | None] = {}
+    for rule in REFERENCE_RULES:
+        b, ref = bad[rule], reference.samples.get(rule)
+        if b is None:
+            out[f"{rule}_charged"] = None
+            continue
+        clean = np.ones(len(b), bool) if ref is None else ~ref[: len(b)]
+        out[f"{rule}_charged"] = float(b[clean].sum())
+    return out
+
+
+def applicability(scenario: Scenario, design: Any) -> str | None:
+    """Why ``design``'s law is not defined on ``scenario`` (``None``: it is): the first of its declared requirements
+    (:meth:`toolkit.control.design.Design.requires`, ``expr > 0``) that is not > 0 (or not finite) at some sample of
+    some follower's reference.  The requirement is data (a SymPy expression), evaluated here numerically: no code
+    of the design file runs."""
+    import sympy as sp
+
+    from toolkit.control.design import INPUTS
+    from toolkit.sim.reference import run_reference
+
+    requirements = getattr(design, "requirements", ())
+    if not requirements:
+        return None
+    ref = run_reference(scenario)
+    t, sig, lead = np.asarray(ref.times, float), ref.signals, np.asarray(ref.leader, float)
+    for i in range(len(scenario.followers)):
+        values = {"v_l": sig.v(t), "omega_l": sig.omega(t), "l": sig.l[i](t), "ldot": sig.ldot[i](t),
+                  "alpha": sig.alpha[i](t), "alphadot": sig.alphadot[i](t), "x_l": lead[:, 0], "y_l": lead[:, 1],
+                  "theta_l": lead[:, 2], "c": scenario.robot.c, "T": scenario.controller.sample_time}
+        names = list(values)
+        for req in requirements:
+            f = sp.lambdify([INPUTS[n][0] for n in names], req.expr, modules="numpy")
+            with np.errstate(all="ignore"):
+                y = np.broadcast_to(np.asarray(f(*(values[n] for n in names)), float), t.shape)
+            bad = ~(np.isfinite(y) & (y > 0))
+            if bad.any():
+                k = int(np.flatnonzero(bad)[0])
+                least = float(np.nanmin(y)) if np.isfinite(y).any() else math.nan
+                who = f"follower {i + 1}: " if len(scenario.followers) > 1 else ""
+                return (f"{who}{req.expr} > 0 fails at t = {t[k]:.3g} s (least value {least:.3g}); "
+                        f"{design.name}: {req.reason}")
+    return None
 
 
 def _finite_or_none(x: float | None) -> float | None:
     return None if x is None or not math.isfinite(x) else float(x)
 
 
-def cell_metrics(result: SimulationResult, scenario: Scenario) -> dict[str, float | None]:
-    """The metrics of one run (the module docstring), without the compute time."""
+def cell_metrics(result: SimulationResult, scenario: Scenario,
+                 reference: ReferenceCheck | None = None) -> dict[str, float | None]:
+    """The metrics of one run (the module docstring), without the compute time; ``reference``: the scenario's
+    :func:`reference_check` (computed when not given), for the ``*_charged`` counts."""
     from toolkit.runs.evaluation import run_metrics
     from toolkit.sim.validators import commanded_wheel_speeds, validate_run, wheel_speed_limit
 
@@ -175,6 +376,7 @@ def cell_metrics(result: SimulationResult, scenario: Scenario) -> dict[str, floa
     for key, v in (("collisions", validation.collision), ("obstacle_violations", validation.obstacle),
                    ("actuator_violations", validation.actuator), ("arena_exits", validation.arena)):
         out[key] = None if v is None else float(v.count)
+    out.update(charged_counts(result, scenario, reference))
     return {k: _finite_or_none(v) for k, v in out.items()}
 
 
@@ -202,11 +404,16 @@ def _step_time_ns(scenario: Scenario) -> float | None:
     return best / n * 1e9
 
 
-def run_cell(scenario: Scenario, controller: str, *, compile_c: bool = True) -> Cell:
+def run_cell(scenario: Scenario, controller: str, *, compile_c: bool = True,
+             values: Mapping[str, float] | None = None) -> Cell:
     """Simulate ``scenario`` with ``controller`` (``"bc"``, ``"fabc"``, a package design's name or a design file)
-    and measure it; a failure of the run is a failed cell, not an exception."""
+    and measure it; a failure of the run is a failed cell, not an exception.
+
+    ``values``: parameter values by name (a tune's, :func:`toolkit.analysis.tune.set_values`) instead of the
+    scenario's.  A design whose declared domain (:func:`applicability`) fails on the scenario's reference is not run:
+    its cell is ``"not_applicable"``, with the reason."""
     from toolkit.codegen.c_code import BuildError, CompilerNotFoundError
-    from toolkit.control.design import DesignError
+    from toolkit.control.design import DesignError, load_design
     from toolkit.sim.fastsim import CompiledPathUnavailableError, simulate_compiled
     from toolkit.sim.scenario import ScenarioError
     from toolkit.sim.simulation import design_scenario, simulate
@@ -214,8 +421,17 @@ def run_cell(scenario: Scenario, controller: str, *, compile_c: bool = True) -> 
     label = controller_label(controller)
     try:
         sc = design_scenario(scenario.with_controller(controller))
+        if values:
+            from toolkit.analysis.tune import set_values
+
+            sc = set_values(sc, values)
+        design = load_design(sc.controller.file)
+        used = design.values(sc.controller.named_values(), str(sc.source_path or sc.name))
     except (ScenarioError, DesignError) as exc:
         return Cell(scenario.name, label, "failed", str(exc), dict.fromkeys(METRICS))
+    undefined = applicability(sc, design)
+    if undefined is not None:
+        return Cell(scenario.name, label, "not_applicable", undefined, dict.fromkeys(METRICS), values=used)
     engine = "compiled"
     try:
         try:
@@ -223,19 +439,21 @@ def run_cell(scenario: Scenario, controller: str, *, compile_c: bool = True) -> 
         except (CompilerNotFoundError, BuildError, CompiledPathUnavailableError):  # no compiler, or [realism]
             result, engine = simulate(sc), "numpy"
     except (ToolkitError, ArithmeticError) as exc:  # divergence, a design's non-finite value, ...
-        return Cell(scenario.name, label, "failed", str(exc), dict.fromkeys(METRICS), engine=engine)
+        return Cell(scenario.name, label, "failed", str(exc), dict.fromkeys(METRICS), engine=engine, values=used)
     try:
         metrics = cell_metrics(result, sc)
     except ToolkitValueError as exc:
-        return Cell(scenario.name, label, "failed", f"metrics: {exc}", dict.fromkeys(METRICS), engine=engine)
+        return Cell(scenario.name, label, "failed", f"metrics: {exc}", dict.fromkeys(METRICS), engine=engine,
+                    values=used)
     metrics["step_time_ns"] = _step_time_ns(sc) if engine == "compiled" and compile_c else None
-    return Cell(scenario.name, label, "ok", "", metrics, result, engine)
+    return Cell(scenario.name, label, "ok", "", metrics, result, engine, used)
 
 
-def _cell_job(scenario: Scenario, controller: str, keep_runs: bool) -> Cell:
-    cell = run_cell(scenario, controller)
+def _cell_job(scenario: Scenario, controller: str, keep_runs: bool,
+              values: Mapping[str, float] | None = None) -> Cell:
+    cell = run_cell(scenario, controller, values=values)
     if not keep_runs:
-        return Cell(cell.scenario, cell.controller, cell.status, cell.reason, cell.metrics, None, cell.engine)
+        return dataclasses.replace(cell, result=None)
     return cell
 
 
@@ -264,25 +482,98 @@ def _better(metric: str, sign: float, w: float, v: float) -> bool:
     return sign * (v - w) > tolerance(metric, v, w)
 
 
+def family_means(ranks: Mapping[str, Mapping[str, Mapping[str, int]]]) -> dict[str, dict[str, float]]:
+    """Per family of :data:`FAMILIES`, each controller's mean rank over every (scenario, metric of the family) where
+    it was ranked: ``{family: {controller: mean rank}}`` (a family nobody was ranked in is left out)."""
+    acc: dict[str, dict[str, list[int]]] = {}
+    for per_metric in ranks.values():
+        for m, by_controller in per_metric.items():
+            family = FAMILY_OF.get(m)
+            if family is None:
+                continue
+            for c, r in by_controller.items():
+                acc.setdefault(family, {}).setdefault(c, []).append(r)
+    return {f: {c: float(np.mean(v)) for c, v in acc[f].items()} for f in FAMILIES if f in acc}
+
+
+@dataclass(frozen=True)
+class TunedController:
+    """One controller's tune on the training scenario (:func:`tune_controllers`).
+
+    ``status``: ``"tuned"``, ``"not_tunable"`` (the design has no run-time parameter to search, or its run is not
+    applicable to the training scenario) or ``"failed"`` (the tune raised); ``before``/``after``: the free
+    parameters' values (``after`` equal to ``before`` unless tuned); ``bounds``: each free parameter's search box."""
+
+    controller: str
+    status: str
+    reason: str
+    before: dict[str, float]
+    after: dict[str, float]
+    bounds: dict[str, tuple[float, float]]
+    objective_before: float | None = None
+    objective_after: float | None = None
+    evaluations: int = 0
+    seconds: float = 0.0
+
+    def to_json(self) -> dict[str, Any]:
+        return {"status": self.status, "reason": self.reason, "before": dict(self.before),
+                "after": dict(self.after), "bounds": {k: list(v) for k, v in self.bounds.items()},
+                "objective_before": self.objective_before, "objective_after": self.objective_after,
+                "evaluations": self.evaluations, "seconds": self.seconds}
+
+
+@dataclass(frozen=True)
+class TuningProtocol:
+    """How every controller was tuned before the benchmark ranked it (``fabc benchmark --tune``): one training
+    scenario, one objective, one budget, one optimiser and one seed for all, the free parameters those
+    :func:`toolkit.analysis.tune.setup` frees by default (FABC's ranges, BC's gains, else every run-time
+    parameter) in boxes a decade either side of the default within the declared range."""
+
+    training_scenario: str
+    objective: str
+    budget: int
+    optimiser: str
+    seed: int
+    controllers: dict[str, TunedController]
+
+    def to_json(self) -> dict[str, Any]:
+        return {"training_scenario": self.training_scenario, "objective": self.objective, "budget": self.budget,
+                "optimiser": self.optimiser, "seed": self.seed,
+                "controllers": {c: t.to_json() for c, t in self.controllers.items()}}
+
+
 @dataclass(frozen=True)
 class BenchmarkResult:
-    """Every cell, by scenario then controller; the scenarios as run; the ranks; the wall time."""
+    """Every cell, by scenario then controller; the scenarios as run; the ranks; the wall time; each scenario's
+    reference check (:func:`reference_check`) and the tuning protocol when the controllers were tuned."""
 
     cells: dict[str, dict[str, Cell]]
     scenarios: dict[str, Scenario]
     ranks: dict[str, dict[str, dict[str, int]]]
     seconds: float
+    references: dict[str, ReferenceCheck] = field(default_factory=dict)
+    tuning: TuningProtocol | None = None
 
     def document(self) -> dict[str, dict[str, dict[str, Any]]]:
         """``benchmark.json``: ``{scenario: {controller: {metric: value}}}``, each controller's entry also holding
-        ``status``, ``reason``, ``engine`` and ``ranks`` (``{metric: rank}``, the ranked metrics only)."""
+        ``status``, ``reason``, ``engine``, ``values`` and ``ranks`` (``{metric: rank}``, the ranked metrics only)."""
         return {s: {c: {**cell.to_json(), "ranks": {m: by[c] for m, by in self.ranks[s].items() if c in by}}
                     for c, cell in row.items()} for s, row in self.cells.items()}
 
     def summary(self) -> dict[str, Any]:
-        """``summary.json``: the mean rank per metric and overall, the wall time, the scenarios' files."""
+        """``summary.json``: the mean rank per metric, per family and overall (the mean over the families), the flat
+        mean over every ranked pair, the not-applicable cells, the reference's own violations, the tuning protocol,
+        the wall time, the scenarios' files."""
         return {"mean_ranks": self.mean_ranks(), "overall_mean_rank": self.overall(), "seconds": self.seconds,
-                "scenarios": {n: str(sc.source_path) if sc.source_path else None for n, sc in self.scenarios.items()}}
+                "scenarios": {n: str(sc.source_path) if sc.source_path else None for n, sc in self.scenarios.items()},
+                "overall_rule": "mean over the metric families of each family's mean rank (each family weighs the "
+                                "same)",
+                "families": {f: list(ms) for f, ms in FAMILIES.items()},
+                "family_mean_ranks": family_means(self.ranks), "flat_mean_rank": self.flat_overall(),
+                "not_applicable": {s: {c: cell.reason for c, cell in row.items() if cell.status == "not_applicable"}
+                                   for s, row in self.cells.items()},
+                "reference": {s: r.to_json() for s, r in self.references.items()},
+                "tuning": None if self.tuning is None else self.tuning.to_json()}
 
     def mean_ranks(self) -> dict[str, dict[str, float]]:
         """Per metric, each controller's mean rank over the scenarios where that metric was ranked."""
@@ -294,7 +585,17 @@ class BenchmarkResult:
         return {m: {c: float(np.mean(v)) for c, v in row.items()} for m, row in acc.items()}
 
     def overall(self) -> dict[str, float]:
-        """Each controller's mean rank over every ranked (scenario, metric)."""
+        """Each controller's overall rank: the mean over the families (:data:`FAMILIES`) of its mean rank in each
+        family where it was ranked, best first."""
+        acc: dict[str, list[float]] = {}
+        for by_controller in family_means(self.ranks).values():
+            for c, r in by_controller.items():
+                acc.setdefault(c, []).append(r)
+        return {c: float(np.mean(v)) for c, v in sorted(acc.items(), key=lambda kv: np.mean(kv[1]))}
+
+    def flat_overall(self) -> dict[str, float]:
+        """Each controller's mean rank over every ranked (scenario, metric), unweighted (the nine tracking integrals
+        count nine times): reported beside :meth:`overall`, not the headline."""
         acc: dict[str, list[int]] = {}
         for per_metric in self.ranks.values():
             for by_controller in per_metric.values():
@@ -303,13 +604,64 @@ class BenchmarkResult:
         return {c: float(np.mean(v)) for c, v in sorted(acc.items(), key=lambda kv: np.mean(kv[1]))}
 
 
+#: ``fabc benchmark --tune``'s defaults: the objective (a tracking integral every design has), a budget small
+#: enough for five controllers in well under a minute, the optimiser and its seed.
+TUNE_OBJECTIVE: Final = "iae_position"
+TUNE_BUDGET: Final = 12
+TUNE_OPTIMISER: Final = "nelder-mead"
+TUNE_SEED: Final = 0
+
+
+def tune_controllers(controllers: Sequence[str], training: Scenario, *, objective: str = TUNE_OBJECTIVE,
+                     budget: int = TUNE_BUDGET, optimiser: str = TUNE_OPTIMISER, seed: int = TUNE_SEED,
+                     workers: int = 1) -> TuningProtocol:
+    """Tune every controller on ``training`` with the same :class:`~toolkit.analysis.tune_spec.TuneSpec`
+    (``objective``, ``budget``, ``optimiser``, ``seed``; the default free parameters and boxes of
+    :func:`toolkit.analysis.tune.setup`): the protocol the benchmark then ranks (:class:`TuningProtocol`).
+
+    A controller with nothing to tune, or whose law is not applicable to ``training``, keeps its values and says so
+    (``"not_tunable"``); a tune that raises is ``"failed"`` with its message, and the controller keeps its values."""
+    from toolkit.analysis.tune import TuneError, TuneSpec, tune
+    from toolkit.control.design import DesignError, load_design
+    from toolkit.sim.simulation import design_scenario
+
+    spec = TuneSpec(objective=objective, optimiser=optimiser, budget=budget, seed=seed)
+    out: dict[str, TunedController] = {}
+    for controller in controllers:
+        label = controller_label(controller)
+        sc = design_scenario(training.with_controller(controller))
+        undefined = applicability(sc, load_design(sc.controller.file))
+        if undefined is not None:
+            out[label] = TunedController(label, "not_tunable", f"not applicable to {training.name}: {undefined}",
+                                         {}, {}, {})
+            continue
+        try:
+            res = tune(training.with_controller(controller), None, spec, workers=workers)
+        except TuneError as exc:
+            status = "not_tunable" if "no run-time parameter" in str(exc) else "failed"
+            out[label] = TunedController(label, status, str(exc), {}, {}, {})
+            continue
+        except (ToolkitError, DesignError, ArithmeticError) as exc:
+            out[label] = TunedController(label, "failed", str(exc), {}, {}, {})
+            continue
+        out[label] = TunedController(label, "tuned", "", dict(res.before), dict(res.after),
+                                     {b.name: (b.low, b.high) for b in res.bounds},
+                                     res.metrics_before.get(objective), res.metrics_after.get(objective),
+                                     res.evaluations, res.seconds)
+    return TuningProtocol(training.name, objective, budget, optimiser, seed, out)
+
+
 def run_benchmark(controllers: Sequence[str] = DEFAULT_CONTROLLERS, scenarios: Sequence[str] = BENCHMARK_SCENARIOS,
                   *, workers: int = 2, dask_address: str | None = None, keep_runs: bool = True,
-                  progress: Callable[[int, int], None] | None = None) -> BenchmarkResult:
+                  progress: Callable[[int, int], None] | None = None, tune: str | None = None,
+                  tune_budget: int = TUNE_BUDGET, tune_objective: str = TUNE_OBJECTIVE) -> BenchmarkResult:
     """Run every controller on every scenario (names of :data:`BENCHMARK_SCENARIOS` or scenario files).
 
     ``workers`` > 1: local worker processes; ``dask_address``: a dask scheduler instead (the optional ``dask``
     extra).  ``keep_runs``: keep each cell's :class:`~toolkit.sim.results.SimulationResult` (for the report's figures).
+    ``tune``: a training scenario (a name or file): every controller is first tuned on it with the same
+    ``tune_objective`` and ``tune_budget`` (:func:`tune_controllers`), and every scenario is then run with the tuned
+    values: the ranks are of the tuned controllers.
     """
     if not controllers:
         raise ToolkitValueError("--controllers: name at least one controller")
@@ -325,6 +677,12 @@ def run_benchmark(controllers: Sequence[str] = DEFAULT_CONTROLLERS, scenarios: S
     labels = [controller_label(c) for c in controllers]
     if len(set(labels)) != len(labels):
         raise ToolkitValueError(f"--controllers: a controller is named twice ({', '.join(labels)})")
+    protocol = None
+    tuned: dict[str, dict[str, float]] = {}
+    if tune is not None:
+        protocol = tune_controllers(controllers, resolve_scenario(tune), objective=tune_objective, budget=tune_budget,
+                                    workers=1)
+        tuned = {c: t.after for c, t in protocol.controllers.items() if t.status == "tuned"}
     jobs = [(name, c) for name in loaded for c in controllers]
     done: list[Cell] = []
 
@@ -345,23 +703,25 @@ def run_benchmark(controllers: Sequence[str] = DEFAULT_CONTROLLERS, scenarios: S
         except OSError as exc:
             raise ClusterUnavailableError(f"--dask {dask_address}: cannot reach the scheduler: {exc}") from None
         with client_cm as client:
-            futures = [client.submit(_cell_job, loaded[s], c, keep_runs, pure=False) for s, c in jobs]
+            futures = [client.submit(_cell_job, loaded[s], c, keep_runs, tuned.get(controller_label(c)),
+                                     pure=False) for s, c in jobs]
             for fut in as_completed(futures):
                 record(fut.result())
     elif workers > 1 and len(jobs) > 1:
         from toolkit.core.workers import process_pool
 
         with process_pool(workers) as pool:
-            futures = [pool.submit(_cell_job, loaded[s], c, keep_runs) for s, c in jobs]
+            futures = [pool.submit(_cell_job, loaded[s], c, keep_runs, tuned.get(controller_label(c))) for s, c in jobs]
             for fut in futures:
                 record(fut.result())
     else:
         for s, c in jobs:
-            record(_cell_job(loaded[s], c, keep_runs))
+            record(_cell_job(loaded[s], c, keep_runs, tuned.get(controller_label(c))))
     cells: dict[str, dict[str, Cell]] = {name: {} for name in loaded}
     by_key = {(cell.scenario, cell.controller): cell for cell in done}
     for name in loaded:
         for label in labels:
             cells[name][label] = by_key[(name, label)]
     ranks = {name: rank(row) for name, row in cells.items()}
-    return BenchmarkResult(cells, loaded, ranks, time.perf_counter() - start)
+    references = {name: reference_check(sc) for name, sc in loaded.items()}
+    return BenchmarkResult(cells, loaded, ranks, time.perf_counter() - start, references, protocol)
