@@ -607,7 +607,7 @@ class BenchmarkResult:
 #: ``fabc benchmark --tune``'s defaults: the objective (a tracking integral every design has), a budget small
 #: enough for five controllers in well under a minute, the optimiser and its seed.
 TUNE_OBJECTIVE: Final = "iae_position"
-TUNE_BUDGET: Final = 12
+TUNE_BUDGET: Final = 30
 TUNE_OPTIMISER: Final = "nelder-mead"
 TUNE_SEED: Final = 0
 

@@ -362,7 +362,8 @@ def _run_benchmark(args: argparse.Namespace) -> int:
                                 f"{counted(len(scenarios), 'scenario')} {where}", total=cells,
                                 unit="runs") as phase:
                     bench = run_benchmark(controllers, scenarios, workers=args.workers, dask_address=args.dask,
-                                          progress=lambda done, total: phase.update(done, total))
+                                          progress=lambda done, total: phase.update(done, total),
+                                          tune=args.tune, tune_budget=args.tune_budget)
                 began = time.monotonic()
                 document = bench.document()
                 (stage / "benchmark.json").write_text(dumps_json(document, "benchmark.json"), encoding="utf-8")
@@ -379,7 +380,7 @@ def _run_benchmark(args: argparse.Namespace) -> int:
         return _fail(console, exc)
     if args.json:
         print(dumps_json(document, "benchmark.json"))
-    failed = sum(1 for row in bench.cells.values() for cell in row.values() if cell.status != "ok")
+    failed = sum(1 for row in bench.cells.values() for cell in row.values() if cell.status == "failed")
     overall = ", ".join(f"{c} {r:.2f}" for c, r in bench.overall().items())
     # the command's wall time, and what it is made of (the runs alone were all it said once: 24 s of a 65 s command)
     console.print(f"{counted(len(controllers), 'controller')} x {counted(len(scenarios), 'scenario')} in "

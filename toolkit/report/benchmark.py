@@ -1,12 +1,16 @@
 """The benchmark report (``fabc benchmark``): ``benchmark.html`` and ``benchmark.pdf`` from a
 :class:`toolkit.benchmark.suite.BenchmarkResult`.
 
-Order: the contents and the headline (the overall mean rank of each controller, and who wins which metric), which
-share the first page in print, then one section per scenario (what it is, the obstacle shaping, a table of every
-metric with each controller's value and rank, the best marked, a figure of all controllers' trajectories, and the run
-of the first controller played as an animation in the HTML or as still frames, in the scenario's length unit, in the
-PDF), then the mean rank per metric across the scenarios.  Self-contained: every figure is an inline SVG or a
-``data:`` image, and no script runs.
+Order: the front matter, compact in print (the contents; the rules of the ranking stated in words: the tolerance,
+the metric families and the overall rank as their mean, not-applicable cells, the violations the reference path
+itself incurs, the tuning protocol; the headline, each controller's overall and per-family mean rank; the controllers
+with their citations and gains, default beside tuned under ``--tune``; the definitions of the metrics; the
+reference's own violations per scenario), then one section per scenario (what it is, the obstacle shaping, a table of
+every metric with each controller's value and rank, the best marked, ``n/a`` where the law is not applicable, a
+figure of all controllers' trajectories, and the run of the first controller played as an animation in the HTML or
+as still frames, in the scenario's length unit, in the PDF: table and both figures on one printed page), then the
+mean rank per metric across the scenarios.  Self-contained: every figure is an inline SVG or a ``data:`` image, and
+no script runs.
 """
 
 from __future__ import annotations
@@ -19,14 +23,25 @@ from typing import TYPE_CHECKING, Any
 import jinja2
 from markupsafe import Markup
 
-from toolkit.benchmark.suite import HIGHER_IS_BETTER, METRICS, NOT_RANKED, BenchmarkResult
+from toolkit.benchmark.suite import (
+    FAMILIES,
+    FAMILY_OF,
+    HIGHER_IS_BETTER,
+    METRICS,
+    NOT_RANKED,
+    RANK_ABS_TOLERANCE,
+    RANK_REL_TOLERANCE,
+    REFERENCE_RULES,
+    BenchmarkResult,
+    family_means,
+)
 from toolkit.sim.results import SimulationResult
 from toolkit.sim.scenario import Scenario
 
 if TYPE_CHECKING:
     from toolkit.report.pdf import PdfResult
 
-__all__ = ["METRIC_LABELS", "render_benchmark_html", "write_benchmark_reports"]
+__all__ = ["METRIC_DEFINITIONS", "METRIC_LABELS", "render_benchmark_html", "write_benchmark_reports"]
 
 #: Each metric's label and unit (``L``: the scenario's length unit).
 METRIC_LABELS: dict[str, tuple[str, str]] = {
@@ -43,6 +58,33 @@ METRIC_LABELS: dict[str, tuple[str, str]] = {
     "collisions": ("collisions", "robot pair-samples"), "obstacle_violations": ("obstacle violations", "robot-samples"),
     "actuator_violations": ("actuator-limit violations", "wheel-samples"),
     "arena_exits": ("arena exits", "robot-samples"), "step_time_ns": ("compiled step time", "ns/sample"),
+    "collisions_charged": ("collisions charged (of all)", "robot pair-samples"),
+    "obstacle_violations_charged": ("obstacle violations charged (of all)", "robot-samples"),
+    "arena_exits_charged": ("arena exits charged (of all)", "robot-samples"),
+}
+#: Each metric's definition, as the report's definitions table states it (:mod:`toolkit.benchmark.suite`).
+METRIC_DEFINITIONS: dict[str, str] = {
+    **{f"{m}_{e}": f"{ {'iae': '∫|e|dt', 'ise': '∫e² dt', 'itae': '∫(t − t₀)|e| dt'}[m]} of {e}, summed over the "
+       "followers" for m in ("iae", "ise", "itae") for e in ("e_x", "e_y", "e_theta")},
+    "settling_time_s": "latest time over the followers after which e_x and e_y stay in their default bands "
+                       "(\"never\": some error never settles; ranks after every run that does)",
+    "peak_wheel_rad_s": "largest |wheel speed| any follower's wheel turned at (after saturation)",
+    "rms_wheel_rad_s": "√(mean over followers and wheels of ∫w² dt / duration)",
+    "time_over_limit_pct": "share of follower-samples whose commanded wheel speed exceeds the actuator limit",
+    "effort_v": "∫v² dt summed over the followers",
+    "effort_omega": "∫ω² dt summed over the followers (kept apart from ∫v² dt: different units)",
+    "total_variation_omega": "Σ|ω_{k+1} − ω_k| summed over the followers (chattering)",
+    "final_position_error": "largest final √(e_x² + e_y²) over the followers",
+    "min_inter_robot_distance": "smallest distance between two robots' axle centres",
+    "min_obstacle_clearance": "smallest distance from a robot's disc to an obstacle's edge",
+    "collisions": "robot pair-samples closer than the separation (all, the reference's included)",
+    "obstacle_violations": "robot-samples whose disc is within the clearance of an obstacle (all)",
+    "actuator_violations": "wheel-samples whose commanded speed exceeds the limit",
+    "arena_exits": "robot-samples whose disc leaves the arena (all)",
+    "collisions_charged": "collisions at the samples where the reference itself has none",
+    "obstacle_violations_charged": "obstacle violations at the samples where the reference itself has none",
+    "arena_exits_charged": "arena exits at the samples where the reference itself has none",
+    "step_time_ns": "compiled closed-loop step (law, wheels, one arc) per sample, best of five rollouts",
 }
 #: The controller whose run is animated in each scenario's section: the first of ``--controllers`` that ran.
 ANIMATION_FRAMES = 120
@@ -92,17 +134,25 @@ def _scenario_section(name: str, bench: BenchmarkResult, order: Sequence[str]) -
     unit = sc.units
     metrics = []
     for m in METRICS:
+        if m in REFERENCE_RULES:  # shown with its charged part, on that row
+            continue
         label, u = METRIC_LABELS[m]
         cells = []
         for c in controllers:
             cell = row[c]
             value = cell.metrics[m] if cell.status == "ok" else None
             r = ranks.get(m, {}).get(c)
-            text = "never" if value is None and r is not None else _fmt(value)  # a settling time that never came
-            cells.append({"text": text, "rank": r, "best": r == 1})
+            if cell.status == "not_applicable":
+                text = "n/a"
+            elif value is None and r is not None:  # a settling time that never came
+                text = "never"
+            elif m.endswith("_charged") and value is not None:
+                text = f"{_fmt(value)} / {_fmt(cell.metrics[m.removesuffix('_charged')])}"
+            else:
+                text = _fmt(value)
+            cells.append({"text": text, "rank": r, "best": r == 1, "na": cell.status == "not_applicable"})
         metrics.append({"label": label, "unit": u.replace("L", unit), "cells": cells, "ranked": m in ranks,
-                        "direction": "higher is better" if m in HIGHER_IS_BETTER else
-                        ("not ranked" if m in NOT_RANKED else "lower is better")})
+                        "sense": "↑" if m in HIGHER_IS_BETTER else ("" if m in NOT_RANKED else "↓")})
     runs = {c: row[c].result for c in controllers if row[c].status == "ok" and row[c].result is not None}
     figure = None
     if runs:
@@ -120,33 +170,125 @@ def _scenario_section(name: str, bench: BenchmarkResult, order: Sequence[str]) -
             shaping.append(f"follower {i + 1}: α(t) {sign} {abs(b.shift_rad):.3g}·exp(−((t − {b.t_center_s:.4g})/"
                            f"{b.width_s:.4g})²) rad around obstacle {b.obstacle + 1}"
                            f"{' (' + o.name + ')' if o.name else ''} (peak rate {b.peak_rate_rad_s:.3g} rad/s)")
-    failed = [(c, row[c].reason) for c in controllers if row[c].status != "ok"]
+    failed = [(c, row[c].reason) for c in controllers if row[c].status == "failed"]
+    not_applicable = [(c, row[c].reason) for c in controllers if row[c].status == "not_applicable"]
+    ref = bench.references.get(name)
+    reference = _reference_line(ref, unit) if ref is not None else ""
     engines = sorted({row[c].engine for c in controllers if row[c].engine})
     return {"name": name, "anchor": f"sc-{name}", "description": sc.description, "followers": len(sc.followers),
             "controllers": controllers, "metrics": metrics, "figure": figure, "shaping": shaping, "failed": failed,
+            "not_applicable": not_applicable, "reference": reference,
             "engines": engines, "animated": animated,
             "animation": _animation(runs[animated], sc) if animated else None,
             "file": str(sc.source_path.name) if sc.source_path else name}
 
 
+_RULE_WORDS = {"collisions": "collision", "obstacle_violations": "obstacle-violation", "arena_exits": "arena-exit"}
+
+
+def _reference_line(ref: Any, unit: str) -> str:
+    """"The reference path itself: N collision samples (from t = ... s), ..." for one scenario."""
+    parts = []
+    for rule in REFERENCE_RULES:
+        n = ref.counts.get(rule)
+        if n is None:
+            continue
+        first = ref.first_time_s.get(rule)
+        parts.append(f"{n} {_RULE_WORDS[rule]} sample{'s' if n != 1 else ''}"
+                     + (f" (from t = {first:.3g} s)" if first is not None else ""))
+    if ref.min_inter_robot_distance is not None:
+        parts.append(f"least inter-robot distance {_fmt(ref.min_inter_robot_distance)} {unit}")
+    return "The reference path itself: " + (", ".join(parts) or "nothing to check") + "."
+
+
+def _tolerance_text(m: str) -> str:
+    if m in NOT_RANKED:
+        return "not ranked"
+    floor = RANK_ABS_TOLERANCE.get(m)
+    rel = f"{RANK_REL_TOLERANCE:.0%} of the larger"
+    return rel if floor is None else f"{rel}, at least {floor:g}"
+
+
+def _definitions() -> list[dict[str, str]]:
+    out = []
+    for m in METRICS:
+        label, unit = METRIC_LABELS[m]
+        out.append({"label": label, "unit": unit, "definition": METRIC_DEFINITIONS[m],
+                    "direction": "higher" if m in HIGHER_IS_BETTER else ("–" if m in NOT_RANKED else "lower"),
+                    "tolerance": _tolerance_text(m), "family": FAMILY_OF.get(m, "–")})
+    return out
+
+
+def _gain_text(values: Sequence[float]) -> str:
+    lo, hi = min(values), max(values)
+    return _fmt(lo) if math.isclose(lo, hi, rel_tol=1e-12, abs_tol=0) else f"{_fmt(lo)}–{_fmt(hi)}"
+
+
+def _controllers(bench: BenchmarkResult, order: Sequence[str]) -> list[dict[str, Any]]:
+    """Each controller's description, citation and the gains it ran with (a range where the scenarios set
+    different values), with their units."""
+    from toolkit.control.design import DesignError, load_design
+    from toolkit.sim.scenario import ScenarioError
+    from toolkit.sim.simulation import design_scenario
+
+    rows = []
+    first = next(iter(bench.scenarios.values()), None)
+    for c in order:
+        cells = [row[c] for row in bench.cells.values() if c in row and row[c].values]
+        design = None
+        if first is not None:
+            try:
+                design = load_design(design_scenario(first.with_controller(c)).controller.file)
+            except (ScenarioError, DesignError):  # a controller that failed to load: its cells say why
+                design = None
+        gains = []
+        names = list(cells[0].values) if cells else []
+        for n in names:
+            p = design.parameters.get(n) if design is not None else None
+            gains.append({"name": n, "value": _gain_text([cell.values[n] for cell in cells if n in cell.values]),
+                          "unit": p.unit if p is not None else ""})
+        rows.append({"controller": c, "description": design.description if design else "",
+                     "source": (design.source if design else "") or "none stated", "gains": gains})
+    return rows
+
+
+def _tuning(bench: BenchmarkResult) -> dict[str, Any] | None:
+    if bench.tuning is None:
+        return None
+    p = bench.tuning
+    rows = []
+    for c, t in p.controllers.items():
+        names = list(t.before) or ["–"]
+        rows.append({"controller": c, "status": t.status, "reason": t.reason,
+                     "gains": [{"name": n, "before": _fmt(t.before.get(n)), "after": _fmt(t.after.get(n)),
+                                "box": (f"{_fmt(t.bounds[n][0])}–{_fmt(t.bounds[n][1])}" if n in t.bounds else "")}
+                               for n in names if n != "–"],
+                     "objective": (f"{_fmt(t.objective_before)} → {_fmt(t.objective_after)}"
+                                   if t.objective_before is not None else "–"), "evaluations": t.evaluations})
+    return {"training": p.training_scenario, "objective": p.objective, "budget": p.budget,
+            "optimiser": p.optimiser, "seed": p.seed, "rows": rows}
+
+
 def _headline(bench: BenchmarkResult, order: Sequence[str]) -> dict[str, Any]:
     mean = bench.mean_ranks()
     overall = bench.overall()
-    winners = []
-    for m in METRICS:
-        if m not in mean:
-            continue
-        row = mean[m]
-        best = min(row.values())
-        who = [c for c in order if c in row and math.isclose(row[c], best)]
-        winners.append({"metric": METRIC_LABELS[m][0], "who": ", ".join(who), "rank": f"{best:.2f}"})
+    flat = bench.flat_overall()
+    families = family_means(bench.ranks)
     wins: dict[str, int] = dict.fromkeys(order, 0)
     for per_metric in bench.ranks.values():
         for by_controller in per_metric.values():
             for c, r in by_controller.items():
                 if r == 1:
                     wins[c] = wins.get(c, 0) + 1
-    table = [{"controller": c, "overall": f"{overall[c]:.2f}" if c in overall else "–", "wins": wins.get(c, 0)}
+    na = {c: [s for s, row in bench.cells.items() if c in row and row[c].status == "not_applicable"] for c in order}
+    best_family = {f: min(v.values()) for f, v in families.items()}
+    table = [{"controller": c, "overall": f"{overall[c]:.2f}" if c in overall else "–",
+              "best": c in overall and math.isclose(overall[c], min(overall.values())),
+              "families": [{"text": f"{families[f][c]:.2f}" if c in families.get(f, {}) else "–",
+                            "best": c in families.get(f, {}) and math.isclose(families[f][c], best_family[f])}
+                           for f in FAMILIES],
+              "flat": f"{flat[c]:.2f}" if c in flat else "–", "wins": wins.get(c, 0),
+              "na": ", ".join(na[c]) or "–"}
              for c in sorted(order, key=lambda c: overall.get(c, math.inf))]
     summary_rows = []
     for m in METRICS:
@@ -154,10 +296,24 @@ def _headline(bench: BenchmarkResult, order: Sequence[str]) -> dict[str, Any]:
             continue
         vals = mean[m]
         best = min(vals.values())
-        summary_rows.append({"label": METRIC_LABELS[m][0],
+        summary_rows.append({"label": METRIC_LABELS[m][0], "family": FAMILY_OF.get(m, "–"),
                              "cells": [{"text": f"{vals[c]:.2f}" if c in vals else "–",
                                         "best": c in vals and math.isclose(vals[c], best)} for c in order]})
-    return {"table": table, "winners": winners, "summary_rows": summary_rows}
+    return {"table": table, "families": list(FAMILIES), "summary_rows": summary_rows,
+            "family_members": {f: len(ms) for f, ms in FAMILIES.items()}}
+
+
+def _references(bench: BenchmarkResult) -> list[dict[str, Any]]:
+    rows = []
+    for name, ref in bench.references.items():
+        unit = bench.scenarios[name].units
+        rows.append({"scenario": name,
+                     "counts": ["–" if ref.counts.get(r) is None else str(ref.counts[r]) for r in REFERENCE_RULES],
+                     "first": ", ".join(f"{_RULE_WORDS[r]} {ref.first_time_s[r]:.3g} s" for r in REFERENCE_RULES
+                                        if ref.first_time_s.get(r) is not None) or "–",
+                     "min_distance": "–" if ref.min_inter_robot_distance is None else
+                     f"{_fmt(ref.min_inter_robot_distance)} {unit}"})
+    return rows
 
 
 def render_benchmark_html(bench: BenchmarkResult, *, provenance: Mapping[str, Any] | None = None) -> str:
@@ -172,7 +328,12 @@ def render_benchmark_html(bench: BenchmarkResult, *, provenance: Mapping[str, An
     sections = [_scenario_section(name, bench, order) for name in bench.cells]
     context = {"title": "Formation-control benchmark", "css": Markup(css), "order": order, "sections": sections,
                "headline": _headline(bench, order), "seconds": f"{bench.seconds:.1f}",
-               "provenance": dict(provenance or {})}
+               "provenance": dict(provenance or {}), "controllers": _controllers(bench, order),
+               "definitions": _definitions(), "references": _references(bench), "tuning": _tuning(bench),
+               "families": {f: [METRIC_LABELS[m][0] for m in ms] for f, ms in FAMILIES.items()},
+               "rel_tolerance": f"{RANK_REL_TOLERANCE:.0%}",
+               "not_applicable": sum(1 for row in bench.cells.values() for cell in row.values()
+                                     if cell.status == "not_applicable")}
     return env.get_template("benchmark.html.j2").render(context)
 
 
