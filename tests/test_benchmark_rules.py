@@ -1,0 +1,287 @@
+"""The benchmark's rules that a referee asked for (toolkit.benchmark.suite): the reference path's own violations,
+not-applicable laws (a design's declared domain), metric families and the overall rank, the tuning protocol, and the
+report's page count.  Every expected value is worked out by hand here (or known by construction of the scenario),
+not read back from the code's output."""
+
+from __future__ import annotations
+
+import math
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from toolkit.benchmark.suite import (
+    FAMILIES,
+    FAMILY_OF,
+    METRICS,
+    NOT_RANKED,
+    REFERENCE_RULES,
+    BenchmarkResult,
+    Cell,
+    ReferenceCheck,
+    applicability,
+    benchmark_scenario,
+    charged_counts,
+    rank,
+    reference_check,
+    reference_run,
+    rule_samples,
+    run_benchmark,
+    run_cell,
+)
+from toolkit.control.design import DesignError, load_design
+from toolkit.sim.results import SimulationResult, Trace
+from toolkit.sim.scenario import load_scenario
+from toolkit.sim.validators import validate_run
+
+# ---- scenarios and designs written here -----------------------------------------------------------------------------
+_FOLLOWERS = """
+[[followers]]
+x0 = -410.0
+y0 = 380.0
+theta0 = 0.0
+l = {l1}
+alpha = "3*pi/4"
+
+[[followers]]
+x0 = -410.0
+y0 = -380.0
+theta0 = 0.0
+l = {l2}
+alpha = "{alpha2}"
+
+"""
+
+
+def _scenario(tmp_path: Path, name: str, *, l1: str = "400.0", l2: str = "400.0", alpha2: str = "5*pi/4",
+              duration: float = 2.0) -> Path:
+    """The benchmark's circle with two followers of the given l(t), alpha(t), cut to ``duration`` s."""
+    text = benchmark_scenario("circle").read_text(encoding="utf-8")
+    head, rest = text.split("[[followers]]", 1)
+    tail = rest[rest.index("[controller]"):]
+    text = head + _FOLLOWERS.format(l1=l1, l2=l2, alpha2=alpha2) + tail
+    text = re.sub(r'(?m)^name = ".*"', f'name = "{name}"', text)
+    text = re.sub(r"(?m)^duration = [0-9.]+", f"duration = {duration}", text)
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+_DESIGN = '''
+import sympy
+from toolkit.control.design import Design
+
+d = Design("needs_l", "proportional tracking that divides by l (a test design)", source="written in the test")
+e_x, e_y, lam, v_l, l = d.inputs("e_x", "e_y", "lambda", "v_l", "l")
+kx = d.parameter("kx", unit="1/s", low=0, high=100, default=1.0)
+d.requires(l - 157.5, "the test law divides by l - 157.5")
+d.law(v_f=v_l * sympy.cos(lam) + kx * e_x, omega_f=0.01 * e_y)
+'''
+
+
+# ---- the reference path's own violations -------------------------------------------------------------------------
+def test_two_followers_on_one_desired_point_are_the_scenarios_collisions_not_the_controllers(tmp_path):
+    # both followers share l and alpha: their desired points coincide at every sample, so the reference has one
+    # colliding pair (follower 1, follower 2) at every sample and no other (l = 400 mm keeps the leader clear)
+    sc = load_scenario(_scenario(tmp_path, "same_point", alpha2="3*pi/4"))
+    ref = reference_check(sc)
+    n = len(reference_run(sc).t)
+    assert ref.counts["collisions"] == n
+    assert ref.first_time_s["collisions"] == 0.0
+    assert ref.samples["collisions"].all()
+    assert ref.min_inter_robot_distance == pytest.approx(0.0, abs=1e-9)
+    cell = run_cell(sc, "bc")
+    assert cell.status == "ok"
+    assert cell.metrics["collisions"] > 0  # the followers converge onto one point: they collide ...
+    assert cell.metrics["collisions_charged"] == 0.0  # ... only where the reference does: nothing is charged
+
+
+def test_a_clean_reference_charges_every_violation():
+    # the circle's reference keeps every robot apart: its charged counts are the whole counts
+    sc = load_scenario(benchmark_scenario("circle"))
+    ref = reference_check(sc)
+    assert ref.counts == {"collisions": 0, "obstacle_violations": None, "arena_exits": 0}
+
+
+def test_charged_counts_by_hand():
+    # a leader and one follower at three samples, 100, 100 and 1000 mm apart (separation 260 mm): two collision
+    # samples; the reference collides at the first sample only, so the controller is charged with one
+    sc = load_scenario(benchmark_scenario("circle"))
+    t = np.array([0.0, 0.01, 0.02])
+    zero = np.zeros(3)
+    c = sc.robot.c
+    leader = Trace({"x": np.full(3, c), "y": zero, "theta": zero, "v": zero, "omega": zero})
+    follower = Trace({"x": np.array([100.0, 100.0, 1000.0]) + c, "y": zero, "theta": zero, "v": zero,
+                      "omega": zero})
+    run = SimulationResult(t, leader, (follower,))
+    assert validate_run(run, sc).collision.count == 2
+    ref = ReferenceCheck("by_hand", {"collisions": 1}, {"collisions": 0.0}, 100.0, None,
+                         {"collisions": np.array([True, False, False]), "obstacle_violations": None,
+                          "arena_exits": None})
+    charged = charged_counts(run, sc, ref)
+    assert charged["collisions_charged"] == 1.0
+    assert charged["arena_exits_charged"] == 0.0  # the arena is 3.6 m wide: both robots inside
+
+
+@pytest.mark.parametrize("name", ["case_a", "obstacle_passage"])
+def test_rule_samples_count_what_the_validators_count(name):
+    sc = load_scenario(benchmark_scenario(name))
+    run = reference_run(sc)
+    v = validate_run(run, sc)
+    bad = rule_samples(run, sc)
+    for rule, violation in (("collisions", v.collision), ("obstacle_violations", v.obstacle),
+                            ("arena_exits", v.arena)):
+        assert (bad[rule] is None) == (violation is None)
+        if violation is not None:
+            assert int(bad[rule].sum()) == violation.count
+
+
+def test_case_a_reference_collides_because_l_min_is_below_the_separation():
+    # case A's l(t) dips to 220 mm, below the 260 mm separation: the reference itself collides
+    ref = reference_check(load_scenario(benchmark_scenario("case_a")))
+    assert ref.counts["collisions"] > 0
+    assert ref.min_inter_robot_distance < 260.0
+
+
+# ---- not applicable: a design's declared domain ------------------------------------------------------------------
+def test_a_design_file_declares_its_domain_and_it_crosses_the_child(tmp_path):
+    path = tmp_path / "needs_l.py"
+    path.write_text(_DESIGN, encoding="utf-8")
+    d = load_design(path)  # a user's file: loaded in a child process, back as data
+    assert len(d.requirements) == 1
+    assert str(d.requirements[0].expr) == "l - 157.5"
+    assert d.requirements[0].reason == "the test law divides by l - 157.5"
+
+
+def test_a_requirement_may_read_only_the_references_inputs(tmp_path):
+    path = tmp_path / "bad_req.py"
+    path.write_text(_DESIGN.replace("d.requires(l - 157.5", "d.requires(e_x"), encoding="utf-8")
+    with pytest.raises(DesignError, match=r"requires\(e_x\).*may read only v_l, omega_l, l"):
+        load_design(path)
+
+
+def test_a_law_undefined_on_the_scenario_is_not_applicable_with_the_time(tmp_path):
+    # l(t) = 400 - 100 t: l - 157.5 > 0 fails from t = 2.425 s, the first sample of a 10 ms loop at or after it is
+    # 2.43 s; follower 1 keeps l = 400 mm
+    design = tmp_path / "needs_l.py"
+    design.write_text(_DESIGN, encoding="utf-8")
+    sc = load_scenario(_scenario(tmp_path, "shrinking", l2='"400 - 100*t"', duration=4.0))
+    reason = applicability(sc, load_design(design))
+    assert reason is not None
+    assert reason.startswith("follower 2: l - 157.5 > 0 fails at t = 2.43 s")
+    assert "least value -158" in reason  # at t = 4 s: 400 - 400 - 157.5 = -157.5, printed to 3 digits
+    cell = run_cell(sc, str(design))
+    assert cell.status == "not_applicable"
+    assert cell.result is None and all(v is None for v in cell.metrics.values())
+    ok = load_scenario(_scenario(tmp_path, "constant", duration=4.0))
+    assert applicability(ok, load_design(design)) is None
+
+
+def test_das_is_not_applicable_to_case_b_where_l_crosses_zero():
+    sc = load_scenario(benchmark_scenario("case_b"))
+    cell = run_cell(sc, "das")
+    assert cell.status == "not_applicable"
+    assert "l > 0 fails at t = " in cell.reason and "divides by l" in cell.reason
+
+
+def _cell(controller: str, status: str, **values: float) -> Cell:
+    metrics = dict.fromkeys(METRICS)
+    metrics.update(values)
+    return Cell("s", controller, status, "", metrics)
+
+
+def test_a_not_applicable_cell_is_left_out_of_every_rank():
+    # values 1, 2 and (n/a) 0.5: a and b ranked 1 and 2; c, which would be best, is in no rank
+    cells = {"a": _cell("a", "ok", iae_e_x=1.0), "b": _cell("b", "ok", iae_e_x=2.0),
+             "c": _cell("c", "not_applicable")}
+    assert rank(cells)["iae_e_x"] == {"a": 1, "b": 2}
+    with pytest.raises(ValueError, match=r"Cell.status.*allowed: ok, failed, not_applicable"):
+        _cell("d", "skipped")
+
+
+# ---- families and the overall rank ---------------------------------------------------------------------------------
+def test_every_ranked_metric_has_one_family():
+    ranked = [m for m in METRICS if m not in NOT_RANKED]
+    assert sorted(FAMILY_OF) == sorted(ranked)
+    assert sum(len(ms) for ms in FAMILIES.values()) == len(ranked)
+    assert set(REFERENCE_RULES) <= NOT_RANKED
+
+
+def test_the_overall_rank_is_the_mean_of_the_family_means_by_hand():
+    # a wins the nine tracking integrals, b wins settling time and peak wheel speed:
+    # tracking a 1, b 2; transient a 2, b 1; actuation a 2, b 1 -> overall a (1+2+2)/3 = 5/3, b (2+1+1)/3 = 4/3;
+    # flat: a (9*1 + 2 + 2)/11 = 13/11, b (9*2 + 1 + 1)/11 = 20/11 (the integrals swamp it)
+    tracking = [m for m in FAMILIES["tracking"] if m != "final_position_error"]
+    per = {m: {"a": 1, "b": 2} for m in tracking}
+    per["settling_time_s"] = {"a": 2, "b": 1}
+    per["peak_wheel_rad_s"] = {"a": 2, "b": 1}
+    bench = BenchmarkResult({}, {}, {"s": per}, 0.0)
+    assert bench.overall() == pytest.approx({"a": 5 / 3, "b": 4 / 3})
+    assert list(bench.overall()) == ["b", "a"]  # best first
+    assert bench.flat_overall() == pytest.approx({"a": 13 / 11, "b": 20 / 11})
+    summary = bench.summary()
+    assert summary["family_mean_ranks"] == {"tracking": {"a": 1.0, "b": 2.0}, "transient": {"a": 2.0, "b": 1.0},
+                                            "actuation": {"a": 2.0, "b": 1.0}}
+    assert summary["overall_mean_rank"] == pytest.approx({"a": 5 / 3, "b": 4 / 3})
+    assert {"mean_ranks", "seconds", "scenarios", "families", "flat_mean_rank", "not_applicable",
+            "reference", "tuning"} <= set(summary)
+
+
+# ---- the tuning protocol -----------------------------------------------------------------------------------------
+def test_benchmark_tune_ranks_tuned_controllers_and_keeps_both_gains(tmp_path):
+    short = _scenario(tmp_path, "short_circle", duration=1.0)
+    bench = run_benchmark(["bc", "kanayama"], [str(short)], workers=1, tune=str(short), tune_budget=4)
+    p = bench.tuning
+    assert p is not None and p.training_scenario == "short_circle" and p.budget == 4
+    for c in ("bc", "kanayama"):
+        t = p.controllers[c]
+        assert t.status == "tuned", t.reason
+        assert t.evaluations <= 4
+        assert set(t.before) == set(t.after) == set(t.bounds)
+        cell = bench.cells["short_circle"][c]
+        for name, value in t.after.items():  # the benchmark ran with the tuned values
+            assert cell.values[name] == pytest.approx(value)
+    assert p.controllers["bc"].before == {"k1": 3.0, "k2": 3.0, "k3": 4.0}  # the scenario's BC gains
+    assert bench.summary()["tuning"]["objective"] == "iae_position"
+
+
+def test_a_controller_not_applicable_to_the_training_scenario_is_not_tuned(tmp_path):
+    design = tmp_path / "needs_l.py"
+    design.write_text(_DESIGN, encoding="utf-8")
+    train = _scenario(tmp_path, "shrinking", l2='"400 - 100*t"', duration=4.0)
+    from toolkit.benchmark.suite import tune_controllers
+
+    p = tune_controllers([str(design)], load_scenario(train), budget=2)
+    t = p.controllers["needs_l"]
+    assert t.status == "not_tunable" and "not applicable to shrinking" in t.reason
+
+
+# ---- the report --------------------------------------------------------------------------------------------------
+def _chromium() -> str | None:
+    from toolkit.report.pdf import find_chromium
+
+    return find_chromium()
+
+
+@pytest.mark.skipif(_chromium() is None or shutil.which("pdfinfo") is None,
+                    reason="chromium prints the PDF, poppler's pdfinfo counts its pages (apt-get install chromium "
+                           "poppler-utils)")
+def test_the_default_benchmark_pdf_has_at_most_15_pages(tmp_path):
+    from toolkit.report.benchmark import write_benchmark_reports
+
+    bench = run_benchmark()
+    html, pdf = tmp_path / "benchmark.html", tmp_path / "benchmark.pdf"
+    write_benchmark_reports(bench, html, pdf, pdf_engine="chromium")
+    info = subprocess.run(["pdfinfo", str(pdf)], capture_output=True, text=True, check=True).stdout
+    assert int(re.search(r"(?m)^Pages:\s+(\d+)", info).group(1)) <= 15
+    text = html.read_text(encoding="utf-8")
+    for rule in ("Not applicable.", "Violations of the reference path.", "Families and the overall rank.",
+                 "Metric definitions", "Controllers, citations and gains"):
+        assert rule in text
+    assert "n/a" in text  # das on case B
+    assert "The reference path itself: " in text
+    assert math.isfinite(bench.overall()["bc"])
