@@ -164,8 +164,10 @@ def test_values_within_the_metrics_tolerance_share_a_rank():
              "d": _cell("d", iae_e_x=110.0)}
     # b is within 1 % of a: both first; c is more than 1 % of itself worse than both (2 and 1.5 > 1.02): third
     assert rank(apart)["iae_e_x"] == {"a": 1, "b": 1, "c": 3, "d": 4}
-    counts = {"a": _cell("a", collisions=0.0), "b": _cell("b", collisions=1.0), "c": _cell("c", collisions=0.0)}
-    assert rank(counts)["collisions"] == {"a": 1, "b": 3, "c": 1}
+    # the ranked count is the charged part (the whole count holds the reference's own violations, not ranked)
+    counts = {"a": _cell("a", collisions_charged=0.0), "b": _cell("b", collisions_charged=1.0),
+              "c": _cell("c", collisions_charged=0.0)}
+    assert rank(counts)["collisions_charged"] == {"a": 1, "b": 3, "c": 1}
     # the tolerance is the larger of 1 % and the metric's floor
     assert tolerance("iae_e_x", 100.0, 50.0) == pytest.approx(1.0)
     assert tolerance("collisions", 0.0, 1.0) == 0.5

@@ -297,6 +297,7 @@ def _headline(bench: BenchmarkResult, order: Sequence[str]) -> dict[str, Any]:
         vals = mean[m]
         best = min(vals.values())
         summary_rows.append({"label": METRIC_LABELS[m][0], "family": FAMILY_OF.get(m, "–"),
+                             "who": ", ".join(c for c in order if c in vals and math.isclose(vals[c], best)),
                              "cells": [{"text": f"{vals[c]:.2f}" if c in vals else "–",
                                         "best": c in vals and math.isclose(vals[c], best)} for c in order]})
     return {"table": table, "families": list(FAMILIES), "summary_rows": summary_rows,
