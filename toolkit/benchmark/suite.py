@@ -34,6 +34,30 @@ and metric: a cell's rank is 1 plus the number of cells better than it by more t
 :data:`RANK_ABS_TOLERANCE`), so values within the tolerance share a rank (five obstacle clearances of 50.179 to
 50.184 mm, five saturated peaks of 4.71 rad/s: one rank); a run that never settles ranks after every run that does;
 the summary is the mean rank over the scenarios where the metric was ranked.
+
+The rules a referee asked for (each stated in the report's front matter):
+
+* **Not applicable.**  A design may declare where its law is defined (:meth:`toolkit.control.design.Design.requires`:
+  ``expr > 0``, an expression of the reference's inputs, stored as data).  :func:`applicability` evaluates it
+  numerically on every follower's reference signals before the law is run; where it fails (or is not finite) at
+  some sample, the cell is ``status = "not_applicable"`` with the reason (the expression, the first time, the least
+  value, the design's own reason), is not run, and is left out of every rank and mean rank: neither first nor last.
+  Das et al. declare ``l > 0`` (the l-psi model divides by l), so they are n/a on case B, where l(t) changes sign.
+* **Violations of the reference path.**  The reference itself (:func:`reference_run`: the leader, and each follower
+  exactly at its desired point with the leader's heading) goes through the same validators as every run
+  (:func:`reference_check`).  Samples where the reference already breaks a rule of :data:`REFERENCE_RULES`
+  (separation, obstacle clearance, arena) are the scenario's: a controller is charged only for its violations of
+  that rule at the samples where the reference does not break it (``<rule>_charged``, ranked); the whole count
+  (``<rule>``) is kept and reported, but not ranked.  Case A's l_min = 220 mm below its 260 mm separation, and case
+  B's l < 0, are the scenario's collisions.
+* **Families.**  :data:`FAMILIES` groups the ranked metrics (tracking, transient, actuation, safety); a controller's
+  family rank is its mean rank over every (scenario, metric of the family) where it was ranked, and its overall rank
+  (:meth:`BenchmarkResult.overall`, the headline) is the mean of its family ranks: each family weighs the same, the
+  nine correlated tracking integrals do not swamp it.  :meth:`BenchmarkResult.flat_overall` is the unweighted mean.
+* **Tuning protocol** (``fabc benchmark --tune TRAIN``, :func:`tune_controllers`): every controller is tuned on the
+  training scenario by :func:`toolkit.analysis.tune.tune` with one objective (:data:`TUNE_OBJECTIVE`), budget,
+  optimiser and seed, its default free parameters in their default boxes; every scenario is then run with the
+  tuned values, and the ranks are those of the tuned controllers.
 """
 
 from __future__ import annotations

@@ -358,6 +358,8 @@ def _run_benchmark(args: argparse.Namespace) -> int:
             with _work(console) as work:
                 cells = len(controllers) * len(scenarios)
                 where = f"on {args.dask}" if args.dask else f"on {counted(args.workers, 'worker')}"
+                if args.tune:
+                    where += f", each controller tuned on {args.tune} first"
                 with work.phase(f"benchmark: {counted(len(controllers), 'controller')} x "
                                 f"{counted(len(scenarios), 'scenario')} {where}", total=cells,
                                 unit="runs") as phase:
