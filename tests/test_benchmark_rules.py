@@ -249,6 +249,11 @@ def test_benchmark_tune_ranks_tuned_controllers_and_keeps_both_gains(tmp_path):
     assert bench.summary()["tuning"]["objective"] == "iae_position"
 
 
+def test_a_tune_budget_out_of_range_names_the_option():
+    with pytest.raises(ValueError, match=r"--tune-budget: a whole number of evaluations from 1 to \d+, got 0"):
+        run_benchmark(["bc"], ["circle"], workers=1, tune="circle", tune_budget=0)
+
+
 def test_a_controller_not_applicable_to_the_training_scenario_is_not_tuned(tmp_path):
     design = tmp_path / "needs_l.py"
     design.write_text(_DESIGN, encoding="utf-8")

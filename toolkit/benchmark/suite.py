@@ -704,6 +704,11 @@ def run_benchmark(controllers: Sequence[str] = DEFAULT_CONTROLLERS, scenarios: S
     protocol = None
     tuned: dict[str, dict[str, float]] = {}
     if tune is not None:
+        from toolkit.analysis.tune_spec import MAX_BUDGET
+
+        if isinstance(tune_budget, bool) or not isinstance(tune_budget, int) or not 1 <= tune_budget <= MAX_BUDGET:
+            raise ToolkitValueError(f"--tune-budget: a whole number of evaluations from 1 to {MAX_BUDGET}, "
+                                    f"got {tune_budget!r}")
         protocol = tune_controllers(controllers, resolve_scenario(tune), objective=tune_objective, budget=tune_budget,
                                     workers=1)
         tuned = {c: t.after for c, t in protocol.controllers.items() if t.status == "tuned"}
