@@ -189,6 +189,11 @@ def test_reproduce_writes_html_and_pdf_with_table3(tmp_path, monkeypatch, capsys
     if shutil.which("pdftotext"):
         text = subprocess.run(["pdftotext", str(pdf), "-"], capture_output=True, text=True, check=True).stdout
         assert f"{peak:.2f}" in text and "-14.4" in text and "13.8" in text
+        # the referee's page limits (issue 35): at most 30 pages with the appendices, the main text at most 12 (the
+        # pages before the one the appendices start on, with Appendix A)
+        pages = text.split("\f")[:-1]
+        first_appendix = next(k for k, p in enumerate(pages) if "Appendix A. Every claim and its verdict" in p)
+        assert len(pages) <= 30 and first_appendix <= 12, (len(pages), first_appendix)
 
 
 def test_reproduces_check_process_names_a_check_that_gave_no_document(tmp_path):

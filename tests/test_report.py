@@ -393,9 +393,11 @@ def test_metrics_appendix_names_each_metric_and_its_key(page, run_dirs):
     fabc = _metrics(next(d for d in run_dirs if d.parent.name == "case_a" and d.name == "fabc"))
     for human, key in (("largest |v|", "peak_abs_v"), ("control effort", "control_effort"),
                        ("total variation of ω", "total_variation_omega")):
-        assert re.search(rf"{re.escape(human)} \S+ {re.escape(f'{bc[key]:.4g}')} {re.escape(f'{fabc[key]:.4g}')} "
-                         rf".*? {key}\b", text), key
-    assert f"IAE (e_x) mm·s {bc['iae']['e_x']:.4g} {fabc['iae']['e_x']:.4g}" in text
+        # the unit, or the scenarios' units side by side ("mm/s / m/s") where one table holds both
+        assert re.search(rf"{re.escape(human)} \S+(?: / \S+)* {re.escape(f'{bc[key]:.4g}')} "
+                         rf"{re.escape(f'{fabc[key]:.4g}')} .*? {key}\b", text), key
+    iae_bc, iae_fabc = f"{bc['iae']['e_x']:.4g}", f"{fabc['iae']['e_x']:.4g}"
+    assert re.search(rf"IAE \(e_x\) mm·s(?: / \S+)* {re.escape(iae_bc)} {re.escape(iae_fabc)}", text)
     assert "iae.e_x" in text
 
 

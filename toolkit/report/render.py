@@ -210,6 +210,43 @@ def _passed_line(check: Mapping[str, Any] | None) -> str | None:
     return (f"The proof check FAILED: {len(bad)} of {len(claims)} claims did not end as expected; of {paper}.")
 
 
+def _combined_metrics(scenarios: Sequence[Mapping[str, Any]]) -> dict[str, Any] | None:
+    """Appendix C as one table, when every scenario's per-follower metrics tables list the same metrics in the same
+    order: a column per (scenario, follower, run), a row per metric, the units of the scenarios side by side where
+    their length units differ (``None``: the tables differ, and are shown one by one)."""
+    tables = [(sc["name"], m) for sc in scenarios for m in sc["metrics"]]
+    if len(tables) < 2:
+        return None
+    keys = [row["key"] for row in tables[0][1]["rows"]]
+    if any([row["key"] for row in m["rows"]] != keys for _, m in tables):
+        return None
+    many = any(len(sc["metrics"]) > 1 for sc in scenarios)
+    columns = [f"{name}{', ' + m['follower'] if many else ''}: {label}" for name, m in tables for label in m["labels"]]
+    rows = []
+    for k, key in enumerate(keys):
+        first = tables[0][1]["rows"][k]
+        units = list(dict.fromkeys(m["rows"][k]["unit"] for _, m in tables))
+        rows.append({"name": first["name"], "unit": " / ".join(units), "key": key, "definition": first["definition"],
+                     "values": [v for _, m in tables for v in m["rows"][k]["values"]]})
+    units_note = {name: m["rows"][0]["unit"] for name, m in tables}
+    return {"columns": columns, "rows": rows, "scenarios": list(dict.fromkeys(n for n, _ in tables)),
+            "units_note": units_note}
+
+
+def _combined_assumptions(scenarios: Sequence[Mapping[str, Any]]) -> dict[str, Any] | None:
+    """The values recorded in the runs as one table, when every scenario's table lists the same parameters in the
+    same order: a column per (scenario, run) (``None``: they differ, and are shown one by one)."""
+    tables = [(sc["name"], sc["assumptions"]) for sc in scenarios]
+    if len(tables) < 2:
+        return None
+    names = [row["name"] for row in tables[0][1]["rows"]]
+    if any([row["name"] for row in a["rows"]] != names for _, a in tables):
+        return None
+    return {"columns": [f"{name}: {label}" for name, a in tables for label in a["labels"]],
+            "rows": [{"name": n, "values": [v for _, a in tables for v in a["rows"][k]["values"]]}
+                     for k, n in enumerate(names)]}
+
+
 def _placement(sc: Mapping[str, Any]) -> dict[str, Any]:
     """Where a scenario's figures go: the paper's figures in its section and the others (figures the paper does not
     have, the run played) in Appendix E; a scenario without any of the paper's figures (a user's own) keeps them all
@@ -411,6 +448,8 @@ def render_html(inputs: ReportInputs, sections: RunSections | None = None) -> st
         "errata_phrase": errata_phrase(inputs.check.get("errata") or []) if inputs.check is not None else "",
         "realism": _realism(present, texts),
         "placement": {sc["anchor"]: _placement(sc) for sc in scenarios},
+        "combined_metrics": _combined_metrics(scenarios),
+        "combined_assumptions": _combined_assumptions(scenarios),
         "toc": _toc(scenarios, variants, check is not None, inputs.extra_sections, summary_title),
         "has_summary": summary_title is not None,
         "check": check,

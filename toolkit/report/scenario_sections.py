@@ -27,7 +27,14 @@ from toolkit.report.formatting import (
 )
 from toolkit.report.inputs import RunEntry
 from toolkit.report.summary import SATURATED, VARIANTS
-from toolkit.runs.metrics import PAPER_TABLE3, STARTUP_WINDOW_S, TABLE3_SCENARIOS, extremes, percentage_decrease
+from toolkit.runs.metrics import (
+    PAPER_TABLE3,
+    STARTUP_WINDOW_S,
+    TABLE3_ASSUMPTIONS,
+    TABLE3_SCENARIOS,
+    extremes,
+    percentage_decrease,
+)
 from toolkit.sim.results import SimulationResult
 
 __all__ = ["NOT_STORED", "PAPER_FIGURES", "SATURATED", "TABLES", "VARIANTS", "FigureSpec", "figure_specs",
@@ -371,6 +378,7 @@ def _scenario_context(name: str, runs: Mapping[str, RunEntry], texts: Mapping[st
         "table3": _table3(name, runs),
         "table3_rows": _table3_new(name, runs, texts, extra),
         "table3_paper": name in TABLE3_SCENARIOS,
+        "table3_assumptions": TABLE3_ASSUMPTIONS if name in TABLE3_SCENARIOS else "",
         "peaks": _peak_rows(name, runs),
         "trade": _trade_context(runs),
         "metrics": _metrics_tables(runs, length),

@@ -293,15 +293,25 @@ def _theorem(check: Mapping[str, Any] | None, claim_id: str, printed_id: str | N
 
 
 def _initial_errors(check: Mapping[str, Any] | None, claim_id: str, case: str) -> Finding | None:
+    """Whether the paper's initial errors follow from its printed poses; an erratum that holds under another reading
+    (where l is measured from) depends on that assumed reading, and says which."""
     claim = _claim(check, claim_id)
     if claim is None:
         return None
     status = str(claim.get("status"))
     ok = status == "verified"
-    return Finding(f"Case {case}: the initial errors the paper states (Eq. ({33 if case == 'A' else 35}))",
-                   "as printed" if ok else "they do not follow from the printed initial poses",
-                   AGREE if ok else DIFFER, "the runs start from the poses, so from the derived errors"
-                   if not ok else "they follow from the poses", "errata" if not ok else f"claim-{claim_id}")
+    equation = f"({33 if case == 'A' else 35})"
+    title = f"Case {case}: the initial errors the paper states (Eq. {equation})"
+    if ok:
+        return Finding(title, "as printed", AGREE, "they follow from the poses", f"claim-{claim_id}")
+    erratum = next((e for e in (check or {}).get("errata") or [] if e.get("equation") == equation), {})
+    if erratum.get("reading"):
+        return Finding(title, "they follow from the printed poses only under another reading of where l is measured "
+                       f"from: {erratum['reading']}", ASSUMED,
+                       "an inconsistency between the paper's readings; the runs start from the poses, with l from "
+                       "the axle centre", "errata")
+    return Finding(title, "they do not follow from the printed initial poses", DIFFER,
+                   "the runs start from the poses, so from the derived errors", "errata")
 
 
 def _remark3(runs: Mapping[str, RunEntry]) -> Finding | None:

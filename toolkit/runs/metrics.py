@@ -38,6 +38,7 @@ __all__ = [
     "PAPER_TABLE3",
     "POSITION_BAND_FRACTION",
     "STARTUP_WINDOW_S",
+    "TABLE3_ASSUMPTIONS",
     "TABLE3_SCENARIOS",
     "THETA_BAND_RAD",
     "Extremes",
@@ -74,6 +75,18 @@ PAPER_TABLE3: tuple[Mapping[str, Any], ...] = (
 """Table 3 of Nourizadeh et al. exactly as printed: signed maximum input wheel angular velocities (rad/s) under BC and
 FABC, and the printed percentage decrease (rounded by the paper to whole percent: the printed peaks give 44.4 and
 50.7).  Rows have the same keys as :func:`table3`'s; they are read-only (``dict(row)`` gives a plain copy)."""
+
+
+TABLE3_ASSUMPTIONS: str = (
+    "What the fitted rows assume. The paper's case A has both a simulation and an experiment (its Section 5.A: "
+    "\"both of the results of the simulation and the experiment have been demonstrated\"), and Table 3 does not say "
+    "which it reports: the fits take Table 3 to be the simulation's (a kinematic model with ideal actuators, as these "
+    "runs are); an experiment's peaks would include what the motors, the camera's localisation and its filters add. "
+    "Nor is either fit unique: BC's two peaks fix the wheel radius and half axle for any c (a one-parameter family; "
+    "c = 30 mm is chosen for plausible proportions), and FABC's two peaks are met by four membership ranges "
+    "(k1_max, k23_max, e~_max, d/dt e~_max), so other values reproduce Table 3 as well. A fitted row agrees by "
+    "construction: it shows that Table 3 can be reproduced, not which values the authors used.")
+"""Said next to Table 3 wherever the report shows it beside the paper's: the assumptions behind its fitted rows."""
 
 
 # --------------------------------------------------------------------------------------------------
