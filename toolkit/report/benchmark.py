@@ -317,6 +317,14 @@ def _references(bench: BenchmarkResult) -> list[dict[str, Any]]:
     return rows
 
 
+def _length_units(bench: BenchmarkResult) -> list[tuple[str, list[str]]]:
+    """Each length unit of the scenarios, with the scenarios that use it (in the report's order)."""
+    units: dict[str, list[str]] = {}
+    for name, sc in bench.scenarios.items():
+        units.setdefault(str(sc.units), []).append(name)
+    return list(units.items())
+
+
 def render_benchmark_html(bench: BenchmarkResult, *, provenance: Mapping[str, Any] | None = None) -> str:
     """The benchmark report as one self-contained HTML document: each animation on screen, its still frames in
     print (the PDF is made from the same document)."""
@@ -334,7 +342,8 @@ def render_benchmark_html(bench: BenchmarkResult, *, provenance: Mapping[str, An
                "families": {f: [METRIC_LABELS[m][0] for m in ms] for f, ms in FAMILIES.items()},
                "rel_tolerance": f"{RANK_REL_TOLERANCE:.0%}",
                "not_applicable": sum(1 for row in bench.cells.values() for cell in row.values()
-                                     if cell.status == "not_applicable")}
+                                     if cell.status == "not_applicable"),
+               "length_units": _length_units(bench)}
     return env.get_template("benchmark.html.j2").render(context)
 
 
