@@ -186,11 +186,12 @@ def _table3_rows(name: str, runs: Mapping[str, RunEntry], sources: Mapping[str, 
                 reason = (f"fitted: {what} of {name} were fitted to Table 3, so this agreement is by construction, "
                           "not a prediction" if same else f"{what} were fitted to Table 3, yet the fit misses it")
             elif kind == "FABC":
-                reason = ("a prediction: the membership ranges come from a stated rule, not from Table 3 "
-                          f"(within {AGREE_REL:.0%})" if same else
-                          "a prediction that fails: the signed peak is another event than the paper's "
-                          "(see min and max)" if (signed > 0) != (printed > 0) else
-                          f"a prediction, more than {AGREE_REL:.0%} away")
+                # the paper's ranges (Figs. 2-3) are lost: the row tests the toolkit's stated range rule, not the paper
+                rule = "the membership ranges are the toolkit's stated rule, as the paper's (Figs. 2-3) are lost"
+                reason = (f"{rule}; with it the peak is within {AGREE_REL:.0%}" if same else
+                          f"{rule}; with it the signed peak is another event than the paper's (see min and max)"
+                          if (signed > 0) != (printed > 0) else
+                          f"{rule}; with it the peak is more than {AGREE_REL:.0%} away")
             else:
                 reason = f"within {AGREE_REL:.0%}" if same else f"more than {AGREE_REL:.0%} away"
             # fitted: agreement by construction; FABC's ranges otherwise assumed (the paper's Figs. 2-3 are lost)
