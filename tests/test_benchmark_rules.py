@@ -249,6 +249,38 @@ def test_benchmark_tune_ranks_tuned_controllers_and_keeps_both_gains(tmp_path):
     assert bench.summary()["tuning"]["objective"] == "iae_position"
 
 
+@pytest.mark.parametrize(("unit", "power"), [("length", 1), ("length/(s rad)", 1), ("rad/length^2", -2),
+                                             ("rad/length", -1), ("1/s", 0), ("rad/s", 0), ("length/s", 1), ("", 0),
+                                             ("length^2/s", 2), ("1/s as k2", None), ("furlong", None),
+                                             ("length/s/s", None)])
+def test_a_units_power_of_length_read_by_hand(unit, power):
+    from toolkit.benchmark.suite import length_power
+
+    assert length_power(unit) == power
+
+
+def test_tuned_values_are_carried_to_another_length_unit_by_their_power_of_length():
+    from toolkit.benchmark.suite import convert_lengths
+
+    values = {"k1": 3.0, "k3": 4.0, "ky": 1e-4, "odd": 1.0}
+    units = {"k1": "1/s", "k3": "length/(s rad)", "ky": "rad/length^2", "odd": "furlong"}
+    out, kept_out = convert_lengths(values, units, "mm", "m")
+    # 4 mm/(s rad) = 0.004 m/(s rad); 1e-4 rad/mm^2 = 1e-4 * 1e6 rad/m^2 = 100 rad/m^2; 3 1/s stays
+    assert out == pytest.approx({"k1": 3.0, "k3": 0.004, "ky": 100.0}) and kept_out == ["odd"]
+    assert convert_lengths(values, units, "mm", "mm") == (values, [])
+
+
+def test_a_tune_in_mm_runs_a_scenario_in_metres_with_its_values_converted(tmp_path):
+    short = _scenario(tmp_path, "short_circle", duration=1.0)
+    bench = run_benchmark(["bc"], [str(short), "case_b"], workers=1, tune=str(short), tune_budget=3)
+    t = bench.tuning.controllers["bc"]
+    assert t.status == "tuned" and t.units == {"k1": "1/s", "k2": "1/s", "k3": "length/(s rad)"}
+    used = bench.cells["case_b"]["bc"].values  # case B is in metres, the training circle in millimetres
+    assert used["k1"] == pytest.approx(t.after["k1"]) and used["k2"] == pytest.approx(t.after["k2"])
+    assert used["k3"] == pytest.approx(t.after["k3"] / 1000)
+    assert bench.summary()["tuning"]["training_units"] == "mm"
+
+
 def test_a_tune_budget_out_of_range_names_the_option():
     with pytest.raises(ValueError, match=r"--tune-budget: a whole number of evaluations from 1 to \d+, got 0"):
         run_benchmark(["bc"], ["circle"], workers=1, tune="circle", tune_budget=0)

@@ -105,7 +105,7 @@ def test_tune_says_what_it_does_off_a_terminal(tmp_path, cache):
 def test_benchmark_says_what_it_does_and_its_whole_wall_time(tmp_path, cache):
     """The closing line's time is the command's (it said only its runs': 24 s of a 65 s command)."""
     proc, wall = timed(["benchmark", "--controllers", "bc", "--scenarios", str(short(tmp_path, 2.0)), "--no-pdf",
-                        "--workers", "1", "--out", "bm"], tmp_path, cache)
+                        "--no-tune", "--workers", "1", "--out", "bm"], tmp_path, cache)
     assert_logged(proc, wall, "benchmark: 1 controller x 1 scenario on 1 worker", "benchmark.html")
     line = next(ln for ln in proc.stderr.splitlines() if "mean rank" in ln)
     assert line.startswith("1 controller x 1 scenario in "), line

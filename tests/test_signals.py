@@ -339,7 +339,8 @@ def test_a_signal_while_sweep_workers_run(command, sig, code, word):
 
 @pytest.mark.parametrize("function, argv, out", [
     ("submit", ["sweep", "SHORT", "--runs", "600", "--workers", "2", "--out", "s"], "s"),
-    ("submit", ["benchmark", "--controllers", "bc,fabc", "--scenarios", "case_a", "--no-pdf", "--out", "bm"], "bm"),
+    ("submit", ["benchmark", "--controllers", "bc,fabc", "--scenarios", "case_a", "--no-pdf", "--no-tune", "--out",
+                "bm"], "bm"),
     ("submit", ["tune", "SHORT", "--objective", "peak_wheel_rad_s", "--budget", "20", "--popsize", "2",
                 "--out", "t"], "t"),
     ("_run_compiler", ["simulate", "case_a", "--engine", "compiled", "--out", "a"], "a"),
@@ -386,7 +387,7 @@ def test_ctrl_c_while_the_report_prints_its_pdf(command, run_folder):
 
 def test_ctrl_c_while_benchmark_workers_run(command):
     command.paused("toolkit.benchmark.suite:_cell_job", ["benchmark", "--controllers", "bc,fabc", "--scenarios",
-                                                   "case_a", "--no-pdf", "--out", "bm"]).wait_ready()
+                                                   "case_a", "--no-pdf", "--no-tune", "--out", "bm"]).wait_ready()
     command.stop().check(nothing_written("bm"))
     assert command.written() == set()
 

@@ -57,13 +57,17 @@ The rules a referee asked for (each stated in the report's front matter):
 * **Tuning protocol** (``fabc benchmark --tune TRAIN``, :func:`tune_controllers`): every controller is tuned on the
   training scenario by :func:`toolkit.analysis.tune.tune` with one objective (:data:`TUNE_OBJECTIVE`), budget,
   optimiser and seed, its default free parameters in their default boxes; every scenario is then run with the
-  tuned values, and the ranks are those of the tuned controllers.
+  tuned values, and the ranks are those of the tuned controllers.  A scenario in another length unit than the
+  training one runs each tuned value converted by its declared unit's power of length (:func:`convert_lengths`: a
+  gain of 2 mm/(s rad) is 0.002 m/(s rad)); a value whose unit does not read as one keeps the scenario's own value,
+  and the protocol lists it.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -161,6 +165,55 @@ def tolerance(metric: str, a: float, b: float) -> float:
 def controller_label(controller: str) -> str:
     """A controller's name in the benchmark: a design file's stem, or the name given."""
     return Path(controller).stem if controller.endswith(".py") else controller
+
+
+#: Metres per scenario length unit (a scenario's ``units``).
+METRES_PER_UNIT: Final[Mapping[str, float]] = {"m": 1.0, "mm": 1e-3}
+
+_UNIT_TOKEN = re.compile(r"([A-Za-z]+|1)(?:\^(-?\d+))?")
+
+
+def length_power(unit: str) -> int | None:
+    """The power of ``length`` (the scenario's length unit) in a parameter's declared unit: ``"length"`` 1,
+    ``"length/(s rad)"`` 1, ``"rad/length^2"`` -2, ``"1/s"`` 0; ``None`` for a unit this grammar does not read (one
+    ``/`` at most; factors ``length``, ``rad``, ``s``, ``1``, each with an optional ``^n``, by spaces, ``*`` or ``·``):
+    such a value cannot be carried to a scenario in another length unit."""
+    text = unit.strip()
+    if not text:
+        return 0
+    parts = text.split("/")
+    if len(parts) > 2:
+        return None
+    power = 0
+    for sign, part in zip((1, -1), parts, strict=False):
+        part = part.strip()
+        if part.startswith("(") and part.endswith(")"):
+            part = part[1:-1]
+        for token in re.split(r"[\s*·]+", part.strip()):
+            m = _UNIT_TOKEN.fullmatch(token)
+            if m is None or m.group(1) not in ("length", "rad", "s", "1"):
+                return None
+            if m.group(1) == "length":
+                power += sign * int(m.group(2) or 1)
+    return power
+
+
+def convert_lengths(values: Mapping[str, float], units: Mapping[str, str], from_unit: str,
+                    to_unit: str) -> tuple[dict[str, float], list[str]]:
+    """``values`` (declared in ``units`` of ``from_unit``) in ``to_unit``: each times (metres per ``from_unit`` /
+    metres per ``to_unit``) to the power of its unit's :func:`length_power`.  Returns the converted values and the
+    names that could not be carried (a unit :func:`length_power` does not read); those are left out."""
+    if from_unit == to_unit:
+        return dict(values), []
+    ratio = METRES_PER_UNIT[from_unit] / METRES_PER_UNIT[to_unit]
+    out, kept_out = {}, []
+    for name, value in values.items():
+        power = length_power(units.get(name, ""))
+        if power is None:
+            kept_out.append(name)
+        else:
+            out[name] = value * ratio ** power
+    return out, kept_out
 
 
 def benchmark_scenario(name: str) -> Path:
@@ -538,9 +591,11 @@ class TunedController:
     objective_after: float | None = None
     evaluations: int = 0
     seconds: float = 0.0
+    units: dict[str, str] = field(default_factory=dict)
+    """Each free parameter's declared unit ("length": the training scenario's length unit)."""
 
     def to_json(self) -> dict[str, Any]:
-        return {"status": self.status, "reason": self.reason, "before": dict(self.before),
+        return {"status": self.status, "reason": self.reason, "units": dict(self.units), "before": dict(self.before),
                 "after": dict(self.after), "bounds": {k: list(v) for k, v in self.bounds.items()},
                 "objective_before": self.objective_before, "objective_after": self.objective_after,
                 "evaluations": self.evaluations, "seconds": self.seconds}
@@ -559,9 +614,16 @@ class TuningProtocol:
     optimiser: str
     seed: int
     controllers: dict[str, TunedController]
+    training_units: str = "mm"
+    """The training scenario's length unit: a scenario in another one runs the tuned values converted by each
+    parameter's declared unit (:func:`convert_lengths`)."""
+    carried: dict[str, dict[str, list[str]]] = field(default_factory=dict)
+    """``{scenario: {controller: names}}``: tuned values that could not be carried to a scenario in another length
+    unit (their declared unit is not one :func:`length_power` reads); the scenario runs its own values of those."""
 
     def to_json(self) -> dict[str, Any]:
-        return {"training_scenario": self.training_scenario, "objective": self.objective, "budget": self.budget,
+        return {"training_scenario": self.training_scenario, "training_units": self.training_units,
+                "not_carried": self.carried, "objective": self.objective, "budget": self.budget,
                 "optimiser": self.optimiser, "seed": self.seed,
                 "controllers": {c: t.to_json() for c, t in self.controllers.items()}}
 
@@ -634,6 +696,9 @@ TUNE_OBJECTIVE: Final = "iae_position"
 TUNE_BUDGET: Final = 30
 TUNE_OPTIMISER: Final = "nelder-mead"
 TUNE_SEED: Final = 0
+#: ``fabc benchmark``'s training scenario (``--no-tune`` ranks the default gains): a steady manoeuvre of three
+#: followers in millimetres, one of the ranked scenarios.
+TUNE_TRAINING: Final = "circle"
 
 
 def tune_controllers(controllers: Sequence[str], training: Scenario, *, objective: str = TUNE_OBJECTIVE,
@@ -647,14 +712,19 @@ def tune_controllers(controllers: Sequence[str], training: Scenario, *, objectiv
     (``"not_tunable"``); a tune that raises is ``"failed"`` with its message, and the controller keeps its values."""
     from toolkit.analysis.tune import TuneError, TuneSpec, tune
     from toolkit.control.design import DesignError, load_design
+    from toolkit.sim.scenario import ScenarioError
     from toolkit.sim.simulation import design_scenario
 
     spec = TuneSpec(objective=objective, optimiser=optimiser, budget=budget, seed=seed)
     out: dict[str, TunedController] = {}
     for controller in controllers:
         label = controller_label(controller)
-        sc = design_scenario(training.with_controller(controller))
-        undefined = applicability(sc, load_design(sc.controller.file))
+        try:
+            sc = design_scenario(training.with_controller(controller))
+            undefined = applicability(sc, load_design(sc.controller.file))
+        except (ScenarioError, DesignError) as exc:  # an unknown controller: its cells fail, each with the reason
+            out[label] = TunedController(label, "failed", str(exc), {}, {}, {})
+            continue
         if undefined is not None:
             out[label] = TunedController(label, "not_tunable", f"not applicable to {training.name}: {undefined}",
                                          {}, {}, {})
@@ -668,11 +738,13 @@ def tune_controllers(controllers: Sequence[str], training: Scenario, *, objectiv
         except (ToolkitError, DesignError, ArithmeticError) as exc:
             out[label] = TunedController(label, "failed", str(exc), {}, {}, {})
             continue
+        design = load_design(sc.controller.file)
+        units = {n: (design.parameters[n].unit if n in design.parameters else "") for n in res.after}
         out[label] = TunedController(label, "tuned", "", dict(res.before), dict(res.after),
                                      {b.name: (b.low, b.high) for b in res.bounds},
                                      res.metrics_before.get(objective), res.metrics_after.get(objective),
-                                     res.evaluations, res.seconds)
-    return TuningProtocol(training.name, objective, budget, optimiser, seed, out)
+                                     res.evaluations, res.seconds, units)
+    return TuningProtocol(training.name, objective, budget, optimiser, seed, out, str(training.units))
 
 
 def run_benchmark(controllers: Sequence[str] = DEFAULT_CONTROLLERS, scenarios: Sequence[str] = BENCHMARK_SCENARIOS,
@@ -702,7 +774,6 @@ def run_benchmark(controllers: Sequence[str] = DEFAULT_CONTROLLERS, scenarios: S
     if len(set(labels)) != len(labels):
         raise ToolkitValueError(f"--controllers: a controller is named twice ({', '.join(labels)})")
     protocol = None
-    tuned: dict[str, dict[str, float]] = {}
     if tune is not None:
         from toolkit.analysis.tune_spec import MAX_BUDGET
 
@@ -711,7 +782,23 @@ def run_benchmark(controllers: Sequence[str] = DEFAULT_CONTROLLERS, scenarios: S
                                     f"got {tune_budget!r}")
         protocol = tune_controllers(controllers, resolve_scenario(tune), objective=tune_objective, budget=tune_budget,
                                     workers=1)
-        tuned = {c: t.after for c, t in protocol.controllers.items() if t.status == "tuned"}
+    # the values each cell runs: a tuned controller's, in the scenario's length unit (gains tuned in mm are not
+    # numbers to copy into a scenario in metres: each is converted by its declared unit's power of length)
+    values: dict[tuple[str, str], dict[str, float] | None] = {}
+    carried: dict[str, dict[str, list[str]]] = {}
+    for name, sc in loaded.items():
+        for c in controllers:
+            t = protocol.controllers.get(controller_label(c)) if protocol is not None else None
+            if t is None or t.status != "tuned":
+                values[(name, c)] = None
+                continue
+            assert protocol is not None
+            converted, kept_out = convert_lengths(t.after, t.units, protocol.training_units, str(sc.units))
+            values[(name, c)] = converted
+            if kept_out:
+                carried.setdefault(name, {})[t.controller] = kept_out
+    if protocol is not None and carried:
+        protocol = dataclasses.replace(protocol, carried=carried)
     jobs = [(name, c) for name in loaded for c in controllers]
     done: list[Cell] = []
 
@@ -732,20 +819,20 @@ def run_benchmark(controllers: Sequence[str] = DEFAULT_CONTROLLERS, scenarios: S
         except OSError as exc:
             raise ClusterUnavailableError(f"--dask {dask_address}: cannot reach the scheduler: {exc}") from None
         with client_cm as client:
-            futures = [client.submit(_cell_job, loaded[s], c, keep_runs, tuned.get(controller_label(c)),
-                                     pure=False) for s, c in jobs]
+            futures = [client.submit(_cell_job, loaded[s], c, keep_runs, values[(s, c)], pure=False)
+                       for s, c in jobs]
             for fut in as_completed(futures):
                 record(fut.result())
     elif workers > 1 and len(jobs) > 1:
         from toolkit.core.workers import process_pool
 
         with process_pool(workers) as pool:
-            futures = [pool.submit(_cell_job, loaded[s], c, keep_runs, tuned.get(controller_label(c))) for s, c in jobs]
+            futures = [pool.submit(_cell_job, loaded[s], c, keep_runs, values[(s, c)]) for s, c in jobs]
             for fut in futures:
                 record(fut.result())
     else:
         for s, c in jobs:
-            record(_cell_job(loaded[s], c, keep_runs, tuned.get(controller_label(c))))
+            record(_cell_job(loaded[s], c, keep_runs, values[(s, c)]))
     cells: dict[str, dict[str, Cell]] = {name: {} for name in loaded}
     by_key = {(cell.scenario, cell.controller): cell for cell in done}
     for name in loaded:

@@ -202,7 +202,13 @@ def build_parser() -> argparse.ArgumentParser:
     _pdf_engine_option(rp)
     rp.set_defaults(func=_run_report)
 
-    from toolkit.benchmark.suite import BENCHMARK_SCENARIOS, DEFAULT_CONTROLLERS, TUNE_BUDGET, TUNE_OBJECTIVE
+    from toolkit.benchmark.suite import (
+        BENCHMARK_SCENARIOS,
+        DEFAULT_CONTROLLERS,
+        TUNE_BUDGET,
+        TUNE_OBJECTIVE,
+        TUNE_TRAINING,
+    )
 
     bm = sub.add_parser("benchmark", help="every controller on every benchmark scenario (compiled path): metrics, "
                                           "validators, ranks; benchmark.json, .html (animated) and .pdf")
@@ -218,10 +224,13 @@ def build_parser() -> argparse.ArgumentParser:
     bm.add_argument("--workers", type=_workers("--workers"), default=2, help="local worker processes (default 2)")
     bm.add_argument("--dask", metavar="ADDRESS", help="send the runs to a Dask scheduler instead")
     bm.add_argument("--no-pdf", action="store_true", help="write no PDF")
-    bm.add_argument("--tune", metavar="TRAIN_SCENARIO",
-                    help="first tune every controller on this scenario (a benchmark scenario or a file) with the "
-                         f"same objective ({TUNE_OBJECTIVE}), budget, optimiser and seed, then rank the tuned "
-                         "controllers on every scenario")
+    tuning = bm.add_mutually_exclusive_group()
+    tuning.add_argument("--tune", metavar="TRAIN_SCENARIO", default=TUNE_TRAINING,
+                        help="first tune every controller on this scenario (a benchmark scenario or a file) with the "
+                             f"same objective ({TUNE_OBJECTIVE}), budget, optimiser and seed, then rank the tuned "
+                             f"controllers on every scenario (default {TUNE_TRAINING})")
+    tuning.add_argument("--no-tune", dest="tune", action="store_const", const=None,
+                        help="rank every controller with its default gains (or the scenario's values) instead")
     bm.add_argument("--tune-budget", type=int, default=TUNE_BUDGET, metavar="N",
                     help=f"objective evaluations per controller for --tune (default {TUNE_BUDGET})")
     _pdf_engine_option(bm)

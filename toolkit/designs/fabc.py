@@ -31,10 +31,10 @@ d.inputs("lambda", "gamma", "v_l", "omega_l", "l", "ldot", "alphadot", "c")
 T = d.inputs("T")
 RANGES = ("e_x_max", "e_theta_dot_max", "e_tilde_max", "e_tilde_dot_max", "k1_min", "k1_max", "k23_min", "k23_max")
 #: Each range's unit ("length": the scenario's length unit).  e~ = e_theta - e_y (Eq. 31) adds radians to lengths, as
-#: the paper defines it; its universe is numerically a length's.  One kappa23 is both k2 (1/s) and k3 (length/(s rad)).
-UNITS = {"e_x_max": "length", "e_theta_dot_max": "rad/s", "e_tilde_max": "length (e~ = e_theta - e_y, Eq. 31)",
-         "e_tilde_dot_max": "length/s", "k1_min": "1/s", "k1_max": "1/s", "k23_min": "1/s as k2, length/(s rad) as k3",
-         "k23_max": "1/s as k2, length/(s rad) as k3"}
+#: the paper defines it; its universe is numerically a length's, so it is declared one.  One kappa23 is both k2 (1/s)
+#: and k3 (length/(s rad)), Eq. (24): declared as k2's, 1/s, as the paper uses one number for both in mm and in m.
+UNITS = {"e_x_max": "length", "e_theta_dot_max": "rad/s", "e_tilde_max": "length", "e_tilde_dot_max": "length/s",
+         "k1_min": "1/s", "k1_max": "1/s", "k23_min": "1/s", "k23_max": "1/s"}
 for name in RANGES:
     d.parameter(name, unit=UNITS[name], low=0, high=1e9, baked=True)
 

@@ -266,7 +266,8 @@ def _tuning(bench: BenchmarkResult) -> dict[str, Any] | None:
                      "objective": (f"{_fmt(t.objective_before)} → {_fmt(t.objective_after)}"
                                    if t.objective_before is not None else "–"), "evaluations": t.evaluations})
     return {"training": p.training_scenario, "objective": p.objective, "budget": p.budget,
-            "optimiser": p.optimiser, "seed": p.seed, "rows": rows}
+            "optimiser": p.optimiser, "seed": p.seed, "rows": rows, "units": p.training_units,
+            "not_carried": p.carried}
 
 
 def _headline(bench: BenchmarkResult, order: Sequence[str]) -> dict[str, Any]:
