@@ -48,7 +48,10 @@ pf.printed("(25), FABC", -K1 * ex**2 - K2 * ey**2 - (K3**2 / K2) * eth**2, dV2.v
                       r"- (\kappa_3^2/\kappa_2)\hat{e}_{fi_\theta}^2 = -\kappa_1\hat{e}_{fi_x}^2 - "
                       r"\kappa_2\hat{e}_{fi_y}^2 - \kappa_5\hat{e}_{fi_\theta}^2 \leq 0",
            note="the paper's Eq. (25), derived for constant gains, used in Section III for the fuzzy gains; "
-                "with time-varying gains dV2/dt has the extra term (c/2) d/dt(kappa_3/kappa_2) e_theta^2")
+                "with time-varying gains dV2/dt has the extra term (c/2) d/dt(kappa_3/kappa_2) e_theta^2",
+           reading="the paper's own design, kappa_2 = kappa_3 = kappa (one fuzzy system, Section III): kappa_3/"
+                   "kappa_2 = 1 is constant, the extra term vanishes and Eq. (25) holds (the claims below verify it); "
+                   "the paper does not say that this is why time-varying gains are admissible")
 pf.text("""
 The paper's claim, $\\dot V_2 \\le 0$ by Eq. (25), is stated next as it is asserted, for arbitrary positive gains
 $\\kappa_2(t), \\kappa_3(t)$ (their rates are then arbitrary reals). It is expected to be *refuted*: the kernel must

@@ -54,8 +54,9 @@ pf.equation(sp.Symbol(r"\hat e_0^{B}"), eB, tag="35, derived (m)")
 pf.example_ranges(c=(10, 200))  # case A in mm (the toolkit's case A uses c = 170 mm)
 pf.printed("(33)", sp.Matrix([150, 10, 0]), eA, label="Case A: initial errors of Eq. (33)",
            as_printed=r"\hat{e}_{fxo} = 150, \hat{e}_{fyo} = 10, \hat{e}_{f_{\theta o}} = 0",
-           note="no c > 0 reproduces (150, 10): the derived errors are (180 - c, 150, 0) mm; the printed pair is "
-                "the derived pair with e_x and e_y swapped for c = 170 mm")
+           note="no c > 0 reproduces (150, 10): the derived errors are (180 - c, 150, 0) mm, so e_y0 = 150 mm "
+                "whatever c is (with the toolkit's c = 30 mm, e_x0 = 150 mm is the printed value); a guess at the "
+                "cause, not a finding: the printed pair is the derived one with e_x and e_y swapped at c = 170 mm")
 pf.identity("case A: e_y0 = 150 mm whatever c is, so no c reproduces the printed e_y0 = 10", eA[1], 150)
 pf.identity("case A: the printed (150, 10) is the derived (e_y, e_x) at c = 170 mm",
             sp.Matrix([eA[1], eA[0]]).subs(c, 170), sp.Matrix([150, 10]))

@@ -352,10 +352,11 @@ def _reproduce_steps(args: argparse.Namespace, stage: Path, names: Sequence[str]
         check = work.phase("proof check of the derivations (in processes of its own)")
         run_dirs, fast = [], {}
         for name in ("case_a", "case_b", "case_a_table3_fit", "case_a_tuned", "case_a_saturated",
-                     "case_b_saturated"):
+                     "case_b_saturated", "case_a_bc_fabc_gains"):
             scenario = load_scenario(builtin_scenario(name))
-            # the tuned variant changes FABC's ranges only: its BC is case_a's, run once
-            for kind in ("fabc",) if name == "case_a_tuned" else ("bc", "fabc"):
+            # the tuned variant changes FABC's ranges only: its BC is case_a's, run once; the control run is BC's
+            kinds = {"case_a_tuned": ("fabc",), "case_a_bc_fabc_gains": ("bc",)}.get(name, ("bc", "fabc"))
+            for kind in kinds:
                 early()
                 res = _simulate_with_progress(scenario.with_controller(kind), kind, "sampled", work, args.engine)
                 d = stage / "runs" / name / kind

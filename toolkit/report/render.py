@@ -70,9 +70,9 @@ def _erratum_formulas(e: Mapping[str, Any]) -> dict[str, list[tuple[str, float]]
     notation and the residual, a column vector row by row; the SymPy transcription only when the paper's own form is
     not given (otherwise it is shown as LaTeX source)."""
     def rows(latex: object) -> list[tuple[str, float]]:
-        return [(x, 12.0) for x in _erratum_rows(str(latex))] if latex else []
+        return [(x, 11.0) for x in _erratum_rows(str(latex))] if latex else []
 
-    return {"printed": [] if e.get("as_printed_latex") else [(str(e.get("printed_latex", "")), 12.0)],
+    return {"printed": [] if e.get("as_printed_latex") else [(str(e.get("printed_latex", "")), 11.0)],
             "as_printed": rows(e.get("as_printed_latex")),
             "derived_rows": rows(e.get("derived_paper_latex") or e.get("derived_latex", "")),
             "residual_rows": rows(e.get("residual_latex"))}
@@ -266,9 +266,12 @@ def _toc(scenarios: Sequence[Mapping[str, Any]], variants: Sequence[Mapping[str,
         children = [{"href": f"{sc['anchor']}-table3", "title": "Table 3 and wheel-speed extremes"}]
         children += [{"href": f"{sc['anchor']}-tradeoff", "title": "Trade-off against BC"}] if sc["trade"] else []
         place = _placement(sc)
-        children += [{"href": f"{sc['anchor']}-{f['key']}",
-                      "title": (f"Paper {f['paper_figure']}: " if f["paper_figure"] else "") + f["caption"]}
-                     for f in place["main"]]
+        # the figures as one entry (a line per figure made the contents a page longer than the summary's)
+        paper = [str(f["paper_figure"]) for f in place["main"] if f["paper_figure"]]
+        if place["main"]:
+            children.append({"href": f"{sc['anchor']}-{place['main'][0]['key']}",
+                             "title": (f"Figures: the paper's {', '.join(paper)}" if paper else
+                                       f"Figures ({len(place['main'])})")})
         if sc.get("animation") and place["animation_main"]:
             children.append({"href": f"{sc['anchor']}-animation", "title": "The run played (still frames in print)"})
         out.append({"href": sc["anchor"], "title": f"Scenario {sc['name']}", "children": children})
@@ -445,6 +448,7 @@ def render_html(inputs: ReportInputs, sections: RunSections | None = None) -> st
         "findings": findings,
         "tally": summary.tally(findings) if findings else None,
         "passed_line": passed_line,
+        "unit_findings": summary.UNIT_FINDINGS if findings else "",
         "errata_phrase": errata_phrase(inputs.check.get("errata") or []) if inputs.check is not None else "",
         "realism": _realism(present, texts),
         "placement": {sc["anchor"]: _placement(sc) for sc in scenarios},

@@ -55,10 +55,19 @@ VERDICTS: Mapping[str, str] = {AGREE: "agree", FITTED_AGREE: "agree only because
 PAPER_FASTER_S = 60.0
 
 VARIANTS: Mapping[str, str] = {"case_a_table3_fit": "case_a", "case_a_tuned": "case_a", "case_a_saturated": "case_a",
-                               "case_b_saturated": "case_b"}
+                               "case_b_saturated": "case_b", "case_a_bc_fabc_gains": "case_a"}
 """Scenarios shown compactly beside the one they vary (an overlay figure and table rows, not a full section)."""
 
 SATURATED: tuple[str, ...] = ("case_a_saturated", "case_b_saturated")
+#: Findings on the paper's units that are not errata of a printed equation (said beside the errata's summary).
+UNIT_FINDINGS = (
+    "Not errata, but findings on units: Eq. (24)'s kappa_2 = kappa_3 sets a gain in 1/s equal to one in "
+    "length/(s rad), and Eq. (31)'s e~ = e_theta - e_y subtracts a length from an angle, so FABC's design depends on "
+    "the length unit the robot is described in; case B (in m) runs case A's gain numbers 3, 3, 4 (the paper gives no "
+    "others), so its k3 is physically 1000 times case A's, which is why its e_theta settles in under a second.")
+#: The control run of each scenario: BC at the constant gains FABC settles at, which tells what FABC's adaptation
+#: adds from what its lower gain level gives.
+CONTROL_RUNS: Mapping[str, str] = {"case_a": "case_a_bc_fabc_gains"}
 
 
 
@@ -202,19 +211,58 @@ def _table3_rows(name: str, runs: Mapping[str, RunEntry], sources: Mapping[str, 
     return out
 
 
-def _jump(name: str, runs: Mapping[str, RunEntry]) -> Finding | None:
+def _one_row_per_printed_number(table3: Mapping[str, list[Finding]]) -> list[Finding]:
+    """Table 3's four printed numbers as four rows: FABC's row of case A (the toolkit's range rule) and of the variant
+    whose ranges were fitted to Table 3 are one claim of the paper, shown as one row with both results (the fitted
+    variant is not a claim of its own: counting it again inflated "agree by fit")."""
+    base, fit = table3.get("case_a", []), table3.get("case_a_table3_fit", [])
+    if not base:
+        return list(fit)
+    merged = []
+    for f in base:
+        title = f.claim.replace("Table 3 (case_a), ", "Table 3, ")
+        wheel = f.claim.split(", ")[2].split(" wheel")[0] if ", FABC, " in f.claim else None
+        twin = next((g for g in fit if wheel is not None and f", FABC, {wheel} wheel" in g.claim), None)
+        if twin is None:
+            merged.append(Finding(title, f.ours, f.verdict, f.reason, f.link))
+            continue
+        merged.append(Finding(title, f"with the toolkit's range rule: {f.ours}; with ranges fitted to Table 3 "
+                              f"(case_a_table3_fit): {twin.ours}", ASSUMED,
+                              f"{f.reason}; the fitted ranges reproduce it by construction (a fit, not unique, and no "
+                              "prediction)", f.link))
+    return merged
+
+
+def _jump(name: str, runs: Mapping[str, RunEntry], control: Mapping[str, RunEntry] | None = None
+          ) -> Finding | None:
+    """The velocity jump: start-up peaks of BC and FABC, and of ``control`` (BC at FABC's settled gains, when run):
+    how much of the reduction lower constant gains give without any adaptation."""
     bc, fabc = pick_run(runs, "bc"), pick_run(runs, "fabc")
     if bc is None or fabc is None:
         return None
     pb, pf = _startup_peak(bc[1]), _startup_peak(fabc[1])
+    low = pick_run(control, "bc") if control else None
+    pl = _startup_peak(low[1]) if low is not None else math.nan
     vb = float(first_follower(bc[2]).get("initial_v_jump", float("nan")))
     vf = float(first_follower(fabc[2]).get("initial_v_jump", float("nan")))
     unit = str(bc[1].info.get("units", "L"))
     ours = (f"start-up wheel-speed peak (t < {STARTUP_WINDOW_S:g} s) {_g(pb)} → {_g(pf)} rad/s "
             f"({_change(pb, pf)}); initial jump of v {_g(vb)} → {_g(vf)} {unit}/s")
-    printed = (" (its Table 3: the peaks 44 % and 51 % lower)" if name == "case_a" else "")
-    reason = (f"the paper gives no figure for the jump{printed}: FABC's start-up peak is {pf / pb:.0%} of BC's"
-              if math.isfinite(pf / pb) else "no start-up peak of BC to compare with")
+    if not math.isfinite(pf / pb):
+        return Finding(f"FABC rectifies the velocity jump ({name})", ours, UNTESTABLE,
+                       "no start-up peak of BC to compare with", f"{anchor(name)}-tradeoff")
+    if name == "case_a":  # the paper's figure for the jump is Table 3's decrease of the peaks
+        printed = ", ".join(f"{row['decrease_pct']:g} %" for row in PAPER_TABLE3)
+        reason = (f"FABC's start-up peak is {pf / pb:.0%} of BC's, a {1 - pf / pb:.0%} decrease against Table 3's "
+                  f"{printed}, with FABC's membership ranges assumed (the paper's are lost)")
+        if math.isfinite(pl):
+            ours += (f"; BC at FABC's settled gains ({CONTROL_RUNS[name]}): start-up peak {_g(pl)} rad/s "
+                     f"({_change(pb, pl)})")
+            reason += (f"; BC at the constant gains FABC settles at has a start-up peak {pl / pb:.0%} of BC's, so "
+                       + ("FABC's adaptation lowers the jump beyond its lower gains" if pf < 0.95 * pl else
+                          "lower constant gains alone give most of the reduction"))
+        return Finding(f"FABC rectifies the velocity jump ({name})", ours, ASSUMED, reason, f"{anchor(name)}-tradeoff")
+    reason = f"the paper gives no figure for the jump: FABC's start-up peak is {pf / pb:.0%} of BC's"
     return Finding(f"FABC rectifies the velocity jump ({name})", ours, MEASURED, reason, f"{anchor(name)}-tradeoff")
 
 
@@ -243,8 +291,24 @@ def _energy(name: str, runs: Mapping[str, RunEntry]) -> Finding | None:
     sb, sf = _startup_effort(bc[1]), _startup_effort(fabc[1])
     ours = (f"wheel effort ∫(ω_L² + ω_R²) dt, start-up (t < {STARTUP_WINDOW_S:g} s) {_g(sb)} → {_g(sf)} rad²/s "
             f"({_change(sb, sf)}), whole run {_g(eb)} → {_g(ef)} rad²/s ({_change(eb, ef)})")
-    return Finding(f"FABC uses less energy ({name})", ours, MEASURED,
-                   "effort, not energy: no motor is modelled; the paper gives no figure", f"{anchor(name)}-tradeoff")
+    # a kinematic model has no motor, battery or power: energy cannot be tested; the effort is supporting information
+    return Finding(f"FABC uses less energy ({name})", ours, UNTESTABLE,
+                   "no motor or battery is modelled, so energy is not testable; the wheels' effort (∫ω², not energy) "
+                   "is given as supporting information; the paper gives no figure", f"{anchor(name)}-tradeoff")
+
+
+def _smoother(name: str, runs: Mapping[str, RunEntry]) -> Finding | None:
+    """The paper's "the FABC generates a more smooth trajectory": the total variation of ω over the run."""
+    bc, fabc = pick_run(runs, "bc"), pick_run(runs, "fabc")
+    if bc is None or fabc is None:
+        return None
+    tb = float(first_follower(bc[2]).get("total_variation_omega", float("nan")))
+    tf = float(first_follower(fabc[2]).get("total_variation_omega", float("nan")))
+    ours = f"total variation of ω, Σ|ω_k+1 − ω_k|: {_g(tb)} → {_g(tf)} rad/s ({_change(tb, tf)})"
+    smoother = tf < tb
+    return Finding(f"FABC generates a smoother trajectory ({name})", ours, ASSUMED,
+                   f"{'smoother' if smoother else 'not smoother'} by this measure, with FABC's membership ranges "
+                   "assumed; the paper gives no figure", f"{anchor(name)}-tradeoff")
 
 
 def _last_settling(doc: Mapping[str, Any]) -> float | None:
@@ -266,17 +330,24 @@ def _faster(name: str, runs: Mapping[str, RunEntry]) -> Finding | None:
         return Finding(claim, ours, UNTESTABLE, "an error of one run never settles", f"{anchor(name)}-tradeoff")
     ahead = lf - lb
     ours += f": BC {_g(abs(ahead))} s {'earlier' if ahead >= 0 else 'later'}"
+    horizon = float(bc[1].t[-1] - bc[1].t[0])
+    # FABC's settling depends on its membership ranges, assumed (the paper's Figs. 2-3 are lost): a comparison of
+    # the two is a measured figure under that assumption, not a test of the paper's number
     if name == "case_a":
         same = _compare(ahead, PAPER_FASTER_S)
-        reason = (f"within {AGREE_REL:.0%} of {PAPER_FASTER_S:g} s" if same else
-                  f"more than {AGREE_REL:.0%} away from {PAPER_FASTER_S:g} s")
+        reason = (f"with FABC's assumed ranges BC's lead is {'within' if same else 'more than'} {AGREE_REL:.0%} "
+                  f"{'of' if same else 'away from'} {PAPER_FASTER_S:g} s; over a {_g(horizon)} s run a "
+                  f"{PAPER_FASTER_S:g} s lead needs FABC to settle at its very end, and the paper's minute may be "
+                  "its experiment's")
     else:
         same = ahead > 0
-        reason = "BC settles first" if same else "FABC settles first"
-    return Finding(claim, ours, AGREE if same else DIFFER, reason, f"{anchor(name)}-tradeoff")
+        reason = (f"with FABC's assumed ranges {'BC' if same else 'FABC'} settles first (last error, of e_x, e_y "
+                  "and e_theta)")
+    return Finding(claim, ours, ASSUMED, reason, f"{anchor(name)}-tradeoff")
 
 
-def _theorem(check: Mapping[str, Any] | None, claim_id: str, printed_id: str | None, who: str) -> Finding:
+def _theorem(check: Mapping[str, Any] | None, claim_id: str, printed_id: str | None, who: str,
+             why: str = "for the derived (corrected) law; an unbounded-actuator, continuous-time statement") -> Finding:
     claim = _claim(check, claim_id)
     title = f"Theorem 1 for {who}: dV₂/dt < 0, global asymptotic stability"
     if claim is None:
@@ -289,8 +360,7 @@ def _theorem(check: Mapping[str, Any] | None, claim_id: str, printed_id: str | N
     ok = status == "verified"
     return Finding(title, f"{status} by the kernel ({claim.get('method') or 'certificate'}){extra}",
                    (CORRECTED if extra else AGREE) if ok else DIFFER if status == "refuted" else UNTESTABLE,
-                   "for the derived (corrected) law; an unbounded-actuator, continuous-time statement" if ok else
-                   f"the check ends {status}", f"claim-{claim_id}")
+                   why if ok else f"the check ends {status}", f"claim-{claim_id}")
 
 
 def _initial_errors(check: Mapping[str, Any] | None, claim_id: str, case: str) -> Finding | None:
@@ -340,20 +410,34 @@ def paper_findings(runs: Mapping[str, Mapping[str, RunEntry]], check: Mapping[st
     Empty when the report holds none of the paper's scenarios (``case_a``, ``case_b``) and no check.
     """
     out: list[Finding] = []
+    table3: dict[str, list[Finding]] = {}
     for name in ("case_a", "case_a_table3_fit"):
         if name in runs:
             stored = texts.get(name, {})
             # a variant beside its base scenario has no section of its own with a Table 3: its rows are in the base's
             base = VARIANTS.get(name)
-            out += _table3_rows(name, runs[name], scenario_sources({label: stored.get(label) for label in runs[name]}),
-                                base if base in runs else name)
+            table3[name] = _table3_rows(name, runs[name],
+                                        scenario_sources({label: stored.get(label) for label in runs[name]}),
+                                        base if base in runs else name)
+    out += _one_row_per_printed_number(table3)
     for name in ("case_a", "case_b"):
         if name in runs:
-            out += [f for f in (_jump(name, runs[name]), _energy(name, runs[name]), _faster(name, runs[name]))
-                    if f is not None]
+            control = runs.get(CONTROL_RUNS.get(name, ""))
+            out += [f for f in (_jump(name, runs[name], control), _energy(name, runs[name]), _faster(name, runs[name]),
+                                _smoother(name, runs[name]) if name == "case_a" else None) if f is not None]
+    if "case_a" in runs:
+        out.append(Finding("Case A: the simulation and the experiment agree (Section 5.A)",
+                           "no experimental data is available to the reproduction", UNTESTABLE,
+                           "the paper's measured runs are not published", anchor("case_a")))
     if check is not None:
         out.append(_theorem(check, "theorem-1", "theorem-1-printed-law", "BC"))
-        out.append(_theorem(check, "fabc-nd", "fabc-eq25-arbitrary-gains", "FABC"))
+        # Eq. (25) fails for arbitrary time-varying gains, but the paper's FABC has kappa_2 = kappa_3 (one fuzzy
+        # system), under which it holds: the theorem is checked for the paper's design, its caveats stated
+        out.append(_theorem(check, "fabc-nd", None, "FABC",
+                            "for the paper's design kappa_2 = kappa_3 (then kappa_4 = c/2 is constant and Eq. (25) "
+                            "holds), with the gains bounded away from 0 by the output universes; an unbounded-"
+                            "actuator, continuous-time statement (the sampled FABC breaks the derivative inputs' "
+                            "algebraic loop by backward differences, a departure)"))
         out += [f for f in (_initial_errors(check, "case-a-initial-errors-of-eq-33", "A"),
                             _initial_errors(check, "case-b-initial-errors-of-eq-35", "B")) if f is not None]
     if "case_b" in runs:

@@ -8,7 +8,7 @@ from typing import Final
 
 #: The built-in scenarios: ``fabc simulate NAME`` and :func:`toolkit.sim.scenario.builtin_scenario`.
 BUILTIN_SCENARIOS: Final[tuple[str, ...]] = ("case_a", "case_b", "case_a_table3_fit", "case_a_saturated",
-                                              "case_b_saturated", "case_a_tuned")
+                                              "case_b_saturated", "case_a_tuned", "case_a_bc_fabc_gains")
 
 #: The largest scenario file read (bytes); the paper's are 3 kB.
 MAX_SCENARIO_BYTES: Final = 4 * 2**20
