@@ -217,7 +217,7 @@ def test_fabc_benchmark_writes_json_html_and_pdf(tmp_path):
             vals = {c: cell[m] for c, cell in row.items() if m in cell["ranks"] and cell[m] is not None}
             best = (max if m in HIGHER_IS_BETTER else min)(vals.values())
             firsts = {c for c, cell in row.items() if cell["ranks"][m] == 1}
-            assert firsts == {c for c, v in vals.items() if abs(v - best) <= tolerance(m, v, best)}
+            assert firsts == {c for c, v in vals.items() if abs(v - best) <= tolerance(m, v, best, "mm")}
     summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
     assert set(summary["overall_mean_rank"]) == {"bc", "kanayama", "bounded_bc"}
     assert all(1 <= r <= 3 for r in summary["overall_mean_rank"].values())

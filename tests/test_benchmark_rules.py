@@ -212,9 +212,9 @@ def test_every_ranked_metric_has_one_family():
 
 
 def test_the_overall_rank_is_the_mean_of_the_family_means_by_hand():
-    # a wins the nine tracking integrals, b wins settling time and peak wheel speed:
-    # tracking a 1, b 2; transient a 2, b 1; actuation a 2, b 1 -> overall a (1+2+2)/3 = 5/3, b (2+1+1)/3 = 4/3;
-    # flat: a (9*1 + 2 + 2)/11 = 13/11, b (9*2 + 1 + 1)/11 = 20/11 (the integrals swamp it)
+    # a wins the six ranked tracking integrals (e_x, e_y; the e_theta ones are not ranked), b wins settling time and
+    # peak wheel speed: tracking a 1, b 2; transient a 2, b 1; actuation a 2, b 1 -> overall a (1+2+2)/3 = 5/3,
+    # b (2+1+1)/3 = 4/3; flat: a (6*1 + 2 + 2)/8 = 10/8, b (6*2 + 1 + 1)/8 = 14/8 (the integrals swamp it)
     tracking = [m for m in FAMILIES["tracking"] if m != "final_position_error"]
     per = {m: {"a": 1, "b": 2} for m in tracking}
     per["settling_time_s"] = {"a": 2, "b": 1}
@@ -222,7 +222,7 @@ def test_the_overall_rank_is_the_mean_of_the_family_means_by_hand():
     bench = BenchmarkResult({}, {}, {"s": per}, 0.0)
     assert bench.overall() == pytest.approx({"a": 5 / 3, "b": 4 / 3})
     assert list(bench.overall()) == ["b", "a"]  # best first
-    assert bench.flat_overall() == pytest.approx({"a": 13 / 11, "b": 20 / 11})
+    assert bench.flat_overall() == pytest.approx({"a": 10 / 8, "b": 14 / 8})
     summary = bench.summary()
     assert summary["family_mean_ranks"] == {"tracking": {"a": 1.0, "b": 2.0}, "transient": {"a": 2.0, "b": 1.0},
                                             "actuation": {"a": 2.0, "b": 1.0}}

@@ -7,10 +7,14 @@ what only it models, ``[realism]``; the cell's ``engine`` says which).  Its metr
 ``L`` the scenario's length unit):
 
 ==============================  ==============================================================================
-``iae_e_x`` ... ``itae_e_theta``  ∫|e|, ∫e², ∫(t - t_0)|e| of each error, summed over the followers
+``iae_e_x`` ... ``itae_e_theta``  ∫|e|, ∫e², ∫(t - t_0)|e| of each error, summed over the followers; the e_θ ones
+                                are reported, not ranked (:data:`CONTROLLER_DEFINED`: e_θ is each controller's
+                                own), e_x, e_y (the controlled point's body-frame error to its desired point) are
 ``settling_time_s``             the latest settling time of e_x and e_y over the followers, into
                                 :func:`toolkit.runs.metrics.default_bands` (``None``: some error never settles)
 ``peak_wheel_rad_s``            the largest |wheel speed| a follower's wheels turned at (after any saturation)
+``startup_peak_command_rad_s``  the largest |commanded wheel speed| (before saturation) over t - t_0 <
+                                :data:`STARTUP_WINDOW_S`: the start-up jump, where the peak ties at the limit
 ``rms_wheel_rad_s``             √(mean over followers and wheels of ∫w² dt / duration)
 ``time_over_limit_pct``         % of follower-samples with a commanded wheel speed above the actuator limit
                                 (:func:`toolkit.sim.validators.wheel_speed_limit`; with the robot's own limit that is
@@ -19,10 +23,13 @@ what only it models, ``[realism]``; the cell's ``engine`` says which).  Its metr
 ``effort_omega``                ∫ω² dt summed over the followers (rad²/s): the two parts of ∫(v² + ω²) dt, which
                                 adds quantities of different units and is not given
 ``total_variation_omega``       Σ|ω_{k+1} - ω_k| summed over the followers (rad/s)
-``final_position_error``        the largest final √(e_x² + e_y²) over the followers (L)
+``final_position_error``        the largest final √(e_x² + e_y²) over the followers (L; rank floor 1 µm,
+                                :data:`RANK_LENGTH_FLOOR_M`)
 ``min_inter_robot_distance``    :class:`toolkit.sim.validators.Validation` (L; higher is better)
 ``min_obstacle_clearance``      (L; higher is better)
-``collisions`` ... ``arena_exits``  the validators' counts (robot-samples, Robotarium-style)
+``collisions`` ... ``arena_exits``  the validators' counts (robot-samples, Robotarium-style); the actuator's
+                                (wheel-samples over the limit) is reported, not ranked: it counts what
+                                ``time_over_limit_pct`` measures
 ``step_time_ns``                the compiled closed-loop step (law, wheels, one arc), ns per sample, the best of
                                 five timed rollouts of follower 1
 ==============================  ==============================================================================
@@ -53,7 +60,23 @@ The rules a referee asked for (each stated in the report's front matter):
 * **Families.**  :data:`FAMILIES` groups the ranked metrics (tracking, transient, actuation, safety); a controller's
   family rank is its mean rank over every (scenario, metric of the family) where it was ranked, and its overall rank
   (:meth:`BenchmarkResult.overall`, the headline) is the mean of its family ranks: each family weighs the same, the
-  nine correlated tracking integrals do not swamp it.  :meth:`BenchmarkResult.flat_overall` is the unweighted mean.
+  six correlated position integrals do not swamp it.  :meth:`BenchmarkResult.flat_overall` is the unweighted mean.
+* **Three aggregations, and no single winner when they disagree.**  The family means, the flat mean and the first
+  places (:meth:`BenchmarkResult.first_places`) are all reported (:meth:`BenchmarkResult.aggregations`); a first
+  place counts only where at least one ranked controller is not first (an all-way tie carries no information).
+  When the aggregations put different controllers first, the headline says so in a sentence made from the data
+  (:meth:`BenchmarkResult.verdict`: "No single winner: the family means put ... first, the flat mean ..., the
+  first places ...") instead of one ordinal winner.
+* **Stress tests** (:meth:`BenchmarkResult.stress_tests`).  A scenario whose reference path itself breaks the
+  inter-robot separation (:func:`reference_check` counts collision samples: case A from t = 18.5 s, case B) is
+  ranked within itself but left out of every aggregate (the mean per metric, the family, flat and first-place
+  aggregates; :meth:`BenchmarkResult.aggregate_ranks`): an n/a cell there would otherwise "win" nothing by being
+  absent, and a collision the reference dictates says nothing of a controller.  A family ranked on fewer than two
+  aggregated scenarios is named in the headline.
+* **Pre-planned avoidance.**  A scenario with obstacle shaping (``shaping`` entries: a Gaussian bump in alpha(t))
+  does not test obstacle avoidance: every controller tracks the same pre-planned detour; the report says so.
+* **Length floors.**  :func:`rank` takes the scenario's length unit: ``final_position_error`` has an absolute floor
+  of 1 µm in that unit (0.001 mm, 1e-6 m), so that 6.5e-13 and 7.9e-13 mm share a rank.
 * **Tuning protocol** (``fabc benchmark --tune TRAIN``, :func:`tune_controllers`): every controller is tuned on the
   training scenario by :func:`toolkit.analysis.tune.tune` with one objective (:data:`TUNE_OBJECTIVE`), budget,
   optimiser and seed, its default free parameters in their default boxes; every scenario is then run with the
@@ -90,6 +113,7 @@ __all__ = [
     "HIGHER_IS_BETTER",
     "METRICS",
     "RANK_ABS_TOLERANCE",
+    "RANK_LENGTH_FLOOR_M",
     "RANK_REL_TOLERANCE",
     "REFERENCE_RULES",
     "BenchmarkResult",
@@ -121,20 +145,19 @@ DEFAULT_CONTROLLERS: Final = ("bc", "fabc", "bounded_bc", "kanayama", "das")
 REFERENCE_RULES: Final = ("collisions", "obstacle_violations", "arena_exits")
 #: Every metric of a cell, in the report's order.
 METRICS: Final = (*(f"{m}_{e}" for m in ("iae", "ise", "itae") for e in ("e_x", "e_y", "e_theta")),
-    "settling_time_s", "peak_wheel_rad_s", "rms_wheel_rad_s", "time_over_limit_pct", "effort_v", "effort_omega",
-    "total_variation_omega", "final_position_error", "min_inter_robot_distance", "min_obstacle_clearance",
+    "settling_time_s", "peak_wheel_rad_s", "startup_peak_command_rad_s", "rms_wheel_rad_s", "time_over_limit_pct",
+    "effort_v", "effort_omega", "total_variation_omega", "final_position_error", "min_inter_robot_distance",
+    "min_obstacle_clearance",
     "collisions", "obstacle_violations", "actuator_violations", "arena_exits",
     *(f"{r}_charged" for r in REFERENCE_RULES), "step_time_ns")
-#: The metric families: the overall rank is the mean over the families of each family's mean rank, so that the nine
+#: The metric families: the overall rank is the mean over the families of each family's mean rank, so that the six
 #: correlated tracking integrals weigh as much as the one settling time (each family the same).
 FAMILIES: Final[Mapping[str, tuple[str, ...]]] = {
-    "tracking": (*(f"{m}_{e}" for m in ("iae", "ise", "itae") for e in ("e_x", "e_y", "e_theta")),
-                 "final_position_error"),
+    "tracking": (*(f"{m}_{e}" for m in ("iae", "ise", "itae") for e in ("e_x", "e_y")), "final_position_error"),
     "transient": ("settling_time_s",),
-    "actuation": ("peak_wheel_rad_s", "rms_wheel_rad_s", "time_over_limit_pct", "effort_v", "effort_omega",
-                  "total_variation_omega"),
-    "safety": ("min_inter_robot_distance", "min_obstacle_clearance", "actuator_violations",
-               *(f"{r}_charged" for r in REFERENCE_RULES)),
+    "actuation": ("peak_wheel_rad_s", "startup_peak_command_rad_s", "rms_wheel_rad_s", "time_over_limit_pct",
+                  "effort_v", "effort_omega", "total_variation_omega"),
+    "safety": ("min_inter_robot_distance", "min_obstacle_clearance", *(f"{r}_charged" for r in REFERENCE_RULES)),
 }
 #: Each ranked metric's family.
 FAMILY_OF: Final[Mapping[str, str]] = {m: f for f, ms in FAMILIES.items() for m in ms}
@@ -142,9 +165,17 @@ FAMILY_OF: Final[Mapping[str, str]] = {m: f for f, ms in FAMILIES.items() for m 
 HIGHER_IS_BETTER: Final = frozenset({"min_inter_robot_distance", "min_obstacle_clearance"})
 #: Metrics whose ``None`` in a run that did not fail means the worst value: a settling time of ``None`` never settled.
 NONE_IS_WORST: Final = frozenset({"settling_time_s"})
+#: The heading-error integrals: e_θ is each controller's own (BC, FABC: θ^d − θ_f with θ^d integrated from Eq. (22);
+#: Kanayama: the heading error to a reference unicycle), so they are reported but not compared across controllers.
+CONTROLLER_DEFINED: Final = frozenset(f"{m}_e_theta" for m in ("iae", "ise", "itae"))
 #: Metrics not ranked: the compute time depends on the machine's load, not on the controller alone; the validators'
-#: whole counts of :data:`REFERENCE_RULES` hold the reference's own violations (their ``*_charged`` parts are ranked).
-NOT_RANKED: Final = frozenset({"step_time_ns", *REFERENCE_RULES})
+#: whole counts of :data:`REFERENCE_RULES` hold the reference's own violations (their ``*_charged`` parts are ranked);
+#: the e_θ integrals are controller-defined (:data:`CONTROLLER_DEFINED`); the actuator-limit violations (wheel-samples
+#: over the limit) count what ``time_over_limit_pct`` measures (follower-samples over it): ranking both counts one
+#: thing twice.
+NOT_RANKED: Final = frozenset({"step_time_ns", *REFERENCE_RULES, *CONTROLLER_DEFINED, "actuator_violations"})
+#: The start-up window of ``startup_peak_command_rad_s``: the largest commanded |wheel speed| over t − t₀ below it.
+STARTUP_WINDOW_S: Final = 2.0
 #: Two values of a metric within this fraction of the larger magnitude share a rank: closer than that is no
 #: difference a controller makes (the integrals' quadrature, a clearance's sampling), so it is not ranked.
 RANK_REL_TOLERANCE: Final = 0.01
@@ -154,12 +185,19 @@ RANK_ABS_TOLERANCE: Final[Mapping[str, float]] = {
     "collisions": 0.5, "obstacle_violations": 0.5, "actuator_violations": 0.5, "arena_exits": 0.5,
     **{f"{r}_charged": 0.5 for r in REFERENCE_RULES},
     "time_over_limit_pct": 0.1, "settling_time_s": 0.01}
+#: Absolute floors of lengths, in metres (converted to the scenario's length unit, :func:`tolerance`): final position
+#: errors of 6.5e-13 and 7.9e-13 mm are both zero to any robot; 1 µm is 0.001 mm or 1e-6 m.
+RANK_LENGTH_FLOOR_M: Final[Mapping[str, float]] = {"final_position_error": 1e-6}
 
 
-def tolerance(metric: str, a: float, b: float) -> float:
+def tolerance(metric: str, a: float, b: float, unit: str | None = None) -> float:
     """The difference below which values ``a`` and ``b`` of ``metric`` share a rank (:data:`RANK_REL_TOLERANCE`,
-    :data:`RANK_ABS_TOLERANCE`)."""
-    return max(RANK_REL_TOLERANCE * max(abs(a), abs(b)), RANK_ABS_TOLERANCE.get(metric, 0.0))
+    :data:`RANK_ABS_TOLERANCE`, and with the scenario's length ``unit`` :data:`RANK_LENGTH_FLOOR_M` in that unit;
+    without a unit no length floor applies)."""
+    floor = RANK_ABS_TOLERANCE.get(metric, 0.0)
+    if unit is not None and metric in RANK_LENGTH_FLOOR_M:
+        floor = max(floor, RANK_LENGTH_FLOOR_M[metric] / METRES_PER_UNIT[unit])
+    return max(RANK_REL_TOLERANCE * max(abs(a), abs(b)), floor)
 
 
 def controller_label(controller: str) -> str:
@@ -432,6 +470,10 @@ def cell_metrics(result: SimulationResult, scenario: Scenario,
     out["settling_time_s"] = None if any(s is None for s in settle) else float(max(settle))  # type: ignore[arg-type]
     wheels = [np.asarray(f[w], float) for f in result.followers for w in ("wheel_left", "wheel_right")]
     out["peak_wheel_rad_s"] = float(max(np.max(np.abs(w)) for w in wheels))
+    early = t - t[0] < STARTUP_WINDOW_S
+    out["startup_peak_command_rad_s"] = float(max(np.max(np.abs(np.asarray(w)[early]))
+                                                  for f in result.followers
+                                                  for w in commanded_wheel_speeds(f, scenario.robot)))
     from toolkit.sim.sweep import trapezoid_weights
 
     weights = trapezoid_weights(t)
@@ -534,9 +576,10 @@ def _cell_job(scenario: Scenario, controller: str, keep_runs: bool,
     return cell
 
 
-def rank(cells: Mapping[str, Cell]) -> dict[str, dict[str, int]]:
+def rank(cells: Mapping[str, Cell], unit: str | None = None) -> dict[str, dict[str, int]]:
     """Per metric, each controller's rank among the cells with a value: 1 plus the number of cells better by more
-    than the metric's :func:`tolerance` (values within it share a rank)."""
+    than the metric's :func:`tolerance` (values within it share a rank); ``unit``: the scenario's length unit, for
+    the length floors (:data:`RANK_LENGTH_FLOOR_M`)."""
     out: dict[str, dict[str, int]] = {}
     for m in METRICS:
         if m in NOT_RANKED:
@@ -548,15 +591,16 @@ def rank(cells: Mapping[str, Cell]) -> dict[str, dict[str, int]]:
         if len(values) < 2:
             continue
         sign = -1.0 if m in HIGHER_IS_BETTER else 1.0
-        out[m] = {c: 1 + sum(_better(m, sign, w, v) for w in values.values()) for c, v in values.items()}  # type: ignore[arg-type]
+        out[m] = {c: 1 + sum(_better(m, sign, w, v, unit) for w in values.values())  # type: ignore[arg-type]
+                  for c, v in values.items()}
     return out
 
 
-def _better(metric: str, sign: float, w: float, v: float) -> bool:
+def _better(metric: str, sign: float, w: float, v: float, unit: str | None = None) -> bool:
     """Whether ``w`` is better than ``v`` by more than the tolerance (a finite value beats a never-settling one)."""
     if math.isinf(v) or math.isinf(w):
         return sign * w < sign * v
-    return sign * (v - w) > tolerance(metric, v, w)
+    return sign * (v - w) > tolerance(metric, v, w, unit)
 
 
 def family_means(ranks: Mapping[str, Mapping[str, Mapping[str, int]]]) -> dict[str, dict[str, float]]:
@@ -653,41 +697,106 @@ class BenchmarkResult:
         return {"mean_ranks": self.mean_ranks(), "overall_mean_rank": self.overall(), "seconds": self.seconds,
                 "scenarios": {n: str(sc.source_path) if sc.source_path else None for n, sc in self.scenarios.items()},
                 "overall_rule": "mean over the metric families of each family's mean rank (each family weighs the "
-                                "same)",
+                                "same); stress tests (the reference itself breaks the separation) left out",
                 "families": {f: list(ms) for f, ms in FAMILIES.items()},
-                "family_mean_ranks": family_means(self.ranks), "flat_mean_rank": self.flat_overall(),
+                "family_mean_ranks": self.family_means(), "flat_mean_rank": self.flat_overall(),
+                "first_places": self.first_places(), "winners": self.winners(), "verdict": self.verdict(),
+                "stress_tests": list(self.stress_tests()),
                 "not_applicable": {s: {c: cell.reason for c, cell in row.items() if cell.status == "not_applicable"}
                                    for s, row in self.cells.items()},
                 "reference": {s: r.to_json() for s, r in self.references.items()},
                 "tuning": None if self.tuning is None else self.tuning.to_json()}
 
+    def stress_tests(self) -> tuple[str, ...]:
+        """The scenarios whose reference path itself breaks the inter-robot separation (:func:`reference_check`:
+        some collision sample): stress tests, ranked within themselves but left out of every aggregate."""
+        return tuple(s for s in self.ranks if (ref := self.references.get(s)) is not None
+                     and (ref.counts.get("collisions") or 0) > 0)
+
+    def aggregate_ranks(self) -> dict[str, dict[str, dict[str, int]]]:
+        """:attr:`ranks` without the :meth:`stress_tests`: what every aggregate (mean per metric, family, overall,
+        flat, first places) is computed from."""
+        stress = set(self.stress_tests())
+        return {s: r for s, r in self.ranks.items() if s not in stress}
+
     def mean_ranks(self) -> dict[str, dict[str, float]]:
-        """Per metric, each controller's mean rank over the scenarios where that metric was ranked."""
+        """Per metric, each controller's mean rank over the scenarios where that metric was ranked (stress tests
+        left out)."""
         acc: dict[str, dict[str, list[int]]] = {}
-        for per_metric in self.ranks.values():
+        for per_metric in self.aggregate_ranks().values():
             for m, by_controller in per_metric.items():
                 for c, r in by_controller.items():
                     acc.setdefault(m, {}).setdefault(c, []).append(r)
         return {m: {c: float(np.mean(v)) for c, v in row.items()} for m, row in acc.items()}
 
+    def family_means(self) -> dict[str, dict[str, float]]:
+        """:func:`family_means` of :meth:`aggregate_ranks` (stress tests left out)."""
+        return family_means(self.aggregate_ranks())
+
+    def family_scenarios(self) -> dict[str, int]:
+        """Per family, the number of aggregated scenarios where some metric of it was ranked."""
+        return {f: sum(1 for per in self.aggregate_ranks().values() if any(m in per for m in ms))
+                for f, ms in FAMILIES.items()}
+
     def overall(self) -> dict[str, float]:
         """Each controller's overall rank: the mean over the families (:data:`FAMILIES`) of its mean rank in each
-        family where it was ranked, best first."""
+        family where it was ranked, best first (stress tests left out)."""
         acc: dict[str, list[float]] = {}
-        for by_controller in family_means(self.ranks).values():
+        for by_controller in self.family_means().values():
             for c, r in by_controller.items():
                 acc.setdefault(c, []).append(r)
         return {c: float(np.mean(v)) for c, v in sorted(acc.items(), key=lambda kv: np.mean(kv[1]))}
 
     def flat_overall(self) -> dict[str, float]:
-        """Each controller's mean rank over every ranked (scenario, metric), unweighted (the nine tracking integrals
-        count nine times): reported beside :meth:`overall`, not the headline."""
+        """Each controller's mean rank over every ranked (scenario, metric), unweighted (the six position integrals
+        count six times; stress tests left out): reported beside :meth:`overall`, not the headline."""
         acc: dict[str, list[int]] = {}
-        for per_metric in self.ranks.values():
+        for per_metric in self.aggregate_ranks().values():
             for by_controller in per_metric.values():
                 for c, r in by_controller.items():
                     acc.setdefault(c, []).append(r)
         return {c: float(np.mean(v)) for c, v in sorted(acc.items(), key=lambda kv: np.mean(kv[1]))}
+
+    def first_places(self) -> dict[str, int]:
+        """Each controller's number of (scenario, metric) pairs ranked 1 where at least one ranked controller is not
+        (an all-way tie tells nothing), stress tests left out; most first."""
+        wins: dict[str, int] = {}
+        for per_metric in self.aggregate_ranks().values():
+            for by_controller in per_metric.values():
+                informative = any(r != 1 for r in by_controller.values())
+                for c, r in by_controller.items():
+                    wins[c] = wins.get(c, 0) + (1 if informative and r == 1 else 0)
+        return dict(sorted(wins.items(), key=lambda kv: -kv[1]))
+
+    def aggregations(self) -> dict[str, dict[str, float]]:
+        """The three aggregations, each best first: ``"family means"`` (:meth:`overall`, the headline),
+        ``"flat mean"`` (:meth:`flat_overall`) and ``"first places"`` (:meth:`first_places`, more is better)."""
+        return {"family means": self.overall(), "flat mean": self.flat_overall(),
+                "first places": {c: float(n) for c, n in self.first_places().items()}}
+
+    def winners(self) -> dict[str, list[str]]:
+        """Per aggregation (:meth:`aggregations`), the controllers it puts first (several on a tie)."""
+        out = {}
+        for name, scores in self.aggregations().items():
+            if not scores:
+                out[name] = []
+                continue
+            best = (max if name == "first places" else min)(scores.values())
+            out[name] = [c for c, v in scores.items() if math.isclose(v, best, rel_tol=1e-12, abs_tol=1e-12)]
+        return out
+
+    def verdict(self) -> str:
+        """One sentence from the data: the winner all three aggregations agree on, or "No single winner: ..."."""
+        winners = {k: v for k, v in self.winners().items() if v}
+        if not winners:
+            return "Nothing was ranked."
+        named = {k: " and ".join(v) for k, v in winners.items()}
+        if len({tuple(v) for v in winners.values()}) == 1:
+            return f"All {len(winners)} aggregations put {next(iter(named.values()))} first."
+        parts = list(named.items())
+        head = f"the {parts[0][0]} put{'s' if parts[0][0] == 'flat mean' else ''} {parts[0][1]} first"
+        rest = [f"the {k} {v}" for k, v in parts[1:]]
+        return "No single winner: " + ", ".join([head, *rest]) + "."
 
 
 #: ``fabc benchmark --tune``'s defaults: the objective (a tracking integral every design has), a budget small
@@ -838,6 +947,6 @@ def run_benchmark(controllers: Sequence[str] = DEFAULT_CONTROLLERS, scenarios: S
     for name in loaded:
         for label in labels:
             cells[name][label] = by_key[(name, label)]
-    ranks = {name: rank(row) for name, row in cells.items()}
+    ranks = {name: rank(row, str(loaded[name].units)) for name, row in cells.items()}
     references = {name: reference_check(sc) for name, sc in loaded.items()}
     return BenchmarkResult(cells, loaded, ranks, time.perf_counter() - start, references, protocol)

@@ -30,10 +30,11 @@ from toolkit.benchmark.suite import (
     METRICS,
     NOT_RANKED,
     RANK_ABS_TOLERANCE,
+    RANK_LENGTH_FLOOR_M,
     RANK_REL_TOLERANCE,
     REFERENCE_RULES,
+    STARTUP_WINDOW_S,
     BenchmarkResult,
-    family_means,
 )
 from toolkit.sim.results import SimulationResult
 from toolkit.sim.scenario import Scenario
@@ -49,6 +50,7 @@ METRIC_LABELS: dict[str, tuple[str, str]] = {
     "ise_e_x": ("ISE e_x", "L²·s"), "ise_e_y": ("ISE e_y", "L²·s"), "ise_e_theta": ("ISE e_θ", "rad²·s"),
     "itae_e_x": ("ITAE e_x", "L·s²"), "itae_e_y": ("ITAE e_y", "L·s²"), "itae_e_theta": ("ITAE e_θ", "rad·s²"),
     "settling_time_s": ("settling time", "s"), "peak_wheel_rad_s": ("peak |wheel speed|", "rad/s"),
+    "startup_peak_command_rad_s": ("start-up peak command", "rad/s"),
     "rms_wheel_rad_s": ("RMS wheel speed", "rad/s"), "time_over_limit_pct": ("time over the wheel limit", "%"),
     "effort_v": ("effort ∫v² dt", "L²/s"), "effort_omega": ("effort ∫ω² dt", "rad²/s"),
     "total_variation_omega": ("total variation of ω", "rad/s"),
@@ -65,21 +67,30 @@ METRIC_LABELS: dict[str, tuple[str, str]] = {
 #: Each metric's definition, as the report's definitions table states it (:mod:`toolkit.benchmark.suite`).
 METRIC_DEFINITIONS: dict[str, str] = {
     **{f"{m}_{e}": f"{ {'iae': '∫|e|dt', 'ise': '∫e² dt', 'itae': '∫(t − t₀)|e| dt'}[m]} of {e}, summed over the "
-       "followers" for m in ("iae", "ise", "itae") for e in ("e_x", "e_y", "e_theta")},
+       "followers" + (" (not ranked: e_θ is each controller's own, θ^d − θ_f with θ^d integrated from Eq. (22) for "
+                      "BC and FABC, the heading error to a reference unicycle for Kanayama)" if e == "e_theta" else
+                      " (the body-frame position error of the controlled point to its desired point: comparable)")
+       for m in ("iae", "ise", "itae") for e in ("e_x", "e_y", "e_theta")},
     "settling_time_s": "latest time over the followers after which e_x and e_y stay in their default bands "
                        "(\"never\": some error never settles; ranks after every run that does)",
-    "peak_wheel_rad_s": "largest |wheel speed| any follower's wheel turned at (after saturation)",
+    "peak_wheel_rad_s": "largest |wheel speed| any follower's wheel turned at (after saturation: ties at the limit "
+                        "where the wheels saturate)",
+    "startup_peak_command_rad_s": f"largest |commanded wheel speed| (before saturation) over t − t₀ < "
+                                  f"{STARTUP_WINDOW_S:g} s: the start-up velocity jump, visible where the actuators "
+                                  "saturate",
     "rms_wheel_rad_s": "√(mean over followers and wheels of ∫w² dt / duration)",
     "time_over_limit_pct": "share of follower-samples whose commanded wheel speed exceeds the actuator limit",
     "effort_v": "∫v² dt summed over the followers",
     "effort_omega": "∫ω² dt summed over the followers (kept apart from ∫v² dt: different units)",
     "total_variation_omega": "Σ|ω_{k+1} − ω_k| summed over the followers (chattering)",
-    "final_position_error": "largest final √(e_x² + e_y²) over the followers",
+    "final_position_error": "largest final √(e_x² + e_y²) over the followers (floor 1 µm: values below it are "
+                            "equal)",
     "min_inter_robot_distance": "smallest distance between two robots' axle centres",
     "min_obstacle_clearance": "smallest distance from a robot's disc to an obstacle's edge",
     "collisions": "robot pair-samples closer than the separation (all, the reference's included)",
     "obstacle_violations": "robot-samples whose disc is within the clearance of an obstacle (all)",
-    "actuator_violations": "wheel-samples whose commanded speed exceeds the limit",
+    "actuator_violations": "wheel-samples whose commanded speed exceeds the limit (not ranked: it counts what "
+                           "the time over the wheel limit measures, so ranking both would count it twice)",
     "arena_exits": "robot-samples whose disc leaves the arena (all)",
     "collisions_charged": "collisions at the samples where the reference itself has none",
     "obstacle_violations_charged": "obstacle violations at the samples where the reference itself has none",
@@ -119,7 +130,8 @@ def _animation(result: SimulationResult, scenario: Scenario) -> dict[str, Markup
                        obstacles=[Circle(o.x, o.y, o.radius, o.name) for o in scenario.obstacles],
                        safety_radius=robot_radius(scenario), title=f"{scenario.name}: {result.info.get('controller')}",
                        frames=ANIMATION_FRAMES, duration_s=ANIMATION_SECONDS, stills=STILL_FRAMES)
-    stills = _svg_img(anim.stills, f"{scenario.name}: the robots at {STILL_FRAMES} times", "figure anim-print")
+    stills = _svg_img(anim.stills, f"{scenario.name}: the robots of {result.info.get('controller')} at "
+                                   f"{STILL_FRAMES} times", "figure anim-print")
     return {"svg": Markup(anim.svg), "stills": stills}
 
 
@@ -160,6 +172,12 @@ def _scenario_section(name: str, bench: BenchmarkResult, order: Sequence[str]) -
         fig = plot_benchmark_trajectories(runs, obstacles=[(o.x, o.y, o.radius) for o in sc.obstacles],
                                           keep_out=keep_out, robot_radius=robot_radius(sc),
                                           arena=(sc.arena.x, sc.arena.y) if sc.arena is not None else None)
+        n = len(sc.followers)
+        drawn = f" ({n} follower{'s' if n != 1 else ''})"
+        for legend in fig.legends:  # the legend names each controller once: say how many followers it draws
+            for text in legend.get_texts():
+                if text.get_text() in runs:
+                    text.set_text(text.get_text() + drawn)
         figure = _svg_img(fig, f"{name}: every controller's followers")
     animated = next(iter(runs)) if runs else None
     shaping = []
@@ -175,7 +193,9 @@ def _scenario_section(name: str, bench: BenchmarkResult, order: Sequence[str]) -
     ref = bench.references.get(name)
     reference = _reference_line(ref, unit) if ref is not None else ""
     engines = sorted({row[c].engine for c in controllers if row[c].engine})
+    stress = name in bench.stress_tests()
     return {"name": name, "anchor": f"sc-{name}", "description": sc.description, "followers": len(sc.followers),
+            "stress": stress, "preplanned": bool(shaping),
             "controllers": controllers, "metrics": metrics, "figure": figure, "shaping": shaping, "failed": failed,
             "not_applicable": not_applicable, "reference": reference,
             "engines": engines, "animated": animated,
@@ -206,6 +226,9 @@ def _tolerance_text(m: str) -> str:
         return "not ranked"
     floor = RANK_ABS_TOLERANCE.get(m)
     rel = f"{RANK_REL_TOLERANCE:.0%} of the larger"
+    if m in RANK_LENGTH_FLOOR_M:
+        metres = RANK_LENGTH_FLOOR_M[m]
+        return f"{rel}, at least {metres * 1e6:g} µm ({metres * 1e3:g} mm, {metres:g} m)"
     return rel if floor is None else f"{rel}, at least {floor:g}"
 
 
@@ -235,10 +258,11 @@ def _controllers(bench: BenchmarkResult, order: Sequence[str]) -> list[dict[str,
     first = next(iter(bench.scenarios.values()), None)
     for c in order:
         cells = [row[c] for row in bench.cells.values() if c in row and row[c].values]
-        design = None
+        design, file = None, ""
         if first is not None:
             try:
-                design = load_design(design_scenario(first.with_controller(c)).controller.file)
+                file = str(design_scenario(first.with_controller(c)).controller.file)
+                design = load_design(file)
             except (ScenarioError, DesignError):  # a controller that failed to load: its cells say why
                 design = None
         gains = []
@@ -247,9 +271,24 @@ def _controllers(bench: BenchmarkResult, order: Sequence[str]) -> list[dict[str,
             p = design.parameters.get(n) if design is not None else None
             gains.append({"name": n, "value": _gain_text([cell.values[n] for cell in cells if n in cell.values]),
                           "unit": p.unit if p is not None else ""})
+        inputs = list(design.used_inputs) if design is not None else []
+        missing = [n for n in FEED_FORWARD if n not in inputs]
+        feed = ("" if design is None else "feed-forward as BC: yes" if not missing else
+                "feed-forward as BC: no (lacks " + ", ".join(missing) + ")")
+        own = ""
+        if design is not None and "the toolkit's" in (design.source or ""):
+            own = "The toolkit's own law (its source says so)"
+            if design.lyapunov_function is not None:
+                own += f"; its Lyapunov claims are in its design file ({Path(file).name})"
         rows.append({"controller": c, "description": design.description if design else "",
-                     "source": (design.source if design else "") or "none stated", "gains": gains})
+                     "source": (design.source if design else "") or "none stated", "gains": gains,
+                     "inputs": ", ".join(inputs), "feed_forward": feed, "own": own})
     return rows
+
+
+#: BC's feed-forward: the reference's rates its law reads (the controllers table says, from each loaded design's
+#: declared inputs, whether a baseline reads them too).
+FEED_FORWARD = ("ldot", "alphadot", "v_l", "omega_l")
 
 
 def _tuning(bench: BenchmarkResult) -> dict[str, Any] | None:
@@ -270,17 +309,21 @@ def _tuning(bench: BenchmarkResult) -> dict[str, Any] | None:
             "not_carried": p.carried}
 
 
+#: A family ranked on fewer aggregated scenarios than this is named in the headline: its mean rests on too little.
+MIN_FAMILY_SCENARIOS = 2
+
+
 def _headline(bench: BenchmarkResult, order: Sequence[str]) -> dict[str, Any]:
     mean = bench.mean_ranks()
     overall = bench.overall()
     flat = bench.flat_overall()
-    families = family_means(bench.ranks)
-    wins: dict[str, int] = dict.fromkeys(order, 0)
-    for per_metric in bench.ranks.values():
-        for by_controller in per_metric.values():
-            for c, r in by_controller.items():
-                if r == 1:
-                    wins[c] = wins.get(c, 0) + 1
+    families = bench.family_means()
+    wins = bench.first_places()
+    orders = []
+    for name, scores in bench.aggregations().items():
+        fmt = (lambda v: f"{v:.0f}") if name == "first places" else (lambda v: f"{v:.2f}")
+        orders.append({"name": name, "order": ", ".join(f"{c} {fmt(v)}" for c, v in scores.items())})
+    few = {f: n for f, n in bench.family_scenarios().items() if n < MIN_FAMILY_SCENARIOS}
     na = {c: [s for s, row in bench.cells.items() if c in row and row[c].status == "not_applicable"] for c in order}
     best_family = {f: min(v.values()) for f, v in families.items()}
     table = [{"controller": c, "overall": f"{overall[c]:.2f}" if c in overall else "–",
@@ -302,7 +345,57 @@ def _headline(bench: BenchmarkResult, order: Sequence[str]) -> dict[str, Any]:
                              "cells": [{"text": f"{vals[c]:.2f}" if c in vals else "–",
                                         "best": c in vals and math.isclose(vals[c], best)} for c in order]})
     return {"table": table, "families": list(FAMILIES), "summary_rows": summary_rows,
-            "family_members": {f: len(ms) for f, ms in FAMILIES.items()}}
+            "family_members": {f: len(ms) for f, ms in FAMILIES.items()}, "orders": orders,
+            "verdict": bench.verdict(), "split": len({tuple(w) for w in bench.winners().values() if w}) > 1,
+            "stress": list(bench.stress_tests()), "few": few}
+
+
+def _scenario_facts(bench: BenchmarkResult) -> list[dict[str, str]]:
+    """Per scenario, what the validators and the settling bands use: the separation, the obstacle clearance, the
+    robot radius, the arena, and the e_x, e_y settling band of each follower (from the first run that ran)."""
+    from toolkit.runs.evaluation import run_metrics
+    from toolkit.sim.validators import robot_radius, separation
+
+    rows = []
+    for name, sc in bench.scenarios.items():
+        u = str(sc.units)
+        run = next((cell.result for cell in bench.cells.get(name, {}).values()
+                    if cell.status == "ok" and cell.result is not None), None)
+        bands = "–"
+        if run is not None:
+            bands = ", ".join(_fmt(fm.band["e_x"]) for fm in run_metrics(run)) + f" {u}"
+        arena = "none" if sc.arena is None else (f"x {_fmt(sc.arena.x[0])}…{_fmt(sc.arena.x[1])}, "
+                                                 f"y {_fmt(sc.arena.y[0])}…{_fmt(sc.arena.y[1])} {u}")
+        rows.append({"scenario": name, "unit": u, "separation": f"{_fmt(separation(sc))} {u}",
+                     "radius": f"{_fmt(robot_radius(sc))} {u}",
+                     "clearance": f"{_fmt(sc.safety.clearance)} {u}" if sc.obstacles else "no obstacle",
+                     "arena": arena, "bands": bands})
+    return rows
+
+
+def _discussion(bench: BenchmarkResult) -> list[str]:
+    """The report's closing "Discussion and limits": each point generated from what was run."""
+    out = [f"Each cell is a single deterministic run: no pose noise, no delay, no model mismatch between the law's "
+           f"model and the simulated robots. The ranks say how these {len(bench.scenarios)} runs per controller "
+           "came out, not how robust a controller is."]
+    if bench.tuning is not None:
+        out.append(f"The ranks reflect the gains tuned on {bench.tuning.training_scenario} for "
+                   f"{bench.tuning.objective} ({bench.tuning.budget} evaluations): that scenario's trade-off. Other "
+                   "objectives or training scenarios would give other gains and possibly other ranks.")
+    else:
+        out.append("The ranks reflect the default gains (--no-tune): no controller was tuned for these scenarios.")
+    out.append(bench.verdict() + " The three aggregations weigh the same ranks differently; none is the ranking.")
+    stress = bench.stress_tests()
+    if stress:
+        out.append(f"{', '.join(stress)}: the reference path itself breaks the inter-robot separation, so "
+                   f"{'these are stress tests' if len(stress) > 1 else 'it is a stress test'}: ranked within "
+                   "the scenario, left out of every aggregate.")
+    shaped = [n for n, sc in bench.scenarios.items() if any(f.shaping for f in sc.followers)]
+    if shaped:
+        out.append(f"{', '.join(shaped)}: the avoidance is pre-planned in α(t) (the obstacle shaping), the same "
+                   "for every controller; the controllers track it, so the obstacle clearance measures tracking, "
+                   "not obstacle avoidance.")
+    return out
 
 
 def _references(bench: BenchmarkResult) -> list[dict[str, Any]]:
@@ -330,6 +423,7 @@ def render_benchmark_html(bench: BenchmarkResult, *, provenance: Mapping[str, An
     """The benchmark report as one self-contained HTML document: each animation on screen, its still frames in
     print (the PDF is made from the same document)."""
     from toolkit.report.render import _environment  # the reports' one template environment
+    from toolkit.runs.metrics import MIN_BAND_FRACTION, POSITION_BAND_FRACTION
 
     env = _environment()
     assert env.loader is not None
@@ -344,7 +438,10 @@ def render_benchmark_html(bench: BenchmarkResult, *, provenance: Mapping[str, An
                "rel_tolerance": f"{RANK_REL_TOLERANCE:.0%}",
                "not_applicable": sum(1 for row in bench.cells.values() for cell in row.values()
                                      if cell.status == "not_applicable"),
-               "length_units": _length_units(bench)}
+               "length_units": _length_units(bench), "facts": _scenario_facts(bench),
+               "discussion": _discussion(bench), "feed_forward": FEED_FORWARD,
+               "startup_window": f"{STARTUP_WINDOW_S:g}",
+               "band_fraction": f"{POSITION_BAND_FRACTION:.0%}", "band_floor": f"{MIN_BAND_FRACTION:g}"}
     return env.get_template("benchmark.html.j2").render(context)
 
 
