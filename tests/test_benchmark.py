@@ -126,6 +126,10 @@ def test_cell_metrics_against_independent_integrals(tmp_path):
                            > 4.71 * (1 + 1e-9) for f in fs])
     assert cell.metrics["time_over_limit_pct"] == pytest.approx(100 * over.mean())
     assert 0 < cell.metrics["time_over_limit_pct"] < 100
+    # the start-up peak: the largest commanded |(v -+ b omega)/r| over t < 2 s, before the saturation
+    early = t - t[0] < 2.0
+    startup = max(np.maximum(abs(f["v"] - b * f["omega"]), abs(f["v"] + b * f["omega"]))[early].max() / r for f in fs)
+    assert cell.metrics["startup_peak_command_rad_s"] == pytest.approx(startup, rel=1e-12)
     assert cell.metrics["peak_wheel_rad_s"] == pytest.approx(4.71)  # saturated: never above the limit
     assert cell.metrics["step_time_ns"] is None or cell.metrics["step_time_ns"] > 0
     assert cell.metrics["arena_exits"] == 0 and cell.metrics["collisions"] == 0

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from toolkit.benchmark.suite import (
+    CONTROLLER_DEFINED,
     FAMILIES,
     FAMILY_OF,
     METRICS,
@@ -32,6 +33,7 @@ from toolkit.benchmark.suite import (
     rule_samples,
     run_benchmark,
     run_cell,
+    tolerance,
 )
 from toolkit.control.design import DesignError, load_design
 from toolkit.sim.results import SimulationResult, Trace
@@ -231,6 +233,83 @@ def test_the_overall_rank_is_the_mean_of_the_family_means_by_hand():
             "reference", "tuning"} <= set(summary)
 
 
+# ---- aggregations, first places, stress tests ----------------------------------------------------------------------
+def _ref(name: str, collisions: int) -> ReferenceCheck:
+    return ReferenceCheck(name, {"collisions": collisions, "obstacle_violations": None, "arena_exits": None},
+                          {"collisions": 1.0 if collisions else None, "obstacle_violations": None,
+                           "arena_exits": None}, 300.0, None)
+
+
+def _aggregation_bench() -> BenchmarkResult:
+    # scenario s (clean reference):
+    #   tracking  iae_e_x a1 b1 c1 (an all-way tie); iae_e_y, ise_e_x, ise_e_y a1 b2 c3; itae_e_x, itae_e_y a1 b3 c2
+    #   transient settling_time_s b1 c2 a3;  actuation peak_wheel_rad_s, rms_wheel_rad_s c1 b2 a3
+    # scenario st: the reference collides (a stress test), where c is first on everything and a last
+    s = {"iae_e_x": {"a": 1, "b": 1, "c": 1},
+         **{m: {"a": 1, "b": 2, "c": 3} for m in ("iae_e_y", "ise_e_x", "ise_e_y")},
+         **{m: {"a": 1, "b": 3, "c": 2} for m in ("itae_e_x", "itae_e_y")},
+         "settling_time_s": {"a": 3, "b": 1, "c": 2},
+         **{m: {"a": 3, "b": 2, "c": 1} for m in ("peak_wheel_rad_s", "rms_wheel_rad_s")}}
+    st = {m: {"a": 3, "b": 2, "c": 1} for m in ("iae_e_x", "iae_e_y", "settling_time_s", "peak_wheel_rad_s")}
+    return BenchmarkResult({}, {}, {"s": s, "st": st}, 0.0, {"s": _ref("s", 0), "st": _ref("st", 7)})
+
+
+def test_stress_tests_are_ranked_within_but_left_out_of_every_aggregate():
+    bench = _aggregation_bench()
+    assert bench.stress_tests() == ("st",)
+    assert set(bench.ranks) == {"s", "st"} and bench.aggregate_ranks().keys() == {"s"}
+    # tracking: a 6/6 = 1, b (1+2+2+2+3+3)/6 = 13/6, c (1+3+3+3+2+2)/6 = 14/6; transient a 3, b 1, c 2;
+    # actuation a 3, b 2, c 1 -> family means a (1+3+3)/3 = 7/3, b (13/6+1+2)/3 = 31/18, c (14/6+2+1)/3 = 32/18
+    fam = bench.family_means()
+    assert list(fam) == ["tracking", "transient", "actuation"]
+    assert fam["tracking"] == pytest.approx({"a": 1.0, "b": 13 / 6, "c": 14 / 6})
+    assert fam["transient"] == pytest.approx({"a": 3.0, "b": 1.0, "c": 2.0})
+    assert fam["actuation"] == pytest.approx({"a": 3.0, "b": 2.0, "c": 1.0})
+    assert bench.overall() == pytest.approx({"a": 7 / 3, "b": 31 / 18, "c": 32 / 18})
+    assert list(bench.overall()) == ["b", "c", "a"]
+    # flat over the 9 pairs of s: a (6 + 3 + 3 + 3)/9 = 15/9, b (13 + 1 + 2 + 2)/9 = 2, c (14 + 2 + 1 + 1)/9 = 2
+    assert bench.flat_overall() == pytest.approx({"a": 15 / 9, "b": 2.0, "c": 2.0})
+    # the mean rank of iae_e_y is s's alone (st's 3, 2, 1 left out)
+    assert bench.mean_ranks()["iae_e_y"] == {"a": 1.0, "b": 2.0, "c": 3.0}
+    assert bench.family_scenarios() == {"tracking": 1, "transient": 1, "actuation": 1, "safety": 0}
+
+
+def test_first_places_do_not_count_all_way_ties_and_the_verdict_names_each_aggregation():
+    bench = _aggregation_bench()
+    # iae_e_x is an all-way tie: nobody's. a: iae_e_y, ise_e_x, ise_e_y, itae_e_x, itae_e_y = 5; b: settling = 1;
+    # c: peak and rms = 2 (st's four are a stress test's)
+    assert bench.first_places() == {"a": 5, "c": 2, "b": 1}
+    assert bench.winners() == {"family means": ["b"], "flat mean": ["a"], "first places": ["a"]}
+    assert bench.verdict() == "No single winner: the family means put b first, the flat mean a, the first places a."
+    agree = BenchmarkResult({}, {}, {"s": {"iae_e_x": {"a": 1, "b": 2}, "settling_time_s": {"a": 1, "b": 2}}}, 0.0)
+    assert agree.first_places() == {"a": 2, "b": 0}
+    assert agree.verdict() == "All 3 aggregations put a first."
+
+
+def test_the_final_position_error_has_a_floor_of_one_micrometre_in_the_scenarios_unit():
+    assert tolerance("final_position_error", 0.0, 0.0, "mm") == pytest.approx(0.001)
+    assert tolerance("final_position_error", 0.0, 0.0, "m") == pytest.approx(1e-6)
+    assert tolerance("iae_e_x", 0.0, 0.0, "mm") == 0.0  # no floor for the integrals
+    # 6.5e-13 and 7.86e-13 mm are one rank; 0.002 mm is 0.002 - 7.86e-13 > max(1 % of 0.002, 0.001) worse: third
+    mm = {"a": _cell("a", "ok", final_position_error=6.5e-13), "b": _cell("b", "ok", final_position_error=7.86e-13),
+          "c": _cell("c", "ok", final_position_error=0.002)}
+    assert rank(mm, "mm")["final_position_error"] == {"a": 1, "b": 1, "c": 3}
+    assert rank(mm)["final_position_error"] == {"a": 1, "b": 2, "c": 3}  # without a unit: no length floor
+    # in metres: 0.9e-6 m is within 1 µm of 6.5e-13 m; 1.5e-6 m is not (1 + a), but is within 1 µm of 0.9e-6 (not b)
+    m = {"a": _cell("a", "ok", final_position_error=6.5e-13), "b": _cell("b", "ok", final_position_error=0.9e-6),
+         "c": _cell("c", "ok", final_position_error=1.5e-6)}
+    assert rank(m, "m")["final_position_error"] == {"a": 1, "b": 1, "c": 2}
+
+
+def test_controller_defined_and_duplicate_metrics_are_reported_not_ranked():
+    assert {"iae_e_theta", "ise_e_theta", "itae_e_theta"} == CONTROLLER_DEFINED
+    assert {"actuator_violations", *CONTROLLER_DEFINED} <= NOT_RANKED
+    assert "startup_peak_command_rad_s" in FAMILIES["actuation"]
+    cells = {"a": _cell("a", "ok", iae_e_theta=1.0, actuator_violations=0.0, iae_e_x=1.0),
+             "b": _cell("b", "ok", iae_e_theta=9.0, actuator_violations=50.0, iae_e_x=9.0)}
+    assert set(rank(cells)) == {"iae_e_x"}
+
+
 # ---- the tuning protocol -----------------------------------------------------------------------------------------
 def test_benchmark_tune_ranks_tuned_controllers_and_keeps_both_gains(tmp_path):
     short = _scenario(tmp_path, "short_circle", duration=1.0)
@@ -321,4 +400,17 @@ def test_the_default_benchmark_pdf_has_at_most_15_pages(tmp_path):
         assert rule in text
     assert "n/a" in text  # das on case B
     assert "The reference path itself: " in text
+    # case A (l_min 220 mm below its 260 mm separation) and case B (l < 0) are the reference's own collisions
+    assert bench.stress_tests() == ("case_a", "case_b")
+    assert text.count("(stress test: not in the aggregate)</h2>") == 2
+    assert bench.verdict() in text
+    assert "does not test obstacle avoidance" in text  # obstacle_passage's shaping
+    assert text.count("does not test obstacle avoidance") == 1
+    assert "Discussion and limits" in text and "no pose noise" in text
+    assert "inputs: x_l, y_l, theta_l, x_f, y_f, theta_f" in text  # das's declared inputs
+    assert text.count("The toolkit&#39;s own law") == 1  # bounded_bc
+    assert "the robots of bc only" in text
+    # das is n/a on case B, a stress test: its min. inter-robot distance is averaged over the others only
+    ranked = [s for s, per in bench.aggregate_ranks().items() if "das" in per.get("min_inter_robot_distance", {})]
+    assert "case_b" not in ranked and "case_a" not in ranked
     assert math.isfinite(bench.overall()["bc"])
