@@ -1,16 +1,18 @@
 """The benchmark report (``fabc benchmark``): ``benchmark.html`` and ``benchmark.pdf`` from a
-:class:`toolkit.benchmark.suite.BenchmarkResult`.
-
-Order: the front matter, compact in print (the contents; the rules of the ranking stated in words: the tolerance,
-the metric families and the overall rank as their mean, not-applicable cells, the violations the reference path
-itself incurs, the tuning protocol; the headline, each controller's overall and per-family mean rank; the controllers
-with their citations and gains, default beside tuned under ``--tune``; the definitions of the metrics; the
-reference's own violations per scenario), then one section per scenario (what it is, the obstacle shaping, a table of
-every metric with each controller's value and rank, the best marked, ``n/a`` where the law is not applicable, a
-figure of all controllers' trajectories, and the run of the first controller played as an animation in the HTML or
-as still frames, in the scenario's length unit, in the PDF: table and both figures on one printed page), then the
-mean rank per metric across the scenarios.  Self-contained: every figure is an inline SVG or a ``data:`` image, and
-no script runs.
+:class:`toolkit.benchmark.suite.BenchmarkResult`. Order: the front matter, compact in print (the contents; the rules
+of the ranking stated in words: the tolerance, the metric families and the overall rank as their mean, not-
+applicable cells, the violations the reference path itself incurs, stress tests, the metrics not ranked, the tuning
+protocol; the headline: the verdict of the three aggregations (family means, flat mean, informative first places)
+made from the data, each aggregation's order, each controller's overall and per-family mean rank; the controllers
+with their citations, declared inputs (BC's feed-forward or not) and gains, default beside tuned under ``--tune``;
+the reference's own violations per scenario; what each scenario checks: separation, clearance, arena, settling
+bands; the definitions of the metrics), then one section per scenario (a stress test marked in its heading, pre-
+planned avoidance said where it has shaping) (what it is, the obstacle shaping, a table of every metric with each
+controller's value and rank, the best marked, ``n/a`` where the law is not applicable, a figure of all controllers'
+trajectories, and the run of the first controller played as an animation in the HTML or as still frames, in the
+scenario's length unit, in the PDF: table and both figures on one printed page), then the mean rank per metric
+across the aggregated scenarios and a generated "Discussion and limits". Self-contained: every figure is an inline
+SVG or a ``data:`` image, and no script runs.
 """
 
 from __future__ import annotations
