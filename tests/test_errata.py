@@ -232,15 +232,15 @@ def test_the_counting_fields_cross_to_the_judge(tmp_path):
 
 
 def test_the_papers_errata_are_counted_as_the_derivations_declare(paper_check):
-    """The paper's refuted equations: Eq. (13) and (16) repeat Eq. (12)'s error, Eq. (3) and (35) hold under
-    another reading of where l is measured from, and no note of what is wrong speaks of the lost dots (they are
-    the source text's, said apart)."""
+    """The paper's refuted equations: Eq. (13) and (16) repeat Eq. (12)'s error; Eq. (3) and (35) hold under
+    another reading of where l is measured from, and Eq. (25) for FABC under the paper's own design kappa_2 =
+    kappa_3; no note of what is wrong speaks of the lost dots (they are the source text's, said apart)."""
     from toolkit.proof.claims import erratum_kind
 
     _, out = paper_check
     kinds = {e["equation"]: erratum_kind(e) for e in out["errata"]}
     assert {q for q, k in kinds.items() if k == "inherited"} == {"(13)", "(16)"}
-    assert {q for q, k in kinds.items() if k == "inconsistency"} == {"(3)", "(35)"}
+    assert {q for q, k in kinds.items() if k == "inconsistency"} == {"(3)", "(35)", "(25), FABC"}
     assert all(e["inherits"] == "(12)" for e in out["errata"] if e["equation"] in ("(13)", "(16)"))
     assert not any("lost" in e["note"] for e in out["errata"])
     assert sum("lost the dots" in e["transcription"] for e in out["errata"]) >= 5

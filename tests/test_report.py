@@ -691,7 +691,7 @@ def test_summary_comes_first_and_every_link_resolves(page, html, check, run_dirs
     n = len(check["errata"])
     assert "The proof check passed" in text and f"{n} refuted ({n} distinct" in text
     # rows of the paper's claims: this report holds case_a and case_b
-    for claim in ("Table 3 (case_a), BC, left wheel", "Table 3 (case_a), FABC, right wheel",
+    for claim in ("Table 3, BC, left wheel", "Table 3, FABC, right wheel",
                   "FABC rectifies the velocity jump (case_a)", "FABC uses less energy (case_b)",
                   "BC is one minute faster (case_a)", "BC is slightly faster (case_b)", "Remark 3"):
         assert claim in text, claim
@@ -701,7 +701,7 @@ def test_summary_comes_first_and_every_link_resolves(page, html, check, run_dirs
     # the tally line first, its total the number of rows
     assert re.search(rf"Of {len(verdicts)} claims of the paper: ", text)
     # BC's case-A peaks agree by construction: the geometry was fitted to them, and the row says so
-    assert re.search(r"Table 3 \(case_a\), BC, left wheel: -14.4 rad/s .*? fitted", text)
+    assert re.search(r"Table 3, BC, left wheel: -14.4 rad/s .*? fitted", text)
 
 
 def test_each_time_figure_has_a_zoom_panel(inputs, monkeypatch):

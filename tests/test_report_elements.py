@@ -182,11 +182,12 @@ def test_every_in_page_link_names_an_element_and_the_fit_rows_point_to_their_tab
     links = [(k, str(a["href"])[1:]) for k, _, a in doc.starts("a") if str(a.get("href") or "").startswith("#")]
     assert len(links) > 30
     assert [target for _, target in links if target not in ids] == []
-    # the summary's rows of case_a_table3_fit (the report must hold them for this test to mean anything) point to the
-    # heading of the table that lists case_a_table3_fit's peaks
+    # the summary's FABC rows of Table 3, which hold case_a_table3_fit's results beside the rule's (the report must
+    # hold them for this test to mean anything), point to the heading of the table that lists case_a_table3_fit's
+    # peaks
     (summary,) = [k for k, _, a in doc.starts("section") if a.get("id") == "summary"]
     rows = [k for k, _, _ in doc.starts("tr") if summary < k < doc.end_of(summary)
-            and doc.text(k).startswith("Table 3 (case_a_table3_fit)")]
+            and doc.text(k).startswith("Table 3, FABC") and "(case_a_table3_fit)" in doc.text(k)]
     assert len(rows) == 2  # left and right wheel, FABC
     for row in rows:
         (target,) = [t for k, t in links if row < k < doc.end_of(row)]

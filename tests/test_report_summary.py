@@ -29,36 +29,57 @@ SETTLE = {"e_x": 1.0, "e_y": 1.0, "e_theta": 1.0}
 
 
 @pytest.mark.parametrize("fraction", [0.05, 0.5, 1.2])
-def test_the_velocity_jump_is_measured_not_judged(fraction):
-    """The paper gives no figure for the jump: the row states the start-up peaks and FABC's share of BC's (computed
-    here from the columns), with no verdict of a threshold of ours."""
+def test_the_velocity_jump_is_compared_with_table_3_and_rests_on_the_assumed_ranges(fraction):
+    """Case A: the start-up peaks and FABC's share of BC's (computed here from the columns), beside Table 3's
+    printed decreases (44 %, 51 %), which rest on FABC's assumed ranges; case B has no printed figure: measured."""
     spike = np.where(T < 0.1, 20.0, 1.0)
     runs = {"BC": _run("bc", spike, 10.0, SETTLE), "FABC": _run("fabc", spike * fraction, 5.0, SETTLE)}
     (row,) = [f for f in summary.paper_findings({"case_a": runs}, None, {}) if "velocity jump" in f.claim]
-    assert row.verdict == "measured"
-    assert f"start-up peak is {fraction:.0%} of BC's" in row.reason and "Table 3" in row.reason
+    assert row.verdict == "depends on assumed values"
+    assert f"start-up peak is {fraction:.0%} of BC's" in row.reason and "Table 3's 44 %, 51 %" in row.reason
     assert "20 → " in row.ours
+    (row,) = [f for f in summary.paper_findings({"case_b": runs}, None, {}) if "velocity jump" in f.claim]
+    assert row.verdict == "measured" and f"start-up peak is {fraction:.0%} of BC's" in row.reason
 
 
-def test_effort_is_measured_over_the_start_up_and_the_whole_run():
-    """Start-up effort ∫(ω_L² + ω_R²) dt over the samples t < 2 s (0 to 1.99 s; right = left / 2 here): 1.25 x 1.99
-    for a unit left wheel, 2.5 x 1.99 with the left wheel at sqrt(2); the whole run's from the documents; no verdict
-    of a threshold."""
+@pytest.mark.parametrize("control, fabc, beyond", [(10.0, 5.0, True), (5.0, 5.0, False)])
+def test_the_control_run_tells_the_adaptation_from_lower_gains(control, fabc, beyond):
+    """BC at FABC's settled gains (the control run): its start-up peak's share of BC's is said, and whether FABC
+    lowers the jump beyond it (its peak more than 5 % below the control run's)."""
+    def spike(peak):
+        return np.where(T < 0.1, peak, 1.0)
+
+    runs = {"BC": _run("bc", spike(20.0), 10.0, SETTLE), "FABC": _run("fabc", spike(fabc), 5.0, SETTLE)}
+    control_runs = {"BC": _run("bc", spike(control), 8.0, SETTLE)}
+    rows = summary.paper_findings({"case_a": runs, "case_a_bc_fabc_gains": control_runs}, None, {})
+    (row,) = [f for f in rows if "velocity jump (case_a)" in f.claim]
+    assert f"start-up peak {control:g} rad/s" in row.ours
+    assert f"has a start-up peak {control / 20:.0%} of BC's" in row.reason
+    assert ("lowers the jump beyond its lower gains" in row.reason) == beyond
+    assert ("lower constant gains alone give most of the reduction" in row.reason) == (not beyond)
+
+
+def test_energy_is_not_testable_and_the_effort_is_given():
+    """No motor is modelled: energy is not testable. Start-up effort ∫(ω_L² + ω_R²) dt over the samples t < 2 s (0
+    to 1.99 s; right = left / 2 here): 1.25 x 1.99 for a unit left wheel, 2.5 x 1.99 with the left wheel at sqrt(2);
+    the whole run's from the documents."""
     w = np.ones_like(T)
     runs = {"BC": _run("bc", np.sqrt(2.0) * w, 10.0, SETTLE), "FABC": _run("fabc", w, 9.99, SETTLE)}
     (row,) = [f for f in summary.paper_findings({"case_b": runs}, None, {}) if "energy" in f.claim]
-    assert row.verdict == "measured" and "effort, not energy" in row.reason
+    assert row.verdict == "not testable" and "no motor" in row.reason and "not energy" in row.reason
     assert f"start-up (t < 2 s) {2.5 * 1.99:.3g} → {1.25 * 1.99:.3g} rad²/s (-50 %)" in row.ours
     assert "whole run 10 → 9.99 rad²/s (-0.10 %)" in row.ours
 
 
-@pytest.mark.parametrize("fabc_last, verdict", [(61.0, "agree"), (55.0, "agree"), (30.0, "differ"), (0.5, "differ")])
-def test_one_minute_faster_is_tested_as_the_paper_states_it(fabc_last, verdict):
-    """Case A: BC's last error settles 60 s before FABC's, within 10 % like any printed number."""
+@pytest.mark.parametrize("fabc_last, within", [(61.0, True), (55.0, True), (30.0, False), (0.5, False)])
+def test_one_minute_faster_is_measured_against_60_s_and_rests_on_the_assumed_ranges(fabc_last, within):
+    """Case A: BC's last error settling 60 s before FABC's, within 10 % like any printed number; FABC's settling
+    rests on its assumed ranges, and the run's horizon is said."""
     w = np.ones_like(T)
     runs = {"BC": _run("bc", w, 10.0, SETTLE), "FABC": _run("fabc", w, 10.0, {**SETTLE, "e_theta": fabc_last})}
     (row,) = [f for f in summary.paper_findings({"case_a": runs}, None, {}) if "faster" in f.claim]
-    assert row.claim == "BC is one minute faster (case_a)" and row.verdict == verdict
+    assert row.claim == "BC is one minute faster (case_a)" and row.verdict == "depends on assumed values"
+    assert ("within 10% of 60 s" in row.reason) == within and "over a 10 s run" in row.reason
 
 
 def test_bc_is_slightly_faster_when_its_last_error_settles_first():
@@ -66,10 +87,11 @@ def test_bc_is_slightly_faster_when_its_last_error_settles_first():
     slower = {"e_x": 2.0, "e_y": 0.5, "e_theta": 2.0}  # FABC's last error settles at 2 s, BC's at 1 s
     runs = {"BC": _run("bc", w, 10.0, SETTLE), "FABC": _run("fabc", w, 10.0, slower)}
     (row,) = [f for f in summary.paper_findings({"case_b": runs}, None, {}) if "faster" in f.claim]
-    assert row.claim == "BC is slightly faster (case_b)" and row.verdict == "agree"
+    assert row.claim == "BC is slightly faster (case_b)" and row.verdict == "depends on assumed values"
+    assert "BC settles first" in row.reason
     runs = {"BC": _run("bc", w, 10.0, slower), "FABC": _run("fabc", w, 10.0, SETTLE)}
     (row,) = [f for f in summary.paper_findings({"case_b": runs}, None, {}) if "faster" in f.claim]
-    assert row.verdict == "differ"
+    assert "FABC settles first" in row.reason
     never = {"e_x": None, "e_y": None, "e_theta": None}
     runs = {"BC": _run("bc", w, 10.0, never), "FABC": _run("fabc", w, 10.0, never)}
     (row,) = [f for f in summary.paper_findings({"case_b": runs}, None, {}) if "faster" in f.claim]
@@ -90,11 +112,38 @@ def test_table3_rows_say_fitted_where_the_scenario_says_so():
     fabc = _run("fabc", np.full_like(T, 3.58), 5.0, SETTLE)
     rows = summary.paper_findings({"case_a": {"BC": bc, "FABC": fabc}}, None,
                                   {"case_a": {"BC": FITTED, "FABC": FITTED}})
-    bc_left = next(f for f in rows if f.claim.startswith("Table 3 (case_a), BC, left"))
-    fabc_left = next(f for f in rows if f.claim.startswith("Table 3 (case_a), FABC, left"))
+    bc_left = next(f for f in rows if f.claim.startswith("Table 3, BC, left"))
+    fabc_left = next(f for f in rows if f.claim.startswith("Table 3, FABC, left"))
     assert bc_left.verdict == "agree by fit" and bc_left.reason.startswith("fitted")
-    # FABC's ranges are [assumed]: a prediction that rests on them, here of the wrong sign
-    assert fabc_left.verdict == "depends on assumed values" and "prediction" in fabc_left.reason
+    # FABC's ranges are [assumed]: the row tests the toolkit's range rule, here of the wrong sign
+    assert fabc_left.verdict == "depends on assumed values" and "stated rule" in fabc_left.reason
+    assert "another event" in fabc_left.reason
+
+
+def test_table_3_is_one_row_per_printed_number_with_the_fit_beside_the_rule():
+    """Table 3 prints four numbers: four rows, FABC's rule run and the fitted variant's in one row each."""
+    bc = _run("bc", np.full_like(T, -14.41), 10.0, SETTLE)
+    fabc = _run("fabc", np.full_like(T, 3.58), 5.0, SETTLE)
+    fit = _run("fabc", np.full_like(T, -8.0), 5.0, SETTLE)
+    rows = [f for f in summary.paper_findings({"case_a": {"BC": bc, "FABC": fabc},
+                                               "case_a_table3_fit": {"BC": bc, "FABC": fit}}, None, {})
+            if f.claim.startswith("Table 3")]
+    assert [r.claim.split(":")[0] for r in rows] == ["Table 3, BC, left wheel", "Table 3, FABC, left wheel",
+                                                     "Table 3, BC, right wheel", "Table 3, FABC, right wheel"]
+    fabc_left = rows[1]
+    assert "with the toolkit's range rule: signed peak 3.58" in fabc_left.ours
+    assert "with ranges fitted to Table 3 (case_a_table3_fit): signed peak -8.00" in fabc_left.ours
+    assert fabc_left.verdict == "depends on assumed values" and "by construction" in fabc_left.reason
+
+
+def test_smoother_is_the_total_variation_of_omega():
+    w = np.ones_like(T)
+    bc, fabc = _run("bc", w, 10.0, SETTLE), _run("fabc", w, 10.0, SETTLE)
+    bc[1]["followers"]["follower_1"]["total_variation_omega"] = 16.0
+    fabc[1]["followers"]["follower_1"]["total_variation_omega"] = 12.0
+    (row,) = [f for f in summary.paper_findings({"case_a": {"BC": bc, "FABC": fabc}}, None, {})
+              if "smoother" in f.claim]
+    assert "16 → 12 rad/s (-25 %)" in row.ours and row.verdict == "depends on assumed values"
 
 
 def test_the_tally_counts_each_verdict_class_of_the_rows():
