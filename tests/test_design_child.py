@@ -122,3 +122,32 @@ def test_a_design_outside_the_scenarios_folder_needs_trust(tmp_path):
         assert f"running the design file {elsewhere / 'mine.py'}" in done.stderr
         assert (elsewhere / "RAN").exists() and (here / "run" / "metrics.json").exists()
         (elsewhere / "RAN").unlink()
+
+
+def test_a_requirement_with_an_undefined_function_is_refused_before_it_is_evaluated(tmp_path):
+    """A requirement is evaluated numerically on the reference (lambdify prints it as Python): an undefined
+    function's name would be printed as a call of the evaluating process (``print`` here, ``__import__`` in an
+    attack). The file is refused, in its child and again where the parent states its data."""
+    from toolkit.control.design import DesignError, load_design
+
+    f = tmp_path / "calls.py"
+    f.write_text("import sympy\nfrom toolkit.control.design import Design\n"
+                 "d = Design('calls', 'test', source='test')\n"
+                 "e_x, e_y, lam, v_l, l = d.inputs('e_x', 'e_y', 'lambda', 'v_l', 'l')\n"
+                 "d.requires(sympy.Function('print')(l) + l, 'x')\n"
+                 "d.law(v_f=v_l * sympy.cos(lam) + e_x, omega_f=0.01 * e_y)\n", encoding="utf-8")
+    with pytest.raises(DesignError, match="undefined function print"):
+        load_design(str(f))
+
+
+def test_the_parent_refuses_an_undefined_function_in_a_requirements_data():
+    """The child's data is not trusted: stated again in the parent, a requirement holding an undefined function is
+    refused there too (Design.requires checks what it is given, whoever gives it)."""
+    import sympy
+
+    from toolkit.control.design import Design, DesignError
+
+    d = Design("calls", "test", source="test")
+    l = d.inputs("l")
+    with pytest.raises(DesignError, match="undefined function"):
+        d.requires(sympy.Function("__import__")(l), "x")

@@ -143,3 +143,18 @@ def test_a_plant_the_engines_cannot_drive_is_refused_by_name(tmp_path):
     assert proc.returncode == 2, proc.stderr
     assert "plant cart: a formation needs a robot plant" in proc.stderr and "Traceback" not in proc.stderr
     assert not (tmp_path / "a").exists()
+
+
+def test_an_undefined_function_in_a_plant_is_refused_not_called(tmp_path):
+    """An undefined function's name would be printed as a call into the numeric step the toolkit generates from the
+    plant's expressions (``print``, ``__import__``, ...): a plant file's expressions are data, so it is refused."""
+    import sympy
+
+    from toolkit.plants import Plant
+    from toolkit.plants.model import PlantError
+
+    p = Plant("leaky", "a test plant")
+    x = p.state("x", unit="m")
+    u = p.input("u", unit="m/s")
+    with pytest.raises(PlantError, match="undefined function print"):
+        p.dynamics(x=u + sympy.Function("print")(x))

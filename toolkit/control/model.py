@@ -360,6 +360,12 @@ class Design:
         e = self._expr(expr, where, "a requirement")
         _check_text(reason, f"{where}: requires: reason")
         allowed = {INPUTS[n][0]: n for n in REFERENCE_INPUTS}
+        # an undefined function would be printed by name into the numeric function that evaluates the requirement
+        # (a name such as print or __import__ is a call of the evaluating process): only SymPy's own operations
+        undefined = [f for f in e.atoms(sp.Function) if isinstance(f, sp.core.function.AppliedUndef)]
+        if undefined:
+            raise DesignError(f"{where}: requires({e}): uses the undefined function {undefined[0].func}: a "
+                              "requirement is an expression of the reference's inputs with SymPy's own operations")
         for s in sorted(e.free_symbols, key=lambda s: s.name):
             if s not in allowed:
                 raise DesignError(f"{where}: requires({e}): uses {s.name}; a requirement is evaluated on the "
@@ -450,6 +456,8 @@ class Design:
             check(e, where, f"report {name}")
         if self.lyapunov_function is not None:
             check(self.lyapunov_function[0], self.lyapunov_function[1], "the Lyapunov function")
+        for r in self.requirements:  # evaluated numerically on the reference: only known operations of inputs
+            check(r.expr, r.where, "a requirement")
         return self
 
     # ---- parameter values --------------------------------------------------------------------------------------

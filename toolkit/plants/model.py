@@ -211,6 +211,12 @@ class Plant:
             raise PlantError(f"{where}: {what}: not a scalar expression: {e}")
         known = {s.symbol for s in (*self.states.values(), *self.inputs.values(), *self.parameters.values())}
         known |= {sym for sym, _ in self.lets.values()}
+        # an undefined function has no numeric meaning, and its name would be printed into the generated numeric
+        # step as a call (print, __import__, ...): a plant file's expression is data, never a call of the process
+        undefined = sorted({str(f.func) for f in e.atoms(sp.Function) if isinstance(f, sp.core.function.AppliedUndef)})
+        if undefined:
+            raise PlantError(f"{where}: {what}: uses the undefined function {', '.join(undefined)}: a plant's "
+                             "expressions use SymPy's own operations only")
         unknown = sorted(str(s) for s in e.free_symbols - known - {TIME, *extra})
         if unknown:
             raise PlantError(f"{where}: {what}: {', '.join(unknown)} is not a declared state, input or parameter of "
