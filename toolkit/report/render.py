@@ -143,7 +143,9 @@ def _realism(all_runs: Mapping[str, Mapping[str, RunEntry]],
             l_min = min(l_min, float(np.min(res.followers[0]["l"])))
         unit = _units(runs)
         text = (f"{name}: the unsaturated runs command wheel speeds up to {_num(need, 3)} rad/s and a follower speed "
-                f"up to {_num(speed, 3)} {unit}/s, with no wheel-speed limit")
+                f"up to {_num(speed, 3)} {unit}/s, with no wheel-speed limit"
+                + (" (on case A's robot, the paper giving none for this case: what follows rests on that)"
+                   if name == "case_b" else ""))
         if l_min < 0:
             text += f"; l(t) reaches {_num(l_min, 3)} {unit}, so the desired point passes through the leader"
         variant = next((v for v in SATURATED if VARIANTS.get(v) == name and all_runs.get(v)), None)
@@ -362,12 +364,17 @@ def _method(inputs: ReportInputs) -> list[tuple[str, str]]:
         ("integration", "sampled data: the controller at every sample time, its commands held (zero-order hold) "
                         "and the follower moved along the exact arc of a unicycle; the leader integrated by "
                         "scipy's DOP853 with the scenario's rtol, atol"),
+        ("errors", "e_x, e_y: the desired point (Eq. 2) minus the follower's controlled point c ahead of its axle, in "
+                   "the follower's body frame (Eq. 6-7); e_θ = θ^d − θ_f, θ^d a state of the controller integrated "
+                   "in the sampled loop, θ^d(k+1) = θ^d(k) + T ω^d(k) with ω^d of Eq. (22), from the scenario's "
+                   "θ^d_0 (the follower's initial heading where the file gives none)"),
         ("settling and effort", "settling band: 2 % of the initial position-error norm for e_x, e_y, 0.02 rad for "
                                 "e_θ; effort ∫(ω_L² + ω_R²) dt, trapezoidal over the samples; start-up "
                                 f"transient t < {STARTUP_WINDOW_S:g} s"),
-        ("verdict rules", f"agree: same sign and within {summary.AGREE_REL:.0%} of the printed number (BC 'one "
-                          f"minute faster' too); measured: a claim the paper states without a number, given our "
-                          f"figure without a verdict"),
+        ("verdict rules", f"agree: same sign and within {summary.AGREE_REL:.0%} of the printed number; depends on "
+                          "assumed values: a result resting on a value the paper does not give (FABC's ranges); "
+                          "measured: a claim the paper states without a number, given our figure without a verdict; "
+                          "not testable: no means here (no experiment data, no motor model)"),
         ("CPU of the timings", str(cpu)),
     ]
 

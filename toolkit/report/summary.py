@@ -496,8 +496,11 @@ def trade_offs(runs: Mapping[str, RunEntry], baseline_kind: str = "bc") -> list[
         if label == base[0]:
             continue
         rows = []
+        unit = str(base[1].info.get("units", "L"))
         for name, key, sub in _TRADE_METRICS:
             b, v = _value(base[2], key, sub), _value(entry[1], key, sub)
+            if key == "iae":  # the integral's unit: the error's times s
+                name += f" ({'rad' if sub == 'e_theta' else unit}·s)"
             rows.append((name, b, v, None if b in (None, 0.0) or v is None else v / b))
         out.append(TradeOff(base[0], label, tuple(rows), _sentences(base[0], label, rows, base[1], entry[0])))
     return out
