@@ -34,12 +34,16 @@ def test_the_velocity_jump_is_compared_with_table_3_and_rests_on_the_assumed_ran
     printed decreases (44 %, 51 %), which rest on FABC's assumed ranges; case B has no printed figure: measured."""
     spike = np.where(T < 0.1, 20.0, 1.0)
     runs = {"BC": _run("bc", spike, 10.0, SETTLE), "FABC": _run("fabc", spike * fraction, 5.0, SETTLE)}
+    lower = fraction < 1 / 1.1  # lower by more than the 10 % rule
+    verdict = "agree under assumed values" if lower else "differ under assumed values"
     (row,) = [f for f in summary.paper_findings({"case_a": runs}, None, {}) if "velocity jump" in f.claim]
-    assert row.verdict == "depends on assumed values"
+    assert row.verdict == verdict
     assert f"start-up peak is {fraction:.0%} of BC's" in row.reason and "Table 3's 44 %, 51 %" in row.reason
+    # per wheel: the left wheel spikes to 20 (BC) and 20 fraction (FABC), the right to half of that
+    assert f"left {100 * (1 - fraction):.0f} %, right {100 * (1 - fraction):.0f} % lower" in row.reason
     assert "20 → " in row.ours
     (row,) = [f for f in summary.paper_findings({"case_b": runs}, None, {}) if "velocity jump" in f.claim]
-    assert row.verdict == "measured" and f"start-up peak is {fraction:.0%} of BC's" in row.reason
+    assert row.verdict == verdict and f"start-up peak is {fraction:.0%} of BC's" in row.reason
 
 
 @pytest.mark.parametrize("control, fabc, beyond", [(10.0, 5.0, True), (5.0, 5.0, False)])
@@ -78,8 +82,9 @@ def test_one_minute_faster_is_measured_against_60_s_and_rests_on_the_assumed_ran
     w = np.ones_like(T)
     runs = {"BC": _run("bc", w, 10.0, SETTLE), "FABC": _run("fabc", w, 10.0, {**SETTLE, "e_theta": fabc_last})}
     (row,) = [f for f in summary.paper_findings({"case_a": runs}, None, {}) if "faster" in f.claim]
-    assert row.claim == "BC is one minute faster (case_a)" and row.verdict == "depends on assumed values"
-    assert ("within 10% of 60 s" in row.reason) == within and "over a 10 s run" in row.reason
+    assert row.claim == "BC is one minute faster (case_a)"
+    assert row.verdict == ("agree under assumed values" if within else "differ under assumed values")
+    assert ("within 10% of the paper's 60 s" in row.reason) == within and "over an assumed 10 s run" in row.reason
 
 
 def test_bc_is_slightly_faster_when_its_last_error_settles_first():
@@ -87,11 +92,11 @@ def test_bc_is_slightly_faster_when_its_last_error_settles_first():
     slower = {"e_x": 2.0, "e_y": 0.5, "e_theta": 2.0}  # FABC's last error settles at 2 s, BC's at 1 s
     runs = {"BC": _run("bc", w, 10.0, SETTLE), "FABC": _run("fabc", w, 10.0, slower)}
     (row,) = [f for f in summary.paper_findings({"case_b": runs}, None, {}) if "faster" in f.claim]
-    assert row.claim == "BC is slightly faster (case_b)" and row.verdict == "depends on assumed values"
+    assert row.claim == "BC is slightly faster (case_b)" and row.verdict == "agree under assumed values"
     assert "BC settles first" in row.reason
     runs = {"BC": _run("bc", w, 10.0, slower), "FABC": _run("fabc", w, 10.0, SETTLE)}
     (row,) = [f for f in summary.paper_findings({"case_b": runs}, None, {}) if "faster" in f.claim]
-    assert "FABC settles first" in row.reason
+    assert "FABC settles first" in row.reason and row.verdict == "differ under assumed values"
     never = {"e_x": None, "e_y": None, "e_theta": None}
     runs = {"BC": _run("bc", w, 10.0, never), "FABC": _run("fabc", w, 10.0, never)}
     (row,) = [f for f in summary.paper_findings({"case_b": runs}, None, {}) if "faster" in f.claim]
@@ -116,7 +121,7 @@ def test_table3_rows_say_fitted_where_the_scenario_says_so():
     fabc_left = next(f for f in rows if f.claim.startswith("Table 3, FABC, left"))
     assert bc_left.verdict == "agree by fit" and bc_left.reason.startswith("fitted")
     # FABC's ranges are [assumed]: the row tests the toolkit's range rule, here of the wrong sign
-    assert fabc_left.verdict == "depends on assumed values" and "stated rule" in fabc_left.reason
+    assert fabc_left.verdict == "differ under assumed values" and "stated rule" in fabc_left.reason
     assert "another event" in fabc_left.reason
 
 
@@ -133,7 +138,8 @@ def test_table_3_is_one_row_per_printed_number_with_the_fit_beside_the_rule():
     fabc_left = rows[1]
     assert "with the toolkit's range rule: signed peak 3.58" in fabc_left.ours
     assert "with ranges fitted to Table 3 (case_a_table3_fit): signed peak -8.00" in fabc_left.ours
-    assert fabc_left.verdict == "depends on assumed values" and "by construction" in fabc_left.reason
+    # the rule's run has the opposite sign of the paper's -8.0: it differs, under the assumed ranges
+    assert fabc_left.verdict == "differ under assumed values" and "by construction" in fabc_left.reason
 
 
 def test_smoother_is_the_total_variation_of_omega():
@@ -143,7 +149,7 @@ def test_smoother_is_the_total_variation_of_omega():
     fabc[1]["followers"]["follower_1"]["total_variation_omega"] = 12.0
     (row,) = [f for f in summary.paper_findings({"case_a": {"BC": bc, "FABC": fabc}}, None, {})
               if "smoother" in f.claim]
-    assert "16 → 12 rad/s (-25 %)" in row.ours and row.verdict == "depends on assumed values"
+    assert "16 → 12 rad/s (-25 %)" in row.ours and row.verdict == "agree under assumed values"
 
 
 def test_the_tally_counts_each_verdict_class_of_the_rows():
@@ -203,3 +209,44 @@ def test_the_realism_paragraph_prints_the_limit_of_the_stored_scenario_text_and_
     assert f"Limited to {limit:g} rad/s (case_b_saturated)" in stored, stored
     (unknown,) = _realism({"case_b": base, "case_b_saturated": sat})  # no text stored: no number to print
     assert "limit rad/s" not in unknown and "not stored with the runs (case_b_saturated)" in unknown, unknown
+
+
+def test_one_minute_is_held_to_every_range_set_and_the_control_run_is_said():
+    """The lead under the rule, the fit and the tuned ranges: one within 10 % of 60 s is not enough when another is
+    not; BC at FABC's settled gains settling with FABC says the slower settling is the gain level; the position
+    error alone is given too."""
+    w = np.ones_like(T)
+    bc = _run("bc", w, 10.0, SETTLE)
+    runs = {"BC": bc, "FABC": _run("fabc", w, 10.0, {**SETTLE, "e_theta": 61.0})}
+    fit = {"FABC": _run("fabc", w, 10.0, {**SETTLE, "e_theta": 20.0})}
+    control = {"BC": _run("bc", w, 10.0, {**SETTLE, "e_theta": 60.0})}
+    rows = summary.paper_findings({"case_a": runs, "case_a_table3_fit": fit, "case_a_bc_fabc_gains": control},
+                                  None, {})
+    (row,) = [f for f in rows if "one minute" in f.claim]
+    assert row.verdict == "differ under assumed values" and "60, 19 s" in row.reason
+    assert "with ranges fitted to Table 3: BC 19 s earlier" in row.ours
+    assert "the position error (e_x, e_y) alone: BC 0 s earlier" in row.ours
+    assert "settles its last error at 60 s, against FABC's 61 s: the slower settling is the gain level" in row.reason
+
+
+def test_table_1_makes_the_gain_depend_on_the_errors_sign():
+    """Section III asks for small gains where the errors are large. scikit-fuzzy, on Table 1 as printed (the oracle
+    of tests/skfuzzy_oracle.py, written apart from the toolkit's systems), gives the row's numbers: kappa_1 at
+    e_x = +max, 0, -max with d/dt e_theta = 0, on the output universe [0.1, 1]."""
+    pytest.importorskip("skfuzzy")
+    from skfuzzy_oracle import grid, sk_paper_system
+
+    from toolkit.paper.fuzzy_systems import FabcFuzzyRanges
+
+    unit = FabcFuzzyRanges(1.0, 1.0, 1.0, 1.0, 0.1, 1.0, 0.1, 1.0)
+    sim = sk_paper_system("kappa1", unit, grid(0.1, 1.0, 901, [0.1, 0.325, 0.55, 0.775, 1.0]))
+    ref = []
+    for e in (1.0, 0.0, -1.0):
+        sim.input["e_x"], sim.input["e_theta_dot"] = e, 0.0
+        sim.compute()
+        ref.append(float(sim.output["kappa1"]))
+    assert ref[0] > ref[1] > ref[2]  # larger for a large positive error: not "small where the error is large"
+    (row,) = [f for f in summary.paper_findings({"case_a": {}}, None, {}) if "small gains" in f.claim]
+    assert row.verdict == "differ" and "depend on the error's sign" in row.reason
+    shown = [float(x) for x in row.ours.split("kappa_1 = ")[1].split(" of its")[0].split(", ")]
+    assert shown == pytest.approx(ref, abs=0.01)

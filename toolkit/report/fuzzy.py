@@ -53,6 +53,7 @@ def fuzzy_section(scenario_name: str = "case_a", traces=None) -> ExtraSection:
         fired, top, share = activity(tr)
         rules.append((tr.schedule, f"{fired} of {len(tr.labels)}", f"r{top + 1}: {tr.labels[top]} ({share:.0f} %)"))
     return ExtraSection(
+        anchor="fuzzy-systems",
         title="FABC's fuzzy systems: membership functions, control surfaces and rule coverage",
         paragraphs=(
             "The paper's Figures 2 and 3 (the membership functions) are lost from the recovered text; these are the "

@@ -292,7 +292,7 @@ def _toc(scenarios: Sequence[Mapping[str, Any]], variants: Sequence[Mapping[str,
            for sc in scenarios):
         appendix.append({"href": "further-figures", "title": "E. Further figures: not in the paper, and the runs "
                                                               "played"})
-    appendix += [{"href": f"extra-{k}", "title": x.title} for k, x in enumerate(extra, start=1)]
+    appendix += [{"href": x.anchor or f"extra-{k}", "title": x.title} for k, x in enumerate(extra, start=1)]
     appendix += [{"href": "assumptions", "title": "Assumptions (every value and its source)"},
                  {"href": "method", "title": "Method: how the numbers were obtained"},
                  {"href": "provenance", "title": "Provenance"}]
@@ -441,7 +441,8 @@ def render_html(inputs: ReportInputs, sections: RunSections | None = None) -> st
     texts = inputs.scenario_texts
     scenarios, variants = list(sections.scenarios), list(sections.variants)
     check = _check_context(inputs.check) if inputs.check is not None else None
-    findings = summary.paper_findings(present, inputs.check, texts)
+    findings = summary.paper_findings(present, inputs.check, texts,
+                                      frozenset(x.anchor for x in inputs.extra_sections if x.anchor))
     passed_line = _passed_line(inputs.check)
     # a summary only where there is something to sum up: the paper's claims, a check, or a trade-off against BC (a
     # report of one run of the user's own scenario has none, and no empty section)

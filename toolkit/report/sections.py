@@ -45,3 +45,5 @@ class ExtraSection:
     paragraphs: tuple[str, ...] = ()
     tables: tuple[ReportTable, ...] = ()
     figures: tuple[ReportFigure, ...] = ()
+    anchor: str = ""
+    """The section's element id, for links to it (default ``extra-N``, its place among the extra sections)."""

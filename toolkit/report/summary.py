@@ -42,12 +42,18 @@ AGREE, DIFFER, UNTESTABLE, MEASURED = "agree", "differ", "not testable", "measur
 FITTED_AGREE = "agree by fit"
 #: Agreement only once the paper's erratum is corrected (the printed equations fail).
 CORRECTED = "agree after erratum"
-#: A result that rests on values the paper does not give (FABC's membership ranges: its Figs. 2-3 are lost).
+#: A result that rests on values the paper does not give (FABC's membership ranges: its Figs. 2-3 are lost), with
+#: no printed number or statement to hold it to (a reading of the paper, say).
 ASSUMED = "depends on assumed values"
+#: A comparison with the paper that holds, or fails, only under values the paper does not give: the agreement or the
+#: disagreement is stated, and what it rests on, so that a disagreement is not hidden in "depends".
+ASSUMED_AGREE = "agree under assumed values"
+ASSUMED_DIFFER = "differ under assumed values"
 
 #: The verdict classes, in the order of the summary's tally line, with the tally's words for each.
 VERDICTS: Mapping[str, str] = {AGREE: "agree", FITTED_AGREE: "agree only because fitted",
-                               CORRECTED: "agree after correcting an erratum", DIFFER: "differ",
+                               CORRECTED: "agree after correcting an erratum", ASSUMED_AGREE: "agree under assumed "
+                               "values", DIFFER: "differ", ASSUMED_DIFFER: "differ under assumed values",
                                ASSUMED: "depend on assumed values", MEASURED: "measured (no printed figure)",
                                UNTESTABLE: "not testable"}
 
@@ -94,7 +100,8 @@ class Finding:
             return "its trade-off table"
         if link.startswith("claim-"):
             return "its claim in the check"
-        return {"errata": "the errata", "proof": "the proof check"}.get(link, "its scenario's section")
+        return {"errata": "the errata", "proof": "the proof check", "fuzzy-systems": "the fuzzy systems' appendix"
+                }.get(link, "its scenario's section")
 
 
 def tally(findings: Sequence[Finding]) -> str:
@@ -204,8 +211,8 @@ def _table3_rows(name: str, runs: Mapping[str, RunEntry], sources: Mapping[str, 
             else:
                 reason = f"within {AGREE_REL:.0%}" if same else f"more than {AGREE_REL:.0%} away"
             # fitted: agreement by construction; FABC's ranges otherwise assumed (the paper's Figs. 2-3 are lost)
-            verdict = (FITTED_AGREE if same else DIFFER) if was_fitted else ASSUMED if kind == "FABC" else \
-                AGREE if same else DIFFER
+            verdict = (FITTED_AGREE if same else DIFFER) if was_fitted else \
+                (ASSUMED_AGREE if same else ASSUMED_DIFFER) if kind == "FABC" else AGREE if same else DIFFER
             out.append(Finding(f"Table 3 ({name}), {kind}, {wheel} wheel: {row[kind.lower()]:.1f} rad/s", ours,
                                verdict, reason, link))
     return out
@@ -227,7 +234,7 @@ def _one_row_per_printed_number(table3: Mapping[str, list[Finding]]) -> list[Fin
             merged.append(Finding(title, f.ours, f.verdict, f.reason, f.link))
             continue
         merged.append(Finding(title, f"with the toolkit's range rule: {f.ours}; with ranges fitted to Table 3 "
-                              f"(case_a_table3_fit): {twin.ours}", ASSUMED,
+                              f"(case_a_table3_fit): {twin.ours}", f.verdict,
                               f"{f.reason}; the fitted ranges reproduce it by construction (a fit, not unique, and no "
                               "prediction)", f.link))
     return merged
@@ -251,19 +258,33 @@ def _jump(name: str, runs: Mapping[str, RunEntry], control: Mapping[str, RunEntr
     if not math.isfinite(pf / pb):
         return Finding(f"FABC rectifies the velocity jump ({name})", ours, UNTESTABLE,
                        "no start-up peak of BC to compare with", f"{anchor(name)}-tradeoff")
-    if name == "case_a":  # the paper's figure for the jump is Table 3's decrease of the peaks
+    lower = pf < pb / (1 + AGREE_REL)  # the jump is lower by more than the agreement rule's 10 %
+    if name == "case_a":  # the paper's figure for the jump is Table 3's decrease of the peaks, per wheel
         printed = ", ".join(f"{row['decrease_pct']:g} %" for row in PAPER_TABLE3)
-        reason = (f"FABC's start-up peak is {pf / pb:.0%} of BC's, a {1 - pf / pb:.0%} decrease against Table 3's "
-                  f"{printed}, with FABC's membership ranges assumed (the paper's are lost)")
+        per_wheel = []
+        for w in ("left", "right"):
+            b, f = (_startup_wheel_peak(run[1], w) for run in (bc, fabc))
+            per_wheel.append(f"{w} {100 * (1 - f / b):.0f} %" if b else f"{w} –")
+        reason = (f"FABC's start-up peak is {pf / pb:.0%} of BC's (per wheel: {', '.join(per_wheel)} lower, against "
+                  f"Table 3's {printed}), with FABC's membership ranges assumed (the paper's are lost)")
         if math.isfinite(pl):
             ours += (f"; BC at FABC's settled gains ({CONTROL_RUNS[name]}): start-up peak {_g(pl)} rad/s "
                      f"({_change(pb, pl)})")
             reason += (f"; BC at the constant gains FABC settles at has a start-up peak {pl / pb:.0%} of BC's, so "
                        + ("FABC's adaptation lowers the jump beyond its lower gains" if pf < 0.95 * pl else
                           "lower constant gains alone give most of the reduction"))
-        return Finding(f"FABC rectifies the velocity jump ({name})", ours, ASSUMED, reason, f"{anchor(name)}-tradeoff")
-    reason = f"the paper gives no figure for the jump: FABC's start-up peak is {pf / pb:.0%} of BC's"
-    return Finding(f"FABC rectifies the velocity jump ({name})", ours, MEASURED, reason, f"{anchor(name)}-tradeoff")
+        return Finding(f"FABC rectifies the velocity jump ({name})", ours,
+                       ASSUMED_AGREE if lower else ASSUMED_DIFFER, reason, f"{anchor(name)}-tradeoff")
+    reason = (f"the paper gives no figure for the jump: FABC's start-up peak is {pf / pb:.0%} of BC's, with FABC's "
+              "membership ranges assumed")
+    return Finding(f"FABC rectifies the velocity jump ({name})", ours, ASSUMED_AGREE if lower else ASSUMED_DIFFER,
+                   reason, f"{anchor(name)}-tradeoff")
+
+
+def _startup_wheel_peak(result: Any, wheel: str) -> float:
+    """max |wheel| of one wheel of follower 1 over the start-up window (rad/s)."""
+    e = extremes(result.t, result.followers[0][f"wheel_{wheel}"], until_s=STARTUP_WINDOW_S)
+    return max(abs(e.min), abs(e.max))
 
 
 def _change(before: float, after: float) -> str:
@@ -306,7 +327,8 @@ def _smoother(name: str, runs: Mapping[str, RunEntry]) -> Finding | None:
     tf = float(first_follower(fabc[2]).get("total_variation_omega", float("nan")))
     ours = f"total variation of ω, Σ|ω_k+1 − ω_k|: {_g(tb)} → {_g(tf)} rad/s ({_change(tb, tf)})"
     smoother = tf < tb
-    return Finding(f"FABC generates a smoother trajectory ({name})", ours, ASSUMED,
+    return Finding(f"FABC generates a smoother trajectory ({name})", ours,
+                   ASSUMED_AGREE if smoother else ASSUMED_DIFFER,
                    f"{'smoother' if smoother else 'not smoother'} by this measure, with FABC's membership ranges "
                    "assumed; the paper gives no figure", f"{anchor(name)}-tradeoff")
 
@@ -318,7 +340,20 @@ def _last_settling(doc: Mapping[str, Any]) -> float | None:
     return None if any(x is None for x in times) else float(max(times))
 
 
-def _faster(name: str, runs: Mapping[str, RunEntry]) -> Finding | None:
+def _position_settling(doc: Mapping[str, Any]) -> float | None:
+    """The time the later of e_x, e_y settles (s): the body-frame position error alone, without the controller's
+    auxiliary e_theta; None when one never does."""
+    settle = first_follower(doc).get("settling_time") or {}
+    times = [settle.get(e) for e in ("e_x", "e_y")]
+    return None if any(x is None for x in times) else float(max(times))
+
+
+def _faster(name: str, runs: Mapping[str, RunEntry], others: Mapping[str, Mapping[str, RunEntry]] | None = None,
+            control: Mapping[str, RunEntry] | None = None) -> Finding | None:
+    """BC's lead in settling over FABC: the last error (e_x, e_y, e_theta) and the position error alone, under the
+    toolkit's range rule and, where run, under the other range sets of ``others`` (label: runs with a FABC run)
+    and BC at FABC's settled gains (``control``): the verdict holds the paper's number to the 10 % rule, under
+    assumed ranges."""
     bc, fabc = pick_run(runs, "bc"), pick_run(runs, "fabc")
     if bc is None or fabc is None:
         return None
@@ -330,24 +365,82 @@ def _faster(name: str, runs: Mapping[str, RunEntry]) -> Finding | None:
         return Finding(claim, ours, UNTESTABLE, "an error of one run never settles", f"{anchor(name)}-tradeoff")
     ahead = lf - lb
     ours += f": BC {_g(abs(ahead))} s {'earlier' if ahead >= 0 else 'later'}"
+    pb, pf = _position_settling(bc[2]), _position_settling(fabc[2])
+    if pb is not None and pf is not None:
+        ours += f"; the position error (e_x, e_y) alone: BC {_g(abs(pf - pb))} s {'earlier' if pf >= pb else 'later'}"
+    spread = [ahead]
+    for label, other in (others or {}).items():
+        run = pick_run(other, "fabc")
+        lo = _last_settling(run[2]) if run is not None else None
+        if lo is not None:
+            spread.append(lo - lb)
+            ours += f"; with {label}: BC {_g(abs(lo - lb))} s {'earlier' if lo >= lb else 'later'}"
+    low = pick_run(control, "bc") if control else None
+    lc = _last_settling(low[2]) if low is not None else None
     horizon = float(bc[1].t[-1] - bc[1].t[0])
-    # FABC's settling depends on its membership ranges, assumed (the paper's Figs. 2-3 are lost): a comparison of
-    # the two is a measured figure under that assumption, not a test of the paper's number
     if name == "case_a":
-        same = _compare(ahead, PAPER_FASTER_S)
-        reason = (f"with FABC's assumed ranges BC's lead is {'within' if same else 'more than'} {AGREE_REL:.0%} "
-                  f"{'of' if same else 'away from'} {PAPER_FASTER_S:g} s; over a {_g(horizon)} s run a "
-                  f"{PAPER_FASTER_S:g} s lead needs FABC to settle at its very end, and the paper's minute may be "
+        same = all(_compare(a, PAPER_FASTER_S) for a in spread)
+        reason = (f"BC's lead over the range sets, {', '.join(_g(a) for a in spread)} s, is "
+                  f"{'within' if same else 'more than'} {AGREE_REL:.0%} {'of' if same else 'away from'} the paper's "
+                  f"{PAPER_FASTER_S:g} s; it rests on the assumed ranges and on c (the fit's free parameter: the "
+                  f"slow mode scales with kappa_3/c), over an assumed {_g(horizon)} s run; the paper's minute may be "
                   "its experiment's")
-    else:
-        same = ahead > 0
-        reason = (f"with FABC's assumed ranges {'BC' if same else 'FABC'} settles first (last error, of e_x, e_y "
-                  "and e_theta)")
-    return Finding(claim, ours, ASSUMED, reason, f"{anchor(name)}-tradeoff")
+        if lc is not None:
+            level = "the gain level" if abs(lc - lf) <= AGREE_REL * lf else "not the gain level alone"
+            reason += (f"; BC at FABC's settled gains settles its last error at {_g(lc)} s, against FABC's "
+                       f"{_g(lf)} s: the slower settling is {level}")
+        return Finding(claim, ours, ASSUMED_AGREE if same else ASSUMED_DIFFER, reason, f"{anchor(name)}-tradeoff")
+    same = ahead > 0
+    reason = (f"with FABC's assumed ranges {'BC' if same else 'FABC'} settles first (last error, of e_x, e_y and "
+              "e_theta)")
+    return Finding(claim, ours, ASSUMED_AGREE if same else ASSUMED_DIFFER, reason, f"{anchor(name)}-tradeoff")
+
+
+def _table1_intent(link: str) -> Finding:
+    """Section III: "small positive values should be assigned" to the gains where the tracking errors are large. The
+    paper's Table 1 (its rules, on universes symmetric about 0) answers: the first system's kappa_1 at e_x = +e_max
+    and at -e_max (d/dt e_theta = 0), against e_x = 0, on the output universe [kappa/10, kappa] of the toolkit's rule
+    (the sign of the difference holds for any output universe: the terms are ordered)."""
+    from toolkit.fuzzy import evaluate
+    from toolkit.paper.fuzzy_systems import FabcFuzzyRanges, kappa1_system, kappa23_system
+
+    unit = FabcFuzzyRanges(1.0, 1.0, 1.0, 1.0, 0.1, 1.0, 0.1, 1.0)
+    k1, k23 = kappa1_system(unit), kappa23_system(unit)
+    a = [float(evaluate(k1, {"e_x": e, "e_theta_dot": 0.0})) for e in (1.0, 0.0, -1.0)]
+    b = [float(evaluate(k23, {"e_tilde": e, "e_tilde_dot": 0.0})) for e in (1.0, 0.0, -1.0)]
+    small_when_large = a[0] < a[1] and a[2] < a[1] and b[0] < b[1] and b[2] < b[1]
+    return Finding("FABC: small gains where the tracking errors are large (Section III)",
+                   f"Table 1 gives kappa_1 = {a[0]:.2f}, {a[1]:.2f}, {a[2]:.2f} of its largest value at e_x = +max, "
+                   f"0, -max (d/dt e_theta = 0), and kappa_2 = kappa_3 = {b[0]:.2f}, {b[1]:.2f}, {b[2]:.2f} at e~ = "
+                   "+max, 0, -max", AGREE if small_when_large else DIFFER,
+                   "the paper's rule table makes the gain depend on the error's sign: large for a large positive "
+                   "error, small for a large negative one (any universes symmetric about 0; the numbers on the "
+                   "output universe [kappa/10, kappa])" if not small_when_large else "small at both ends", link)
+
+
+def _leader_circle(runs: Mapping[str, RunEntry]) -> Finding | None:
+    """Case B: "the linear and angular velocity of the leader are not equal and therefore, this robot will follow a
+    non-circular trajectory". A unicycle at constant v and omega moves on a circle of radius v/omega: the leader's
+    path, its distances from their mean point."""
+    entry = next(iter(runs.values()), None)
+    if entry is None:
+        return None
+    lead = entry[0].leader
+    x, y = np.asarray(lead["x"], float), np.asarray(lead["y"], float)
+    d = np.hypot(x - x.mean(), y - y.mean())
+    unit = str(entry[0].info.get("units", "L"))
+    circle = float(np.ptp(d)) <= 0.01 * float(d.mean())
+    return Finding("Case B: the leader follows a non-circular trajectory, as v and omega differ (Section 5.B)",
+                   f"the leader's path lies {_g(float(d.mean()))} {unit} from its centre, within "
+                   f"{_g(float(np.ptp(d)))} {unit}", DIFFER if circle else AGREE,
+                   "constant v and omega move a unicycle on a circle of radius v/omega whatever their values"
+                   if circle else "the path is not a circle", anchor("case_b"))
 
 
 def _theorem(check: Mapping[str, Any] | None, claim_id: str, printed_id: str | None, who: str,
-             why: str = "for the derived (corrected) law; an unbounded-actuator, continuous-time statement") -> Finding:
+             why: str = "for the derived (corrected) law; an unbounded-actuator, continuous-time statement about the "
+                        "offset point's position error and the auxiliary e_theta (the follower's heading is internal "
+                        "dynamics it does not cover)") -> Finding:
     claim = _claim(check, claim_id)
     title = f"Theorem 1 for {who}: dV₂/dt < 0, global asymptotic stability"
     if claim is None:
@@ -404,7 +497,8 @@ def _remark3(runs: Mapping[str, RunEntry]) -> Finding | None:
 
 
 def paper_findings(runs: Mapping[str, Mapping[str, RunEntry]], check: Mapping[str, Any] | None,
-                   texts: Mapping[str, Mapping[str, str | None]]) -> list[Finding]:
+                   texts: Mapping[str, Mapping[str, str | None]], sections: frozenset[str] = frozenset()
+                   ) -> list[Finding]:
     """The summary rows for the paper's claims, from whichever of its scenarios the report holds.
 
     Empty when the report holds none of the paper's scenarios (``case_a``, ``case_b``) and no check.
@@ -423,7 +517,11 @@ def paper_findings(runs: Mapping[str, Mapping[str, RunEntry]], check: Mapping[st
     for name in ("case_a", "case_b"):
         if name in runs:
             control = runs.get(CONTROL_RUNS.get(name, ""))
-            out += [f for f in (_jump(name, runs[name], control), _energy(name, runs[name]), _faster(name, runs[name]),
+            others = {what: runs[v] for v, what in (("case_a_table3_fit", "ranges fitted to Table 3"),
+                                                    ("case_a_tuned", "tuned ranges"))
+                      if name == "case_a" and v in runs}
+            out += [f for f in (_jump(name, runs[name], control), _energy(name, runs[name]),
+                                _faster(name, runs[name], others, control),
                                 _smoother(name, runs[name]) if name == "case_a" else None) if f is not None]
     if "case_a" in runs:
         out.append(Finding("Case A: the simulation and the experiment agree (Section 5.A)",
@@ -440,6 +538,12 @@ def paper_findings(runs: Mapping[str, Mapping[str, RunEntry]], check: Mapping[st
                             "algebraic loop by backward differences, a departure)"))
         out += [f for f in (_initial_errors(check, "case-a-initial-errors-of-eq-33", "A"),
                             _initial_errors(check, "case-b-initial-errors-of-eq-35", "B")) if f is not None]
+    if "case_a" in runs:  # its evidence: the fuzzy systems' appendix where the report has it
+        out.append(_table1_intent("fuzzy-systems" if "fuzzy-systems" in sections else anchor("case_a")))
+    if "case_b" in runs:
+        circle = _leader_circle(runs["case_b"])
+        if circle is not None:
+            out.append(circle)
     if "case_b" in runs:
         r3 = _remark3(runs["case_b"])
         if r3 is not None:
