@@ -79,7 +79,8 @@ pf.printed("(9)", eq9(xF, yF, -1), derived_9, correction=eq9(xl_dot, yl_dot, +1)
                          "inside velocities); transcribed as ldot^d_fi",
            note="the leader's velocities are printed with the follower's "
                 "subscript (xdot_fi, ydot_fi -> xdot_l, ydot_l where they multiply cos/sin theta_fi first); row 1 "
-                "lacks -l alphadot sin(gamma) (its third line is printed twice, transcribed once); row 2 has "
+                "lacks -l alphadot sin(gamma) (on the line the recovered text prints twice, transcribed once: the "
+                "term may be lost in the recovery); row 2 has "
                 "-l alphadot cos(gamma) for +")
 
 # ---------------------------------------------------------------- Eq. (11): Eq. (1) substituted

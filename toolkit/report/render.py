@@ -457,6 +457,7 @@ def render_html(inputs: ReportInputs, sections: RunSections | None = None) -> st
         "tally": summary.tally(findings) if findings else None,
         "passed_line": passed_line,
         "unit_findings": summary.UNIT_FINDINGS if findings else "",
+        "errata_consequences": summary.ERRATA_CONSEQUENCES if findings else "",
         "errata_phrase": errata_phrase(inputs.check.get("errata") or []) if inputs.check is not None else "",
         "realism": _realism(present, texts),
         "placement": {sc["anchor"]: _placement(sc) for sc in scenarios},
