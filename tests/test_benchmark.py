@@ -22,6 +22,7 @@ from toolkit.benchmark.suite import (
     DEFAULT_CONTROLLERS,
     HIGHER_IS_BETTER,
     METRICS,
+    SHORTFALL_OF,
     Cell,
     benchmark_scenario,
     rank,
@@ -141,14 +142,16 @@ def _cell(c: str, **metrics) -> Cell:
 
 
 def test_ranks_share_ties_and_respect_each_metrics_sense():
-    cells = {"a": _cell("a", iae_e_x=1.0, min_inter_robot_distance=300.0),
-             "b": _cell("b", iae_e_x=2.0, min_inter_robot_distance=500.0),
-             "c": _cell("c", iae_e_x=1.0, min_inter_robot_distance=100.0),
+    # the reference's least distance is 400: shortfalls max(0, 400 - 300) = 100, max(0, 400 - 500) = 0, 300
+    cells = {"a": _cell("a", iae_e_x=1.0, min_inter_robot_distance=300.0, inter_robot_distance_shortfall=100.0),
+             "b": _cell("b", iae_e_x=2.0, min_inter_robot_distance=500.0, inter_robot_distance_shortfall=0.0),
+             "c": _cell("c", iae_e_x=1.0, min_inter_robot_distance=100.0, inter_robot_distance_shortfall=300.0),
              "d": Cell("s", "d", "failed", "diverged", dict.fromkeys(METRICS))}
     r = rank(cells)
     assert r["iae_e_x"] == {"a": 1, "b": 3, "c": 1}  # the failed cell is not ranked
-    assert "min_inter_robot_distance" in HIGHER_IS_BETTER
-    assert r["min_inter_robot_distance"] == {"a": 2, "b": 1, "c": 3}
+    # the raw minimum is reported, not ranked (higher-is-better would reward straying); its shortfall is, lower best
+    assert "min_inter_robot_distance" not in HIGHER_IS_BETTER and "min_inter_robot_distance" not in r
+    assert r["inter_robot_distance_shortfall"] == {"a": 2, "b": 1, "c": 3}
     assert "iae_e_y" not in r  # no values: not ranked
     never = {"a": _cell("a", settling_time_s=3.0), "b": _cell("b", settling_time_s=None),
              "c": _cell("c", settling_time_s=1.0)}
@@ -159,9 +162,11 @@ def test_values_within_the_metrics_tolerance_share_a_rank():
     """The referee's cases: five obstacle clearances of 50.179 to 50.184 mm are one rank (1 % apart at most), five
     saturated peaks of 4.71 rad/s too; values further apart than the tolerance keep their order; counts differ by
     a whole event."""
-    clear = {c: _cell(c, min_obstacle_clearance=v) for c, v in
+    # against a reference clearance of 50.2 mm their shortfalls are 0.021 ... 0.016 mm, 1 % of the raw minima
+    # (about 0.50 mm) apart at most: one rank
+    clear = {c: _cell(c, min_obstacle_clearance=v, obstacle_clearance_shortfall=max(0.0, 50.2 - v)) for c, v in
              zip("abcde", (50.179, 50.180, 50.182, 50.183, 50.184), strict=True)}
-    assert set(rank(clear)["min_obstacle_clearance"].values()) == {1}
+    assert set(rank(clear)["obstacle_clearance_shortfall"].values()) == {1}
     peaks = {c: _cell(c, peak_wheel_rad_s=4.71) for c in "abcde"}
     assert set(rank(peaks)["peak_wheel_rad_s"].values()) == {1}
     apart = {"a": _cell("a", iae_e_x=100.0), "b": _cell("b", iae_e_x=100.5), "c": _cell("c", iae_e_x=102.0),
@@ -221,7 +226,10 @@ def test_fabc_benchmark_writes_json_html_and_pdf(tmp_path):
             vals = {c: cell[m] for c, cell in row.items() if m in cell["ranks"] and cell[m] is not None}
             best = (max if m in HIGHER_IS_BETTER else min)(vals.values())
             firsts = {c for c, cell in row.items() if cell["ranks"][m] == 1}
-            assert firsts == {c for c, v in vals.items() if abs(v - best) <= tolerance(m, v, best, "mm")}
+            raw = SHORTFALL_OF.get(m)  # a shortfall: the tolerance of the raw minima
+            b = next(c for c, v in vals.items() if v == best)
+            assert firsts == {c for c, v in vals.items() if abs(v - best) <= (
+                tolerance(m, v, best, "mm") if raw is None else tolerance(raw, row[c][raw], row[b][raw], "mm"))}
     summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
     assert set(summary["overall_mean_rank"]) == {"bc", "kanayama", "bounded_bc"}
     assert all(1 <= r <= 3 for r in summary["overall_mean_rank"].values())

@@ -319,7 +319,9 @@ def test_benchmark_tune_ranks_tuned_controllers_and_keeps_both_gains(tmp_path):
     for c in ("bc", "kanayama"):
         t = p.controllers[c]
         assert t.status == "tuned", t.reason
-        assert t.evaluations <= 4
+        # 4 evaluations per free parameter: bc's three gains get 12, kanayama's three 12
+        assert t.free_parameters == len(t.before) == 3 and t.budget == 4 * 3
+        assert t.evaluations <= t.budget
         assert set(t.before) == set(t.after) == set(t.bounds)
         cell = bench.cells["short_circle"][c]
         for name, value in t.after.items():  # the benchmark ran with the tuned values
@@ -361,7 +363,8 @@ def test_a_tune_in_mm_runs_a_scenario_in_metres_with_its_values_converted(tmp_pa
 
 
 def test_a_tune_budget_out_of_range_names_the_option():
-    with pytest.raises(ValueError, match=r"--tune-budget: a whole number of evaluations from 1 to \d+, got 0"):
+    with pytest.raises(ValueError,
+                       match=r"--tune-budget: a whole number of evaluations per free parameter from 1 to \d+, got 0"):
         run_benchmark(["bc"], ["circle"], workers=1, tune="circle", tune_budget=0)
 
 

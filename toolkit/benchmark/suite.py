@@ -147,7 +147,7 @@ REFERENCE_RULES: Final = ("collisions", "obstacle_violations", "arena_exits")
 METRICS: Final = (*(f"{m}_{e}" for m in ("iae", "ise", "itae") for e in ("e_x", "e_y", "e_theta")),
     "settling_time_s", "peak_wheel_rad_s", "startup_peak_command_rad_s", "rms_wheel_rad_s", "time_over_limit_pct",
     "effort_v", "effort_omega", "total_variation_omega", "final_position_error", "min_inter_robot_distance",
-    "min_obstacle_clearance",
+    "inter_robot_distance_shortfall", "min_obstacle_clearance", "obstacle_clearance_shortfall",
     "collisions", "obstacle_violations", "actuator_violations", "arena_exits",
     *(f"{r}_charged" for r in REFERENCE_RULES), "step_time_ns")
 #: The metric families: the overall rank is the mean over the families of each family's mean rank, so that the six
@@ -157,12 +157,20 @@ FAMILIES: Final[Mapping[str, tuple[str, ...]]] = {
     "transient": ("settling_time_s",),
     "actuation": ("peak_wheel_rad_s", "startup_peak_command_rad_s", "rms_wheel_rad_s", "time_over_limit_pct",
                   "effort_v", "effort_omega", "total_variation_omega"),
-    "safety": ("min_inter_robot_distance", "min_obstacle_clearance", *(f"{r}_charged" for r in REFERENCE_RULES)),
+    "safety": ("inter_robot_distance_shortfall", "obstacle_clearance_shortfall",
+               *(f"{r}_charged" for r in REFERENCE_RULES)),
 }
+#: The safety margins scored against the reference: each shortfall metric, and the raw minimum it is made of.  The
+#: shortfall is ``max(0, reference minimum - run minimum)`` (lower is better, 0 when the run keeps at least the
+#: reference path's own margin), ranked with the raw minimum's tolerance (of the two runs' minima); the raw minima
+#: are reported, not ranked: ranked higher-is-better they reward a controller that strays from the formation.
+SHORTFALL_OF: Final[Mapping[str, str]] = {"inter_robot_distance_shortfall": "min_inter_robot_distance",
+                                          "obstacle_clearance_shortfall": "min_obstacle_clearance"}
 #: Each ranked metric's family.
 FAMILY_OF: Final[Mapping[str, str]] = {m: f for f, ms in FAMILIES.items() for m in ms}
-#: The metrics where a larger value is better; for every other one, smaller is better.
-HIGHER_IS_BETTER: Final = frozenset({"min_inter_robot_distance", "min_obstacle_clearance"})
+#: The ranked metrics where a larger value is better; for every other one, smaller is better.  None since the raw
+#: safety minima gave way to their shortfalls below the reference (:data:`SHORTFALL_OF`).
+HIGHER_IS_BETTER: Final = frozenset[str]()
 #: Metrics whose ``None`` in a run that did not fail means the worst value: a settling time of ``None`` never settled.
 NONE_IS_WORST: Final = frozenset({"settling_time_s"})
 #: The heading-error integrals: e_θ is each controller's own (BC, FABC: θ^d − θ_f with θ^d integrated from Eq. (22);
@@ -172,8 +180,9 @@ CONTROLLER_DEFINED: Final = frozenset(f"{m}_e_theta" for m in ("iae", "ise", "it
 #: whole counts of :data:`REFERENCE_RULES` hold the reference's own violations (their ``*_charged`` parts are ranked);
 #: the e_θ integrals are controller-defined (:data:`CONTROLLER_DEFINED`); the actuator-limit violations (wheel-samples
 #: over the limit) count what ``time_over_limit_pct`` measures (follower-samples over it): ranking both counts one
-#: thing twice.
-NOT_RANKED: Final = frozenset({"step_time_ns", *REFERENCE_RULES, *CONTROLLER_DEFINED, "actuator_violations"})
+#: thing twice; the raw safety minima (their shortfalls below the reference's, :data:`SHORTFALL_OF`, are ranked).
+NOT_RANKED: Final = frozenset({"step_time_ns", *REFERENCE_RULES, *CONTROLLER_DEFINED, "actuator_violations",
+                               *SHORTFALL_OF.values()})
 #: The start-up window of ``startup_peak_command_rad_s``: the largest commanded |wheel speed| over t − t₀ below it.
 STARTUP_WINDOW_S: Final = 2.0
 #: Two values of a metric within this fraction of the larger magnitude share a rank: closer than that is no
@@ -492,6 +501,10 @@ def cell_metrics(result: SimulationResult, scenario: Scenario,
     out["final_position_error"] = float(max(math.hypot(fm.final_error["e_x"], fm.final_error["e_y"]) for fm in per))
     out["min_inter_robot_distance"] = validation.min_inter_robot_distance
     out["min_obstacle_clearance"] = validation.min_obstacle_clearance
+    reference = reference_check(scenario) if reference is None else reference
+    for short, raw in SHORTFALL_OF.items():
+        ref_min, run_min = getattr(reference, raw), out[raw]
+        out[short] = None if ref_min is None or run_min is None else max(0.0, float(ref_min) - float(run_min))
     for key, v in (("collisions", validation.collision), ("obstacle_violations", validation.obstacle),
                    ("actuator_violations", validation.actuator), ("arena_exits", validation.arena)):
         out[key] = None if v is None else float(v.count)
@@ -591,6 +604,13 @@ def rank(cells: Mapping[str, Cell], unit: str | None = None) -> dict[str, dict[s
         if len(values) < 2:
             continue
         sign = -1.0 if m in HIGHER_IS_BETTER else 1.0
+        raw = SHORTFALL_OF.get(m)
+        if raw is not None:  # a shortfall: the tolerance of the two runs' raw minima
+            out[m] = {c: 1 + sum(sign * (v - w) > tolerance(raw, cells[c].metrics[raw] or 0.0,  # type: ignore[operator]
+                                                             cells[d].metrics[raw] or 0.0, unit)
+                                 for d, w in values.items())
+                      for c, v in values.items()}
+            continue
         out[m] = {c: 1 + sum(_better(m, sign, w, v, unit) for w in values.values())  # type: ignore[arg-type]
                   for c, v in values.items()}
     return out
@@ -637,9 +657,18 @@ class TunedController:
     seconds: float = 0.0
     units: dict[str, str] = field(default_factory=dict)
     """Each free parameter's declared unit ("length": the training scenario's length unit)."""
+    budget: int = 0
+    """The evaluations this controller was allowed: the protocol's budget per free parameter times its number of
+    free parameters (0: not tuned)."""
+
+    @property
+    def free_parameters(self) -> int:
+        """The number of parameters searched (0: not tuned)."""
+        return len(self.bounds)
 
     def to_json(self) -> dict[str, Any]:
-        return {"status": self.status, "reason": self.reason, "units": dict(self.units), "before": dict(self.before),
+        return {"status": self.status, "reason": self.reason, "free_parameters": self.free_parameters,
+                "budget": self.budget, "units": dict(self.units), "before": dict(self.before),
                 "after": dict(self.after), "bounds": {k: list(v) for k, v in self.bounds.items()},
                 "objective_before": self.objective_before, "objective_after": self.objective_after,
                 "evaluations": self.evaluations, "seconds": self.seconds}
@@ -655,6 +684,7 @@ class TuningProtocol:
     training_scenario: str
     objective: str
     budget: int
+    """Objective evaluations per free parameter (each controller's own budget: :attr:`TunedController.budget`)."""
     optimiser: str
     seed: int
     controllers: dict[str, TunedController]
@@ -667,7 +697,7 @@ class TuningProtocol:
 
     def to_json(self) -> dict[str, Any]:
         return {"training_scenario": self.training_scenario, "training_units": self.training_units,
-                "not_carried": self.carried, "objective": self.objective, "budget": self.budget,
+                "not_carried": self.carried, "objective": self.objective, "budget_per_parameter": self.budget,
                 "optimiser": self.optimiser, "seed": self.seed,
                 "controllers": {c: t.to_json() for c, t in self.controllers.items()}}
 
@@ -697,10 +727,17 @@ class BenchmarkResult:
         return {"mean_ranks": self.mean_ranks(), "overall_mean_rank": self.overall(), "seconds": self.seconds,
                 "scenarios": {n: str(sc.source_path) if sc.source_path else None for n, sc in self.scenarios.items()},
                 "overall_rule": "mean over the metric families of each family's mean rank (each family weighs the "
-                                "same); stress tests (the reference itself breaks the separation) left out",
+                                "same); stress tests (the reference itself breaks the separation) left out, and the "
+                                "training scenario held out when tuned ('with_training': the same including it)",
                 "families": {f: list(ms) for f, ms in FAMILIES.items()},
                 "family_mean_ranks": self.family_means(), "flat_mean_rank": self.flat_overall(),
                 "first_places": self.first_places(), "winners": self.winners(), "verdict": self.verdict(),
+                "held_out": self.training_scenario(),
+                "with_training": {"mean_ranks": self.mean_ranks(True), "overall_mean_rank": self.overall(True),
+                                  "family_mean_ranks": self.family_means(True),
+                                  "flat_mean_rank": self.flat_overall(True), "first_places": self.first_places(True),
+                                  "winners": self.winners(True), "verdict": self.verdict(True)},
+                "silent_families": list(self.silent_families()),
                 "stress_tests": list(self.stress_tests()),
                 "not_applicable": {s: {c: cell.reason for c, cell in row.items() if cell.status == "not_applicable"}
                                    for s, row in self.cells.items()},
@@ -713,71 +750,93 @@ class BenchmarkResult:
         return tuple(s for s in self.ranks if (ref := self.references.get(s)) is not None
                      and (ref.counts.get("collisions") or 0) > 0)
 
-    def aggregate_ranks(self) -> dict[str, dict[str, dict[str, int]]]:
-        """:attr:`ranks` without the :meth:`stress_tests`: what every aggregate (mean per metric, family, overall,
-        flat, first places) is computed from."""
-        stress = set(self.stress_tests())
-        return {s: r for s, r in self.ranks.items() if s not in stress}
+    def training_scenario(self) -> str | None:
+        """The scenario the controllers were tuned on, when it is one of the ranked scenarios (``None``: not tuned,
+        or trained elsewhere): held out of the headline's aggregates."""
+        if self.tuning is None or self.tuning.training_scenario not in self.ranks:
+            return None
+        return self.tuning.training_scenario
 
-    def mean_ranks(self) -> dict[str, dict[str, float]]:
-        """Per metric, each controller's mean rank over the scenarios where that metric was ranked (stress tests
-        left out)."""
+    def aggregate_ranks(self, with_training: bool = False) -> dict[str, dict[str, dict[str, int]]]:
+        """:attr:`ranks` without the :meth:`stress_tests` and, unless ``with_training``, without the
+        :meth:`training_scenario` (held out: the tuned gains were fitted to it): what every aggregate (mean per
+        metric, family, overall, flat, first places) is computed from."""
+        left_out = set(self.stress_tests())
+        if not with_training and (train := self.training_scenario()) is not None:
+            left_out.add(train)
+        return {s: r for s, r in self.ranks.items() if s not in left_out}
+
+    def mean_ranks(self, with_training: bool = False) -> dict[str, dict[str, float]]:
+        """Per metric, each controller's mean rank over the scenarios where that metric was ranked (stress tests,
+        and the training scenario unless ``with_training``, left out)."""
         acc: dict[str, dict[str, list[int]]] = {}
-        for per_metric in self.aggregate_ranks().values():
+        for per_metric in self.aggregate_ranks(with_training).values():
             for m, by_controller in per_metric.items():
                 for c, r in by_controller.items():
                     acc.setdefault(m, {}).setdefault(c, []).append(r)
         return {m: {c: float(np.mean(v)) for c, v in row.items()} for m, row in acc.items()}
 
-    def family_means(self) -> dict[str, dict[str, float]]:
-        """:func:`family_means` of :meth:`aggregate_ranks` (stress tests left out)."""
-        return family_means(self.aggregate_ranks())
+    def family_means(self, with_training: bool = False) -> dict[str, dict[str, float]]:
+        """:func:`family_means` of :meth:`aggregate_ranks`."""
+        return family_means(self.aggregate_ranks(with_training))
 
-    def family_scenarios(self) -> dict[str, int]:
+    def family_scenarios(self, with_training: bool = False) -> dict[str, int]:
         """Per family, the number of aggregated scenarios where some metric of it was ranked."""
-        return {f: sum(1 for per in self.aggregate_ranks().values() if any(m in per for m in ms))
+        return {f: sum(1 for per in self.aggregate_ranks(with_training).values() if any(m in per for m in ms))
                 for f, ms in FAMILIES.items()}
 
-    def overall(self) -> dict[str, float]:
+    def silent_families(self, with_training: bool = False) -> tuple[str, ...]:
+        """The families ranked in some aggregated scenario but with every rank there an all-way tie (every ranked
+        controller rank 1 on every metric of the family): they discriminate nothing, so they add the same to every
+        controller ranked in them."""
+        out = []
+        for f, ms in FAMILIES.items():
+            ranked = [by for per in self.aggregate_ranks(with_training).values() for m, by in per.items() if m in ms]
+            if ranked and all(r == 1 for by in ranked for r in by.values()):
+                out.append(f)
+        return tuple(out)
+
+    def overall(self, with_training: bool = False) -> dict[str, float]:
         """Each controller's overall rank: the mean over the families (:data:`FAMILIES`) of its mean rank in each
-        family where it was ranked, best first (stress tests left out)."""
+        family where it was ranked, best first (stress tests, and the training scenario unless ``with_training``,
+        left out)."""
         acc: dict[str, list[float]] = {}
-        for by_controller in self.family_means().values():
+        for by_controller in self.family_means(with_training).values():
             for c, r in by_controller.items():
                 acc.setdefault(c, []).append(r)
         return {c: float(np.mean(v)) for c, v in sorted(acc.items(), key=lambda kv: np.mean(kv[1]))}
 
-    def flat_overall(self) -> dict[str, float]:
+    def flat_overall(self, with_training: bool = False) -> dict[str, float]:
         """Each controller's mean rank over every ranked (scenario, metric), unweighted (the six position integrals
-        count six times; stress tests left out): reported beside :meth:`overall`, not the headline."""
+        count six times; as :meth:`aggregate_ranks`): reported beside :meth:`overall`, not the headline."""
         acc: dict[str, list[int]] = {}
-        for per_metric in self.aggregate_ranks().values():
+        for per_metric in self.aggregate_ranks(with_training).values():
             for by_controller in per_metric.values():
                 for c, r in by_controller.items():
                     acc.setdefault(c, []).append(r)
         return {c: float(np.mean(v)) for c, v in sorted(acc.items(), key=lambda kv: np.mean(kv[1]))}
 
-    def first_places(self) -> dict[str, int]:
+    def first_places(self, with_training: bool = False) -> dict[str, int]:
         """Each controller's number of (scenario, metric) pairs ranked 1 where at least one ranked controller is not
-        (an all-way tie tells nothing), stress tests left out; most first."""
+        (an all-way tie tells nothing), over :meth:`aggregate_ranks`; most first."""
         wins: dict[str, int] = {}
-        for per_metric in self.aggregate_ranks().values():
+        for per_metric in self.aggregate_ranks(with_training).values():
             for by_controller in per_metric.values():
                 informative = any(r != 1 for r in by_controller.values())
                 for c, r in by_controller.items():
                     wins[c] = wins.get(c, 0) + (1 if informative and r == 1 else 0)
         return dict(sorted(wins.items(), key=lambda kv: -kv[1]))
 
-    def aggregations(self) -> dict[str, dict[str, float]]:
+    def aggregations(self, with_training: bool = False) -> dict[str, dict[str, float]]:
         """The three aggregations, each best first: ``"family means"`` (:meth:`overall`, the headline),
         ``"flat mean"`` (:meth:`flat_overall`) and ``"first places"`` (:meth:`first_places`, more is better)."""
-        return {"family means": self.overall(), "flat mean": self.flat_overall(),
-                "first places": {c: float(n) for c, n in self.first_places().items()}}
+        return {"family means": self.overall(with_training), "flat mean": self.flat_overall(with_training),
+                "first places": {c: float(n) for c, n in self.first_places(with_training).items()}}
 
-    def winners(self) -> dict[str, list[str]]:
+    def winners(self, with_training: bool = False) -> dict[str, list[str]]:
         """Per aggregation (:meth:`aggregations`), the controllers it puts first (several on a tie)."""
         out = {}
-        for name, scores in self.aggregations().items():
+        for name, scores in self.aggregations(with_training).items():
             if not scores:
                 out[name] = []
                 continue
@@ -785,9 +844,9 @@ class BenchmarkResult:
             out[name] = [c for c, v in scores.items() if math.isclose(v, best, rel_tol=1e-12, abs_tol=1e-12)]
         return out
 
-    def verdict(self) -> str:
+    def verdict(self, with_training: bool = False) -> str:
         """One sentence from the data: the winner all three aggregations agree on, or "No single winner: ..."."""
-        winners = {k: v for k, v in self.winners().items() if v}
+        winners = {k: v for k, v in self.winners(with_training).items() if v}
         if not winners:
             return "Nothing was ranked."
         named = {k: " and ".join(v) for k, v in winners.items()}
@@ -798,11 +857,25 @@ class BenchmarkResult:
         rest = [f"the {k} {v}" for k, v in parts[1:]]
         return "No single winner: " + ", ".join([head, *rest]) + "."
 
+    def paired(self, metric: str, a: str, b: str) -> dict[str, tuple[float, float]]:
+        """Per scenario where both ``a`` and ``b`` ran (``ok``) and have a value of ``metric``: (a's, b's)."""
+        out = {}
+        for s, row in self.cells.items():
+            ca, cb = row.get(a), row.get(b)
+            if ca is None or cb is None or ca.status != "ok" or cb.status != "ok":
+                continue
+            va, vb = ca.metrics.get(metric), cb.metrics.get(metric)
+            if va is not None and vb is not None:
+                out[s] = (float(va), float(vb))
+        return out
 
-#: ``fabc benchmark --tune``'s defaults: the objective (a tracking integral every design has), a budget small
-#: enough for five controllers in well under a minute, the optimiser and its seed.
+
+#: ``fabc benchmark --tune``'s defaults: the objective (a tracking integral every design has), the budget in
+#: objective evaluations *per free parameter* (a controller with three free gains gets 30 evaluations, one with six
+#: 60: the same effort per dimension searched, small enough for five controllers in well under a minute), the
+#: optimiser and its seed.
 TUNE_OBJECTIVE: Final = "iae_position"
-TUNE_BUDGET: Final = 30
+TUNE_BUDGET: Final = 10
 TUNE_OPTIMISER: Final = "nelder-mead"
 TUNE_SEED: Final = 0
 #: ``fabc benchmark``'s training scenario (``--no-tune`` ranks the default gains): a steady manoeuvre of three
@@ -814,17 +887,18 @@ def tune_controllers(controllers: Sequence[str], training: Scenario, *, objectiv
                      budget: int = TUNE_BUDGET, optimiser: str = TUNE_OPTIMISER, seed: int = TUNE_SEED,
                      workers: int = 1) -> TuningProtocol:
     """Tune every controller on ``training`` with the same :class:`~toolkit.analysis.tune_spec.TuneSpec`
-    (``objective``, ``budget``, ``optimiser``, ``seed``; the default free parameters and boxes of
-    :func:`toolkit.analysis.tune.setup`): the protocol the benchmark then ranks (:class:`TuningProtocol`).
+    (``objective``, ``optimiser``, ``seed``; the default free parameters and boxes of
+    :func:`toolkit.analysis.tune.setup`) and the same effort per free parameter: ``budget`` evaluations per free
+    parameter (a controller with n free parameters gets ``budget * n``): the protocol the benchmark then ranks
+    (:class:`TuningProtocol`).
 
     A controller with nothing to tune, or whose law is not applicable to ``training``, keeps its values and says so
     (``"not_tunable"``); a tune that raises is ``"failed"`` with its message, and the controller keeps its values."""
-    from toolkit.analysis.tune import TuneError, TuneSpec, tune
+    from toolkit.analysis.tune import TuneError, TuneSpec, setup, tune
     from toolkit.control.design import DesignError, load_design
     from toolkit.sim.scenario import ScenarioError
     from toolkit.sim.simulation import design_scenario
 
-    spec = TuneSpec(objective=objective, optimiser=optimiser, budget=budget, seed=seed)
     out: dict[str, TunedController] = {}
     for controller in controllers:
         label = controller_label(controller)
@@ -839,6 +913,9 @@ def tune_controllers(controllers: Sequence[str], training: Scenario, *, objectiv
                                          {}, {}, {})
             continue
         try:
+            free = len(setup(training.with_controller(controller), None,
+                             TuneSpec(objective=objective, optimiser=optimiser, budget=budget, seed=seed)).bounds)
+            spec = TuneSpec(objective=objective, optimiser=optimiser, budget=budget * max(1, free), seed=seed)
             res = tune(training.with_controller(controller), None, spec, workers=workers)
         except TuneError as exc:
             status = "not_tunable" if "no run-time parameter" in str(exc) else "failed"
@@ -852,7 +929,7 @@ def tune_controllers(controllers: Sequence[str], training: Scenario, *, objectiv
         out[label] = TunedController(label, "tuned", "", dict(res.before), dict(res.after),
                                      {b.name: (b.low, b.high) for b in res.bounds},
                                      res.metrics_before.get(objective), res.metrics_after.get(objective),
-                                     res.evaluations, res.seconds, units)
+                                     res.evaluations, res.seconds, units, spec.budget)
     return TuningProtocol(training.name, objective, budget, optimiser, seed, out, str(training.units))
 
 
@@ -865,8 +942,8 @@ def run_benchmark(controllers: Sequence[str] = DEFAULT_CONTROLLERS, scenarios: S
     ``workers`` > 1: local worker processes; ``dask_address``: a dask scheduler instead (the optional ``dask``
     extra).  ``keep_runs``: keep each cell's :class:`~toolkit.sim.results.SimulationResult` (for the report's figures).
     ``tune``: a training scenario (a name or file): every controller is first tuned on it with the same
-    ``tune_objective`` and ``tune_budget`` (:func:`tune_controllers`), and every scenario is then run with the tuned
-    values: the ranks are of the tuned controllers.
+    ``tune_objective`` and ``tune_budget`` evaluations per free parameter (:func:`tune_controllers`), and every
+    scenario is then run with the tuned values: the ranks are of the tuned controllers.
     """
     if not controllers:
         raise ToolkitValueError("--controllers: name at least one controller")
@@ -887,8 +964,8 @@ def run_benchmark(controllers: Sequence[str] = DEFAULT_CONTROLLERS, scenarios: S
         from toolkit.analysis.tune_spec import MAX_BUDGET
 
         if isinstance(tune_budget, bool) or not isinstance(tune_budget, int) or not 1 <= tune_budget <= MAX_BUDGET:
-            raise ToolkitValueError(f"--tune-budget: a whole number of evaluations from 1 to {MAX_BUDGET}, "
-                                    f"got {tune_budget!r}")
+            raise ToolkitValueError(f"--tune-budget: a whole number of evaluations per free parameter from 1 to "
+                                    f"{MAX_BUDGET}, got {tune_budget!r}")
         protocol = tune_controllers(controllers, resolve_scenario(tune), objective=tune_objective, budget=tune_budget,
                                     workers=1)
     # the values each cell runs: a tuned controller's, in the scenario's length unit (gains tuned in mm are not

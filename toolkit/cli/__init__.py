@@ -232,7 +232,8 @@ def build_parser() -> argparse.ArgumentParser:
     tuning.add_argument("--no-tune", dest="tune", action="store_const", const=None,
                         help="rank every controller with its default gains (or the scenario's values) instead")
     bm.add_argument("--tune-budget", type=int, default=TUNE_BUDGET, metavar="N",
-                    help=f"objective evaluations per controller for --tune (default {TUNE_BUDGET})")
+                    help="objective evaluations per free parameter for --tune: a controller with n free parameters "
+                         f"gets N x n evaluations (default {TUNE_BUDGET})")
     _pdf_engine_option(bm)
     bm.set_defaults(func=_run_benchmark)
 

@@ -35,8 +35,10 @@ from toolkit.benchmark.suite import (
     RANK_LENGTH_FLOOR_M,
     RANK_REL_TOLERANCE,
     REFERENCE_RULES,
+    SHORTFALL_OF,
     STARTUP_WINDOW_S,
     BenchmarkResult,
+    tolerance,
 )
 from toolkit.sim.results import SimulationResult
 from toolkit.sim.scenario import Scenario
@@ -59,6 +61,8 @@ METRIC_LABELS: dict[str, tuple[str, str]] = {
     "final_position_error": ("final position error", "L"),
     "min_inter_robot_distance": ("min. inter-robot distance", "L"),
     "min_obstacle_clearance": ("min. obstacle clearance", "L"),
+    "inter_robot_distance_shortfall": ("inter-robot distance shortfall", "L"),
+    "obstacle_clearance_shortfall": ("obstacle clearance shortfall", "L"),
     "collisions": ("collisions", "robot pair-samples"), "obstacle_violations": ("obstacle violations", "robot-samples"),
     "actuator_violations": ("actuator-limit violations", "wheel-samples"),
     "arena_exits": ("arena exits", "robot-samples"), "step_time_ns": ("compiled step time", "ns/sample"),
@@ -87,8 +91,15 @@ METRIC_DEFINITIONS: dict[str, str] = {
     "total_variation_omega": "Σ|ω_{k+1} − ω_k| summed over the followers (chattering)",
     "final_position_error": "largest final √(e_x² + e_y²) over the followers (floor 1 µm: values below it are "
                             "equal)",
-    "min_inter_robot_distance": "smallest distance between two robots' axle centres",
-    "min_obstacle_clearance": "smallest distance from a robot's disc to an obstacle's edge",
+    "min_inter_robot_distance": "smallest distance between two robots' axle centres (not ranked: ranked higher-is-"
+                                "better it rewards a controller that strays from the formation; its shortfall is)",
+    "min_obstacle_clearance": "smallest distance from a robot's disc to an obstacle's edge (not ranked: it rewards "
+                              "straying from the planned path; its shortfall is)",
+    "inter_robot_distance_shortfall": "max(0, the reference path's min. inter-robot distance − the run's): how far "
+                                      "the run's margin falls below the reference's own (0: at least the "
+                                      "reference's); tolerance of the raw minima",
+    "obstacle_clearance_shortfall": "max(0, the reference path's min. obstacle clearance − the run's) (0: at least "
+                                    "the reference's clearance); tolerance of the raw minima",
     "collisions": "robot pair-samples closer than the separation (all, the reference's included)",
     "obstacle_violations": "robot-samples whose disc is within the clearance of an obstacle (all)",
     "actuator_violations": "wheel-samples whose commanded speed exceeds the limit (not ranked: it counts what "
@@ -196,8 +207,15 @@ def _scenario_section(name: str, bench: BenchmarkResult, order: Sequence[str]) -
     reference = _reference_line(ref, unit) if ref is not None else ""
     engines = sorted({row[c].engine for c in controllers if row[c].engine})
     stress = name in bench.stress_tests()
+    gains = "default gains"
+    if bench.tuning is not None:
+        tuned = [c for c in controllers if (t := bench.tuning.controllers.get(c)) is not None and t.status == "tuned"]
+        gains = f"gains tuned on {bench.tuning.training_scenario}"
+        if len(tuned) < len(controllers):
+            gains += f" ({', '.join(c for c in controllers if c not in tuned)}: default)"
     return {"name": name, "anchor": f"sc-{name}", "description": sc.description, "followers": len(sc.followers),
-            "stress": stress, "preplanned": bool(shaping),
+            "stress": stress, "gains": gains, "training": name == bench.training_scenario(),
+            "preplanned": bool(shaping),
             "controllers": controllers, "metrics": metrics, "figure": figure, "shaping": shaping, "failed": failed,
             "not_applicable": not_applicable, "reference": reference,
             "engines": engines, "animated": animated,
@@ -228,6 +246,8 @@ def _tolerance_text(m: str) -> str:
         return "not ranked"
     floor = RANK_ABS_TOLERANCE.get(m)
     rel = f"{RANK_REL_TOLERANCE:.0%} of the larger"
+    if m in SHORTFALL_OF:
+        return f"{rel} of the two runs' raw minima"
     if m in RANK_LENGTH_FLOOR_M:
         metres = RANK_LENGTH_FLOOR_M[m]
         return f"{rel}, at least {metres * 1e6:g} µm ({metres * 1e3:g} mm, {metres:g} m)"
@@ -305,7 +325,8 @@ def _tuning(bench: BenchmarkResult) -> dict[str, Any] | None:
                                 "box": (f"{_fmt(t.bounds[n][0])}–{_fmt(t.bounds[n][1])}" if n in t.bounds else "")}
                                for n in names if n != "–"],
                      "objective": (f"{_fmt(t.objective_before)} → {_fmt(t.objective_after)}"
-                                   if t.objective_before is not None else "–"), "evaluations": t.evaluations})
+                                   if t.objective_before is not None else "–"), "evaluations": t.evaluations,
+                     "free": t.free_parameters or "–", "allowed": t.budget or "–"})
     return {"training": p.training_scenario, "objective": p.objective, "budget": p.budget,
             "optimiser": p.optimiser, "seed": p.seed, "rows": rows, "units": p.training_units,
             "not_carried": p.carried}
@@ -346,10 +367,47 @@ def _headline(bench: BenchmarkResult, order: Sequence[str]) -> dict[str, Any]:
                              "who": ", ".join(c for c in order if c in vals and math.isclose(vals[c], best)),
                              "cells": [{"text": f"{vals[c]:.2f}" if c in vals else "–",
                                         "best": c in vals and math.isclose(vals[c], best)} for c in order]})
+    held_out = bench.training_scenario()
+    with_training = []
+    if held_out is not None:
+        for name, scores in bench.aggregations(True).items():
+            fmt = (lambda v: f"{v:.0f}") if name == "first places" else (lambda v: f"{v:.2f}")
+            with_training.append({"name": name, "order": ", ".join(f"{c} {fmt(v)}" for c, v in scores.items())})
     return {"table": table, "families": list(FAMILIES), "summary_rows": summary_rows,
             "family_members": {f: len(ms) for f, ms in FAMILIES.items()}, "orders": orders,
             "verdict": bench.verdict(), "split": len({tuple(w) for w in bench.winners().values() if w}) > 1,
-            "stress": list(bench.stress_tests()), "few": few}
+            "stress": list(bench.stress_tests()), "few": few, "held_out": held_out,
+            "with_training": with_training, "verdict_with_training": bench.verdict(True) if held_out else "",
+            "silent": list(bench.silent_families()), "stress_reasons": _stress_reasons(bench)}
+
+
+def _stress_reasons(bench: BenchmarkResult) -> list[str]:
+    """Per stress test, why: the reference's least inter-robot distance against the separation, the separation's
+    and the robot radius's source (:func:`toolkit.sim.validators.separation`, :func:`~toolkit.sim.validators.
+    robot_radius`: ``[safety] separation``, else 2 x the robot radius; ``[safety] robot_radius``, else the
+    scenario's robot's half axle b)."""
+    from toolkit.sim.validators import robot_radius, separation
+
+    out = []
+    for name in bench.stress_tests():
+        sc, ref = bench.scenarios.get(name), bench.references.get(name)
+        if sc is None or ref is None:
+            continue
+        u, rad = str(sc.units), robot_radius(sc)
+        radius_from = ("its [safety] robot_radius" if sc.safety.robot_radius is not None
+                       else "its robot's half axle b (no [safety] robot_radius set)")
+        if sc.safety.separation is not None:
+            sep = (f"its [safety] separation {_fmt(separation(sc))} {u} (the robot radius {_fmt(rad)} {u}: "
+                   f"{radius_from})")
+        else:
+            sep = (f"the separation 2 × robot radius = 2 × {_fmt(rad)} = {_fmt(separation(sc))} {u} (the radius from "
+                   f"{radius_from}; the [safety] clearance is an obstacle's margin, not added here)")
+        least = ("" if ref.min_inter_robot_distance is None
+                 else f" brings two robots within {_fmt(ref.min_inter_robot_distance)} {u} and")
+        first = ref.first_time_s.get("collisions")
+        out.append(f"{name}: the reference path{least} breaks {sep}"
+                   + (f" from t = {first:.3g} s" if first is not None else "") + ".")
+    return out
 
 
 def _scenario_facts(bench: BenchmarkResult) -> list[dict[str, str]]:
@@ -382,7 +440,8 @@ def _discussion(bench: BenchmarkResult) -> list[str]:
            "came out, not how robust a controller is."]
     if bench.tuning is not None:
         out.append(f"The ranks reflect the gains tuned on {bench.tuning.training_scenario} for "
-                   f"{bench.tuning.objective} ({bench.tuning.budget} evaluations): that scenario's trade-off. Other "
+                   f"{bench.tuning.objective} ({bench.tuning.budget} evaluations per free parameter): that "
+                   "scenario's trade-off. Other "
                    "objectives or training scenarios would give other gains and possibly other ranks.")
     else:
         out.append("The ranks reflect the default gains (--no-tune): no controller was tuned for these scenarios.")
@@ -392,12 +451,62 @@ def _discussion(bench: BenchmarkResult) -> list[str]:
         out.append(f"{', '.join(stress)}: the reference path itself breaks the inter-robot separation, so "
                    f"{'these are stress tests' if len(stress) > 1 else 'it is a stress test'}: ranked within "
                    "the scenario, left out of every aggregate.")
+    startup = startup_comparison(bench)
+    if startup:
+        out.append(startup)
     shaped = [n for n, sc in bench.scenarios.items() if any(f.shaping for f in sc.followers)]
     if shaped:
         out.append(f"{', '.join(shaped)}: the avoidance is pre-planned in α(t) (the obstacle shaping), the same "
                    "for every controller; the controllers track it, so the obstacle clearance measures tracking, "
                    "not obstacle avoidance.")
     return out
+
+
+def _compare_group(pairs: Mapping[str, tuple[float, float]], a: str, b: str) -> str:
+    lower = [s for s, (va, vb) in pairs.items() if va - vb > tolerance(STARTUP_METRIC, va, vb)]
+    higher = [s for s, (va, vb) in pairs.items() if vb - va > tolerance(STARTUP_METRIC, va, vb)]
+    each = "; ".join(f"{s} {a} {_fmt(va)}, {b} {_fmt(vb)} ({'+' if vb >= va else '−'}{_fmt(abs(vb - va))} rad/s"
+                     + (f", {'+' if vb >= va else '−'}{abs(vb - va) / va:.0%}" if va > 0 else "") + ")"
+                     for s, (va, vb) in pairs.items())
+    return (f"{b}'s is lower than {a}'s in {len(lower)} of {len(pairs)}, higher in {len(higher)}, within the "
+            f"{RANK_REL_TOLERANCE:.0%} tolerance in {len(pairs) - len(lower) - len(higher)} ({each})")
+
+
+#: The metric of the paper's start-up claim, and the two controllers it compares.
+STARTUP_METRIC = "startup_peak_command_rad_s"
+
+
+def startup_comparison(bench: BenchmarkResult, a: str = "bc", b: str = "fabc") -> str | None:
+    """The paragraph of "Discussion and limits" on the paper's start-up claim: ``b``'s (FABC's) start-up peak
+    command against ``a``'s (BC's) per aggregated scenario and on the stress tests, from the cells alone (lower by
+    more than the metric's tolerance; by how much, in rad/s and relative to ``a``'s), and why it depends on the
+    tuning objective.  ``None`` when the two never ran on a common scenario."""
+    pairs = bench.paired(STARTUP_METRIC, a, b)
+    if not pairs:
+        return None
+    stress = set(bench.stress_tests())
+    held = bench.training_scenario()
+    agg = {s: v for s, v in pairs.items() if s not in stress and s != held}
+    parts = []
+    if agg:
+        parts.append(f"in the aggregated scenarios {_compare_group(agg, a, b)}")
+    if held is not None and held in pairs:
+        parts.append(f"on the training scenario {_compare_group({held: pairs[held]}, a, b)}")
+    st = {s: v for s, v in pairs.items() if s in stress}
+    if st:
+        parts.append(f"on the stress tests {_compare_group(st, a, b)}")
+    text = (f"Start-up peak command (the largest commanded |wheel speed| over the first {STARTUP_WINDOW_S:g} s), "
+            f"{b} against {a}: " + "; ".join(parts) + ". ")
+    if bench.tuning is not None:
+        text += (f"This depends on the tuning objective ({bench.tuning.objective}, an IAE of the position errors), "
+                 "which rewards aggressive gains and so a large start-up command: the paper's claim, a lower "
+                 f"start-up command under {b}, is a trade-off against the IAE the tune minimised, not a result "
+                 "independent of it.")
+    else:
+        text += ("These are the default gains: with gains tuned for an IAE objective, which rewards aggressive gains, "
+                 f"the comparison could differ; the paper's claim, a lower start-up command under {b}, is a "
+                 "trade-off against such an objective.")
+    return text
 
 
 def _references(bench: BenchmarkResult) -> list[dict[str, Any]]:
