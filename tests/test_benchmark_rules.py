@@ -5,6 +5,7 @@ not read back from the code's output."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 import shutil
@@ -21,9 +22,12 @@ from toolkit.benchmark.suite import (
     METRICS,
     NOT_RANKED,
     REFERENCE_RULES,
+    SHORTFALL_OF,
+    TUNE_BUDGET,
     BenchmarkResult,
     Cell,
     ReferenceCheck,
+    TuningProtocol,
     applicability,
     benchmark_scenario,
     charged_counts,
@@ -417,3 +421,145 @@ def test_the_default_benchmark_pdf_has_at_most_15_pages(tmp_path):
     ranked = [s for s, per in bench.aggregate_ranks().items() if "das" in per.get("min_inter_robot_distance", {})]
     assert "case_b" not in ranked and "case_a" not in ranked
     assert math.isfinite(bench.overall()["bc"])
+
+
+# ---- the referee's third reading: held-out training scenario, effort per parameter, safety against the reference,
+# ---- the start-up claim, the stress tests' robot size, the headings ---------------------------------------------
+def _protocol(training: str) -> TuningProtocol:
+    return TuningProtocol(training, "iae_position", 10, "nelder-mead", 0, {})
+
+
+def test_the_training_scenario_is_held_out_of_the_headline_and_shown_beside_it():
+    # train: a 1, b 2 on iae_e_x and settling; s: a 2, b 1 on both; st (a stress test): a 1, b 2, left out of both
+    # held out (s alone): tracking a 2, b 1; transient a 2, b 1 -> overall a 2, b 1; flat a 2, b 1; firsts b 2, a 0
+    # with the training scenario: a (1 + 2)/2 = 1.5 per family, b 1.5 -> a tie in all three (firsts a 2, b 2)
+    per = {"train": {"iae_e_x": {"a": 1, "b": 2}, "settling_time_s": {"a": 1, "b": 2}},
+           "s": {"iae_e_x": {"a": 2, "b": 1}, "settling_time_s": {"a": 2, "b": 1}},
+           "st": {"iae_e_x": {"a": 1, "b": 2}}}
+    bench = BenchmarkResult({}, {}, per, 0.0, {"train": _ref("train", 0), "s": _ref("s", 0), "st": _ref("st", 3)},
+                            _protocol("train"))
+    assert bench.training_scenario() == "train"
+    assert bench.aggregate_ranks().keys() == {"s"} and bench.aggregate_ranks(True).keys() == {"train", "s"}
+    assert bench.overall() == pytest.approx({"b": 1.0, "a": 2.0}) and list(bench.overall()) == ["b", "a"]
+    assert bench.flat_overall() == pytest.approx({"b": 1.0, "a": 2.0})
+    assert bench.first_places() == {"b": 2, "a": 0}
+    assert bench.verdict() == "All 3 aggregations put b first."
+    assert bench.overall(True) == pytest.approx({"a": 1.5, "b": 1.5})
+    assert bench.first_places(True) == {"a": 2, "b": 2}
+    assert bench.verdict(True) == "All 3 aggregations put a and b first."
+    assert bench.mean_ranks()["iae_e_x"] == {"a": 2.0, "b": 1.0}
+    assert bench.mean_ranks(True)["iae_e_x"] == {"a": 1.5, "b": 1.5}
+    summary = bench.summary()
+    assert summary["held_out"] == "train"
+    assert summary["overall_mean_rank"] == pytest.approx({"b": 1.0, "a": 2.0})  # the headline's, held out
+    assert summary["verdict"] == "All 3 aggregations put b first."
+    assert summary["with_training"]["overall_mean_rank"] == pytest.approx({"a": 1.5, "b": 1.5})
+    assert summary["with_training"]["first_places"] == {"a": 2, "b": 2}
+    # untuned, or tuned on a scenario not ranked: nothing is held out
+    assert BenchmarkResult({}, {}, per, 0.0).training_scenario() is None
+    assert BenchmarkResult({}, {}, per, 0.0, {}, _protocol("elsewhere")).training_scenario() is None
+
+
+def test_the_tune_budget_is_per_free_parameter_on_the_command_line(capsys):
+    from toolkit.cli import build_parser
+
+    parser = build_parser()
+    args = parser.parse_args(["benchmark", "--out", "x"])
+    assert args.tune_budget == 10 == TUNE_BUDGET
+    with pytest.raises(SystemExit):
+        parser.parse_args(["benchmark", "--help"])
+    assert "per free parameter" in " ".join(capsys.readouterr().out.split())
+
+
+def test_safety_is_ranked_as_the_shortfall_below_the_reference_with_the_raw_minimas_tolerance():
+    # reference least distance 310: runs at 300, 302, 320, 330 fall short by 10, 8, 0, 0. 10 and 8 share a rank: the
+    # raw minima 300 and 302 are within 1 % of 302 (3.02), though the shortfalls are 2 apart (20 % of 10); 0 and 0
+    # tie; both zeros are 8 better than 8 (more than 1 % of 320 = 3.2): ranks c 1, d 1, a 3, b 3
+    raw = {"a": 300.0, "b": 302.0, "c": 320.0, "d": 330.0}
+    cells = {c: _cell(c, "ok", min_inter_robot_distance=v, inter_robot_distance_shortfall=max(0.0, 310.0 - v))
+             for c, v in raw.items()}
+    r = rank(cells)
+    assert r["inter_robot_distance_shortfall"] == {"a": 3, "b": 3, "c": 1, "d": 1}
+    assert "min_inter_robot_distance" not in r and "min_obstacle_clearance" in NOT_RANKED
+    assert FAMILIES["safety"][:2] == ("inter_robot_distance_shortfall", "obstacle_clearance_shortfall")
+    assert SHORTFALL_OF == {"inter_robot_distance_shortfall": "min_inter_robot_distance",
+                            "obstacle_clearance_shortfall": "min_obstacle_clearance"}
+
+
+def test_a_runs_shortfall_is_its_margin_below_the_references(tmp_path):
+    sc = load_scenario(_scenario(tmp_path, "short", duration=1.0))
+    ref = reference_check(sc)
+    cell = run_cell(sc, "bc")
+    m = cell.metrics
+    assert m["inter_robot_distance_shortfall"] == pytest.approx(max(0.0, ref.min_inter_robot_distance
+                                                                    - m["min_inter_robot_distance"]))
+    assert m["obstacle_clearance_shortfall"] is None  # no obstacle: nothing to fall short of
+
+
+def test_a_family_of_all_way_ties_discriminates_nothing_and_is_named():
+    # safety: every rank 1 in both aggregated scenarios; tracking discriminates (a 1, b 2 on s)
+    per = {"s": {"iae_e_x": {"a": 1, "b": 2}, "inter_robot_distance_shortfall": {"a": 1, "b": 1}},
+           "u": {"collisions_charged": {"a": 1, "b": 1}}}
+    bench = BenchmarkResult({}, {}, per, 0.0)
+    assert bench.silent_families() == ("safety",)
+    assert bench.summary()["silent_families"] == ["safety"]
+    per["u"]["collisions_charged"] = {"a": 1, "b": 2}
+    assert BenchmarkResult({}, {}, per, 0.0).silent_families() == ()
+
+
+def _startup_bench(tuned: bool) -> BenchmarkResult:
+    # start-up peaks (rad/s): s1 bc 10, fabc 8 (lower by 2, 20 %); s2 bc 10, fabc 10.05 (within 1 % of 10.05);
+    # st (a stress test) bc 5, fabc 6 (higher by 1, 20 %)
+    peaks = {"s1": (10.0, 8.0), "s2": (10.0, 10.05), "st": (5.0, 6.0)}
+    cells = {s: {"bc": _cell("bc", "ok", startup_peak_command_rad_s=a),
+                 "fabc": _cell("fabc", "ok", startup_peak_command_rad_s=b)} for s, (a, b) in peaks.items()}
+    refs = {"s1": _ref("s1", 0), "s2": _ref("s2", 0), "st": _ref("st", 4)}
+    return BenchmarkResult(cells, {}, {s: {} for s in peaks}, 0.0, refs, _protocol("elsewhere") if tuned else None)
+
+
+def test_the_start_up_paragraph_compares_fabc_with_bc_from_the_cells():
+    from toolkit.report.benchmark import startup_comparison
+
+    text = startup_comparison(_startup_bench(True))
+    assert ("in the aggregated scenarios fabc's is lower than bc's in 1 of 2, higher in 0, within the 1% tolerance "
+            "in 1 (s1 bc 10, fabc 8 (−2 rad/s, −20.0%); s2 bc 10, fabc 10.05 (+0.05 rad/s, +0.5%))") in text
+    assert ("on the stress tests fabc's is lower than bc's in 0 of 1, higher in 1, within the 1% tolerance in 0 "
+            "(st bc 5, fabc 6 (+1 rad/s, +20.0%))") in text
+    assert "depends on the tuning objective (iae_position" in text and "rewards aggressive gains" in text
+    assert "trade-off" in text
+    assert "default gains" in startup_comparison(_startup_bench(False))
+    assert startup_comparison(BenchmarkResult({}, {}, {}, 0.0)) is None
+
+
+def test_a_stress_test_names_its_separation_and_the_robot_radius_it_rests_on():
+    from toolkit.report.benchmark import _stress_reasons
+
+    sc = load_scenario(benchmark_scenario("case_a"))
+    ref = reference_check(sc)
+    bench = BenchmarkResult({}, {"case_a": sc}, {"case_a": {}}, 0.0, {"case_a": ref})
+    # case A sets [safety] robot_radius = 130 mm and separation = 260 mm; its robot's half axle b is 101.3 mm; the
+    # reference's least distance (l_min = 220 mm to the leader, sampled) and first collision at t = 18.5 s
+    (line,) = _stress_reasons(bench)
+    assert line.startswith("case_a: the reference path brings two robots within 2")
+    assert ("breaks its [safety] separation 260 mm (the robot radius 130 mm: its [safety] robot_radius, set by the "
+            "scenario (its robot's half axle b is 101.3 mm)) from t = 18.5 s.") in line
+    # without [safety]: the separation is 2 x the half axle
+    bare = dataclasses.replace(sc, safety=dataclasses.replace(sc.safety, robot_radius=None, separation=None))
+    (line,) = _stress_reasons(BenchmarkResult({}, {"case_a": bare}, {"case_a": {}}, 0.0, {"case_a": ref}))
+    assert ("the separation 2 × robot radius = 2 × 101.3 = 202.6 mm (the radius from its robot's half axle b (no "
+            "[safety] robot_radius set)") in line
+
+
+def test_each_scenario_heading_says_which_gains_ran(tmp_path):
+    from toolkit.report.benchmark import render_benchmark_html
+
+    short = _scenario(tmp_path, "short_circle", duration=1.0)
+    other = _scenario(tmp_path, "other_circle", duration=1.0)
+    bench = run_benchmark(["bc"], [str(short), str(other)], workers=1, tune=str(short), tune_budget=1)
+    text = render_benchmark_html(bench)
+    assert "<h2>short_circle: gains tuned on short_circle (training scenario: held out of the headline)</h2>" in text
+    assert "<h2>other_circle: gains tuned on short_circle</h2>" in text
+    assert "evaluations per free parameter" in text
+    assert '<td class="num">3</td>' in text  # bc's three free gains
+    default = run_benchmark(["bc"], [str(short)], workers=1)
+    assert "<h2>short_circle: default gains</h2>" in render_benchmark_html(default)

@@ -25,8 +25,11 @@ what only it models, ``[realism]``; the cell's ``engine`` says which).  Its metr
 ``total_variation_omega``       Σ|ω_{k+1} - ω_k| summed over the followers (rad/s)
 ``final_position_error``        the largest final √(e_x² + e_y²) over the followers (L; rank floor 1 µm,
                                 :data:`RANK_LENGTH_FLOOR_M`)
-``min_inter_robot_distance``    :class:`toolkit.sim.validators.Validation` (L; higher is better)
-``min_obstacle_clearance``      (L; higher is better)
+``min_inter_robot_distance``    :class:`toolkit.sim.validators.Validation` (L; reported, not ranked)
+``min_obstacle_clearance``      (L; reported, not ranked)
+``*_shortfall``                 ``inter_robot_distance_shortfall``, ``obstacle_clearance_shortfall``:
+                                ``max(0, reference_min - run_min)`` of the two minima (L; lower is better), ranked
+                                with the raw minima's tolerance (:data:`SHORTFALL_OF`)
 ``collisions`` ... ``arena_exits``  the validators' counts (robot-samples, Robotarium-style); the actuator's
                                 (wheel-samples over the limit) is reported, not ranked: it counts what
                                 ``time_over_limit_pct`` measures
@@ -73,6 +76,19 @@ The rules a referee asked for (each stated in the report's front matter):
   aggregates; :meth:`BenchmarkResult.aggregate_ranks`): an n/a cell there would otherwise "win" nothing by being
   absent, and a collision the reference dictates says nothing of a controller.  A family ranked on fewer than two
   aggregated scenarios is named in the headline.
+* **Stress tests rest on an assumed robot size.**  The separation a stress test's reference breaks is
+  :func:`toolkit.sim.validators.separation`: the scenario's ``[safety] separation``, else 2 x
+  :func:`toolkit.sim.validators.robot_radius` (the scenario's ``[safety] robot_radius``, else its robot's half axle
+  ``b``); no clearance is added (``[safety] clearance`` is the margin kept from obstacles).  The headline names, per
+  stress test, that radius, where it comes from and the reference's least distance: the aggregate says nothing
+  about those scenarios.
+* **Safety against the reference.**  The raw minima (``min_inter_robot_distance``, ``min_obstacle_clearance``)
+  ranked higher-is-better would reward a controller that strays from the formation or from the planned path; they
+  are reported, not ranked.  Ranked instead is each one's *shortfall* below the reference path's own margin
+  (:class:`ReferenceCheck`), ``max(0, reference_min - run_min)``: lower is better, 0 when the run keeps at least the
+  reference's margin, and two shortfalls share a rank when the two runs' raw minima are within the raw metric's
+  tolerance.  A family whose every rank in the aggregated scenarios is an all-way tie discriminates nothing
+  (:meth:`BenchmarkResult.silent_families`); the headline names it.
 * **Pre-planned avoidance.**  A scenario with obstacle shaping (``shaping`` entries: a Gaussian bump in alpha(t))
   does not test obstacle avoidance: every controller tracks the same pre-planned detour; the report says so.
 * **Length floors.**  :func:`rank` takes the scenario's length unit: ``final_position_error`` has an absolute floor
@@ -84,6 +100,21 @@ The rules a referee asked for (each stated in the report's front matter):
   training one runs each tuned value converted by its declared unit's power of length (:func:`convert_lengths`: a
   gain of 2 mm/(s rad) is 0.002 m/(s rad)); a value whose unit does not read as one keeps the scenario's own value,
   and the protocol lists it.
+* **Effort per free parameter.**  ``--tune-budget N`` (default :data:`TUNE_BUDGET` = 10) is the number of objective
+  evaluations *per free parameter*: a controller with n free parameters is allowed ``N * n`` (BC's three gains 30,
+  FABC's eight membership ranges 80), so that each dimension searched gets the same effort.  The tuning table gives
+  each controller's free parameters, evaluations used of those allowed, and the objective default -> tuned.
+* **The training scenario is held out.**  When the controllers were tuned, the headline's aggregates (the mean per
+  metric, the family means, the flat mean, the first places and the verdict) are computed over the scenarios other
+  than the training scenario (:meth:`BenchmarkResult.training_scenario`), on which the gains were fitted; the same
+  aggregates including it (``with_training=True``; ``summary.json``'s ``with_training``) are shown beside them,
+  labelled.
+* **The paper's start-up claim.**  "Discussion and limits" compares FABC's start-up peak command with BC's per
+  aggregated scenario, on the training scenario and on the stress tests (lower by more than the metric's tolerance,
+  and by how much), from the cells alone, and says that the comparison depends on the tuning objective (an IAE,
+  which rewards aggressive gains): the paper's lower start-up command is a trade-off against it.
+* **Headings.**  Each scenario's section heading says which gains ran: "gains tuned on <training>" (naming any
+  controller that kept its default) or "default gains".
 """
 
 from __future__ import annotations

@@ -394,7 +394,8 @@ def _stress_reasons(bench: BenchmarkResult) -> list[str]:
         if sc is None or ref is None:
             continue
         u, rad = str(sc.units), robot_radius(sc)
-        radius_from = ("its [safety] robot_radius" if sc.safety.robot_radius is not None
+        radius_from = (f"its [safety] robot_radius, set by the scenario (its robot's half axle b is "
+                       f"{_fmt(sc.robot.half_axle)} {u})" if sc.safety.robot_radius is not None
                        else "its robot's half axle b (no [safety] robot_radius set)")
         if sc.safety.separation is not None:
             sep = (f"its [safety] separation {_fmt(separation(sc))} {u} (the robot radius {_fmt(rad)} {u}: "
@@ -466,7 +467,7 @@ def _compare_group(pairs: Mapping[str, tuple[float, float]], a: str, b: str) -> 
     lower = [s for s, (va, vb) in pairs.items() if va - vb > tolerance(STARTUP_METRIC, va, vb)]
     higher = [s for s, (va, vb) in pairs.items() if vb - va > tolerance(STARTUP_METRIC, va, vb)]
     each = "; ".join(f"{s} {a} {_fmt(va)}, {b} {_fmt(vb)} ({'+' if vb >= va else '−'}{_fmt(abs(vb - va))} rad/s"
-                     + (f", {'+' if vb >= va else '−'}{abs(vb - va) / va:.0%}" if va > 0 else "") + ")"
+                     + (f", {'+' if vb >= va else '−'}{abs(vb - va) / va:.1%}" if va > 0 else "") + ")"
                      for s, (va, vb) in pairs.items())
     return (f"{b}'s is lower than {a}'s in {len(lower)} of {len(pairs)}, higher in {len(higher)}, within the "
             f"{RANK_REL_TOLERANCE:.0%} tolerance in {len(pairs) - len(lower) - len(higher)} ({each})")
