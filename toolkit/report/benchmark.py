@@ -3,16 +3,19 @@
 of the ranking stated in words: the tolerance, the metric families and the overall rank as their mean, not-
 applicable cells, the violations the reference path itself incurs, stress tests, the metrics not ranked, the tuning
 protocol; the headline: the verdict of the three aggregations (family means, flat mean, informative first places)
-made from the data, each aggregation's order, each controller's overall and per-family mean rank; the controllers
-with their citations, declared inputs (BC's feed-forward or not) and gains, default beside tuned under ``--tune``;
-the reference's own violations per scenario; what each scenario checks: separation, clearance, arena, settling
-bands; the definitions of the metrics), then one section per scenario (a stress test marked in its heading, pre-
-planned avoidance said where it has shaping) (what it is, the obstacle shaping, a table of every metric with each
-controller's value and rank, the best marked, ``n/a`` where the law is not applicable, a figure of all controllers'
-trajectories, and the run of the first controller played as an animation in the HTML or as still frames, in the
-scenario's length unit, in the PDF: table and both figures on one printed page), then the mean rank per metric
-across the aggregated scenarios and a generated "Discussion and limits". Self-contained: every figure is an inline
-SVG or a ``data:`` image, and no script runs.
+made from the data, each aggregation's order, each controller's overall and per-family mean rank, over the
+scenarios other than the training scenario when tuned (held out; the aggregates with it beside them, labelled), the
+families that discriminate nothing (all-way ties only), each stress test's separation and the robot radius it rests
+on; the controllers with their citations, declared inputs (BC's feed-forward or not) and gains, default beside tuned
+under ``--tune``; the reference's own violations per scenario; what each scenario checks: separation, clearance,
+arena, settling bands; the definitions of the metrics), then one section per scenario (its heading naming the gains
+that ran, a stress test marked in it, pre-planned avoidance said where it has shaping) (what it is, the obstacle
+shaping, a table of every metric with each controller's value and rank, the best marked, ``n/a`` where the law is
+not applicable, a figure of all controllers' trajectories, and the run of the first controller played as an
+animation in the HTML or as still frames, in the scenario's length unit, in the PDF: table and both figures on one
+printed page), then the mean rank per metric across the aggregated scenarios and a generated "Discussion and limits"
+(with FABC's start-up peak command against BC's, :func:`startup_comparison`). Self-contained: every figure is an
+inline SVG or a ``data:`` image, and no script runs.
 """
 
 from __future__ import annotations
