@@ -76,10 +76,10 @@ ERRATA_CONSEQUENCES = (
     "What the errata change: the bearing is constant in both case studies (alphadot = 0), where the printed and "
     "derived laws of Eq. (17) coincide (a claim of the check), so Eq. (17)'s sign and the alphadot terms of Eq. (9) "
     "and (11) change none of the paper's results; Eq. (2), (9), (11), (12) are subscript or sign slips in the "
-    "derivation whose final law, with the corrected Eq. (12), is the one the runs use; Eq. (26) is in the re-mapping of Eq. (26)-"
-    "(30), which the laws of Eq. (17) and (22) as run here do not use; Eq. (9)'s missing term sits on the line the "
-    "recovered text prints twice and may be the recovery's. Of the case studies' numbers only the initial errors "
-    "(Eq. 33, and the reading of Eq. 3 and 35) are affected.")
+    "derivation whose final law, with the corrected Eq. (12), is the one the runs use; Eq. (26) is in the re-mapping "
+    "of Eq. (26)-(30), which the laws of Eq. (17) and (22) as run here do not use; Eq. (9)'s missing term sits on the"
+    " line the recovered text prints twice and may be the recovery's. Of the case studies' numbers only the initial "
+    "errors (Eq. 33, and the reading of Eq. 3 and 35) are affected.")
 #: The control run of each scenario: BC at the constant gains FABC settles at, which tells what FABC's adaptation
 #: adds from what its lower gain level gives.
 CONTROL_RUNS: Mapping[str, str] = {"case_a": "case_a_bc_fabc_gains"}
