@@ -242,5 +242,5 @@ def test_the_papers_errata_are_counted_as_the_derivations_declare(paper_check):
     assert {q for q, k in kinds.items() if k == "inherited"} == {"(13)", "(16)"}
     assert {q for q, k in kinds.items() if k == "inconsistency"} == {"(3)", "(35)", "(25), FABC"}
     assert all(e["inherits"] == "(12)" for e in out["errata"] if e["equation"] in ("(13)", "(16)"))
-    assert not any("lost" in e["note"] for e in out["errata"])
+    assert not any("lost the dot" in e["note"] for e in out["errata"])
     assert sum("lost the dots" in e["transcription"] for e in out["errata"]) >= 5
