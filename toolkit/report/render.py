@@ -83,8 +83,22 @@ def _check_context(check: Mapping[str, Any]) -> dict[str, Any]:
     counts: dict[str, int] = {}
     for c in claims:
         counts[str(c.get("status"))] = counts.get(str(c.get("status")), 0) + 1
+    # each printed claim the kernel refuted has its erratum record, in the same order within its file: the claim's
+    # row says how that erratum counts (a repeat, or an inconsistency between readings), as the errata's do
+    by_file: dict[str, list[Mapping[str, Any]]] = {}
+    for e in check.get("errata") or []:
+        by_file.setdefault(Path(str(e.get("file", ""))).name, []).append(e)
+    kind_of: dict[int, str] = {}
+    seen: dict[str, int] = {}
+    for k, c in enumerate(claims):
+        if c.get("status") == "erratum" and not c.get("own", True):
+            f = Path(str(c.get("file", ""))).name
+            n = seen.get(f, 0)
+            seen[f] = n + 1
+            if n < len(by_file.get(f, [])):
+                kind_of[k] = erratum_kind(by_file[f][n])
     rows = []
-    for c in claims:
+    for k, c in enumerate(claims):
         details = []
         if c.get("counterexample"):
             point = ", ".join(f"{k} = {_num(v)}" for k, v in dict(c["counterexample"]).items())
@@ -94,6 +108,8 @@ def _check_context(check: Mapping[str, Any]) -> dict[str, Any]:
         status = css = str(c.get("status"))
         if c.get("expected") == "refuted" and status == "refuted":
             status, css = "refuted (as expected)", "expected"
+        status = {"inconsistency": "refuted as printed: an inconsistency between readings",
+                  "inherited": "refuted as printed: a repeat"}.get(kind_of.get(k, ""), status)
         if c.get("statement"):
             details.append(f"statement: {c['statement']}")
         rows.append({"id": c.get("id"), "label": c.get("label"), "kind": c.get("kind"), "status": status,

@@ -282,6 +282,8 @@ def _jump(name: str, runs: Mapping[str, RunEntry], control: Mapping[str, RunEntr
             reason += (f"; BC at the constant gains FABC settles at has a start-up peak {pl / pb:.0%} of BC's, so "
                        + ("FABC's adaptation lowers the jump beyond its lower gains" if pf < 0.95 * pl else
                           "lower constant gains alone give most of the reduction"))
+        # the benchmark's tuned gains are another configuration: the verdict is this one's, not every tuning's
+        reason += "; for the paper's gains and this start: with gains tuned for IAE (the benchmark's) it can reverse"
         return Finding(f"FABC rectifies the velocity jump ({name})", ours,
                        ASSUMED_AGREE if lower else ASSUMED_DIFFER, reason, f"{anchor(name)}-tradeoff")
     reason = (f"the paper gives no figure for the jump: FABC's start-up peak is {pf / pb:.0%} of BC's, with FABC's "
@@ -427,23 +429,32 @@ def _table1_intent(link: str) -> Finding:
                    "output universe [kappa/10, kappa])" if not small_when_large else "small at both ends", link)
 
 
+def _circle_fit(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
+    """The least-squares circle through the points (Kasa's algebraic fit: x² + y² = 2ax + 2by + c, linear in a, b,
+    c): its centre and radius. The points' mean is no centre for a path of a non-whole number of turns."""
+    A = np.column_stack([2 * x, 2 * y, np.ones_like(x)])
+    (a, b, c), *_ = np.linalg.lstsq(A, x * x + y * y, rcond=None)
+    return float(a), float(b), float(np.sqrt(c + a * a + b * b))
+
+
 def _leader_circle(runs: Mapping[str, RunEntry]) -> Finding | None:
     """Case B: "the linear and angular velocity of the leader are not equal and therefore, this robot will follow a
     non-circular trajectory". A unicycle at constant v and omega moves on a circle of radius v/omega: the leader's
-    path, its distances from their mean point."""
+    path against its least-squares circle (:func:`_circle_fit`)."""
     entry = next(iter(runs.values()), None)
     if entry is None:
         return None
     lead = entry[0].leader
     x, y = np.asarray(lead["x"], float), np.asarray(lead["y"], float)
-    d = np.hypot(x - x.mean(), y - y.mean())
+    a, b, radius = _circle_fit(x, y)
+    off = float(np.max(np.abs(np.hypot(x - a, y - b) - radius)))
     unit = str(entry[0].info.get("units", "L"))
-    circle = float(np.ptp(d)) <= 0.01 * float(d.mean())
+    circle = off <= 1e-3 * radius
     return Finding("Case B: the leader follows a non-circular trajectory, as v and omega differ (Section 5.B)",
-                   f"the leader's path lies {_g(float(d.mean()))} {unit} from its centre, within "
-                   f"{_g(float(np.ptp(d)))} {unit}", DIFFER if circle else AGREE,
-                   "constant v and omega move a unicycle on a circle of radius v/omega whatever their values"
-                   if circle else "the path is not a circle", anchor("case_b"))
+                   f"the leader's path is a circle of radius {_g(radius)} {unit} about ({_g(a)}, {_g(b)}) {unit}: no "
+                   f"sample is {_g(off)} {unit} or more off it", DIFFER if circle else AGREE,
+                   "constant v and omega move a unicycle on a circle of radius v/omega whatever their values: the "
+                   "paper's statement is false" if circle else "the path is not a circle", anchor("case_b"))
 
 
 def _theorem(check: Mapping[str, Any] | None, claim_id: str, printed_id: str | None, who: str,
@@ -451,7 +462,7 @@ def _theorem(check: Mapping[str, Any] | None, claim_id: str, printed_id: str | N
                         "offset point's position error and the auxiliary e_theta (the follower's heading is internal "
                         "dynamics it does not cover)") -> Finding:
     claim = _claim(check, claim_id)
-    title = f"Theorem 1 for {who}: dV₂/dt < 0, global asymptotic stability"
+    title = f"Theorem 1 for {who}: dV₂/dt ≤ 0, global asymptotic stability"
     if claim is None:
         return Finding(title, "no proof check in this report", UNTESTABLE, f"claim {claim_id} not checked", "proof")
     status = str(claim.get("status"))
@@ -497,12 +508,15 @@ def _remark3(runs: Mapping[str, RunEntry]) -> Finding | None:
     k = int(np.argmin(gap))
     l_min = float(np.min(f["l"]))
     unit = str(res.info.get("units", "L"))
+    # obstacles: none is defined, so untestable; crashes between the agents: the reference itself says
+    through = l_min < 0
     return Finding("Remark 3: case B shows obstacle and crash avoidance",
-                   f"no obstacle is defined; the follower's point comes within {_g(float(gap[k]))} {unit} of the "
-                   f"leader's at t = {_g(float(res.t[k]))} s, and l(t) reaches {_g(l_min)} {unit}",
-                   UNTESTABLE, "the paper gives no obstacle to avoid" + (
-                       "; l(t) < 0 puts the desired point through the leader" if l_min < 0 else ""),
-                   anchor("case_b"))
+                   f"no obstacle is defined; between the agents, the follower's point comes within "
+                   f"{_g(float(gap[k]))} {unit} of the leader's at t = {_g(float(res.t[k]))} s, and l(t) reaches "
+                   f"{_g(l_min)} {unit}", DIFFER if through else UNTESTABLE,
+                   ("obstacle avoidance is not testable (no obstacle); crash avoidance between the agents fails on "
+                    "the paper's own manoeuvre: l(t) < 0 puts the desired point through the leader") if through else
+                   "the paper gives no obstacle to avoid", anchor("case_b"))
 
 
 def paper_findings(runs: Mapping[str, Mapping[str, RunEntry]], check: Mapping[str, Any] | None,
@@ -540,11 +554,13 @@ def paper_findings(runs: Mapping[str, Mapping[str, RunEntry]], check: Mapping[st
         out.append(_theorem(check, "theorem-1", "theorem-1-printed-law", "BC"))
         # Eq. (25) fails for arbitrary time-varying gains, but the paper's FABC has kappa_2 = kappa_3 (one fuzzy
         # system), under which it holds: the theorem is checked for the paper's design, its caveats stated
-        out.append(_theorem(check, "fabc-nd", None, "FABC",
-                            "for the paper's design kappa_2 = kappa_3 (then kappa_4 = c/2 is constant and Eq. (25) "
-                            "holds), with the gains bounded away from 0 by the output universes; an unbounded-"
-                            "actuator, continuous-time statement (the sampled FABC breaks the derivative inputs' "
-                            "algebraic loop by backward differences, a departure)"))
+        # FABC's v_f is Eq. (17)'s, so Eq. (17)'s erratum is FABC's too: agree after that erratum
+        out.append(_theorem(check, "fabc-nd", "theorem-1-printed-law", "FABC",
+                            "for the derived (corrected) Eq. (17), under the paper's design kappa_2 = kappa_3 (then "
+                            "kappa_4 = c/2 is constant and Eq. (25) holds) and with the gains bounded away from 0 by "
+                            "output universes that are assumed (the paper's are lost); an unbounded-actuator, "
+                            "continuous-time statement (the sampled FABC breaks the derivative inputs' algebraic "
+                            "loop by backward differences, a departure)"))
         out += [f for f in (_initial_errors(check, "case-a-initial-errors-of-eq-33", "A"),
                             _initial_errors(check, "case-b-initial-errors-of-eq-35", "B")) if f is not None]
     if "case_a" in runs:  # its evidence: the fuzzy systems' appendix where the report has it
