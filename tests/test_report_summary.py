@@ -250,3 +250,16 @@ def test_table_1_makes_the_gain_depend_on_the_errors_sign():
     assert row.verdict == "differ" and "depend on the error's sign" in row.reason
     shown = [float(x) for x in row.ours.split("kappa_1 = ")[1].split(" of its")[0].split(", ")]
     assert shown == pytest.approx(ref, abs=0.01)
+
+
+def test_a_leader_on_a_circle_of_a_non_whole_number_of_turns_is_a_circle():
+    """Case B's leader at constant v, omega: 3.18 turns of a 2 m circle. The samples' mean is 0.11 m off the centre
+    (R |sin 10| / 10), so distances from it spread 0.22 m; the least-squares circle finds R = 2 m, and the paper's
+    'non-circular' differs."""
+    t = np.linspace(0.0, 40.0, 4001)
+    x, y = -2.0 + 2.0 * np.cos(0.5 * t), 2.0 * np.sin(0.5 * t)
+    res = SimulationResult(t, Trace({"x": x, "y": y}), (Trace({"x": x, "y": y + 1.0, "l": np.ones_like(t)}),),
+                           {"units": "m", "controller": "bc"})
+    (row,) = [f for f in summary.paper_findings({"case_b": {"BC": (res, {"followers": {}})}}, None, {})
+              if "non-circular" in f.claim]
+    assert row.verdict == "differ" and "a circle of radius 2 m about (-2, " in row.ours
