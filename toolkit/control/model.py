@@ -55,6 +55,7 @@ import sympy as sp
 from toolkit.core.declared import Where, exec_declaring_file, frame_site, number_in_range, seconds_from_env
 from toolkit.core.errors import ToolkitError
 from toolkit.symbolic.variables import follower_variables
+from toolkit.symbolic.wire import undefined_functions
 
 __all__ = ["INPUTS", "REPORTED", "Design", "DesignError", "package_designs", "resolve_design"]
 
@@ -362,7 +363,7 @@ class Design:
         allowed = {INPUTS[n][0]: n for n in REFERENCE_INPUTS}
         # an undefined function would be printed by name into the numeric function that evaluates the requirement
         # (a name such as print or __import__ is a call of the evaluating process): only SymPy's own operations
-        undefined = [f for f in e.atoms(sp.Function) if isinstance(f, sp.core.function.AppliedUndef)]
+        undefined = undefined_functions(e)
         if undefined:
             raise DesignError(f"{where}: requires({e}): uses the undefined function {undefined[0].func}: a "
                               "requirement is an expression of the reference's inputs with SymPy's own operations")
@@ -428,7 +429,7 @@ class Design:
                 if s.name in self.parameters or s.name in self.states:
                     hint = f"; a symbol named {s.name} is declared, but with other assumptions: use the one returned"
                 raise DesignError(f"{where}: {what} uses the symbol {s.name}, which the design does not declare{hint}")
-            bad = [f for f in expr.atoms(sp.Function) if isinstance(f, sp.core.function.AppliedUndef)]
+            bad = undefined_functions(expr)
             if bad:
                 raise DesignError(f"{where}: {what} uses the undefined function {bad[0]}: it has no numeric meaning")
             for pw in expr.atoms(sp.Piecewise):

@@ -48,6 +48,7 @@ import sympy as sp
 from toolkit.core.declared import Where, frame_site, number_in_range
 from toolkit.core.errors import ToolkitError
 from toolkit.symbolic import variables as _variables
+from toolkit.symbolic.wire import undefined_functions
 
 __all__ = ["INTEGRATORS", "TIME", "Plant", "PlantError", "PlantParameter", "PlantSignal"]
 
@@ -213,7 +214,7 @@ class Plant:
         known |= {sym for sym, _ in self.lets.values()}
         # an undefined function has no numeric meaning, and its name would be printed into the generated numeric
         # step as a call (print, __import__, ...): a plant file's expression is data, never a call of the process
-        undefined = sorted({str(f.func) for f in e.atoms(sp.Function) if isinstance(f, sp.core.function.AppliedUndef)})
+        undefined = sorted({str(f.func) for f in undefined_functions(e)})
         if undefined:
             raise PlantError(f"{where}: {what}: uses the undefined function {', '.join(undefined)}: a plant's "
                              "expressions use SymPy's own operations only")

@@ -177,9 +177,7 @@ def _claim(check: Mapping[str, Any] | None, claim_id: str) -> Mapping[str, Any] 
 
 def _startup_peak(result: Any) -> float:
     """max |wheel| over the start-up window (rad/s), both wheels of follower 1."""
-    f = result.followers[0]
-    peaks = [extremes(result.t, f[w], until_s=STARTUP_WINDOW_S) for w in ("wheel_left", "wheel_right")]
-    return max(max(abs(e.min), abs(e.max)) for e in peaks)
+    return max(_startup_wheel_peak(result, w) for w in ("left", "right"))
 
 
 def _table3_rows(name: str, runs: Mapping[str, RunEntry], sources: Mapping[str, str | None],
@@ -344,18 +342,10 @@ def _smoother(name: str, runs: Mapping[str, RunEntry]) -> Finding | None:
                    "assumed; the paper gives no figure", f"{anchor(name)}-tradeoff")
 
 
-def _last_settling(doc: Mapping[str, Any]) -> float | None:
-    """The time the last of e_x, e_y, e_theta settles (s), or None when one never does."""
+def _last_settling(doc: Mapping[str, Any], errors: Sequence[str] = ("e_x", "e_y", "e_theta")) -> float | None:
+    """The time the last of ``errors`` settles (s), or None when one never does."""
     settle = first_follower(doc).get("settling_time") or {}
-    times = [settle.get(e) for e in ("e_x", "e_y", "e_theta")]
-    return None if any(x is None for x in times) else float(max(times))
-
-
-def _position_settling(doc: Mapping[str, Any]) -> float | None:
-    """The time the later of e_x, e_y settles (s): the body-frame position error alone, without the controller's
-    auxiliary e_theta; None when one never does."""
-    settle = first_follower(doc).get("settling_time") or {}
-    times = [settle.get(e) for e in ("e_x", "e_y")]
+    times = [settle.get(e) for e in errors]
     return None if any(x is None for x in times) else float(max(times))
 
 
@@ -376,7 +366,8 @@ def _faster(name: str, runs: Mapping[str, RunEntry], others: Mapping[str, Mappin
         return Finding(claim, ours, UNTESTABLE, "an error of one run never settles", f"{anchor(name)}-tradeoff")
     ahead = lf - lb
     ours += f": BC {_g(abs(ahead))} s {'earlier' if ahead >= 0 else 'later'}"
-    pb, pf = _position_settling(bc[2]), _position_settling(fabc[2])
+    # the body-frame position error alone, without the controller's auxiliary e_theta
+    pb, pf = _last_settling(bc[2], ("e_x", "e_y")), _last_settling(fabc[2], ("e_x", "e_y"))
     if pb is not None and pf is not None:
         ours += f"; the position error (e_x, e_y) alone: BC {_g(abs(pf - pb))} s {'earlier' if pf >= pb else 'later'}"
     spread = [ahead]

@@ -32,6 +32,13 @@ from sympy.functions.elementary.piecewise import ExprCondPair
 
 from toolkit.core.errors import ToolkitValueError
 
+
+def undefined_functions(expr: sp.Basic) -> list[AppliedUndef]:
+    """The applications of undefined functions in ``expr`` (``f(l)`` for ``f = sympy.Function("f")``), sorted by
+    name. They have no numeric meaning, and a numeric printer (``lambdify``) writes their names as calls: an
+    expression from a user's file that holds one is refused before it is printed."""
+    return sorted((f for f in expr.atoms(AppliedUndef)), key=lambda f: str(f.func))
+
 #: Version of the format: a reader refuses a table of another version.
 FORMAT = 1
 MAX_NODES = 5_000_000
